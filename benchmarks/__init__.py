@@ -1,0 +1,1 @@
+"""The tot-bench command: closed form against numeric optimum, accuracy, speed, figures."""

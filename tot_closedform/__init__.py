@@ -1,0 +1,29 @@
+"""Exact closed-form time-optimal heading trajectories (TOT) for underwater vehicles.
+
+``plan(model, psi0, psi3, r0, r3, r_max)`` returns the minimum-time :class:`Trajectory` of the
+decoupled yaw model ``psi' = r``, ``r' = a r|r| + b r + u/alpha``, ``u in [u_min, u_max]``:
+bang-bang with one switch and no cruise without a rate limit, bang-cruise-bang with one
+(DESIGN.md section 2). ``plan_many`` is the vectorised batch version. The paper's own equations,
+with their errata corrected, live in :mod:`tot_closedform.paper`.
+"""
+
+from .errors import InvalidParameterError, UnreachableStateError
+from .model import YawModel, load_vehicle, terminal_rate, vehicle_names
+from .planner import BatchPlan, plan, plan_many, shortest_turn
+from .trajectory import Phase, Trajectory, TrajectoryState
+
+__all__ = [
+    "BatchPlan",
+    "InvalidParameterError",
+    "Phase",
+    "Trajectory",
+    "TrajectoryState",
+    "UnreachableStateError",
+    "YawModel",
+    "load_vehicle",
+    "plan",
+    "plan_many",
+    "shortest_turn",
+    "terminal_rate",
+    "vehicle_names",
+]

@@ -1,0 +1,110 @@
+"""Result objects of the closed-form planner: :class:`Phase`, :class:`Trajectory`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from . import _batch
+from .model import YawModel
+
+__all__ = ["Phase", "Trajectory", "TrajectoryState"]
+
+
+class TrajectoryState(NamedTuple):
+    """State of a trajectory at given times (arrays shaped like the query times)."""
+
+    psi: np.ndarray
+    """Heading (rad)."""
+    r: np.ndarray
+    """Yaw rate (rad/s)."""
+    rdot: np.ndarray
+    """Yaw acceleration (rad/s^2)."""
+    u: np.ndarray
+    """Torque (N m)."""
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One constant-torque phase of a time-optimal trajectory.
+
+    ``kind`` is ``"accelerate"`` for the bang phase before the switch (or the cruise),
+    ``"cruise"`` for the constant-rate phase of a rate-limited plan (holding torque), and
+    ``"brake"`` for the bang phase after it. Times in s from the start of the manoeuvre,
+    headings in rad, rates in rad/s, torque in N m.
+    """
+
+    kind: str
+    t_start: float
+    t_end: float
+    u: float
+    r_start: float
+    r_end: float
+    psi_start: float
+    psi_end: float
+
+    @property
+    def duration(self) -> float:
+        """``t_end - t_start`` (s)."""
+        return self.t_end - self.t_start
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """The exact minimum-time heading trajectory returned by :func:`tot_closedform.plan`.
+
+    Attributes
+    ----------
+    model : YawModel
+        The model it was planned for.
+    psi0, psi3, r0, r3 : float
+        Boundary conditions (rad, rad/s).
+    r_max : float or None
+        Yaw-rate limit (rad/s) the plan respects, ``None`` for none.
+    duration : float
+        Minimum arrival time ``T*`` (s).
+    switch_times : tuple of float
+        Times (s) at which the torque changes, inside ``(0, duration)``: one for bang-bang,
+        two for bang-cruise-bang, none for a single arc.
+    switch_rate : float
+        Yaw rate at the torque switch, or the cruise rate (rad/s, signed).
+    phases : tuple of Phase
+        The phases of non-zero duration, in order.
+    """
+
+    model: YawModel
+    psi0: float
+    psi3: float
+    r0: float
+    r3: float
+    r_max: float | None
+    duration: float
+    switch_times: tuple[float, ...]
+    switch_rate: float
+    phases: tuple[Phase, ...]
+    _segments: _batch.Segments = field(repr=False, compare=False)
+
+    @property
+    def cruises(self) -> bool:
+        """True when the plan has a cruise phase at the rate limit."""
+        return any(p.kind == "cruise" for p in self.phases)
+
+    def at(self, t: float | np.ndarray) -> TrajectoryState:
+        """State at time(s) ``t`` (s from the start), vectorised over numpy arrays.
+
+        Before the start the initial state is returned (torque 0, acceleration of the free
+        vehicle); after the end the final state is held (torque: the holding torque of
+        ``r3``)."""
+        psi, r, rdot, u = self._segments.evaluate(np.asarray(t, dtype=float))
+        return TrajectoryState(psi, r, rdot, u)
+
+    def sample(self, n: int = 200) -> tuple[np.ndarray, TrajectoryState]:
+        """``n`` equally spaced times over ``[0, duration]`` and the state at them."""
+        if int(n) < 2:
+            from .errors import InvalidParameterError
+
+            raise InvalidParameterError("n", n, "an integer >= 2")
+        t = np.linspace(0.0, self.duration, int(n))
+        return t, self.at(t)

@@ -1,0 +1,1 @@
+"""SMC and super-twisting SMC tracking of time-optimal heading trajectories."""

@@ -1,0 +1,1 @@
+"""Minimum-time heading manoeuvres solved numerically with CasADi + Ipopt."""
