@@ -1,0 +1,435 @@
+"""Cross-validation of the closed-form planner against independent numerical integration,
+textbook limits and optimality conditions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import integrate_phases
+from scipy.integrate import solve_ivp
+
+import tot_closedform as tc
+from tot_closedform import YawModel, plan, plan_many
+
+PAPER = YawModel.paper()
+ASYM = YawModel.from_coefficients(PAPER.a, PAPER.b, PAPER.alpha, 30.0, -10.0, name="asym")
+ASYM2 = YawModel.from_coefficients(PAPER.a, PAPER.b, PAPER.alpha, 8.0, -30.0, name="asym2")
+D2POS = YawModel.from_coefficients(PAPER.a, PAPER.b, PAPER.alpha, 30.0, -20.0, name="D2>=0")
+A0 = YawModel.from_coefficients(0.0, -1.4, 13.0, 30.0, -30.0, name="a=0")
+B0 = YawModel.from_coefficients(-0.27, 0.0, 13.0, 30.0, -30.0, name="b=0")
+DI = YawModel.from_coefficients(0.0, 0.0, 13.0, 30.0, -30.0, name="a=b=0")
+DI_ASYM = YawModel.from_coefficients(0.0, 0.0, 2.0, 3.0, -1.0, name="a=b=0 asym")
+TINY = YawModel.from_coefficients(-1e-12, -1e-12, 13.0, 30.0, -30.0, name="tiny")
+PRESTERO = tc.load_vehicle("remus100_prestero")
+FOSSEN = tc.load_vehicle("remus100_fossen")
+RI = PAPER.terminal_rate_max
+
+# (model, psi0, psi3, r0, r3, r_max)
+CASES = [
+    (PAPER, 0.0, math.pi / 4, 0.0, 0.0, None),
+    (PAPER, 0.0, math.pi / 2, 0.0, 0.0, None),
+    (PAPER, 0.0, math.pi, 0.0, 0.0, None),
+    (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, None),
+    (PAPER, 1.0, 21.0, 0.0, 0.0, None),
+    (PAPER, 0.0, 1e3, 0.0, 0.0, None),
+    (PAPER, 0.0, -1e3, 0.0, 0.0, None),
+    (PAPER, 0.0, 1e-9, 0.0, 0.0, None),
+    (PAPER, 0.0, -1e-9, 0.0, 0.0, None),
+    (PAPER, 0.3, -2.0, 0.0, 0.0, None),
+    (PAPER, 0.0, 0.0, 0.0, 0.0, None),
+    (PAPER, 0.0, 0.0, 0.8, 0.0, None),          # psi3 == psi0 while turning: go back
+    (PAPER, 0.0, 0.0, 0.5, 0.5, None),          # same heading, same rate: full loop
+    (PAPER, 0.0, 2.0, 0.5, 0.0, None),
+    (PAPER, 0.0, 2.0, 0.0, 0.7, None),
+    (PAPER, 0.0, 2.0, 1.0, 1.0, None),
+    (PAPER, 0.0, 0.1, 1.2, 0.0, None),          # overshoot: r crosses zero
+    (PAPER, 0.0, -1.0, 1.0, 0.0, None),         # reversal
+    (PAPER, 0.0, 1.0, -1.0, 0.0, None),         # reversal, other way
+    (PAPER, 0.0, -0.5, 0.5, -0.5, None),
+    (PAPER, 0.0, 3.0, -1.0, 1.2, None),
+    (PAPER, 0.0, -3.0, -1.0, -1.0, None),
+    (PAPER, 0.0, -0.05, -1.0, -1.0, None),      # both rates negative, short
+    (PAPER, 0.0, 0.05, 1.0, 1.0, None),
+    (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, 0.5),
+    (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, 0.9 * RI),
+    (PAPER, 0.0, -2 * math.pi, 0.0, 0.0, 0.9 * RI),
+    (PAPER, 0.0, 0.3, 0.0, 0.0, 0.5),           # limit does not bind
+    (PAPER, 0.0, 5.0, 0.5, 0.2, 0.5),           # start at the limit
+    (PAPER, 0.0, -5.0, 0.4, -0.5, 0.5),
+    (PAPER, 0.0, 1e3, 0.0, 0.0, 1.0),
+    (ASYM, 0.0, 3.0, 0.0, 0.0, None),
+    (ASYM, 0.0, -3.0, 0.0, 0.0, None),
+    (ASYM, 0.0, 0.2, 1.0, -0.3, None),
+    (ASYM2, 0.0, 3.0, 0.0, 0.0, None),
+    (ASYM2, 0.0, -3.0, 0.2, 0.0, 0.8),
+    (D2POS, 0.0, math.pi, 0.0, 0.0, None),
+    (D2POS, 0.0, -math.pi, 0.3, 0.0, None),
+    (A0, 0.0, 4.0, 0.0, 0.0, None),
+    (A0, 0.0, -4.0, 1.0, 0.5, None),
+    (B0, 0.0, 4.0, 0.0, 0.0, None),
+    (B0, 0.0, 0.3, 2.0, -1.0, None),
+    (DI, 0.0, 4.0, 0.0, 0.0, None),
+    (DI, 0.0, -4.0, 1.0, -2.0, None),
+    (DI, 0.0, 4.0, 0.0, 0.0, 1.0),
+    (DI_ASYM, 0.0, 2.0, 0.0, 0.0, None),
+    (TINY, 0.0, 4.0, 0.0, 0.0, None),
+    (PRESTERO, 0.0, math.pi / 2, 0.0, 0.0, None),
+    (PRESTERO, 0.0, -math.pi, 0.2, 0.0, 0.4),
+    (FOSSEN, 0.0, math.pi / 2, 0.0, 0.0, None),
+    (FOSSEN, 0.0, 10.0, 0.1, -0.1, None),
+]
+
+
+def _ids(case):
+    m, p0, p3, r0, r3, rm = case
+    return f"{m.name}-d{p3 - p0:.3g}-r{r0:g}>{r3:g}-lim{rm}"
+
+
+@pytest.mark.parametrize("case", CASES, ids=[_ids(c) for c in CASES])
+def test_final_state_matches_integration(case):
+    model, psi0, psi3, r0, r3, r_max = case
+    tr = plan(model, psi0, psi3, r0, r3, r_max)
+    y, _ = integrate_phases(model, psi0, r0, tr.phases)
+    scale = max(1.0, abs(psi3 - psi0) * 1e-3)  # DOP853 rtol 1e-12 over 1e3 rad
+    assert abs(y[0] - psi3) <= 1e-9 * scale
+    assert abs(y[1] - r3) <= 1e-9
+    # structure: at most one switch without a limit, at most two with one
+    assert len(tr.switch_times) <= (1 if r_max is None else 2)
+    assert all(0.0 < s < tr.duration for s in tr.switch_times)
+    for ph in tr.phases:
+        assert model.u_min <= ph.u <= model.u_max
+        if ph.kind == "cruise":
+            assert abs(ph.r_start) == pytest.approx(r_max, rel=1e-15)
+            assert ph.u == pytest.approx(model.holding_torque(ph.r_start), rel=1e-12)
+            assert ph.u not in (model.u_max, model.u_min)
+            assert (ph.u != 0.0) == (model.a != 0.0 or model.b != 0.0)
+        else:
+            assert ph.u in (model.u_max, model.u_min)
+    if r_max is not None:
+        t = np.linspace(0.0, tr.duration, 2001)
+        assert np.all(np.abs(tr.at(t).r) <= r_max * (1 + 1e-12))
+
+
+@pytest.mark.parametrize("case", CASES[::3], ids=[_ids(c) for c in CASES[::3]])
+def test_states_at_random_times_match_integration(case):
+    model, psi0, psi3, r0, r3, r_max = case
+    tr = plan(model, psi0, psi3, r0, r3, r_max)
+    if tr.duration == 0.0:
+        return
+    rng = np.random.default_rng(7)
+    times = np.sort(rng.uniform(0.0, tr.duration, 50))
+    _, states = integrate_phases(model, psi0, r0, tr.phases, t_eval=list(times))
+    st = tr.at(times)
+    ref = np.array([states[t] for t in times])
+    scale = max(1.0, abs(psi3 - psi0) * 1e-3)
+    assert np.max(np.abs(st.psi - ref[:, 0])) <= 1e-9 * scale
+    assert np.max(np.abs(st.r - ref[:, 1])) <= 1e-9
+    np.testing.assert_allclose(st.rdot, model.f(st.r, st.u), rtol=0, atol=1e-12)
+
+
+def test_paper_reference_values():
+    # DESIGN.md section 1 (6 significant digits) and an independent shooting solution below
+    for dpsi, T in ((math.pi / 2, 1.93756), (math.pi, 3.17714), (2 * math.pi, 5.61815)):
+        assert plan(PAPER, 0.0, dpsi).duration == pytest.approx(T, abs=6e-6)
+    tr = plan(PAPER, 0.0, math.pi / 2)
+    assert tr.switch_rate == pytest.approx(1.23035, abs=6e-6)
+    assert tr.switch_rate / RI == pytest.approx(0.955, abs=5e-4)
+
+
+def test_shooting_agrees_with_closed_form():
+    """Independent solution: integrate u_max for t1, then u_min until r = 0, root-find t1."""
+    from scipy.optimize import brentq
+
+    dpsi = math.pi / 2
+
+    def miss(t1):
+        def f(u):
+            return lambda t, y: [y[1], PAPER.f(y[1], u)]
+        s1 = solve_ivp(f(PAPER.u_max), (0, t1), [0, 0], method="DOP853", rtol=1e-13, atol=1e-14)
+
+        def stop(t, y):
+            return y[1]
+        stop.terminal, stop.direction = True, -1
+        s2 = solve_ivp(f(PAPER.u_min), (t1, t1 + 50), s1.y[:, -1], method="DOP853", rtol=1e-13,
+                       atol=1e-14, events=stop)
+        return s2.y_events[0][0][0] - dpsi, s2.t_events[0][0]
+
+    t1 = brentq(lambda t: miss(t)[0], 0.5, 3.0, xtol=1e-14)
+    tr = plan(PAPER, 0.0, dpsi)
+    assert tr.switch_times[0] == pytest.approx(t1, abs=1e-9)
+    assert tr.duration == pytest.approx(miss(t1)[1], abs=1e-9)
+
+
+# ---------------------------------------------------------------------------- limits
+@pytest.mark.parametrize("dpsi", [1e-6, 0.3, 4.0, 100.0])
+def test_double_integrator_limit(dpsi):
+    A = DI.u_max / DI.alpha
+    assert plan(DI, 0.0, dpsi).duration == pytest.approx(2 * math.sqrt(dpsi / A), rel=1e-12)
+    # asymmetric: accelerate with A1, brake with A2: T = sqrt(2 d (A1 + A2) / (A1 A2))
+    A1, A2 = DI_ASYM.c_max, -DI_ASYM.c_min
+    T = math.sqrt(2 * dpsi * (A1 + A2) / (A1 * A2))
+    assert plan(DI_ASYM, 0.0, dpsi).duration == pytest.approx(T, rel=1e-12)
+    # rate limited: T = d/V + V/A when the limit binds (d > V^2/A)
+    V = 0.5
+    Tl = dpsi / V + V / A if dpsi > V * V / A else 2 * math.sqrt(dpsi / A)
+    assert plan(DI, 0.0, dpsi, r_max=V).duration == pytest.approx(Tl, rel=1e-12)
+    Tla = dpsi / V + V / (2 * A1) + V / (2 * A2) if dpsi > V * V * (1 / A1 + 1 / A2) / 2 else T
+    assert plan(DI_ASYM, 0.0, dpsi, r_max=V).duration == pytest.approx(Tla, rel=1e-12)
+
+
+@pytest.mark.parametrize("dpsi", [0.01, 1.0, 10.0])
+@pytest.mark.parametrize("r0,r3", [(0.0, 0.0), (0.5, -0.3), (-0.4, 0.2)])
+def test_tiny_damping_agrees_with_limit(dpsi, r0, r3):
+    for eps_a, eps_b in ((1e-12, 1e-12), (1e-12, 0.0), (0.0, 1e-12)):
+        m = YawModel.from_coefficients(-eps_a, -eps_b, DI.alpha, DI.u_max, DI.u_min)
+        assert plan(m, 0, dpsi, r0, r3).duration == pytest.approx(
+            plan(DI, 0, dpsi, r0, r3).duration, rel=1e-9)
+    # a -> 0 with b fixed, and b -> 0 with a fixed
+    for m_lim, make in ((A0, lambda e: (-e, A0.b)), (B0, lambda e: (B0.a, -e))):
+        a, b = make(1e-12)
+        m = YawModel.from_coefficients(a, b, m_lim.alpha, m_lim.u_max, m_lim.u_min)
+        assert plan(m, 0, dpsi, r0, r3).duration == pytest.approx(
+            plan(m_lim, 0, dpsi, r0, r3).duration, rel=1e-9)
+
+
+def test_smooth_across_the_limit():
+    """T(a) is smooth through a = 0: second differences over a log-spaced sweep stay tiny."""
+    eps = np.logspace(-14, -2, 25)
+    T = np.array([plan(YawModel.from_coefficients(-e, -1.0, 10.0, 5.0, -5.0), 0, 3.0).duration
+                  for e in eps])
+    T0 = plan(YawModel.from_coefficients(0.0, -1.0, 10.0, 5.0, -5.0), 0, 3.0).duration
+    # first-order behaviour: (T - T0)/eps tends to a constant
+    slope = (T - T0) / eps
+    assert np.all(np.isfinite(slope))
+    assert np.ptp(slope[8:16]) < 1e-3 * abs(slope[12])
+
+
+# ---------------------------------------------------------------------------- optimality
+@pytest.mark.parametrize("case", [CASES[1], CASES[3], CASES[14], CASES[17], CASES[33]],
+                         ids=_ids)
+def test_dT_ddpsi_is_inverse_switch_rate(case):
+    model, psi0, psi3, r0, r3, _ = case
+    h = 1e-6
+    Tp = plan(model, psi0, psi3 + h, r0, r3).duration
+    Tm = plan(model, psi0, psi3 - h, r0, r3).duration
+    rs = plan(model, psi0, psi3, r0, r3).switch_rate
+    assert (Tp - Tm) / (2 * h) == pytest.approx(1.0 / rs, rel=1e-6)
+
+
+@pytest.mark.parametrize("case", [CASES[1], CASES[16], CASES[17], CASES[33], CASES[38]],
+                         ids=_ids)
+def test_costate_signs(case):
+    """DESIGN.md section 2: l1 = -1/r_s, l2(t1) = 0; l2' = -l1 - l2 (2a|r| + b) integrated
+    along the plan must be < 0 under u_max and > 0 under u_min (H = 0 at the switch)."""
+    model, psi0, psi3, r0, r3, _ = case
+    tr = plan(model, psi0, psi3, r0, r3)
+    (t1,) = tr.switch_times
+    l1 = -1.0 / tr.switch_rate
+
+    def rhs(t, l2):
+        r = tr.at(np.array(t)).r
+        return -l1 - l2 * (2 * model.a * abs(r) + model.b)
+
+    for t_end in (0.0, tr.duration):
+        sol = solve_ivp(rhs, (t1, t_end), [0.0], method="DOP853", rtol=1e-10, atol=1e-14,
+                        dense_output=True)
+        ts = np.linspace(t1, t_end, 60)[1:]
+        l2 = sol.sol(ts)[0]
+        u = tr.at(ts - np.sign(ts - t1) * 1e-12).u
+        # u = u_max where l2 < 0, u_min where l2 > 0
+        assert np.all(np.sign(l2) == np.where(u == model.u_max, -1.0, 1.0))
+
+
+@pytest.mark.parametrize("case", [CASES[2], CASES[16], CASES[18], CASES[31], CASES[40]],
+                         ids=_ids)
+def test_perturbed_switch_misses_target(case):
+    """Switching earlier undershoots and later overshoots the heading when r reaches r3, so no
+    schedule of this order reaches the target but the planned one; the other order is slower."""
+    model, psi0, psi3, r0, r3, _ = case
+    tr = plan(model, psi0, psi3, r0, r3)
+    (t1,) = tr.switch_times
+    u1, u2 = tr.phases[0].u, tr.phases[-1].u
+    sgn = 1.0 if u1 == model.u_max else -1.0
+
+    def land(ts):
+        f1 = lambda t, y: [y[1], model.f(y[1], u1)]  # noqa: E731
+        f2 = lambda t, y: [y[1], model.f(y[1], u2)]  # noqa: E731
+        s1 = solve_ivp(f1, (0, ts), [psi0, r0], method="DOP853", rtol=1e-12, atol=1e-13)
+
+        def hit(t, y):
+            return y[1] - r3
+        hit.terminal = True
+        s2 = solve_ivp(f2, (ts, ts + 100), s1.y[:, -1], method="DOP853", rtol=1e-12,
+                       atol=1e-13, events=hit)
+        return s2.y_events[0][0][0]
+
+    for d in (1e-3, 1e-2, 1e-1):
+        if t1 - d > 0:
+            assert sgn * (land(t1 - d) - psi3) < -1e-9
+        assert sgn * (land(t1 + d) - psi3) > 1e-9
+
+
+@pytest.mark.parametrize("case", CASES, ids=[_ids(c) for c in CASES])
+def test_other_torque_order_is_never_faster(case):
+    """Enumerate the extremals of the other torque order by brute force (switch rate grid +
+    bisection on the integrated arcs) and check that none reaches the target sooner."""
+    model, psi0, psi3, r0, r3, r_max = case
+    if r_max is not None:
+        return
+    tr = plan(model, psi0, psi3, r0, r3)
+    if not tr.phases:
+        return
+    first = tr.phases[0].u
+    other = model.u_min if first == model.u_max else model.u_max
+    second = model.u_max if other == model.u_min else model.u_min
+    # rates reachable on the other order's switch: beyond r0 and r3 in the other direction
+    lo_end = model.terminal_rate_min if other == model.u_min else model.terminal_rate_max
+    edge = min(r0, r3) if other == model.u_min else max(r0, r3)
+    if not math.isfinite(lo_end):
+        lo_end = edge + 50 * math.copysign(1.0, lo_end)
+    grid = edge + (lo_end - edge) * (1 - np.logspace(-8, 0, 400)[::-1])[1:]
+    grid = grid[np.abs(grid - lo_end) > 1e-9 * abs(lo_end)]
+    cf, cs = other / model.alpha, second / model.alpha
+    from tot_closedform.planner import _arc
+
+    def dist_time(rs):
+        t1, p1 = _arc(r0, rs, model.a, model.b, cf)
+        t2, p2 = _arc(rs, r3, model.a, model.b, cs)
+        return p1 + p2, t1 + t2
+
+    vals = np.array([dist_time(rs) for rs in grid])
+    miss = vals[:, 0] - (psi3 - psi0)
+    crossings = np.nonzero(np.sign(miss[:-1]) != np.sign(miss[1:]))[0]
+    for i in crossings:
+        assert min(vals[i, 1], vals[i + 1, 1]) >= tr.duration * (1 - 1e-9)
+
+
+# ---------------------------------------------------------------------------- batch
+def test_plan_many_equals_plan():
+    rng = np.random.default_rng(3)
+    n = 400
+    for model in (PAPER, ASYM, A0, B0, DI, PRESTERO):
+        lo, hi = model.terminal_rate_min, model.terminal_rate_max
+        lo, hi = max(lo, -3.0), min(hi, 3.0)
+        r0 = rng.uniform(lo, hi, n) * 0.98
+        r3 = rng.uniform(lo, hi, n) * 0.98
+        r0[: n // 4] = 0.0
+        r3[: n // 4] = 0.0
+        dpsi = rng.normal(0, 1, n) * 10 ** rng.uniform(-6, 2.5, n)
+        rm = np.where(rng.uniform(size=n) < 0.3,
+                      np.maximum(np.abs(r0), np.abs(r3)) * rng.uniform(1.0, 1.5, n) + 1e-3,
+                      np.inf)
+        bp = plan_many(model, dpsi, r0, r3, rm)
+        for i in range(n):
+            tr = plan(model, 0.0, dpsi[i], r0[i], r3[i],
+                      None if not np.isfinite(rm[i]) else rm[i])
+            T = tr.duration
+            assert bp.duration[i] == pytest.approx(T, rel=1e-12, abs=1e-15)
+            t_sw = tr.phases[0].t_end if tr.phases else 0.0
+            assert bp.switch_rate[i] == pytest.approx(tr.switch_rate, rel=1e-12, abs=1e-15)
+            if tr.switch_times:
+                assert bp.t_switch[i] == pytest.approx(t_sw, rel=1e-12, abs=1e-15)
+                assert bp.t_brake[i] == pytest.approx(tr.switch_times[-1], rel=1e-12,
+                                                      abs=1e-15)
+
+
+def test_plan_many_broadcasts_and_matches_scalar_shapes():
+    bp = plan_many(PAPER, np.linspace(-3, 3, 12).reshape(3, 4), r0=0.1)
+    assert bp.duration.shape == (3, 4)
+    assert bp.switch_times.shape == (3, 4, 2)
+    assert len(bp) == 12
+
+
+# ---------------------------------------------------------------------------- API
+def test_mirror_symmetry_and_shortest_turn():
+    a = plan(ASYM, 0.0, 2.0, 0.3, -0.1)
+    b = plan(ASYM.mirrored(), 0.0, -2.0, -0.3, 0.1)
+    assert a.duration == pytest.approx(b.duration, rel=1e-13)
+    assert tc.shortest_turn(0.0, 3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert tc.shortest_turn(1.0, 1.0 + math.pi) == pytest.approx(1.0 + math.pi)
+    assert tc.shortest_turn(0.0, -math.pi) == pytest.approx(math.pi)
+    assert tc.shortest_turn(10.0, 10.0 + 4 * math.pi + 0.5) == pytest.approx(10.5)
+
+
+def test_at_outside_and_sample():
+    tr = plan(PAPER, 0.2, 2.0, 0.3, -0.2)
+    st = tr.at(np.array([-1.0, tr.duration, tr.duration + 5.0]))
+    assert st.psi[0] == 0.2 and st.r[0] == 0.3
+    assert st.psi[2] == 2.0 and st.r[2] == -0.2
+    assert st.psi[1] == pytest.approx(2.0, abs=1e-12)
+    t, s = tr.sample(11)
+    assert t.shape == (11,) and s.psi.shape == (11,)
+    assert s.psi[0] == pytest.approx(0.2) and s.r[0] == pytest.approx(0.3)
+    assert tr.at(0.5).psi.shape == ()
+    # continuity across phase boundaries
+    for ph in tr.phases:
+        e = tr.at(np.array([ph.t_end - 1e-9, ph.t_end + 1e-9]))
+        assert abs(e.psi[1] - e.psi[0]) < 1e-8 and abs(e.r[1] - e.r[0]) < 1e-7
+
+
+# ---------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("kwargs,err", [
+    ({"psi3": math.nan}, tc.InvalidParameterError),
+    ({"psi0": math.inf}, tc.InvalidParameterError),
+    ({"r0": math.nan}, tc.InvalidParameterError),
+    ({"r0": RI}, tc.UnreachableStateError),
+    ({"r3": -RI * 1.01}, tc.UnreachableStateError),
+    ({"r_max": 0.0}, tc.InvalidParameterError),
+    ({"r_max": -1.0}, tc.InvalidParameterError),
+    ({"r_max": math.nan}, tc.InvalidParameterError),
+    ({"r0": 0.6, "r_max": 0.5}, tc.UnreachableStateError),
+    ({"r3": -0.6, "r_max": 0.5}, tc.UnreachableStateError),
+])
+def test_bad_requests_raise(kwargs, err):
+    args = {"psi0": 0.0, "psi3": 1.0, "r0": 0.0, "r3": 0.0, "r_max": None} | kwargs
+    with pytest.raises(err) as exc:
+        plan(PAPER, **args)
+    assert isinstance(exc.value, ValueError)
+    name = next(iter(kwargs)) if "r_max" not in kwargs or len(kwargs) == 1 else None
+    if name:
+        assert exc.value.name == name and name in str(exc.value)
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"N_r": 1.0}, {"N_rr": 0.5}, {"u_max": 0.0}, {"u_min": 1.0}, {"Iz": math.nan},
+    {"N_rdot": 10.0}, {"u_max": math.inf},
+])
+def test_bad_models_raise(kwargs):
+    base = {"Iz": 4.0, "N_rdot": -9.0, "N_r": -18.0, "N_rr": -3.5, "u_max": 30.0,
+            "u_min": -30.0} | kwargs
+    with pytest.raises(tc.InvalidParameterError):
+        YawModel(**base)
+    with pytest.raises(tc.InvalidParameterError, match="a = 1"):
+        YawModel.from_coefficients(1.0, -1.0, 1.0, 1.0, -1.0)
+    with pytest.raises(tc.InvalidParameterError, match="k"):
+        PAPER.derated(1.5)
+    with pytest.raises(tc.InvalidParameterError):
+        plan("paper", 0, 1)  # type: ignore[arg-type]
+
+
+def test_plan_many_bad_input():
+    with pytest.raises(tc.InvalidParameterError, match=r"dpsi\[1\]"):
+        plan_many(PAPER, [1.0, math.nan])
+    with pytest.raises(tc.UnreachableStateError, match=r"r3\[0\]"):
+        plan_many(PAPER, [1.0, 2.0], r3=[2.0, 0.0])
+    with pytest.raises(tc.InvalidParameterError, match=r"r_max\[0\]"):
+        plan_many(PAPER, [1.0], r_max=[-1.0])
+
+
+def test_model_properties():
+    m = PAPER
+    assert m.alpha == pytest.approx(13.16127, abs=1e-5)
+    assert m.a == pytest.approx(-0.269643, abs=1e-6)
+    assert m.b == pytest.approx(-1.422701, abs=1e-6)
+    assert m.c_max == pytest.approx(2.279416, abs=1e-6)
+    assert m.terminal_rate_max == pytest.approx(1.287836, abs=1e-6)
+    assert m.f(m.terminal_rate_max, m.u_max) == pytest.approx(0.0, abs=1e-14)
+    assert m.f(m.terminal_rate_min, m.u_min) == pytest.approx(0.0, abs=1e-14)
+    assert m.f(0.7, m.holding_torque(0.7)) == pytest.approx(0.0, abs=1e-15)
+    assert m.derated(0.8).u_max == pytest.approx(24.0)
+    assert DI.terminal_rate_max == math.inf
+    assert set(tc.vehicle_names()) >= {"paper", "remus100_prestero", "remus100_fossen"}
+    assert PRESTERO.a == pytest.approx(-11.28, abs=0.01)
+    assert FOSSEN.b == pytest.approx(-1.0, abs=1e-6)
