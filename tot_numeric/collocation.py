@@ -1,0 +1,246 @@
+"""Single-phase direct collocation with free final time (DESIGN.md section 5).
+
+Scaled time ``tau = t / T`` on ``[0, 1]``, ``N`` uniform intervals, Radau IIA or Gauss-Legendre
+collocation of degree ``d`` for the state ``(psi, r)``; the torque is piecewise constant per
+interval, bounded by ``[u_min, u_max]``. Optional: ``|r| <= r_max`` at every node, and a torque
+slew limit ``|du/dt| <= u_rate_max``, for which the torque becomes a state
+(``du/dt = w`` piecewise constant per interval, ``|w| <= u_rate_max``) that starts and ends at
+the holding torque of ``r0`` and ``r3`` (the vehicle is in equilibrium before and after the
+manoeuvre). No closed form exists with a slew limit: this is the case where the numeric solver
+is the only answer.
+
+The quadratic damping ``r|r|`` is not twice differentiable at ``r = 0``; it is replaced by
+``r sqrt(r^2 + eps^2)`` (``eps`` = ``smooth_eps``, default ``1e-4`` rad/s), which is smooth,
+odd, and differs from ``r|r|`` by less than ``eps^2 / 2`` everywhere (5e-9 rad^2/s^2 by default,
+far below the discretisation error), so Ipopt converges on overshoot and reversal manoeuvres
+where ``r`` crosses zero. The re-integration that gives the defect uses the exact ``r|r|``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from tot_closedform.model import YawModel
+
+from ._common import BoundaryConditions, collocation_coefficients, ipopt_converged
+from .verify import final_defect, resimulate
+
+__all__ = ["CollocationNLP"]
+
+_N_PARAMS = 8  # a, b, psi0, psi3, r0, r3, eps, (unused slot kept for layout stability)
+
+
+class CollocationNLP:
+    """The single-phase NLP, built once; :meth:`solve` re-solves for any model, boundary
+    conditions and limits (model numbers and boundary conditions are NLP parameters; torque
+    bounds, ``r_max`` and ``u_rate_max`` are variable bounds given at solve time).
+
+    Parameters
+    ----------
+    intervals : int
+        Number ``N`` of collocation intervals.
+    degree : int
+        Collocation degree ``d``.
+    scheme : {"radau", "legendre"}
+        Collocation points.
+    slew : bool
+        Build the slew-limited variant (torque as a state).
+    ipopt_options : dict
+        Complete Ipopt options.
+    smooth_eps : float
+        ``eps`` of the smoothed ``r|r|`` (rad/s).
+    """
+
+    def __init__(self, intervals: int, degree: int, scheme: str, slew: bool,
+                 ipopt_options: dict[str, Any], smooth_eps: float = 1e-4) -> None:
+        t_start = time.perf_counter()
+        self.intervals = N = int(intervals)
+        self.degree = d = int(degree)
+        self.scheme = scheme
+        self.slew = bool(slew)
+        self.smooth_eps = float(smooth_eps)
+        tau, C, D, _ = collocation_coefficients(d, scheme)
+        self.tau = tau
+        p = ca.SX.sym("p", _N_PARAMS)
+        a, b, psi0, psi3, r0, r3, eps = (p[i] for i in range(7))
+        nx = 3 if slew else 2
+        T = ca.SX.sym("T")
+        X = ca.SX.sym("X", nx, N * (d + 1))  # column k*(d+1)+m: interval k, point m
+        XN = ca.SX.sym("XN", nx)
+        U = ca.SX.sym("U", N)  # c_k = u_k/alpha (no slew) or w_k = (du/dt)_k/alpha (slew)
+        h = 1.0 / N
+
+        def rdot(r: ca.SX, c: ca.SX) -> ca.SX:
+            return a * r * ca.sqrt(r * r + eps * eps) + b * r + c
+
+        g = []
+        g.append(X[0, 0] - psi0)
+        g.append(X[1, 0] - r0)
+        if slew:
+            g.append(X[2, 0] + (a * r0 * ca.fabs(r0) + b * r0))  # c(0) = hold(r0)/alpha
+        for k in range(N):
+            cols = [X[:, k * (d + 1) + m] for m in range(d + 1)]
+            for m in range(1, d + 1):
+                xp = sum(C[j, m] * cols[j] for j in range(d + 1))
+                xm = cols[m]
+                if slew:
+                    f = ca.vertcat(xm[1], rdot(xm[1], xm[2]), U[k])
+                else:
+                    f = ca.vertcat(xm[1], rdot(xm[1], U[k]))
+                g.append(xp - h * T * f)
+            nxt = X[:, (k + 1) * (d + 1)] if k + 1 < N else XN
+            g.append(nxt - sum(D[j] * cols[j] for j in range(d + 1)))
+        g.append(XN[0] - psi3)
+        g.append(XN[1] - r3)
+        if slew:
+            g.append(XN[2] + (a * r3 * ca.fabs(r3) + b * r3))
+        x = ca.vertcat(T, ca.vec(X), XN, U)
+        gg = ca.vertcat(*g)
+        self.n_x = x.size1()
+        self._nx = nx
+        self._iX = 1
+        self._iXN = 1 + nx * N * (d + 1)
+        self._iU = self._iXN + nx
+        self.solver = ca.nlpsol("collocation", "ipopt", {"x": x, "p": p, "f": T, "g": gg},
+                                {"expand": True, "print_time": False, "ipopt": ipopt_options,
+                                 "error_on_fail": False})
+        self.build_time_s = time.perf_counter() - t_start
+
+    # ------------------------------------------------------------------ helpers
+    def node_times(self, T: float) -> np.ndarray:
+        """Scaled times of all state points, shape ``(N, d+1)``, times ``T`` (s)."""
+        N = self.intervals
+        return (np.arange(N)[:, None] + self.tau[None, :]) / N * T
+
+    def bounds(self, model: YawModel, bc: BoundaryConditions) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds for a model and request."""
+        N, d, nx = self.intervals, self.degree, self._nx
+        lbx = np.full(self.n_x, -math.inf)
+        ubx = np.full(self.n_x, math.inf)
+        lbx[0] = 0.0
+        rm = bc.r_max_value
+        states_lb = np.full((nx, N * (d + 1) + 1), -math.inf)
+        states_ub = np.full((nx, N * (d + 1) + 1), math.inf)
+        states_lb[1] = -rm
+        states_ub[1] = rm
+        if self.slew:
+            states_lb[2] = model.c_min
+            states_ub[2] = model.c_max
+            wmax = (math.inf if bc.u_rate_max is None else bc.u_rate_max) / model.alpha
+            lbx[self._iU:] = -wmax
+            ubx[self._iU:] = wmax
+        else:
+            lbx[self._iU:] = model.c_min
+            ubx[self._iU:] = model.c_max
+        lbx[self._iX:self._iU] = np.concatenate([states_lb[:, :-1].T.ravel(), states_lb[:, -1]])
+        ubx[self._iX:self._iU] = np.concatenate([states_ub[:, :-1].T.ravel(), states_ub[:, -1]])
+        return lbx, ubx
+
+    def initial_vector(self, model: YawModel, bc: BoundaryConditions, T: float,
+                       state: Any) -> np.ndarray:
+        """Variable vector from a guess: duration ``T`` and ``state(t) -> (psi, r, u)``."""
+        N, d, nx = self.intervals, self.degree, self._nx
+        tt = self.node_times(T)
+        psi, r, u = state(np.append(tt.ravel(), T))
+        psi, r, u = (np.asarray(v, dtype=float) for v in (psi, r, u))
+        X = np.vstack([psi, r] + ([u / model.alpha] if self.slew else []))
+        x0 = np.zeros(self.n_x)
+        x0[0] = T
+        x0[self._iX:self._iXN] = X[:, :-1].T.ravel()
+        x0[self._iXN:self._iU] = X[:, -1]
+        if self.slew:
+            c_nodes = np.append(X[2, :-1].reshape(N, d + 1)[:, 0], X[2, -1])
+            x0[self._iU:] = np.diff(c_nodes) / max(T / N, 1e-300)
+        else:
+            mids = (np.arange(N) + 0.5) / N * T
+            x0[self._iU:] = np.asarray(state(mids)[2], dtype=float) / model.alpha
+        del nx
+        return x0
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, model: YawModel, bc: BoundaryConditions, T_guess: float,
+              state: Any) -> dict[str, Any]:
+        """Solve for one model and request from a guess; returns a dict of raw results."""
+        t0 = time.perf_counter()
+        lbx, ubx = self.bounds(model, bc)
+        x0 = np.clip(self.initial_vector(model, bc, T_guess, state), lbx, ubx)
+        p = [model.a, model.b, bc.psi0, bc.psi3, bc.r0, bc.r3, self.smooth_eps, 0.0]
+        t_ip = time.perf_counter()
+        sol = self.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+        t_ip = time.perf_counter() - t_ip
+        stats = self.solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        x = np.asarray(sol["x"]).ravel()
+        out = self._extract(model, bc, x)
+        out.update(status=status, converged=ipopt_converged(status) and bool(stats["success"]),
+                   iterations=int(stats.get("iter_count", 0)),
+                   solve_time_s=time.perf_counter() - t0, ipopt_time_s=t_ip,
+                   structure=("collocation",), x=x)
+        return out
+
+    def _extract(self, model: YawModel, bc: BoundaryConditions, x: np.ndarray
+                 ) -> dict[str, Any]:
+        N, d, nx = self.intervals, self.degree, self._nx
+        T = float(x[0])
+        X = x[self._iX:self._iXN].reshape(N * (d + 1), nx).T
+        XN = x[self._iXN:self._iU]
+        U = x[self._iU:]
+        keep = self.tau < 1.0
+        tt = self.node_times(T)[:, keep].ravel()
+        Xk = X.reshape(nx, N, d + 1)[:, :, keep].reshape(nx, -1)
+        t = np.append(tt, T)
+        psi = np.append(Xk[0], XN[0])
+        r = np.append(Xk[1], XN[1])
+        h = np.full(N, T / N)
+        if self.slew:
+            u = np.append(Xk[2], XN[2]) * model.alpha
+            c_nodes = np.append(X.reshape(nx, N, d + 1)[2, :, 0], XN[2])
+            u_iv = 0.5 * (c_nodes[:-1] + c_nodes[1:]) * model.alpha  # interval mean torque
+            xf = resimulate(model, bc.psi0, bc.r0, h, c_nodes[:1] * model.alpha,
+                            slew_rates=U * model.alpha)[-1]
+        else:
+            u_iv = U * model.alpha
+            u = np.append(np.repeat(u_iv, int(keep.sum())), u_iv[-1])
+            xf = resimulate(model, bc.psi0, bc.r0, h, u_iv)[-1]
+        return {
+            "duration": T,
+            "switch_times": estimate_switch_times(u_iv, T / N, model.u_max - model.u_min),
+            "t": t,
+            "psi": psi,
+            "r": r,
+            "u": u,
+            "interval_torque": u_iv,
+            "defect": final_defect(xf, bc.psi3, bc.r3),
+            "resimulated_final_state": xf,
+        }
+
+
+def estimate_switch_times(u: np.ndarray, h: float, u_range: float,
+                          jump: float = 0.05) -> tuple[float, ...]:
+    """Torque-change times of a piecewise-constant torque on a uniform mesh of step ``h``.
+
+    Boundaries where the torque jumps by more than ``jump * u_range`` are grouped into runs;
+    each run between plateau levels ``u_before`` and ``u_after`` gives one switch time, placed so
+    that a single step at it has the same torque integral as the run's intermediate values."""
+    n = u.size
+    big = np.flatnonzero(np.abs(np.diff(u)) > jump * u_range)  # jump between k and k+1
+    out: list[float] = []
+    i = 0
+    while i < big.size:
+        j = i
+        while j + 1 < big.size and big[j + 1] == big[j] + 1:
+            j += 1
+        first, last = big[i], big[j] + 1  # plateau intervals around the run
+        ub, ua = u[first], u[min(last, n - 1)]
+        t_sw = (first + 1) * h
+        if ub != ua:
+            for k in range(first + 1, last):
+                t_sw += h * float(np.clip((u[k] - ua) / (ub - ua), 0.0, 1.0))
+        out.append(t_sw)
+        i = j + 1
+    return tuple(out)

@@ -1,0 +1,509 @@
+"""Multi-phase direct collocation: one phase per arc, the torque fixed to its bang value.
+
+Each *subphase* is one arc with constant torque and a yaw rate of one sign, so the model is
+smooth on it: ``r' = s a r^2 + b r + c`` with ``s = sign(r)`` (the ``r|r|`` kink at ``r = 0`` is
+never inside a subphase; an arc that crosses ``r = 0`` is split there, with ``r = 0`` imposed at
+the split, DESIGN.md section 3). Every subphase has its own duration variable and a uniform mesh
+of ``intervals`` collocation intervals of the given degree in scaled time; a cruise at the rate
+limit ``s r_max`` (holding torque, DESIGN.md section 2) is a single duration variable. The
+minimum of the summed durations is found by Ipopt. With the torque fixed, the only error left is
+the collocation's (DESIGN.md section 5: Radau degree 3 with 10 intervals per arc gives 2e-8).
+
+A *structure* is a tuple of subphase codes: ``"max+"``, ``"max-"``, ``"min+"``, ``"min-"``
+(torque ``u_max`` or ``u_min``, rate sign), ``"cruise+"``, ``"cruise-"``. It comes from
+:func:`tot_closedform.plan` when available (:func:`structure_from_plan`), else every candidate
+of :func:`candidate_structures` is solved and the fastest converged one kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from tot_closedform.model import YawModel
+
+from ._common import BoundaryConditions, collocation_coefficients, ipopt_converged
+from .verify import final_defect, resimulate
+
+__all__ = [
+    "MultiphaseNLP",
+    "candidate_structures",
+    "structure_from_plan",
+    "plan_guess",
+    "heuristic_guess",
+]
+
+Structure = tuple[str, ...]
+#: guess: (durations per subphase, callable(list of (subphase index, times from its start))
+#: -> (psi, r) arrays), or None
+Guess = tuple[np.ndarray, Callable[[int, np.ndarray], tuple[np.ndarray, np.ndarray]]]
+
+_N_PARAMS = 9  # a, b, c_max, c_min, psi0, psi3, r0, r3, r_max
+
+
+def _sign(code: str) -> int:
+    return 1 if code.endswith("+") else -1
+
+
+def _is_cruise(code: str) -> bool:
+    return code.startswith("cruise")
+
+
+@dataclass
+class _Sub:
+    code: str
+    T_index: int
+    node_index: np.ndarray | None  # (K, d+1, 2) indices into x; None for a cruise
+    end_index: np.ndarray | None  # (2,)
+
+
+class MultiphaseNLP:
+    """The NLP of one structure, built once; :meth:`solve` re-solves for any model and
+    boundary conditions (they are NLP parameters; ``r_max`` and the rate-sign bounds enter as
+    variable bounds at solve time).
+
+    Parameters
+    ----------
+    structure : tuple of str
+        Subphase codes (see module docstring).
+    intervals : int
+        Collocation intervals per bang subphase.
+    degree : int
+        Collocation degree.
+    scheme : {"radau", "legendre"}
+        Collocation points.
+    ipopt_options : dict
+        Complete Ipopt options.
+    """
+
+    def __init__(self, structure: Structure, intervals: int, degree: int, scheme: str,
+                 ipopt_options: dict[str, Any]) -> None:
+        t_start = time.perf_counter()
+        self.structure = tuple(structure)
+        self.intervals = K = int(intervals)
+        self.degree = d = int(degree)
+        self.scheme = scheme
+        tau, C, D, _ = collocation_coefficients(d, scheme)
+        self.tau = tau
+        n_bang = sum(1 for code in self.structure if not _is_cruise(code))
+        p = ca.SX.sym("p", _N_PARAMS + n_bang * K)
+        a, b, c_max, c_min, psi0, psi3, r0, r3, r_max = (p[i] for i in range(_N_PARAMS))
+        i_mesh = _N_PARAMS  # mesh fractions of each bang subphase follow (sum 1 each)
+        xs: list[ca.SX] = []
+        g: list[ca.SX] = []
+        n = 0
+        subs: list[_Sub] = []
+        # variable-bound kinds: 0 = free (psi or duration), 1 = r at a subphase end
+        # (only |r| <= r_max), +2/-2 = interior r of a subphase of sign +/-
+        kinds: list[int] = []
+
+        def new(name: str, kind: int) -> tuple[ca.SX, int]:
+            nonlocal n
+            v = ca.SX.sym(name)
+            xs.append(v)
+            kinds.append(kind)
+            n += 1
+            return v, n - 1
+
+        cur_psi, cur_r = psi0, r0
+        cur_is_param = True  # the current point is made of parameters only
+        objective = 0
+        for j, code in enumerate(self.structure):
+            T, iT = new(f"T{j}", 0)
+            objective = objective + T
+            if _is_cruise(code):
+                s = _sign(code)
+                if not cur_is_param:
+                    g.append(cur_r - s * r_max)
+                cur_psi = cur_psi + s * r_max * T
+                cur_r = s * r_max
+                cur_is_param = False
+                subs.append(_Sub(code, iT, None, None))
+                continue
+            s = _sign(code)
+            c = c_max if code.startswith("max") else c_min
+            idx = np.zeros((K, d + 1, 2), dtype=int)
+            X = [[None] * (d + 1) for _ in range(K)]
+            for k in range(K):
+                for m in range(d + 1):
+                    ps, ip = new(f"psi{j}_{k}_{m}", 0)
+                    rkind = 1 if (k == 0 and m == 0) else 2 * s
+                    rs, ir = new(f"r{j}_{k}_{m}", rkind)
+                    X[k][m] = (ps, rs)
+                    idx[k, m] = (ip, ir)
+            pe, ipe = new(f"psi{j}_end", 0)
+            re, ire = new(f"r{j}_end", 1)
+            # link to the current point
+            g.append(X[0][0][0] - cur_psi)
+            g.append(X[0][0][1] - cur_r)
+            hs = p[i_mesh:i_mesh + K]
+            i_mesh += K
+            for k in range(K):
+                h = hs[k]
+                for m in range(1, d + 1):
+                    dpsi = sum(C[l, m] * X[k][l][0] for l in range(d + 1))
+                    dr = sum(C[l, m] * X[k][l][1] for l in range(d + 1))
+                    rk = X[k][m][1]
+                    g.append(dpsi - h * T * rk)
+                    g.append(dr - h * T * (s * a * rk * rk + b * rk + c))
+                nxt = X[k + 1][0] if k + 1 < K else (pe, re)
+                g.append(nxt[0] - sum(D[l] * X[k][l][0] for l in range(d + 1)))
+                g.append(nxt[1] - sum(D[l] * X[k][l][1] for l in range(d + 1)))
+            cur_psi, cur_r = pe, re
+            cur_is_param = False
+            nxt_code = self.structure[j + 1] if j + 1 < len(self.structure) else None
+            if nxt_code is not None and not _is_cruise(nxt_code) and nxt_code[:3] == code[:3]:
+                g.append(re)  # split of one arc at r = 0
+            subs.append(_Sub(code, iT, idx, np.array([ipe, ire])))
+        g.append(cur_psi - psi3)
+        last = self.structure[-1]
+        if not _is_cruise(last):
+            g.append(cur_r - r3)
+        x = ca.vertcat(*xs)
+        gg = ca.vertcat(*g)
+        self.n_x = n
+        self.n_g = gg.size1()
+        self._subs = subs
+        self._kinds = np.array(kinds)
+        self.solver = ca.nlpsol("multiphase", "ipopt", {"x": x, "p": p, "f": objective, "g": gg},
+                                {"expand": True, "print_time": False, "ipopt": ipopt_options,
+                                 "error_on_fail": False})
+        self.build_time_s = time.perf_counter() - t_start
+
+    # ------------------------------------------------------------------ solving
+    def bounds(self, r_max: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds: durations >= 0, ``|r| <= r_max``, rate signs of each subphase."""
+        rm = math.inf if r_max is None else r_max
+        lbx = np.full(self.n_x, -math.inf)
+        ubx = np.full(self.n_x, math.inf)
+        k = self._kinds
+        rnode = k != 0
+        lbx[rnode] = -rm
+        ubx[rnode] = rm
+        lbx[k == 2] = 0.0
+        ubx[k == -2] = 0.0
+        for sub in self._subs:
+            lbx[sub.T_index] = 0.0
+        return lbx, ubx
+
+    def initial_vector(self, guess: Guess, graded: bool = True
+                       ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """The NLP's variable vector and the mesh of each bang subphase, from a guess.
+
+        With ``graded``, each subphase's mesh equidistributes a monitor that is half uniform in
+        time and half proportional to the guess's ``|dr|`` (bang arcs change fast at their start
+        and creep towards a terminal rate at their end, DESIGN.md section 2)."""
+        durations, state = guess
+        x0 = np.zeros(self.n_x)
+        K = self.intervals
+        meshes: list[np.ndarray] = []
+        for j, sub in enumerate(self._subs):
+            T = float(max(durations[j], 0.0))
+            x0[sub.T_index] = T
+            if sub.node_index is None:
+                continue
+            if graded and T > 0.0:
+                fine = np.linspace(0.0, T, _N_MONITOR + 1)
+                _, r_fine = state(j, fine)
+                mesh = graded_mesh(K, np.asarray(r_fine, dtype=float))
+            else:
+                mesh = np.full(K, 1.0 / K)
+            meshes.append(mesh)
+            edges = np.append(0.0, np.cumsum(mesh))
+            tt = (edges[:-1, None] + mesh[:, None] * self.tau[None, :]) * T
+            psi, r = state(j, np.append(tt.ravel(), T))
+            psi = np.asarray(psi, dtype=float)
+            r = np.asarray(r, dtype=float)
+            x0[sub.node_index[..., 0].ravel()] = psi[:-1]
+            x0[sub.node_index[..., 1].ravel()] = r[:-1]
+            x0[sub.end_index[0]] = psi[-1]
+            x0[sub.end_index[1]] = r[-1]
+        return x0, meshes
+
+    def solve(self, model: YawModel, bc: BoundaryConditions, guess: Guess,
+              graded: bool = True) -> dict[str, Any]:
+        """Solve for one model and request; returns a dict of raw results (see
+        :func:`tot_numeric.solver.MinTimeSolver.solve` for the public result)."""
+        t0 = time.perf_counter()
+        rm = bc.r_max_value
+        lbx, ubx = self.bounds(bc.r_max)
+        x0, meshes = self.initial_vector(guess, graded)
+        x0 = np.clip(x0, lbx, ubx)
+        p = np.concatenate([[model.a, model.b, model.c_max, model.c_min, bc.psi0, bc.psi3,
+                             bc.r0, bc.r3, rm if math.isfinite(rm) else 0.0], *meshes])
+        t_ip = time.perf_counter()
+        sol = self.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+        t_ip = time.perf_counter() - t_ip
+        stats = self.solver.stats()
+        status = str(stats.get("return_status", "unknown"))
+        x = np.asarray(sol["x"]).ravel()
+        out = self._extract(model, bc, x, meshes)
+        out.update(status=status, converged=ipopt_converged(status) and bool(stats["success"]),
+                   iterations=int(stats.get("iter_count", 0)),
+                   solve_time_s=time.perf_counter() - t0, structure=self.structure,
+                   x=x, meshes=meshes, ipopt_time_s=t_ip)
+        return out
+
+    def _extract(self, model: YawModel, bc: BoundaryConditions, x: np.ndarray,
+                 meshes: list[np.ndarray]) -> dict[str, Any]:
+        ts, psis, rs, us = [], [], [], []
+        durations, torques, kinds = [], [], []
+        t_cur = 0.0
+        psi_cur = bc.psi0
+        keep = self.tau < 1.0
+        i_bang = 0
+        for sub in self._subs:
+            T = float(x[sub.T_index])
+            if sub.node_index is None:
+                s = _sign(sub.code)
+                rc = s * bc.r_max_value
+                u = float(model.holding_torque(rc))
+                ts += [np.array([t_cur, t_cur + T])]
+                psis += [np.array([psi_cur, psi_cur + rc * T])]
+                rs += [np.array([rc, rc])]
+                us += [np.array([u, u])]
+                psi_cur = psi_cur + rc * T
+            else:
+                u = model.u_max if sub.code.startswith("max") else model.u_min
+                mesh = meshes[i_bang]
+                i_bang += 1
+                edges = np.append(0.0, np.cumsum(mesh))
+                tt = ((edges[:-1, None] + mesh[:, None] * self.tau[None, keep]) * T).ravel()
+                ps = x[sub.node_index[:, keep, 0]].ravel()
+                rr = x[sub.node_index[:, keep, 1]].ravel()
+                ts += [np.append(t_cur + tt, t_cur + T)]
+                psis += [np.append(ps, x[sub.end_index[0]])]
+                rs += [np.append(rr, x[sub.end_index[1]])]
+                us += [np.full(tt.size + 1, u)]
+                psi_cur = float(x[sub.end_index[0]])
+            durations.append(T)
+            torques.append(u)
+            kinds.append(sub.code[:3])
+            t_cur += T
+        total = float(sum(durations))
+        # torque changes: boundaries between different kinds, ignoring (near-)empty subphases
+        switch_times = []
+        tiny = 1e-10 * max(total, 1e-300)
+        t_acc = 0.0
+        prev_kind = None
+        for T, kind in zip(durations, kinds, strict=True):
+            if T > tiny:
+                if prev_kind is not None and kind != prev_kind:
+                    switch_times.append(t_acc)
+                prev_kind = kind
+            t_acc += T
+        xf = resimulate(model, bc.psi0, bc.r0, np.array(durations), np.array(torques))[-1]
+        return {
+            "duration": total,
+            "durations": np.array(durations),
+            "torques": np.array(torques),
+            "switch_times": tuple(switch_times),
+            "t": np.concatenate(ts),
+            "psi": np.concatenate(psis),
+            "r": np.concatenate(rs),
+            "u": np.concatenate(us),
+            "defect": final_defect(xf, bc.psi3, bc.r3),
+            "resimulated_final_state": xf,
+        }
+
+
+_N_MONITOR = 256
+
+
+def graded_mesh(K: int, r_samples: np.ndarray, weight: float = 0.5) -> np.ndarray:
+    """Interval fractions (sum 1) that equidistribute ``(1 - weight)`` uniform time plus
+    ``weight`` times the normalised ``|dr|`` of ``r`` sampled uniformly over the subphase."""
+    dr = np.abs(np.diff(r_samples))
+    n = dr.size
+    total = dr.sum()
+    w = np.full(n, 1.0 / n)
+    if total > 0.0 and np.isfinite(total):
+        w = (1.0 - weight) * w + weight * dr / total
+    cum = np.append(0.0, np.cumsum(w))
+    cum /= cum[-1]
+    edges = np.interp(np.linspace(0.0, 1.0, K + 1), cum, np.linspace(0.0, 1.0, n + 1))
+    edges[0], edges[-1] = 0.0, 1.0
+    frac = np.diff(edges)
+    frac = np.maximum(frac, 1e-3 / K)
+    return frac / frac.sum()
+
+
+# ---------------------------------------------------------------------- structures and guesses
+def structure_from_plan(traj: Any, model: YawModel) -> Structure:
+    """The subphase sequence of a closed-form :class:`~tot_closedform.Trajectory`: its phases,
+    with each bang arc whose rate changes sign split at ``r = 0``."""
+    codes: list[str] = []
+    for ph in traj.phases:
+        if ph.kind == "cruise":
+            codes.append("cruise+" if ph.r_start > 0 else "cruise-")
+            continue
+        kind = "max" if abs(ph.u - model.u_max) <= abs(ph.u - model.u_min) else "min"
+        s0 = np.sign(ph.r_start)
+        s1 = np.sign(ph.r_end)
+        if s0 == 0:
+            s0 = s1
+        if s1 == 0:
+            s1 = s0
+        if s0 == 0:  # r = 0 at both ends: cannot happen for a bang arc of non-zero length
+            s0 = s1 = 1 if kind == "max" else -1
+        if s0 != s1:
+            codes += [kind + ("+" if s0 > 0 else "-"), kind + ("+" if s1 > 0 else "-")]
+        else:
+            codes.append(kind + ("+" if s0 > 0 else "-"))
+    return tuple(codes)
+
+
+def _zero_crossing_time(traj: Any, t_a: float, t_b: float) -> float:
+    """Time in ``(t_a, t_b)`` at which the plan's monotone rate crosses zero (bisection)."""
+    ra = float(traj.at(t_a).r)
+    lo, hi = t_a, t_b
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        rm = float(traj.at(mid).r)
+        if (rm > 0) == (ra > 0) and rm != 0.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-15 * max(1.0, abs(t_b)):
+            break
+    return 0.5 * (lo + hi)
+
+
+def plan_guess(traj: Any, structure: Structure) -> Guess:
+    """Initial guess from a closed-form trajectory for its own :func:`structure_from_plan`."""
+    starts: list[float] = []
+    durations: list[float] = []
+    codes = list(structure)
+    j = 0
+    for ph in traj.phases:
+        if codes[j].startswith("cruise") or j + 1 >= len(codes) or \
+                codes[j + 1][:3] != codes[j][:3] or codes[j + 1].startswith("cruise"):
+            starts.append(ph.t_start)
+            durations.append(ph.t_end - ph.t_start)
+            j += 1
+        else:  # split at r = 0
+            tz = _zero_crossing_time(traj, ph.t_start, ph.t_end)
+            starts += [ph.t_start, tz]
+            durations += [tz - ph.t_start, ph.t_end - tz]
+            j += 2
+
+    def state(jj: int, tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        st = traj.at(starts[jj] + tt)
+        return st.psi, st.r
+
+    return np.array(durations), state
+
+
+def candidate_structures(model: YawModel, bc: BoundaryConditions) -> list[Structure]:
+    """Every subphase sequence that can be optimal when no closed form is at hand.
+
+    Both torque orders (``u_max`` then ``u_min``, and the reverse), each with the rate sign at
+    the switch chosen every possible way (the arcs are monotone in ``r``, so the sign pattern
+    follows from ``r0``, ``r3`` and the switch rate), plus the bang-cruise-bang variants when a
+    rate limit binds (``r_max`` below the terminal rate on that side).
+    """
+    r0, r3 = bc.r0, bc.r3
+    rm = bc.r_max_value
+    out: list[Structure] = []
+
+    def arc(kind: str, ra: float, rb: float) -> list[str]:
+        sa = 1 if ra > 0 else (-1 if ra < 0 else (1 if rb >= 0 else -1))
+        sb = 1 if rb > 0 else (-1 if rb < 0 else sa)
+        if sa == sb:
+            return [kind + ("+" if sa > 0 else "-")]
+        return [kind + ("+" if sa > 0 else "-"), kind + ("+" if sb > 0 else "-")]
+
+    for first, second, sgn in (("max", "min", 1), ("min", "max", -1)):
+        # switch rate rs: sgn*rs >= sgn*max/min(r0, r3); try its sign both ways if open
+        ext = max(r0, r3) if sgn > 0 else min(r0, r3)
+        options = []
+        if sgn * ext >= 0:
+            options.append(sgn * max(abs(ext), 1.0))  # same sign as sgn
+        else:
+            options += [0.5 * ext, sgn * 1.0]  # switch before or after crossing zero
+        for rs in options:
+            out.append(tuple(arc(first, r0, rs) + arc(second, rs, r3)))
+        limit = model.terminal_rate_max if sgn > 0 else -model.terminal_rate_min
+        if rm < limit:
+            rc = sgn * rm
+            out.append(tuple(arc(first, r0, rc) + ["cruise" + ("+" if sgn > 0 else "-")]
+                             + arc(second, rc, r3)))
+    # unique, order kept
+    seen: set[Structure] = set()
+    uniq = []
+    for s in out:
+        if s not in seen:
+            seen.add(s)
+            uniq.append(s)
+    return uniq
+
+
+def heuristic_guess(model: YawModel, bc: BoundaryConditions, structure: Structure) -> Guess:
+    """A crude guess for a structure without the closed form: the rate piecewise linear in
+    time through the subphase end rates (0 at a split, a peak rate at the switch)."""
+    dpsi = abs(bc.psi3 - bc.psi0)
+    rm = bc.r_max_value
+    codes = list(structure)
+    first = codes[0][:3]
+    sgn = 1 if first == "max" else -1
+    c_acc = model.c_max if sgn > 0 else -model.c_min
+    r_term = model.terminal_rate_max if sgn > 0 else -model.terminal_rate_min
+    ext = max(bc.r0, bc.r3) if sgn > 0 else -min(bc.r0, bc.r3)
+    peak = min(math.sqrt(max(dpsi, 1e-12) * c_acc), 0.8 * r_term, rm)
+    peak = max(peak, ext + 0.1 * max(abs(ext), peak, 1e-6))
+    # rate sign at the switch from the structure: the sign of the last code of the first kind
+    sw_code = [cd for cd in codes if cd[:3] == first][-1]
+    if (sw_code.endswith("+")) != (sgn > 0):  # switch before the sign of sgn is reached
+        peak = -0.5 * abs(ext) if ext < 0 else -1e-3
+        peak = max(peak, ext + 1e-9)  # keep above ext in the sgn direction
+    peak *= sgn
+    # end rates of each code
+    ends: list[float] = []
+    for j, cd in enumerate(codes):
+        nxt = codes[j + 1] if j + 1 < len(codes) else None
+        if cd.startswith("cruise"):
+            ends.append(_sign(cd) * rm)
+        elif nxt is None:
+            ends.append(bc.r3)
+        elif nxt.startswith("cruise"):
+            ends.append(_sign(nxt) * rm)
+        elif nxt[:3] == cd[:3]:
+            ends.append(0.0)
+        else:
+            ends.append(peak)
+    starts = [bc.r0] + ends[:-1]
+    durations = []
+    for cd, ra, rb in zip(codes, starts, ends, strict=True):
+        if cd.startswith("cruise"):
+            durations.append(0.0)
+            continue
+        c = model.c_max if cd.startswith("max") else model.c_min
+        rmid = 0.5 * (ra + rb)
+        acc = abs(c + model.a * rmid * abs(rmid) + model.b * rmid)
+        durations.append(abs(rb - ra) / max(acc, 0.2 * abs(c)))
+    psis = [bc.psi0]
+    for T, ra, rb in zip(durations, starts, ends, strict=True):
+        psis.append(psis[-1] + 0.5 * (ra + rb) * T)
+    for j, cd in enumerate(codes):  # cruise covers what is left
+        if cd.startswith("cruise"):
+            rest = (bc.psi3 - psis[-1]) / (_sign(cd) * rm)
+            durations[j] = max(rest, 0.1 * sum(durations))
+    psis = [bc.psi0]
+    for T, ra, rb in zip(durations, starts, ends, strict=True):
+        psis.append(psis[-1] + 0.5 * (ra + rb) * T)
+
+    def state(jj: int, tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        T = durations[jj]
+        ra, rb = starts[jj], ends[jj]
+        f = tt / T if T > 0 else np.zeros_like(tt)
+        r = ra + (rb - ra) * f
+        psi = psis[jj] + ra * tt + 0.5 * (rb - ra) * f * tt
+        return psi, r
+
+    return np.array(durations), state
