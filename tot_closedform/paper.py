@@ -734,9 +734,10 @@ class PaperTrajectory:
         """State ``(psi, r, rdot, u)`` at time(s) ``t`` (s), from eq. 10-18 / A4-A26
         (corrected).
 
-        Periods: ``[t0, t1)`` acceleration, ``[t1, t2)`` cruise, ``[t2, t3]`` braking. Before
-        ``t0`` the initial state (torque 0, ``rdot`` of the free vehicle); after ``t3`` the
-        final rate ``r3`` is held (``psi = psi3 + r3 (t - t3)``, holding torque)."""
+        Periods: ``[t0, t1)`` acceleration, ``[t1, t2)`` cruise, ``[t2, t3)`` braking; as
+        :func:`tot_closedform.plan`'s ``Trajectory.at`` does, the boundary states are held
+        outside: ``(psi0, r0)`` before ``t0`` and ``(psi3, r3)`` from ``t3`` on, with
+        ``rdot = 0`` and the holding torque of ``r0`` resp. ``r3``."""
         m, d = self.model, self.domain
         tt, sc = _arr(t)
         psi = np.empty_like(tt)
@@ -746,10 +747,11 @@ class PaperTrajectory:
         pre = tt < self.t0
         acc = (tt >= self.t0) & (tt < self.t1)
         cru = (tt >= self.t1) & (tt < self.t2)
-        brk = (tt >= self.t2) & (tt <= self.t3)
-        post = tt > self.t3
+        brk = (tt >= self.t2) & (tt < self.t3)
+        post = tt >= self.t3
         if pre.any():
-            psi[pre], r[pre], rd[pre], u[pre] = self.psi0, self.r0, m.f(self.r0, 0.0), 0.0
+            psi[pre], r[pre], rd[pre] = self.psi0, self.r0, 0.0
+            u[pre] = m.holding_torque(self.r0)
         if acc.any():
             ta = tt[acc]
             psi[acc] = psi_accel(ta, m, self.psi0, self.r0, self.t0, d)
@@ -774,8 +776,7 @@ class PaperTrajectory:
                 rd[brk] = rdot_decel_tan(tb, m, self.r1, self.t2, d)
             u[brk] = self.u_brake
         if post.any():
-            psi[post] = self.psi3 + self.r3 * (tt[post] - self.t3)
-            r[post], rd[post] = self.r3, 0.0
+            psi[post], r[post], rd[post] = self.psi3, self.r3, 0.0
             u[post] = m.holding_torque(self.r3)
         if sc:
             return PaperState(float(psi), float(r), float(rd), float(u))
