@@ -1,0 +1,76 @@
+"""Property-based checks of the planner over random valid models and manoeuvres."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from conftest import integrate_phases
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tot_closedform import YawModel, plan, plan_many
+
+coef = st.one_of(st.just(0.0), st.floats(1e-12, 1e-6), st.floats(1e-6, 20.0))
+
+
+@st.composite
+def manoeuvres(draw):
+    a = -draw(coef)
+    b = -draw(coef)
+    alpha = draw(st.floats(0.1, 100.0))
+    u_max = draw(st.floats(0.01, 100.0))
+    u_min = -draw(st.floats(0.01, 100.0))
+    model = YawModel.from_coefficients(a, b, alpha, u_max, u_min)
+    hi = min(model.terminal_rate_max, 10.0)
+    lo = max(model.terminal_rate_min, -10.0)
+    limit = draw(st.booleans())
+    # rates of 0 or above 1e-9 of the terminal rate (products of smaller ones go subnormal)
+    frac = st.one_of(st.just(0.0), st.floats(1e-9, 0.999), st.floats(-0.999, -1e-9))
+    r0 = draw(frac) * (hi if draw(st.booleans()) else -lo)
+    r3 = draw(frac) * (hi if draw(st.booleans()) else -lo)
+    r0 = min(max(r0, 0.999 * lo), 0.999 * hi)
+    r3 = min(max(r3, 0.999 * lo), 0.999 * hi)
+    r_max = None
+    if limit:
+        r_max = max(abs(r0), abs(r3)) * draw(st.floats(1.0, 3.0)) + 1e-3
+    dpsi = draw(st.one_of(st.just(0.0), st.floats(-9.0, 3.0).map(lambda e: 10.0 ** e)))
+    dpsi *= draw(st.sampled_from([1.0, -1.0]))
+    return model, dpsi, r0, r3, r_max
+
+
+def _check(model, dpsi, r0, r3, r_max, integrate):
+    tr = plan(model, 0.0, dpsi, r0, r3, r_max)
+    assert math.isfinite(tr.duration) and tr.duration >= 0.0
+    assert len(tr.switch_times) <= 2
+    t = np.linspace(0.0, tr.duration, 64)
+    s = tr.at(t)
+    for arr in s:
+        assert np.all(np.isfinite(arr))
+    end = tr.phases[-1] if tr.phases else None
+    if end is not None:
+        assert abs(end.psi_end - dpsi) <= 1e-9 * max(1.0, abs(dpsi))
+        assert abs(end.r_end - r3) <= 1e-9 * max(1.0, abs(r3))
+    if r_max is not None:
+        assert np.all(np.abs(s.r) <= r_max * (1 + 1e-9))
+    bp = plan_many(model, [dpsi], [r0], [r3], [r_max if r_max is not None else math.inf])
+    # rounding of the rates themselves resolves time only to ~eps |r| / |u/alpha|
+    t_res = 8 * 2.2e-16 * (abs(r0) + abs(r3)) / min(model.c_max, -model.c_min)
+    assert abs(bp.duration[0] - tr.duration) <= 1e-11 * tr.duration + t_res
+    if integrate and tr.phases and tr.duration < 1e3:
+        y, _ = integrate_phases(model, 0.0, r0, tr.phases, rtol=1e-11)
+        scale = max(1.0, abs(dpsi) * 1e-2, max(abs(r0), abs(r3), 1.0) * tr.duration * 1e-2)
+        assert abs(y[0] - dpsi) <= 1e-7 * scale
+        assert abs(y[1] - r3) <= 1e-7 * max(1.0, abs(r3))
+
+
+@settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(manoeuvres())
+def test_random_manoeuvres_plan_cleanly(m):
+    _check(*m, integrate=False)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(manoeuvres())
+def test_random_manoeuvres_reach_target_by_integration(m):
+    _check(*m, integrate=True)
