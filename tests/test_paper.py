@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 from tot_closedform import paper as P
 from tot_closedform.errors import InvalidParameterError
-from tot_closedform.model import YawModel
+from tot_closedform.model import YawModel, load_vehicle
 
 TOL = 1e-9  # corrected form vs integration
 MISS = 1e-2  # the printed form must miss by more than this (or be undefined)
@@ -517,15 +517,19 @@ def _reference(case, ref):
     return np.array([t_hit if case.quantity == "duration" else d_hit])
 
 
+@pytest.mark.parametrize("vehicle", [None, "remus100_prestero", "remus100_fossen"])
 @pytest.mark.parametrize("erratum", [e for e in P.ERRATA if e.evaluate is not None],
                          ids=lambda e: e.key)
-def test_errata_records_printed_misses_corrected_matches(erratum):
-    for case in erratum.evaluate():
+def test_errata_records_printed_misses_corrected_matches(erratum, vehicle):
+    model = None if vehicle is None else load_vehicle(vehicle)
+    for case in erratum.evaluate(model):
         assert case.key == erratum.key
         assert case.printed.shape == case.corrected.shape == case.x.shape
+        if model is not None:
+            assert (case.model.a, case.model.b) == (model.a, model.b)
         if case.reference is None:  # long-move: verdicts, checked against D(r1) below
             assert case.quantity == "long_move"
-            r1 = 0.9 * R_INF
+            r1 = 0.9 * case.model.terminal_rate_max
             truth = (case.x - (-1.0)) > _critical_distance(case.model, r1)
             assert np.array_equal(case.corrected.astype(bool), truth)
             assert not np.array_equal(case.printed.astype(bool), truth)
@@ -533,7 +537,8 @@ def test_errata_records_printed_misses_corrected_matches(erratum):
         if case.quantity in ("duration", "distance") and case.reference_printed is not None:
             # printed cruise rate r_inf: never reached (reference_printed), t1* and psi1* inf
             assert np.all(np.isinf(case.printed))
-            assert abs(case.reference_printed.stop_rate - R_INF) < 1e-12
+            assert case.reference_printed.stop_rate == pytest.approx(
+                case.model.terminal_rate_max, rel=1e-14)
             assert err(case.corrected, _reference(case, case.reference)) < 1e-8
             continue
         truth_p = _reference(case, case.reference_printed or case.reference)

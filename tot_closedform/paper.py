@@ -916,8 +916,11 @@ class Erratum:
     """One row of the errata table (DESIGN.md section 4).
 
     ``evaluate(model=None)`` returns a tuple of :class:`ErratumCase` (``model=None``: the
-    erratum's default vehicle); ``evaluate`` is ``None`` for errata of notation or labels that
-    change no number."""
+    erratum's default vehicle; the paper's, or it with ``u_min = -20`` / ``u_max = 20 N m``
+    for the ``Delta >= 0`` errata). An erratum of one braking case (``Delta2`` or ``Delta4``
+    of a given sign) evaluated for a vehicle of the other case uses that vehicle with the
+    torque bound moved to 0.8 (1.25) times ``alpha b^2/(4|a|)``; ``case.model.name`` says so.
+    ``evaluate`` is ``None`` for errata of notation or labels that change no number."""
 
     key: str
     equation: str
@@ -939,6 +942,24 @@ def _neg_model() -> YawModel:
     """Paper vehicle with ``u_max = 20 N m``: ``Delta4 >= 0`` and the printed ``Delta3 > 0``."""
     p = YawModel.paper()
     return YawModel.from_coefficients(p.a, p.b, p.alpha, 20.0, -30.0, name="paper, u_max=20")
+
+
+def _with_case(m: YawModel, bound: str, negative: bool) -> YawModel:
+    """``m`` itself if its ``Delta2`` (``bound = "u_min"``) or ``Delta4`` (``"u_max"``) has the
+    wanted sign, else ``m`` with that torque bound moved to 0.8 (or 1.25) times
+    ``alpha b^2/(4|a|)``, the bound at which the discriminant changes sign."""
+    D = delta2(m) if bound == "u_min" else delta4(m)
+    if (D < 0.0) == negative:
+        return m
+    crit = m.alpha * m.b ** 2 / (4.0 * abs(m.a)) if m.a != 0.0 else math.inf
+    if not 0.0 < crit < math.inf:
+        raise InvalidParameterError("model", m.name or m, f"a vehicle whose {bound} can give "
+                                    f"Delta {'<' if negative else '>='} 0 (needs a, b != 0)")
+    u = (1.25 if negative else 0.8) * crit
+    u_max, u_min = (m.u_max, -u) if bound == "u_min" else (u, m.u_min)
+    moved = u_max if bound == "u_max" else u_min
+    return YawModel.from_coefficients(m.a, m.b, m.alpha, u_max, u_min,
+                                      name=f"{m.name or 'model'}, {bound}={moved:.4g} N m")
 
 
 def _curve(key: str, model: YawModel, q: str, t: np.ndarray, pr: Any, co: Any,
@@ -1007,14 +1028,14 @@ def _brake_setup(m: YawModel, domain: int = 1) -> tuple[float, float, float, np.
 
 
 def _ev_16(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or _log_model()
+    m = _with_case(model, "u_min", False) if model else _log_model()
     r1, t2, p2, t = _brake_setup(m)
     return (_curve("16", m, "r", t, r_decel(t, m, r1, t2, printed=True), r_decel(t, m, r1, t2),
                    Reference(t2, p2, r1, m.u_min)),)
 
 
 def _ev_a17(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or _log_model()
+    m = _with_case(model, "u_min", False) if model else _log_model()
     r1, t2, p2, t = _brake_setup(m)
     A, s1, s2, _ = _decel_consts(m, 1)
     C3p = c3_constant(m, r1, t2, printed=True)
@@ -1025,14 +1046,14 @@ def _ev_a17(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
 
 
 def _ev_18(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or _log_model()
+    m = _with_case(model, "u_min", False) if model else _log_model()
     r1, t2, p2, t = _brake_setup(m)
     return (_curve("18/A20", m, "rdot", t, rdot_decel(t, m, r1, t2, printed=True),
                    rdot_decel(t, m, r1, t2), Reference(t2, p2, r1, m.u_min)),)
 
 
 def _ev_33(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or YawModel.paper()
+    m = _with_case(model or YawModel.paper(), "u_min", True)
     r1, t2, p2, t = _brake_setup(m)
     pr = np.full_like(t, math.nan)  # s1, s2 of A15 are complex: the real A16 is undefined
     if delta2(m) >= 0.0:
@@ -1046,28 +1067,28 @@ def _ev_33(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
 
 
 def _ev_a22(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or YawModel.paper()
+    m = _with_case(model or YawModel.paper(), "u_min", True)
     r1, t2, p2, t = _brake_setup(m)
     return (_curve("A22-A23", m, "r", t, r_decel_tan(t, m, r1, t2, printed=True),
                    r_decel_tan(t, m, r1, t2), Reference(t2, p2, r1, m.u_min)),)
 
 
 def _ev_a24(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or YawModel.paper()
+    m = _with_case(model or YawModel.paper(), "u_min", True)
     r1, t2, p2, t = _brake_setup(m)
     return (_curve("A24-A25", m, "psi", t, psi_decel_tan(t, m, p2, r1, t2, printed=True),
                    psi_decel_tan(t, m, p2, r1, t2), Reference(t2, p2, r1, m.u_min)),)
 
 
 def _ev_a26(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or YawModel.paper()
+    m = _with_case(model or YawModel.paper(), "u_min", True)
     r1, t2, p2, t = _brake_setup(m)
     return (_curve("A26", m, "rdot", t, rdot_decel_tan(t, m, r1, t2, printed=True),
                    rdot_decel_tan(t, m, r1, t2), Reference(t2, p2, r1, m.u_min)),)
 
 
 def _ev_27(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or YawModel.paper()
+    m = _with_case(model or YawModel.paper(), "u_min", True)
     r1, r3 = 0.8 * m.terminal_rate_max, 0.1
     ref = Reference(0.0, 0.0, r1, m.u_min, r3)
     z = np.zeros(1)
@@ -1086,7 +1107,7 @@ def _ev_long(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
     r1, psi0 = 0.9 * m.terminal_rate_max, -1.0
     p1 = psi1_star(m, r1, psi0)
     d3 = dpsi3_star(m, r1)
-    x = psi0 + np.linspace(0.5, 4.0, 71)
+    x = psi0 + (p1 - psi0 + d3) * np.linspace(0.05, 3.0, 60)  # |psi3 - psi0| / D(r1)
     pr = [float(is_long_move(psi0, s, p1, d3, printed=True)) for s in x]
     co = [float(is_long_move(psi0, s, p1, d3)) for s in x]
     return (ErratumCase("long-move", m, "long_move", "", x, "psi3 (rad), psi0 = -1 rad",
@@ -1097,7 +1118,7 @@ def _ev_long(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
 
 
 def _ev_b27(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or _neg_model()
+    m = _with_case(model, "u_max", False) if model else _neg_model()
     t = np.linspace(0.0, 3.0, 61)
     A = -m.a
     with np.errstate(all="ignore"):
@@ -1126,7 +1147,7 @@ def _ev_bquad(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
 
 
 def _ev_a31(model: YawModel | None = None) -> tuple[ErratumCase, ...]:
-    m = model or YawModel.paper()
+    m = _with_case(model or YawModel.paper(), "u_max", True)
     r1, t2, p2, t = _brake_setup(m, -1)
     # A31 as printed: (1/a) int dr/((r - s1) + (r - s2)) = t + C3, s1 + s2 = -b/a (A30)
     S = -m.b / m.a
