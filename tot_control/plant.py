@@ -78,7 +78,7 @@ class ParameterVariation:
 
 @dataclass(frozen=True)
 class Disturbance:
-    """External yaw torque ``d(t) = amplitude * sin(omega * t + phase)`` on ``[t_on, t_off]``.
+    """External yaw torque ``d(t) = amplitude * sin(omega * t + phase)`` on ``[t_on, t_off)``.
 
     The default is the paper's wave disturbance (Section 5): ``4 sin(5 t)`` N m from 10 s to
     15 s. The sine is of absolute time, as printed, so it switches on at ``4 sin(50) = -1.05``
@@ -136,7 +136,7 @@ class Disturbance:
     def __call__(self, t: np.ndarray) -> np.ndarray:
         """``d(t)`` (N m), vectorised over ``t`` (s)."""
         t = np.asarray(t, dtype=float)
-        on = (t >= self.t_on) & (t <= self.t_off)
+        on = (t >= self.t_on) & (t < self.t_off)
         return np.where(on, self.amplitude * np.sin(self.omega * t + self.phase), 0.0)
 
 

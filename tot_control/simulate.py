@@ -257,13 +257,20 @@ def simulate(plant: Plant, controller: Controller, reference: Any, t_end: float,
     rdot_d = np.asarray(ref.rdot, dtype=float)
     u_ref = np.asarray(ref.u, dtype=float)
 
+    # Time-dependent plant data at the RK4 stages: start and middle of each step from the
+    # half-step grid, the end of step i just before t[i+1] (left limit), so that a disturbance
+    # switching on or off on a grid point acts on whole steps (no first-order error).
     th = np.arange(2 * n + 1) * (0.5 * dt)
     al, aa, bb = plant.coefficients(th)
     dd = plant.disturbance(th)
+    te = t[1:] - 1e-9 * dt
+    ale, aae, bbe = plant.coefficients(te)
+    dde = plant.disturbance(te)
     A = aa.tolist()
     B = bb.tolist()
     IA = (1.0 / al).tolist()
     Dl = dd.tolist()
+    Ae, Be, IAe, De = aae.tolist(), bbe.tolist(), (1.0 / ale).tolist(), dde.tolist()
 
     nk = n // m + 1
     if noise is not None and (noise.psi_std > 0.0 or noise.r_std > 0.0):
@@ -303,7 +310,7 @@ def simulate(plant: Plant, controller: Controller, reference: Any, t_end: float,
         j = 2 * i
         a0, b0, i0, d0 = A[j], B[j], IA[j], Dl[j]
         a1, b1, i1, d1 = A[j + 1], B[j + 1], IA[j + 1], Dl[j + 1]
-        a2, b2, i2, d2 = A[j + 2], B[j + 2], IA[j + 2], Dl[j + 2]
+        a2, b2, i2, d2 = Ae[i], Be[i], IAe[i], De[i]
         k1 = a0 * r * abs(r) + b0 * r + (u + d0) * i0
         r2 = r + h2 * k1
         k2 = a1 * r2 * abs(r2) + b1 * r2 + (u + d1) * i1

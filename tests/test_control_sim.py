@@ -1,0 +1,148 @@
+"""tot_control: the paper's claims for Simulations 1-3 (Section 5), and what fails honestly."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tot_closedform.model import YawModel
+from tot_control import SMC, STSMC, Plant, corner_plants, paper_simulation, simulate
+from tot_control.scenarios import (
+    PAPER_DERATING,
+    PAPER_MANOEUVRE,
+    derating_sweep,
+    paper_reference,
+)
+
+M = YawModel.paper()
+CORNERS = corner_plants(M)
+
+
+@pytest.fixture(scope="module")
+def sims():
+    return {n: paper_simulation(n) for n in (1, 2, 3)}
+
+
+def _in_bounds(res) -> bool:
+    return bool(np.all(res.u <= M.u_max) and np.all(res.u >= M.u_min))
+
+
+# ------------------------------------------------------------------ Simulation 1
+def test_sim1_heading_error_below_1e3_with_full_torque_reference(sims):
+    res = sims[1]
+    assert res.metrics.max_heading_error <= 1e-3
+    # the reference uses the whole torque range (paper Fig. 4a) ...
+    assert np.max(res.u_ref) == pytest.approx(M.u_max)
+    assert np.min(res.u_ref) == pytest.approx(M.u_min)
+    # ... and so does the applied torque, never beyond it
+    assert res.metrics.peak_abs_u == pytest.approx(M.u_max)
+    assert _in_bounds(res)
+
+
+def test_sim1_arrival_near_the_minimum_time_and_target_held(sims):
+    res = sims[1]
+    T = res.metrics.reference_duration
+    assert T == pytest.approx(paper_reference(1.0).duration)
+    assert T - 0.2 < res.metrics.arrival_time <= T + 0.05
+    after = res.t > T + 0.5
+    assert np.max(np.abs(res.psi[after] - PAPER_MANOEUVRE.psi3)) < 1e-3
+    assert np.max(np.abs(res.r[after])) < 1e-2
+
+
+@pytest.mark.parametrize("cls", ["smc", "stsmc"])
+def test_exact_model_without_disturbance_tracks_the_reference(cls):
+    """Independent of the paper's numbers: exact model, derated reference, both controllers."""
+    ref = paper_reference(PAPER_DERATING)
+    c = SMC(M, 2.0, 5.0) if cls == "smc" else STSMC(M, 2.0, 20.0, 10.0)
+    res = simulate(Plant.exact(M), c, ref, 22.0)
+    assert res.metrics.max_heading_error < 2e-4
+    assert np.max(np.abs(res.r - res.r_d)) < 5e-3
+    assert _in_bounds(res)
+
+
+# ------------------------------------------------------------------ Simulation 2
+def test_sim2_max_s_below_006(sims):
+    res = sims[2]
+    assert res.metrics.max_abs_s < 0.06
+    assert res.metrics.max_abs_s_window < 0.06
+    assert _in_bounds(res)
+    assert res.info["eta"] == 0.5 and res.info["controller"] == "SMC-sign"
+    assert np.any(res.d != 0.0)
+
+
+@pytest.mark.parametrize("corner", sorted(CORNERS))
+def test_sim2_claim_holds_on_every_constant_corner(corner):
+    res = paper_simulation(2, plant=CORNERS[corner])
+    assert res.metrics.max_abs_s < 0.06
+    assert _in_bounds(res)
+
+
+# ------------------------------------------------------------------ Simulation 3
+def test_sim3_max_s_below_0055(sims):
+    res = sims[3]
+    assert res.metrics.max_abs_s < 0.055
+    assert _in_bounds(res)
+    assert res.info["controller"] == "ST-SMC" and res.info["eta"] == 3.0
+
+
+def test_sim3_chattering_10x_below_smc_sign_under_identical_conditions(sims):
+    st = sims[3]
+    smc = paper_simulation(3, controller="smc")
+    assert smc.info["eta"] == st.info["eta"] and smc.info["derating"] == st.info["derating"]
+    assert smc.metrics.chattering_index >= 10.0 * st.metrics.chattering_index
+    # the sign SMC tracks too (the comparison is not against a failing controller)
+    assert smc.metrics.max_abs_s < 0.06 and _in_bounds(smc)
+
+
+@pytest.mark.parametrize("corner", sorted(CORNERS))
+def test_sim3_claims_on_every_constant_corner(corner):
+    st = paper_simulation(3, plant=CORNERS[corner])
+    smc = paper_simulation(3, controller="smc", plant=CORNERS[corner])
+    assert st.metrics.max_abs_s < 0.055
+    assert smc.metrics.chattering_index >= 10.0 * st.metrics.chattering_index
+    assert _in_bounds(st) and _in_bounds(smc)
+
+
+def test_controller_sample_rate_changes_chattering_not_the_claims():
+    """At 100 Hz the sampled sign SMC chatters with a larger |s| (zero-order hold)."""
+    slow = paper_simulation(2, controller_dt=1e-2)
+    fast = paper_simulation(2)
+    assert slow.metrics.max_abs_s > 3.0 * fast.metrics.max_abs_s
+    blocks = slow.u[:-1].reshape(-1, 10)
+    assert np.all(blocks == blocks[:, :1])
+    assert _in_bounds(slow)
+
+
+# ------------------------------------------------------------------ honest failures
+def test_without_derating_the_claim_fails_under_uncertainty():
+    """A full-torque reference (k = 1) leaves no headroom: the heavy corners cannot follow the
+    acceleration arc, the torque saturates and |s| exceeds the paper's 0.06."""
+    res = paper_simulation(2, derating=1.0, plant=CORNERS["alpha+ a+ b+"])
+    assert res.metrics.max_abs_s > 0.06
+    assert res.metrics.time_in_saturation > 0.2
+    assert _in_bounds(res)
+
+
+def test_derating_needed_for_the_claim_is_between_0_7_and_0_75():
+    sw = derating_sweep([0.6, 0.7, 0.75], "smc", 2)
+    assert sw[0.6] < 0.01  # the sliding mode is kept
+    assert sw[0.7] < 0.06 < sw[0.75]
+
+
+def test_gains_as_printed_lose_the_sliding_mode():
+    """Eq. 44 as printed (K = 7 N m instead of 24 N m) does not meet the claim."""
+    res = paper_simulation(2, gains="paper")
+    assert res.info["K"] < 8.0
+    assert res.metrics.max_abs_s > 0.06
+
+
+# ------------------------------------------------------------------ PID baseline (no claim)
+@pytest.mark.parametrize("kind", ["pid", "pid-ff", "smc-sat"])
+def test_baselines_run_and_report(kind):
+    res = paper_simulation(2, controller=kind)
+    m = res.metrics
+    assert all(math.isfinite(v) for v in m.to_dict().values())
+    assert _in_bounds(res)
+    assert m.chattering_index < 100.0  # continuous control laws
