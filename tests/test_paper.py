@@ -261,6 +261,16 @@ def test_eq30_33_log_case_printed_correctly():
     assert abs(P.decel_time(LOG, r1, r3) - t_hit) < TOL
     assert abs(P.dpsi3_star(LOG, r1, r3) - d_hit) < TOL
     assert P.decel_time(LOG, r1, r3, printed=True) == P.decel_time(LOG, r1, r3)
+    # eq. 27: dpsi3* = psi_d3(t3) - psi_d3(t2) (eq. 17), with t3 + C3 of eq. 28
+    t2 = 0.7
+    t3 = P.t3_time(t2, LOG, r1, r3)
+    s1, s2 = P.decel_roots(LOG)
+    c3 = P.c3_constant(LOG, r1, t2)
+    assert t3 + c3 == pytest.approx(math.log(abs((r3 - s1) / (r3 - s2))) / (LOG.a * (s1 - s2)),
+                                    abs=1e-14)
+    psi = P.psi_decel(np.array([t2, t3]), LOG, 0.0, r1, t2)
+    assert psi[1] - psi[0] == pytest.approx(P.dpsi3_star(LOG, r1, r3), abs=1e-14)
+    assert P.r_decel(t3, LOG, r1, t2) == pytest.approx(r3, abs=1e-14)
 
 
 # --------------------------------------------- Section 3.3 / A21-A26 braking, Delta2 < 0
@@ -453,6 +463,14 @@ def test_invalid_inputs():
         P.paper_trajectory(YawModel.from_coefficients(0.0, -1.0, 1.0, 1.0, -1.0), 0.0, 5.0, 0.5)
     with pytest.raises(P.ShortMoveError):
         P.paper_trajectory(PAPER, 0.0, 0.0, 0.5)
+    with pytest.raises(InvalidParameterError) as ei:
+        P.t1_star(PAPER, 1.1 * R_INF)
+    assert ei.value.name == "r1"
+    with pytest.raises(InvalidParameterError) as ei:
+        P.r_accel(0.0, PAPER, r0=1.1 * R_INF)
+    assert ei.value.name == "r0"
+    with pytest.raises(InvalidParameterError):
+        P.r_accel(0.0, PAPER, domain=0)
 
 
 # ------------------------------------------------------------------- against plan()

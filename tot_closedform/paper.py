@@ -23,7 +23,27 @@ Conventions
   We keep the paper's definitions ``x1 = (-b + sqrt(D))/(2A)``, ``x2 = (-b - sqrt(D))/(2A)``;
   every formula is symmetric in the labels, so this changes no result.
 - Times in s, headings in rad, rates in rad/s, accelerations in rad/s^2, torques in N m.
-  Functions of ``t`` accept floats or numpy arrays.
+  Functions of ``t`` accept floats or numpy arrays. The closed forms are the paper's, not
+  conditioned for ``a -> 0``; :func:`tot_closedform.plan` is (and agrees with
+  :func:`paper_trajectory` to ~1e-14 on the paper vehicle).
+
+The long move
+-------------
+:func:`paper_trajectory` builds Section 3.4's accelerate / cruise / brake profile with the cruise
+at a given rate ``r1`` below the terminal rate and returns a :class:`PaperTrajectory` (switch
+times ``t1, t2, t3`` of eq. 31-33, ``psi1*``, ``dpsi3*``, ``at(t)``); a short move raises
+:class:`ShortMoveError`. It is the minimum-time solution of the rate-limited problem and equals
+``plan(model, psi0, psi3, r0, r3, r_max=r1)``.
+
+Errata API
+----------
+:data:`ERRATA` is a tuple of :class:`Erratum` ``(key, equation, printed, corrected,
+evaluate)``; ``evaluate(model=None)`` (``None`` for notation-only errata) returns a tuple of
+:class:`ErratumCase`: abscissa ``x`` (times, s), ``printed`` and ``corrected`` arrays of a
+``quantity`` (``"psi"``, ``"r"``, ``"rdot"``, or scalar ``"duration"``/``"distance"``, or the
+``"long_move"`` verdict), and a :class:`Reference` arc (initial state, constant torque, stop
+rate) to integrate for the "integrated" curve (``reference_printed`` when the printed form
+claims a different arc, e.g. the cruise torque 0).
 """
 
 from __future__ import annotations
@@ -119,15 +139,16 @@ class ShortMoveError(InvalidParameterError):
         self.dpsi3_star = dpsi3_star
         self.critical_distance = abs(self.dpsi1_star + dpsi3_star)
         self.r1 = r1
+        op = ">" if r1 >= 0.0 else "<"
         super().__init__(
             "psi3", psi3,
-            f"a long move, psi3 - psi1* beyond dpsi3* (here {psi3 - psi1_star:.12g} vs "
-            f"{dpsi3_star:.12g} rad), i.e. |psi3 - psi0| > "
+            f"a long move, psi3 - psi1* {op} dpsi3* (here {psi3 - psi1_star:.12g} vs "
+            f"{dpsi3_star:.12g} rad), i.e. |psi3 - psi0| > D(r1) = "
             f"{self.critical_distance:.12g} rad for the cruise rate r1 = {r1:.12g} rad/s",
-            detail=f"|psi3 - psi0| = {abs(psi3 - psi0):.12g} rad is a short move "
-                   f"(psi1* = {psi1_star:.12g} rad, dpsi1* = {self.dpsi1_star:.12g} rad, "
-                   f"dpsi3* = {dpsi3_star:.12g} rad); solve it numerically (tot_numeric) "
-                   "or with tot_closedform.plan",
+            detail=f"short move: |psi3 - psi0| = {abs(psi3 - psi0):.12g} rad; "
+                   f"psi1* = {psi1_star:.12g} rad, dpsi1* = {self.dpsi1_star:.12g} rad, "
+                   f"dpsi3* = {dpsi3_star:.12g} rad. As the paper prescribes, solve it "
+                   "numerically (tot_numeric), or exactly with tot_closedform.plan",
         )
 
 
@@ -248,7 +269,11 @@ def c1_constant(model: YawModel, r0: float = 0.0, t0: float = 0.0, domain: int =
 
     From ``r(t0) = r0`` in eq. A3; ``r0`` must lie strictly between the roots."""
     A, x1, x2 = _accel_consts(model, _domain(domain))
-    return math.log((x1 - x2) / (r0 - x2) - 1.0) / (A * (x1 - x2)) - t0
+    arg = (x1 - x2) / (r0 - x2) - 1.0 if r0 != x2 else -1.0
+    if not arg > 0.0:
+        raise InvalidParameterError("r0", r0, f"strictly between {min(x1, x2)!r} and "
+                                    f"{max(x1, x2)!r} rad/s (the roots x1, x2 of eq. A2/A28)")
+    return math.log(arg) / (A * (x1 - x2)) - t0
 
 
 def r_accel(t: Array, model: YawModel, r0: float = 0.0, t0: float = 0.0, domain: int = 1,
@@ -319,9 +344,13 @@ def t1_star(model: YawModel, r1: float, r0: float = 0.0, t0: float = 0.0,
     domain = _domain(domain)
     A, x1, x2 = _accel_consts(model, domain)
     C1 = c1_constant(model, r0, t0, domain)
-    arg = (x1 - x2) / (r1 - x2) - 1.0 if r1 != x2 else math.inf
-    if arg == math.inf:
+    if r1 == x2:
         return math.inf
+    arg = (x1 - x2) / (r1 - x2) - 1.0
+    if not arg > 0.0:
+        raise InvalidParameterError("r1", r1, f"strictly between {min(x1, x2)!r} and "
+                                    f"{max(x1, x2)!r} rad/s: beyond the terminal rate the "
+                                    "acceleration never reaches it")
     return math.log(arg) / (A * (x1 - x2)) - C1
 
 
@@ -699,6 +728,8 @@ class PaperTrajectory:
         ``"log"`` (``Delta >= 0``, A16-A20) or ``"tan"`` (``Delta < 0``, A22-A26) braking.
     u_accel, u_cruise, u_brake : float
         Torques of the three periods (N m); ``u_cruise`` is the holding torque.
+    psi2 : float
+        Heading at ``t2``, the start of the braking (rad).
     """
 
     model: YawModel
