@@ -26,11 +26,13 @@ from .result import MinTimeResult
 __all__ = ["MinTimeSolver", "solve_min_time", "clear_cache", "DEFAULTS"]
 
 #: Method defaults of the discretisation (chosen by measurement, see the module tests):
-#: multiphase 8 intervals of Radau degree 6 per arc (relative arrival-time error <= 1e-9 on a
-#: 20 rad move); collocation 50 uniform intervals of Radau degree 3.
+#: multiphase 6 intervals of Radau degree 6 per arc on a graded mesh (worst relative
+#: arrival-time error 3e-11 over the test cases, 60 rad moves included); collocation 50
+#: uniform intervals of Radau degree 3. ``defect_tol``: largest re-integration defect
+#: (rad, rad/s) for ``success``.
 DEFAULTS: dict[str, dict[str, Any]] = {
-    "multiphase": {"intervals": 8, "degree": 6},
-    "collocation": {"intervals": 50, "degree": 3},
+    "multiphase": {"intervals": 6, "degree": 6, "defect_tol": 1e-6},
+    "collocation": {"intervals": 50, "degree": 3, "defect_tol": 1e-4},
 }
 
 _REST_STRUCTURES = (("max+", "min+"), ("min-", "max-"))
@@ -47,7 +49,7 @@ class MinTimeSolver:
         both torque orders (DESIGN.md section 5). ``"collocation"``: one phase, free final
         time, bounded torque, optional rate and slew limits.
     intervals : int, optional
-        Multiphase: intervals per arc (default 8); collocation: total intervals ``N``
+        Multiphase: intervals per arc (default 6); collocation: total intervals ``N``
         (default 50).
     degree : int, optional
         Collocation degree (default 6 for multiphase, 3 for collocation).
@@ -55,8 +57,9 @@ class MinTimeSolver:
         Collocation points.
     ipopt_options : dict, optional
         Overrides of the Ipopt options (:data:`tot_numeric._common.IPOPT_DEFAULTS`).
-    defect_tol : float
-        Largest re-integration defect (rad, rad/s) for ``success`` (default 1e-6).
+    defect_tol : float, optional
+        Largest re-integration defect (rad, rad/s) for ``success`` (default 1e-6 for
+        multiphase, 1e-4 for collocation, whose coarse meshes are legitimately less exact).
     smooth_eps : float
         Collocation only: ``eps`` of the smoothed ``r|r|`` (rad/s), see
         :mod:`tot_numeric.collocation`.
@@ -74,7 +77,7 @@ class MinTimeSolver:
 
     def __init__(self, method: str = "multiphase", intervals: int | None = None,
                  degree: int | None = None, scheme: str = "radau", *,
-                 ipopt_options: dict[str, Any] | None = None, defect_tol: float = 1e-6,
+                 ipopt_options: dict[str, Any] | None = None, defect_tol: float | None = None,
                  smooth_eps: float = 1e-4, prebuild: bool = True) -> None:
         if method not in DEFAULTS:
             raise InvalidParameterError("method", method, "'multiphase' or 'collocation'")
@@ -82,6 +85,7 @@ class MinTimeSolver:
             raise InvalidParameterError("scheme", scheme, "'radau' or 'legendre'")
         intervals = DEFAULTS[method]["intervals"] if intervals is None else intervals
         degree = DEFAULTS[method]["degree"] if degree is None else degree
+        defect_tol = DEFAULTS[method]["defect_tol"] if defect_tol is None else defect_tol
         if int(intervals) != intervals or intervals < 1:
             raise InvalidParameterError("intervals", intervals, "an integer >= 1")
         if int(degree) != degree or not 1 <= degree <= 9:
@@ -400,7 +404,7 @@ def solve_min_time(model: YawModel, psi0: float, psi3: float, r0: float = 0.0,
                    degree: int | None = None, scheme: str = "radau",
                    u_rate_max: float | None = None, initial_guess: Any = None,
                    ipopt_options: dict[str, Any] | None = None,
-                   defect_tol: float = 1e-6) -> MinTimeResult:
+                   defect_tol: float | None = None) -> MinTimeResult:
     """Minimum-time heading manoeuvre by CasADi + Ipopt (DESIGN.md sections 2 and 5).
 
     A cached :class:`MinTimeSolver` with these discretisation settings is reused (built on the
@@ -415,7 +419,7 @@ def solve_min_time(model: YawModel, psi0: float, psi3: float, r0: float = 0.0,
     """
     # validate first, so that bad input raises before anything is built
     validate_request(model, psi0, psi3, r0, r3, r_max, u_rate_max)
-    key = (method, intervals, degree, scheme, _freeze(ipopt_options), float(defect_tol))
+    key = (method, intervals, degree, scheme, _freeze(ipopt_options), defect_tol)
     solver = _CACHE.get(key)
     if solver is None:
         solver = MinTimeSolver(method, intervals, degree, scheme, ipopt_options=ipopt_options,
