@@ -146,3 +146,32 @@ def test_baselines_run_and_report(kind):
     assert all(math.isfinite(v) for v in m.to_dict().values())
     assert _in_bounds(res)
     assert m.chattering_index < 100.0  # continuous control laws
+
+
+# ------------------------------------------------ where the chattering claim stops
+def test_chattering_ratio_depends_on_the_sample_rate():
+    """The sign SMC's total variation grows like 1/T_s (a full-range flip per sample), the
+    sampled super-twisting's stays near K1^2/alpha: the 10x claim holds down to 500 Hz and
+    fails at 100 Hz with the same (continuous-time) gains."""
+    def ratio(cdt):
+        a = paper_simulation(3, controller="smc", controller_dt=cdt).metrics.chattering_index
+        b = paper_simulation(3, controller_dt=cdt).metrics.chattering_index
+        return a / b, b
+
+    r2, st2 = ratio(2e-3)
+    r10, st10 = ratio(1e-2)
+    assert r2 >= 10.0
+    assert r10 < 3.0
+    assert st10 == pytest.approx(st2, rel=0.2)
+
+
+def test_measurement_noise_erodes_the_chattering_advantage():
+    """With 1 mrad / 5 mrad/s noise at 1 kHz the sqrt|s| term turns the noise into torque
+    activity: ST-SMC is then only ~2x smoother than SMC-sign (documented, not a claim)."""
+    from tot_control.scenarios import PAPER_NOISE
+
+    st = paper_simulation(3, noise=PAPER_NOISE)
+    smc = paper_simulation(3, controller="smc", noise=PAPER_NOISE)
+    assert st.metrics.max_abs_s < 0.055 and smc.metrics.max_abs_s < 0.06
+    assert smc.metrics.chattering_index / st.metrics.chattering_index < 5.0
+    assert _in_bounds(st) and _in_bounds(smc)

@@ -16,18 +16,27 @@ import numpy as np
 
 from .controllers import paper_smc_gain, paper_stsmc_gains, smc_gain, stsmc_gains
 from .plant import corner_plants
-from .plots import plot_derating, plot_errors, plot_sliding, plot_torque_zoom, plot_tracking
+from .plots import (
+    plot_derating,
+    plot_errors,
+    plot_sampling_noise,
+    plot_sliding,
+    plot_torque_zoom,
+    plot_tracking,
+)
 from .scenarios import (
     PAPER_DERATING,
     PAPER_ETA,
     PAPER_LAMBDA,
     PAPER_MANOEUVRE,
+    PAPER_NOISE,
     derating_sweep,
     feasible_derating,
     paper_bounds,
     paper_model,
     paper_reference,
     paper_simulation,
+    sampling_noise_study,
 )
 from .simulate import SimulationResult
 
@@ -51,6 +60,10 @@ def paper_runs() -> dict[str, SimulationResult]:
         "sim3_stsmc_paper_gain": paper_simulation(3, gains="paper"),
         "sim2_smc_no_derating": paper_simulation(2, derating=1.0),
         "sim3_stsmc_no_derating": paper_simulation(3, derating=1.0),
+        "sim3_stsmc_noise": paper_simulation(3, noise=PAPER_NOISE),
+        "sim3_smc_sign_noise": paper_simulation(3, controller="smc", noise=PAPER_NOISE),
+        "sim3_stsmc_100Hz": paper_simulation(3, controller_dt=1e-2),
+        "sim3_smc_sign_100Hz": paper_simulation(3, controller="smc", controller_dt=1e-2),
     }
     labels = {
         "sim3_smc_sign": "SMC-sign, Sim 3 conditions (eta = 3)",
@@ -61,6 +74,10 @@ def paper_runs() -> dict[str, SimulationResult]:
         "sim3_stsmc_paper_gain": "ST-SMC with eq. 45 as printed (|s| = 0.055)",
         "sim2_smc_no_derating": "SMC-sign, full-torque reference (k = 1)",
         "sim3_stsmc_no_derating": "ST-SMC, full-torque reference (k = 1)",
+        "sim3_stsmc_noise": "ST-SMC, Sim 3 + noise (1 mrad, 5 mrad/s)",
+        "sim3_smc_sign_noise": "SMC-sign, Sim 3 + noise (1 mrad, 5 mrad/s)",
+        "sim3_stsmc_100Hz": "ST-SMC, Sim 3 at 100 Hz",
+        "sim3_smc_sign_100Hz": "SMC-sign, Sim 3 at 100 Hz",
     }
     return {k: (replace(v, label=labels[k]) if k in labels else v) for k, v in runs.items()}
 
@@ -113,8 +130,14 @@ def paper_metrics(runs: dict[str, SimulationResult] | None = None,
     }
     smc = runs["sim3_smc_sign"].metrics.chattering_index
     out["chattering_ratio_smc_sign_over_stsmc"] = smc / runs["sim3_stsmc"].metrics.chattering_index
+    out["chattering_ratio_with_noise"] = (
+        runs["sim3_smc_sign_noise"].metrics.chattering_index
+        / runs["sim3_stsmc_noise"].metrics.chattering_index)
+    out["chattering_ratio_100Hz"] = (runs["sim3_smc_sign_100Hz"].metrics.chattering_index
+                                     / runs["sim3_stsmc_100Hz"].metrics.chattering_index)
     out["corners_worst"] = _corner_summary()
     if sweep:
+        out["sampling_noise_study"] = sampling_noise_study()
         out["derating_sweep"] = {
             "sim2_smc": derating_sweep(DERATING_GRID, "smc", 2),
             "sim3_stsmc": derating_sweep(DERATING_GRID, "stsmc", 3),
@@ -137,8 +160,9 @@ def write_paper_figures(out_dir: str | Path, sweep: bool = True) -> list[Path]:
     Figures: ``fig4_sim1_smc.png``, ``fig5_sim2_smc.png``, ``fig6_sim2_sliding.png``,
     ``fig7_sim3_stsmc.png``, ``fig8_sim3_sliding.png`` (as the paper's Fig. 4-8),
     ``chattering_torque_zoom.png``, ``pid_baseline_errors.png``, ``pid_baseline.png``,
-    ``gains_as_printed_sliding.png``, ``no_derating_sliding.png``, ``derating_sweep.png``
-    (if ``sweep``).
+    ``gains_as_printed_sliding.png``, ``no_derating_sliding.png``,
+    ``chattering_noise_zoom.png``; with ``sweep``: ``derating_sweep.png`` and
+    ``sampling_noise_sensitivity.png``.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -168,6 +192,9 @@ def write_paper_figures(out_dir: str | Path, sweep: bool = True) -> list[Path]:
         plot_sliding([runs["sim2_smc_no_derating"], runs["sim3_stsmc_no_derating"]],
                      out / "no_derating_sliding.png", claim=0.06,
                      title="Full-torque reference (k = 1) under uncertainty"),
+        plot_torque_zoom([runs["sim3_smc_sign_noise"], runs["sim3_stsmc_noise"],
+                          runs["sim3_smc_sign_100Hz"], runs["sim3_stsmc_100Hz"]],
+                         out / "chattering_noise_zoom.png"),
     ]
     metrics = paper_metrics(runs, sweep=sweep)
     if sweep:
@@ -177,6 +204,9 @@ def write_paper_figures(out_dir: str | Path, sweep: bool = True) -> list[Path]:
              "ST-SMC (Sim 3)": metrics["derating_sweep"]["sim3_stsmc"]},
             out / "derating_sweep.png", claim=0.06, chosen=PAPER_DERATING,
             bound=feasible_derating(m, paper_bounds(m), PAPER_MANOEUVRE.r_max)))
+        paths.append(plot_sampling_noise(
+            metrics["sampling_noise_study"], out / "sampling_noise_sensitivity.png",
+            {"smc": "SMC-sign", "stsmc": "ST-SMC", "smc-sat": "SMC-sat"}))
     jp = out / "tot_control_metrics.json"
     jp.write_text(json.dumps(metrics, indent=2, default=_json_default))
     paths.append(jp)

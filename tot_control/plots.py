@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from .simulate import SimulationResult  # noqa: E402
 
 __all__ = ["plot_tracking", "plot_sliding", "plot_torque_zoom", "plot_derating",
-           "plot_errors"]
+           "plot_errors", "plot_sampling_noise"]
 
 _DPI = 130
 
@@ -161,5 +161,42 @@ def plot_errors(results: Sequence[SimulationResult], path: str | Path,
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_sampling_noise(study: dict[str, list[dict]], path: str | Path,
+                        names: dict[str, str] | None = None) -> Path:
+    """Chattering index, SMC-sign / ST-SMC ratio and max|s| against the controller sample
+    period, without (solid) and with (dashed) measurement noise."""
+    names = names or {}
+    fig, axs = plt.subplots(1, 3, figsize=(13, 4.2))
+    for kind, rows in study.items():
+        for noisy, ls in ((False, "-"), (True, "--")):
+            rr = [r for r in rows if r["noise"] == noisy]
+            x = [1e3 * r["controller_dt"] for r in rr]
+            lab = names.get(kind, kind) + (" + noise" if noisy else "")
+            axs[0].loglog(x, [r["chattering_index"] for r in rr], "o" + ls, label=lab)
+            axs[2].loglog(x, [r["max_abs_s"] for r in rr], "o" + ls, label=lab)
+    if "smc" in study and "stsmc" in study:
+        for noisy, ls in ((False, "-"), (True, "--")):
+            a = [r for r in study["smc"] if r["noise"] == noisy]
+            b = [r for r in study["stsmc"] if r["noise"] == noisy]
+            axs[1].semilogx([1e3 * r["controller_dt"] for r in a],
+                            [ra["chattering_index"] / rb["chattering_index"]
+                             for ra, rb in zip(a, b, strict=True)], "o" + ls,
+                            color="k", label="noise" if noisy else "no noise")
+        axs[1].axhline(10.0, color="tab:red", lw=0.8, label="claim: 10x")
+        axs[1].set_yscale("log")
+    axs[0].set_ylabel("chattering index (N m/s)")
+    axs[1].set_ylabel("chattering SMC-sign / ST-SMC")
+    axs[2].set_ylabel("max|s| (rad/s)")
+    axs[2].axhline(0.055, color="tab:red", lw=0.8)
+    for ax in axs:
+        ax.set_xlabel("controller sample period (ms)")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle("Sim 3 conditions: sensitivity to sampling and measurement noise "
+                 "(1 mrad, 5 mrad/s), gains unchanged", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)

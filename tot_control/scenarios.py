@@ -64,6 +64,8 @@ __all__ = [
     "paper_simulation",
     "feasible_derating",
     "derating_sweep",
+    "PAPER_NOISE",
+    "sampling_noise_study",
 ]
 
 
@@ -98,6 +100,8 @@ PAPER_BOUND_OMEGA = 1.0
 """Design bound (rad/s) on the frequency of the time-varying parameter errors."""
 
 CONTROLLER_KINDS = ("smc", "smc-sat", "stsmc", "pid", "pid-ff")
+PAPER_NOISE = MeasurementNoise(psi_std=1e-3, r_std=5e-3, seed=1)
+"""Measurement noise of the sensitivity study: 1 mrad (0.06 deg) heading, 5 mrad/s rate."""
 
 
 def _plan(*args: Any, **kwargs: Any) -> Any:
@@ -251,4 +255,25 @@ def derating_sweep(ks: Any, kind: str = "smc", n: int = 2) -> dict[float, float]
     for k in np.atleast_1d(np.asarray(ks, dtype=float)).tolist():
         out[k] = max(paper_simulation(n, controller=kind, derating=k, plant=p).metrics.max_abs_s
                      for p in plants)
+    return out
+
+
+def sampling_noise_study(controller_dts: Any = (1e-3, 2e-3, 5e-3, 1e-2),
+                         noise: MeasurementNoise = PAPER_NOISE,
+                         kinds: Any = ("smc", "stsmc", "smc-sat")) -> dict[str, list[dict]]:
+    """Simulation 3's conditions at several controller sample periods (s), without and with
+    measurement noise: ``{kind: [{"controller_dt", "noise", "max_abs_s", "chattering_index",
+    "rms_heading_error", "time_in_saturation"}, ...]}``. The gains are those of Simulation 3
+    (continuous-time design), unchanged with the sample period."""
+    out: dict[str, list[dict]] = {}
+    for kind in kinds:
+        rows = []
+        for cdt in np.atleast_1d(np.asarray(controller_dts, dtype=float)).tolist():
+            for nz in (None, noise):
+                m = paper_simulation(3, controller=kind, controller_dt=cdt, noise=nz).metrics
+                rows.append({"controller_dt": cdt, "noise": nz is not None,
+                             "max_abs_s": m.max_abs_s, "chattering_index": m.chattering_index,
+                             "rms_heading_error": m.rms_heading_error,
+                             "time_in_saturation": m.time_in_saturation})
+        out[kind] = rows
     return out
