@@ -175,3 +175,18 @@ def test_measurement_noise_erodes_the_chattering_advantage():
     assert st.metrics.max_abs_s < 0.055 and smc.metrics.max_abs_s < 0.06
     assert smc.metrics.chattering_index / st.metrics.chattering_index < 5.0
     assert _in_bounds(st) and _in_bounds(smc)
+
+
+def test_negative_turn_with_delayed_start():
+    """A clockwise turn that starts 2 s into the run: held initial state before, target after."""
+    from tot_closedform import plan
+
+    ref = plan(M.derated(0.5), 1.0, 1.0 - math.pi, r_max=0.6)
+    c = STSMC(M, 2.0, 20.0, 10.0)
+    res = simulate(Plant.exact(M), c, ref, ref.duration + 5.0, t_ref_start=2.0)
+    before = res.t < 2.0
+    assert np.all(res.psi_d[before] == 1.0) and np.max(np.abs(res.psi[before] - 1.0)) < 1e-9
+    assert np.min(res.r) < -0.59
+    assert res.metrics.max_heading_error < 2e-4
+    assert abs(res.psi[-1] - (1.0 - math.pi)) < 1e-4
+    assert ref.duration - 0.3 < res.metrics.arrival_time < ref.duration + 0.05

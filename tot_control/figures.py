@@ -211,3 +211,18 @@ def write_paper_figures(out_dir: str | Path, sweep: bool = True) -> list[Path]:
     jp.write_text(json.dumps(metrics, indent=2, default=_json_default))
     paths.append(jp)
     return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m tot_control.figures [OUT_DIR]`` (default ``tot-control-figures``)."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[0]) if args else Path("tot-control-figures")
+    for p in write_paper_figures(out):
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
