@@ -38,12 +38,18 @@ For the super-twisting law, (*) reads ``s' = phi(t) + gamma u_sw`` with ``gamma 
 ``[1/(alpha_hat + Omega), 1/(alpha_hat - Omega)]`` and the perturbation
 ``phi = Delta_a r|r| + Delta_b r + (alpha_hat/alpha - 1) v + d/alpha``. The integral term
 absorbs ``phi`` itself; what the gains must dominate is its *rate* ``|phi'| <= C``. Levant's
-sufficient condition (Levant 1993, Int. J. Control 58(6); 1998, Automatica 34(3)) is
-``Gamma_m K2 > C`` and ``K1^2 >= 4 C Gamma_M (Gamma_m K2 + C) / (Gamma_m^3 (Gamma_m K2 - C))``;
-:func:`stsmc_gains` takes ``Gamma_m K2 = C + eta``. The paper's eq. 45 instead asks
-``K2 >= D`` (a bound on ``d``, not on ``d'``; the paper's own ``d = 4 sin 5t`` has
-``|d'| = 20`` N m/s) and ``K1 >= Omega |...| / sqrt|s|`` (unbounded as ``s -> 0``);
-:func:`paper_stsmc_gains` evaluates it at a chosen ``|s|``.
+sufficient condition (Levant 1993, Int. J. Control 58(6); 1998, Automatica 34(3): for unit
+input gain ``k2 > C``, ``k1^2 >= 4 C (k2 + C)/(k2 - C)``), written dimensionally consistently
+for the uncertain input gain ``gamma`` (substitute ``k_i = gamma K_i``), is
+``Gamma_m K2 > C`` and ``K1^2 >= 4 C Gamma_M (Gamma_m K2 + C) / (Gamma_m^3 (Gamma_m K2 - C))``
+(the factor ``Gamma_M / Gamma_m`` over the constant-``gamma`` case covers a time-varying
+inertia); :func:`stsmc_gains` takes ``Gamma_m K2 = C + eta``, i.e. ``eta`` (rad/s^3) is the
+margin of the integral channel over the perturbation rate. The reference torque jumps at the
+bang/cruise switches (and ``d`` steps at 10 s and 15 s), so ``phi`` is not Lipschitz there:
+those isolated jumps are absorbed in finite time, with a short ``|s|`` transient.
+The paper's eq. 45 instead asks ``K2 >= D`` (a bound on ``d``, not on ``d'``; the paper's
+own ``d = 4 sin 5t`` has ``|d'| = 20`` N m/s) and ``K1 >= Omega |...| / sqrt|s|``
+(unbounded as ``s -> 0``); :func:`paper_stsmc_gains` evaluates it at a chosen ``|s|``.
 """
 
 from __future__ import annotations
