@@ -163,6 +163,7 @@ def collocation_coefficients(degree: int, scheme: str) -> tuple[np.ndarray, np.n
 def merge_ipopt_options(user: dict[str, Any] | None) -> dict[str, Any]:
     """Ipopt defaults updated with the caller's options (keys with or without ``ipopt.``)."""
     opts = dict(IPOPT_DEFAULTS)
-    for k, v in (user or {}).items():
-        opts[k[6:] if k.startswith("ipopt.") else k] = v
+    given = {(k[6:] if k.startswith("ipopt.") else k): v for k, v in (user or {}).items()}
+    opts.update(given)
+    opts["_user"] = given  # kept so that warm-start presets cannot override the caller
     return opts

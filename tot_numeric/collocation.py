@@ -107,7 +107,9 @@ class CollocationNLP:
         self._iXN = 1 + nx * N * (d + 1)
         self._iU = self._iXN + nx
         self.solver = ca.nlpsol("collocation", "ipopt", {"x": x, "p": p, "f": T, "g": gg},
-                                {"expand": True, "print_time": False, "ipopt": ipopt_options,
+                                {"expand": True, "print_time": False,
+                                 "ipopt": {k: v for k, v in ipopt_options.items()
+                                           if not k.startswith("_")},
                                  "error_on_fail": False})
         self.build_time_s = time.perf_counter() - t_start
 

@@ -33,6 +33,7 @@ from .verify import final_defect, resimulate
 
 __all__ = [
     "MultiphaseNLP",
+    "WARM_IPOPT",
     "candidate_structures",
     "structure_from_plan",
     "plan_guess",
@@ -40,11 +41,24 @@ __all__ = [
 ]
 
 Structure = tuple[str, ...]
-#: guess: (durations per subphase, callable(list of (subphase index, times from its start))
-#: -> (psi, r) arrays), or None
+#: guess: (durations per subphase, callable(subphase index, times from its start) ->
+#: (psi, r) arrays). The callable may also offer ``.many(requests)`` taking a list of
+#: (index, times) and returning a list of (psi, r), to evaluate everything in one batch.
 Guess = tuple[np.ndarray, Callable[[int, np.ndarray], tuple[np.ndarray, np.ndarray]]]
 
+
+def _evaluate(state: Any, requests: list[tuple[int, np.ndarray]]
+              ) -> list[tuple[np.ndarray, np.ndarray]]:
+    many = getattr(state, "many", None)
+    if many is not None:
+        return many(requests)
+    return [state(j, tt) for j, tt in requests]
+
 _N_PARAMS = 9  # a, b, c_max, c_min, psi0, psi3, r0, r3, r_max
+
+#: Ipopt options for a start from the closed form (see :meth:`MultiphaseNLP.solver`).
+WARM_IPOPT: dict[str, Any] = {"mu_strategy": "monotone", "mu_init": 1e-9,
+                              "bound_push": 1e-9, "bound_frac": 1e-9}
 
 
 def _sign(code: str) -> int:
@@ -171,10 +185,35 @@ class MultiphaseNLP:
         self.n_g = gg.size1()
         self._subs = subs
         self._kinds = np.array(kinds)
-        self.solver = ca.nlpsol("multiphase", "ipopt", {"x": x, "p": p, "f": objective, "g": gg},
-                                {"expand": True, "print_time": False, "ipopt": ipopt_options,
-                                 "error_on_fail": False})
+        self._problem = {"x": x, "p": p, "f": objective, "g": gg}
+        self._ipopt_options = dict(ipopt_options)
+        self._solvers: dict[bool, Any] = {}
         self.build_time_s = time.perf_counter() - t_start
+
+    def solver(self, warm: bool) -> tuple[Any, float]:
+        """The Ipopt solver of this NLP (built on first use) and the build time spent now.
+
+        ``warm``: options for a start from the closed form, which is within the collocation
+        error of the solution: monotone barrier from ``mu_init = 1e-9`` with tiny bound pushes,
+        1 to 3 iterations (:data:`WARM_IPOPT`). Otherwise the robust defaults (adaptive
+        barrier) for crude guesses. The caller's options override both."""
+        sol = self._solvers.get(warm)
+        if sol is not None:
+            return sol, 0.0
+        t0 = time.perf_counter()
+        opts = dict(self._ipopt_options)
+        if warm:
+            user = opts.pop("_user", {})
+            opts.update(WARM_IPOPT)
+            opts.update(user)
+        opts.pop("_user", None)
+        sol = ca.nlpsol("multiphase", "ipopt", self._problem,
+                        {"expand": True, "print_time": False, "ipopt": opts,
+                         "error_on_fail": False})
+        self._solvers[warm] = sol
+        spent = time.perf_counter() - t0
+        self.build_time_s += spent
+        return sol, spent
 
     # ------------------------------------------------------------------ solving
     def bounds(self, r_max: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -201,22 +240,23 @@ class MultiphaseNLP:
         durations, state = guess
         x0 = np.zeros(self.n_x)
         K = self.intervals
-        meshes: list[np.ndarray] = []
+        bang = [(j, sub) for j, sub in enumerate(self._subs) if sub.node_index is not None]
+        Ts = [float(max(durations[j], 0.0)) for j in range(len(self._subs))]
         for j, sub in enumerate(self._subs):
-            T = float(max(durations[j], 0.0))
-            x0[sub.T_index] = T
-            if sub.node_index is None:
-                continue
-            if graded and T > 0.0:
-                fine = np.linspace(0.0, T, _N_MONITOR + 1)
-                _, r_fine = state(j, fine)
-                mesh = graded_mesh(K, np.asarray(r_fine, dtype=float))
-            else:
-                mesh = np.full(K, 1.0 / K)
-            meshes.append(mesh)
+            x0[sub.T_index] = Ts[j]
+        if graded:
+            fine = _evaluate(state, [(j, np.linspace(0.0, Ts[j], _N_MONITOR + 1))
+                                     for j, _ in bang])
+            meshes = [graded_mesh(K, np.asarray(r, dtype=float)) if Ts[j] > 0.0
+                      else np.full(K, 1.0 / K) for (j, _), (_, r) in zip(bang, fine, strict=True)]
+        else:
+            meshes = [np.full(K, 1.0 / K) for _ in bang]
+        requests = []
+        for (j, _), mesh in zip(bang, meshes, strict=True):
             edges = np.append(0.0, np.cumsum(mesh))
-            tt = (edges[:-1, None] + mesh[:, None] * self.tau[None, :]) * T
-            psi, r = state(j, np.append(tt.ravel(), T))
+            tt = (edges[:-1, None] + mesh[:, None] * self.tau[None, :]) * Ts[j]
+            requests.append((j, np.append(tt.ravel(), Ts[j])))
+        for (_, sub), (psi, r) in zip(bang, _evaluate(state, requests), strict=True):
             psi = np.asarray(psi, dtype=float)
             r = np.asarray(r, dtype=float)
             x0[sub.node_index[..., 0].ravel()] = psi[:-1]
@@ -226,9 +266,10 @@ class MultiphaseNLP:
         return x0, meshes
 
     def solve(self, model: YawModel, bc: BoundaryConditions, guess: Guess,
-              graded: bool = True) -> dict[str, Any]:
+              graded: bool = True, warm: bool = False) -> dict[str, Any]:
         """Solve for one model and request; returns a dict of raw results (see
         :func:`tot_numeric.solver.MinTimeSolver.solve` for the public result)."""
+        solver, build = self.solver(warm)
         t0 = time.perf_counter()
         rm = bc.r_max_value
         lbx, ubx = self.bounds(bc.r_max)
@@ -237,16 +278,16 @@ class MultiphaseNLP:
         p = np.concatenate([[model.a, model.b, model.c_max, model.c_min, bc.psi0, bc.psi3,
                              bc.r0, bc.r3, rm if math.isfinite(rm) else 0.0], *meshes])
         t_ip = time.perf_counter()
-        sol = self.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+        sol = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         t_ip = time.perf_counter() - t_ip
-        stats = self.solver.stats()
+        stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         x = np.asarray(sol["x"]).ravel()
         out = self._extract(model, bc, x, meshes)
         out.update(status=status, converged=ipopt_converged(status) and bool(stats["success"]),
                    iterations=int(stats.get("iter_count", 0)),
                    solve_time_s=time.perf_counter() - t0, structure=self.structure,
-                   x=x, meshes=meshes, ipopt_time_s=t_ip)
+                   x=x, meshes=meshes, ipopt_time_s=t_ip, build_time_s=build)
         return out
 
     def _extract(self, model: YawModel, bc: BoundaryConditions, x: np.ndarray,
@@ -401,11 +442,24 @@ def plan_guess(traj: Any, structure: Structure) -> Guess:
             durations += [tz - ph.t_start, ph.t_end - tz]
             j += 2
 
-    def state(jj: int, tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        st = traj.at(starts[jj] + tt)
-        return st.psi, st.r
+    class _State:
+        def __call__(self, jj: int, tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            st = traj.at(starts[jj] + tt)
+            return st.psi, st.r
 
-    return np.array(durations), state
+        def many(self, requests: list[tuple[int, np.ndarray]]
+                 ) -> list[tuple[np.ndarray, np.ndarray]]:
+            if not requests:
+                return []
+            times = [starts[jj] + np.asarray(tt, dtype=float) for jj, tt in requests]
+            st = traj.at(np.concatenate(times))
+            out, i = [], 0
+            for tt in times:
+                out.append((st.psi[i:i + tt.size], st.r[i:i + tt.size]))
+                i += tt.size
+            return out
+
+    return np.array(durations), _State()
 
 
 def candidate_structures(model: YawModel, bc: BoundaryConditions) -> list[Structure]:

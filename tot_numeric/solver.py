@@ -106,7 +106,9 @@ class MinTimeSolver:
         if prebuild:
             if method == "multiphase":
                 for s in _REST_STRUCTURES:
-                    self._nlp(s)
+                    nlp, _ = self._nlp(s)
+                    nlp.solver(warm=True)
+                    self.build_times[s] = nlp.build_time_s
             else:
                 self._nlp(False)
 
@@ -258,8 +260,9 @@ class MinTimeSolver:
                 plan_note += f"; unusable as a guess: {exc!r}"
             if structure:
                 nlp, b = self._nlp(structure)
-                build += b
-                raw = nlp.solve(model, bc, guess)
+                raw = nlp.solve(model, bc, guess, warm=True)
+                build += b + raw["build_time_s"]
+                self.build_times[structure] = nlp.build_time_s
                 iterations += raw["iterations"]
                 tried.append(_summary(raw))
                 if self._good(raw):
@@ -269,8 +272,9 @@ class MinTimeSolver:
         best: dict[str, Any] | None = None
         for structure in candidate_structures(model, bc):
             nlp, b = self._nlp(structure)
-            build += b
             raw = nlp.solve(model, bc, heuristic_guess(model, bc, structure))
+            build += b + raw["build_time_s"]
+            self.build_times[structure] = nlp.build_time_s
             iterations += raw["iterations"]
             if raw["converged"]:  # second pass on a mesh graded from the first solution
                 raw2 = nlp.solve(model, bc, _guess_from_raw(raw))

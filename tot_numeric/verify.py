@@ -1,8 +1,9 @@
 """Independent re-simulation of a numeric torque history (DESIGN.md section 5: collocation
 constraints hold only at the nodes, so every result is re-integrated and its defect reported).
 
-The integrator is CasADi's CVODES on the *exact* model ``r' = a r|r| + b r + u/alpha`` (with
-``|r|``, not the smoothed or sign-split forms the NLPs use), with tight tolerances.
+The integrator is CasADi's CVODES (Adams method, restarted at every torque discontinuity,
+relative and absolute tolerance 1e-12) on the *exact* model ``r' = a r|r| + b r + u/alpha``
+(with ``|r|``, not the smoothed or sign-split forms the NLPs use).
 """
 
 from __future__ import annotations
@@ -42,7 +43,9 @@ def _integrator(n_segments: int, slew: bool) -> ca.Function:
         ode = h * ca.vertcat(r, a * r * ca.fabs(r) + b * r + c)
         u = ca.vertcat(h, c)
     dae = {"x": x, "u": u, "p": ca.vertcat(a, b), "ode": ode}
-    opts = {"abstol": _ATOL, "reltol": _RTOL, "max_num_steps": 100000}
+    # Adams (the problem is not stiff): 2.5x cheaper than BDF here, and as accurate
+    opts = {"abstol": _ATOL, "reltol": _RTOL, "max_num_steps": 100000,
+            "linear_multistep_method": "adams"}
     step = ca.integrator("resim_step", "cvodes", dae, 0.0, 1.0, opts)
     # one CVODES run per segment (restarted at each torque discontinuity), chained in C++
     x0 = ca.MX.sym("x0", x.size1())

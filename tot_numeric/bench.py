@@ -1,0 +1,99 @@
+"""Speed figures of the numeric solvers, for the ``tot-bench speed`` command (not a test).
+
+Targets of issue 3: multiphase re-solve median <= 5 ms, collocation (N = 100) re-solve
+median <= 60 ms, with the build times beside them (DESIGN.md section 5 measured 2 to 5 ms and
+9 to 250 ms on this kind of machine).
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import time
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from tot_closedform.model import YawModel
+
+from .solver import MinTimeSolver
+
+__all__ = ["speed_figures"]
+
+
+def _moves(repeats: int) -> list[float]:
+    """Rest-to-rest moves (rad) cycled over during the timing: pi/4 .. 2 pi, both ways."""
+    base = np.linspace(math.pi / 4, 2 * math.pi, 7)
+    moves = np.concatenate([base, -base])
+    return [float(moves[i % moves.size]) for i in range(repeats)]
+
+
+def _time_solves(solver: MinTimeSolver, model: YawModel, moves: list[float]
+                 ) -> tuple[np.ndarray, np.ndarray, int]:
+    wall, ipopt = [], []
+    failures = 0
+    for dpsi in moves:
+        t0 = time.perf_counter()
+        res = solver.solve(model, 0.0, dpsi)
+        wall.append(time.perf_counter() - t0)
+        ipopt.append(res.info.get("ipopt_time_s", math.nan))
+        failures += not res.success
+    return np.array(wall), np.array(ipopt), failures
+
+
+def speed_figures(repeats: int = 50, model: YawModel | None = None,
+                  collocation_intervals: int = 100) -> dict[str, Any]:
+    """Measure build and re-solve times of :class:`~tot_numeric.MinTimeSolver`.
+
+    Parameters
+    ----------
+    repeats : int
+        Re-solves per method (after one warm-up solve), cycling over rest-to-rest moves
+        from pi/4 to 2 pi rad in both directions (so the boundary conditions change at
+        every solve).
+    model : YawModel, optional
+        The vehicle (default: the paper's).
+    collocation_intervals : int
+        ``N`` of the collocation solver (the target is stated for 100).
+
+    Returns
+    -------
+    dict
+        ``multiphase`` and ``collocation`` entries, each with ``build_ms`` (NLP
+        construction, per structure for multiphase), ``first_solve_ms``,
+        ``resolve_median_ms``, ``resolve_p90_ms`` (the whole :meth:`MinTimeSolver.solve`:
+        closed-form guess, Ipopt, CVODES re-integration), ``ipopt_median_ms`` (the Ipopt
+        call alone), ``failures``, ``repeats``; plus ``environment``.
+    """
+    model = YawModel.paper() if model is None else model
+    repeats = max(int(repeats), 1)
+    moves = _moves(repeats)
+    out: dict[str, Any] = {}
+    for method, kwargs in (("multiphase", {}),
+                           ("collocation", {"intervals": collocation_intervals})):
+        t0 = time.perf_counter()
+        solver = MinTimeSolver(method, **kwargs)
+        build = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        first = solver.solve(model, 0.0, math.pi / 2)
+        first_ms = (time.perf_counter() - t1) * 1e3
+        wall, ipopt, failures = _time_solves(solver, model, moves)
+        per_nlp = {"+".join(k) if isinstance(k, tuple) else ("slew" if k else "plain"): v * 1e3
+                   for k, v in solver.build_times.items()}
+        out[method] = {
+            "build_ms": build * 1e3,
+            "build_per_nlp_ms": per_nlp,
+            "first_solve_ms": first_ms,
+            "resolve_median_ms": float(np.median(wall) * 1e3),
+            "resolve_p90_ms": float(np.percentile(wall, 90) * 1e3),
+            "ipopt_median_ms": float(np.nanmedian(ipopt) * 1e3),
+            "iterations_first": first.iterations,
+            "failures": int(failures),
+            "repeats": repeats,
+            "intervals": solver.intervals,
+            "degree": solver.degree,
+        }
+    out["environment"] = {"casadi": ca.__version__, "python": platform.python_version(),
+                          "machine": platform.machine(), "model": model.name or "custom"}
+    return out
