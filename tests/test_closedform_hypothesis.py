@@ -49,7 +49,9 @@ def _check(model, dpsi, r0, r3, r_max, integrate):
         assert np.all(np.isfinite(arr))
     end = tr.phases[-1] if tr.phases else None
     if end is not None:
-        assert abs(end.psi_end - dpsi) <= 1e-9 * max(1.0, abs(dpsi))
+        # headings add up over the phases: the error scales with the largest one traversed
+        travelled = max(max(abs(p.psi_start) for p in tr.phases), np.max(np.abs(s.psi)))
+        assert abs(end.psi_end - dpsi) <= 1e-9 * max(1.0, abs(dpsi)) + 1e-12 * travelled
         assert abs(end.r_end - r3) <= 1e-9 * max(1.0, abs(r3))
     if r_max is not None:
         assert np.all(np.abs(s.r) <= r_max * (1 + 1e-9))

@@ -9,11 +9,30 @@ with their errata corrected, live in :mod:`tot_closedform.paper`.
 
 from .errors import InvalidParameterError, UnreachableStateError
 from .model import YawModel, load_vehicle, terminal_rate, vehicle_names
-from .planner import BatchPlan, plan, plan_many, shortest_turn
+from .paper import (
+    ERRATA,
+    Erratum,
+    ErratumCase,
+    PaperState,
+    PaperTrajectory,
+    Reference,
+    ShortMoveError,
+    paper_trajectory,
+)
+from .planner import BatchPlan, ConvergenceError, plan, plan_many, shortest_turn
 from .trajectory import Phase, Trajectory, TrajectoryState
 
 __all__ = [
+    "ERRATA",
     "BatchPlan",
+    "ConvergenceError",
+    "Erratum",
+    "ErratumCase",
+    "PaperState",
+    "PaperTrajectory",
+    "Reference",
+    "ShortMoveError",
+    "paper_trajectory",
     "InvalidParameterError",
     "Phase",
     "Trajectory",

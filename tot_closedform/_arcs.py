@@ -42,14 +42,19 @@ def seg(rb: float, re: float, A: float, b: float, c: float) -> tuple[float, floa
     """Time (s) and heading change (rad) from rate ``rb`` to ``re`` on ``r' = A r^2 + b r + c``.
 
     ``rb`` and ``re`` must have one sign (zero allowed) and ``q`` no root between them."""
-    if abs(re) < abs(rb):
-        t, p = _seg_from(re, rb, A, b, c)
+    return seg_dx(rb, re - rb, A, b, c)
+
+
+def seg_dx(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, float]:
+    """:func:`seg` from ``rb`` to ``rb + x``, with the rate change ``x`` given exactly."""
+    re = rb + x
+    if abs(re) < abs(rb):  # base at the smaller |r|: r_b t and the J term add with one sign
+        t, p = _seg_from(re, -x, A, b, c)
         return -t, -p
-    return _seg_from(rb, re, A, b, c)
+    return _seg_from(rb, x, A, b, c)
 
 
-def _seg_from(rb: float, ro: float, A: float, b: float, c: float) -> tuple[float, float]:
-    x = ro - rb
+def _seg_from(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, float]:
     if x == 0.0:
         return 0.0, 0.0
     q0 = c + rb * (b + A * rb)
@@ -75,7 +80,7 @@ def _seg_from(rb: float, ro: float, A: float, b: float, c: float) -> tuple[float
             sign = -sign
     elif e >= 0.0:
         l2 = gam / l1
-        p1 = 1.0 + (A * (rb + ro) + b) * g  # p(1) = q(ro)/q0 without cancellation of q's
+        p1 = 1.0 + (A * (2.0 * rb + x) + b) * g  # p(1) = q(ro)/q0 without cancellation of q's
         f1 = 1.0 + l1
         f2 = 1.0 + l2
         # the factor nearer 0 (an arc ending near a terminal rate) comes from p(1) = f1 f2
@@ -94,15 +99,20 @@ def _seg_from(rb: float, ro: float, A: float, b: float, c: float) -> tuple[float
     else:
         k = math.sqrt(-e)
         I = math.atan2(k, 1.0 + m) / k
-        J = (math.log1p((A * (rb + ro) + b) * g) - beta * I) / (2.0 * gam)
+        J = (math.log1p((A * (2.0 * rb + x) + b) * g) - beta * I) / (2.0 * gam)
     t = g * I
     return t, rb * t + x * g * J
 
 
 def rate_after(rb: float, A: float, b: float, c: float, tau: float) -> float:
     """Rate (rad/s) after ``tau`` s on ``r' = A r^2 + b r + c`` from ``rb`` (Riccati solution)."""
+    return rb + rate_change(rb, A, b, c, tau)
+
+
+def rate_change(rb: float, A: float, b: float, c: float, tau: float) -> float:
+    """Change of rate ``r(tau) - rb`` (rad/s), to full relative precision."""
     if tau == 0.0:
-        return rb
+        return 0.0
     q0 = c + rb * (b + A * rb)
     hq1 = A * rb + 0.5 * b
     mu2 = 0.25 * b * b - A * c
@@ -110,17 +120,17 @@ def rate_after(rb: float, A: float, b: float, c: float, tau: float) -> float:
     if z2 > 0.0:
         z = math.sqrt(z2)
         T = tau * math.tanh(z) / z
-        return rb + q0 * T / (1.0 - hq1 * T)
+        return q0 * T / (1.0 - hq1 * T)
     if z2 < 0.0:
         z = math.sqrt(-z2)
         S = tau * math.sin(z) / z
-        return rb + q0 * S / (math.cos(z) - hq1 * S)
-    return rb + q0 * tau / (1.0 - hq1 * tau)
+        return q0 * S / (math.cos(z) - hq1 * S)
+    return q0 * tau / (1.0 - hq1 * tau)
 
 
-def lag(rb: float, r: float, A: float, b: float, c: float, r_eq: float) -> float:
-    """``int_rb^r (r' - r_eq)/q(r') dr'`` (rad - rad/s * s), regular at the equilibrium ``r_eq``."""
-    x = r - rb
+def lag(rb: float, x: float, A: float, b: float, c: float, r_eq: float) -> float:
+    """``int_rb^(rb+x) (r - r_eq)/q(r) dr`` (rad - rad/s * s), regular at the equilibrium
+    ``r_eq``."""
     q0 = c + rb * (b + A * rb)
     K = q0 / (rb - r_eq)  # = A (rb - other root), finite as A -> 0
     return x / K * log1p_ratio(A * x / K)
@@ -130,7 +140,8 @@ def advance(rb: float, A: float, b: float, c: float, tau: float,
             r_eq: float) -> tuple[float, float]:
     """Rate and heading change after ``tau`` s from ``rb``; ``r_eq`` is the terminal rate the arc
     approaches (``inf`` when it approaches none)."""
-    r = rate_after(rb, A, b, c, tau)
-    if math.isfinite(r_eq) and abs(r_eq - r) < 0.5 * abs(r_eq - rb):
-        return r, r_eq * tau + lag(rb, r, A, b, c, r_eq)
-    return r, seg(rb, r, A, b, c)[1]
+    x = rate_change(rb, A, b, c, tau)
+    r = rb + x
+    if abs(r_eq - r) < 0.5 * abs(r_eq - rb):  # (False for r_eq = inf)
+        return r, r_eq * tau + lag(rb, x, A, b, c, r_eq)
+    return r, seg_dx(rb, x, A, b, c)[1]

@@ -28,30 +28,39 @@ def _arrays(*xs: object) -> list[np.ndarray]:
 
 def seg(rb, re, A, b, c) -> tuple[np.ndarray, np.ndarray]:
     """Time and heading change from ``rb`` to ``re`` on ``r' = A r^2 + b r + c`` (elementwise)."""
-    rb, re, A, b, c = _arrays(rb, re, A, b, c)
+    rb, re = _arrays(rb, re)
+    return seg_dx(rb, re - rb, A, b, c)
+
+
+def seg_dx(rb, x, A, b, c) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`seg` from ``rb`` to ``rb + x`` with the rate change ``x`` given exactly."""
+    rb, x, A, b, c = _arrays(rb, x, A, b, c)
     shape = rb.shape
-    rb, re, A, b, c = (v.ravel() for v in (rb, re, A, b, c))
-    swap = np.abs(re) < np.abs(rb)
+    rb, x, A, b, c = (v.ravel() for v in (rb, x, A, b, c))
+    re = rb + x
+    swap = np.abs(re) < np.abs(rb)  # base at the smaller |r|
     base = np.where(swap, re, rb)
-    other = np.where(swap, rb, re)
+    dx = np.where(swap, -x, x)
     t = np.zeros_like(base)
     p = np.zeros_like(base)
-    k = np.nonzero(other != base)[0]
+    k = np.nonzero(dx != 0.0)[0]
     if k.size:
-        tk, pk = _seg_core(base[k], other[k], A[k], b[k], c[k])
+        if k.size == dx.size:
+            tk, pk = _seg_core(base, dx, A, b, c)
+        else:
+            tk, pk = _seg_core(base[k], dx[k], A[k], b[k], c[k])
         sgn = np.where(swap[k], -1.0, 1.0)
         t[k] = sgn * tk
         p[k] = sgn * pk
     return t.reshape(shape), p.reshape(shape)
 
 
-def _seg_core(rb, ro, A, b, c):
-    x = ro - rb
+def _seg_core(rb, x, A, b, c):
     q0 = c + rb * (b + A * rb)
     g = x / q0
     beta = (2.0 * A * rb + b) * g
     gam = A * x * g
-    s1 = (A * (rb + ro) + b) * g
+    s1 = (A * (2.0 * rb + x) + b) * g
     m = 0.5 * beta
     e = m * m - gam
     real = e >= 0.0
@@ -114,26 +123,30 @@ def _seg_core(rb, ro, A, b, c):
 
 def rate_after(rb, A, b, c, tau) -> np.ndarray:
     """Rate after ``tau`` s from ``rb`` on ``r' = A r^2 + b r + c`` (elementwise Riccati)."""
+    rb = np.asarray(rb, dtype=float)
+    return rb + rate_change(rb, A, b, c, tau)
+
+
+def rate_change(rb, A, b, c, tau) -> np.ndarray:
+    """``r(tau) - rb`` (rad/s) to full relative precision (elementwise)."""
     rb, A, b, c, tau = _arrays(rb, A, b, c, tau)
     q0 = c + rb * (b + A * rb)
     hq1 = A * rb + 0.5 * b
     z2 = (0.25 * b * b - A * c) * tau * tau
     z = np.sqrt(np.abs(z2))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         zs = np.where(z == 0.0, 1.0, z)
-        th = np.where(z == 0.0, 1.0, np.tanh(zs) / zs)
-        sn = np.where(z == 0.0, 1.0, np.sin(zs) / zs)
-        T = tau * th
-        S = tau * sn
-        x_h = q0 * T / (1.0 - hq1 * T)
-        x_t = q0 * S / (np.cos(z) - hq1 * S)
-    x = np.where(z2 >= 0.0, x_h, x_t)
-    return np.where(tau == 0.0, rb, rb + x)
+        hyp = z2 >= 0.0
+        ratio = np.where(hyp, np.tanh(zs), np.sin(zs)) / zs
+        ratio = np.where(z == 0.0, 1.0, ratio)
+        T = tau * ratio
+        den = np.where(hyp, 1.0, np.cos(z)) - hq1 * T
+        x = q0 * T / den
+    return np.where(tau == 0.0, 0.0, x)
 
 
-def lag(rb, r, A, b, c, r_eq) -> np.ndarray:
-    """``int_rb^r (r' - r_eq)/q dr'``, regular at the equilibrium ``r_eq`` (elementwise)."""
-    x = r - rb
+def lag(rb, x, A, b, c, r_eq) -> np.ndarray:
+    """``int_rb^(rb+x) (r - r_eq)/q dr``, regular at the equilibrium ``r_eq`` (elementwise)."""
     q0 = c + rb * (b + A * rb)
     K = q0 / (rb - r_eq)
     return x / K * log1p_ratio(A * x / K)
@@ -143,18 +156,21 @@ def advance(rb, A, b, c, tau, r_eq) -> tuple[np.ndarray, np.ndarray]:
     """Rate and heading change after ``tau`` s from ``rb`` (``r_eq``: approached terminal rate,
     ``inf`` for none)."""
     rb, A, b, c, tau, r_eq = _arrays(rb, A, b, c, tau, r_eq)
-    r = rate_after(rb, A, b, c, tau)
+    x = rate_change(rb, A, b, c, tau)
+    r = rb + x
     with np.errstate(invalid="ignore"):
-        near = np.isfinite(r_eq) & (np.abs(r_eq - r) < 0.5 * np.abs(r_eq - rb))
+        near = np.abs(r_eq - r) < 0.5 * np.abs(r_eq - rb)  # False where r_eq = inf
+    if near.all():
+        return r, r_eq * tau + lag(rb, x, A, b, c, r_eq)
+    if not near.any():
+        return r, seg_dx(rb, x, A, b, c)[1]
     psi = np.empty_like(r)
     k = np.nonzero(near.ravel())[0]
-    if k.size:
-        f = [v.ravel()[k] for v in (rb, r, A, b, c, r_eq, tau)]
-        psi.ravel()[k] = f[5] * f[6] + lag(*f[:6])
+    f = [v.ravel()[k] for v in (rb, x, A, b, c, r_eq, tau)]
+    psi.ravel()[k] = f[5] * f[6] + lag(*f[:6])
     k = np.nonzero(~near.ravel())[0]
-    if k.size:
-        f = [v.ravel()[k] for v in (rb, r, A, b, c)]
-        psi.ravel()[k] = seg(*f)[1]
+    f = [v.ravel()[k] for v in (rb, x, A, b, c)]
+    psi.ravel()[k] = seg_dx(*f)[1]
     return r, psi
 
 

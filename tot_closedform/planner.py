@@ -25,10 +25,15 @@ from .errors import InvalidParameterError, UnreachableStateError, check_finite
 from .model import YawModel, terminal_rate
 from .trajectory import Phase, Trajectory
 
-__all__ = ["plan", "plan_many", "shortest_turn", "BatchPlan"]
+__all__ = ["plan", "plan_many", "shortest_turn", "BatchPlan", "ConvergenceError"]
+
+
+class ConvergenceError(RuntimeError):
+    """The switch iteration failed to converge: a bug, never a silent wrong trajectory."""
 
 _MAX_ITER = 100
 _RTOL = 2e-16
+_NEWTON_STOP = 1e-9  # relative Newton step after which the error is ~1e-18
 
 
 def shortest_turn(psi0: float, psi3: float) -> float:
@@ -107,7 +112,7 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
     f_lo, _, rs = F(s_lo)
     if f_lo >= 0.0:
         return t_neg, s_lo, 0.0, rs
-    s, h = _initial_sigma(cu, cd, r0, r3, rp, req, target, s_lo, s_hi)
+    s, h = _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi)
     lo, hi = s_lo, s_hi
     for _ in range(_MAX_ITER):
         f, df, rs = F(s)
@@ -118,28 +123,44 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
         else:
             hi = s
         s_new = s - f / df if df > 0.0 else math.nan
+        if abs(s_new - s) <= _NEWTON_STOP * s:
+            # a Newton step this small: quadratic convergence, its error is ~ its size squared
+            s = s_new if lo <= s_new <= hi else s
+            break
         if not lo < s_new < hi:  # (also NaN) bisect, or expand an open bracket
             s_new = 0.5 * (lo + hi) if hi < math.inf else 2.0 * s + h
-        elif hi == math.inf:
-            s_new = min(s_new, 2.0 * s + h)
-        done = abs(s_new - s) <= _RTOL * s or (hi < math.inf and hi - lo <= 4.0 * _RTOL * hi)
+            done = hi - lo <= 4.0 * _RTOL * hi
+        elif hi == math.inf and s_new > 2.0 * s + h:
+            s_new = 2.0 * s + h
+            done = False
+        else:
+            done = False
         s = s_new
         if done:
             break
+    else:
+        raise ConvergenceError(
+            f"switch-time iteration did not converge in {_MAX_ITER} steps (bracket [{lo!r}, "
+            f"{hi!r}] s); please report this manoeuvre: r0={r0!r}, r3={r3!r}, target={target!r}")
     rs = _arcs.rate_after(rp, a, b, cu, s)
     return t_neg, s, 0.0, rs
 
 
-def _initial_sigma(cu, cd, r0, r3, rp, req, target, s_lo, s_hi):
+def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi):
     """Starting point of the Newton iteration and a time scale ``h`` (s) for bracket expansion.
 
-    The larger of the double-integrator estimate (rate capped half-way to the terminal rate)
-    and the cruise-at-terminal-rate estimate, kept strictly inside the bracket."""
+    Short moves (the double integrator's switch rate below half the terminal rate): the double
+    integrator's switch; longer ones: the long-move asymptote
+    ``req sigma + lag(req) + brake(req) = target`` (exact up to ``exp(-2 mu sigma)``); kept
+    strictly inside the bracket."""
     h = math.sqrt(2.0 * abs(target) / cu) + (abs(r0) + abs(r3)) / cu
     rs_di = math.sqrt(max((cu * r3 * r3 - cd * max(r0, 0.0) ** 2 - 2.0 * cu * cd * target)
                           / (cu - cd), 0.0))
     if math.isfinite(req):
-        s = max((min(rs_di, 0.5 * (rp + req)) - rp) / cu, target / req)
+        if rs_di < 0.5 * (rp + req):
+            s = (rs_di - rp) / cu
+        else:
+            s = (target - _arcs.lag(rp, req - rp, a, b, cu, req) - _arc(req, r3, a, b, cd)[1]) / req
     else:
         s = (rs_di - rp) / cu
     if not s > s_lo:
@@ -416,9 +437,12 @@ def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
         rs_di = np.sqrt(np.maximum((cui * R3i ** 2 - cdi * np.maximum(R0i, 0.0) ** 2
                                     - 2.0 * cui * cdi * tg) / (cui - cdi), 0.0))
         fin = np.isfinite(rq)
-        rqf = np.where(fin, rq, 1.0)
-        s = np.where(fin, np.maximum((np.minimum(rs_di, 0.5 * (rpi + rqf)) - rpi) / cui,
-                                     tg / rqf), (rs_di - rpi) / cui)
+        s = (rs_di - rpi) / cui
+        k = np.nonzero(fin & (rs_di >= 0.5 * (rpi + rq)))[0]
+        if k.size:
+            rk = rq[k]
+            lag_k = _batch.lag(rpi[k], rk - rpi[k], a, b, cui[k], rk)
+            s[k] = (tg[k] - lag_k - _barc(rk, R3i[k], a, b, cdi[k])[1]) / rk
         s = np.where(s > lo, s, lo + h)
         s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
         act = np.arange(idx.size)
@@ -431,16 +455,25 @@ def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
             with np.errstate(divide="ignore", invalid="ignore"):
                 s_new = np.where(df > 0.0, sa - f / df, np.nan)
             open_ = ~np.isfinite(ha)
-            bad = ~((la < s_new) & (s_new < ha))
+            tiny = np.abs(s_new - sa) <= _NEWTON_STOP * sa
+            bad = ~tiny & ~((la < s_new) & (s_new < ha))
+            grow = open_ & ~bad & (s_new > 2.0 * sa + hh)
+            newton = ~bad & ~grow
             s_new = np.where(bad, np.where(open_, 2.0 * sa + hh, 0.5 * (la + ha)),
-                             np.where(open_, np.minimum(s_new, 2.0 * sa + hh), s_new))
-            s_new = np.where(f == 0.0, sa, s_new)
-            conv = (f == 0.0) | (np.abs(s_new - sa) <= _RTOL * sa) | (
-                ~open_ & ((ha - la) <= 4 * _RTOL * ha))
+                             np.where(grow, 2.0 * sa + hh, s_new))
+            s_new = np.where((f == 0.0) | (tiny & ~((la <= s_new) & (s_new <= ha))), sa,
+                             s_new)
+            conv = (f == 0.0) | (newton & tiny) | (
+                bad & ~open_ & ((ha - la) <= 4 * _RTOL * ha))
             s[act] = s_new
             act = act[~conv]
             if act.size == 0:
                 break
+        else:
+            i = int(idx[act[0]])
+            raise ConvergenceError(
+                f"switch-time iteration did not converge in {_MAX_ITER} steps for manoeuvre "
+                f"{i}: dpsi={float(dpsi[i])!r}, r0={float(r0[i])!r}, r3={float(r3[i])!r}")
         sigma[idx] = s
         rs[idx] = _batch.rate_after(rpi, a, b, cui, s)
     t_brk = _barc(rs, R3, a, b, cd)[0]

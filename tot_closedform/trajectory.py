@@ -94,9 +94,10 @@ class Trajectory:
     def at(self, t: float | np.ndarray) -> TrajectoryState:
         """State at time(s) ``t`` (s from the start), vectorised over numpy arrays.
 
-        Before the start the initial state is returned (torque 0, acceleration of the free
-        vehicle); after the end the final state is held (torque: the holding torque of
-        ``r3``)."""
+        Outside ``[0, duration)`` the boundary state is held: before the start
+        ``(psi0, r0)``, after the end ``(psi3, r3)``, both with ``rdot = 0`` and the holding
+        torque of that rate (a reference for a tracking controller, not a trajectory of the
+        vehicle when the boundary rate is non-zero)."""
         psi, r, rdot, u = self._segments.evaluate(np.asarray(t, dtype=float))
         return TrajectoryState(psi, r, rdot, u)
 
