@@ -1,0 +1,231 @@
+"""Output files: versions of the software and the machine, CSV and JSON tables, report.md."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from .engine import _clean
+
+__all__ = ["environment", "ipopt_version", "write_csv", "write_json", "write_report",
+           "summarize", "method_names"]
+
+
+@lru_cache(maxsize=1)
+def ipopt_version() -> str:
+    """Ipopt's version as CasADi's Ipopt plugin prints it (``"3.14.19"``), or ``"unknown"``.
+
+    CasADi does not expose it as an attribute: a one-variable NLP is solved in a subprocess and
+    the banner ``This is Ipopt version X`` is read."""
+    code = ("import casadi; x = casadi.SX.sym('x'); "
+            "casadi.nlpsol('s', 'ipopt', {'x': x, 'f': x**2})(x0=1)")
+    try:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=60).stdout
+    except Exception:  # pragma: no cover
+        return "unknown"
+    for line in out.splitlines():
+        if "Ipopt version" in line:
+            return line.split("Ipopt version", 1)[1].strip().split(",")[0].strip()
+    return "unknown"
+
+
+def _cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def environment() -> dict[str, Any]:
+    """Versions (Python, numpy, CasADi, Ipopt, matplotlib, rich, ruckig, dask) and the machine."""
+    import numpy
+
+    env: dict[str, Any] = {
+        "python": platform.python_version(),
+        "python_implementation": platform.python_implementation(),
+        "numpy": numpy.__version__,
+    }
+    try:
+        import casadi
+
+        env["casadi"] = casadi.__version__
+    except ImportError:  # pragma: no cover
+        env["casadi"] = None
+    env["ipopt"] = ipopt_version()
+    for mod in ("matplotlib", "rich", "ruckig", "dask", "distributed", "scipy"):
+        try:
+            m = __import__(mod)
+            env[mod] = getattr(m, "__version__", "installed")
+        except ImportError:
+            env[mod] = None
+    try:
+        from importlib.metadata import version
+
+        env["tot"] = version("tot")
+    except Exception:  # pragma: no cover
+        env["tot"] = None
+    env["machine"] = {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "cpu": _cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "affinity": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "node": platform.node(),
+    }
+    return env
+
+
+def method_names(rows: list[dict[str, Any]]) -> list[str]:
+    """Methods present in the rows, in display order."""
+    names = []
+    for m in ("paper", "multiphase"):
+        if any(f"T_{m}" in r for r in rows):
+            names.append(m)
+    ns = sorted({int(k[len("T_coll"):]) for r in rows for k in r
+                 if k.startswith("T_coll") and k[len("T_coll"):].isdigit()})
+    names += [f"coll{n}" for n in ns]
+    return names
+
+
+def _finite(xs: list[float]) -> list[float]:
+    return [x for x in xs if isinstance(x, int | float) and math.isfinite(x)]
+
+
+def _median(xs: list[float]) -> float:
+    xs = sorted(_finite(xs))
+    if not xs:
+        return math.nan
+    n = len(xs)
+    return xs[n // 2] if n % 2 else 0.5 * (xs[n // 2 - 1] + xs[n // 2])
+
+
+def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per method: cases, max and median |relative error| against ``plan()``, median compute
+    time (s), failed checks. The paper is split into its own equations (long moves) and the
+    short moves it hands to tot_numeric."""
+    out = []
+    tp = _finite([r.get("plan_time_s", math.nan) for r in rows])
+    out.append({"method": "plan", "cases": len(tp), "max_abs_rel": 0.0, "median_abs_rel": 0.0,
+                "median_time_s": _median(tp), "failures": 0})
+    for m in method_names(rows):
+        groups: list[tuple[str, list[dict[str, Any]]]]
+        if m == "paper":
+            eq = [r for r in rows if str(r.get("paper_source", "")).startswith("paper")]
+            nu = [r for r in rows if str(r.get("paper_source", "")).startswith("numeric")]
+            groups = [("paper eq. 23-33 (long)", eq), ("paper -> numeric (short)", nu)]
+        else:
+            groups = [(m, [r for r in rows if f"T_{m}" in r])]
+        for name, rs in groups:
+            if not rs:
+                continue
+            rel = _finite([abs(r.get(f"rel_{m}", math.nan)) for r in rs])
+            if m == "paper":
+                tkey = "paper_time_s" if name.startswith("paper eq") else "multiphase_solve_s"
+            else:
+                tkey = f"{m}_solve_s"
+            key = "paper" if m == "paper" else ("multiphase" if m == "multiphase" else
+                                                f"collocation N={m[4:]}")
+            nfail = sum(1 for r in rs for f in r.get("failures", [])
+                        if f.startswith(key) or (m == "paper" and f.startswith("paper")))
+            out.append({"method": name, "cases": len(rs),
+                        "max_abs_rel": max(rel) if rel else math.nan,
+                        "median_abs_rel": _median(rel),
+                        "median_time_s": _median([r.get(tkey, math.nan) for r in rs]),
+                        "failures": nfail})
+    return out
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]]) -> Path:
+    """One row per case; columns: the union of the rows' keys (case first, then methods)."""
+    first = ["vehicle", "label", "move", "dpsi", "r0", "r3", "r_max", "T_plan", "plan_time_s"]
+    cols: list[str] = [c for c in first if any(c in r for r in rows)]
+    for r in rows:
+        for k in r:
+            if k not in cols:
+                cols.append(k)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            rr = dict(r)
+            if isinstance(rr.get("failures"), list):
+                rr["failures"] = "; ".join(rr["failures"])
+            w.writerow({k: ("" if rr.get(k) is None else rr.get(k)) for k in cols})
+    return path
+
+
+def write_json(path: Path, payload: dict[str, Any]) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_clean(payload), indent=1, sort_keys=False, default=str) + "\n",
+                    encoding="utf-8")
+    return path
+
+
+def _fmt(x: Any, spec: str = ".3g") -> str:
+    if isinstance(x, float):
+        return "nan" if math.isnan(x) else format(x, spec)
+    return str(x)
+
+
+def write_report(out: Path, *, title: str, env: dict[str, Any], command: str,
+                 wall_s: float, summary: list[dict[str, Any]] | None,
+                 figures: list[Path], tables: list[Path], failures: list[str],
+                 speed: list[dict[str, Any]] | None = None,
+                 extra: list[str] | None = None) -> Path:
+    """``report.md``: what ran, on what, the summary, links to the figures and tables."""
+    L = [f"# {title}", "", f"Command: `{command}`  ", f"Wall time: {wall_s:.1f} s", ""]
+    L += ["## Environment", "", "| item | version |", "|---|---|"]
+    for k in ("python", "numpy", "casadi", "ipopt", "matplotlib", "rich", "ruckig", "dask",
+              "tot"):
+        L.append(f"| {k} | {env.get(k)} |")
+    mach = env.get("machine", {})
+    L.append(f"| machine | {mach.get('cpu')}, {mach.get('cpu_count')} CPUs, "
+             f"{mach.get('platform')} |")
+    L.append("")
+    if summary:
+        L += ["## Accuracy and compute time (relative arrival-time error against `plan()`)",
+              "", "| method | cases | max abs rel err | median abs rel err | median time (s) "
+              "| failed checks |", "|---|---:|---:|---:|---:|---:|"]
+        for s in summary:
+            L.append(f"| {s['method']} | {s['cases']} | {_fmt(s['max_abs_rel'])} | "
+                     f"{_fmt(s['median_abs_rel'])} | {_fmt(s['median_time_s'])} | "
+                     f"{s['failures']} |")
+        L.append("")
+    if speed:
+        L += ["## Speed (medians; ratio to closed-form scalar `plan()`)", "",
+              "| what | median per call (s) | ratio to plan() | note |", "|---|---:|---:|---|"]
+        for s in speed:
+            L.append(f"| {s['name']} | {_fmt(s['median_s'])} | {_fmt(s.get('ratio'))} | "
+                     f"{s.get('note', '')} |")
+        L.append("")
+    L += ["## Checks", ""]
+    if failures:
+        L += [f"- FAIL: {f}" for f in failures]
+    else:
+        L.append("All closed-form/numeric agreement checks passed.")
+    L.append("")
+    if extra:
+        L += extra + [""]
+    if tables:
+        L += ["## Tables", ""] + [f"- [{p.name}]({os.path.relpath(p, out)})" for p in tables] + [""]
+    if figures:
+        L += ["## Figures", ""]
+        for p in figures:
+            L += [f"### {p.stem}", "", f"![{p.stem}]({os.path.relpath(p, out)})", ""]
+    path = out / "report.md"
+    path.write_text("\n".join(L), encoding="utf-8")
+    return path

@@ -1,0 +1,139 @@
+"""Speed, side by side in one run: closed form scalar and batch, trajectory evaluation,
+multiphase and collocation re-solves, and Ruckig on the double-integrator limit.
+
+Every figure is the median over repeats of the wall time of one call (for batches: of one
+element), measured with :func:`time.perf_counter`; ratios are to the closed-form scalar
+``plan()`` on the same manoeuvres. Numeric solvers are built (and solved once) before timing:
+these are *re-solve* times (DESIGN.md section 5: build once, solve many).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+__all__ = ["run_speed", "double_integrator"]
+
+
+def _median_time(fn: Callable[[], Any], repeats: int, inner: int = 1) -> float:
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(inner):
+            fn()
+        ts.append((time.perf_counter() - t0) / inner)
+    return float(np.median(ts))
+
+
+def double_integrator(model: Any) -> Any:
+    """The ``a = b = 0`` limit of ``model``: same ``alpha`` and torque bounds, no damping."""
+    from tot_closedform import YawModel
+
+    return YawModel.from_coefficients(0.0, 0.0, model.alpha, model.u_max, model.u_min,
+                                      name=f"{model.name or 'vehicle'} (a = b = 0)")
+
+
+def _manoeuvres(model: Any, n: int) -> list[tuple[float, float, float, float | None]]:
+    """``n`` rest-to-rest and moving manoeuvres, both directions, with and without a limit."""
+    from .cases import default_cases
+
+    cs = default_cases(model.name or "v", model)
+    out = [(c.dpsi, c.r0, c.r3, c.r_max) for c in cs]
+    return out[:n] if n < len(out) else out
+
+
+def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
+              n_at: int = 1_000_000, batch: int = 10_000, coll_n: int = 50,
+              console: Any = None) -> dict[str, Any]:
+    """Measure every method on ``model``; return ``{"entries": [...], "checks": {...}}``.
+
+    Entries: ``name``, ``median_s`` (per call or per element), ``ratio`` (to ``plan()``),
+    ``note``. ``quick`` uses fewer manoeuvres and repeats (for the default suite)."""
+    from tot_closedform import plan, plan_many
+
+    from .runner import get_solver
+
+    man = _manoeuvres(model, 8 if quick else 24)
+    reps = max(3, repeats // 2) if quick else repeats
+    entries: list[dict[str, Any]] = []
+    checks: dict[str, Any] = {}
+
+    # --- closed form scalar: per manoeuvre median, median over manoeuvres
+    per = [_median_time(lambda m=m: plan(model, 0.0, m[0], m[1], m[2], m[3]), reps,
+                        inner=50 if quick else 200) for m in man]
+    t_plan = float(np.median(per))
+    entries.append({"name": "closed form plan() (scalar)", "median_s": t_plan, "ratio": 1.0,
+                    "note": f"median over {len(man)} manoeuvres"})
+
+    # --- closed form batch
+    rng = np.random.default_rng(1)
+    rr = min(model.terminal_rate_max, -model.terminal_rate_min)
+    dpsi = rng.uniform(-4.0, 4.0, batch) * max(1.0, rr)
+    dpsi[dpsi == 0] = 1.0
+    t_b = _median_time(lambda: plan_many(model, dpsi), reps) / batch
+    entries.append({"name": f"closed form plan_many() (batch of {batch}, per element)",
+                    "median_s": t_b, "ratio": t_b / t_plan, "note": "rest to rest, no limit"})
+    lim = 0.8 * rr if math.isfinite(rr) else None
+    t_bl = _median_time(lambda: plan_many(model, dpsi, r_max=lim), reps) / batch
+    entries.append({"name": f"closed form plan_many(r_max) (batch of {batch}, per element)",
+                    "median_s": t_bl, "ratio": t_bl / t_plan, "note": f"r_max = {lim:.4g}"})
+
+    # --- trajectory evaluation
+    tr = plan(model, 0.0, man[0][0], man[0][1], man[0][2], man[0][3])
+    tt = np.linspace(0.0, tr.duration, n_at // (10 if quick else 1))
+    t_at = _median_time(lambda: tr.at(tt), max(3, reps // 2)) / len(tt)
+    entries.append({"name": f"Trajectory.at() ({len(tt):.0e} times, per time)",
+                    "median_s": t_at, "ratio": t_at / t_plan,
+                    "note": "psi, r, rdot, u at each time"})
+
+    # --- numeric re-solves
+    for label, method, n in (("multiphase", "multiphase", None),
+                             (f"collocation N={coll_n}", "collocation", coll_n)):
+        s = get_solver(method, n)
+        sub = man[: (4 if quick else 8)]
+        for m in sub:  # build every structure needed, first solve
+            s.solve(model, 0.0, m[0], m[1], m[2], m[3])
+        ts = [_median_time(lambda m=m, s=s: s.solve(model, 0.0, m[0], m[1], m[2], m[3]),
+                           max(3, reps // 2)) for m in sub]
+        t = float(np.median(ts))
+        entries.append({"name": f"MinTimeSolver {label} re-solve", "median_s": t,
+                        "ratio": t / t_plan, "note": f"median over {len(sub)} manoeuvres"})
+
+    # --- Ruckig on the double-integrator limit
+    di = double_integrator(model)
+    A = di.c_max
+    d0 = abs(man[0][0])
+    t_di = _median_time(lambda: plan(di, 0.0, d0), reps, inner=200)
+    T_di = plan(di, 0.0, d0).duration
+    T_exact = 2.0 * math.sqrt(d0 / A)
+    checks["double_integrator_plan_vs_formula"] = abs(T_di - T_exact) / T_exact
+    entries.append({"name": "closed form plan() on a = b = 0", "median_s": t_di,
+                    "ratio": t_di / t_plan, "note": f"T = {T_di:.12g} s, "
+                    f"2 sqrt(dpsi/A) = {T_exact:.12g} s"})
+    try:
+        from ruckig import InputParameter, Ruckig, Trajectory
+    except ImportError:
+        entries.append({"name": "Ruckig calculate() on a = b = 0", "median_s": math.nan,
+                        "ratio": math.nan, "note": "ruckig not installed (pip install "
+                        "'tot[ruckig]')"})
+    else:
+        otg, inp, rtr = Ruckig(1), InputParameter(1), Trajectory(1)
+        inp.current_position, inp.current_velocity = [0.0], [0.0]
+        inp.current_acceleration = [0.0]
+        inp.target_position, inp.target_velocity = [d0], [0.0]
+        inp.target_acceleration = [0.0]
+        inp.max_velocity, inp.max_acceleration = [1e12], [A]
+        inp.max_jerk = [math.inf]
+        otg.calculate(inp, rtr)
+        T_rk = rtr.duration
+        checks["ruckig_vs_plan_a0"] = abs(T_rk - T_di) / T_di
+        t_rk = _median_time(lambda: otg.calculate(inp, rtr), reps, inner=1000)
+        entries.append({"name": "Ruckig calculate() on a = b = 0", "median_s": t_rk,
+                        "ratio": t_rk / t_plan,
+                        "note": f"T = {T_rk:.12g} s; x{t_rk / t_di:.3g} of plan() on a = b = 0"})
+    checks["vehicle"] = model.name
+    return {"entries": entries, "checks": checks}
