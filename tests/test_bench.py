@@ -1,0 +1,264 @@
+"""CLI tests of tot-bench: in-process on tiny case sets, checking the files written and the
+numbers in them, the disagreement exit status (injected wrong results), resuming a sweep after a
+simulated kill, the process pool and the Dask path."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from benchmarks import runner
+from benchmarks.cli import main
+from tot_closedform import load_vehicle, plan
+
+TINY = ["--presets", "paper", "--direction", "pos", "--rates", "rest", "--distances", "0.4,1.5",
+        "--N", "25,50", "--no-progress"]
+
+DI_TOML = """name = "double_integrator"
+source = "test vehicle: no damping (a = b = 0), A = u_max/alpha = 1.5 rad/s^2"
+[model]
+a = 0.0
+b = 0.0
+alpha = 2.0
+u_max = 3.0
+u_min = -3.0
+"""
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _jsonl(path: Path) -> list[dict]:
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            pass
+    return out
+
+
+@pytest.fixture(scope="module")
+def default_tiny(tmp_path_factory):
+    """The default suite (no subcommand: compare + quick speed) on 4 cases of the paper
+    vehicle."""
+    out = tmp_path_factory.mktemp("default") / "res"
+    rc = main(TINY + ["--out", str(out)])
+    return rc, out
+
+
+def test_help_does_not_crash(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    assert "sweep" in capsys.readouterr().out
+
+
+def test_default_suite_files_and_numbers(default_tiny):
+    rc, out = default_tiny
+    assert rc == 0
+    for name in ("results.csv", "results.json", "compare.jsonl", "report.md", "speed.csv",
+                 "convergence.png", "accuracy.png", "paper_vs_optimum.png", "trajectory.png",
+                 "speed.png"):
+        assert (out / name).exists() and (out / name).stat().st_size > 0, name
+    rows = _csv(out / "results.csv")
+    assert len(rows) == 4  # 2 distances x {no limit, limit}, positive, rest to rest
+    m = load_vehicle("paper")
+    for r in rows:
+        rm = None if r["r_max"] == "" else float(r["r_max"])
+        T = plan(m, 0.0, float(r["dpsi"]), r_max=rm).duration
+        assert float(r["T_plan"]) == pytest.approx(T, rel=1e-15)
+        assert abs(float(r["T_multiphase"]) - T) / T <= 1e-8
+        for n in (25, 50):
+            rel = float(r[f"rel_coll{n}"])
+            assert -2.0 / n**2 <= rel <= 5.0 / n**2
+        if rm is None:
+            assert r["paper_source"].startswith("numeric")
+        elif r["move"] == "long":
+            assert r["paper_source"] == "paper eq. 23-33"
+            assert abs(float(r["rel_paper"])) <= 1e-12
+        else:
+            assert r["paper_source"] == "numeric (short move)"
+    data = json.loads((out / "results.json").read_text())
+    env = data["environment"]
+    for k in ("python", "numpy", "casadi", "ipopt", "machine"):
+        assert env[k], k
+    assert env["ipopt"][0].isdigit()  # e.g. "3.14.19"
+    assert data["failures"] == []
+    assert len(data["rows"]) == 4
+    rep = (out / "report.md").read_text()
+    for name in ("convergence.png", "paper_vs_optimum.png", "trajectory.png", "results.csv"):
+        assert f"({name})" in rep
+    # the speed table reports ratios, Ruckig among them
+    sp = {r["name"]: r for r in _csv(out / "speed.csv")}
+    assert float(sp["closed form plan() (scalar)"]["ratio"]) == 1.0
+    rk = [v for k, v in sp.items() if k.startswith("Ruckig")]
+    assert rk and float(rk[0]["ratio"]) > 0
+    # paper-against-optimum: DESIGN.md section 4, pi/2 at k = 0.5: +41 %, 0.9: +0.72 %
+    pen = [r for r in _csv(out / "paper_vs_optimum.csv") if r["vehicle"] == "paper"
+           and abs(float(r["dpsi"]) - math.pi / 2) < 1e-12]
+    byk = {float(r["k"]): float(r["penalty"]) for r in pen}
+    assert byk[0.5] == pytest.approx(0.41, abs=0.01)
+    assert byk[0.9] == pytest.approx(0.0072, abs=0.0005)
+
+
+def test_double_integrator_against_formula(tmp_path):
+    """For a = b = 0 the closed form must be T = 2 sqrt(dpsi/A) (no limit) and
+    dpsi/V + V/A (limit V, long move)."""
+    f = tmp_path / "di.toml"
+    f.write_text(DI_TOML)
+    out = tmp_path / "di"
+    rc = main(["compare", "--presets", "none", "--vehicle", str(f), "--rates", "rest",
+               "--N", "25", "--no-figures", "--no-progress", "--out", str(out)])
+    assert rc == 0
+    rows = _csv(out / "results.csv")
+    assert len(rows) == 12 and {r["vehicle"] for r in rows} == {"double_integrator"}
+    A = 1.5
+    for r in rows:
+        d = abs(float(r["dpsi"]))
+        if r["r_max"] == "":
+            T = 2.0 * math.sqrt(d / A)
+        else:
+            V = float(r["r_max"])
+            T = d / V + V / A if d >= V * V / A else 2.0 * math.sqrt(d / A)
+            assert r["paper_source"].startswith("n/a")  # the paper divides by a
+        assert float(r["T_plan"]) == pytest.approx(T, rel=1e-12)
+        assert float(r["T_multiphase"]) == pytest.approx(T, rel=1e-8)
+
+
+@pytest.mark.parametrize("spec, needle", [
+    ("multiphase=1e-6", "multiphase |rel err|"),
+    ("paper=1e-9", "paper eq. 23-33 |rel err|"),
+    ("coll25=-0.01", "collocation N=25 shorter than T*"),
+])
+def test_injected_disagreement_exit_status(tmp_path, spec, needle):
+    out = tmp_path / "inj"
+    rc = main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out),
+                                    "--inject", spec])
+    assert rc == 1
+    data = json.loads((out / "results.json").read_text())
+    assert data["failures"] and any(needle in f for f in data["failures"])
+    assert "FAIL" in (out / "report.md").read_text()
+
+
+def test_injection_below_tolerance_passes_and_env(tmp_path, monkeypatch):
+    out = tmp_path / "ok"
+    # 1e-10 is within the multiphase tolerance 1e-8: still a pass
+    assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out),
+                                      "--inject", "multiphase=1e-10"]) == 0
+    monkeypatch.setenv(runner.INJECT_ENV, "multiphase=-1e-7")
+    assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out)]) == 1
+
+
+SWEEP = ["sweep", "--presets", "paper", "--dpsi", "0.5,2", "--rmax", "none,0.8", "--N", "25",
+         "--no-progress", "--no-figures"]
+
+
+def test_sweep_resumes_after_kill(tmp_path, monkeypatch):
+    out = tmp_path / "sw"
+    real = runner.run_case
+    calls = {"n": 0}
+
+    def dying(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt  # simulated kill while solving the 3rd case
+        return real(*a, **k)
+
+    monkeypatch.setattr(runner, "run_case", dying)
+    assert main(SWEEP + ["--out", str(out)]) == 130
+    jl = out / "sweep.jsonl"
+    first = _jsonl(jl)
+    assert len(first) == 2
+    with open(jl, "a") as fh:  # a line cut short by the kill
+        fh.write('{"key": "paper|dpsi=2|trunc')
+
+    calls["n"] = 0
+
+    def counting(*a, **k):
+        calls["n"] += 1
+        return real(*a, **k)
+
+    monkeypatch.setattr(runner, "run_case", counting)
+    assert main(SWEEP + ["--out", str(out)]) == 0
+    assert calls["n"] == 2  # only the 2 missing cases were solved
+    rows = _jsonl(jl)
+    keys = [r["key"] for r in rows]
+    assert len(keys) == 4 and len(set(keys)) == 4
+    assert rows[:2] == first  # nothing lost or rewritten
+    assert len(_csv(out / "sweep.csv")) == 4
+    # a third run has nothing left to do
+    calls["n"] = 0
+    assert main(SWEEP + ["--out", str(out)]) == 0
+    assert calls["n"] == 0
+
+
+def test_sweep_process_pool_matches_sequential(tmp_path):
+    seq, par = tmp_path / "seq", tmp_path / "par"
+    args = ["sweep", "--presets", "paper", "--dpsi", "1,-3", "--rmax", "0.8", "--N", "25",
+            "--no-progress", "--no-figures"]
+    assert main(args + ["--out", str(seq)]) == 0
+    assert main(args + ["--out", str(par), "--jobs", "2"]) == 0
+    a = {r["key"]: r for r in _jsonl(seq / "sweep.jsonl")}
+    b = {r["key"]: r for r in _jsonl(par / "sweep.jsonl")}
+    assert a.keys() == b.keys() and len(a) == 2
+    for k in a:
+        assert a[k]["T_plan"] == b[k]["T_plan"]
+        assert b[k]["T_multiphase"] == pytest.approx(a[k]["T_multiphase"], rel=1e-9)
+
+
+def test_sweep_on_dask_local_cluster(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out = tmp_path / "dask"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        rc = main(SWEEP + ["--out", str(out), "--dask", cluster.scheduler_address])
+    assert rc == 0
+    rows = _jsonl(out / "sweep.jsonl")
+    assert len(rows) == 4 and all(not r["failures"] for r in rows)
+    m = load_vehicle("paper")
+    for r in rows:
+        T = plan(m, 0.0, r["dpsi"], r_max=r["r_max"]).duration
+        assert r["T_plan"] == pytest.approx(T, rel=1e-15)
+        assert abs(r["rel_multiphase"]) <= 1e-8
+
+
+def test_errata_command(tmp_path):
+    out = tmp_path / "err"
+    assert main(["errata", "--out", str(out)]) == 0
+    rows = _csv(out / "errata.csv")
+    ev = [r for r in rows if r["quantity"] not in ("(notation)", "-")]
+    assert len(ev) >= 15
+    assert all(r["corrected_ok"] == "True" for r in ev)
+    byk = {r["key"]: r for r in ev}
+    assert byk["10/A4"]["printed_wrong"] == "True"
+    assert byk["cruise-torque"]["printed_wrong"] == "True"  # torque 0 does not hold r1
+    assert float(byk["A11"]["max_abs_corrected_minus_integrated"]) < 1e-9
+    assert (out / "errata.png").stat().st_size > 0
+
+
+def test_plot_command(tmp_path):
+    out = tmp_path / "plot"
+    assert main(["plot", "--vehicle-name", "remus100_prestero", "--out", str(out),
+                 "--name", "fig2.png"]) == 0
+    assert (out / "fig2.png").stat().st_size > 10_000
+
+
+def test_track_command(tmp_path):
+    pytest.importorskip("tot_control.figures")
+    out = tmp_path / "trk"
+    assert main(["track", "--no-sweep", "--out", str(out)]) == 0
+    pngs = list((out / "track").glob("*.png"))
+    assert len(pngs) >= 5
+    assert (out / "track" / "report.md").exists()
+
+
+def test_no_case_matches_is_usage_error(tmp_path):
+    assert main(["compare", "--presets", "paper", "--label", "nope", "--no-progress",
+                 "--out", str(tmp_path)]) == 2
