@@ -36,6 +36,9 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 _REST_STRUCTURES = (("max+", "min+"), ("min-", "max-"))
+#: Without the closed form each candidate is solved on a uniform mesh, then re-solved on
+#: meshes graded from its own solution (at most this many times).
+_SEARCH_REGRADES = 3
 
 
 class MinTimeSolver:
@@ -276,11 +279,17 @@ class MinTimeSolver:
             build += b + raw["build_time_s"]
             self.build_times[structure] = nlp.build_time_s
             iterations += raw["iterations"]
-            if raw["converged"]:  # second pass on a mesh graded from the first solution
+            for _ in range(_SEARCH_REGRADES):  # re-solve on meshes graded from the solution
+                if not raw["converged"]:
+                    break
                 raw2 = nlp.solve(model, bc, _guess_from_raw(raw))
                 iterations += raw2["iterations"]
-                if raw2["converged"]:
-                    raw = raw2
+                if not raw2["converged"]:
+                    break
+                change = abs(raw2["duration"] - raw["duration"])
+                raw = raw2
+                if change <= 1e-13 * raw["duration"]:
+                    break
             tried.append(_summary(raw))
             if self._good(raw) and (best is None or raw["duration"] < best["duration"]):
                 best = raw

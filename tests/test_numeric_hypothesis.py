@@ -1,0 +1,59 @@
+"""Property test: the multiphase solver agrees with ``tot_closedform.plan`` on random requests
+(vehicles of DESIGN.md sections 1 and 7 and degenerate models; moves from 1e-3 to 20 rad scale;
+random boundary rates, with and without a rate limit)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tot_closedform import YawModel, load_vehicle, plan
+from tot_numeric import MinTimeSolver
+
+P = YawModel.paper()
+MODELS = [
+    P,
+    load_vehicle("remus100_prestero"),
+    load_vehicle("remus100_fossen"),
+    YawModel.from_coefficients(P.a, P.b, P.alpha, 30.0, -15.0),
+    YawModel.from_coefficients(0.0, P.b, P.alpha, 30.0, -30.0),
+    YawModel.from_coefficients(P.a, 0.0, P.alpha, 30.0, -30.0),
+    YawModel.from_coefficients(0.0, 0.0, P.alpha, 30.0, -30.0),
+]
+_SOLVER = MinTimeSolver("multiphase")
+
+
+@st.composite
+def requests(draw):
+    model = MODELS[draw(st.integers(0, len(MODELS) - 1))]
+    hi, lo = model.terminal_rate_max, model.terminal_rate_min
+    if not math.isfinite(hi):
+        hi, lo = 2.0, -2.0
+    r_max = None
+    if draw(st.booleans()):
+        r_max = draw(st.floats(0.3, 1.0)) * min(hi, -lo)
+    top = min(hi, r_max if r_max is not None else hi)
+    bottom = max(lo, -r_max if r_max is not None else lo)
+    frac = st.floats(0.05, 0.95)
+    r0 = draw(st.sampled_from([0.0, None]))
+    r0 = bottom + (top - bottom) * draw(frac) if r0 is None else 0.0
+    r3 = draw(st.sampled_from([0.0, None]))
+    r3 = bottom + (top - bottom) * draw(frac) if r3 is None else 0.0
+    dpsi = draw(st.sampled_from([-1.0, 1.0])) * 10 ** draw(st.floats(-3.0, 1.3)) * max(hi, 0.1)
+    return model, dpsi, r0, r3, r_max
+
+
+@settings(max_examples=60, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(requests())
+def test_multiphase_agrees_with_plan(req):
+    model, dpsi, r0, r3, r_max = req
+    ref = plan(model, 0.0, dpsi, r0, r3, r_max)
+    res = _SOLVER.solve(model, 0.0, dpsi, r0, r3, r_max)
+    assert res.success, res.message
+    assert abs(res.duration - ref.duration) <= 1e-8 * ref.duration
+    assert len(res.switch_times) == len(ref.switch_times)
+    np.testing.assert_allclose(res.switch_times, ref.switch_times, rtol=0, atol=1e-6)
