@@ -10,6 +10,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .report import method_names  # noqa: E402
@@ -97,6 +98,10 @@ def plot_convergence(rows: list[dict[str, Any]], path: Path) -> Path:
                    label=f"multiphase, max over cases ({max(mp):.2g})")
         ax.axhline(max(float(np.median(mp)), floor), color="C2", lw=1.0, ls="--",
                    label=f"multiphase, median ({float(np.median(mp)):.2g})")
+    if len(ns):
+        ax.set_xticks(ns)
+        ax.set_xticklabels([f"{int(n)}" for n in ns])
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("collocation intervals N")
     ax.set_ylabel("|T - T*| / T*")
     ax.set_title(f"Convergence of the arrival time ({len(rows)} cases)")
@@ -192,7 +197,7 @@ def plot_accuracy(rows: list[dict[str, Any]], tolerances: Any, path: Path) -> Pa
 
 def plot_speed(entries: list[dict[str, Any]], path: Path) -> Path:
     """Median time per call of each method (log scale), with the ratio to plan()."""
-    fig, ax = plt.subplots(figsize=(8.0, 0.45 * len(entries) + 1.6))
+    fig, ax = plt.subplots(figsize=(10.5, 0.45 * len(entries) + 1.6))
     names = [e["name"] for e in entries]
     vals = np.array([e["median_s"] for e in entries], float)
     y = np.arange(len(entries))[::-1]
@@ -205,8 +210,8 @@ def plot_speed(entries: list[dict[str, Any]], path: Path) -> Path:
     ax.set_yticks(y)
     ax.set_yticklabels(names, fontsize=8)
     ax.set_xscale("log")
-    ax.set_xlim(vals[np.isfinite(vals)].min() / 3, vals[np.isfinite(vals)].max() * 60)
+    ax.set_xlim(vals[np.isfinite(vals)].min() / 3, vals[np.isfinite(vals)].max() * 800)
     ax.set_xlabel("median time per call (s); ratio to closed-form scalar plan()")
-    ax.grid(alpha=0.3, which="both", axis="x")
+    ax.grid(alpha=0.3, which="major", axis="x")
     fig.tight_layout()
     return _save(fig, path)

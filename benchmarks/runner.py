@@ -14,7 +14,9 @@ Methods and the checks behind the exit status (:class:`Tolerances`):
   (Section 3.4), and marked so (``paper_source``). Check: long moves ``|T - T*|/T* <= 1e-12``.
 - ``multiphase``: :class:`tot_numeric.MinTimeSolver` ``method="multiphase"``. Check: converged
   and ``|T - T*|/T* <= 1e-8``.
-- ``coll<N>``: single-phase collocation with ``N`` intervals. Check: converged and never shorter
+- ``coll<N>``: single-phase collocation with ``N`` intervals. Check: Ipopt converged (the
+  re-integration defect is recorded, not checked: a coarse grid drifts between its nodes) and
+  never shorter
   than ``T*`` beyond its discretisation tolerance, ``(T - T*)/T* >= -c/N^2`` (DESIGN.md
   section 5: the error is about 0.5 to 1.5/N^2; ``c = 2``).
 
@@ -72,6 +74,7 @@ def env_inject() -> dict[str, float]:
 
 
 _SOLVERS: dict[tuple[str, int | None], Any] = {}
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 def get_solver(method: str, intervals: int | None = None) -> Any:
@@ -179,8 +182,11 @@ def run_case(case: Case, model: Any, tolerances: Tolerances | None = None,
         _numeric(row, p, get_solver("collocation", n), model, case)
         row[f"T_{p}"] = _perturb(row[f"T_{p}"], p, inject)
         row[f"rel_{p}"] = _rel(row[f"T_{p}"], Tref)
-        if not row[f"{p}_success"]:
-            failures.append(f"collocation N={n} did not converge ({row[f'{p}_status']})")
+        # collocation: Ipopt must converge; its re-integration defect is reported, not
+        # checked (constraints hold only at the nodes: a coarse grid drifts, DESIGN.md 5)
+        if row[f"{p}_status"] not in _CONVERGED:
+            failures.append(f"collocation N={n}: Ipopt did not converge "
+                            f"({row[f'{p}_status']})")
         elif not row[f"rel_{p}"] >= -tol.collocation(n):
             failures.append(f"collocation N={n} shorter than T* by {-row[f'rel_{p}']:.3g} > "
                             f"{tol.collocation(n):.3g}")

@@ -262,3 +262,40 @@ def test_track_command(tmp_path):
 def test_no_case_matches_is_usage_error(tmp_path):
     assert main(["compare", "--presets", "paper", "--label", "nope", "--no-progress",
                  "--out", str(tmp_path)]) == 2
+
+
+def test_sweep_survives_sigkill(tmp_path):
+    """A real kill -9 of a running sweep loses no finished case; the re-run completes it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "kill"
+    args = ["sweep", "--presets", "paper", "--dpsi", "0.5,1,1.5,2,2.5,3,3.5,4,4.5,5",
+            "--rmax", "none,0.8", "--N", "200", "--no-progress", "--no-figures",
+            "--out", str(out)]
+    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            cwd=Path(__file__).resolve().parents[1])
+    jl = out / "sweep.jsonl"
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if jl.exists() and len(_jsonl(jl)) >= 3:
+                break
+            time.sleep(0.01)
+        if proc.poll() is not None:
+            pytest.skip("the sweep finished before it could be killed")
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    before = _jsonl(jl)
+    assert 3 <= len(before) < 20
+    assert main(args) == 0
+    rows = _jsonl(jl)
+    assert len({r["key"] for r in rows}) == 20 and len(rows) == 20
+    assert rows[: len(before)] == before
