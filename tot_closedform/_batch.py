@@ -16,43 +16,66 @@ from ._arcs import SERIES_RHO, SERIES_TERMS
 def log1p_ratio(w: np.ndarray) -> np.ndarray:
     """``log1p(w)/w``, 1 at ``w = 0``."""
     w = np.asarray(w, dtype=float)
-    out = np.ones_like(w)
-    nz = w != 0.0
-    out[nz] = np.log1p(w[nz]) / w[nz]
-    return out
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.log1p(w) / w
+    return np.where(w == 0.0, 1.0, out)
 
 
-def _arrays(*xs: object) -> list[np.ndarray]:
-    return [np.array(x, dtype=float) for x in np.broadcast_arrays(*xs)]
+def _flat(v) -> np.ndarray | float:
+    """A python float stays a scalar (cheap broadcasting); anything else becomes 1-D float."""
+    if isinstance(v, float | int):
+        return float(v)
+    return np.ascontiguousarray(v, dtype=float).ravel()
+
+
+def _sub(v, k):
+    """``v[k]`` for arrays, ``v`` for scalars; ``k is None`` means all elements."""
+    return v if k is None or isinstance(v, float) else v[k]
+
+
+def _where_idx(mask: np.ndarray):
+    """Indices of ``mask`` (``None`` when all are set, an empty array when none)."""
+    if mask.all():
+        return None
+    return np.nonzero(mask)[0]
+
+
+def _n(k, size: int) -> int:
+    return size if k is None else k.size
+
+
+def _put(out: np.ndarray, k, val) -> None:
+    if k is None:
+        out[...] = val
+    else:
+        out[k] = val
 
 
 def seg(rb, re, A, b, c) -> tuple[np.ndarray, np.ndarray]:
-    """Time and heading change from ``rb`` to ``re`` on ``r' = A r^2 + b r + c`` (elementwise)."""
-    rb, re = _arrays(rb, re)
-    return seg_dx(rb, re - rb, A, b, c)
+    """Time and heading change from ``rb`` to ``re`` on ``r' = A r^2 + b r + c`` (elementwise).
+
+    ``rb`` and ``re`` broadcast to one shape; ``A``, ``b``, ``c`` are scalars or arrays of it."""
+    rb, re = (np.asarray(v, dtype=float) for v in np.broadcast_arrays(rb, re))
+    t, p = seg_dx(rb.ravel(), (re - rb).ravel(), _flat(A), _flat(b), _flat(c))
+    return t.reshape(rb.shape), p.reshape(rb.shape)
 
 
 def seg_dx(rb, x, A, b, c) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`seg` from ``rb`` to ``rb + x`` with the rate change ``x`` given exactly."""
-    rb, x, A, b, c = _arrays(rb, x, A, b, c)
-    shape = rb.shape
-    rb, x, A, b, c = (v.ravel() for v in (rb, x, A, b, c))
+    """:func:`seg` from ``rb`` to ``rb + x`` (1-D arrays) with the rate change ``x`` exact."""
+    rb = np.broadcast_to(rb, np.shape(x)) if np.ndim(rb) == 0 else rb
     re = rb + x
     swap = np.abs(re) < np.abs(rb)  # base at the smaller |r|
     base = np.where(swap, re, rb)
     dx = np.where(swap, -x, x)
     t = np.zeros_like(base)
     p = np.zeros_like(base)
-    k = np.nonzero(dx != 0.0)[0]
-    if k.size:
-        if k.size == dx.size:
-            tk, pk = _seg_core(base, dx, A, b, c)
-        else:
-            tk, pk = _seg_core(base[k], dx[k], A[k], b[k], c[k])
-        sgn = np.where(swap[k], -1.0, 1.0)
-        t[k] = sgn * tk
-        p[k] = sgn * pk
-    return t.reshape(shape), p.reshape(shape)
+    k = _where_idx(dx != 0.0)
+    if _n(k, dx.size):
+        tk, pk = _seg_core(_sub(base, k), _sub(dx, k), _sub(A, k), _sub(b, k), _sub(c, k))
+        sgn = np.where(_sub(swap, k), -1.0, 1.0)
+        _put(t, k, sgn * tk)
+        _put(p, k, sgn * pk)
+    return t, p
 
 
 def _seg_core(rb, x, A, b, c):
@@ -60,7 +83,6 @@ def _seg_core(rb, x, A, b, c):
     g = x / q0
     beta = (2.0 * A * rb + b) * g
     gam = A * x * g
-    s1 = (A * (2.0 * rb + x) + b) * g
     m = 0.5 * beta
     e = m * m - gam
     real = e >= 0.0
@@ -70,78 +92,77 @@ def _seg_core(rb, x, A, b, c):
     ser = rho < SERIES_RHO
     I = np.empty_like(x)
     J = np.empty_like(x)
+    n = x.size
 
-    k = np.nonzero(ser)[0]
-    if k.size:
-        bk, gk = beta[k], gam[k]
+    k = _where_idx(ser)
+    if _n(k, n):
+        bk, gk = _sub(beta, k), _sub(gam, k)
         h_prev = np.zeros_like(bk)
         h = np.ones_like(bk)
         Ik = np.zeros_like(bk)
         Jk = np.zeros_like(bk)
         sign = 1.0
-        for n in range(SERIES_TERMS):
-            Ik += (sign / (n + 1)) * h
-            Jk += (sign / (n + 2)) * h
+        for j in range(SERIES_TERMS):
+            Ik += (sign / (j + 1)) * h
+            Jk += (sign / (j + 2)) * h
             h_prev, h = h, bk * h - gk * h_prev
             sign = -sign
-        I[k] = Ik
-        J[k] = Jk
+        _put(I, k, Ik)
+        _put(J, k, Jk)
 
-    k = np.nonzero(real & ~ser)[0]
-    if k.size:
-        l1k = l1[k]
-        gk = gam[k]
-        l2 = gk / l1k
-        p1 = 1.0 + s1[k]
+    k = _where_idx(real & ~ser)
+    if _n(k, n):
+        l1k = _sub(l1, k)
+        l2 = _sub(gam, k) / l1k
+        p1 = 1.0 + (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
         f1 = 1.0 + l1k
         f2 = 1.0 + l2
-        lf2 = np.log1p(l2)
         first = f1 <= f2
         # the factor nearer 0 (an arc ending near a terminal rate) comes from p(1) = f1 f2
         f1 = np.where(first & (f1 < 0.5), p1 / f2, f1)
         fix2 = ~first & (f2 < 0.5)
-        f2 = np.where(fix2, p1 / f1, f2)
         with np.errstate(divide="ignore", invalid="ignore"):
-            lf2 = np.where(fix2, np.log(np.where(fix2, f2, 1.0)), lf2)
+            f2 = np.where(fix2, p1 / f1, f2)
+            lf2 = np.where(fix2, np.log(f2), np.log1p(l2))
+            L2 = np.where(l2 == 0.0, 1.0, lf2 / l2)
         small = np.where(first, f1, f2)
         diff = np.where(first, l2 - l1k, l1k - l2)
         Ik = log1p_ratio(diff / small) / small
-        with np.errstate(divide="ignore", invalid="ignore"):
-            L2 = np.where(l2 == 0.0, 1.0, lf2 / np.where(l2 == 0.0, 1.0, l2))
-        I[k] = Ik
-        J[k] = (L2 - Ik) / l1k
+        _put(I, k, Ik)
+        _put(J, k, (L2 - Ik) / l1k)
 
-    k = np.nonzero(~real & ~ser)[0]
-    if k.size:
-        kk = sq[k]
-        Ik = np.arctan2(kk, 1.0 + m[k]) / kk
-        I[k] = Ik
-        J[k] = (np.log1p(s1[k]) - beta[k] * Ik) / (2.0 * gam[k])
+    k = _where_idx(~real & ~ser)
+    if _n(k, n):
+        kk = _sub(sq, k)
+        Ik = np.arctan2(kk, 1.0 + _sub(m, k)) / kk
+        s1 = (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
+        _put(I, k, Ik)
+        _put(J, k, (np.log1p(s1) - _sub(beta, k) * Ik) / (2.0 * _sub(gam, k)))
     t = g * I
     return t, rb * t + x * g * J
 
 
 def rate_after(rb, A, b, c, tau) -> np.ndarray:
     """Rate after ``tau`` s from ``rb`` on ``r' = A r^2 + b r + c`` (elementwise Riccati)."""
-    rb = np.asarray(rb, dtype=float)
     return rb + rate_change(rb, A, b, c, tau)
 
 
 def rate_change(rb, A, b, c, tau) -> np.ndarray:
-    """``r(tau) - rb`` (rad/s) to full relative precision (elementwise)."""
-    rb, A, b, c, tau = _arrays(rb, A, b, c, tau)
+    """``r(tau) - rb`` (rad/s) to full relative precision (elementwise; 1-D or scalars)."""
     q0 = c + rb * (b + A * rb)
     hq1 = A * rb + 0.5 * b
     z2 = (0.25 * b * b - A * c) * tau * tau
     z = np.sqrt(np.abs(z2))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        zs = np.where(z == 0.0, 1.0, z)
         hyp = z2 >= 0.0
-        ratio = np.where(hyp, np.tanh(zs), np.sin(zs)) / zs
-        ratio = np.where(z == 0.0, 1.0, ratio)
-        T = tau * ratio
-        den = np.where(hyp, 1.0, np.cos(z)) - hq1 * T
-        x = q0 * T / den
+        if np.all(hyp):
+            ratio = np.tanh(z) / z
+            den_c = 1.0
+        else:
+            ratio = np.where(hyp, np.tanh(z), np.sin(z)) / z
+            den_c = np.where(hyp, 1.0, np.cos(z))
+        T = tau * np.where(z == 0.0, 1.0, ratio)
+        x = q0 * T / (den_c - hq1 * T)
     return np.where(tau == 0.0, 0.0, x)
 
 
@@ -154,23 +175,23 @@ def lag(rb, x, A, b, c, r_eq) -> np.ndarray:
 
 def advance(rb, A, b, c, tau, r_eq) -> tuple[np.ndarray, np.ndarray]:
     """Rate and heading change after ``tau`` s from ``rb`` (``r_eq``: approached terminal rate,
-    ``inf`` for none)."""
-    rb, A, b, c, tau, r_eq = _arrays(rb, A, b, c, tau, r_eq)
+    ``inf`` for none). ``tau`` is 1-D; the others are scalars or arrays like it."""
+    tau = _flat(tau)
+    rb, A, b, c, r_eq = (_flat(v) for v in (rb, A, b, c, r_eq))
     x = rate_change(rb, A, b, c, tau)
     r = rb + x
     with np.errstate(invalid="ignore"):
         near = np.abs(r_eq - r) < 0.5 * np.abs(r_eq - rb)  # False where r_eq = inf
-    if near.all():
-        return r, r_eq * tau + lag(rb, x, A, b, c, r_eq)
-    if not near.any():
-        return r, seg_dx(rb, x, A, b, c)[1]
     psi = np.empty_like(r)
-    k = np.nonzero(near.ravel())[0]
-    f = [v.ravel()[k] for v in (rb, x, A, b, c, r_eq, tau)]
-    psi.ravel()[k] = f[5] * f[6] + lag(*f[:6])
-    k = np.nonzero(~near.ravel())[0]
-    f = [v.ravel()[k] for v in (rb, x, A, b, c)]
-    psi.ravel()[k] = seg_dx(*f)[1]
+    k = _where_idx(near)
+    if _n(k, r.size):
+        _put(psi, k, _sub(r_eq, k) * _sub(tau, k)
+             + lag(_sub(rb, k), _sub(x, k), _sub(A, k), _sub(b, k), _sub(c, k), _sub(r_eq, k)))
+    k = _where_idx(~near)
+    if _n(k, r.size):
+        rbk = _sub(rb, k)
+        rbk = np.broadcast_to(rbk, (_n(k, r.size),)) if isinstance(rbk, float) else rbk
+        _put(psi, k, seg_dx(rbk, _sub(x, k), _sub(A, k), _sub(b, k), _sub(c, k))[1])
     return r, psi
 
 
@@ -178,21 +199,13 @@ def advance(rb, A, b, c, tau, r_eq) -> tuple[np.ndarray, np.ndarray]:
 class Segments:
     """Piecewise description of a trajectory for vectorised evaluation.
 
-    One entry per constant-torque, one-sign arc (or cruise): start time ``t0`` (s), start rate
-    ``rb`` (rad/s), start heading ``psib`` (rad), ``A = s a``, ``b``, ``c = u/alpha``, torque
-    ``u`` (N m), approached terminal rate ``req`` (``inf`` for none), ``cruise`` flag. ``t_end``
-    is the trajectory's duration; ``final`` the (psi, r, u) held after it and ``initial`` the
-    (psi, r, u) before 0."""
+    ``arcs``: one ``(t0, rb, psib, A, c, u, req, cruise)`` per constant-torque, one-sign arc
+    (or cruise): start time (s), start rate (rad/s), start heading (rad), ``A = s a``,
+    ``c = u/alpha``, torque (N m), approached terminal rate (``inf`` for none), cruise flag.
+    ``t_end`` is the duration; ``initial``/``final`` the (psi, r, rdot, u) held outside."""
 
-    t0: np.ndarray
-    rb: np.ndarray
-    psib: np.ndarray
-    A: np.ndarray
+    arcs: tuple[tuple[float, float, float, float, float, float, float, bool], ...]
     b: float
-    c: np.ndarray
-    u: np.ndarray
-    req: np.ndarray
-    cruise: np.ndarray
     t_end: float
     initial: tuple[float, float, float, float]
     final: tuple[float, float, float, float]
@@ -200,35 +213,30 @@ class Segments:
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
         shape = t.shape
         tf = t.ravel()
-        psi = np.empty_like(tf)
-        r = np.empty_like(tf)
-        rdot = np.empty_like(tf)
-        u = np.empty_like(tf)
+        out = np.empty((4, tf.size))
         before = tf < 0.0
         after = tf >= self.t_end
-        for arr, k in ((psi, 0), (r, 1), (rdot, 2), (u, 3)):
-            arr[before] = self.initial[k]
-            arr[after] = self.final[k]
-        inside = np.nonzero(~before & ~after)[0]
-        if inside.size and self.t0.size:
-            ti = tf[inside]
-            j = np.clip(np.searchsorted(self.t0, ti, side="right") - 1, 0, self.t0.size - 1)
-            tau = ti - self.t0[j]
-            rr = np.empty_like(ti)
-            pp = np.empty_like(ti)
-            cr = self.cruise[j]
-            rr[cr] = self.rb[j[cr]]
-            pp[cr] = self.psib[j[cr]] + self.rb[j[cr]] * tau[cr]
-            ar = ~cr
-            if ar.any():
-                jj = j[ar]
-                ra, pa = advance(self.rb[jj], self.A[jj], self.b, self.c[jj], tau[ar],
-                                 self.req[jj])
-                rr[ar] = ra
-                pp[ar] = self.psib[jj] + pa
-            rd = np.where(cr, 0.0, self.c[j] + rr * (self.b + self.A[j] * rr))
-            psi[inside] = pp
-            r[inside] = rr
-            rdot[inside] = rd
-            u[inside] = self.u[j]
-        return tuple(a.reshape(shape) for a in (psi, r, rdot, u))
+        out[:, before] = np.array(self.initial)[:, None]
+        out[:, after] = np.array(self.final)[:, None]
+        if self.arcs:
+            starts = np.array([arc[0] for arc in self.arcs])
+            j = np.searchsorted(starts, tf, side="right") - 1
+            j[before | after] = -1
+            for n, (t0, rb, psib, A, c, u, req, cruise) in enumerate(self.arcs):
+                k = np.nonzero(j == n)[0]
+                if k.size == 0:
+                    continue
+                for i in range(0, k.size, 1 << 16):
+                    kk = k[i:i + (1 << 16)]
+                    tau = tf[kk] - t0
+                    if cruise:
+                        out[0, kk] = psib + rb * tau
+                        out[1, kk] = rb
+                        out[2, kk] = 0.0
+                    else:
+                        r, dpsi = advance(rb, A, self.b, c, tau, req)
+                        out[0, kk] = psib + dpsi
+                        out[1, kk] = r
+                        out[2, kk] = c + r * (self.b + A * r)
+                    out[3, kk] = u
+        return tuple(v.reshape(shape) for v in out)

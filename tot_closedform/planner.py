@@ -33,6 +33,7 @@ class ConvergenceError(RuntimeError):
 
 _MAX_ITER = 100
 _RTOL = 2e-16
+_CHUNK = 1 << 16
 _NEWTON_STOP = 1e-9  # relative Newton step after which the error is ~1e-18
 
 
@@ -82,40 +83,67 @@ def _arc(rf: float, rt: float, a: float, b: float, c: float) -> tuple[float, flo
 def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
     """Canonical branch: torque ``cu > 0`` then ``cd < 0`` (per unit alpha), ``dpsi >= G``.
 
-    Returns ``(t_neg, sigma, t_cruise, r_s)``: time of the negative-rate part of the first arc,
-    duration of its positive part, cruise duration, switch (or cruise) rate."""
+    Returns the arcs ``(duration, r_start, r_end, domain sign, c, kind, approached rate,
+    heading change)`` of the plan in the canonical frame, and the switch (or cruise) rate."""
     req = terminal_rate(a, b, cu)
+    arcs = []
     if r0 < 0.0:
         t_neg, p_neg = _arcs.seg(r0, 0.0, -a, b, cu)
+        arcs.append((t_neg, r0, 0.0, -1.0, cu, "accelerate", math.inf, p_neg))
         rp = 0.0
     else:
-        t_neg = p_neg = 0.0
+        p_neg = 0.0
         rp = r0
     target = dpsi - p_neg
-    s_lo = _arcs.seg(rp, r3, a, b, cu)[0] if r3 > rp else 0.0
+    # the brake's negative-rate tail 0 -> r3 < 0 does not depend on the switch
+    if r3 < 0.0:
+        tail = (*_arcs.seg(0.0, r3, -a, b, cd), 0.0)
+        r_end = 0.0
+    else:
+        tail = (0.0, 0.0, r3)
+        r_end = r3
+    p_tail = tail[1]
+
+    def finish(sigma, rs, p_acc, t_cruise):
+        if sigma > 0.0:
+            arcs.append((sigma, rp, rs, 1.0, cu, "accelerate", req, p_acc))
+        if t_cruise > 0.0:
+            arcs.append((t_cruise, rs, rs, 1.0, 0.0, "cruise", math.inf, rs * t_cruise))
+        t_b, p_b = _arcs.seg(rs, r_end, a, b, cd)
+        if t_b > 0.0:
+            arcs.append((t_b, rs, r_end, 1.0, cd, "brake", math.inf, p_b))
+        if tail[0] > 0.0:
+            arcs.append((tail[0], 0.0, r3, -1.0, cd, "brake", -terminal_rate(a, b, -cd),
+                         tail[1]))
+        return arcs, rs
+
+    s_lo, p_lo = _arcs.seg(rp, r3, a, b, cu) if r3 > rp else (0.0, 0.0)
     s_hi = math.inf
     if r_max is not None and r_max < req:
         t_acc, p_acc = _arcs.seg(rp, r_max, a, b, cu)
-        p_brk = _arc(r_max, r3, a, b, cd)[1]
-        excess = target - p_acc - p_brk
+        excess = target - p_acc - _arcs.seg(r_max, r_end, a, b, cd)[1] - p_tail
         if excess >= 0.0:
-            return t_neg, t_acc, excess / r_max, r_max
+            return finish(t_acc, r_max, p_acc, excess / r_max)
         s_hi = t_acc
 
-    def F(s: float) -> tuple[float, float, float]:
+    def F(s: float) -> tuple[float, float, float, float]:
         rs, ps = _arcs.advance(rp, a, b, cu, s, req)
-        pb = _arc(rs, r3, a, b, cd)[1]
-        qu = cu + rs * (b + a * rs)
-        qd = cd + rs * (b + a * rs)
-        return ps + pb - target, rs * (1.0 - qu / qd), rs
+        q = rs * (b + a * rs)
+        f = ps + _arcs.seg(rs, r_end, a, b, cd)[1] + p_tail - target
+        return f, rs * (1.0 - (cu + q) / (cd + q)), rs, ps
 
-    f_lo, _, rs = F(s_lo)
+    if s_lo > 0.0:
+        rs_lo = r3
+        f_lo = p_lo + _arcs.seg(r3, r_end, a, b, cd)[1] + p_tail - target
+    else:
+        rs_lo = rp
+        f_lo = _arcs.seg(rp, r_end, a, b, cd)[1] + p_tail - target
     if f_lo >= 0.0:
-        return t_neg, s_lo, 0.0, rs
-    s, h = _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi)
+        return finish(s_lo, rs_lo, p_lo, 0.0)
+    s, h = _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail)
     lo, hi = s_lo, s_hi
     for _ in range(_MAX_ITER):
-        f, df, rs = F(s)
+        f, df, rs, ps = F(s)
         if f == 0.0:
             break
         if f < 0.0:
@@ -125,7 +153,9 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
         s_new = s - f / df if df > 0.0 else math.nan
         if abs(s_new - s) <= _NEWTON_STOP * s:
             # a Newton step this small: quadratic convergence, its error is ~ its size squared
-            s = s_new if lo <= s_new <= hi else s
+            if lo <= s_new <= hi and s_new != s:
+                s = s_new
+                rs, ps = _arcs.advance(rp, a, b, cu, s, req)
             break
         if not lo < s_new < hi:  # (also NaN) bisect, or expand an open bracket
             s_new = 0.5 * (lo + hi) if hi < math.inf else 2.0 * s + h
@@ -137,16 +167,16 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
             done = False
         s = s_new
         if done:
+            rs, ps = _arcs.advance(rp, a, b, cu, s, req)
             break
     else:
         raise ConvergenceError(
             f"switch-time iteration did not converge in {_MAX_ITER} steps (bracket [{lo!r}, "
             f"{hi!r}] s); please report this manoeuvre: r0={r0!r}, r3={r3!r}, target={target!r}")
-    rs = _arcs.rate_after(rp, a, b, cu, s)
-    return t_neg, s, 0.0, rs
+    return finish(s, rs, ps, 0.0)
 
 
-def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi):
+def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail):
     """Starting point of the Newton iteration and a time scale ``h`` (s) for bracket expansion.
 
     Short moves (the double integrator's switch rate below half the terminal rate): the double
@@ -160,7 +190,8 @@ def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi):
         if rs_di < 0.5 * (rp + req):
             s = (rs_di - rp) / cu
         else:
-            s = (target - _arcs.lag(rp, req - rp, a, b, cu, req) - _arc(req, r3, a, b, cd)[1]) / req
+            lag = _arcs.lag(rp, req - rp, a, b, cu, req)
+            s = (target - lag - _arcs.seg(req, r_end, a, b, cd)[1] - p_tail) / req
     else:
         s = (rs_di - rp) / cu
     if not s > s_lo:
@@ -168,19 +199,6 @@ def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi):
     if s_hi < math.inf and not s < s_hi:
         s = 0.5 * (s_lo + s_hi)
     return s, h
-
-
-def _single(model, r0, r3, dpsi, r_max):
-    """Decide the branch and solve; returns canonical numbers and the mirror flag."""
-    a, b = model.a, model.b
-    c_hi, c_lo = model.c_max, model.c_min
-    G = _arc(r0, r3, a, b, c_hi if r3 >= r0 else c_lo)[1]
-    mirror = dpsi < G
-    if mirror:
-        sol = _solve_plus(a, b, -c_lo, -c_hi, -r0, -r3, -dpsi, r_max)
-    else:
-        sol = _solve_plus(a, b, c_hi, c_lo, r0, r3, dpsi, r_max)
-    return mirror, sol
 
 
 def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float = 0.0,
@@ -217,60 +235,24 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     psi3 = check_finite("psi3", psi3)
     r0, r3, r_max = _check_request(model, r0, r3, r_max)
     dpsi = psi3 - psi0
-    mirror, (t_neg, sigma, t_cr, rs) = _single(model, r0, r3, dpsi, r_max)
-    return _build(model, psi0, psi3, r0, r3, r_max, mirror, t_neg, sigma, t_cr, rs)
-
-
-def _build(model, psi0, psi3, r0, r3, r_max, mirror, t_neg, sigma, t_cr, rs) -> Trajectory:
-    a, b = model.a, model.b
-    sg = -1.0 if mirror else 1.0
-    u_first, u_second = (model.u_min, model.u_max) if mirror else (model.u_max, model.u_min)
-    cf, cs = u_first / model.alpha, u_second / model.alpha
-    # segments in the original frame: (duration, start rate, domain sign, c, u, kind, req)
-    req_first = sg * terminal_rate(a, b, sg * cf)
-    # (duration, start rate, end rate or None, domain sign, c, u, kind, approached rate)
-    pieces: list[tuple] = []
-    r_s = sg * rs
-    if t_neg > 0.0:
-        pieces.append((t_neg, r0, 0.0, -sg, cf, u_first, "accelerate", math.inf))
-    if sigma > 0.0:
-        pieces.append((sigma, r0 if t_neg == 0.0 else 0.0, None, sg, cf, u_first, "accelerate",
-                       req_first))
-    if t_cr > 0.0:
-        pieces.append((t_cr, r_s, r_s, sg, 0.0, model.holding_torque(r_s), "cruise", math.inf))
-    # brake: r_s down (canonical) to r3, split at 0
-    req_second = -sg * terminal_rate(a, b, -sg * cs)
-    if r3 * sg < 0.0:
-        t1 = _arcs.seg(rs, 0.0, a, b, sg * cs)[0]
-        t2 = _arcs.seg(0.0, sg * r3, -a, b, sg * cs)[0]
-        if t1 > 0.0:
-            pieces.append((t1, r_s, 0.0, sg, cs, u_second, "brake", math.inf))
-        if t2 > 0.0:
-            pieces.append((t2, 0.0, r3, -sg, cs, u_second, "brake", req_second))
+    a, b, alpha = model.a, model.b, model.alpha
+    c_hi, c_lo = model.u_max / alpha, model.u_min / alpha
+    mirror = dpsi < _arc(r0, r3, a, b, c_hi if r3 >= r0 else c_lo)[1]  # the switching curve
+    if mirror:
+        arcs, rs = _solve_plus(a, b, -c_lo, -c_hi, -r0, -r3, -dpsi, r_max)
     else:
-        t1 = _arcs.seg(rs, sg * r3, a, b, sg * cs)[0]
-        if t1 > 0.0:
-            pieces.append((t1, r_s, r3, sg, cs, u_second, "brake", math.inf))
-    t0s, rbs, psibs, As, cs_, us, reqs, cr = [], [], [], [], [], [], [], []
+        arcs, rs = _solve_plus(a, b, c_hi, c_lo, r0, r3, dpsi, r_max)
+    sg = -1.0 if mirror else 1.0
+    torque = {"accelerate": model.u_min, "brake": model.u_max} if mirror else \
+        {"accelerate": model.u_max, "brake": model.u_min}
     t = 0.0
     psi = psi0
     phases: list[Phase] = []
-    for dur, rb, r_end, s, c, u, kind, req in pieces:
-        A = s * a
-        t0s.append(t)
-        rbs.append(rb)
-        psibs.append(psi)
-        As.append(A)
-        cs_.append(c)
-        us.append(u)
-        reqs.append(req)
-        cr.append(kind == "cruise")
-        if kind == "cruise":
-            re, dp = rb, rb * dur
-        elif r_end is None:
-            re, dp = _arcs.advance(rb, A, b, c, dur, req)
-        else:
-            re, dp = r_end, _arcs.seg(rb, r_end, A, b, c)[1]
+    seg_list = []
+    for dur, rb, re, s, c, kind, req, dp in arcs:  # back to the original frame
+        rb, re, c, dp, req = sg * rb, sg * re, sg * c, sg * dp, sg * req
+        u = model.holding_torque(rb) if kind == "cruise" else torque[kind]
+        seg_list.append((t, rb, psi, sg * s * a, c, u, req, kind == "cruise"))
         if phases and phases[-1].kind == kind:
             last = phases.pop()
             phases.append(Phase(kind, last.t_start, t + dur, u, last.r_start, re,
@@ -279,20 +261,12 @@ def _build(model, psi0, psi3, r0, r3, r_max, mirror, t_neg, sigma, t_cr, rs) -> 
             phases.append(Phase(kind, t, t + dur, u, rb, re, psi, psi + dp))
         t += dur
         psi += dp
-    duration = t
-    switches = []
-    for ph in phases[:-1]:
-        switches.append(ph.t_end)
-    segs = _batch.Segments(
-        t0=np.array(t0s), rb=np.array(rbs), psib=np.array(psibs), A=np.array(As), b=b,
-        c=np.array(cs_), u=np.array(us), req=np.array(reqs), cruise=np.array(cr, dtype=bool),
-        t_end=duration,
-        initial=(psi0, r0, 0.0, model.holding_torque(r0)),
-        final=(psi3, r3, 0.0, model.holding_torque(r3)),
-    )
+    segs = _batch.Segments(arcs=tuple(seg_list), b=b, t_end=t,
+                           initial=(psi0, r0, 0.0, model.holding_torque(r0)),
+                           final=(psi3, r3, 0.0, model.holding_torque(r3)))
     return Trajectory(model=model, psi0=psi0, psi3=psi3, r0=r0, r3=r3, r_max=r_max,
-                      duration=duration, switch_times=tuple(switches), switch_rate=r_s,
-                      phases=tuple(phases), _segments=segs)
+                      duration=t, switch_times=tuple(ph.t_end for ph in phases[:-1]),
+                      switch_rate=sg * rs, phases=tuple(phases), _segments=segs)
 
 
 # ---------------------------------------------------------------------------- batch
@@ -336,18 +310,13 @@ class BatchPlan:
 
 
 def _barc(rf, rt, a, b, c):
-    """Vectorised :func:`_arc`."""
+    """Vectorised :func:`_arc` (``c`` a scalar or an array like ``rf``)."""
     cross = rf * rt < 0.0
-    pos_f = rf > 0.0
-    t1, p1 = _batch.seg(rf, np.where(cross, 0.0, rt), np.where(pos_f | (rt > 0.0) & ~cross,
-                                                                 a, -a), b, c)
-    t = t1
-    p = p1
+    A1 = np.where((rf > 0.0) | (rt > 0.0) & ~cross, a, -a)
+    t, p = _batch.seg(rf, np.where(cross, 0.0, rt), A1, b, c)
     k = np.nonzero(cross)[0]
     if k.size:
-        t2, p2 = _batch.seg(0.0, rt[k], np.where(rt[k] > 0.0, a, -a), b, c[k])
-        t = t1.copy()
-        p = p1.copy()
+        t2, p2 = _batch.seg(0.0, rt[k], np.where(rt[k] > 0.0, a, -a), b, _batch._sub(c, k))
         t[k] += t2
         p[k] += p2
     return t, p
@@ -379,32 +348,61 @@ def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
     shape = dpsi.shape
     dpsi, r0, r3, rm = (v.ravel() for v in (dpsi, r0, r3, rm))
     _check_many(model, dpsi, r0, r3, rm, r_max is None)
+    out = np.empty((5, dpsi.size))
+    for i in range(0, dpsi.size, _CHUNK):  # chunks that stay in cache: ~2x faster than 1e6
+        c = slice(i, i + _CHUNK)
+        out[:, c] = _plan_chunk(model, dpsi[c], r0[c], r3[c], rm[c])
+    return BatchPlan(*(v.reshape(shape) for v in out))
+
+
+def _plan_chunk(model, dpsi, r0, r3, rm):
     a, b = model.a, model.b
     c_hi, c_lo = model.c_max, model.c_min
-    n = dpsi.size
-    G = _barc(r0, r3, a, b, np.where(r3 >= r0, c_hi, c_lo))[1]
+    G = np.empty_like(dpsi)
+    upward = r3 >= r0
+    for sel, c in ((upward, c_hi), (~upward, c_lo)):
+        k = np.nonzero(sel)[0]
+        if k.size:
+            G[k] = _barc(r0[k], r3[k], a, b, c)[1]
     mirror = dpsi < G
-    sg = np.where(mirror, -1.0, 1.0)
-    cu = np.where(mirror, -c_lo, c_hi)
-    cd = np.where(mirror, -c_hi, c_lo)
-    R0, R3, D = sg * r0, sg * r3, sg * dpsi
-    req = np.where(mirror, terminal_rate(a, b, -c_lo), terminal_rate(a, b, c_hi))
+    out = np.empty((5, dpsi.size))
+    out[4] = np.where(mirror, model.u_min, model.u_max)
+    for flip, cu, cd in ((False, c_hi, c_lo), (True, -c_lo, -c_hi)):
+        k = np.nonzero(mirror == flip)[0]
+        if k.size == 0:
+            continue
+        sg = -1.0 if flip else 1.0
+        T, t1, t2, rs = _solve_plus_many(a, b, cu, cd, sg * r0[k], sg * r3[k], sg * dpsi[k],
+                                         rm[k], dpsi[k])
+        out[:4, k] = T, t1, t2, sg * rs
+    return out
+
+
+def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
+    """Vectorised :func:`_solve_plus` for one torque order (scalars ``cu > 0 > cd``).
+
+    Returns duration, end of the first bang, start of the second, switch rate."""
+    n = D.size
+    req = terminal_rate(a, b, cu)
     neg = R0 < 0.0
     t_neg, p_neg = _batch.seg(np.where(neg, R0, 0.0), 0.0, -a, b, cu)
     rp = np.where(neg, 0.0, R0)
     target = D - p_neg
     up = R3 > rp
     s_lo = np.where(up, _batch.seg(rp, np.where(up, R3, rp), a, b, cu)[0], 0.0)
+    # the brake's negative-rate tail 0 -> R3 < 0 does not depend on the switch
+    tail = R3 < 0.0
+    t_tail, p_tail = _batch.seg(0.0, np.where(tail, R3, 0.0), -a, b, cd)
+    r_end = np.where(tail, 0.0, R3)
     s_hi = np.full(n, np.inf)
     t_cr = np.zeros(n)
     rs = np.zeros(n)
     sigma = np.zeros(n)
     todo = np.ones(n, dtype=bool)
-    lim = rm < req
-    k = np.nonzero(lim)[0]
+    k = np.nonzero(rm < req)[0]
     if k.size:
-        t_acc, p_acc = _batch.seg(rp[k], rm[k], a, b, cu[k])
-        p_brk = _barc(rm[k], R3[k], a, b, cd[k])[1]
+        t_acc, p_acc = _batch.seg(rp[k], rm[k], a, b, cu)
+        p_brk = _batch.seg(rm[k], r_end[k], a, b, cd)[1] + p_tail[k]
         excess = target[k] - p_acc - p_brk
         cruise = excess >= 0.0
         kc = k[cruise]
@@ -415,40 +413,38 @@ def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
         s_hi[k[~cruise]] = t_acc[~cruise]
 
     def F(idx, s):
-        r_s, ps = _batch.advance(rp[idx], a, b, cu[idx], s, req[idx])
-        pb = _barc(r_s, R3[idx], a, b, cd[idx])[1]
-        qu = cu[idx] + r_s * (b + a * r_s)
-        qd = cd[idx] + r_s * (b + a * r_s)
-        return ps + pb - target[idx], r_s * (1.0 - qu / qd), r_s
+        r_s, ps = _batch.advance(rp[idx], a, b, cu, s, req)
+        pb = _batch.seg(r_s, r_end[idx], a, b, cd)[1] + p_tail[idx]
+        q = r_s * (b + a * r_s)
+        return ps + pb - target[idx], r_s * (1.0 - (cu + q) / (cd + q))
 
     idx = np.nonzero(todo)[0]
     if idx.size:
-        f_lo, _, r_lo = F(idx, s_lo[idx])
+        f_lo = F(idx, s_lo[idx])[0]
         done = f_lo >= 0.0
         sigma[idx[done]] = s_lo[idx[done]]
-        rs[idx[done]] = r_lo[done]
         idx = idx[~done]
     if idx.size:
-        cui, cdi, tg = cu[idx], cd[idx], target[idx]
-        rq, rpi, R0i, R3i = req[idx], rp[idx], R0[idx], R3[idx]
+        tg, rpi, R0i, R3i = target[idx], rp[idx], R0[idx], R3[idx]
         lo = s_lo[idx].copy()
         hi = s_hi[idx].copy()
-        h = np.sqrt(2.0 * np.abs(tg) / cui) + (np.abs(R0i) + np.abs(R3i)) / cui
-        rs_di = np.sqrt(np.maximum((cui * R3i ** 2 - cdi * np.maximum(R0i, 0.0) ** 2
-                                    - 2.0 * cui * cdi * tg) / (cui - cdi), 0.0))
-        fin = np.isfinite(rq)
-        s = (rs_di - rpi) / cui
-        k = np.nonzero(fin & (rs_di >= 0.5 * (rpi + rq)))[0]
-        if k.size:
-            rk = rq[k]
-            lag_k = _batch.lag(rpi[k], rk - rpi[k], a, b, cui[k], rk)
-            s[k] = (tg[k] - lag_k - _barc(rk, R3i[k], a, b, cdi[k])[1]) / rk
+        h = np.sqrt(2.0 * np.abs(tg) / cu) + (np.abs(R0i) + np.abs(R3i)) / cu
+        rs_di = np.sqrt(np.maximum((cu * R3i ** 2 - cd * np.maximum(R0i, 0.0) ** 2
+                                    - 2.0 * cu * cd * tg) / (cu - cd), 0.0))
+        s = (rs_di - rpi) / cu
+        if math.isfinite(req):
+            k = np.nonzero(rs_di >= 0.5 * (rpi + req))[0]
+            if k.size:
+                asym = (tg[k] - _batch.lag(rpi[k], req - rpi[k], a, b, cu, req)
+                        - _batch.seg(np.full(k.size, req), r_end[idx[k]], a, b, cd)[1]
+                        - p_tail[idx[k]])
+                s[k] = asym / req
         s = np.where(s > lo, s, lo + h)
         s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
         act = np.arange(idx.size)
         for _ in range(_MAX_ITER):
             sa, la, ha, hh = s[act], lo[act], hi[act], h[act]
-            f, df, _r = F(idx[act], sa)
+            f, df = F(idx[act], sa)
             la = np.where(f < 0.0, sa, la)
             ha = np.where(f > 0.0, sa, ha)
             lo[act], hi[act] = la, ha
@@ -472,16 +468,15 @@ def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
         else:
             i = int(idx[act[0]])
             raise ConvergenceError(
-                f"switch-time iteration did not converge in {_MAX_ITER} steps for manoeuvre "
-                f"{i}: dpsi={float(dpsi[i])!r}, r0={float(r0[i])!r}, r3={float(r3[i])!r}")
+                f"switch-time iteration did not converge in {_MAX_ITER} steps for a "
+                f"manoeuvre with dpsi={float(dpsi_in[i])!r}")
         sigma[idx] = s
-        rs[idx] = _batch.rate_after(rpi, a, b, cui, s)
-    t_brk = _barc(rs, R3, a, b, cd)[0]
+    k = np.nonzero(todo)[0]
+    rs[k] = _batch.rate_after(rp[k], a, b, cu, sigma[k])
+    t_brk = _batch.seg(rs, r_end, a, b, cd)[0] + t_tail
     t1 = t_neg + sigma
     t2 = t1 + t_cr
-    out = [v.reshape(shape) for v in (t2 + t_brk, t1, t2, sg * rs,
-                                      np.where(mirror, model.u_min, model.u_max))]
-    return BatchPlan(*out)
+    return t2 + t_brk, t1, t2, rs
 
 
 def _check_many(model, dpsi, r0, r3, rm, no_limit):
