@@ -9,7 +9,7 @@ of the model: every package of the suite imports it from here.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +64,8 @@ class YawModel:
     u_max: float
     u_min: float
     name: str = ""
+    # derived numbers, computed once (the planner reads them many times per plan)
+    _derived: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for field in ("Iz", "N_rdot", "N_r", "N_rr", "u_max", "u_min"):
@@ -80,6 +82,12 @@ class YawModel:
             raise InvalidParameterError("u_max", self.u_max, "> 0 N m")
         if not self.u_min < 0.0:
             raise InvalidParameterError("u_min", self.u_min, "< 0 N m")
+        alpha = self.Iz - self.N_rdot
+        a, b = self.N_rr / alpha, self.N_r / alpha
+        c_max, c_min = self.u_max / alpha, self.u_min / alpha
+        object.__setattr__(self, "_derived", (alpha, a, b, c_max, c_min,
+                                              terminal_rate(a, b, c_max),
+                                              -terminal_rate(a, b, -c_min)))
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -133,37 +141,37 @@ class YawModel:
     @property
     def alpha(self) -> float:
         """Total yaw inertia ``Iz - N_rdot`` (kg m^2), eq. 6."""
-        return self.Iz - self.N_rdot
+        return self._derived[0]
 
     @property
     def a(self) -> float:
         """Quadratic coefficient ``N_|r|r / alpha`` (1/rad), eq. 6 (corrected)."""
-        return self.N_rr / self.alpha
+        return self._derived[1]
 
     @property
     def b(self) -> float:
         """Linear coefficient ``N_r / alpha`` (1/s), eq. 6."""
-        return self.N_r / self.alpha
+        return self._derived[2]
 
     @property
     def c_max(self) -> float:
         """``u_max / alpha`` (rad/s^2)."""
-        return self.u_max / self.alpha
+        return self._derived[3]
 
     @property
     def c_min(self) -> float:
         """``u_min / alpha`` (rad/s^2), negative."""
-        return self.u_min / self.alpha
+        return self._derived[4]
 
     @property
     def terminal_rate_max(self) -> float:
         """Positive terminal yaw rate under ``u_max`` (rad/s); ``inf`` if ``a = b = 0``."""
-        return terminal_rate(self.a, self.b, self.c_max)
+        return self._derived[5]
 
     @property
     def terminal_rate_min(self) -> float:
         """Negative terminal yaw rate under ``u_min`` (rad/s); ``-inf`` if ``a = b = 0``."""
-        return -terminal_rate(self.a, self.b, -self.c_min)
+        return self._derived[6]
 
     # ------------------------------------------------------------------ dynamics
     def f(self, r: Any, u: Any, d: Any = 0.0) -> Any:
