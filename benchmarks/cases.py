@@ -57,13 +57,15 @@ class Case:
     multiphase: bool = True
     paper: bool = True
     move: str = ""  # "short" / "long" in units of D (informative)
+    guess: str = "plan"  # numeric initial guess: "plan" (warm start) or "search" (cold)
 
     @property
     def key(self) -> str:
         rm = "none" if self.r_max is None else f"{self.r_max:.10g}"
         ns = ",".join(str(n) for n in self.intervals)
+        g = "" if self.guess == "plan" else f"|guess={self.guess}"
         return (f"{self.vehicle}|dpsi={self.dpsi:.10g}|r0={self.r0:.10g}|r3={self.r3:.10g}"
-                f"|rmax={rm}|N={ns}|mp={int(self.multiphase)}|paper={int(self.paper)}")
+                f"|rmax={rm}|N={ns}|mp={int(self.multiphase)}|paper={int(self.paper)}{g}")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

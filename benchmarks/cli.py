@@ -88,6 +88,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="keep the cases already in compare.jsonl")
     c.add_argument("--no-figures", action="store_true")
     c.add_argument("--with-speed", action="store_true", help="add the quick speed run")
+    c.add_argument("--with-errata", action="store_true", help="add the errata table/figure")
+    c.add_argument("--cold", action="store_true",
+                   help="numeric solves without the closed-form warm start (structure search "
+                        "and heuristic guess: independent of plan(), about 10x slower)")
     c.set_defaults(func=cmd_compare)
 
     s = sub.add_parser("sweep", help="grid dpsi x vehicle x r_max x N, resumable, parallel")
@@ -105,6 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--jsonl", type=Path, default=None,
                    help="results file (default OUT/sweep.jsonl); existing cases are kept")
     s.add_argument("--fresh", action="store_true", help="start the JSONL file afresh")
+    s.add_argument("--cold", action="store_true",
+                   help="numeric solves without the closed-form warm start")
     s.add_argument("--no-figures", action="store_true")
     s.set_defaults(func=cmd_sweep)
 
@@ -189,7 +195,8 @@ def cmd_compare(args: argparse.Namespace, console: Any, command: str) -> int:
     models = _models(args)
     tasks = select_cases(models, direction=args.direction, limit=args.limit, move=args.move,
                          rates=args.rates, label=args.label, intervals=args.intervals,
-                         distances=args.distances, max_cases=args.max_cases)
+                         distances=args.distances, max_cases=args.max_cases,
+                         guess="search" if args.cold else "plan")
     if not tasks:
         console.print("[red]no case matches the filters[/]")
         return 2
@@ -210,10 +217,16 @@ def cmd_compare(args: argparse.Namespace, console: Any, command: str) -> int:
         console.print(f"speed (quick) on {name} ...")
         speed = run_speed(models[name], quick=True)
         console.print(speed_table(speed))
+    efigs: list[Path] = []
+    etabs: list[Path] = []
+    efails: list[str] = []
+    if args.with_errata:
+        efigs, etabs, efails = _errata_outputs(out, None, console, command)
     env = environment()
     write_outputs(out, rows, models, env=env, tol=tol, command=command, t_start=t0,
-                  figures=not args.no_figures, speed=speed, console=console)
-    fails = failures_of(rows)
+                  figures=not args.no_figures, speed=speed, console=console,
+                  extra_figures=efigs, extra_tables=etabs, extra_failures=efails)
+    fails = failures_of(rows) + efails
     wall = time.perf_counter() - t0
     console.print(f"wrote {out}/report.md, results.csv, results.json, compare.jsonl"
                   + ("" if args.no_figures else ", *.png") + f"  ({wall:.1f} s)")
@@ -253,7 +266,8 @@ def cmd_sweep(args: argparse.Namespace, console: Any, command: str) -> int:
     t0 = time.perf_counter()
     models = _models(args)
     tasks = grid_cases(models, parse_floats(args.dpsi), parse_rmax(args.rmax),
-                       [int(x) for x in args.intervals.split(",") if x.strip()])
+                       [int(x) for x in args.intervals.split(",") if x.strip()],
+                       guess="search" if args.cold else "plan")
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     jsonl = args.jsonl or out / "sweep.jsonl"
@@ -378,15 +392,16 @@ def cmd_track(args: argparse.Namespace, console: Any, command: str) -> int:
     return 0
 
 
-def cmd_errata(args: argparse.Namespace, console: Any, command: str) -> int:
+def _errata_outputs(out: Path, model: Any, console: Any, command: str, table: bool = True
+                    ) -> tuple[list[Path], list[Path], list[str]]:
+    """Evaluate the errata, print the table, write errata.csv/json/png; return (figures,
+    tables, failures)."""
     from rich.table import Table
 
     from .errata import evaluate_errata, plot_errata
-    from .report import environment, write_csv, write_json, write_report
+    from .report import write_csv, write_json
 
-    t0 = time.perf_counter()
-    m = _model_arg(args.vehicle_name) if args.vehicle_name else None
-    rows = evaluate_errata(m)
+    rows = evaluate_errata(model)
     t = Table(title="Paper errata: printed vs corrected vs integrated", header_style="bold")
     for c in ("erratum", "eq.", "quantity", "printed", "corrected", "integrated",
               "max|printed-int|", "max|corrected-int|", "verdict"):
@@ -401,20 +416,29 @@ def cmd_errata(args: argparse.Namespace, console: Any, command: str) -> int:
                   f(r.get("corrected")), f(r.get("integrated")),
                   f(r.get("max_abs_printed_minus_integrated")),
                   f(r.get("max_abs_corrected_minus_integrated")), r["verdict"])
-    console.print(t)
-    out: Path = args.out
+    if table:
+        console.print(t)
     flat = [{k: v for k, v in r.items() if k not in ("cases", "integrated_curve",
                                                       "integrated_printed_curve")}
             for r in rows]
-    env = environment()
-    bad = [f"{r['key']} ({r['quantity']}): corrected form disagrees with the integration"
-           for r in flat if r.get("corrected_ok") is False]
+    bad = [f"erratum {r['key']} ({r['quantity']}): corrected form disagrees with the "
+           "integration" for r in flat if r.get("corrected_ok") is False]
     tables = [write_csv(out / "errata.csv", flat),
-              write_json(out / "errata.json", {"command": command, "environment": env,
-                                               "errata": flat, "failures": bad})]
+              write_json(out / "errata.json", {"command": command, "errata": flat,
+                                               "failures": bad})]
     fig = plot_errata(rows, out / "errata.png")
-    write_report(out, title="tot-bench errata", env=env, command=command,
-                 wall_s=time.perf_counter() - t0, summary=None, figures=[fig], tables=tables,
+    return [fig], tables, bad
+
+
+def cmd_errata(args: argparse.Namespace, console: Any, command: str) -> int:
+    from .report import environment, write_report
+
+    t0 = time.perf_counter()
+    m = _model_arg(args.vehicle_name) if args.vehicle_name else None
+    out: Path = args.out
+    figs, tables, bad = _errata_outputs(out, m, console, command)
+    write_report(out, title="tot-bench errata", env=environment(), command=command,
+                 wall_s=time.perf_counter() - t0, summary=None, figures=figs, tables=tables,
                  failures=bad)
     console.print(f"wrote {out}/errata.csv, errata.json, errata.png, report.md")
     return EXIT_DISAGREE if bad else 0
@@ -424,7 +448,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``tot-bench``; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not any(a in COMMANDS for a in argv) and not any(a in ("-h", "--help") for a in argv):
-        argv = ["compare", "--with-speed"] + argv  # the default suite
+        argv = ["compare", "--with-speed", "--with-errata"] + argv  # the default suite
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:

@@ -19,8 +19,12 @@ def select_cases(models: dict[str, Any], *, direction: str = "both", limit: str 
                  move: str = "both", rates: str = "both", label: str | None = None,
                  intervals: tuple[int, ...] = (25, 50, 100, 200),
                  distances: tuple[float, ...] | None = None,
-                 max_cases: int | None = None) -> list[tuple[Case, Any]]:
-    """The default cases of each model, filtered."""
+                 max_cases: int | None = None, guess: str = "plan"
+                 ) -> list[tuple[Case, Any]]:
+    """The default cases of each model, filtered; ``guess="search"`` solves the numeric
+    problems without the closed form's warm start (tot_numeric's ``initial_guess``)."""
+    from dataclasses import replace
+
     out: list[tuple[Case, Any]] = []
     for name, m in models.items():
         kw = {} if distances is None else {"distances": tuple(distances)}
@@ -36,7 +40,7 @@ def select_cases(models: dict[str, Any], *, direction: str = "both", limit: str 
                 continue
             if label and label not in c.label:
                 continue
-            out.append((c, m))
+            out.append((c if guess == "plan" else replace(c, guess=guess), m))
     return out[:max_cases] if max_cases else out
 
 
@@ -108,14 +112,16 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], models: dict[str, Any],
                   env: dict[str, Any], tol: Any, command: str, t_start: float,
                   figures: bool = True, speed: dict[str, Any] | None = None,
                   stem: str = "results", console: Any = None,
-                  extra_figures: list[Path] | None = None) -> dict[str, Any]:
+                  extra_figures: list[Path] | None = None,
+                  extra_tables: list[Path] | None = None,
+                  extra_failures: list[str] | None = None) -> dict[str, Any]:
     """CSV, JSON, figures and report.md for compare-style rows; returns the JSON payload."""
     from . import plots
     from .report import write_csv, write_json, write_report
 
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(rows)
-    fails = failures_of(rows)
+    fails = failures_of(rows) + list(extra_failures or [])
     tables = [write_csv(out / f"{stem}.csv", rows)]
     figs: list[Path] = []
     pen: list[dict[str, Any]] = []
@@ -148,6 +154,7 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], models: dict[str, Any],
         figs.append(plots.plot_speed(speed["entries"], out / "speed.png"))
         tables.append(write_csv(out / "speed.csv", speed["entries"]))
     figs += list(extra_figures or [])
+    tables += list(extra_tables or [])
     wall = time.perf_counter() - t_start
     payload = {"command": command, "wall_time_s": wall, "environment": env,
                "tolerances": tol.to_dict(), "summary": summary, "failures": fails,
@@ -167,6 +174,11 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], models: dict[str, Any],
              "moves without a rate limit (the paper's `r1*` is then the terminal rate: no move "
              "is long) and short moves are handed to tot_numeric (multiphase) as the paper "
              "prescribes, marked `numeric (...)` in `paper_source`.",
+             "", "Numeric initial guess: " + ("the closed form (tot_numeric's default warm "
+                                               "start)" if not rows or rows[0].get("guess",
+                                               "plan") == "plan" else
+                                               "none (`--cold`: structure search, heuristic "
+                                               "start; independent of plan())") + ".",
              "", f"Tolerances: multiphase `|rel| <= {tol.multiphase:g}`, paper equations "
              f"`|rel| <= {tol.paper:g}`, collocation `rel >= -{tol.collocation_c:g}/N^2`."]
     write_report(out, title="tot-bench: closed form against the numeric optimum", env=env,

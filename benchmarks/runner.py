@@ -105,7 +105,8 @@ def _perturb(T: float, name: str, inject: dict[str, float]) -> float:
 def _numeric(row: dict[str, Any], prefix: str, solver: Any, model: Any, case: Case) -> Any:
     t0 = time.perf_counter()
     try:
-        res = solver.solve(model, 0.0, case.dpsi, case.r0, case.r3, case.r_max)
+        res = solver.solve(model, 0.0, case.dpsi, case.r0, case.r3, case.r_max,
+                           initial_guess=None if case.guess == "plan" else case.guess)
     except Exception as exc:  # a crash is a failed method, not a crashed benchmark
         row[f"T_{prefix}"] = math.nan
         row[f"{prefix}_success"] = False

@@ -31,7 +31,7 @@ def parse_rmax(text: str) -> list[float | None]:
 
 
 def grid_cases(models: dict[str, Any], dpsis: list[float], rmax_fractions: list[float | None],
-               intervals: list[int]) -> list[tuple[Case, Any]]:
+               intervals: list[int], guess: str = "plan") -> list[tuple[Case, Any]]:
     """Every combination; ``dpsi`` in rad (signed), ``r_max`` as ``fraction * r_ref``."""
     out = []
     for name, m in models.items():
@@ -42,5 +42,5 @@ def grid_cases(models: dict[str, Any], dpsis: list[float], rmax_fractions: list[
                 for n in intervals:
                     lab = f"dpsi={d:g} rmax={'none' if f is None else f'{f:g}r'} N={n}"
                     out.append((Case(vehicle=name, dpsi=d, r_max=rm, label=lab,
-                                     intervals=(int(n),)), m))
+                                     intervals=(int(n),), guess=guess), m))
     return out

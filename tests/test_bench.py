@@ -65,7 +65,7 @@ def test_default_suite_files_and_numbers(default_tiny):
     assert rc == 0
     for name in ("results.csv", "results.json", "compare.jsonl", "report.md", "speed.csv",
                  "convergence.png", "accuracy.png", "paper_vs_optimum.png", "trajectory.png",
-                 "speed.png"):
+                 "speed.png", "errata.csv", "errata.png"):
         assert (out / name).exists() and (out / name).stat().st_size > 0, name
     rows = _csv(out / "results.csv")
     assert len(rows) == 4  # 2 distances x {no limit, limit}, positive, rest to rest
@@ -106,6 +106,19 @@ def test_default_suite_files_and_numbers(default_tiny):
     byk = {float(r["k"]): float(r["penalty"]) for r in pen}
     assert byk[0.5] == pytest.approx(0.41, abs=0.01)
     assert byk[0.9] == pytest.approx(0.0072, abs=0.0005)
+
+
+def test_cold_start_independent_of_plan(tmp_path):
+    """--cold: the numeric solvers get no help from plan() and must still agree with it."""
+    out = tmp_path / "cold"
+    rc = main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out), "--cold",
+                                    "--limit", "yes"])
+    assert rc == 0
+    rows = _csv(out / "results.csv")
+    assert len(rows) == 2 and all(r["guess"] == "search" for r in rows)
+    assert all("guess=search" in r["key"] for r in rows)
+    for r in rows:
+        assert abs(float(r["rel_multiphase"])) <= 1e-8
 
 
 def test_double_integrator_against_formula(tmp_path):
