@@ -307,30 +307,42 @@ class MinTimeSolver:
                            plan_note: str, t0: float) -> MinTimeResult:
         nlp, build = self._nlp(bc.u_rate_max is not None)
         if traj is not None:
-            T_guess = float(traj.duration)
+            T0 = float(traj.duration)
 
             def state(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 st = traj.at(t)
                 return st.psi, st.r, st.u
         else:  # no closed form: the multiphase search (both torque orders) gives the guess
-            T_guess, state = self._guess_from_multiphase(model, bc)
-            if T_guess is None:
-                T_guess, state = _collocation_heuristic(model, bc)
+            T0, state = self._guess_from_multiphase(model, bc)
+            if T0 is None:
+                T0, state = _collocation_heuristic(model, bc)
                 plan_note += "; heuristic guess"
             else:
                 plan_note += "; guess from the multiphase search"
-        raw = nlp.solve(model, bc, T_guess, state)
-        iterations = raw["iterations"]
-        tried = [_summary(raw)]
-        if not self._good(raw) and traj is not None:  # retry from the heuristic guess
-            T_h, state_h = _collocation_heuristic(model, bc)
-            raw2 = nlp.solve(model, bc, T_h, state_h)
-            iterations += raw2["iterations"]
-            tried.append(_summary(raw2))
-            if self._good(raw2):
-                raw = raw2
+        guesses: list[tuple[float, Any]] = []
+        if bc.u_rate_max is not None:
+            # a slew limit lengthens the manoeuvre by about one full torque ramp: start from
+            # the bang-bang guess stretched by that much, then from other stretches
+            k = 1.0 + (model.u_max - model.u_min) / (bc.u_rate_max * T0)
+            guesses = [_stretched(T0, state, f) for f in (k, 1.0, 2.0 * k, 4.0 * k)]
+        else:
+            guesses = [(T0, state)]
+            if traj is not None:
+                guesses.append(_collocation_heuristic(model, bc))
+        first: dict[str, Any] | None = None
+        iterations = 0
+        tried = []
+        for T_guess, st in guesses:
+            raw = nlp.solve(model, bc, T_guess, st)
+            iterations += raw["iterations"]
+            tried.append(_summary(raw))
+            if first is None:
+                first = raw
+            if self._good(raw):
+                break
+        else:
+            raw = first
         return self._finish(raw, build, t0, iterations, {"guess": plan_note, "candidates": tried})
-
 
     def _guess_from_multiphase(self, model: YawModel, bc: BoundaryConditions
                                ) -> tuple[float | None, Any]:
@@ -350,6 +362,15 @@ class MinTimeSolver:
             return np.interp(tt, t, psi), np.interp(tt, t, r), np.interp(tt, t, u)
 
         return float(res.duration), state
+
+
+def _stretched(T: float, state: Any, factor: float) -> tuple[float, Any]:
+    """The guess ``state`` slowed down in time by ``factor`` (duration ``factor * T``)."""
+
+    def st(t: np.ndarray) -> Any:
+        return state(np.asarray(t, dtype=float) / factor)
+
+    return factor * T, st
 
 
 def _summary(raw: dict[str, Any]) -> dict[str, Any]:
