@@ -277,7 +277,8 @@ def cmd_sweep(args: argparse.Namespace, console: Any, command: str) -> int:
                    description=f"sweep: {len(tasks)} cases", progress=not args.no_progress)
     summary = summarize(rows)
     console.print(summary_table(summary, title=f"Sweep summary ({len(rows)} cases)"))
-    tables = [write_csv(out / "sweep.csv", rows)]
+    env = environment()
+    tables = [write_csv(out / "sweep.csv", rows, env)]
     figs = []
     if not args.no_figures and rows:
         merged: dict[tuple, dict[str, Any]] = {}
@@ -285,7 +286,6 @@ def cmd_sweep(args: argparse.Namespace, console: Any, command: str) -> int:
             k = (r["vehicle"], r["dpsi"], r.get("r_max"))
             merged.setdefault(k, {}).update(r)
         figs.append(plots.plot_convergence(list(merged.values()), out / "sweep_convergence.png"))
-    env = environment()
     fails = failures_of(rows)
     wall = time.perf_counter() - t0
     tables.append(write_json(out / "sweep.json", {
@@ -447,6 +447,7 @@ def cmd_errata(args: argparse.Namespace, console: Any, command: str) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``tot-bench``; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    typed = "tot-bench " + " ".join(shlex.quote(a) for a in argv)
     if not any(a in COMMANDS for a in argv) and not any(a in ("-h", "--help") for a in argv):
         argv = ["compare", "--with-speed", "--with-errata"] + argv  # the default suite
     parser = build_parser()
@@ -456,6 +457,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     console = _console()
     command = "tot-bench " + " ".join(shlex.quote(a) for a in argv)
+    if command != typed.rstrip():
+        command = f"{typed.rstrip()}  (= {command})"
     try:
         return int(args.func(args, console, command))
     except KeyboardInterrupt:

@@ -122,7 +122,7 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], models: dict[str, Any],
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(rows)
     fails = failures_of(rows) + list(extra_failures or [])
-    tables = [write_csv(out / f"{stem}.csv", rows)]
+    tables = [write_csv(out / f"{stem}.csv", rows, env)]
     figs: list[Path] = []
     pen: list[dict[str, Any]] = []
     if figures and rows:

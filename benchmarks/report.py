@@ -65,11 +65,12 @@ def environment() -> dict[str, Any]:
     except ImportError:  # pragma: no cover
         env["casadi"] = None
     env["ipopt"] = ipopt_version()
+    from importlib.metadata import PackageNotFoundError, version
+
     for mod in ("matplotlib", "rich", "ruckig", "dask", "distributed", "scipy"):
         try:
-            m = __import__(mod)
-            env[mod] = getattr(m, "__version__", "installed")
-        except ImportError:
+            env[mod] = version(mod)
+        except PackageNotFoundError:
             env[mod] = None
     try:
         from importlib.metadata import version
@@ -148,8 +149,22 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def write_csv(path: Path, rows: list[dict[str, Any]]) -> Path:
-    """One row per case; columns: the union of the rows' keys (case first, then methods)."""
+def env_columns(env: dict[str, Any]) -> dict[str, Any]:
+    """The versions as flat CSV columns (``env_python``, ..., ``env_cpu``)."""
+    m = env.get("machine", {})
+    return {"env_python": env.get("python"), "env_numpy": env.get("numpy"),
+            "env_casadi": env.get("casadi"), "env_ipopt": env.get("ipopt"),
+            "env_platform": m.get("platform"), "env_cpu": m.get("cpu"),
+            "env_cpu_count": m.get("cpu_count")}
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]], env: dict[str, Any] | None = None
+              ) -> Path:
+    """One row per case; columns: the union of the rows' keys (case first, then methods);
+    with ``env``, the versions of :func:`env_columns` are appended to every row."""
+    if env is not None:
+        extra = env_columns(env)
+        rows = [{**r, **extra} for r in rows]
     first = ["vehicle", "label", "move", "dpsi", "r0", "r3", "r_max", "T_plan", "plan_time_s"]
     cols: list[str] = [c for c in first if any(c in r for r in rows)]
     for r in rows:

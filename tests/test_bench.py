@@ -69,6 +69,7 @@ def test_default_suite_files_and_numbers(default_tiny):
         assert (out / name).exists() and (out / name).stat().st_size > 0, name
     rows = _csv(out / "results.csv")
     assert len(rows) == 4  # 2 distances x {no limit, limit}, positive, rest to rest
+    assert rows[0]["env_ipopt"][0].isdigit() and rows[0]["env_casadi"] and rows[0]["env_cpu"]
     m = load_vehicle("paper")
     for r in rows:
         rm = None if r["r_max"] == "" else float(r["r_max"])
