@@ -194,18 +194,22 @@ def plot_errata(rows: list[dict[str, Any]], path: Path) -> Path:
         ip = r.get("integrated_printed_curve")
         if ip is not None and c.quantity != "long_move":
             ax.plot(c.x, ip, ":", color="C3", lw=1.2, label="integrated, printed torque")
+            ax.legend(fontsize=6, loc="center right")
+        if not np.isfinite(pr).any():
+            ax.text(0.5, 0.85, "printed form undefined (NaN)", transform=ax.transAxes,
+                    ha="center", color="C3", fontsize=8)
         ax.set_title(f"{r['key']}: {c.quantity}", fontsize=9)
         ax.set_xlabel(c.xlabel, fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
         lo = np.nanmin(r["integrated_curve"])
         hi = np.nanmax(r["integrated_curve"])
-        span = max(hi - lo, 1e-3)
+        span = max(hi - lo, 0.05 * max(abs(lo), abs(hi)), 1e-3)
         allv = np.concatenate([v for v in (pr, np.asarray(ip if ip is not None else [], float))
                                if v.size] + [np.array([lo, hi])])
         allv = allv[np.isfinite(allv)]
-        ax.set_ylim(max(allv.min(), lo - 2.0 * span) - 0.1 * span,
-                    min(allv.max(), hi + 2.0 * span) + 0.1 * span)
+        ax.set_ylim(max(allv.min(), lo - 20.0 * span) - 0.1 * span,
+                    min(allv.max(), hi + 20.0 * span) + 0.1 * span)
     if n:
         axs.flat[0].legend(fontsize=7)
     fig.suptitle("Paper errata: printed vs corrected vs integrated (RK4)", fontsize=11)

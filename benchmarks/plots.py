@@ -37,6 +37,7 @@ def plot_trajectory(model: Any, psi0: float, psi3: float, r0: float, r3: float,
 
     tr = plan(model, psi0, psi3, r0, r3, r_max)
     t = np.linspace(0.0, tr.duration, 1200)
+    t[-1] = np.nextafter(tr.duration, 0.0)  # the last torque, not the holding torque after T
     st = tr.at(t)
     fig, axs = plt.subplots(4, 1, figsize=(7.5, 9.0), sharex=True)
     labels = [("u (N m)", st.u), ("r (rad/s)", st.r), ("r' (rad/s$^2$)", st.rdot),
@@ -49,6 +50,7 @@ def plot_trajectory(model: Any, psi0: float, psi3: float, r0: float, r3: float,
             ax.axvline(s, color="0.6", lw=0.8, ls=":")
     if paper is not None:
         tp = np.linspace(paper.t0, paper.t3, 600)
+        tp[-1] = np.nextafter(paper.t3, paper.t0)
         ps = paper.at(tp)
         for ax, y in zip(axs, (ps.u, ps.r, ps.rdot, ps.psi), strict=True):
             ax.plot(tp, y, "--", color="C3", lw=1.2, label="paper eq. 10-33 (corrected)")
