@@ -103,6 +103,30 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
         entries.append({"name": f"MinTimeSolver {label} re-solve", "median_s": t,
                         "ratio": t / t_plan, "note": f"median over {len(sub)} manoeuvres"})
 
+    # --- cold numbers from tot_numeric's own speed figures (build + first solve)
+    try:
+        from tot_numeric.bench import speed_figures
+
+        sf = speed_figures(repeats=6 if quick else 20, model=model)
+    except Exception as exc:  # an optional extra view; never fail the speed run for it
+        checks["tot_numeric_speed_figures"] = f"unavailable: {exc}"
+    else:
+        checks["tot_numeric_speed_figures"] = sf
+        for meth in ("multiphase", "collocation"):
+            d = sf.get(meth, {})
+            if "build_ms" not in d:
+                continue
+            lab = meth if meth == "multiphase" else f"collocation N={d.get('intervals')}"
+            cold = 1e-3 * (d["build_ms"] + d["first_solve_ms"])
+            entries.append({"name": f"MinTimeSolver {lab} cold (build + first solve)",
+                            "median_s": cold, "ratio": cold / t_plan,
+                            "note": f"tot_numeric.bench: build {d['build_ms']:.0f} ms"})
+            rs = 1e-3 * d["resolve_median_ms"]
+            entries.append({"name": f"MinTimeSolver {lab} re-solve (tot_numeric.bench)",
+                            "median_s": rs, "ratio": rs / t_plan,
+                            "note": f"{d['repeats']} rest-to-rest moves, Ipopt alone "
+                                    f"{d['ipopt_median_ms']:.2f} ms"})
+
     # --- Ruckig on the double-integrator limit
     di = double_integrator(model)
     A = di.c_max
@@ -134,6 +158,7 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
         t_rk = _median_time(lambda: otg.calculate(inp, rtr), reps, inner=1000)
         entries.append({"name": "Ruckig calculate() on a = b = 0", "median_s": t_rk,
                         "ratio": t_rk / t_plan,
-                        "note": f"T = {T_rk:.12g} s; x{t_rk / t_di:.3g} of plan() on a = b = 0"})
+                        "note": f"T = {T_rk:.12g} s; plan() on a = b = 0 takes "
+                                f"{t_di / t_rk:.3g}x as long"})
     checks["vehicle"] = model.name
     return {"entries": entries, "checks": checks}
