@@ -464,6 +464,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         console.print("[yellow]interrupted: finished cases are saved; re-run to resume[/]")
         return EXIT_INTERRUPTED
+    except (ValueError, OSError) as exc:  # bad vehicle file, bad parameter, unreadable path
+        console.print(f"[bold red]tot-bench: error:[/] {type(exc).__name__}: {exc}")
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -273,6 +273,15 @@ def test_track_command(tmp_path):
     assert (out / "track" / "report.md").exists()
 
 
+def test_bad_vehicle_file_is_usage_error(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[model]\na = 0.5\nb = -1.0\nalpha = 1.0\nu_max = 1.0\nu_min = -1.0\n")
+    assert main(["compare", "--presets", "none", "--vehicle", str(bad), "--no-progress",
+                 "--out", str(tmp_path / "o")]) == 2  # a > 0 is not a damped vehicle
+    assert main(["compare", "--presets", "none", "--vehicle", str(tmp_path / "missing.toml"),
+                 "--no-progress", "--out", str(tmp_path / "o")]) == 2
+
+
 def test_no_case_matches_is_usage_error(tmp_path):
     assert main(["compare", "--presets", "paper", "--label", "nope", "--no-progress",
                  "--out", str(tmp_path)]) == 2
