@@ -227,10 +227,11 @@ def test_sweep_process_pool_matches_sequential(tmp_path):
         assert b[k]["T_multiphase"] == pytest.approx(a[k]["T_multiphase"], rel=1e-9)
 
 
-def test_sweep_on_dask_local_cluster(tmp_path):
+@pytest.mark.parametrize("processes", [False, True], ids=["inprocess", "worker-process"])
+def test_sweep_on_dask_local_cluster(tmp_path, processes):
     distributed = pytest.importorskip("distributed")
     out = tmp_path / "dask"
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=processes,
                                   dashboard_address=None) as cluster:
         rc = main(SWEEP + ["--out", str(out), "--dask", cluster.scheduler_address])
     assert rc == 0
