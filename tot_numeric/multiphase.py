@@ -339,8 +339,11 @@ class MultiphaseNLP:
                 prev_kind = kind
             t_acc += T
         xf = resimulate(model, bc.psi0, bc.r0, np.array(durations), np.array(torques))[-1]
+        sizes = np.array([a.size for a in ts])
+        ends = np.cumsum(sizes)
         return {
             "duration": total,
+            "slices": [(int(e - n), int(e)) for e, n in zip(ends, sizes, strict=True)],
             "durations": np.array(durations),
             "torques": np.array(torques),
             "switch_times": tuple(switch_times),
@@ -509,16 +512,24 @@ def candidate_structures(model: YawModel, bc: BoundaryConditions) -> list[Struct
 def heuristic_guess(model: YawModel, bc: BoundaryConditions, structure: Structure) -> Guess:
     """A crude guess for a structure without the closed form: the rate piecewise linear in
     time through the subphase end rates (0 at a split, a peak rate at the switch)."""
-    dpsi = abs(bc.psi3 - bc.psi0)
     rm = bc.r_max_value
     codes = list(structure)
     first = codes[0][:3]
     sgn = 1 if first == "max" else -1
-    c_acc = model.c_max if sgn > 0 else -model.c_min
+    # in the frame mirrored by sgn the first arc accelerates (c1 > 0), the second brakes
+    c1 = model.c_max if sgn > 0 else -model.c_min
+    c2 = -model.c_min if sgn > 0 else model.c_max
     r_term = model.terminal_rate_max if sgn > 0 else -model.terminal_rate_min
+    lim = min(r_term, rm)
     ext = max(bc.r0, bc.r3) if sgn > 0 else -min(bc.r0, bc.r3)
-    peak = min(math.sqrt(max(dpsi, 1e-12) * c_acc), 0.8 * r_term, rm)
-    peak = max(peak, ext + 0.1 * max(abs(ext), peak, 1e-6))
+    # peak rate of the constant-acceleration (undamped) move of the same distance:
+    # (p^2 - r0^2)/(2 c1) + (p^2 - r3^2)/(2 c2) = sgn * dpsi
+    dist = sgn * (bc.psi3 - bc.psi0)
+    p2 = (dist + bc.r0 ** 2 / (2 * c1) + bc.r3 ** 2 / (2 * c2)) / (1 / (2 * c1) + 1 / (2 * c2))
+    peak = min(math.sqrt(max(p2, 0.0)), 0.8 * lim)
+    peak = max(peak, ext + 0.1 * max(abs(ext), 1e-6))
+    if math.isfinite(lim):
+        peak = min(peak, ext + 0.5 * (lim - ext))
     # rate sign at the switch from the structure: the sign of the last code of the first kind
     sw_code = [cd for cd in codes if cd[:3] == first][-1]
     if (sw_code.endswith("+")) != (sgn > 0):  # switch before the sign of sgn is reached

@@ -384,20 +384,7 @@ def _guess_from_raw(raw: dict[str, Any]) -> Any:
     durations = np.asarray(raw["durations"], dtype=float)
     starts = np.append(0.0, np.cumsum(durations))
     t, psi, r = raw["t"], raw["psi"], raw["r"]
-    # the solution arrays are concatenated per subphase: recover each subphase's slice
-    bounds = []
-    i = 0
-    for j in range(durations.size):
-        n_j = 2 if raw["structure"][j].startswith("cruise") else None
-        if n_j is None:
-            # bang subphase: points until the one at its end time (inclusive)
-            end = starts[j + 1]
-            k = i
-            while k < t.size - 1 and not (t[k] == end and k > i):
-                k += 1
-            n_j = k - i + 1
-        bounds.append((i, i + n_j))
-        i += n_j
+    bounds = raw["slices"]  # the solution arrays are concatenated per subphase
 
     def state(j: int, tt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = bounds[j]
