@@ -323,3 +323,28 @@ def test_sweep_survives_sigkill(tmp_path):
     rows = _jsonl(jl)
     assert len({r["key"] for r in rows}) == 20 and len(rows) == 20
     assert rows[: len(before)] == before
+
+
+def test_full_default_suite_smoke(tmp_path):
+    """`tot-bench` with no arguments, as CI would run it: 3 vehicles x 24 manoeuvres, every
+    check passes, within the time budget (60 s on 2 cores; loose bound here for loaded CI)."""
+    import time
+
+    out = tmp_path / "full"
+    t0 = time.perf_counter()
+    rc = main(["--out", str(out), "--no-progress"])
+    wall = time.perf_counter() - t0
+    assert rc == 0
+    rows = _csv(out / "results.csv")
+    assert len(rows) == 72
+    assert {r["vehicle"] for r in rows} == {"paper", "remus100_fossen", "remus100_prestero"}
+    for v in ("paper", "remus100_fossen", "remus100_prestero"):
+        rs = [r for r in rows if r["vehicle"] == v]
+        assert len(rs) == 24
+        assert {r["move"] for r in rs} == {"short", "long"}
+        assert any(float(r["dpsi"]) < 0 for r in rs) and any(float(r["dpsi"]) > 0 for r in rs)
+        assert any(r["r_max"] == "" for r in rs) and any(r["r_max"] != "" for r in rs)
+        assert any(float(r["r0"]) != 0 and float(r["r3"]) != 0 for r in rs)
+        assert any(r["paper_source"] == "paper eq. 23-33" for r in rs)
+        assert any(r["paper_source"].startswith("numeric") for r in rs)
+    assert wall < 120.0
