@@ -313,7 +313,8 @@ class MinTimeSolver:
                 st = traj.at(t)
                 return st.psi, st.r, st.u
         else:  # no closed form: the multiphase search (both torque orders) gives the guess
-            T0, state = self._guess_from_multiphase(model, bc)
+            T0, state, helper_build = self._guess_from_multiphase(model, bc)
+            build += helper_build
             if T0 is None:
                 T0, state = _collocation_heuristic(model, bc)
                 plan_note += "; heuristic guess"
@@ -345,23 +346,24 @@ class MinTimeSolver:
         return self._finish(raw, build, t0, iterations, {"guess": plan_note, "candidates": tried})
 
     def _guess_from_multiphase(self, model: YawModel, bc: BoundaryConditions
-                               ) -> tuple[float | None, Any]:
+                               ) -> tuple[float | None, Any, float]:
         """Duration and ``state(t) -> (psi, r, u)`` of the multiphase optimum found without the
-        closed form (``initial_guess="search"``), or ``(None, None)`` if that fails."""
+        closed form (``initial_guess="search"``), or ``(None, None)`` if that fails, and the
+        time spent building its NLPs."""
         if self._helper is None:
             self._helper = MinTimeSolver("multiphase", ipopt_options=self._user_ipopt,
                                          prebuild=False)
         res = self._helper.solve(model, bc.psi0, bc.psi3, bc.r0, bc.r3, bc.r_max,
                                  initial_guess="search")
         if not res.success or not res.duration > 0.0:
-            return None, None
+            return None, None, res.build_time_s
         t, psi, r, u = res.t, res.psi, res.r, res.u
 
         def state(tt: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             tt = np.asarray(tt, dtype=float)
             return np.interp(tt, t, psi), np.interp(tt, t, r), np.interp(tt, t, u)
 
-        return float(res.duration), state
+        return float(res.duration), state, res.build_time_s
 
 
 def _stretched(T: float, state: Any, factor: float) -> tuple[float, Any]:
