@@ -181,6 +181,33 @@ def test_collocation_error_falls_with_n(collocation_errors):
     assert mean[-1] < 1e-4
 
 
+def test_collocation_switch_time_estimates():
+    n = 100
+    solver = MinTimeSolver("collocation", intervals=n)
+    for case in CASES[:12]:  # paper vehicle, rest to rest, 1e-6 .. 60 rad
+        _, model, psi0, psi3, r0, r3, r_max = case
+        ref = plan(model, psi0, psi3, r0, r3, r_max)
+        res = solver.solve(model, psi0, psi3, r0, r3, r_max)
+        assert res.success, res.message
+        h = ref.duration / n
+        assert len(res.switch_times) == 1
+        # the area-equivalent step inside the switch interval (observed within 0.06 h)
+        assert abs(res.switch_times[0] - ref.switch_times[0]) < 0.5 * h, case[0]
+
+
+@pytest.mark.parametrize("scheme, degree, intervals, tol", [("legendre", 6, 6, 1e-8),
+                                                             ("radau", 4, 12, 1e-7)])
+def test_multiphase_other_discretisations(scheme, degree, intervals, tol):
+    solver = MinTimeSolver("multiphase", intervals=intervals, degree=degree, scheme=scheme)
+    for case in [c for c in CASES if c[0] in ("paper-2pi", "reversal", "rmax-1.0-5",
+                                               "prestero-pi/2", "ab0-r0")]:
+        _, model, psi0, psi3, r0, r3, r_max = case
+        ref = plan(model, psi0, psi3, r0, r3, r_max)
+        res = solver.solve(model, psi0, psi3, r0, r3, r_max)
+        assert res.success, res.message
+        assert abs(res.duration / ref.duration - 1.0) <= tol, case[0]
+
+
 def test_collocation_respects_limits():
     res = solve_min_time(P, 0.0, 5.0, r_max=1.0, method="collocation", intervals=60)
     assert res.success, res.message

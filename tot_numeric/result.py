@@ -10,7 +10,7 @@ import numpy as np
 __all__ = ["MinTimeResult"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MinTimeResult:
     """Outcome of one numeric minimum-time solve, in the style of scipy's ``OptimizeResult``.
 
@@ -52,6 +52,8 @@ class MinTimeResult:
         collocation: ``("collocation",)``.
     info : dict
         Extra details (candidates tried, Ipopt statistics, parameters).
+
+    Results compare by identity (``eq=False``): they hold numpy arrays.
     """
 
     success: bool
