@@ -97,3 +97,10 @@ def speed_figures(repeats: int = 50, model: YawModel | None = None,
     out["environment"] = {"casadi": ca.__version__, "python": platform.python_version(),
                           "machine": platform.machine(), "model": model.name or "custom"}
     return out
+
+
+if __name__ == "__main__":  # python -m tot_numeric.bench [repeats]
+    import json
+    import sys
+
+    print(json.dumps(speed_figures(int(sys.argv[1]) if len(sys.argv) > 1 else 50), indent=1))
