@@ -433,3 +433,9 @@ def test_model_properties():
     assert set(tc.vehicle_names()) >= {"paper", "remus100_prestero", "remus100_fossen"}
     assert PRESTERO.a == pytest.approx(-11.28, abs=0.01)
     assert FOSSEN.b == pytest.approx(-1.0, abs=1e-6)
+
+
+def test_infinite_rate_limit_means_none():
+    a = plan(PAPER, 0.0, 3.0, 0.2, 0.0, r_max=math.inf)
+    b = plan(PAPER, 0.0, 3.0, 0.2, 0.0)
+    assert a.r_max is None and a.duration == b.duration

@@ -68,8 +68,8 @@ class YawModel:
     _derived: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for field in ("Iz", "N_rdot", "N_r", "N_rr", "u_max", "u_min"):
-            object.__setattr__(self, field, check_finite(field, getattr(self, field)))
+        for name in ("Iz", "N_rdot", "N_r", "N_rr", "u_max", "u_min"):
+            object.__setattr__(self, name, check_finite(name, getattr(self, name)))
         if not self.Iz - self.N_rdot > 0.0:
             raise InvalidParameterError(
                 "alpha", self.Iz - self.N_rdot, "> 0 (alpha = Iz - N_rdot)"

@@ -25,7 +25,8 @@ from .errors import InvalidParameterError, UnreachableStateError, check_finite
 from .model import YawModel, terminal_rate
 from .trajectory import Phase, Trajectory
 
-__all__ = ["plan", "plan_many", "shortest_turn", "BatchPlan", "ConvergenceError"]
+__all__ = ["plan", "plan_many", "shortest_turn", "validate_request", "BatchPlan",
+           "ConvergenceError"]
 
 
 class ConvergenceError(RuntimeError):
@@ -49,24 +50,41 @@ def shortest_turn(psi0: float, psi3: float) -> float:
 
 
 # ---------------------------------------------------------------------------- validation
-def _check_request(model: YawModel, r0: float, r3: float, r_max: float | None):
+def validate_request(model: YawModel, psi0: float, psi3: float, r0: float, r3: float,
+                     r_max: float | None) -> tuple[float, float, float, float, float | None]:
+    """Check a manoeuvre request; return it as floats (``r_max = inf`` becomes ``None``).
+
+    Raises
+    ------
+    InvalidParameterError
+        ``model`` is not a :class:`YawModel`, a number is NaN or infinite, ``r_max <= 0``.
+    UnreachableStateError
+        ``r0`` or ``r3`` not strictly between the terminal rates under ``u_min`` and
+        ``u_max`` (no torque can reach or hold it), or beyond ``r_max``.
+    """
     if not isinstance(model, YawModel):
         raise InvalidParameterError("model", model, "a tot_closedform.YawModel")
+    psi0 = check_finite("psi0", psi0)
+    psi3 = check_finite("psi3", psi3)
     r0 = check_finite("r0", r0)
     r3 = check_finite("r3", r3)
     lo, hi = model.terminal_rate_min, model.terminal_rate_max
     if r_max is not None:
-        r_max = check_finite("r_max", r_max)
-        if not r_max > 0.0:
-            raise InvalidParameterError("r_max", r_max, "> 0 rad/s, or None for no limit")
+        try:
+            rm = float(r_max)
+        except (TypeError, ValueError):
+            raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s") from None
+        if not rm > 0.0:  # also NaN
+            raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s")
+        r_max = None if math.isinf(rm) else rm
     for name, r in (("r0", r0), ("r3", r3)):
         if not lo < r < hi:
             raise UnreachableStateError(
                 name, r, f"strictly between the terminal rates ({lo:.12g}, {hi:.12g}) rad/s",
-                "the rate cannot be reached or held with the torque bounds")
+                "no torque in [u_min, u_max] can reach or hold it")
         if r_max is not None and abs(r) > r_max:
             raise UnreachableStateError(name, r, f"within +-r_max = {r_max!r} rad/s")
-    return r0, r3, r_max
+    return psi0, psi3, r0, r3, r_max
 
 
 # ---------------------------------------------------------------------------- scalar core
@@ -227,13 +245,12 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     Raises
     ------
     InvalidParameterError
-        NaN or infinite input, ``r_max <= 0``, a model that is not a YawModel.
+        NaN or infinite input, ``r_max <= 0``, a model that is not a YawModel
+        (``r_max = inf`` means no limit).
     UnreachableStateError
         ``r0`` or ``r3`` at or beyond a terminal rate, or beyond ``r_max``.
     """
-    psi0 = check_finite("psi0", psi0)
-    psi3 = check_finite("psi3", psi3)
-    r0, r3, r_max = _check_request(model, r0, r3, r_max)
+    psi0, psi3, r0, r3, r_max = validate_request(model, psi0, psi3, r0, r3, r_max)
     dpsi = psi3 - psi0
     a, b, alpha = model.a, model.b, model.alpha
     c_hi, c_lo = model.u_max / alpha, model.u_min / alpha

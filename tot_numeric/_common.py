@@ -11,8 +11,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError, UnreachableStateError, check_finite
-from tot_closedform.model import YawModel
+from tot_closedform.errors import InvalidParameterError
+from tot_closedform.planner import validate_request as validate_plan_request
 
 __all__ = [
     "BoundaryConditions",
@@ -88,20 +88,7 @@ def validate_request(model: Any, psi0: float, psi3: float, r0: float, r3: float,
         ``u_max`` (no trajectory can start or end there, DESIGN.md section 3), or exceeds
         ``r_max``.
     """
-    if not isinstance(model, YawModel):
-        raise InvalidParameterError("model", model, "a tot_closedform.YawModel")
-    psi0 = check_finite("psi0", psi0)
-    psi3 = check_finite("psi3", psi3)
-    r0 = check_finite("r0", r0)
-    r3 = check_finite("r3", r3)
-    if r_max is not None:
-        try:
-            rm = float(r_max)
-        except (TypeError, ValueError):
-            raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s") from None
-        if math.isnan(rm) or not rm > 0.0:
-            raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s")
-        r_max = None if math.isinf(rm) else rm
+    psi0, psi3, r0, r3, r_max = validate_plan_request(model, psi0, psi3, r0, r3, r_max)
     if u_rate_max is not None:
         try:
             ur = float(u_rate_max)
@@ -111,14 +98,6 @@ def validate_request(model: Any, psi0: float, psi3: float, r0: float, r3: float,
         if math.isnan(ur) or not ur > 0.0:
             raise InvalidParameterError("u_rate_max", u_rate_max, "None or a number > 0 N m/s")
         u_rate_max = None if math.isinf(ur) else ur
-    lo, hi = model.terminal_rate_min, model.terminal_rate_max
-    for name, r in (("r0", r0), ("r3", r3)):
-        if not lo < r < hi:
-            raise UnreachableStateError(
-                name, r, f"strictly between the terminal rates ({lo:.6g}, {hi:.6g}) rad/s",
-                "no torque in [u_min, u_max] can hold or reach it")
-        if r_max is not None and abs(r) > r_max:
-            raise UnreachableStateError(name, r, f"|{name}| <= r_max = {r_max:.6g} rad/s")
     return BoundaryConditions(psi0, psi3, r0, r3, r_max, u_rate_max)
 
 
