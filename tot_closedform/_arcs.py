@@ -27,6 +27,7 @@ checked against each other and against numerical integration in the tests.
 from __future__ import annotations
 
 import math
+from math import atan2, copysign, log, log1p, sqrt
 
 SERIES_RHO = 0.05
 """Root magnitude below which the power series is used (truncation < 1e-17)."""
@@ -47,16 +48,11 @@ def seg(rb: float, re: float, A: float, b: float, c: float) -> tuple[float, floa
 
 def seg_dx(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, float]:
     """:func:`seg` from ``rb`` to ``rb + x``, with the rate change ``x`` given exactly."""
-    re = rb + x
-    if abs(re) < abs(rb):  # base at the smaller |r|: r_b t and the J term add with one sign
-        t, p = _seg_from(re, -x, A, b, c)
-        return -t, -p
-    return _seg_from(rb, x, A, b, c)
-
-
-def _seg_from(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, float]:
     if x == 0.0:
         return 0.0, 0.0
+    sgn = 1.0
+    if abs(rb + x) < abs(rb):  # base at the smaller |r|: r_b t and the J term add with one sign
+        rb, x, sgn = rb + x, -x, -1.0
     q0 = c + rb * (b + A * rb)
     g = x / q0
     beta = (2.0 * A * rb + b) * g
@@ -64,10 +60,10 @@ def _seg_from(rb: float, x: float, A: float, b: float, c: float) -> tuple[float,
     m = 0.5 * beta
     e = m * m - gam
     if e >= 0.0:
-        l1 = m + math.copysign(math.sqrt(e), m)
+        l1 = m + copysign(sqrt(e), m)
         rho = abs(l1)
     else:
-        rho = math.sqrt(gam)
+        rho = sqrt(gam)
     if rho < SERIES_RHO:
         # power series of 1/p: h_n = beta h_{n-1} - gamma h_{n-2}
         h_prev, h = 0.0, 1.0
@@ -80,28 +76,29 @@ def _seg_from(rb: float, x: float, A: float, b: float, c: float) -> tuple[float,
             sign = -sign
     elif e >= 0.0:
         l2 = gam / l1
-        p1 = 1.0 + (A * (2.0 * rb + x) + b) * g  # p(1) = q(ro)/q0 without cancellation of q's
         f1 = 1.0 + l1
         f2 = 1.0 + l2
-        # the factor nearer 0 (an arc ending near a terminal rate) comes from p(1) = f1 f2
-        lf2 = math.log1p(l2)
+        # the factor nearer 0 (an arc ending near a terminal rate) comes from
+        # p(1) = q(rb + x)/q0 = f1 f2, computed without cancellation of the q's
+        lf2 = log1p(l2)
         if f1 <= f2:
             if f1 < 0.5:
-                f1 = p1 / f2
-            I = log1p_ratio((l2 - l1) / f1) / f1
+                f1 = (1.0 + (A * (2.0 * rb + x) + b) * g) / f2
+            w = (l2 - l1) / f1
+            I = (log1p(w) / w if w != 0.0 else 1.0) / f1
         else:
             if f2 < 0.5:
-                f2 = p1 / f1
-                lf2 = math.log(f2)
-            I = log1p_ratio((l1 - l2) / f2) / f2
-        L2 = 1.0 if l2 == 0.0 else lf2 / l2
-        J = (L2 - I) / l1
+                f2 = (1.0 + (A * (2.0 * rb + x) + b) * g) / f1
+                lf2 = log(f2)
+            w = (l1 - l2) / f2
+            I = (log1p(w) / w if w != 0.0 else 1.0) / f2
+        J = ((lf2 / l2 if l2 != 0.0 else 1.0) - I) / l1
     else:
-        k = math.sqrt(-e)
-        I = math.atan2(k, 1.0 + m) / k
-        J = (math.log1p((A * (2.0 * rb + x) + b) * g) - beta * I) / (2.0 * gam)
+        k = sqrt(-e)
+        I = atan2(k, 1.0 + m) / k
+        J = (log1p((A * (2.0 * rb + x) + b) * g) - beta * I) / (2.0 * gam)
     t = g * I
-    return t, rb * t + x * g * J
+    return sgn * t, sgn * (rb * t + x * g * J)
 
 
 def rate_after(rb: float, A: float, b: float, c: float, tau: float) -> float:

@@ -160,6 +160,7 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
         return finish(s_lo, rs_lo, p_lo, 0.0)
     s, h = _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail)
     lo, hi = s_lo, s_hi
+    prev = math.inf
     for _ in range(_MAX_ITER):
         f, df, rs, ps = F(s)
         if f == 0.0:
@@ -169,12 +170,15 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
         else:
             hi = s
         s_new = s - f / df if df > 0.0 else math.nan
-        if abs(s_new - s) <= _NEWTON_STOP * s:
-            # a Newton step this small: quadratic convergence, its error is ~ its size squared
+        step = abs(s_new - s)
+        # quadratic convergence: the error left after this step is ~ step^3 / prev^2
+        if step <= _NEWTON_STOP * s or (
+                step < 0.1 * prev < math.inf and step ** 3 <= 1e-16 * s * prev ** 2):
             if lo <= s_new <= hi and s_new != s:
                 s = s_new
                 rs, ps = _arcs.advance(rp, a, b, cu, s, req)
             break
+        prev = step
         if not lo < s_new < hi:  # (also NaN) bisect, or expand an open bracket
             s_new = 0.5 * (lo + hi) if hi < math.inf else 2.0 * s + h
             done = hi - lo <= 4.0 * _RTOL * hi
@@ -254,7 +258,8 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     dpsi = psi3 - psi0
     a, b, alpha = model.a, model.b, model.alpha
     c_hi, c_lo = model.u_max / alpha, model.u_min / alpha
-    mirror = dpsi < _arc(r0, r3, a, b, c_hi if r3 >= r0 else c_lo)[1]  # the switching curve
+    # the switching curve: the heading of the single arc r0 -> r3 (none when r0 == r3)
+    mirror = dpsi < (_arc(r0, r3, a, b, c_hi if r3 >= r0 else c_lo)[1] if r0 != r3 else 0.0)
     if mirror:
         arcs, rs = _solve_plus(a, b, -c_lo, -c_hi, -r0, -r3, -dpsi, r_max)
     else:
@@ -278,12 +283,9 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
             phases.append(Phase(kind, t, t + dur, u, rb, re, psi, psi + dp))
         t += dur
         psi += dp
-    segs = _batch.Segments(arcs=tuple(seg_list), b=b, t_end=t,
-                           initial=(psi0, r0, 0.0, model.holding_torque(r0)),
-                           final=(psi3, r3, 0.0, model.holding_torque(r3)))
-    return Trajectory(model=model, psi0=psi0, psi3=psi3, r0=r0, r3=r3, r_max=r_max,
-                      duration=t, switch_times=tuple(ph.t_end for ph in phases[:-1]),
-                      switch_rate=sg * rs, phases=tuple(phases), _segments=segs)
+    return Trajectory(model, psi0, psi3, r0, r3, r_max, t,
+                      tuple(ph.t_end for ph in phases[:-1]), sg * rs, tuple(phases),
+                      tuple(seg_list))
 
 
 # ---------------------------------------------------------------------------- batch

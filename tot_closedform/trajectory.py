@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -26,9 +27,8 @@ class TrajectoryState(NamedTuple):
     """Torque (N m)."""
 
 
-@dataclass(frozen=True)
-class Phase:
-    """One constant-torque phase of a time-optimal trajectory.
+class Phase(NamedTuple):
+    """One constant-torque phase of a time-optimal trajectory (an immutable record).
 
     ``kind`` is ``"accelerate"`` for the bang phase before the switch (or the cruise),
     ``"cruise"`` for the constant-rate phase of a rate-limited plan (holding torque), and
@@ -84,7 +84,14 @@ class Trajectory:
     switch_times: tuple[float, ...]
     switch_rate: float
     phases: tuple[Phase, ...]
-    _segments: _batch.Segments = field(repr=False, compare=False)
+    _arcs: tuple = field(repr=False, compare=False)
+
+    @cached_property
+    def _segments(self) -> _batch.Segments:
+        m = self.model
+        return _batch.Segments(arcs=self._arcs, b=m.b, t_end=self.duration,
+                               initial=(self.psi0, self.r0, 0.0, m.holding_torque(self.r0)),
+                               final=(self.psi3, self.r3, 0.0, m.holding_torque(self.r3)))
 
     @property
     def cruises(self) -> bool:
