@@ -404,17 +404,24 @@ def _errata_outputs(out: Path, model: Any, console: Any, command: str, table: bo
     rows = evaluate_errata(model)
     t = Table(title="Paper errata: printed vs corrected vs integrated", header_style="bold")
     for c in ("erratum", "eq.", "quantity", "printed", "corrected", "integrated",
-              "max|printed-int|", "max|corrected-int|", "verdict"):
+              "printed miss", "max|corrected-int|", "verdict"):
         t.add_column(c, justify="right" if c in ("printed", "corrected", "integrated") or
-                     c.startswith("max") else "left")
+                     c.startswith("max") or c == "printed miss" else "left")
 
     def f(x: Any) -> str:
         return "-" if x is None else (f"{x:.6g}" if isinstance(x, float) else str(x))
 
+    def _printed_miss(r: dict) -> float | None:
+        # the worse of: printed vs the true arc, printed vs the arc its own claim implies
+        # (e.g. the cruise torque 0 does not hold the cruise rate)
+        vals = [v for v in (r.get("max_abs_printed_minus_integrated"),
+                            r.get("max_abs_printed_minus_its_claim")) if v is not None]
+        return max(vals) if vals else None
+
     for r in rows:
         t.add_row(r["key"], r["equation"], r.get("quantity", ""), f(r.get("printed")),
                   f(r.get("corrected")), f(r.get("integrated")),
-                  f(r.get("max_abs_printed_minus_integrated")),
+                  f(_printed_miss(r)),
                   f(r.get("max_abs_corrected_minus_integrated")), r["verdict"])
     if table:
         console.print(t)
