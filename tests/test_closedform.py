@@ -439,3 +439,15 @@ def test_infinite_rate_limit_means_none():
     a = plan(PAPER, 0.0, 3.0, 0.2, 0.0, r_max=math.inf)
     b = plan(PAPER, 0.0, 3.0, 0.2, 0.0)
     assert a.r_max is None and a.duration == b.duration
+
+
+def test_at_sorted_and_unsorted_times_agree():
+    """at() has a fast path for sorted times (slices) and a general one (masks)."""
+    tr = plan(PAPER, 0.0, 5.0, 0.4, -0.3, r_max=1.0)
+    t = np.linspace(-1.0, tr.duration + 1.0, 5001)
+    perm = np.random.default_rng(0).permutation(t.size)
+    a = tr.at(t)
+    b = tr.at(t[perm])
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x[perm], y)
+    assert tr.at(t.reshape(61, 82)).psi.shape == (61, 82)

@@ -214,6 +214,15 @@ class Segments:
         shape = t.shape
         tf = t.ravel()
         out = np.empty((4, tf.size))
+        if tf.size > 1 and bool(np.all(tf[1:] >= tf[:-1])):
+            # sorted times (the usual sampling grid): every arc is a contiguous slice
+            edges = np.searchsorted(tf, [0.0, *(arc[0] for arc in self.arcs[1:]), self.t_end])
+            out[:, : edges[0]] = np.array(self.initial)[:, None]
+            out[:, edges[-1]:] = np.array(self.final)[:, None]
+            for n, arc in enumerate(self.arcs):
+                if edges[n + 1] > edges[n]:
+                    self._arc(arc, tf, slice(edges[n], edges[n + 1]), out)
+            return tuple(v.reshape(shape) for v in out)
         before = tf < 0.0
         after = tf >= self.t_end
         out[:, before] = np.array(self.initial)[:, None]
@@ -222,21 +231,29 @@ class Segments:
             starts = np.array([arc[0] for arc in self.arcs])
             j = np.searchsorted(starts, tf, side="right") - 1
             j[before | after] = -1
-            for n, (t0, rb, psib, A, c, u, req, cruise) in enumerate(self.arcs):
+            for n, arc in enumerate(self.arcs):
                 k = np.nonzero(j == n)[0]
-                if k.size == 0:
-                    continue
-                for i in range(0, k.size, 1 << 16):
-                    kk = k[i:i + (1 << 16)]
-                    tau = tf[kk] - t0
-                    if cruise:
-                        out[0, kk] = psib + rb * tau
-                        out[1, kk] = rb
-                        out[2, kk] = 0.0
-                    else:
-                        r, dpsi = advance(rb, A, self.b, c, tau, req)
-                        out[0, kk] = psib + dpsi
-                        out[1, kk] = r
-                        out[2, kk] = c + r * (self.b + A * r)
-                    out[3, kk] = u
+                if k.size:
+                    self._arc(arc, tf, k, out)
         return tuple(v.reshape(shape) for v in out)
+
+    def _arc(self, arc, tf: np.ndarray, k, out: np.ndarray) -> None:
+        """Fill ``out[:, k]`` with the states of one arc at the times ``tf[k]``."""
+        t0, rb, psib, A, c, u, req, cruise = arc
+        ch = 1 << 15  # cache-sized chunks
+        if isinstance(k, slice):
+            parts = [slice(i, min(i + ch, k.stop)) for i in range(k.start, k.stop, ch)]
+        else:
+            parts = [k[i:i + ch] for i in range(0, k.size, ch)]
+        for sl in parts:
+            tau = tf[sl] - t0
+            if cruise:
+                out[0, sl] = psib + rb * tau
+                out[1, sl] = rb
+                out[2, sl] = 0.0
+            else:
+                r, dpsi = advance(rb, A, self.b, c, tau, req)
+                out[0, sl] = psib + dpsi
+                out[1, sl] = r
+                out[2, sl] = c + r * (self.b + A * r)
+            out[3, sl] = u
