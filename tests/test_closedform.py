@@ -450,4 +450,4 @@ def test_at_sorted_and_unsorted_times_agree():
     b = tr.at(t[perm])
     for x, y in zip(a, b, strict=True):
         np.testing.assert_array_equal(x[perm], y)
-    assert tr.at(t.reshape(61, 82)).psi.shape == (61, 82)
+    assert tr.at(t[:5000].reshape(50, 100)).psi.shape == (50, 100)
