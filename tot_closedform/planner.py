@@ -461,8 +461,9 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         s = np.where(s > lo, s, lo + h)
         s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
         act = np.arange(idx.size)
+        prev = np.full(idx.size, np.inf)
         for _ in range(_MAX_ITER):
-            sa, la, ha, hh = s[act], lo[act], hi[act], h[act]
+            sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
             f, df = F(idx[act], sa)
             la = np.where(f < 0.0, sa, la)
             ha = np.where(f > 0.0, sa, ha)
@@ -470,7 +471,13 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
             with np.errstate(divide="ignore", invalid="ignore"):
                 s_new = np.where(df > 0.0, sa - f / df, np.nan)
             open_ = ~np.isfinite(ha)
-            tiny = np.abs(s_new - sa) <= _NEWTON_STOP * sa
+            step = np.abs(s_new - sa)
+            # as in _solve_plus: a Newton step below 1e-9, or a predicted remaining error
+            # step^3/prev^2 below 1e-16, once quadratic convergence is established
+            with np.errstate(invalid="ignore", over="ignore"):
+                tiny = (step <= _NEWTON_STOP * sa) | (
+                    (step < 0.1 * pa) & np.isfinite(pa) & (step ** 3 <= 1e-16 * sa * pa ** 2))
+            prev[act] = step
             bad = ~tiny & ~((la < s_new) & (s_new < ha))
             grow = open_ & ~bad & (s_new > 2.0 * sa + hh)
             newton = ~bad & ~grow
