@@ -36,6 +36,7 @@ _MAX_ITER = 100
 _RTOL = 2e-16
 _CHUNK = 1 << 16
 _NEWTON_STOP = 1e-9  # relative Newton step after which the error is ~1e-18
+_HALLEY_STOP = 1e-6  # relative Halley step after which the error is ~1e-18
 
 
 def shortest_turn(psi0: float, psi3: float) -> float:
@@ -144,11 +145,16 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
             return finish(t_acc, r_max, p_acc, excess / r_max)
         s_hi = t_acc
 
-    def F(s: float) -> tuple[float, float, float, float]:
+    def F(s: float) -> tuple[float, float, float, float, float]:
+        """Heading miss, its first and second derivatives in sigma, switch rate, heading."""
         rs, ps = _arcs.advance(rp, a, b, cu, s, req)
         q = rs * (b + a * rs)
+        qd = cd + q
+        one_m = 1.0 - (cu + q) / qd
         f = ps + _arcs.seg(rs, r_end, a, b, cd)[1] + p_tail - target
-        return f, rs * (1.0 - (cu + q) / (cd + q)), rs, ps
+        # dr_s/dsigma = q_up(r_s); d/dr (q_up/q_down) = q'(cd - cu)/q_down^2
+        d2f = (cu + q) * (one_m - rs * (2.0 * a * rs + b) * (cd - cu) / (qd * qd))
+        return f, rs * one_m, d2f, rs, ps
 
     if s_lo > 0.0:
         rs_lo = r3
@@ -162,19 +168,26 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
     lo, hi = s_lo, s_hi
     prev = math.inf
     for _ in range(_MAX_ITER):
-        f, df, rs, ps = F(s)
+        f, df, d2f, rs, ps = F(s)
         if f == 0.0:
             break
         if f < 0.0:
             lo = s
         else:
             hi = s
-        s_new = s - f / df if df > 0.0 else math.nan
+        # Halley's step (cubic convergence), Newton's where its denominator fails
+        den = 2.0 * df * df - f * d2f
+        if df > 0.0 and den > 0.0:
+            s_new = s - 2.0 * f * df / den
+            stop = _HALLEY_STOP
+        else:
+            s_new = s - f / df if df > 0.0 else math.nan
+            stop = _NEWTON_STOP
         step = abs(s_new - s)
-        # quadratic convergence: the error left after this step is ~ step^3 / prev^2
-        if step <= _NEWTON_STOP * s or (
+        # the error left after this step is ~ its size cubed (Halley) or squared (Newton)
+        if step <= stop * s or (
                 step < 0.1 * prev < math.inf and step ** 3 <= 1e-16 * s * prev ** 2):
-            if lo <= s_new <= hi and s_new != s:
+            if lo <= s_new <= hi and step > 4e-16 * s:  # else rs, ps of s are as good
                 s = s_new
                 rs, ps = _arcs.advance(rp, a, b, cu, s, req)
             break
@@ -265,17 +278,20 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     else:
         arcs, rs = _solve_plus(a, b, c_hi, c_lo, r0, r3, dpsi, r_max)
     sg = -1.0 if mirror else 1.0
-    torque = {"accelerate": model.u_min, "brake": model.u_max} if mirror else \
-        {"accelerate": model.u_max, "brake": model.u_min}
+    u_acc, u_brk = (model.u_min, model.u_max) if mirror else (model.u_max, model.u_min)
     t = 0.0
     psi = psi0
     phases: list[Phase] = []
     seg_list = []
     for dur, rb, re, s, c, kind, req, dp in arcs:  # back to the original frame
-        rb, re, c, dp, req = sg * rb, sg * re, sg * c, sg * dp, sg * req
-        u = model.holding_torque(rb) if kind == "cruise" else torque[kind]
-        seg_list.append((t, rb, psi, sg * s * a, c, u, req, kind == "cruise"))
-        if phases and phases[-1].kind == kind:
+        if mirror:
+            rb, re, c, dp, req, s = -rb, -re, -c, -dp, -req, -s
+        if kind == "cruise":
+            u = model.holding_torque(rb)
+        else:
+            u = u_acc if kind == "accelerate" else u_brk
+        seg_list.append((t, rb, psi, s * a, c, u, req, kind == "cruise"))
+        if phases and phases[-1].kind == kind:  # the two one-sign parts of one torque phase
             last = phases.pop()
             phases.append(Phase(kind, last.t_start, t + dur, u, last.r_start, re,
                                 last.psi_start, psi + dp))
@@ -435,7 +451,10 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         r_s, ps = _batch.advance(rp[idx], a, b, cu, s, req)
         pb = _batch.seg(r_s, r_end[idx], a, b, cd)[1] + p_tail[idx]
         q = r_s * (b + a * r_s)
-        return ps + pb - target[idx], r_s * (1.0 - (cu + q) / (cd + q))
+        qd = cd + q
+        one_m = 1.0 - (cu + q) / qd
+        d2f = (cu + q) * (one_m - r_s * (2.0 * a * r_s + b) * (cd - cu) / (qd * qd))
+        return ps + pb - target[idx], r_s * one_m, d2f
 
     idx = np.nonzero(todo)[0]
     if idx.size:
@@ -464,18 +483,21 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         prev = np.full(idx.size, np.inf)
         for _ in range(_MAX_ITER):
             sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
-            f, df = F(idx[act], sa)
+            f, df, d2f = F(idx[act], sa)
             la = np.where(f < 0.0, sa, la)
             ha = np.where(f > 0.0, sa, ha)
             lo[act], hi[act] = la, ha
+            den = 2.0 * df * df - f * d2f
+            halley = (df > 0.0) & (den > 0.0)
             with np.errstate(divide="ignore", invalid="ignore"):
-                s_new = np.where(df > 0.0, sa - f / df, np.nan)
+                s_new = np.where(halley, sa - 2.0 * f * df / den,
+                                 np.where(df > 0.0, sa - f / df, np.nan))
             open_ = ~np.isfinite(ha)
             step = np.abs(s_new - sa)
-            # as in _solve_plus: a Newton step below 1e-9, or a predicted remaining error
-            # step^3/prev^2 below 1e-16, once quadratic convergence is established
+            # as in _solve_plus: a Halley (Newton) step below 1e-6 (1e-9), or a predicted
+            # remaining error step^3/prev^2 below 1e-16
             with np.errstate(invalid="ignore", over="ignore"):
-                tiny = (step <= _NEWTON_STOP * sa) | (
+                tiny = (step <= np.where(halley, _HALLEY_STOP, _NEWTON_STOP) * sa) | (
                     (step < 0.1 * pa) & np.isfinite(pa) & (step ** 3 <= 1e-16 * sa * pa ** 2))
             prev[act] = step
             bad = ~tiny & ~((la < s_new) & (s_new < ha))
