@@ -47,7 +47,7 @@ def _manoeuvres(model: Any, n: int) -> list[tuple[float, float, float, float | N
 
 
 def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
-              n_at: int = 1_000_000, batch: int = 10_000, coll_n: int = 50,
+              n_at: int = 1_000_000, batch: int = 1_000_000, coll_n: int = 50,
               console: Any = None) -> dict[str, Any]:
     """Measure every method on ``model``; return ``{"entries": [...], "checks": {...}}``.
 
@@ -69,16 +69,24 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
     entries.append({"name": "closed form plan() (scalar)", "median_s": t_plan, "ratio": 1.0,
                     "note": f"median over {len(man)} manoeuvres"})
 
-    # --- closed form batch
+    # --- closed form batch (the issue's figure is per manoeuvre over 1e6; quick: 1e4)
+    batch = min(batch, 10_000) if quick else batch
+    reps_b = max(3, reps // 4) if batch > 100_000 else reps
     rng = np.random.default_rng(1)
     rr = min(model.terminal_rate_max, -model.terminal_rate_min)
     dpsi = rng.uniform(-4.0, 4.0, batch) * max(1.0, rr)
     dpsi[dpsi == 0] = 1.0
-    t_b = _median_time(lambda: plan_many(model, dpsi), reps) / batch
+    t_b = _median_time(lambda: plan_many(model, dpsi), reps_b) / batch
     entries.append({"name": f"closed form plan_many() (batch of {batch}, per element)",
                     "median_s": t_b, "ratio": t_b / t_plan, "note": "rest to rest, no limit"})
+    r0 = rng.uniform(-0.8, 0.8, batch) * min(rr, 1e3)
+    r3 = rng.uniform(-0.8, 0.8, batch) * min(rr, 1e3)
+    t_bm = _median_time(lambda: plan_many(model, dpsi, r0, r3), reps_b) / batch
+    entries.append({"name": f"closed form plan_many(r0, r3) (batch of {batch}, per element)",
+                    "median_s": t_bm, "ratio": t_bm / t_plan,
+                    "note": "r0, r3 uniform in +-0.8 of the terminal rate"})
     lim = 0.8 * rr if math.isfinite(rr) else None
-    t_bl = _median_time(lambda: plan_many(model, dpsi, r_max=lim), reps) / batch
+    t_bl = _median_time(lambda: plan_many(model, dpsi, r_max=lim), reps_b) / batch
     entries.append({"name": f"closed form plan_many(r_max) (batch of {batch}, per element)",
                     "median_s": t_bl, "ratio": t_bl / t_plan, "note": f"r_max = {lim:.4g}"})
 
