@@ -145,9 +145,24 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
             return finish(t_acc, r_max, p_acc, excess / r_max)
         s_hi = t_acc
 
+    # the first arc's Riccati constants (positive rates, u_max: D = b^2 - 4 a cu >= 0)
+    q0u = cu + rp * (b + a * rp)
+    hq1 = a * rp + 0.5 * b
+    mu = math.sqrt(0.25 * b * b - a * cu)
+    near_eq = 0.5 * (req - rp)
+    K = q0u / (rp - req) if math.isfinite(req) else 0.0
+
     def F(s: float) -> tuple[float, float, float, float, float]:
         """Heading miss, its first and second derivatives in sigma, switch rate, heading."""
-        rs, ps = _arcs.advance(rp, a, b, cu, s, req)
+        z = mu * s  # _arcs.advance, with the constants of this arc hoisted
+        T = s * math.tanh(z) / z if z != 0.0 else s
+        x = q0u * T / (1.0 - hq1 * T)
+        rs = rp + x
+        if req - rs < near_eq:  # (never for req = inf)
+            w = a * x / K
+            ps = req * s + x / K * (math.log1p(w) / w if w != 0.0 else 1.0)
+        else:
+            ps = _arcs.seg_dx(rp, x, a, b, cu)[1]
         q = rs * (b + a * rs)
         qd = cd + q
         one_m = 1.0 - (cu + q) / qd
@@ -211,6 +226,21 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
     return finish(s, rs, ps, 0.0)
 
 
+_OFFSETS: dict[tuple[float, ...], float] = {}
+
+
+def _asymptote_offset(a, b, cu, cd, rp, r_end, req) -> float:
+    """``lag(rp -> req) + brake(req -> r_end)`` (rad): the heading a long move needs beyond
+    ``req * sigma``. Rest-to-rest values are cached per vehicle and torque order."""
+    key = (a, b, cu, cd)
+    if rp == 0.0 and r_end == 0.0 and key in _OFFSETS:
+        return _OFFSETS[key]
+    off = _arcs.lag(rp, req - rp, a, b, cu, req) + _arcs.seg(req, r_end, a, b, cd)[1]
+    if rp == 0.0 and r_end == 0.0 and len(_OFFSETS) < 256:
+        _OFFSETS[key] = off
+    return off
+
+
 def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail):
     """Starting point of the Newton iteration and a time scale ``h`` (s) for bracket expansion.
 
@@ -225,8 +255,7 @@ def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_t
         if rs_di < 0.5 * (rp + req):
             s = (rs_di - rp) / cu
         else:
-            lag = _arcs.lag(rp, req - rp, a, b, cu, req)
-            s = (target - lag - _arcs.seg(req, r_end, a, b, cd)[1] - p_tail) / req
+            s = (target - _asymptote_offset(a, b, cu, cd, rp, r_end, req) - p_tail) / req
     else:
         s = (rs_di - rp) / cu
     if not s > s_lo:
@@ -424,7 +453,8 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
     rp = np.where(neg, 0.0, R0)
     target = D - p_neg
     up = R3 > rp
-    s_lo = np.where(up, _batch.seg(rp, np.where(up, R3, rp), a, b, cu)[0], 0.0)
+    rs_lo = np.where(up, R3, rp)  # the switch rate at the lower end of the bracket
+    s_lo, p_lo = _batch.seg(rp, rs_lo, a, b, cu)
     # the brake's negative-rate tail 0 -> R3 < 0 does not depend on the switch
     tail = R3 < 0.0
     t_tail, p_tail = _batch.seg(0.0, np.where(tail, R3, 0.0), -a, b, cd)
@@ -457,8 +487,9 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         return ps + pb - target[idx], r_s * one_m, d2f
 
     idx = np.nonzero(todo)[0]
-    if idx.size:
-        f_lo = F(idx, s_lo[idx])[0]
+    if idx.size:  # a single arc when the lower end of the bracket already reaches the target
+        f_lo = (p_lo[idx] + _batch.seg(rs_lo[idx], r_end[idx], a, b, cd)[1] + p_tail[idx]
+                - target[idx])
         done = f_lo >= 0.0
         sigma[idx[done]] = s_lo[idx[done]]
         idx = idx[~done]
