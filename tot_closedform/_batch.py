@@ -65,16 +65,20 @@ def seg_dx(rb, x, A, b, c) -> tuple[np.ndarray, np.ndarray]:
     rb = np.broadcast_to(rb, np.shape(x)) if np.ndim(rb) == 0 else rb
     re = rb + x
     swap = np.abs(re) < np.abs(rb)  # base at the smaller |r|
-    base = np.where(swap, re, rb)
-    dx = np.where(swap, -x, x)
-    t = np.zeros_like(base)
-    p = np.zeros_like(base)
+    if not swap.any():  # one orientation for all (the usual case along one arc)
+        base, dx, sgn = rb, x, 1.0
+    elif swap.all():
+        base, dx, sgn = re, -x, -1.0
+    else:
+        base, dx, sgn = np.where(swap, re, rb), np.where(swap, -x, x), np.where(swap, -1.0, 1.0)
+    t = np.zeros_like(dx)
+    p = np.zeros_like(dx)
     k = _where_idx(dx != 0.0)
     if _n(k, dx.size):
         tk, pk = _seg_core(_sub(base, k), _sub(dx, k), _sub(A, k), _sub(b, k), _sub(c, k))
-        sgn = np.where(_sub(swap, k), -1.0, 1.0)
-        _put(t, k, sgn * tk)
-        _put(p, k, sgn * pk)
+        sk = sgn if isinstance(sgn, float) else sgn[k] if k is not None else sgn
+        _put(t, k, sk * tk)
+        _put(p, k, sk * pk)
     return t, p
 
 
@@ -90,10 +94,23 @@ def _seg_core(rb, x, A, b, c):
     l1 = m + np.copysign(sq, m)
     rho = np.where(real, np.abs(l1), np.sqrt(np.abs(gam)))
     ser = rho < SERIES_RHO
+    n = x.size
+    # the most common closed-form branch is evaluated on all elements (no gathers); the
+    # others then overwrite their elements
+    n_real = int(np.count_nonzero(real & ~ser))
+    n_cplx = int(np.count_nonzero(~real & ~ser))
     I = np.empty_like(x)
     J = np.empty_like(x)
-    n = x.size
-
+    branches = [(_real_branch, real & ~ser, n_real), (_complex_branch, ~real & ~ser, n_cplx)]
+    branches.sort(key=lambda br: -br[2])
+    with np.errstate(all="ignore"):
+        for i, (fn, mask, count) in enumerate(branches):
+            if count == 0:
+                continue
+            k = None if i == 0 or count == n else np.nonzero(mask)[0]
+            Ik, Jk = fn(k, rb, x, A, b, g, beta, gam, m, sq, l1)
+            _put(I, k, Ik)
+            _put(J, k, Jk)
     k = _where_idx(ser)
     if _n(k, n):
         bk, gk = _sub(beta, k), _sub(gam, k)
@@ -106,40 +123,41 @@ def _seg_core(rb, x, A, b, c):
             Ik += (sign / (j + 1)) * h
             Jk += (sign / (j + 2)) * h
             h_prev, h = h, bk * h - gk * h_prev
+            if j % 4 == 3 and float(np.max(np.abs(h) + np.abs(h_prev))) <= 1e-17 * 0.9:
+                break  # the rest is below rounding for every element (I > 0.9)
             sign = -sign
         _put(I, k, Ik)
         _put(J, k, Jk)
-
-    k = _where_idx(real & ~ser)
-    if _n(k, n):
-        l1k = _sub(l1, k)
-        l2 = _sub(gam, k) / l1k
-        p1 = 1.0 + (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
-        f1 = 1.0 + l1k
-        f2 = 1.0 + l2
-        first = f1 <= f2
-        # the factor nearer 0 (an arc ending near a terminal rate) comes from p(1) = f1 f2
-        f1 = np.where(first & (f1 < 0.5), p1 / f2, f1)
-        fix2 = ~first & (f2 < 0.5)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            f2 = np.where(fix2, p1 / f1, f2)
-            lf2 = np.where(fix2, np.log(f2), np.log1p(l2))
-            L2 = np.where(l2 == 0.0, 1.0, lf2 / l2)
-        small = np.where(first, f1, f2)
-        diff = np.where(first, l2 - l1k, l1k - l2)
-        Ik = log1p_ratio(diff / small) / small
-        _put(I, k, Ik)
-        _put(J, k, (L2 - Ik) / l1k)
-
-    k = _where_idx(~real & ~ser)
-    if _n(k, n):
-        kk = _sub(sq, k)
-        Ik = np.arctan2(kk, 1.0 + _sub(m, k)) / kk
-        s1 = (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
-        _put(I, k, Ik)
-        _put(J, k, (np.log1p(s1) - _sub(beta, k) * Ik) / (2.0 * _sub(gam, k)))
     t = g * I
     return t, rb * t + x * g * J
+
+
+def _real_branch(k, rb, x, A, b, g, beta, gam, m, sq, l1):
+    """I and J for real roots ``l1, l2`` (log forms), on the elements ``k``."""
+    l1k = _sub(l1, k)
+    l2 = _sub(gam, k) / l1k
+    p1 = 1.0 + (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
+    f1 = 1.0 + l1k
+    f2 = 1.0 + l2
+    first = f1 <= f2
+    # the factor nearer 0 (an arc ending near a terminal rate) comes from p(1) = f1 f2
+    f1 = np.where(first & (f1 < 0.5), p1 / f2, f1)
+    fix2 = ~first & (f2 < 0.5)
+    f2 = np.where(fix2, p1 / f1, f2)
+    lf2 = np.where(fix2, np.log(f2), np.log1p(l2))
+    L2 = np.where(l2 == 0.0, 1.0, lf2 / l2)
+    small = np.where(first, f1, f2)
+    diff = np.where(first, l2 - l1k, l1k - l2)
+    Ik = log1p_ratio(diff / small) / small
+    return Ik, (L2 - Ik) / l1k
+
+
+def _complex_branch(k, rb, x, A, b, g, beta, gam, m, sq, l1):
+    """I and J for complex roots (atan forms, the paper's Appendix A.3.2 case)."""
+    kk = _sub(sq, k)
+    Ik = np.arctan2(kk, 1.0 + _sub(m, k)) / kk
+    s1 = (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
+    return Ik, (np.log1p(s1) - _sub(beta, k) * Ik) / (2.0 * _sub(gam, k))
 
 
 def rate_after(rb, A, b, c, tau) -> np.ndarray:
