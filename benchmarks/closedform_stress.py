@@ -108,10 +108,15 @@ def main(argv: list[str] | None = None) -> int:
             if d > 1e-11 * T + t_res:
                 failures.append(f"{model.name}: plan_many {bp.duration[i]!r} != plan {T!r}")
         n_int = args.integrate // len(models)
-        for i in rng.choice(per, size=min(per, n_int), replace=False):
+        done_int = 0
+        for i in rng.permutation(per):
+            if done_int >= n_int:
+                break
             lim = None if not np.isfinite(rm[i]) else float(rm[i])
-            if bp.duration[i] > 1e4:  # DOP853 over hours of simulated time: skip, say so
+            if bp.duration[i] > 1e4:  # DOP853 over hours of simulated time: take another
+                summary["n_skipped_long"] = summary.get("n_skipped_long", 0) + 1
                 continue
+            done_int += 1
             e_psi, e_r = integrate(model, float(dpsi[i]), float(r0[i]), float(r3[i]), lim)
             summary["max_psi_err"] = max(summary["max_psi_err"], e_psi)
             summary["max_r_err"] = max(summary["max_r_err"], e_r)
