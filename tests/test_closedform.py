@@ -271,39 +271,72 @@ def test_perturbed_switch_misses_target(case):
         assert sgn * (land(t1 + d) - psi3) > 1e-9
 
 
-@pytest.mark.parametrize("case", CASES, ids=[_ids(c) for c in CASES])
-def test_other_torque_order_is_never_faster(case):
-    """Enumerate the extremals of the other torque order by brute force (switch rate grid +
-    bisection on the integrated arcs) and check that none reaches the target sooner."""
-    model, psi0, psi3, r0, r3, r_max = case
-    if r_max is not None:
-        return
-    tr = plan(model, psi0, psi3, r0, r3)
-    if not tr.phases:
-        return
-    first = tr.phases[0].u
-    other = model.u_min if first == model.u_max else model.u_max
-    second = model.u_max if other == model.u_min else model.u_min
-    # rates reachable on the other order's switch: beyond r0 and r3 in the other direction
-    lo_end = model.terminal_rate_min if other == model.u_min else model.terminal_rate_max
-    edge = min(r0, r3) if other == model.u_min else max(r0, r3)
-    if not math.isfinite(lo_end):
-        lo_end = edge + 50 * math.copysign(1.0, lo_end)
-    grid = edge + (lo_end - edge) * (1 - np.logspace(-8, 0, 400)[::-1])[1:]
-    grid = grid[np.abs(grid - lo_end) > 1e-9 * abs(lo_end)]
-    cf, cs = other / model.alpha, second / model.alpha
+def _extremals(model, dpsi, r0, r3):
+    """Every one-switch bang-bang extremal (both torque orders) that reaches the target, by
+    brute force: a grid over the switch rate, sign changes of the heading miss refined by
+    brentq. Returns a list of (arrival time, first torque)."""
+    from scipy.optimize import brentq
+
     from tot_closedform.planner import _arc
 
-    def dist_time(rs):
-        t1, p1 = _arc(r0, rs, model.a, model.b, cf)
-        t2, p2 = _arc(rs, r3, model.a, model.b, cs)
-        return p1 + p2, t1 + t2
+    out = []
+    for u1, u2 in ((model.u_max, model.u_min), (model.u_min, model.u_max)):
+        c1, c2 = u1 / model.alpha, u2 / model.alpha
+        up = u1 > 0
+        edge = max(r0, r3) if up else min(r0, r3)
+        end = model.terminal_rate_max if up else model.terminal_rate_min
+        if not math.isfinite(end):
+            end = edge + math.copysign(100.0, end)
+        grid = end + (edge - end) * np.logspace(0, -10, 600)
 
-    vals = np.array([dist_time(rs) for rs in grid])
-    miss = vals[:, 0] - (psi3 - psi0)
-    crossings = np.nonzero(np.sign(miss[:-1]) != np.sign(miss[1:]))[0]
-    for i in crossings:
-        assert min(vals[i, 1], vals[i + 1, 1]) >= tr.duration * (1 - 1e-9)
+        def miss(rs, c1=c1, c2=c2):
+            return _arc(r0, rs, model.a, model.b, c1)[1] + _arc(rs, r3, model.a, model.b,
+                                                                 c2)[1] - dpsi
+
+        vals = np.array([miss(rs) for rs in grid])
+        for i in np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]:
+            rs = brentq(miss, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15)
+            T = _arc(r0, rs, model.a, model.b, c1)[0] + _arc(rs, r3, model.a, model.b, c2)[0]
+            out.append((T, u1))
+    return out
+
+
+def _resolvable(c):
+    """A switch rate within 1e-9 of a terminal rate cannot be bracketed on a rate grid (the
+    reason plan() iterates on a duration instead)."""
+    tr = plan(c[0], c[1], c[2], c[3], c[4])
+    end = c[0].terminal_rate_max if tr.switch_rate > 0 else c[0].terminal_rate_min
+    return not math.isfinite(end) or abs(end - tr.switch_rate) > 1e-9 * abs(end)
+
+
+EXTREMAL_CASES = [c for c in CASES if c[5] is None and c[2] != c[1] and _resolvable(c)] + [
+    (PAPER, 0.0, 0.05, 1.0, 1.0, None), (PAPER, 0.0, -0.05, -1.0, -1.0, None),
+    (PAPER, 0.0, 0.3, 0.8, 0.8, None), (ASYM, 0.0, 0.1, 0.5, 0.4, None),
+    (A0, 0.0, -0.1, -1.0, -0.8, None), (PRESTERO, 0.0, 0.02, 0.2, 0.2, None),
+]
+
+
+@pytest.mark.parametrize("case", EXTREMAL_CASES, ids=[_ids(c) for c in EXTREMAL_CASES])
+def test_plan_is_the_fastest_extremal(case):
+    """Pontryagin: the optimum is a one-switch bang-bang extremal. Enumerate them all by
+    brute force, both torque orders: the fastest must be plan()'s, and no other is faster."""
+    model, psi0, psi3, r0, r3, _ = case
+    tr = plan(model, psi0, psi3, r0, r3)
+    ext = _extremals(model, psi3 - psi0, r0, r3)
+    assert ext, "the brute force found no extremal at all"
+    T_best, u_best = min(ext)
+    assert T_best == pytest.approx(tr.duration, rel=1e-9)
+    assert u_best == tr.phases[0].u
+
+
+def test_brute_force_sees_both_orders_somewhere():
+    """The enumeration above is not vacuous: some cases have extremals of both orders."""
+    both = 0
+    for case in EXTREMAL_CASES:
+        model, psi0, psi3, r0, r3, _ = case
+        orders = {u for _, u in _extremals(model, psi3 - psi0, r0, r3)}
+        both += len(orders) == 2
+    assert both >= 4
 
 
 # ---------------------------------------------------------------------------- batch
