@@ -88,29 +88,49 @@ def _seg_core(rb, x, A, b, c):
     beta = (2.0 * A * rb + b) * g
     gam = A * x * g
     m = 0.5 * beta
-    e = m * m - gam
-    real = e >= 0.0
-    sq = np.sqrt(np.abs(e))
-    l1 = m + np.copysign(sq, m)
-    rho = np.where(real, np.abs(l1), np.sqrt(np.abs(gam)))
-    ser = rho < SERIES_RHO
+    # the discriminant m^2 - gamma = g^2 mu^2 (mu^2 = b^2/4 - A c), without cancellation; its
+    # sign is that of mu^2: one per arc when the coefficients are scalars
+    mu2 = 0.25 * b * b - A * c
     n = x.size
-    # the most common closed-form branch is evaluated on all elements (no gathers); the
-    # others then overwrite their elements
-    n_real = int(np.count_nonzero(real & ~ser))
-    n_cplx = int(np.count_nonzero(~real & ~ser))
     I = np.empty_like(x)
     J = np.empty_like(x)
-    branches = [(_real_branch, real & ~ser, n_real), (_complex_branch, ~real & ~ser, n_cplx)]
-    branches.sort(key=lambda br: -br[2])
-    with np.errstate(all="ignore"):
-        for i, (fn, mask, count) in enumerate(branches):
-            if count == 0:
-                continue
-            k = None if i == 0 or count == n else np.nonzero(mask)[0]
-            Ik, Jk = fn(k, rb, x, A, b, g, beta, gam, m, sq, l1)
+    if isinstance(mu2, float):
+        sq = np.abs(g) * np.sqrt(abs(mu2))
+        if mu2 >= 0.0:
+            l1 = m + np.copysign(sq, m)
+            ser = np.abs(l1) < SERIES_RHO
+            fn = _real_branch
+        else:
+            l1 = None
+            ser = np.abs(gam) < SERIES_RHO * SERIES_RHO
+            fn = _complex_branch
+        k = _where_idx(~ser)
+        if _n(k, n):
+            with np.errstate(all="ignore"):
+                Ik, Jk = fn(k, rb, x, A, b, g, beta, gam, m, sq, l1)
             _put(I, k, Ik)
             _put(J, k, Jk)
+    else:
+        e = g * g * mu2
+        real = e >= 0.0
+        sq = np.sqrt(np.abs(e))
+        l1 = m + np.copysign(sq, m)
+        rho = np.where(real, np.abs(l1), np.sqrt(np.abs(gam)))
+        ser = rho < SERIES_RHO
+        # the most common closed-form branch is evaluated on all elements (no gathers); the
+        # others then overwrite their elements
+        n_real = int(np.count_nonzero(real & ~ser))
+        n_cplx = int(np.count_nonzero(~real & ~ser))
+        branches = [(_real_branch, real & ~ser, n_real), (_complex_branch, ~real & ~ser, n_cplx)]
+        branches.sort(key=lambda br: -br[2])
+        with np.errstate(all="ignore"):
+            for i, (fn, mask, count) in enumerate(branches):
+                if count == 0:
+                    continue
+                k = None if i == 0 or count == n else np.nonzero(mask)[0]
+                Ik, Jk = fn(k, rb, x, A, b, g, beta, gam, m, sq, l1)
+                _put(I, k, Ik)
+                _put(J, k, Jk)
     k = _where_idx(ser)
     if _n(k, n):
         bk, gk = _sub(beta, k), _sub(gam, k)
@@ -136,9 +156,22 @@ def _real_branch(k, rb, x, A, b, g, beta, gam, m, sq, l1):
     """I and J for real roots ``l1, l2`` (log forms), on the elements ``k``."""
     l1k = _sub(l1, k)
     l2 = _sub(gam, k) / l1k
-    p1 = 1.0 + (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
     f1 = 1.0 + l1k
     f2 = 1.0 + l2
+    small = np.minimum(f1, f2)
+    if not bool((small < 0.5).any()):  # the usual case: no factor near 0
+        L2 = np.log1p(l2)
+        L2 /= l2
+        if not (isinstance(A, float) and A != 0.0):  # else l2 = gamma/l1 != 0 here
+            L2[l2 == 0.0] = 1.0
+        w = np.abs(l2 - l1k)  # (l2 - l1 if f1 <= f2, else l1 - l2)
+        w /= small
+        Ik = log1p_ratio(w)
+        Ik /= small
+        L2 -= Ik
+        L2 /= l1k
+        return Ik, L2
+    p1 = 1.0 + (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
     first = f1 <= f2
     # the factor nearer 0 (an arc ending near a terminal rate) comes from p(1) = f1 f2
     f1 = np.where(first & (f1 < 0.5), p1 / f2, f1)
@@ -156,7 +189,7 @@ def _complex_branch(k, rb, x, A, b, g, beta, gam, m, sq, l1):
     """I and J for complex roots (atan forms, the paper's Appendix A.3.2 case)."""
     kk = _sub(sq, k)
     Ik = np.arctan2(kk, 1.0 + _sub(m, k)) / kk
-    s1 = (_sub(A, k) * (2.0 * _sub(rb, k) + _sub(x, k)) + _sub(b, k)) * _sub(g, k)
+    s1 = _sub(beta, k) + _sub(gam, k)  # = (A (2 rb + x) + b) g = p(1) - 1
     return Ik, (np.log1p(s1) - _sub(beta, k) * Ik) / (2.0 * _sub(gam, k))
 
 
@@ -169,7 +202,28 @@ def rate_change(rb, A, b, c, tau) -> np.ndarray:
     """``r(tau) - rb`` (rad/s) to full relative precision (elementwise; 1-D or scalars)."""
     q0 = c + rb * (b + A * rb)
     hq1 = A * rb + 0.5 * b
-    z2 = (0.25 * b * b - A * c) * tau * tau
+    mu2 = 0.25 * b * b - A * c
+    if isinstance(mu2, float) and isinstance(tau, np.ndarray):  # one arc: T = tanh(mu tau)/mu
+        if mu2 > 0.0:
+            mu = mu2 ** 0.5
+            T = np.tanh(mu * tau)
+            T /= mu
+            den = 1.0 - hq1 * T
+        elif mu2 < 0.0:
+            k = (-mu2) ** 0.5
+            z = k * tau
+            T = np.sin(z)
+            T /= k
+            den = np.cos(z)
+            den -= hq1 * T
+        else:
+            T = tau
+            den = 1.0 - hq1 * T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            T = q0 * T
+            T /= den
+        return T
+    z2 = mu2 * tau * tau
     z = np.sqrt(np.abs(z2))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         hyp = z2 >= 0.0
@@ -198,6 +252,9 @@ def advance(rb, A, b, c, tau, r_eq) -> tuple[np.ndarray, np.ndarray]:
     rb, A, b, c, r_eq = (_flat(v) for v in (rb, A, b, c, r_eq))
     x = rate_change(rb, A, b, c, tau)
     r = rb + x
+    if isinstance(r_eq, float) and abs(r_eq) == np.inf:  # approaches no terminal rate
+        psi = seg_dx(np.broadcast_to(rb, r.shape) if isinstance(rb, float) else rb, x, A, b, c)[1]
+        return r, psi
     with np.errstate(invalid="ignore"):
         near = np.abs(r_eq - r) < 0.5 * np.abs(r_eq - rb)  # False where r_eq = inf
     psi = np.empty_like(r)
