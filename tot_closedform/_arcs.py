@@ -73,6 +73,8 @@ def seg_dx(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, fl
             I += sign * h / (n + 1)
             J += sign * h / (n + 2)
             h_prev, h = h, beta * h - gam * h_prev
+            if abs(h) + abs(h_prev) <= 1e-17 * I:  # the rest is below rounding (I > 0.9)
+                break
             sign = -sign
     elif e >= 0.0:
         l2 = gam / l1

@@ -99,12 +99,15 @@ def _arc(rf: float, rt: float, a: float, b: float, c: float) -> tuple[float, flo
     return _arcs.seg(rf, rt, a if (rf > 0 or rt > 0) else -a, b, c)
 
 
-def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
+def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
     """Canonical branch: torque ``cu > 0`` then ``cd < 0`` (per unit alpha), ``dpsi >= G``.
 
-    Returns the arcs ``(duration, r_start, r_end, domain sign, c, kind, approached rate,
-    heading change)`` of the plan in the canonical frame, and the switch (or cruise) rate."""
-    req = terminal_rate(a, b, cu)
+    ``req``, ``req_d`` (optional): the terminal rates ``terminal_rate(a, b, cu)`` and
+    ``-terminal_rate(a, b, -cd)``. Returns the arcs ``(duration, r_start, r_end, domain sign,
+    c, kind, approached rate, heading change)`` of the plan in the canonical frame, and the
+    switch (or cruise) rate."""
+    if req is None:
+        req = terminal_rate(a, b, cu)
     arcs = []
     if r0 < 0.0:
         t_neg, p_neg = _arcs.seg(r0, 0.0, -a, b, cu)
@@ -132,8 +135,8 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max):
         if t_b > 0.0:
             arcs.append((t_b, rs, r_end, 1.0, cd, "brake", math.inf, p_b))
         if tail[0] > 0.0:
-            arcs.append((tail[0], 0.0, r3, -1.0, cd, "brake", -terminal_rate(a, b, -cd),
-                         tail[1]))
+            arcs.append((tail[0], 0.0, r3, -1.0, cd, "brake",
+                         -terminal_rate(a, b, -cd) if req_d is None else req_d, tail[1]))
         return arcs, rs
 
     s_lo, p_lo = _arcs.seg(rp, r3, a, b, cu) if r3 > rp else (0.0, 0.0)
@@ -296,41 +299,54 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     UnreachableStateError
         ``r0`` or ``r3`` at or beyond a terminal rate, or beyond ``r_max``.
     """
-    psi0, psi3, r0, r3, r_max = validate_request(model, psi0, psi3, r0, r3, r_max)
+    d = model._derived if type(model) is YawModel else None
+    if not (d is not None and type(psi0) is float and type(psi3) is float
+            and type(r0) is float and type(r3) is float and d[6] < r0 < d[5]
+            and d[6] < r3 < d[5] and -math.inf < psi0 < math.inf
+            and -math.inf < psi3 < math.inf
+            and (r_max is None or (type(r_max) is float and 0.0 < r_max < math.inf
+                                   and abs(r0) <= r_max and abs(r3) <= r_max))):
+        # not the common all-float valid request: the full validation (and its errors)
+        psi0, psi3, r0, r3, r_max = validate_request(model, psi0, psi3, r0, r3, r_max)
+        d = model._derived
     dpsi = psi3 - psi0
-    a, b, alpha = model.a, model.b, model.alpha
-    c_hi, c_lo = model.u_max / alpha, model.u_min / alpha
+    alpha, a, b, c_hi, c_lo, req_hi, req_lo = d
     # the switching curve: the heading of the single arc r0 -> r3 (none when r0 == r3)
     mirror = dpsi < (_arc(r0, r3, a, b, c_hi if r3 >= r0 else c_lo)[1] if r0 != r3 else 0.0)
     if mirror:
-        arcs, rs = _solve_plus(a, b, -c_lo, -c_hi, -r0, -r3, -dpsi, r_max)
+        arcs, rs = _solve_plus(a, b, -c_lo, -c_hi, -r0, -r3, -dpsi, r_max, -req_lo, -req_hi)
+        sg = -1.0
+        u_acc, u_brk = model.u_min, model.u_max
     else:
-        arcs, rs = _solve_plus(a, b, c_hi, c_lo, r0, r3, dpsi, r_max)
-    sg = -1.0 if mirror else 1.0
-    u_acc, u_brk = (model.u_min, model.u_max) if mirror else (model.u_max, model.u_min)
+        arcs, rs = _solve_plus(a, b, c_hi, c_lo, r0, r3, dpsi, r_max, req_hi, req_lo)
+        sg = 1.0
+        u_acc, u_brk = model.u_max, model.u_min
     t = 0.0
     psi = psi0
     phases: list[Phase] = []
     seg_list = []
+    new = tuple.__new__
+    last_kind = None
     for dur, rb, re, s, c, kind, req, dp in arcs:  # back to the original frame
         if mirror:
             rb, re, c, dp, req, s = -rb, -re, -c, -dp, -req, -s
         if kind == "cruise":
-            u = model.holding_torque(rb)
+            u = -alpha * (a * rb * abs(rb) + b * rb)  # model.holding_torque(rb)
         else:
             u = u_acc if kind == "accelerate" else u_brk
         seg_list.append((t, rb, psi, s * a, c, u, req, kind == "cruise"))
-        if phases and phases[-1].kind == kind:  # the two one-sign parts of one torque phase
+        if kind == last_kind:  # the two one-sign parts of one torque phase
             last = phases.pop()
-            phases.append(Phase(kind, last.t_start, t + dur, u, last.r_start, re,
-                                last.psi_start, psi + dp))
+            phases.append(new(Phase, (kind, last[1], t + dur, u, last[4], re, last[6],
+                                      psi + dp)))
         else:
-            phases.append(Phase(kind, t, t + dur, u, rb, re, psi, psi + dp))
+            phases.append(new(Phase, (kind, t, t + dur, u, rb, re, psi, psi + dp)))
+        last_kind = kind
         t += dur
         psi += dp
-    return Trajectory(model, psi0, psi3, r0, r3, r_max, t,
-                      tuple(ph.t_end for ph in phases[:-1]), sg * rs, tuple(phases),
-                      tuple(seg_list))
+    return Trajectory._make(model, psi0, psi3, r0, r3, r_max, t,
+                            tuple([ph[2] for ph in phases[:-1]]), sg * rs, tuple(phases),
+                            tuple(seg_list))
 
 
 # ---------------------------------------------------------------------------- batch

@@ -86,6 +86,17 @@ class Trajectory:
     phases: tuple[Phase, ...]
     _arcs: tuple = field(repr=False, compare=False)
 
+    @classmethod
+    def _make(cls, model, psi0, psi3, r0, r3, r_max, duration, switch_times, switch_rate,
+              phases, arcs) -> Trajectory:
+        """The constructor without the frozen dataclass's per-field ``__setattr__`` (plan()'s
+        hot path); the same object."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(model=model, psi0=psi0, psi3=psi3, r0=r0, r3=r3, r_max=r_max,
+                            duration=duration, switch_times=switch_times,
+                            switch_rate=switch_rate, phases=phases, _arcs=arcs)
+        return obj
+
     @cached_property
     def _segments(self) -> _batch.Segments:
         m = self.model
