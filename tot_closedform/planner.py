@@ -131,7 +131,8 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
             arcs.append((sigma, rp, rs, 1.0, cu, "accelerate", req, p_acc))
         if t_cruise > 0.0:
             arcs.append((t_cruise, rs, rs, 1.0, 0.0, "cruise", math.inf, rs * t_cruise))
-        t_b, p_b = _arcs.seg(rs, r_end, a, b, cd)
+        t_b, p_b = _arcs.seg_dx(r_end, rs - r_end, a, b, cd)  # = seg(rs, r_end), negated
+        t_b, p_b = -t_b, -p_b
         if t_b > 0.0:
             arcs.append((t_b, rs, r_end, 1.0, cd, "brake", math.inf, p_b))
         if tail[0] > 0.0:
@@ -155,21 +156,30 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
     near_eq = 0.5 * (req - rp)
     K = q0u / (rp - req) if math.isfinite(req) else 0.0
 
-    def F(s: float) -> tuple[float, float, float, float, float]:
-        """Heading miss, its first and second derivatives in sigma, switch rate, heading."""
-        z = mu * s  # _arcs.advance, with the constants of this arc hoisted
-        T = s * math.tanh(z) / z if z != 0.0 else s
+    seg_dx = _arcs.seg_dx
+    tanh, log1p = math.tanh, math.log1p
+    miss0 = p_tail - target
+
+    def adv(s: float) -> tuple[float, float]:
+        """Switch rate and heading after sigma = ``s``: :func:`_arcs.advance`, with the
+        constants of this arc hoisted."""
+        z = mu * s
+        T = s * tanh(z) / z if z != 0.0 else s
         x = q0u * T / (1.0 - hq1 * T)
         rs = rp + x
         if req - rs < near_eq:  # (never for req = inf)
             w = a * x / K
-            ps = req * s + x / K * (math.log1p(w) / w if w != 0.0 else 1.0)
-        else:
-            ps = _arcs.seg_dx(rp, x, a, b, cu)[1]
+            return rs, req * s + x / K * (log1p(w) / w if w != 0.0 else 1.0)
+        return rs, seg_dx(rp, x, a, b, cu)[1]
+
+    def F(s: float) -> tuple[float, float, float, float, float]:
+        """Heading miss, its first and second derivatives in sigma, switch rate, heading."""
+        rs, ps = adv(s)
         q = rs * (b + a * rs)
         qd = cd + q
         one_m = 1.0 - (cu + q) / qd
-        f = ps + _arcs.seg(rs, r_end, a, b, cd)[1] + p_tail - target
+        # the brake rs -> r_end (0 <= r_end <= rs), based at r_end as seg() would
+        f = ps - seg_dx(r_end, rs - r_end, a, b, cd)[1] + miss0
         # dr_s/dsigma = q_up(r_s); d/dr (q_up/q_down) = q'(cd - cu)/q_down^2
         d2f = (cu + q) * (one_m - rs * (2.0 * a * rs + b) * (cd - cu) / (qd * qd))
         return f, rs * one_m, d2f, rs, ps
@@ -206,8 +216,14 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
         if step <= stop * s or (
                 step < 0.1 * prev < math.inf and step ** 3 <= 1e-16 * s * prev ** 2):
             if lo <= s_new <= hi and step > 4e-16 * s:  # else rs, ps of s are as good
+                # rs, ps at s_new by Taylor from s (r' = q_up, r'' = q_up' q_up): the step is
+                # below 5e-6 s, the d^3 (rate) and d^4 (heading) terms below rounding
+                d = s_new - s
                 s = s_new
-                rs, ps = _arcs.advance(rp, a, b, cu, s, req)
+                qu = cu + rs * (b + a * rs)
+                dq = 2.0 * a * rs + b
+                ps += d * (rs + 0.5 * d * qu * (1.0 + d * dq / 3.0))
+                rs += d * qu * (1.0 + 0.5 * dq * d)
             break
         prev = step
         if not lo < s_new < hi:  # (also NaN) bisect, or expand an open bracket
@@ -220,7 +236,7 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
             done = False
         s = s_new
         if done:
-            rs, ps = _arcs.advance(rp, a, b, cu, s, req)
+            rs, ps = adv(s)
             break
     else:
         raise ConvergenceError(
