@@ -509,14 +509,24 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         todo[kc] = False
         s_hi[k[~cruise]] = t_acc[~cruise]
 
-    def F(idx, s):
-        r_s, ps = _batch.advance(rp[idx], a, b, cu, s, req)
-        pb = _batch.seg(r_s, r_end[idx], a, b, cd)[1] + p_tail[idx]
+    def F(rpa, rea, missa, s):
+        """Heading miss and its first two derivatives in sigma (``missa``: p_tail - target)."""
+        r_s, ps = _batch.advance(rpa, a, b, cu, s, req)
+        pb = _batch.seg(r_s, rea, a, b, cd)[1]
+        pb += missa
+        pb += ps
         q = r_s * (b + a * r_s)
+        qu = cu + q
         qd = cd + q
-        one_m = 1.0 - (cu + q) / qd
-        d2f = (cu + q) * (one_m - r_s * (2.0 * a * r_s + b) * (cd - cu) / (qd * qd))
-        return ps + pb - target[idx], r_s * one_m, d2f
+        one_m = qu / qd
+        np.subtract(1.0, one_m, out=one_m)
+        d2f = r_s * (2.0 * a * r_s + b)
+        d2f *= (cd - cu)
+        d2f /= qd * qd
+        np.subtract(one_m, d2f, out=d2f)
+        d2f *= qu
+        one_m *= r_s
+        return pb, one_m, d2f
 
     idx = np.nonzero(todo)[0]
     if idx.size:  # a single arc when the lower end of the bracket already reaches the target
@@ -542,42 +552,71 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
                 s[k] = asym / req
         s = np.where(s > lo, s, lo + h)
         s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
-        act = np.arange(idx.size)
+        act = None  # None: every element of idx is still iterating (no gathers)
         prev = np.full(idx.size, np.inf)
+        rpi, rei, missi = rpi, r_end[idx], p_tail[idx] - tg
+        first = True
         for _ in range(_MAX_ITER):
-            sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
-            f, df, d2f = F(idx[act], sa)
+            if act is None:
+                sa, la, ha, hh, pa = s, lo, hi, h, prev
+                f, df, d2f = F(rpi, rei, missi, sa)
+            else:
+                sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
+                f, df, d2f = F(rpi[act], rei[act], missi[act], sa)
             la = np.where(f < 0.0, sa, la)
             ha = np.where(f > 0.0, sa, ha)
-            lo[act], hi[act] = la, ha
             den = 2.0 * df * df - f * d2f
             halley = (df > 0.0) & (den > 0.0)
+            all_halley = bool(halley.all())
             with np.errstate(divide="ignore", invalid="ignore"):
-                s_new = np.where(halley, sa - 2.0 * f * df / den,
-                                 np.where(df > 0.0, sa - f / df, np.nan))
+                if all_halley:
+                    s_new = 2.0 * f * df
+                    s_new /= den
+                    np.subtract(sa, s_new, out=s_new)
+                else:
+                    s_new = np.where(halley, sa - 2.0 * f * df / den,
+                                     np.where(df > 0.0, sa - f / df, np.nan))
             open_ = ~np.isfinite(ha)
             step = np.abs(s_new - sa)
             # as in _solve_plus: a Halley (Newton) step below 1e-6 (1e-9), or a predicted
             # remaining error step^3/prev^2 below 1e-16
             with np.errstate(invalid="ignore", over="ignore"):
-                tiny = (step <= np.where(halley, _HALLEY_STOP, _NEWTON_STOP) * sa) | (
-                    (step < 0.1 * pa) & np.isfinite(pa) & (step ** 3 <= 1e-16 * sa * pa ** 2))
-            prev[act] = step
-            bad = ~tiny & ~((la < s_new) & (s_new < ha))
-            grow = open_ & ~bad & (s_new > 2.0 * sa + hh)
-            newton = ~bad & ~grow
-            s_new = np.where(bad, np.where(open_, 2.0 * sa + hh, 0.5 * (la + ha)),
-                             np.where(grow, 2.0 * sa + hh, s_new))
-            s_new = np.where((f == 0.0) | (tiny & ~((la <= s_new) & (s_new <= ha))), sa,
-                             s_new)
-            conv = (f == 0.0) | (newton & tiny) | (
-                bad & ~open_ & ((ha - la) <= 4 * _RTOL * ha))
-            s[act] = s_new
-            act = act[~conv]
-            if act.size == 0:
+                if all_halley:
+                    tiny = step <= _HALLEY_STOP * sa
+                else:
+                    tiny = step <= np.where(halley, _HALLEY_STOP, _NEWTON_STOP) * sa
+                if not first:  # (prev = inf on the first pass)
+                    tiny |= (step < 0.1 * pa) & np.isfinite(pa) & (
+                        step ** 3 <= 1e-16 * sa * pa ** 2)
+            inside = (la < s_new) & (s_new < ha)
+            if all_halley and bool(inside.all()) and not bool(
+                    (open_ & (s_new > 2.0 * sa + hh)).any()):
+                # the usual pass: every step a Halley step inside the bracket (bad, grow
+                # all False below; f == 0 gives s_new == sa)
+                conv = tiny | (f == 0.0)
+            else:
+                bad = ~tiny & ~inside
+                grow = open_ & ~bad & (s_new > 2.0 * sa + hh)
+                newton = ~bad & ~grow
+                s_new = np.where(bad, np.where(open_, 2.0 * sa + hh, 0.5 * (la + ha)),
+                                 np.where(grow, 2.0 * sa + hh, s_new))
+                s_new = np.where((f == 0.0) | (tiny & ~((la <= s_new) & (s_new <= ha))), sa,
+                                 s_new)
+                conv = (f == 0.0) | (newton & tiny) | (
+                    bad & ~open_ & ((ha - la) <= 4 * _RTOL * ha))
+            first = False
+            if act is None:
+                lo, hi, prev, s = la, ha, step, s_new
+                if bool(conv.any()):
+                    act = np.nonzero(~conv)[0]
+            else:
+                lo[act], hi[act], prev[act] = la, ha, step
+                s[act] = s_new
+                act = act[~conv]
+            if act is not None and act.size == 0:
                 break
         else:
-            i = int(idx[act[0]])
+            i = int(idx[act[0]] if act is not None else idx[0])
             raise ConvergenceError(
                 f"switch-time iteration did not converge in {_MAX_ITER} steps for a "
                 f"manoeuvre with dpsi={float(dpsi_in[i])!r}")
