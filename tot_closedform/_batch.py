@@ -62,18 +62,28 @@ def seg(rb, re, A, b, c) -> tuple[np.ndarray, np.ndarray]:
 
 def seg_dx(rb, x, A, b, c) -> tuple[np.ndarray, np.ndarray]:
     """:func:`seg` from ``rb`` to ``rb + x`` (1-D arrays) with the rate change ``x`` exact."""
-    rb = np.broadcast_to(rb, np.shape(x)) if np.ndim(rb) == 0 else rb
-    re = rb + x
-    swap = np.abs(re) < np.abs(rb)  # base at the smaller |r|
+    if np.ndim(rb) == 0:  # one start rate (an arc of a trajectory): stays a scalar
+        rb = float(rb)
+        re = rb + x
+        swap = np.abs(re) < abs(rb)  # base at the smaller |r|
+    else:
+        re = rb + x
+        swap = np.abs(re) < np.abs(rb)  # base at the smaller |r|
     if not swap.any():  # one orientation for all (the usual case along one arc)
         base, dx, sgn = rb, x, 1.0
     elif swap.all():
         base, dx, sgn = re, -x, -1.0
     else:
         base, dx, sgn = np.where(swap, re, rb), np.where(swap, -x, x), np.where(swap, -1.0, 1.0)
+    k = _where_idx(dx != 0.0)
+    if k is None and isinstance(sgn, float):  # no zero-length arc: no copies
+        tk, pk = _seg_core(base, dx, A, b, c)
+        if sgn < 0.0:
+            np.negative(tk, out=tk)
+            np.negative(pk, out=pk)
+        return tk, pk
     t = np.zeros_like(dx)
     p = np.zeros_like(dx)
-    k = _where_idx(dx != 0.0)
     if _n(k, dx.size):
         tk, pk = _seg_core(_sub(base, k), _sub(dx, k), _sub(A, k), _sub(b, k), _sub(c, k))
         sk = sgn if isinstance(sgn, float) else sgn[k] if k is not None else sgn
@@ -253,7 +263,7 @@ def advance(rb, A, b, c, tau, r_eq) -> tuple[np.ndarray, np.ndarray]:
     x = rate_change(rb, A, b, c, tau)
     r = rb + x
     if isinstance(r_eq, float) and abs(r_eq) == np.inf:  # approaches no terminal rate
-        psi = seg_dx(np.broadcast_to(rb, r.shape) if isinstance(rb, float) else rb, x, A, b, c)[1]
+        psi = seg_dx(rb, x, A, b, c)[1]
         return r, psi
     with np.errstate(invalid="ignore"):
         near = np.abs(r_eq - r) < 0.5 * np.abs(r_eq - rb)  # False where r_eq = inf
@@ -264,9 +274,7 @@ def advance(rb, A, b, c, tau, r_eq) -> tuple[np.ndarray, np.ndarray]:
              + lag(_sub(rb, k), _sub(x, k), _sub(A, k), _sub(b, k), _sub(c, k), _sub(r_eq, k)))
     k = _where_idx(~near)
     if _n(k, r.size):
-        rbk = _sub(rb, k)
-        rbk = np.broadcast_to(rbk, (_n(k, r.size),)) if isinstance(rbk, float) else rbk
-        _put(psi, k, seg_dx(rbk, _sub(x, k), _sub(A, k), _sub(b, k), _sub(c, k))[1])
+        _put(psi, k, seg_dx(_sub(rb, k), _sub(x, k), _sub(A, k), _sub(b, k), _sub(c, k))[1])
     return r, psi
 
 
