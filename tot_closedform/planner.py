@@ -172,18 +172,6 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
             return rs, req * s + x / K * (log1p(w) / w if w != 0.0 else 1.0)
         return rs, seg_dx(rp, x, a, b, cu)[1]
 
-    def F(s: float) -> tuple[float, float, float, float, float]:
-        """Heading miss, its first and second derivatives in sigma, switch rate, heading."""
-        rs, ps = adv(s)
-        q = rs * (b + a * rs)
-        qd = cd + q
-        one_m = 1.0 - (cu + q) / qd
-        # the brake rs -> r_end (0 <= r_end <= rs), based at r_end as seg() would
-        f = ps - seg_dx(r_end, rs - r_end, a, b, cd)[1] + miss0
-        # dr_s/dsigma = q_up(r_s); d/dr (q_up/q_down) = q'(cd - cu)/q_down^2
-        d2f = (cu + q) * (one_m - rs * (2.0 * a * rs + b) * (cd - cu) / (qd * qd))
-        return f, rs * one_m, d2f, rs, ps
-
     if s_lo > 0.0:
         rs_lo = r3
         f_lo = p_lo + _arcs.seg(r3, r_end, a, b, cd)[1] + p_tail - target
@@ -195,8 +183,29 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
     s, h = _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail)
     lo, hi = s_lo, s_hi
     prev = math.inf
+    has_eq = math.isfinite(req)
+    dcu = cd - cu
     for _ in range(_MAX_ITER):
-        f, df, d2f, rs, ps = F(s)
+        # F: the heading miss f and its first two derivatives in sigma at s (adv() inlined)
+        z = mu * s
+        T = s * tanh(z) / z if z != 0.0 else s
+        x = q0u * T / (1.0 - hq1 * T)
+        rs = rp + x
+        if has_eq and req - rs < near_eq:
+            w = a * x / K
+            ps = req * s + x / K * (log1p(w) / w if w != 0.0 else 1.0)
+        else:
+            ps = seg_dx(rp, x, a, b, cu)[1]
+        q = rs * (b + a * rs)
+        qu = cu + q
+        qd = cd + q
+        one_m = 1.0 - qu / qd
+        # the brake rs -> r_end (0 <= r_end <= rs), based at r_end as seg() would
+        f = ps - seg_dx(r_end, rs - r_end, a, b, cd)[1] + miss0
+        df = rs * one_m
+        # dr_s/dsigma = q_up(r_s); d/dr (q_up/q_down) = q'(cd - cu)/q_down^2
+        dq = 2.0 * a * rs + b
+        d2f = qu * (one_m - rs * dq * dcu / (qd * qd))
         if f == 0.0:
             break
         if f < 0.0:
@@ -220,8 +229,6 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
                 # below 5e-6 s, the d^3 (rate) and d^4 (heading) terms below rounding
                 d = s_new - s
                 s = s_new
-                qu = cu + rs * (b + a * rs)
-                dq = 2.0 * a * rs + b
                 ps += d * (rs + 0.5 * d * qu * (1.0 + d * dq / 3.0))
                 rs += d * qu * (1.0 + 0.5 * dq * d)
             break
