@@ -126,13 +126,15 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
         r_end = r3
     p_tail = tail[1]
 
-    def finish(sigma, rs, p_acc, t_cruise):
+    def finish(sigma, rs, p_acc, t_cruise, t_b=None, p_b=None):
+        """The arcs of the plan; ``t_b, p_b``: the brake rs -> r_end if already known."""
         if sigma > 0.0:
             arcs.append((sigma, rp, rs, 1.0, cu, "accelerate", req, p_acc))
         if t_cruise > 0.0:
             arcs.append((t_cruise, rs, rs, 1.0, 0.0, "cruise", math.inf, rs * t_cruise))
-        t_b, p_b = _arcs.seg_dx(r_end, rs - r_end, a, b, cd)  # = seg(rs, r_end), negated
-        t_b, p_b = -t_b, -p_b
+        if t_b is None:
+            t_b, p_b = _arcs.seg_dx(r_end, rs - r_end, a, b, cd)  # = seg(rs, r_end), negated
+            t_b, p_b = -t_b, -p_b
         if t_b > 0.0:
             arcs.append((t_b, rs, r_end, 1.0, cd, "brake", math.inf, p_b))
         if tail[0] > 0.0:
@@ -144,9 +146,10 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
     s_hi = math.inf
     if r_max is not None and r_max < req:
         t_acc, p_acc = _arcs.seg(rp, r_max, a, b, cu)
-        excess = target - p_acc - _arcs.seg(r_max, r_end, a, b, cd)[1] - p_tail
+        t_b, p_b = _arcs.seg_dx(r_end, r_max - r_end, a, b, cd)  # = seg(r_max, r_end), negated
+        excess = target - p_acc + p_b - p_tail
         if excess >= 0.0:
-            return finish(t_acc, r_max, p_acc, excess / r_max)
+            return finish(t_acc, r_max, p_acc, excess / r_max, -t_b, -p_b)
         s_hi = t_acc
 
     # the first arc's Riccati constants (positive rates, u_max: D = b^2 - 4 a cu >= 0)
@@ -201,13 +204,14 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
         qd = cd + q
         one_m = 1.0 - qu / qd
         # the brake rs -> r_end (0 <= r_end <= rs), based at r_end as seg() would
-        f = ps - seg_dx(r_end, rs - r_end, a, b, cd)[1] + miss0
+        t_b, p_b = seg_dx(r_end, rs - r_end, a, b, cd)  # (negated)
+        f = ps - p_b + miss0
         df = rs * one_m
         # dr_s/dsigma = q_up(r_s); d/dr (q_up/q_down) = q'(cd - cu)/q_down^2
         dq = 2.0 * a * rs + b
         d2f = qu * (one_m - rs * dq * dcu / (qd * qd))
         if f == 0.0:
-            break
+            return finish(s, rs, ps, 0.0, -t_b, -p_b)
         if f < 0.0:
             lo = s
         else:
@@ -227,11 +231,22 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
             if lo <= s_new <= hi and step > 4e-16 * s:  # else rs, ps of s are as good
                 # rs, ps at s_new by Taylor from s (r' = q_up, r'' = q_up' q_up): the step is
                 # below 5e-6 s, the d^3 (rate) and d^4 (heading) terms below rounding
+                # (with the third derivative of the rate, q_up (2 a q_up + q_up_r^2), too)
                 d = s_new - s
                 s = s_new
-                ps += d * (rs + 0.5 * d * qu * (1.0 + d * dq / 3.0))
-                rs += d * qu * (1.0 + 0.5 * dq * d)
-            break
+                r3d = qu * (2.0 * a * qu + dq * dq) * d * d / 6.0
+                ps += d * (rs + 0.5 * d * qu * (1.0 + d * dq / 3.0) + 0.25 * r3d * d)
+                D = d * (qu * (1.0 + 0.5 * dq * d) + r3d)  # the change of rs
+                # the brake rs -> r_end at rs + D by Taylor in D (Q = q_down(rs) < 0):
+                # dt/dr = -1/Q, d2t = Q_r/Q^2, d3t = 2a/Q^2 - 2 Q_r^2/Q^3; dp/dr = r dt/dr
+                iq = 1.0 / qd
+                t_b = -t_b + D * iq * (-1.0 + D * iq * (0.5 * dq + D * (
+                    a / 3.0 - dq * dq * iq / 3.0)))
+                p_b = -p_b + D * iq * (-rs + D * (0.5 * (-1.0 + rs * dq * iq) + D * iq * (
+                    dq / 3.0 + rs * a / 3.0 - rs * dq * dq * iq / 3.0)))
+                rs += D
+                return finish(s, rs, ps, 0.0, t_b, p_b)
+            return finish(s, rs, ps, 0.0, -t_b, -p_b)
         prev = step
         if not lo < s_new < hi:  # (also NaN) bisect, or expand an open bracket
             s_new = 0.5 * (lo + hi) if hi < math.inf else 2.0 * s + h
