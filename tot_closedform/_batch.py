@@ -6,6 +6,7 @@ branch is evaluated only on the elements that take it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,9 +106,16 @@ def _seg_core(rb, x, A, b, c):
     I = np.empty_like(x)
     J = np.empty_like(x)
     if isinstance(mu2, float):
-        sq = np.abs(g) * np.sqrt(abs(mu2))
+        if mu2 >= 0.0 and isinstance(rb, float) and isinstance(A, float):
+            # one arc from a fixed rate: l1 = m + copysign(|g| mu, m) = g (kb/2 +- mu)
+            kb = 2.0 * A * rb + b
+            sq = None
+            l1 = (0.5 * kb + math.copysign(math.sqrt(mu2), kb)) * g
+        else:
+            sq = np.abs(g) * np.sqrt(abs(mu2))
         if mu2 >= 0.0:
-            l1 = m + np.copysign(sq, m)
+            if sq is not None:
+                l1 = m + np.copysign(sq, m)
             ser = np.abs(l1) < SERIES_RHO
             fn = _real_branch
         else:
@@ -159,7 +167,11 @@ def _seg_core(rb, x, A, b, c):
         _put(I, k, Ik)
         _put(J, k, Jk)
     t = g * I
-    return t, rb * t + x * g * J
+    J *= x
+    J *= g
+    if not (isinstance(rb, float) and rb == 0.0):
+        J += rb * t
+    return t, J
 
 
 def _real_branch(k, rb, x, A, b, g, beta, gam, m, sq, l1):
