@@ -534,7 +534,11 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
     def F(rpa, rea, missa, s):
         """Heading miss and its first two derivatives in sigma (``missa``: p_tail - target)."""
         r_s, ps = _batch.advance(rpa, a, b, cu, s, req)
-        pb = _batch.seg(r_s, rea, a, b, cd)[1]
+        if isinstance(rea, float):  # every brake ends at rest: seg(r_s, 0), based at 0
+            pb = _batch.seg_dx(0.0, r_s, a, b, cd)[1]
+            np.negative(pb, out=pb)
+        else:
+            pb = _batch.seg(r_s, rea, a, b, cd)[1]
         pb += missa
         pb += ps
         q = r_s * (b + a * r_s)
@@ -567,7 +571,10 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         s = (rs_di - rpi) / cu
         if math.isfinite(req):
             k = np.nonzero(rs_di >= 0.5 * (rpi + req))[0]
-            if k.size:
+            if k.size and not (rpi[k].any() or r_end[idx[k]].any()):  # all rest to rest
+                s[k] = (tg[k] - _asymptote_offset(a, b, cu, cd, 0.0, 0.0, req)
+                        - p_tail[idx[k]]) / req
+            elif k.size:
                 asym = (tg[k] - _batch.lag(rpi[k], req - rpi[k], a, b, cu, req)
                         - _batch.seg(np.full(k.size, req), r_end[idx[k]], a, b, cd)[1]
                         - p_tail[idx[k]])
@@ -576,7 +583,10 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
         act = None  # None: every element of idx is still iterating (no gathers)
         prev = np.full(idx.size, np.inf)
-        rpi, rei, missi = rpi, r_end[idx], p_tail[idx] - tg
+        rei, missi = r_end[idx], p_tail[idx] - tg
+        # a start (end) rate 0 for all: a scalar, one q0 per arc in the batch kernels
+        rpi = 0.0 if not rpi.any() else rpi
+        rei = 0.0 if not rei.any() else rei
         first = True
         for _ in range(_MAX_ITER):
             if act is None:
@@ -584,7 +594,7 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
                 f, df, d2f = F(rpi, rei, missi, sa)
             else:
                 sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
-                f, df, d2f = F(rpi[act], rei[act], missi[act], sa)
+                f, df, d2f = F(_batch._sub(rpi, act), _batch._sub(rei, act), missi[act], sa)
             la = np.where(f < 0.0, sa, la)
             ha = np.where(f > 0.0, sa, ha)
             den = 2.0 * df * df - f * d2f
@@ -645,7 +655,10 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         sigma[idx] = s
     k = np.nonzero(todo)[0]
     rs[k] = _batch.rate_after(rp[k], a, b, cu, sigma[k])
-    t_brk = _batch.seg(rs, r_end, a, b, cd)[0] + t_tail
+    if r_end.any():
+        t_brk = _batch.seg(rs, r_end, a, b, cd)[0] + t_tail
+    else:  # every brake ends at rest: seg(rs, 0), based at 0
+        t_brk = t_tail - _batch.seg_dx(0.0, rs, a, b, cd)[0]
     t1 = t_neg + sigma
     t2 = t1 + t_cr
     return t2 + t_brk, t1, t2, rs
