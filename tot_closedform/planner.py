@@ -99,13 +99,14 @@ def _arc(rf: float, rt: float, a: float, b: float, c: float) -> tuple[float, flo
     return _arcs.seg(rf, rt, a if (rf > 0 or rt > 0) else -a, b, c)
 
 
-def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
+def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=None):
     """Canonical branch: torque ``cu > 0`` then ``cd < 0`` (per unit alpha), ``dpsi >= G``.
 
     ``req``, ``req_d`` (optional): the terminal rates ``terminal_rate(a, b, cu)`` and
     ``-terminal_rate(a, b, -cd)``. Returns the arcs ``(duration, r_start, r_end, domain sign,
     c, kind, approached rate, heading change)`` of the plan in the canonical frame, and the
-    switch (or cruise) rate."""
+    switch (or cruise) rate. ``pre``: the rate-limit check's ``seg(r0, r_max)`` and
+    ``seg_dx(r3, r_max - r3)`` when already computed (``r0, r3 >= 0``)."""
     if req is None:
         req = terminal_rate(a, b, cu)
     arcs = []
@@ -145,8 +146,11 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None):
     s_lo, p_lo = _arcs.seg(rp, r3, a, b, cu) if r3 > rp else (0.0, 0.0)
     s_hi = math.inf
     if r_max is not None and r_max < req:
-        t_acc, p_acc = _arcs.seg(rp, r_max, a, b, cu)
-        t_b, p_b = _arcs.seg_dx(r_end, r_max - r_end, a, b, cd)  # = seg(r_max, r_end), negated
+        if pre is None:
+            t_acc, p_acc = _arcs.seg(rp, r_max, a, b, cu)
+            t_b, p_b = _arcs.seg_dx(r_end, r_max - r_end, a, b, cd)  # seg(r_max, r_end), negated
+        else:
+            t_acc, p_acc, t_b, p_b = pre
         excess = target - p_acc + p_b - p_tail
         if excess >= 0.0:
             return finish(t_acc, r_max, p_acc, excess / r_max, -t_b, -p_b)
@@ -349,14 +353,36 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
         d = model._derived
     dpsi = psi3 - psi0
     alpha, a, b, c_hi, c_lo, req_hi, req_lo = d
-    # the switching curve: the heading of the single arc r0 -> r3 (none when r0 == r3)
-    mirror = dpsi < (_arc(r0, r3, a, b, c_hi if r3 >= r0 else c_lo)[1] if r0 != r3 else 0.0)
+    # the switching curve: the heading G of the single arc r0 -> r3 (none when r0 == r3)
+    pre = None
+    mirror = None
+    if r_max is not None and r0 != r3:
+        # a cruise first: with r0, r3 >= 0 (in the frame of the move) G is at most the heading
+        # of the cruise threshold (the single arc is part of accelerate-to-r_max-and-brake),
+        # so a move beyond the threshold needs no G; the check is _solve_plus's own
+        sgn = 1.0 if r0 >= 0.0 and r3 >= 0.0 and dpsi >= 0.0 else (
+            -1.0 if r0 <= 0.0 and r3 <= 0.0 and dpsi <= 0.0 else 0.0)
+        if sgn != 0.0:
+            cu, cd, ru = (c_hi, c_lo, req_hi) if sgn > 0.0 else (-c_lo, -c_hi, -req_lo)
+            if r_max < ru:
+                R0, R3 = sgn * r0, sgn * r3
+                t_acc, p_acc = _arcs.seg(R0, r_max, a, b, cu)
+                t_b, p_b = _arcs.seg_dx(R3, r_max - R3, a, b, cd)
+                pre = (t_acc, p_acc, t_b, p_b)
+                if sgn * dpsi - p_acc + p_b - 0.0 >= 0.0:
+                    mirror = sgn < 0.0
+                pre_mirror = sgn < 0.0
+    if mirror is None:
+        mirror = dpsi < (_arc(r0, r3, a, b, c_hi if r3 >= r0 else c_lo)[1] if r0 != r3 else 0.0)
+    if pre is not None and mirror != pre_mirror:
+        pre = None
     if mirror:
-        arcs, rs = _solve_plus(a, b, -c_lo, -c_hi, -r0, -r3, -dpsi, r_max, -req_lo, -req_hi)
+        arcs, rs = _solve_plus(a, b, -c_lo, -c_hi, -r0, -r3, -dpsi, r_max, -req_lo, -req_hi,
+                               pre)
         sg = -1.0
         u_acc, u_brk = model.u_min, model.u_max
     else:
-        arcs, rs = _solve_plus(a, b, c_hi, c_lo, r0, r3, dpsi, r_max, req_hi, req_lo)
+        arcs, rs = _solve_plus(a, b, c_hi, c_lo, r0, r3, dpsi, r_max, req_hi, req_lo, pre)
         sg = 1.0
         u_acc, u_brk = model.u_max, model.u_min
     t = 0.0
