@@ -184,7 +184,7 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
         f_lo = p_lo + _arcs.seg(r3, r_end, a, b, cd)[1] + p_tail - target
     else:
         rs_lo = rp
-        f_lo = _arcs.seg(rp, r_end, a, b, cd)[1] + p_tail - target
+        f_lo = (_arcs.seg(rp, r_end, a, b, cd)[1] if rp != r_end else 0.0) + p_tail - target
     if f_lo >= 0.0:
         return finish(s_lo, rs_lo, p_lo, 0.0)
     s, h = _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail)
@@ -277,11 +277,14 @@ _OFFSETS: dict[tuple[float, ...], float] = {}
 def _asymptote_offset(a, b, cu, cd, rp, r_end, req) -> float:
     """``lag(rp -> req) + brake(req -> r_end)`` (rad): the heading a long move needs beyond
     ``req * sigma``. Rest-to-rest values are cached per vehicle and torque order."""
-    key = (a, b, cu, cd)
-    if rp == 0.0 and r_end == 0.0 and key in _OFFSETS:
-        return _OFFSETS[key]
+    rest = rp == 0.0 and r_end == 0.0
+    if rest:
+        key = (a, b, cu, cd)
+        off = _OFFSETS.get(key)
+        if off is not None:
+            return off
     off = _arcs.lag(rp, req - rp, a, b, cu, req) + _arcs.seg(req, r_end, a, b, cd)[1]
-    if rp == 0.0 and r_end == 0.0 and len(_OFFSETS) < 256:
+    if rest and len(_OFFSETS) < 256:
         _OFFSETS[key] = off
     return off
 
