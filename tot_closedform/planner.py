@@ -167,21 +167,10 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
     tanh, log1p = math.tanh, math.log1p
     miss0 = p_tail - target
 
-    def adv(s: float) -> tuple[float, float]:
-        """Switch rate and heading after sigma = ``s``: :func:`_arcs.advance`, with the
-        constants of this arc hoisted."""
-        z = mu * s
-        T = s * tanh(z) / z if z != 0.0 else s
-        x = q0u * T / (1.0 - hq1 * T)
-        rs = rp + x
-        if req - rs < near_eq:  # (never for req = inf)
-            w = a * x / K
-            return rs, req * s + x / K * (log1p(w) / w if w != 0.0 else 1.0)
-        return rs, seg_dx(rp, x, a, b, cu)[1]
-
     if s_lo > 0.0:
         rs_lo = r3
-        f_lo = p_lo + _arcs.seg(r3, r_end, a, b, cd)[1] + p_tail - target
+        f_lo = p_lo + (_arcs.seg(r3, r_end, a, b, cd)[1] if r3 != r_end else 0.0) + p_tail \
+            - target
     else:
         rs_lo = rp
         f_lo = (_arcs.seg(rp, r_end, a, b, cd)[1] if rp != r_end else 0.0) + p_tail - target
@@ -193,7 +182,8 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
     has_eq = math.isfinite(req)
     dcu = cd - cu
     for _ in range(_MAX_ITER):
-        # F: the heading miss f and its first two derivatives in sigma at s (adv() inlined)
+        # F: the heading miss f and its first two derivatives in sigma at s; the rate and
+        # heading after sigma = s are _arcs.advance with this arc's constants hoisted
         z = mu * s
         T = s * tanh(z) / z if z != 0.0 else s
         x = q0u * T / (1.0 - hq1 * T)
@@ -262,7 +252,7 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
             done = False
         s = s_new
         if done:
-            rs, ps = adv(s)
+            rs, ps = _arcs.advance(rp, a, b, cu, s, req)
             break
     else:
         raise ConvergenceError(
