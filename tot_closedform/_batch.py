@@ -304,6 +304,9 @@ class Segments:
     t_end: float
     initial: tuple[float, float, float, float]
     final: tuple[float, float, float, float]
+    ends: tuple = ()
+    """Optional ``(r, psi)`` at the end of each arc: an arc towards smaller ``|r|`` then takes
+    its heading from its end (the base of its integrals, one per arc)."""
 
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
         shape = t.shape
@@ -316,7 +319,7 @@ class Segments:
             out[:, edges[-1]:] = np.array(self.final)[:, None]
             for n, arc in enumerate(self.arcs):
                 if edges[n + 1] > edges[n]:
-                    self._arc(arc, tf, slice(edges[n], edges[n + 1]), out)
+                    self._arc(arc, tf, slice(edges[n], edges[n + 1]), out, n)
             return tuple(v.reshape(shape) for v in out)
         before = tf < 0.0
         after = tf >= self.t_end
@@ -329,12 +332,18 @@ class Segments:
             for n, arc in enumerate(self.arcs):
                 k = np.nonzero(j == n)[0]
                 if k.size:
-                    self._arc(arc, tf, k, out)
+                    self._arc(arc, tf, k, out, n)
         return tuple(v.reshape(shape) for v in out)
 
-    def _arc(self, arc, tf: np.ndarray, k, out: np.ndarray) -> None:
-        """Fill ``out[:, k]`` with the states of one arc at the times ``tf[k]``."""
+    def _arc(self, arc, tf: np.ndarray, k, out: np.ndarray, n: int = -1) -> None:
+        """Fill ``out[:, k]`` with the states of one arc (number ``n``) at the times
+        ``tf[k]``."""
         t0, rb, psib, A, c, u, req, cruise = arc
+        from_end = None
+        if not cruise and self.ends and abs(req) == np.inf:
+            re, psie = self.ends[n]
+            if abs(re) < abs(rb) and re * rb >= 0.0:
+                from_end = re, psie, rb - re
         ch = 1 << 15  # cache-sized chunks
         if isinstance(k, slice):
             parts = [slice(i, min(i + ch, k.stop)) for i in range(k.start, k.stop, ch)]
@@ -346,6 +355,15 @@ class Segments:
                 out[0, sl] = psib + rb * tau
                 out[1, sl] = rb
                 out[2, sl] = 0.0
+            elif from_end is not None:
+                # psi = psi_end - (heading from r down to r_end), based at r_end like seg()
+                re, psie, d0 = from_end
+                x = rate_change(rb, A, self.b, c, tau)
+                r = rb + x
+                x += d0  # r - r_end
+                out[0, sl] = psie + seg_dx(re, x, A, self.b, c)[1]
+                out[1, sl] = r
+                out[2, sl] = c + r * (self.b + A * r)
             else:
                 r, dpsi = advance(rb, A, self.b, c, tau, req)
                 out[0, sl] = psib + dpsi

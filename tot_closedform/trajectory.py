@@ -100,9 +100,15 @@ class Trajectory:
     @cached_property
     def _segments(self) -> _batch.Segments:
         m = self.model
-        return _batch.Segments(arcs=self._arcs, b=m.b, t_end=self.duration,
+        arcs = self._arcs
+        ends = ()
+        if arcs and self.phases:  # the end of each arc: the next one's start, the plan's end
+            ends = tuple((nxt[1], nxt[2]) for nxt in arcs[1:]) + (
+                (self.phases[-1].r_end, self.phases[-1].psi_end),)
+        return _batch.Segments(arcs=arcs, b=m.b, t_end=self.duration,
                                initial=(self.psi0, self.r0, 0.0, m.holding_torque(self.r0)),
-                               final=(self.psi3, self.r3, 0.0, m.holding_torque(self.r3)))
+                               final=(self.psi3, self.r3, 0.0, m.holding_torque(self.r3)),
+                               ends=ends)
 
     @property
     def cruises(self) -> bool:
