@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from tot_closedform import YawModel, load_vehicle, plan, plan_many, vehicle_names
-from tot_closedform.verify import integrate_phases
+from tot_closedform.verify import final_miss
 
 
 def random_models(rng: np.random.Generator, k: int) -> list[YawModel]:
@@ -55,12 +55,13 @@ def random_manoeuvres(rng: np.random.Generator, model: YawModel, n: int):
 
 
 def integrate(model: YawModel, dpsi: float, r0: float, r3: float, r_max: float | None):
-    """Relative final-state errors of the plan, integrated by DOP853 phase by phase."""
+    """Relative final-state errors of the plan, integrated by DOP853 phase by phase (two
+    tolerance settings, the smaller miss: see :func:`tot_closedform.verify.final_miss`)."""
     tr = plan(model, 0.0, dpsi, r0, r3, r_max)
-    y, _ = integrate_phases(model, 0.0, r0, tr.phases, rtol=1e-12)
+    e_psi, e_r = final_miss(model, 0.0, r0, dpsi, r3, tr.phases)
     t = np.linspace(0.0, tr.duration, 257)
     travelled = max(1.0, abs(dpsi), float(np.max(np.abs(tr.at(t).psi))))
-    return abs(y[0] - dpsi) / travelled, abs(y[1] - r3) / max(1.0, abs(r3))
+    return e_psi / travelled, e_r / max(1.0, abs(r3))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -118,6 +119,12 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             done_int += 1
             e_psi, e_r = integrate(model, float(dpsi[i]), float(r0[i]), float(r3[i]), lim)
+            if e_psi > summary["max_psi_err"]:
+                summary["worst_psi_case"] = {
+                    "model": model.name, "a": model.a, "b": model.b, "alpha": model.alpha,
+                    "u_max": model.u_max, "u_min": model.u_min, "dpsi": float(dpsi[i]),
+                    "r0": float(r0[i]), "r3": float(r3[i]), "r_max": lim,
+                    "duration": float(bp.duration[i])}
             summary["max_psi_err"] = max(summary["max_psi_err"], e_psi)
             summary["max_r_err"] = max(summary["max_r_err"], e_r)
             summary["n_integrated"] += 1

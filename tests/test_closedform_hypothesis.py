@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from conftest import integrate_phases
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tot_closedform import YawModel, plan, plan_many
+from tot_closedform.verify import final_miss
 
 coef = st.one_of(st.just(0.0), st.floats(1e-12, 1e-6), st.floats(1e-6, 20.0))
 
@@ -60,10 +60,10 @@ def _check(model, dpsi, r0, r3, r_max, integrate):
     t_res = 8 * 2.2e-16 * (abs(r0) + abs(r3)) / min(model.c_max, -model.c_min)
     assert abs(bp.duration[0] - tr.duration) <= 1e-11 * tr.duration + t_res
     if integrate and tr.phases and tr.duration < 1e3:
-        y, _ = integrate_phases(model, 0.0, r0, tr.phases, rtol=1e-11)
-        scale = max(1.0, abs(dpsi) * 1e-2, max(abs(r0), abs(r3), 1.0) * tr.duration * 1e-2)
-        assert abs(y[0] - dpsi) <= 1e-7 * scale
-        assert abs(y[1] - r3) <= 1e-7 * max(1.0, abs(r3))
+        e_psi, e_r = final_miss(model, 0.0, r0, dpsi, r3, tr.phases)
+        travelled = max(1.0, abs(dpsi), float(np.max(np.abs(s.psi))))
+        assert e_psi <= 1e-9 * travelled
+        assert e_r <= 1e-9 * max(1.0, abs(r3))
 
 
 @settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -14,11 +14,11 @@ import numpy as np
 
 from .model import YawModel
 
-__all__ = ["integrate_phases"]
+__all__ = ["final_miss", "integrate_phases"]
 
 
 def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
-                     rtol: float = 1e-12, atol: float = 1e-13,
+                     rtol: float = 1e-12, atol: float = 1e-14,
                      t_eval: Sequence[float] | None = None):
     """Integrate the model through ``phases`` (objects with ``t_start``, ``t_end``, ``u``).
 
@@ -58,3 +58,19 @@ def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
                 y[1] = 0.0
             t = t_stop
     return y, out
+
+
+def final_miss(model: YawModel, psi0: float, r0: float, psi3: float, r3: float,
+               phases: Iterable) -> tuple[float, float]:
+    """Final-state miss ``(|psi(T) - psi3|, |r(T) - r3|)`` (rad, rad/s) of the torque schedule
+    ``phases`` by two DOP853 integrations with different tolerances (rtol/atol 1e-12/1e-14 and
+    1e-13/1e-15), the smaller of the two.
+
+    A wrong schedule misses in both; DOP853's occasional glitch (seen on long, slow arcs that
+    end at ``r = 0``, where the kink event lands a hair early) shows in one only."""
+    phases = list(phases)
+    misses = []
+    for rtol, atol in ((1e-12, 1e-14), (1e-13, 1e-15)):
+        y, _ = integrate_phases(model, psi0, r0, phases, rtol=rtol, atol=atol)
+        misses.append((abs(y[0] - psi3), abs(y[1] - r3)))
+    return min(misses)
