@@ -99,6 +99,20 @@ def _arc(rf: float, rt: float, a: float, b: float, c: float) -> tuple[float, flo
     return _arcs.seg(rf, rt, a if (rf > 0 or rt > 0) else -a, b, c)
 
 
+def _limit_slack(a, b, cu, cd, rp, r_end, r_max, need) -> bool:
+    """True when the rate limit surely does not bind: ``need`` (rad) is below a lower bound of
+    the heading of accelerating from ``rp >= 0`` to ``r_max`` and braking to ``r_end >= 0``.
+
+    On positive rates ``q_up <= cu`` and ``|q_down| <= -cd - b r_max - a r_max^2``, so the
+    double-integrator distances with those accelerations bound it from below (no arc needed)."""
+    if r_end < 0.0:
+        return False
+    q_brake = -cd - r_max * (b + a * r_max)
+    bound = (r_max * r_max - rp * rp) / (2.0 * cu) + (r_max * r_max - r_end * r_end) / (
+        2.0 * q_brake)
+    return need < bound * (1.0 - 1e-9)
+
+
 def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=None):
     """Canonical branch: torque ``cu > 0`` then ``cd < 0`` (per unit alpha), ``dpsi >= G``.
 
@@ -145,7 +159,8 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
 
     s_lo, p_lo = _arcs.seg(rp, r3, a, b, cu) if r3 > rp else (0.0, 0.0)
     s_hi = math.inf
-    if r_max is not None and r_max < req:
+    if r_max is not None and r_max < req and not _limit_slack(a, b, cu, cd, rp, r_end, r_max,
+                                                              target - p_tail):
         if pre is None:
             t_acc, p_acc = _arcs.seg(rp, r_max, a, b, cu)
             t_b, p_b = _arcs.seg_dx(r_end, r_max - r_end, a, b, cd)  # seg(r_max, r_end), negated
@@ -282,20 +297,21 @@ def _asymptote_offset(a, b, cu, cd, rp, r_end, req) -> float:
 def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail):
     """Starting point of the Newton iteration and a time scale ``h`` (s) for bracket expansion.
 
-    Short moves (the double integrator's switch rate below half the terminal rate): the double
-    integrator's switch; longer ones: the long-move asymptote
-    ``req sigma + lag(req) + brake(req) = target`` (exact up to ``exp(-2 mu sigma)``); kept
-    strictly inside the bracket."""
+    The optimum lies between the double integrator's switch (short moves) and the long-move
+    asymptote ``req sigma + lag(req) + brake(req) = target`` (exact up to
+    ``exp(-2 mu sigma)``); the guess blends them by the double integrator's switch rate over
+    the terminal rate, and is kept strictly inside the bracket."""
     h = math.sqrt(2.0 * abs(target) / cu) + (abs(r0) + abs(r3)) / cu
     rs_di = math.sqrt(max((cu * r3 * r3 - cd * max(r0, 0.0) ** 2 - 2.0 * cu * cd * target)
                           / (cu - cd), 0.0))
-    if math.isfinite(req):
-        if rs_di < 0.5 * (rp + req):
-            s = (rs_di - rp) / cu
-        else:
-            s = (target - _asymptote_offset(a, b, cu, cd, rp, r_end, req) - p_tail) / req
-    else:
-        s = (rs_di - rp) / cu
+    s = (rs_di - rp) / cu
+    x = rs_di / req  # (0 for req = inf)
+    if x > 0.25:
+        # blend towards the long-move asymptote, w = 1 - exp(-(x/0.725)^2.53): fitted to the
+        # optimum's sigma on the bundled vehicles (within ~15 % of the gap between the two)
+        s_as = (target - _asymptote_offset(a, b, cu, cd, rp, r_end, req) - p_tail) / req
+        if s_as > s:
+            s += (s_as - s) * -math.expm1(-((x / 0.725) ** 2.53))
     if not s > s_lo:
         s = s_lo + h
     if s_hi < math.inf and not s < s_hi:
@@ -357,7 +373,8 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
             -1.0 if r0 <= 0.0 and r3 <= 0.0 and dpsi <= 0.0 else 0.0)
         if sgn != 0.0:
             cu, cd, ru = (c_hi, c_lo, req_hi) if sgn > 0.0 else (-c_lo, -c_hi, -req_lo)
-            if r_max < ru:
+            if r_max < ru and not _limit_slack(a, b, cu, cd, sgn * r0, sgn * r3, r_max,
+                                               sgn * dpsi):
                 R0, R3 = sgn * r0, sgn * r3
                 t_acc, p_acc = _arcs.seg(R0, r_max, a, b, cu)
                 t_b, p_b = _arcs.seg_dx(R3, r_max - R3, a, b, cd)
