@@ -103,11 +103,6 @@ def seg_dx(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, fl
     return sgn * t, sgn * (rb * t + x * g * J)
 
 
-def rate_after(rb: float, A: float, b: float, c: float, tau: float) -> float:
-    """Rate (rad/s) after ``tau`` s on ``r' = A r^2 + b r + c`` from ``rb`` (Riccati solution)."""
-    return rb + rate_change(rb, A, b, c, tau)
-
-
 def rate_change(rb: float, A: float, b: float, c: float, tau: float) -> float:
     """Change of rate ``r(tau) - rb`` (rad/s), to full relative precision."""
     if tau == 0.0:

@@ -17,6 +17,7 @@ indistinguishable from the terminal rate in floating point, its duration is not)
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -424,6 +425,7 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
 
 
 # ---------------------------------------------------------------------------- batch
+@dataclass(frozen=True, eq=False, repr=False)
 class BatchPlan:
     """Result of :func:`plan_many`: arrays shaped like the broadcast inputs.
 
@@ -441,14 +443,11 @@ class BatchPlan:
         Torque of the first phase (N m): ``u_max`` or ``u_min``.
     """
 
-    __slots__ = ("duration", "t_switch", "t_brake", "switch_rate", "first_torque")
-
-    def __init__(self, duration, t_switch, t_brake, switch_rate, first_torque):
-        self.duration = duration
-        self.t_switch = t_switch
-        self.t_brake = t_brake
-        self.switch_rate = switch_rate
-        self.first_torque = first_torque
+    duration: np.ndarray
+    t_switch: np.ndarray
+    t_brake: np.ndarray
+    switch_rate: np.ndarray
+    first_torque: np.ndarray
 
     @property
     def switch_times(self) -> np.ndarray:
