@@ -604,16 +604,18 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         rs_di = np.sqrt(np.maximum((cu * R3i ** 2 - cd * np.maximum(R0i, 0.0) ** 2
                                     - 2.0 * cu * cd * tg) / (cu - cd), 0.0))
         s = (rs_di - rpi) / cu
-        if math.isfinite(req):
-            k = np.nonzero(rs_di >= 0.5 * (rpi + req))[0]
-            if k.size and not (rpi[k].any() or r_end[idx[k]].any()):  # all rest to rest
-                s[k] = (tg[k] - _asymptote_offset(a, b, cu, cd, 0.0, 0.0, req)
-                        - p_tail[idx[k]]) / req
-            elif k.size:
-                asym = (tg[k] - _batch.lag(rpi[k], req - rpi[k], a, b, cu, req)
-                        - _batch.seg(np.full(k.size, req), r_end[idx[k]], a, b, cd)[1]
-                        - p_tail[idx[k]])
-                s[k] = asym / req
+        # the same start as _initial_sigma: blended towards the long-move asymptote
+        x = rs_di / req  # (0 for req = inf)
+        k = np.nonzero(x > 0.25)[0]
+        if k.size:
+            if not (rpi[k].any() or r_end[idx[k]].any()):  # all rest to rest
+                off = _asymptote_offset(a, b, cu, cd, 0.0, 0.0, req)
+            else:
+                off = (_batch.lag(rpi[k], req - rpi[k], a, b, cu, req)
+                       + _batch.seg(np.full(k.size, req), r_end[idx[k]], a, b, cd)[1])
+            s_as = (tg[k] - off - p_tail[idx[k]]) / req
+            w = -np.expm1(-((x[k] / 0.725) ** 2.53))
+            s[k] += np.maximum(s_as - s[k], 0.0) * w
         s = np.where(s > lo, s, lo + h)
         s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
         act = None  # None: every element of idx is still iterating (no gathers)
