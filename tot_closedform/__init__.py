@@ -7,7 +7,14 @@ bang-bang with one switch and no cruise without a rate limit, bang-cruise-bang w
 with their errata corrected, live in :mod:`tot_closedform.paper`.
 """
 
-from .errors import InvalidParameterError, UnreachableStateError
+from .errors import (
+    ConvergenceError,
+    DivergenceError,
+    InvalidFileError,
+    InvalidParameterError,
+    ShortMoveError,
+    UnreachableStateError,
+)
 from .model import YawModel, load_vehicle, terminal_rate, vehicle_names
 from .paper import (
     ERRATA,
@@ -16,16 +23,17 @@ from .paper import (
     PaperState,
     PaperTrajectory,
     Reference,
-    ShortMoveError,
     paper_trajectory,
 )
-from .planner import BatchPlan, ConvergenceError, plan, plan_many, shortest_turn
-from .trajectory import Phase, Trajectory, TrajectoryState
+from .planner import BatchPlan, plan, plan_many, shortest_turn
+from .trajectory import ManoeuvreTrajectory, Phase, Trajectory, TrajectoryState
 
 __all__ = [
     "ERRATA",
     "BatchPlan",
     "ConvergenceError",
+    "DivergenceError",
+    "InvalidFileError",
     "Erratum",
     "ErratumCase",
     "PaperState",
@@ -34,6 +42,7 @@ __all__ = [
     "ShortMoveError",
     "paper_trajectory",
     "InvalidParameterError",
+    "ManoeuvreTrajectory",
     "Phase",
     "Trajectory",
     "TrajectoryState",

@@ -1,7 +1,10 @@
-"""Exceptions raised by the tot suite.
+"""Every exception the tot suite raises, in one module.
 
-Every bad input raises a subclass of :class:`ValueError` that names the parameter, its value
-and the allowed range, so a caller can catch ``ValueError`` or the precise class.
+Bad input raises a subclass of :class:`ValueError` that names the parameter, its value and the
+allowed range (and the file, when the value came from one), so a caller can catch
+``ValueError`` or the precise class. A computation that cannot deliver a correct answer raises
+a :class:`RuntimeError` subclass (or, for a diverging simulation, :class:`FloatingPointError`):
+never a silent wrong result, never NaN or inf in a returned object.
 """
 
 from __future__ import annotations
@@ -10,7 +13,11 @@ import math
 from typing import Any
 
 __all__ = [
+    "ConvergenceError",
+    "DivergenceError",
+    "InvalidFileError",
     "InvalidParameterError",
+    "ShortMoveError",
     "UnreachableStateError",
     "check_finite",
 ]
@@ -19,36 +26,113 @@ __all__ = [
 class InvalidParameterError(ValueError):
     """A parameter is NaN, infinite, of the wrong sign or outside its allowed range.
 
-    Attributes
+    Parameters
     ----------
     name : str
-        The parameter's name as the caller spelled it.
+        The parameter's name as the caller spelled it (a file key for values read from files).
     value : Any
         The offending value.
     allowed : str
         The allowed range, in words or interval notation.
+    detail : str, optional
+        Why, when the range alone does not say it.
+    source : str, optional
+        The file (or other source) the value came from; the message starts with it.
+
+    Attributes
+    ----------
+    name, value, allowed, detail, source
+        As given.
     """
 
-    def __init__(self, name: str, value: Any, allowed: str, detail: str = "") -> None:
+    def __init__(self, name: str, value: Any, allowed: str, detail: str = "",
+                 source: str | None = None) -> None:
         self.name = name
         self.value = value
         self.allowed = allowed
+        self.detail = detail
+        self.source = None if source is None else str(source)
         msg = f"{name} = {value!r} is not allowed: must be {allowed}"
         if detail:
             msg += f" ({detail})"
+        if self.source:
+            msg = f"{self.source}: {msg}"
         super().__init__(msg)
 
 
 class UnreachableStateError(InvalidParameterError):
-    """A requested yaw rate cannot be reached or held (at or beyond a terminal rate or r_max)."""
+    """A requested yaw rate cannot be reached or held (beyond a terminal rate or ``r_max``)."""
 
 
-def check_finite(name: str, value: float) -> float:
-    """Return ``float(value)`` or raise :class:`InvalidParameterError` if it is not finite."""
+class InvalidFileError(InvalidParameterError):
+    """A file (vehicle TOML, manoeuvre log) is malformed: a missing, unknown or mistyped key,
+    or a bad row. ``name`` is the key, column or row, ``source`` the file."""
+
+
+class ShortMoveError(InvalidParameterError):
+    """The move is too short for the paper's three-period construction (a "short move").
+
+    The corrected long-move test (``docs/errata.md``, erratum to Section 3.4) is
+    ``psi3 - psi1* > dpsi3*`` (for a negative move ``psi3 - psi1* < dpsi3*``); when it fails,
+    the cruise of eq. 32 would have a negative duration and, as the paper prescribes, the move
+    must be solved numerically (``tot_numeric``) or by the exact planner without a cruise.
+
+    Attributes
+    ----------
+    psi0, psi3 : float
+        Start and target headings (rad).
+    psi1_star : float
+        Heading at the end of the acceleration, eq. 25 (rad, absolute).
+    dpsi1_star : float
+        ``psi1* - psi0``: heading change of the acceleration to ``r1`` (rad, signed).
+    dpsi3_star : float
+        Heading change of the braking from ``r1`` to ``r3``, eq. 30 (rad, signed).
+    critical_distance : float
+        ``|dpsi1* + dpsi3*|``: the shortest ``|psi3 - psi0|`` that is a long move (rad).
+    r1 : float
+        Cruise rate (rad/s, signed).
+    """
+
+    def __init__(self, psi0: float, psi3: float, psi1_star: float, dpsi3_star: float,
+                 r1: float) -> None:
+        self.psi0 = psi0
+        self.psi3 = psi3
+        self.psi1_star = psi1_star
+        self.dpsi1_star = psi1_star - psi0
+        self.dpsi3_star = dpsi3_star
+        self.critical_distance = abs(self.dpsi1_star + dpsi3_star)
+        self.r1 = r1
+        op = ">" if r1 >= 0.0 else "<"
+        super().__init__(
+            "psi3", psi3,
+            f"a long move, psi3 - psi1* {op} dpsi3* (here {psi3 - psi1_star:.12g} vs "
+            f"{dpsi3_star:.12g} rad), i.e. |psi3 - psi0| > D(r1) = "
+            f"{self.critical_distance:.12g} rad for the cruise rate r1 = {r1:.12g} rad/s",
+            detail=f"short move: |psi3 - psi0| = {abs(psi3 - psi0):.12g} rad; "
+                   f"psi1* = {psi1_star:.12g} rad, dpsi1* = {self.dpsi1_star:.12g} rad, "
+                   f"dpsi3* = {dpsi3_star:.12g} rad. As the paper prescribes, solve it "
+                   "numerically (tot_numeric), or exactly with tot_closedform.plan",
+        )
+
+
+class ConvergenceError(RuntimeError):
+    """An iteration failed to converge: a bug to report, never a silent wrong result."""
+
+
+class DivergenceError(FloatingPointError):
+    """A simulation's state became non-finite (the closed loop or the plant diverged)."""
+
+
+def check_finite(name: str, value: Any, source: str | None = None) -> float:
+    """Return ``float(value)`` or raise :class:`InvalidParameterError` if it is not a finite
+    real number (booleans and complex numbers are refused too)."""
+    if isinstance(value, bool) or isinstance(value, complex):
+        raise InvalidParameterError(name, value, "a finite real number", source=source)
     try:
         v = float(value)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(name, value, "a finite real number") from None
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidParameterError(name, value, "a finite real number",
+                                    source=source) from None
     if not math.isfinite(v):
-        raise InvalidParameterError(name, value, "a finite real number")
+        raise InvalidParameterError(name, value, "a finite real number", source=source)
     return v

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .dynamics import holding_torque, yaw_acceleration
 from .errors import InvalidParameterError, check_finite
 
 try:  # Python >= 3.11
@@ -177,20 +178,20 @@ class YawModel:
     def f(self, r: Any, u: Any, d: Any = 0.0) -> Any:
         """Yaw acceleration ``r' = a r|r| + b r + (u + d)/alpha`` (rad/s^2), eq. 5.
 
-        Works on floats and on numpy arrays (broadcast)."""
-        if isinstance(r, float | int) and isinstance(u, float | int) and isinstance(d, float | int):
-            return self.a * r * abs(r) + self.b * r + (u + d) / self.alpha
-        r = np.asarray(r, dtype=float)
-        return self.a * r * np.abs(r) + self.b * r + (np.asarray(u) + np.asarray(d)) / self.alpha
+        :func:`tot_closedform.dynamics.yaw_acceleration` with this model's coefficients: floats,
+        numpy arrays (broadcast) and CasADi expressions alike."""
+        if isinstance(r, list | tuple):
+            r = np.asarray(r, dtype=float)
+        return yaw_acceleration(r, u, self.a, self.b, self.alpha, d)
 
     def holding_torque(self, r: Any) -> Any:
         """Torque that holds the yaw rate ``r`` constant: ``-alpha (a r|r| + b r)`` (N m).
 
-        This, not 0, is the torque during the cruise of a rate-limited TOT (DESIGN.md sec. 2)."""
-        if isinstance(r, float | int):
-            return -self.alpha * (self.a * r * abs(r) + self.b * r)
-        r = np.asarray(r, dtype=float)
-        return -self.alpha * (self.a * r * np.abs(r) + self.b * r)
+        This, not 0, is the torque during the cruise of a rate-limited TOT
+        (``docs/structure.md``)."""
+        if isinstance(r, list | tuple):
+            r = np.asarray(r, dtype=float)
+        return holding_torque(r, self.a, self.b, self.alpha)
 
     def derated(self, k: float) -> YawModel:
         """The same vehicle with both torque bounds scaled by ``k`` in (0, 1].

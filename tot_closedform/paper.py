@@ -55,7 +55,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .errors import InvalidParameterError, check_finite
+from .errors import InvalidParameterError, ShortMoveError, check_finite
 from .model import YawModel
 
 __all__ = [
@@ -104,52 +104,6 @@ __all__ = [
 ]
 
 Array = Any  # float or numpy array
-
-
-class ShortMoveError(InvalidParameterError):
-    """The move is too short for the paper's three-period construction (a "short move").
-
-    The corrected long-move test (DESIGN.md section 4, erratum to Section 3.4) is
-    ``psi3 - psi1* > dpsi3*`` (for a negative move ``psi3 - psi1* < dpsi3*``); when it fails,
-    the cruise of eq. 32 would have a negative duration and, as the paper prescribes, the move
-    must be solved numerically (``tot_numeric``) or by the exact planner without a cruise.
-
-    Attributes
-    ----------
-    psi0, psi3 : float
-        Start and target headings (rad).
-    psi1_star : float
-        Heading at the end of the acceleration, eq. 25 (rad, absolute).
-    dpsi1_star : float
-        ``psi1* - psi0``: heading change of the acceleration to ``r1`` (rad, signed).
-    dpsi3_star : float
-        Heading change of the braking from ``r1`` to ``r3``, eq. 30 (rad, signed).
-    critical_distance : float
-        ``|dpsi1* + dpsi3*|``: the shortest ``|psi3 - psi0|`` that is a long move (rad).
-    r1 : float
-        Cruise rate (rad/s, signed).
-    """
-
-    def __init__(self, psi0: float, psi3: float, psi1_star: float, dpsi3_star: float,
-                 r1: float) -> None:
-        self.psi0 = psi0
-        self.psi3 = psi3
-        self.psi1_star = psi1_star
-        self.dpsi1_star = psi1_star - psi0
-        self.dpsi3_star = dpsi3_star
-        self.critical_distance = abs(self.dpsi1_star + dpsi3_star)
-        self.r1 = r1
-        op = ">" if r1 >= 0.0 else "<"
-        super().__init__(
-            "psi3", psi3,
-            f"a long move, psi3 - psi1* {op} dpsi3* (here {psi3 - psi1_star:.12g} vs "
-            f"{dpsi3_star:.12g} rad), i.e. |psi3 - psi0| > D(r1) = "
-            f"{self.critical_distance:.12g} rad for the cruise rate r1 = {r1:.12g} rad/s",
-            detail=f"short move: |psi3 - psi0| = {abs(psi3 - psi0):.12g} rad; "
-                   f"psi1* = {psi1_star:.12g} rad, dpsi1* = {self.dpsi1_star:.12g} rad, "
-                   f"dpsi3* = {dpsi3_star:.12g} rad. As the paper prescribes, solve it "
-                   "numerically (tot_numeric), or exactly with tot_closedform.plan",
-        )
 
 
 # ---------------------------------------------------------------------------------- helpers

@@ -22,16 +22,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _arcs, _batch
-from .errors import InvalidParameterError, UnreachableStateError, check_finite
+from .errors import (
+    ConvergenceError,
+    InvalidParameterError,
+    UnreachableStateError,
+    check_finite,
+)
 from .model import YawModel, terminal_rate
 from .trajectory import Phase, Trajectory
 
 __all__ = ["plan", "plan_many", "shortest_turn", "validate_request", "BatchPlan",
            "ConvergenceError"]
 
-
-class ConvergenceError(RuntimeError):
-    """The switch iteration failed to converge: a bug, never a silent wrong trajectory."""
 
 _MAX_ITER = 100
 _RTOL = 2e-16
@@ -412,15 +414,15 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
         seg_list.append((t, rb, psi, s * a, c, u, req, kind == "cruise"))
         if kind == last_kind:  # the two one-sign parts of one torque phase
             last = phases.pop()
-            phases.append(new(Phase, (kind, last[1], t + dur, u, last[4], re, last[6],
+            phases.append(new(Phase, (kind, last[1], last[2] + dur, u, last[4], re, last[6],
                                       psi + dp)))
         else:
-            phases.append(new(Phase, (kind, t, t + dur, u, rb, re, psi, psi + dp)))
+            phases.append(new(Phase, (kind, t, dur, u, rb, re, psi, psi + dp)))
         last_kind = kind
         t += dur
         psi += dp
     return Trajectory._make(model, psi0, psi3, r0, r3, r_max, t,
-                            tuple([ph[2] for ph in phases[:-1]]), sg * rs, tuple(phases),
+                            tuple([ph[1] + ph[2] for ph in phases[:-1]]), sg * rs, tuple(phases),
                             tuple(seg_list))
 
 

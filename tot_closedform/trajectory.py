@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
 from . import _batch
 from .model import YawModel
 
-__all__ = ["Phase", "Trajectory", "TrajectoryState"]
+__all__ = ["ManoeuvreTrajectory", "Phase", "Trajectory", "TrajectoryState"]
 
 
 class TrajectoryState(NamedTuple):
@@ -28,17 +28,21 @@ class TrajectoryState(NamedTuple):
 
 
 class Phase(NamedTuple):
-    """One constant-torque phase of a time-optimal trajectory (an immutable record).
+    """One constant-input phase of a manoeuvre (an immutable record); the phase record of every
+    trajectory of the suite (closed form, the paper's construction, numeric optima).
 
     ``kind`` is ``"accelerate"`` for the bang phase before the switch (or the cruise),
     ``"cruise"`` for the constant-rate phase of a rate-limited plan (holding torque), and
     ``"brake"`` for the bang phase after it. Times in s from the start of the manoeuvre,
-    headings in rad, rates in rad/s, torque in N m.
+    headings in rad, rates in rad/s, torque in N m (or the model's input units).
+
+    ``duration`` is stored exactly as computed, not as a difference of absolute times: a brake
+    of 1e-13 s at the end of a 1e6 s move keeps all its digits (``t_end`` is derived).
     """
 
     kind: str
     t_start: float
-    t_end: float
+    duration: float
     u: float
     r_start: float
     r_end: float
@@ -46,9 +50,34 @@ class Phase(NamedTuple):
     psi_end: float
 
     @property
+    def t_end(self) -> float:
+        """``t_start + duration`` (s), rounded like any sum of absolute times."""
+        return self.t_start + self.duration
+
+
+class ManoeuvreTrajectory(Protocol):
+    """What every result that describes one manoeuvre offers (``docs/api.md``).
+
+    :class:`Trajectory` (closed form), :class:`~tot_closedform.paper.PaperTrajectory`,
+    :class:`tot_numeric.MinTimeResult` and the coupled-vehicle optimum implement it;
+    :func:`tot_control.simulate` accepts any of them as the reference.
+    """
+
+    @property
     def duration(self) -> float:
-        """``t_end - t_start`` (s)."""
-        return self.t_end - self.t_start
+        """Arrival time (s)."""
+
+    @property
+    def switch_times(self) -> tuple[float, ...]:
+        """Times (s, from the start) at which the input changes, inside ``(0, duration)``."""
+
+    @property
+    def phases(self) -> tuple[Any, ...]:
+        """Phases in order, each with ``kind``, ``t_start``, ``duration`` and ``t_end``."""
+
+    def at(self, t: Any) -> Any:
+        """State at time(s) ``t`` (s from the start), vectorised; for yaw trajectories a
+        :class:`TrajectoryState` (``psi, r, rdot, u``)."""
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError, check_finite
+from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
 
 from .controllers import Controller
 from .plant import Plant
@@ -321,7 +321,7 @@ def simulate(plant: Plant, controller: Controller, reference: Any, t_end: float,
         psi += h6 * (r + 2.0 * r2 + 2.0 * r3 + r4)
         r += h6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if not (math.isfinite(psi) and math.isfinite(r)):
-            raise FloatingPointError(f"the simulation diverged at t = {t[i + 1]:.4g} s")
+            raise DivergenceError(f"the simulation diverged at t = {t[i + 1]:.4g} s")
     PSI[n], R[n], U[n], UC[n] = psi, r, u, uc
 
     psi_a = np.asarray(PSI)

@@ -1,0 +1,71 @@
+"""The decoupled yaw dynamics, written once for every backend (paper eq. 5-7).
+
+``psi' = r``,  ``r' = a r|r| + b r + (u + d)/alpha``  (see ``docs/model.md``).
+
+Every package of the suite evaluates the model through :func:`yaw_acceleration`: the closed
+form's reference integration, the CasADi NLPs (collocation with a smoothed ``|r|``, multiphase
+arcs on which the sign of ``r`` is fixed), the CVODES re-simulation, the closed-loop plants and
+the controllers' model inversion. The backend is chosen by the arguments, never by this module:
+
+- python floats and numpy arrays: the default ``absf=abs`` (``abs`` dispatches to
+  ``ndarray.__abs__``);
+- CasADi ``SX``/``MX``: the default ``abs`` is ``fabs`` there too;
+- a smoothed kink for collocation: ``absf=lambda r: ca.sqrt(r * r + eps * eps)``;
+- a sign-split arc (``r`` of one sign ``s`` on the arc): ``absf=lambda r: s * r``, which makes
+  the right-hand side the smooth quadratic ``s a r^2 + b r + c`` of ``docs/arcs.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["damping", "holding_torque", "yaw_acceleration"]
+
+
+def damping(r: Any, a: Any, b: Any, absf: Callable[[Any], Any] = abs) -> Any:
+    """Hydrodynamic yaw damping per unit inertia ``a r|r| + b r`` (rad/s^2), eq. 5.
+
+    Parameters
+    ----------
+    r : float, ndarray or CasADi expression
+        Yaw rate (rad/s).
+    a : float or the same kind as ``r``
+        Quadratic coefficient ``N_|r|r / alpha`` (1/rad), ``<= 0``.
+    b : float or the same kind as ``r``
+        Linear coefficient ``N_r / alpha`` (1/s), ``<= 0``.
+    absf : callable, optional
+        The absolute value to use for ``|r|`` (see the module docstring).
+    """
+    return a * r * absf(r) + b * r
+
+
+def yaw_acceleration(r: Any, u: Any, a: Any, b: Any, alpha: Any, d: Any = 0.0,
+                     absf: Callable[[Any], Any] = abs) -> Any:
+    """Yaw acceleration ``r' = a r|r| + b r + (u + d)/alpha`` (rad/s^2), paper eq. 5.
+
+    Parameters
+    ----------
+    r : float, ndarray or CasADi expression
+        Yaw rate (rad/s).
+    u : like ``r``
+        Control torque (N m), or the model's input in its own units: for a model whose input
+        is the rudder angle (rad), ``alpha`` is in s^2 and ``u/alpha`` still in rad/s^2.
+    a, b : like ``r``
+        Quadratic (1/rad) and linear (1/s) damping coefficients, eq. 6 (corrected).
+    alpha : like ``r``
+        Total yaw inertia ``Iz - N_rdot`` (kg m^2), ``> 0``.
+    d : like ``r``, optional
+        External disturbance torque (N m), eq. 5; 0 in the planning model (eq. 7).
+    absf : callable, optional
+        The absolute value to use for ``|r|``.
+    """
+    return damping(r, a, b, absf) + (u + d) / alpha
+
+
+def holding_torque(r: Any, a: Any, b: Any, alpha: Any, absf: Callable[[Any], Any] = abs) -> Any:
+    """Torque that holds the yaw rate ``r`` constant: ``-alpha (a r|r| + b r)`` (N m).
+
+    The torque of the cruise of a rate-limited time-optimal trajectory (``docs/structure.md``),
+    neither a torque bound nor 0."""
+    return -alpha * damping(r, a, b, absf)
