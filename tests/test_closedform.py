@@ -362,17 +362,33 @@ def test_plan_many_equals_plan():
             assert bp.duration[i] == pytest.approx(T, rel=1e-12, abs=1e-15)
             t_sw = tr.phases[0].t_end if tr.phases else 0.0
             assert bp.switch_rate[i] == pytest.approx(tr.switch_rate, rel=1e-12, abs=1e-15)
+            assert bp.n_switches[i] == len(tr.switch_times)
+            assert len(bp.switch_times[i]) == len(tr.switch_times)
+            for x, y in zip(bp.switch_times[i], tr.switch_times, strict=True):
+                assert x == pytest.approx(y, rel=1e-12, abs=1e-15)
             if tr.switch_times:
                 assert bp.t_switch[i] == pytest.approx(t_sw, rel=1e-12, abs=1e-15)
                 assert bp.t_brake[i] == pytest.approx(tr.switch_times[-1], rel=1e-12,
                                                       abs=1e-15)
+            # the phase skeleton: each non-empty phase of the batch is the scalar's
+            durs = {"accelerate": bp.accelerate_duration[i], "cruise": bp.cruise_duration[i],
+                    "brake": bp.brake_duration[i]}
+            for ph in tr.phases:
+                assert durs[ph.kind] == pytest.approx(ph.duration, rel=1e-12, abs=1e-15)
+            assert sum(v > 0.0 for v in durs.values()) == len(tr.phases)
 
 
 def test_plan_many_broadcasts_and_matches_scalar_shapes():
-    bp = plan_many(PAPER, np.linspace(-3, 3, 12).reshape(3, 4), r0=0.1)
+    d = np.linspace(-3, 3, 12).reshape(3, 4)
+    bp = plan_many(PAPER, d, r0=0.1)
     assert bp.duration.shape == (3, 4)
-    assert bp.switch_times.shape == (3, 4, 2)
+    assert bp.switch_times.shape == (3, 4)
+    for i, j in ((0, 0), (1, 2), (2, 3)):  # switch times per manoeuvre, as plan()'s
+        assert bp.switch_times[i, j] == pytest.approx(
+            plan(PAPER, 0.0, float(d[i, j]), 0.1).switch_times, rel=1e-12)
+    assert bp.n_switches.shape == (3, 4) and np.all(bp.n_switches == 1)
     assert len(bp) == 12
+    assert repr(plan_many(PAPER, [])) == "BatchPlan(n=0, shape=(0,))"
 
 
 # ---------------------------------------------------------------------------- API
@@ -407,13 +423,15 @@ def test_at_outside_and_sample():
     ({"psi3": math.nan}, tc.InvalidParameterError),
     ({"psi0": math.inf}, tc.InvalidParameterError),
     ({"r0": math.nan}, tc.InvalidParameterError),
-    ({"r0": RI}, tc.UnreachableStateError),
+    ({"r3": RI}, tc.UnreachableStateError),
     ({"r3": -RI * 1.01}, tc.UnreachableStateError),
     ({"r_max": 0.0}, tc.InvalidParameterError),
     ({"r_max": -1.0}, tc.InvalidParameterError),
     ({"r_max": math.nan}, tc.InvalidParameterError),
-    ({"r0": 0.6, "r_max": 0.5}, tc.UnreachableStateError),
+    ({"r3": 0.6, "r_max": 0.5}, tc.UnreachableStateError),
     ({"r3": -0.6, "r_max": 0.5}, tc.UnreachableStateError),
+    ({"psi3": 1 + 2j}, tc.InvalidParameterError),
+    ({"r0": True}, tc.InvalidParameterError),
 ])
 def test_bad_requests_raise(kwargs, err):
     args = {"psi0": 0.0, "psi3": 1.0, "r0": 0.0, "r3": 0.0, "r_max": None} | kwargs
@@ -449,6 +467,11 @@ def test_plan_many_bad_input():
         plan_many(PAPER, [1.0, 2.0], r3=[2.0, 0.0])
     with pytest.raises(tc.InvalidParameterError, match=r"r_max\[0\]"):
         plan_many(PAPER, [1.0], r_max=[-1.0])
+    # complex and boolean input are refused as by plan(), not silently cast
+    for kw in ({"dpsi": [1 + 5j]}, {"dpsi": [1.0], "r0": [0.1j]}, {"dpsi": [True]},
+               {"dpsi": ["1.0"]}):
+        with pytest.raises(tc.InvalidParameterError):
+            plan_many(PAPER, **kw)
 
 
 def test_model_properties():

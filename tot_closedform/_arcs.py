@@ -136,6 +136,16 @@ def advance(rb: float, A: float, b: float, c: float, tau: float,
     approaches (``inf`` when it approaches none)."""
     x = rate_change(rb, A, b, c, tau)
     r = rb + x
-    if abs(r_eq - r) < 0.5 * abs(r_eq - rb):  # (False for r_eq = inf)
+    if near_terminal(rb, r, r_eq):
         return r, r_eq * tau + lag(rb, x, A, b, c, r_eq)
     return r, seg_dx(rb, x, A, b, c)[1]
+
+
+def near_terminal(rb, r, r_eq):
+    """Whether the heading of an arc from ``rb`` to ``r`` that approaches the terminal rate
+    ``r_eq`` is taken as ``r_eq tau + lag`` (:func:`advance`): from beyond ``r_eq`` always
+    (both terms of one sign), from inside once ``r`` has covered half the gap (the lag then
+    cancels ``r_eq tau`` by at most a factor 2). Never for ``r_eq = inf``. Floats or numpy
+    arrays alike."""
+    return ((abs(r_eq - r) <= 0.5 * abs(r_eq - rb)) | (abs(rb) > abs(r_eq))) & (
+        abs(r_eq) < math.inf)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._arcs import SERIES_RHO, SERIES_TERMS
+from ._arcs import SERIES_RHO, SERIES_TERMS, near_terminal
 
 
 def log1p_ratio(w: np.ndarray) -> np.ndarray:
@@ -278,7 +278,7 @@ def advance(rb, A, b, c, tau, r_eq) -> tuple[np.ndarray, np.ndarray]:
         psi = seg_dx(rb, x, A, b, c)[1]
         return r, psi
     with np.errstate(invalid="ignore"):
-        near = np.abs(r_eq - r) < 0.5 * np.abs(r_eq - rb)  # False where r_eq = inf
+        near = near_terminal(rb, r, r_eq)
     psi = np.empty_like(r)
     k = _where_idx(near)
     if _n(k, r.size):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -55,16 +56,33 @@ def shortest_turn(psi0: float, psi3: float) -> float:
 
 # ---------------------------------------------------------------------------- validation
 def validate_request(model: YawModel, psi0: float, psi3: float, r0: float, r3: float,
-                     r_max: float | None) -> tuple[float, float, float, float, float | None]:
+                     r_max: float | None, *, any_r0: bool = False
+                     ) -> tuple[float, float, float, float, float | None]:
     """Check a manoeuvre request; return it as floats (``r_max = inf`` becomes ``None``).
+
+    Parameters
+    ----------
+    model : YawModel
+        The yaw model.
+    psi0, psi3 : float
+        Start and target headings (rad).
+    r0, r3 : float
+        Start and target yaw rates (rad/s).
+    r_max : float or None
+        Yaw-rate limit (rad/s); ``None`` or ``inf`` for none.
+    any_r0 : bool, optional
+        ``True`` (what :func:`plan` does): any finite start rate, also at or beyond a terminal
+        rate or beyond ``r_max`` (a measured state; ``docs/structure.md``). ``False`` (the
+        default, what the numeric formulations support): ``r0`` obeys the same bounds as
+        ``r3``.
 
     Raises
     ------
     InvalidParameterError
         ``model`` is not a :class:`YawModel`, a number is NaN or infinite, ``r_max <= 0``.
     UnreachableStateError
-        ``r0`` or ``r3`` not strictly between the terminal rates under ``u_min`` and
-        ``u_max`` (no torque can reach or hold it), or beyond ``r_max``.
+        ``r3`` (and, unless ``any_r0``, ``r0``) not strictly between the terminal rates under
+        ``u_min`` and ``u_max`` (no torque can hold it), or beyond ``r_max``.
     """
     if not isinstance(model, YawModel):
         raise InvalidParameterError("model", model, "a tot_closedform.YawModel")
@@ -81,7 +99,7 @@ def validate_request(model: YawModel, psi0: float, psi3: float, r0: float, r3: f
         if not rm > 0.0:  # also NaN
             raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s")
         r_max = None if math.isinf(rm) else rm
-    for name, r in (("r0", r0), ("r3", r3)):
+    for name, r in ((("r3", r3),) if any_r0 else (("r0", r0), ("r3", r3))):
         if not lo < r < hi:
             raise UnreachableStateError(
                 name, r, f"strictly between the terminal rates ({lo:.12g}, {hi:.12g}) rad/s",
@@ -162,6 +180,13 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
 
     s_lo, p_lo = _arcs.seg(rp, r3, a, b, cu) if r3 > rp else (0.0, 0.0)
     s_hi = math.inf
+    q0u = cu + rp * (b + a * rp)
+    if q0u == 0.0 or rp == req:
+        # rp is the first arc's equilibrium (r0 at the terminal rate): the first arc holds rp
+        # at full torque, its heading rp sigma is linear and the switch time is explicit
+        t_b, p_b = _arcs.seg_dx(r_end, rp - r_end, a, b, cd) if rp != r_end else (0.0, 0.0)
+        sig = max((target + p_b - p_tail) / rp, 0.0)
+        return finish(sig, rp, rp * sig, 0.0, -t_b, -p_b)
     if r_max is not None and r_max < req and not _limit_slack(a, b, cu, cd, rp, r_end, r_max,
                                                               target - p_tail):
         if pre is None:
@@ -175,10 +200,10 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
         s_hi = t_acc
 
     # the first arc's Riccati constants (positive rates, u_max: D = b^2 - 4 a cu >= 0)
-    q0u = cu + rp * (b + a * rp)
     hq1 = a * rp + 0.5 * b
     mu = math.sqrt(0.25 * b * b - a * cu)
-    near_eq = 0.5 * (req - rp)
+    near_eq = 0.5 * abs(req - rp)
+    above = rp > req  # r0 beyond the terminal rate, decaying to it: always the lag form
     K = q0u / (rp - req) if math.isfinite(req) else 0.0
 
     seg_dx = _arcs.seg_dx
@@ -192,7 +217,7 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
     else:
         rs_lo = rp
         f_lo = (_arcs.seg(rp, r_end, a, b, cd)[1] if rp != r_end else 0.0) + p_tail - target
-    if f_lo >= 0.0:
+    if f_lo >= 0.0 or not s_hi > s_lo:
         return finish(s_lo, rs_lo, p_lo, 0.0)
     s, h = _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail)
     lo, hi = s_lo, s_hi
@@ -206,7 +231,7 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
         T = s * tanh(z) / z if z != 0.0 else s
         x = q0u * T / (1.0 - hq1 * T)
         rs = rp + x
-        if has_eq and req - rs < near_eq:
+        if has_eq and (above or abs(req - rs) <= near_eq):  # _arcs.near_terminal
             w = a * x / K
             ps = req * s + x / K * (log1p(w) / w if w != 0.0 else 1.0)
         else:
@@ -305,10 +330,14 @@ def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_t
     ``exp(-2 mu sigma)``); the guess blends them by the double integrator's switch rate over
     the terminal rate, and is kept strictly inside the bracket."""
     h = math.sqrt(2.0 * abs(target) / cu) + (abs(r0) + abs(r3)) / cu
-    rs_di = math.sqrt(max((cu * r3 * r3 - cd * max(r0, 0.0) ** 2 - 2.0 * cu * cd * target)
-                          / (cu - cd), 0.0))
-    s = (rs_di - rp) / cu
-    x = rs_di / req  # (0 for req = inf)
+    if rp > req:  # r0 beyond the terminal rate: the asymptote alone
+        s = (target - _asymptote_offset(a, b, cu, cd, rp, r_end, req) - p_tail) / req
+        x = 0.0
+    else:
+        rs_di = math.sqrt(max((cu * r3 * r3 - cd * max(r0, 0.0) ** 2
+                               - 2.0 * cu * cd * target) / (cu - cd), 0.0))
+        s = (rs_di - rp) / cu
+        x = rs_di / req  # (0 for req = inf)
     if x > 0.25:
         # blend towards the long-move asymptote, w = 1 - exp(-(x/0.725)^2.53): fitted to the
         # optimum's sigma on the bundled vehicles (within ~15 % of the gap between the two)
@@ -333,9 +362,15 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     psi0, psi3 : float
         Initial and target heading (rad). The change ``psi3 - psi0`` is taken literally
         (multi-turn manoeuvres allowed); use :func:`shortest_turn` to wrap it.
-    r0, r3 : float
-        Initial and final yaw rate (rad/s), strictly between the terminal rates and within
-        ``r_max``.
+    r0 : float
+        Initial yaw rate (rad/s): any finite value, a measured state. At or beyond a terminal
+        rate the rate decays towards it under either torque and the plan is still the
+        minimum-time one with at most one switch; beyond ``r_max`` the plan first applies
+        full torque against the rate until ``|r| = r_max`` (a ``"recover"`` phase, or the
+        start of the first phase when that has the same torque) and is the minimum-time plan
+        from there (``docs/structure.md``).
+    r3 : float
+        Final yaw rate (rad/s), strictly between the terminal rates and within ``r_max``.
     r_max : float, optional
         Yaw-rate limit ``|r| <= r_max`` (rad/s). ``None``: no limit, the plan is bang-bang with
         one switch and no cruise.
@@ -351,7 +386,7 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
         NaN or infinite input, ``r_max <= 0``, a model that is not a YawModel
         (``r_max = inf`` means no limit).
     UnreachableStateError
-        ``r0`` or ``r3`` at or beyond a terminal rate, or beyond ``r_max``.
+        ``r3`` at or beyond a terminal rate (no torque holds it), or beyond ``r_max``.
     """
     d = model._derived if type(model) is YawModel else None
     if not (d is not None and type(psi0) is float and type(psi3) is float
@@ -361,10 +396,22 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
             and (r_max is None or (type(r_max) is float and 0.0 < r_max < math.inf
                                    and abs(r0) <= r_max and abs(r3) <= r_max))):
         # not the common all-float valid request: the full validation (and its errors)
-        psi0, psi3, r0, r3, r_max = validate_request(model, psi0, psi3, r0, r3, r_max)
+        psi0, psi3, r0, r3, r_max = validate_request(model, psi0, psi3, r0, r3, r_max,
+                                                     any_r0=True)
         d = model._derived
     dpsi = psi3 - psi0
     alpha, a, b, c_hi, c_lo, req_hi, req_lo = d
+    r0_in = r0
+    rec = None
+    if r_max is not None and abs(r0) > r_max:
+        # r0 beyond the rate limit: full torque against the rate until |r| = r_max, then the
+        # usual plan from there (docs/structure.md, "Starting beyond the rate limit")
+        r_in = math.copysign(r_max, r0)
+        A, c, u_rec = (a, c_lo, model.u_min) if r0 > 0.0 else (-a, c_hi, model.u_max)
+        t_rec, p_rec = _arcs.seg(r0, r_in, A, b, c)
+        rec = (t_rec, r0, r_in, A, c, u_rec, p_rec)
+        r0 = r_in
+        dpsi -= p_rec
     # the switching curve: the heading G of the single arc r0 -> r3 (none when r0 == r3)
     pre = None
     mirror = None
@@ -404,6 +451,13 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     seg_list = []
     new = tuple.__new__
     last_kind = None
+    last_u = None
+    if rec is not None:  # the recovery arc, already in the original frame
+        t_rec, rb, re, A, c, u, dp = rec
+        seg_list.append((0.0, rb, psi, A, c, u, math.inf, False))
+        phases.append(new(Phase, ("recover", 0.0, t_rec, u, rb, re, psi, psi + dp)))
+        last_kind, last_u = "recover", u
+        t, psi = t_rec, psi + dp
     for dur, rb, re, s, c, kind, req, dp in arcs:  # back to the original frame
         if mirror:
             rb, re, c, dp, req, s = -rb, -re, -c, -dp, -req, -s
@@ -411,17 +465,21 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
             u = -alpha * (a * rb * abs(rb) + b * rb)  # model.holding_torque(rb)
         else:
             u = u_acc if kind == "accelerate" else u_brk
-        seg_list.append((t, rb, psi, s * a, c, u, req, kind == "cruise"))
-        if kind == last_kind:  # the two one-sign parts of one torque phase
+        # (an arc that holds its rate, r0 at the terminal rate, is evaluated as a cruise)
+        seg_list.append((t, rb, psi, s * a, c, u, req, kind == "cruise" or rb == re))
+        if u == last_u and kind != "cruise" and last_kind != "cruise":
+            # one torque phase: the two one-sign parts of an arc, or a recovery and the arc
+            # that continues it (which names the phase)
             last = phases.pop()
             phases.append(new(Phase, (kind, last[1], last[2] + dur, u, last[4], re, last[6],
                                       psi + dp)))
         else:
             phases.append(new(Phase, (kind, t, dur, u, rb, re, psi, psi + dp)))
-        last_kind = kind
+            last_kind = kind
+        last_u = u
         t += dur
         psi += dp
-    return Trajectory._make(model, psi0, psi3, r0, r3, r_max, t,
+    return Trajectory._make(model, psi0, psi3, r0_in, r3, r_max, t,
                             tuple([ph[1] + ph[2] for ph in phases[:-1]]), sg * rs, tuple(phases),
                             tuple(seg_list))
 
@@ -431,37 +489,100 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
 class BatchPlan:
     """Result of :func:`plan_many`: arrays shaped like the broadcast inputs.
 
+    Every plan is the phase skeleton *recover - accelerate - cruise - brake*
+    (``docs/structure.md``): the recovery from a start beyond the rate limit (full torque
+    against the rate until ``|r| = r_max``), the first full-torque phase of the plan, the
+    cruise at the rate limit (holding torque) and the last full-torque phase. Each duration is
+    stored exactly and is 0 where the phase is absent. The phases of non-zero duration, with
+    neighbours of equal torque joined, are the ``phases`` of the :class:`Trajectory` that
+    :func:`plan` returns for the same manoeuvre.
+
     Attributes
     ----------
+    model : YawModel
+        The vehicle planned for.
     duration : ndarray
         Minimum arrival times (s).
-    t_switch : ndarray
-        End of the first bang phase (s).
-    t_brake : ndarray
-        Start of the second bang phase (s); equals ``t_switch`` when there is no cruise.
+    recover_duration, accelerate_duration, cruise_duration, brake_duration : ndarray
+        Durations of the four phases (s), 0 where absent.
     switch_rate : ndarray
-        Signed rate at the switch or of the cruise (rad/s).
-    first_torque : ndarray
-        Torque of the first phase (N m): ``u_max`` or ``u_min``.
+        Signed yaw rate at the switch, or of the cruise (rad/s).
+    recover_torque : ndarray
+        Torque against the start rate (N m): ``u_min`` where ``r0 > 0``, else ``u_max``; the
+        torque of the recovery where ``recover_duration > 0``.
+    accelerate_torque, brake_torque : ndarray
+        Torques of the first and the last full-torque phase of the plan (N m), ``u_max`` and
+        ``u_min`` or the reverse.
     """
 
+    model: YawModel
     duration: np.ndarray
-    t_switch: np.ndarray
-    t_brake: np.ndarray
+    recover_duration: np.ndarray
+    accelerate_duration: np.ndarray
+    cruise_duration: np.ndarray
+    brake_duration: np.ndarray
     switch_rate: np.ndarray
-    first_torque: np.ndarray
+    recover_torque: np.ndarray
+    accelerate_torque: np.ndarray
+    brake_torque: np.ndarray
 
     @property
+    def t_switch(self) -> np.ndarray:
+        """End of the accelerate phase (s from the start), ``recover_duration +
+        accelerate_duration``: the (first) switch of a plan without a cruise."""
+        return self.recover_duration + self.accelerate_duration
+
+    @property
+    def t_brake(self) -> np.ndarray:
+        """Start of the brake phase (s from the start), ``t_switch + cruise_duration``: equal
+        to :attr:`t_switch` when there is no cruise."""
+        return self.t_switch + self.cruise_duration
+
+    def _switch_flags(self) -> list[np.ndarray]:
+        """For each phase boundary (end of recover, accelerate, cruise): does the torque change
+        there, i.e. is the phase non-empty and the next non-empty one of another torque."""
+        hold = np.zeros(())  # stands for the cruise's torque: never a bound (u_min < 0 < u_max)
+        durs = (self.recover_duration, self.accelerate_duration, self.cruise_duration,
+                self.brake_duration)
+        torques = (self.recover_torque, self.accelerate_torque, hold, self.brake_torque)
+        flags = []
+        for j in range(3):
+            has_next = np.zeros(self.duration.shape, dtype=bool)
+            nxt_u = np.zeros(self.duration.shape)
+            for k in range(3, j, -1):  # the first non-empty phase after j
+                nxt_u = np.where(durs[k] > 0.0, torques[k], nxt_u)
+                has_next |= durs[k] > 0.0
+            flags.append((durs[j] > 0.0) & has_next & (nxt_u != torques[j]))
+        return flags
+
+    @property
+    def n_switches(self) -> np.ndarray:
+        """Number of torque changes of each manoeuvre (0, 1 or 2): ``len`` of its
+        :attr:`switch_times`."""
+        return sum(f.astype(np.int8) for f in self._switch_flags())
+
+    @cached_property
     def switch_times(self) -> np.ndarray:
-        """``(..., 2)`` array of ``(t_switch, t_brake)`` (s)."""
-        return np.stack([self.t_switch, self.t_brake], axis=-1)
+        """Object array shaped like :attr:`duration`: for each manoeuvre the tuple of times
+        (s, from its start) at which the torque changes, exactly as
+        :attr:`Trajectory.switch_times` (``docs/api.md``)."""
+        flags = self._switch_flags()
+        ends = (self.recover_duration, self.t_switch, self.t_brake)
+        out = np.empty(self.duration.shape, dtype=object)
+        flat = out.reshape(-1)
+        cols = [e.ravel().tolist() for e in ends] + [f.ravel().tolist() for f in flags]
+        for i, (e1, e2, e3, f1, f2, f3) in enumerate(zip(*cols, strict=True)):
+            flat[i] = tuple(e for e, f in ((e1, f1), (e2, f2), (e3, f3)) if f)
+        return out
 
     def __len__(self) -> int:
         return int(self.duration.size)
 
     def __repr__(self) -> str:
-        return f"BatchPlan(n={self.duration.size}, duration=[{self.duration.min():.6g}, " \
-               f"{self.duration.max():.6g}] s)"
+        if self.duration.size == 0:
+            return f"BatchPlan(n=0, shape={self.duration.shape})"
+        return (f"BatchPlan(n={self.duration.size}, duration=[{self.duration.min():.6g}, "
+                f"{self.duration.max():.6g}] s)")
 
 
 def _barc(rf, rt, a, b, c):
@@ -477,42 +598,79 @@ def _barc(rf, rt, a, b, c):
     return t, p
 
 
+def _as_float_array(name: str, v) -> np.ndarray:
+    """``v`` as a float array; complex, boolean and non-numeric input raise like :func:`plan`."""
+    arr = np.asarray(v)
+    if arr.dtype.kind not in "iuf":
+        if arr.dtype.kind == "O":
+            try:
+                arr = arr.astype(float)
+            except (TypeError, ValueError):
+                raise InvalidParameterError(name, v, "real numbers (an array of floats)") \
+                    from None
+        else:
+            raise InvalidParameterError(name, v, "real numbers (an array of floats)",
+                                        f"got an array of dtype {arr.dtype}")
+    return arr
+
+
 def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
     """Vectorised minimum-time plans of many manoeuvres of one vehicle.
 
     Parameters
     ----------
     model : YawModel
+        The vehicle.
     dpsi : array_like
         Heading changes ``psi3 - psi0`` (rad).
     r0, r3 : array_like, optional
-        Initial and final rates (rad/s), broadcast against ``dpsi``.
+        Initial and final rates (rad/s), broadcast against ``dpsi``; ``r0`` anywhere (as for
+        :func:`plan`), ``r3`` strictly between the terminal rates and within ``r_max``.
     r_max : array_like or None, optional
         Rate limits (rad/s); ``None`` (or ``inf`` entries) for none.
 
     Returns
     -------
     BatchPlan
-        Durations, switch times and switch rates equal to :func:`plan`'s to ~1e-13.
+        Durations, phase durations and switch rates equal to :func:`plan`'s to ~1e-13.
+
+    Raises
+    ------
+    InvalidParameterError, UnreachableStateError
+        As :func:`plan`, naming the first offending element (``dpsi[3]``).
     """
     if not isinstance(model, YawModel):
         raise InvalidParameterError("model", model, "a tot_closedform.YawModel")
     rm_in = np.inf if r_max is None else r_max
-    dpsi, r0, r3, rm = (np.array(v, dtype=float) for v in np.broadcast_arrays(dpsi, r0, r3,
-                                                                              rm_in))
+    arrays = [_as_float_array(n, v) for n, v in (("dpsi", dpsi), ("r0", r0), ("r3", r3),
+                                                 ("r_max", rm_in))]
+    dpsi, r0, r3, rm = (np.array(v, dtype=float) for v in np.broadcast_arrays(*arrays))
     shape = dpsi.shape
     dpsi, r0, r3, rm = (v.ravel() for v in (dpsi, r0, r3, rm))
     _check_many(model, dpsi, r0, r3, rm, r_max is None)
-    out = np.empty((5, dpsi.size))
+    out = np.empty((9, dpsi.size))
     for i in range(0, dpsi.size, _CHUNK):  # chunks that stay in cache: ~2x faster than 1e6
         c = slice(i, i + _CHUNK)
         out[:, c] = _plan_chunk(model, dpsi[c], r0[c], r3[c], rm[c])
-    return BatchPlan(*(v.reshape(shape) for v in out))
+    return BatchPlan(model, *(v.reshape(shape) for v in out))
 
 
 def _plan_chunk(model, dpsi, r0, r3, rm):
+    """Rows: duration, recover, accelerate, cruise and brake durations, switch rate,
+    recover, accelerate and brake torques (the fields of :class:`BatchPlan`)."""
     a, b = model.a, model.b
     c_hi, c_lo = model.c_max, model.c_min
+    # a start beyond the rate limit: full torque against the rate back to it (as plan())
+    rec = np.nonzero(np.abs(r0) > rm)[0]
+    if rec.size:
+        r0 = r0.copy()
+        dpsi = dpsi.copy()
+        pos = r0[rec] > 0.0
+        r_in = np.copysign(rm[rec], r0[rec])
+        t_rec, p_rec = _batch.seg(r0[rec], r_in, np.where(pos, a, -a), b,
+                                  np.where(pos, c_lo, c_hi))
+        r0[rec] = r_in
+        dpsi[rec] -= p_rec
     G = np.empty_like(dpsi)
     upward = r3 >= r0
     for sel, c in ((upward, c_hi), (~upward, c_lo)):
@@ -520,23 +678,31 @@ def _plan_chunk(model, dpsi, r0, r3, rm):
         if k.size:
             G[k] = _barc(r0[k], r3[k], a, b, c)[1]
     mirror = dpsi < G
-    out = np.empty((5, dpsi.size))
-    out[4] = np.where(mirror, model.u_min, model.u_max)
+    out = np.empty((9, dpsi.size))
+    out[1] = 0.0
+    out[6] = np.where(r0 > 0.0, model.u_min, model.u_max)
+    out[7] = np.where(mirror, model.u_min, model.u_max)
+    out[8] = np.where(mirror, model.u_max, model.u_min)
     for flip, cu, cd in ((False, c_hi, c_lo), (True, -c_lo, -c_hi)):
         k = np.nonzero(mirror == flip)[0]
         if k.size == 0:
             continue
         sg = -1.0 if flip else 1.0
-        T, t1, t2, rs = _solve_plus_many(a, b, cu, cd, sg * r0[k], sg * r3[k], sg * dpsi[k],
-                                         rm[k], dpsi[k])
-        out[:4, k] = T, t1, t2, sg * rs
+        res = _solve_plus_many(a, b, cu, cd, sg * r0[k], sg * r3[k], sg * dpsi[k], rm[k],
+                               dpsi[k])
+        out[0, k] = res[0]
+        out[2:5, k] = res[1:4]
+        out[5, k] = sg * res[4]
+    if rec.size:
+        out[1, rec] = t_rec
+        out[0, rec] += t_rec
     return out
 
 
 def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
     """Vectorised :func:`_solve_plus` for one torque order (scalars ``cu > 0 > cd``).
 
-    Returns duration, end of the first bang, start of the second, switch rate."""
+    Returns the duration, the accelerate, cruise and brake durations and the switch rate."""
     n = D.size
     req = terminal_rate(a, b, cu)
     neg = R0 < 0.0
@@ -595,9 +761,18 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
     if idx.size:  # a single arc when the lower end of the bracket already reaches the target
         f_lo = (p_lo[idx] + _batch.seg(rs_lo[idx], r_end[idx], a, b, cd)[1] + p_tail[idx]
                 - target[idx])
-        done = f_lo >= 0.0
+        done = (f_lo >= 0.0) | ~(s_hi[idx] > s_lo[idx])
         sigma[idx[done]] = s_lo[idx[done]]
         idx = idx[~done]
+    if idx.size:
+        # a start at the first arc's equilibrium (r0 at the terminal rate): the first arc
+        # holds the rate, the switch time is explicit (as _solve_plus)
+        stat = (cu + rp[idx] * (b + a * rp[idx]) == 0.0) | (rp[idx] == req)
+        if stat.any():
+            ks = idx[stat]
+            p_b = _batch.seg(rp[ks], r_end[ks], a, b, cd)[1]
+            sigma[ks] = np.maximum((target[ks] - p_b - p_tail[ks]) / rp[ks], 0.0)
+            idx = idx[~stat]
     if idx.size:
         tg, rpi, R0i, R3i = target[idx], rp[idx], R0[idx], R3[idx]
         lo = s_lo[idx].copy()
@@ -608,6 +783,8 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         s = (rs_di - rpi) / cu
         # the same start as _initial_sigma: blended towards the long-move asymptote
         x = rs_di / req  # (0 for req = inf)
+        above = rpi > req  # r0 beyond the terminal rate: the asymptote alone
+        x[above] = 0.0
         k = np.nonzero(x > 0.25)[0]
         if k.size:
             if not (rpi[k].any() or r_end[idx[k]].any()):  # all rest to rest
@@ -618,6 +795,11 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
             s_as = (tg[k] - off - p_tail[idx[k]]) / req
             w = -np.expm1(-((x[k] / 0.725) ** 2.53))
             s[k] += np.maximum(s_as - s[k], 0.0) * w
+        k = np.nonzero(above)[0]
+        if k.size:
+            off = (_batch.lag(rpi[k], req - rpi[k], a, b, cu, req)
+                   + _batch.seg(np.full(k.size, req), r_end[idx[k]], a, b, cd)[1])
+            s[k] = (tg[k] - off - p_tail[idx[k]]) / req
         s = np.where(s > lo, s, lo + h)
         s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
         act = None  # None: every element of idx is still iterating (no gathers)
@@ -699,8 +881,7 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
     else:  # every brake ends at rest: seg(rs, 0), based at 0
         t_brk = t_tail - _batch.seg_dx(0.0, rs, a, b, cd)[0]
     t1 = t_neg + sigma
-    t2 = t1 + t_cr
-    return t2 + t_brk, t1, t2, rs
+    return t1 + t_cr + t_brk, t1, t_cr, t_brk, rs
 
 
 def _check_many(model, dpsi, r0, r3, rm, no_limit):
@@ -716,15 +897,14 @@ def _check_many(model, dpsi, r0, r3, rm, no_limit):
             raise InvalidParameterError(f"r_max[{i}]", float(rm[i]),
                                         "> 0 rad/s (inf for no limit)")
     lo, hi = model.terminal_rate_min, model.terminal_rate_max
-    for name, v in (("r0", r0), ("r3", r3)):
-        bad = ~((lo < v) & (v < hi))
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise UnreachableStateError(f"{name}[{i}]", float(v[i]),
-                                        f"strictly between the terminal rates ({lo:.12g}, "
-                                        f"{hi:.12g}) rad/s")
-        bad = np.abs(v) > rm
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise UnreachableStateError(f"{name}[{i}]", float(v[i]),
-                                        f"within +-r_max = {float(rm[i])!r} rad/s")
+    bad = ~((lo < r3) & (r3 < hi))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise UnreachableStateError(f"r3[{i}]", float(r3[i]),
+                                    f"strictly between the terminal rates ({lo:.12g}, "
+                                    f"{hi:.12g}) rad/s")
+    bad = np.abs(r3) > rm
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise UnreachableStateError(f"r3[{i}]", float(r3[i]),
+                                    f"within +-r_max = {float(rm[i])!r} rad/s")
