@@ -3,8 +3,9 @@
 ``plan(model, psi0, psi3, r0, r3, r_max)`` returns the minimum-time :class:`Trajectory` of the
 decoupled yaw model ``psi' = r``, ``r' = a r|r| + b r + u/alpha``, ``u in [u_min, u_max]``:
 bang-bang with one switch and no cruise without a rate limit, bang-cruise-bang with one
-(DESIGN.md section 2). ``plan_many`` is the vectorised batch version. The paper's own equations,
-with their errata corrected, live in :mod:`tot_closedform.paper`.
+(``docs/structure.md``; the algorithm: ``docs/planner.md``). ``plan_many`` is the vectorised
+batch version. The paper's own equations, with their errata corrected, live in
+:mod:`tot_closedform.paper`.
 """
 
 from .errors import (
@@ -12,6 +13,7 @@ from .errors import (
     DivergenceError,
     InvalidFileError,
     InvalidParameterError,
+    OutOfRangeError,
     ShortMoveError,
     UnreachableStateError,
 )
@@ -43,6 +45,7 @@ __all__ = [
     "paper_trajectory",
     "InvalidParameterError",
     "ManoeuvreTrajectory",
+    "OutOfRangeError",
     "Phase",
     "Trajectory",
     "TrajectoryState",

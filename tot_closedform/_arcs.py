@@ -51,8 +51,8 @@ def seg_dx(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, fl
     if x == 0.0:
         return 0.0, 0.0
     sgn = 1.0
-    if abs(rb + x) < abs(rb):  # base at the smaller |r|: r_b t and the J term add with one sign
-        rb, x, sgn = rb + x, -x, -1.0
+    if x * (2.0 * rb + x) < 0.0:  # |rb + x| < |rb|: base at the smaller |r|, so that r_b t
+        rb, x, sgn = rb + x, -x, -1.0  # and the J term add with one sign
     q0 = c + rb * (b + A * rb)
     g = x / q0
     beta = (2.0 * A * rb + b) * g
@@ -127,7 +127,8 @@ def lag(rb: float, x: float, A: float, b: float, c: float, r_eq: float) -> float
     ``r_eq``."""
     q0 = c + rb * (b + A * rb)
     K = q0 / (rb - r_eq)  # = A (rb - other root), finite as A -> 0
-    return x / K * log1p_ratio(A * x / K)
+    w = A * x / K
+    return x / K * (math.log1p(w) / w if w != 0.0 else 1.0)  # log1p_ratio(w), inlined
 
 
 def advance(rb: float, A: float, b: float, c: float, tau: float,
@@ -147,5 +148,7 @@ def near_terminal(rb, r, r_eq):
     (both terms of one sign), from inside once ``r`` has covered half the gap (the lag then
     cancels ``r_eq tau`` by at most a factor 2). Never for ``r_eq = inf``. Floats or numpy
     arrays alike."""
-    return ((abs(r_eq - r) <= 0.5 * abs(r_eq - rb)) | (abs(rb) > abs(r_eq))) & (
-        abs(r_eq) < math.inf)
+    d0 = r_eq - rb
+    d = r_eq - r
+    # |d| <= |d0|/2, or rb beyond r_eq (same sign); r_eq * 0 is 0 only for a finite r_eq
+    return ((d * d <= 0.25 * d0 * d0) | (d0 * r_eq < 0.0)) & (r_eq * 0.0 == 0.0)

@@ -65,11 +65,8 @@ def seg_dx(rb, x, A, b, c) -> tuple[np.ndarray, np.ndarray]:
     """:func:`seg` from ``rb`` to ``rb + x`` (1-D arrays) with the rate change ``x`` exact."""
     if np.ndim(rb) == 0:  # one start rate (an arc of a trajectory): stays a scalar
         rb = float(rb)
-        re = rb + x
-        swap = np.abs(re) < abs(rb)  # base at the smaller |r|
-    else:
-        re = rb + x
-        swap = np.abs(re) < np.abs(rb)  # base at the smaller |r|
+    re = rb + x
+    swap = x * (2.0 * rb + x) < 0.0  # |re| < |rb|: base at the smaller |r| (as _arcs.seg_dx)
     if not swap.any():  # one orientation for all (the usual case along one arc)
         base, dx, sgn = rb, x, 1.0
     elif swap.all():

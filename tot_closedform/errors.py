@@ -17,6 +17,7 @@ __all__ = [
     "DivergenceError",
     "InvalidFileError",
     "InvalidParameterError",
+    "OutOfRangeError",
     "ShortMoveError",
     "UnreachableStateError",
     "check_finite",
@@ -64,9 +65,32 @@ class UnreachableStateError(InvalidParameterError):
     """A requested yaw rate cannot be reached or held (beyond a terminal rate or ``r_max``)."""
 
 
+class OutOfRangeError(InvalidParameterError):
+    """A finite, physically valid number outside the range the closed form supports in double
+    precision (``docs/planner.md``, "Supported ranges"): a model coefficient, a heading or a
+    rate so large or so small that the planner's intermediate quantities would overflow or
+    underflow. ``allowed`` states the supported range."""
+
+
 class InvalidFileError(InvalidParameterError):
     """A file (vehicle TOML, manoeuvre log) is malformed: a missing, unknown or mistyped key,
-    or a bad row. ``name`` is the key, column or row, ``source`` the file."""
+    or a bad row. ``name`` is the key, column or row, ``source`` the file.
+
+    Parameters
+    ----------
+    name, value, allowed, detail, source
+        As :class:`InvalidParameterError`.
+    message : str, optional
+        The message instead of ``"name = value is not allowed: must be allowed"`` (for a
+        missing key, which has no value); still prefixed with ``source``.
+    """
+
+    def __init__(self, name: str, value: Any, allowed: str, detail: str = "",
+                 source: str | None = None, *, message: str | None = None) -> None:
+        super().__init__(name, value, allowed, detail, source)
+        if message is not None:
+            msg = f"{self.source}: {message}" if self.source else message
+            self.args = (msg,)
 
 
 class ShortMoveError(InvalidParameterError):

@@ -1,14 +1,17 @@
-"""The decoupled yaw model of an underwater vehicle (paper eq. 4-7).
+"""The decoupled yaw model of an underwater vehicle (paper eq. 4-7), see ``docs/model.md``.
 
 ``psi' = r``, ``r' = a r|r| + b r + (u + d)/alpha`` with ``alpha = Iz - N_rdot > 0``,
 ``a = N_|r|r / alpha <= 0`` (quadratic damping), ``b = N_r / alpha <= 0`` (linear damping) and the
 torque ``u`` in ``[u_min, u_max]``, ``u_min < 0 < u_max``. This module is the single definition
-of the model: every package of the suite imports it from here.
+of the model: every package of the suite imports it from here (its right-hand side is
+:func:`tot_closedform.dynamics.yaw_acceleration`).
 """
 
 from __future__ import annotations
 
+import difflib
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -16,31 +19,101 @@ from typing import Any
 import numpy as np
 
 from .dynamics import holding_torque, yaw_acceleration
-from .errors import InvalidParameterError, check_finite
+from .errors import InvalidFileError, InvalidParameterError, OutOfRangeError, check_finite
 
 try:  # Python >= 3.11
     import tomllib as _toml
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as _toml  # type: ignore[no-redef]
 
-__all__ = ["YawModel", "terminal_rate", "load_vehicle", "vehicle_names", "VEHICLE_DIR"]
+__all__ = ["COEFFICIENT_RANGE", "VEHICLE_DIR", "TorqueOrder", "YawModel", "load_vehicle",
+           "terminal_rate", "vehicle_names"]
 
 VEHICLE_DIR = Path(__file__).with_name("vehicles")
+
+COEFFICIENT_RANGE = (1e-50, 1e50)
+"""Supported magnitudes of the model's derived numbers (``docs/planner.md``, "Supported
+ranges"): ``c_max = u_max/alpha`` and ``-c_min`` (rad/s^2), ``|a|`` (1/rad) and ``|b|`` (1/s)
+where non-zero, and the finite terminal rates (rad/s). Products of up to six such numbers, the
+most any intermediate quantity of the planner forms, stay inside double precision."""
 
 
 def terminal_rate(a: float, b: float, c: float) -> float:
     """Positive root of ``a r^2 + b r + c = 0`` for ``a, b <= 0 < c`` (rad/s).
 
-    Written as ``2c / (-b + sqrt(b^2 - 4ac))`` so that it is exact in the limits ``a -> 0``
-    (``-c/b``) and has no cancellation; ``inf`` when ``a = b = 0``.
+    Parameters
+    ----------
+    a : float
+        Quadratic coefficient (1/rad), ``<= 0``.
+    b : float
+        Linear coefficient (1/s), ``<= 0``.
+    c : float
+        Torque per unit inertia (rad/s^2), ``> 0``.
+
+    Returns
+    -------
+    float
+        ``2c / (-b + sqrt(b^2 - 4ac))`` (rad/s), written with ``hypot`` so that ``b^2`` and
+        ``4ac`` cannot overflow; exact in the limit ``a -> 0`` (``-c/b``), no cancellation;
+        ``inf`` when ``a = b = 0``.
     """
-    den = -b + math.sqrt(b * b - 4.0 * a * c)
+    den = -b + math.hypot(b, 2.0 * math.sqrt(-a) * math.sqrt(c))
     return math.inf if den == 0.0 else 2.0 * c / den
+
+
+class TorqueOrder:
+    """The model in the canonical frame of one torque order (``docs/planner.md``).
+
+    The planner solves every manoeuvre as "full torque ``cu > 0``, then ``cd < 0``": for the
+    order ``u_max`` first directly (``sign = +1``), for ``u_min`` first in the mirrored frame
+    ``r -> -r``, ``u -> -u`` (``sign = -1``). Built once per model.
+
+    Attributes
+    ----------
+    sign : float
+        ``+1`` (``u_max`` first) or ``-1`` (``u_min`` first, mirrored).
+    a, b : float
+        The model's damping coefficients (1/rad, 1/s); the mirror leaves them unchanged.
+    cu, cd : float
+        First and second torque per unit inertia in the frame (rad/s^2), ``cu > 0 > cd``.
+    r_up : float
+        Terminal rate of the first torque in the frame (rad/s, ``> 0``; ``inf`` if none).
+    r_down : float
+        Terminal rate of the second torque in the frame (rad/s, ``< 0``; ``-inf`` if none).
+    mu : float
+        ``sqrt(b^2/4 - a cu)`` (1/s): the first arc's Riccati rate (``docs/arcs.md``).
+    u_acc, u_brk : float
+        The two torques in the original frame (N m).
+    rest_offset : float or None
+        The heading (rad) a long rest-to-rest move needs beyond ``r_up sigma``, computed by
+        the planner on first use.
+    """
+
+    __slots__ = ("a", "b", "cd", "cu", "mu", "r_down", "r_up", "rest_offset", "sign", "u_acc",
+                 "u_brk")
+
+    def __init__(self, sign: float, a: float, b: float, cu: float, cd: float, r_up: float,
+                 r_down: float, u_acc: float, u_brk: float) -> None:
+        self.sign = sign
+        self.a = a
+        self.b = b
+        self.cu = cu
+        self.cd = cd
+        self.r_up = r_up
+        self.r_down = r_down
+        self.mu = math.sqrt(0.25 * b * b - a * cu)
+        self.u_acc = u_acc
+        self.u_brk = u_brk
+        self.rest_offset: float | None = None
+
+
+def _derived_field() -> Any:
+    return field(init=False, repr=False, compare=False)
 
 
 @dataclass(frozen=True)
 class YawModel:
-    """Decoupled yaw dynamics (paper eq. 4-6), SI units.
+    """Decoupled yaw dynamics (paper eq. 4-6), SI units; see ``docs/model.md``.
 
     Parameters
     ----------
@@ -51,11 +124,35 @@ class YawModel:
     N_r : float
         Linear yaw damping (kg m^2/s), ``<= 0``.
     N_rr : float
-        Quadratic yaw damping ``N_|r|r`` (kg m^2), ``<= 0`` (DESIGN.md erratum to eq. 6).
+        Quadratic yaw damping ``N_|r|r`` (kg m^2), ``<= 0`` (erratum to eq. 6,
+        ``docs/errata.md``).
     u_max, u_min : float
         Torque bounds (N m), ``u_min < 0 < u_max``.
     name : str, optional
         A label (vehicle name); not used in any computation.
+
+    Attributes
+    ----------
+    alpha : float
+        Total yaw inertia ``Iz - N_rdot`` (kg m^2), eq. 6.
+    a : float
+        Quadratic coefficient ``N_|r|r / alpha`` (1/rad), eq. 6 (corrected).
+    b : float
+        Linear coefficient ``N_r / alpha`` (1/s), eq. 6.
+    c_max, c_min : float
+        ``u_max / alpha`` and ``u_min / alpha`` (rad/s^2); ``c_min < 0``.
+    terminal_rate_max : float
+        Positive terminal yaw rate under ``u_max`` (rad/s); ``inf`` if ``a = b = 0``.
+    terminal_rate_min : float
+        Negative terminal yaw rate under ``u_min`` (rad/s); ``-inf`` if ``a = b = 0``.
+
+    Raises
+    ------
+    InvalidParameterError
+        A number that is not finite, of the wrong sign, or ``alpha <= 0``.
+    OutOfRangeError
+        A derived number (``c_max``, ``-c_min``, non-zero ``|a|``, ``|b|``, a finite
+        terminal rate) outside :data:`COEFFICIENT_RANGE`.
     """
 
     Iz: float
@@ -65,8 +162,16 @@ class YawModel:
     u_max: float
     u_min: float
     name: str = ""
-    # derived numbers, computed once (the planner reads them many times per plan)
-    _derived: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    # derived numbers, computed once (the planner reads them on every plan)
+    alpha: float = _derived_field()
+    a: float = _derived_field()
+    b: float = _derived_field()
+    c_max: float = _derived_field()
+    c_min: float = _derived_field()
+    terminal_rate_max: float = _derived_field()
+    terminal_rate_min: float = _derived_field()
+    _order_max_first: TorqueOrder = _derived_field()
+    _order_min_first: TorqueOrder = _derived_field()
 
     def __post_init__(self) -> None:
         for name in ("Iz", "N_rdot", "N_r", "N_rr", "u_max", "u_min"):
@@ -86,17 +191,52 @@ class YawModel:
         alpha = self.Iz - self.N_rdot
         a, b = self.N_rr / alpha, self.N_r / alpha
         c_max, c_min = self.u_max / alpha, self.u_min / alpha
-        object.__setattr__(self, "_derived", (alpha, a, b, c_max, c_min,
-                                              terminal_rate(a, b, c_max),
-                                              -terminal_rate(a, b, -c_min)))
+        lo, hi = COEFFICIENT_RANGE
+        for name, v, unit, zero_ok in (("c_max = u_max/alpha", c_max, "rad/s^2", False),
+                                       ("-c_min = -u_min/alpha", -c_min, "rad/s^2", False),
+                                       ("|a| = |N_rr|/alpha", -a, "1/rad", True),
+                                       ("|b| = |N_r|/alpha", -b, "1/s", True)):
+            if not ((zero_ok and v == 0.0) or lo <= v <= hi):
+                raise OutOfRangeError(
+                    name, v, f"{'0 or ' if zero_ok else ''}in [{lo:g}, {hi:g}] {unit}",
+                    "the range the closed-form planner supports in double precision "
+                    "(docs/planner.md)")
+        r_hi = terminal_rate(a, b, c_max)
+        r_lo = -terminal_rate(a, b, -c_min)
+        for name, v in (("terminal_rate_max", r_hi), ("-terminal_rate_min", -r_lo)):
+            if math.isfinite(v) and not lo <= v <= hi:
+                raise OutOfRangeError(name, v, f"inf or in [{lo:g}, {hi:g}] rad/s",
+                                      "the range the closed-form planner supports in double "
+                                      "precision (docs/planner.md)")
+        for name, v in (("alpha", alpha), ("a", a), ("b", b), ("c_max", c_max),
+                        ("c_min", c_min), ("terminal_rate_max", r_hi),
+                        ("terminal_rate_min", r_lo)):
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "_order_max_first", TorqueOrder(
+            1.0, a, b, c_max, c_min, r_hi, r_lo, self.u_max, self.u_min))
+        object.__setattr__(self, "_order_min_first", TorqueOrder(
+            -1.0, a, b, -c_min, -c_max, -r_lo, -r_hi, self.u_min, self.u_max))
 
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_coefficients(
         cls, a: float, b: float, alpha: float, u_max: float, u_min: float, name: str = ""
     ) -> YawModel:
-        """Build from the reduced coefficients of eq. 5-6: ``a <= 0`` (1/rad), ``b <= 0`` (1/s),
-        ``alpha > 0`` (kg m^2), torque bounds (N m)."""
+        """Build from the reduced coefficients of eq. 5-6.
+
+        Parameters
+        ----------
+        a : float
+            Quadratic damping coefficient (1/rad), ``<= 0``.
+        b : float
+            Linear damping coefficient (1/s), ``<= 0``.
+        alpha : float
+            Total yaw inertia (kg m^2), ``> 0``.
+        u_max, u_min : float
+            Torque bounds (N m), ``u_min < 0 < u_max``.
+        name : str, optional
+            A label.
+        """
         a = check_finite("a", a)
         b = check_finite("b", b)
         alpha = check_finite("alpha", alpha)
@@ -116,76 +256,111 @@ class YawModel:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> YawModel:
-        """Read a vehicle file (see ``tot_closedform/vehicles/*.toml`` for the format)."""
+        """Read a vehicle file (format: ``docs/model.md``, examples in
+        ``tot_closedform/vehicles/*.toml``).
+
+        Raises
+        ------
+        InvalidFileError
+            The file is not valid TOML or not a valid vehicle (see :meth:`from_mapping`); the
+            message starts with the file's path.
+        OSError
+            The file cannot be read.
+        """
         with open(path, "rb") as fh:
-            data = _toml.load(fh)
-        return cls.from_mapping(data, default_name=Path(path).stem)
+            try:
+                data = _toml.load(fh)
+            except _toml.TOMLDecodeError as exc:
+                raise InvalidFileError("file", str(path), "valid TOML", str(exc),
+                                       source=str(path)) from None
+        return cls.from_mapping(data, default_name=Path(path).stem, source=str(path))
 
     @classmethod
-    def from_mapping(cls, data: dict[str, Any], default_name: str = "") -> YawModel:
-        """Build from a mapping with a ``[model]`` table of either hydrodynamic
-        (``Iz, N_rdot, N_r, N_rr``) or reduced (``a, b, alpha``) coefficients plus
-        ``u_max, u_min``."""
-        m = dict(data.get("model", data))
-        name = str(data.get("name", default_name))
-        if {"a", "b", "alpha"} <= m.keys():
-            return cls.from_coefficients(m["a"], m["b"], m["alpha"], m["u_max"], m["u_min"],
-                                         name=name)
-        missing = {"Iz", "N_rdot", "N_r", "N_rr", "u_max", "u_min"} - m.keys()
+    def from_mapping(cls, data: Mapping[str, Any], default_name: str = "",
+                     source: str | None = None) -> YawModel:
+        """Build from the content of a vehicle file, validated strictly.
+
+        Parameters
+        ----------
+        data : mapping
+            Top-level keys ``name``, ``description``, ``source``, ``commit`` (strings),
+            ``surge_speed`` (m/s) and the table ``model`` with exactly one parameter set:
+            hydrodynamic ``Iz, N_rdot, N_r, N_rr`` or reduced ``a, b, alpha``, plus
+            ``u_max, u_min`` (``docs/model.md``).
+        default_name : str, optional
+            The name when ``data`` has none.
+        source : str, optional
+            Where ``data`` came from (a file path): every error message starts with it.
+
+        Raises
+        ------
+        InvalidFileError
+            An unknown key (the message names it, the expected keys and the closest one), a
+            missing key, both parameter sets, a value that is not a number (booleans and
+            strings are not), a ``model`` that is not a table, or a value the model rejects.
+        """
+        if not isinstance(data, Mapping):
+            raise InvalidFileError("file", data, "a table of keys", source=source)
+        _check_keys(data.keys(), _TOP_KEYS, "the top level", source)
+        for key in ("name", "description", "source", "commit"):
+            if key in data and not isinstance(data[key], str):
+                raise InvalidFileError(key, data[key], "a string", source=source)
+        if "surge_speed" in data:
+            _number(data, "surge_speed", "m/s", source)
+        if "model" not in data:
+            raise InvalidFileError("model", None, "a [model] table", source=source,
+                                   message="no [model] table: a vehicle file needs one, with "
+                                   f"{_describe_sets()}")
+        m = data["model"]
+        if not isinstance(m, Mapping):
+            raise InvalidFileError("model", m, f"a table [model] with {_describe_sets()}",
+                                   source=source)
+        _check_keys(m.keys(), _HYDRO | _REDUCED | _BOUNDS, "[model]", source)
+        keys = set(m.keys())
+        hydro, reduced = keys & _HYDRO, keys & _REDUCED
+        if hydro and reduced:
+            raise InvalidFileError(
+                "model", sorted(keys), "one parameter set", source=source,
+                message=f"[model] gives both parameter sets (hydrodynamic "
+                        f"{', '.join(sorted(hydro))} and reduced {', '.join(sorted(reduced))}): "
+                        f"give exactly one, {_describe_sets()}")
+        needed = (_REDUCED if reduced else _HYDRO) | _BOUNDS
+        missing = [k for k in _ORDER if k in needed - keys]
         if missing:
-            raise InvalidParameterError("model", sorted(missing), "a table with all of "
-                                        "Iz, N_rdot, N_r, N_rr, u_max, u_min (or a, b, alpha)")
-        return cls(Iz=m["Iz"], N_rdot=m["N_rdot"], N_r=m["N_r"], N_rr=m["N_rr"],
-                   u_max=m["u_max"], u_min=m["u_min"], name=name)
-
-    # ------------------------------------------------------------------ coefficients
-    @property
-    def alpha(self) -> float:
-        """Total yaw inertia ``Iz - N_rdot`` (kg m^2), eq. 6."""
-        return self._derived[0]
-
-    @property
-    def a(self) -> float:
-        """Quadratic coefficient ``N_|r|r / alpha`` (1/rad), eq. 6 (corrected)."""
-        return self._derived[1]
-
-    @property
-    def b(self) -> float:
-        """Linear coefficient ``N_r / alpha`` (1/s), eq. 6."""
-        return self._derived[2]
-
-    @property
-    def c_max(self) -> float:
-        """``u_max / alpha`` (rad/s^2)."""
-        return self._derived[3]
-
-    @property
-    def c_min(self) -> float:
-        """``u_min / alpha`` (rad/s^2), negative."""
-        return self._derived[4]
-
-    @property
-    def terminal_rate_max(self) -> float:
-        """Positive terminal yaw rate under ``u_max`` (rad/s); ``inf`` if ``a = b = 0``."""
-        return self._derived[5]
-
-    @property
-    def terminal_rate_min(self) -> float:
-        """Negative terminal yaw rate under ``u_min`` (rad/s); ``-inf`` if ``a = b = 0``."""
-        return self._derived[6]
+            kind = "reduced" if reduced else "hydrodynamic"
+            raise InvalidFileError(
+                "model", sorted(keys), f"all of {', '.join(k for k in _ORDER if k in needed)}",
+                source=source,
+                message=f"[model] is missing {', '.join(missing)}: a {kind} model needs "
+                        f"{', '.join(k for k in _ORDER if k in needed)}")
+        v = {k: _number(m, k, _UNITS[k], source) for k in needed}
+        name = str(data.get("name", default_name))
+        try:
+            if reduced:
+                return cls.from_coefficients(v["a"], v["b"], v["alpha"], v["u_max"],
+                                             v["u_min"], name=name)
+            return cls(Iz=v["Iz"], N_rdot=v["N_rdot"], N_r=v["N_r"], N_rr=v["N_rr"],
+                       u_max=v["u_max"], u_min=v["u_min"], name=name)
+        except InvalidParameterError as exc:
+            if source is None:
+                raise
+            raise InvalidFileError(exc.name, exc.value, exc.allowed, exc.detail,
+                                   source=source) from None
 
     # ------------------------------------------------------------------ dynamics
     def f(self, r: Any, u: Any, d: Any = 0.0) -> Any:
         """Yaw acceleration ``r' = a r|r| + b r + (u + d)/alpha`` (rad/s^2), eq. 5.
 
         :func:`tot_closedform.dynamics.yaw_acceleration` with this model's coefficients: floats,
-        numpy arrays (broadcast) and CasADi expressions alike."""
+        numpy arrays (broadcast) and CasADi expressions alike; ``r`` in rad/s, ``u`` and the
+        disturbance ``d`` in N m."""
         if isinstance(r, list | tuple):
             r = np.asarray(r, dtype=float)
         return yaw_acceleration(r, u, self.a, self.b, self.alpha, d)
 
     def holding_torque(self, r: Any) -> Any:
-        """Torque that holds the yaw rate ``r`` constant: ``-alpha (a r|r| + b r)`` (N m).
+        """Torque (N m) that holds the yaw rate ``r`` (rad/s) constant:
+        ``-alpha (a r|r| + b r)``.
 
         This, not 0, is the torque during the cruise of a rate-limited TOT
         (``docs/structure.md``)."""
@@ -208,13 +383,58 @@ class YawModel:
         return replace(self, u_max=-self.u_min, u_min=-self.u_max)
 
 
+# ---------------------------------------------------------------------------- vehicle files
+_TOP_KEYS = frozenset({"name", "description", "source", "commit", "surge_speed", "model"})
+_HYDRO = frozenset({"Iz", "N_rdot", "N_r", "N_rr"})
+_REDUCED = frozenset({"a", "b", "alpha"})
+_BOUNDS = frozenset({"u_max", "u_min"})
+_ORDER = ("Iz", "N_rdot", "N_r", "N_rr", "a", "b", "alpha", "u_max", "u_min")
+_UNITS = {"Iz": "kg m^2", "N_rdot": "kg m^2", "N_r": "kg m^2/s", "N_rr": "kg m^2",
+          "a": "1/rad", "b": "1/s", "alpha": "kg m^2", "u_max": "N m", "u_min": "N m"}
+
+
+def _describe_sets() -> str:
+    return ("either the hydrodynamic Iz, N_rdot, N_r, N_rr or the reduced a, b, alpha, plus "
+            "u_max, u_min")
+
+
+def _check_keys(keys: Any, allowed: frozenset[str], where: str, source: str | None) -> None:
+    for key in keys:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), sorted(allowed), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise InvalidFileError(
+                str(key), None, "", source=source,
+                message=f"unknown key {key!r} in {where}: expected "
+                        f"{', '.join(k for k in (*_ORDER, *sorted(_TOP_KEYS)) if k in allowed)}"
+                        f"{hint}")
+
+
+def _number(table: Mapping[str, Any], key: str, unit: str, source: str | None) -> float:
+    v = table[key]
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise InvalidFileError(key, v, f"a number ({unit})",
+                               "booleans and strings are not numbers", source=source)
+    if not math.isfinite(v):
+        raise InvalidFileError(key, v, f"a finite number ({unit})", source=source)
+    return float(v)
+
+
 def vehicle_names() -> list[str]:
     """Names of the bundled vehicle presets (``tot_closedform/vehicles/*.toml``)."""
     return sorted(p.stem for p in VEHICLE_DIR.glob("*.toml"))
 
 
 def load_vehicle(name_or_path: str | Path) -> YawModel:
-    """Load a bundled preset by name (see :func:`vehicle_names`) or a TOML file by path."""
+    """Load a bundled preset by name (see :func:`vehicle_names`) or a TOML file by path.
+
+    Raises
+    ------
+    InvalidParameterError
+        ``name_or_path`` is neither a preset name nor a path ending in ``.toml``.
+    InvalidFileError
+        The file is malformed (see :meth:`YawModel.from_mapping`).
+    """
     p = Path(name_or_path)
     if p.suffix != ".toml":
         p = VEHICLE_DIR / f"{name_or_path}.toml"

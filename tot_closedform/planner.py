@@ -1,17 +1,27 @@
-"""The exact minimum-time heading planner (DESIGN.md sections 2 and 3).
+"""The exact minimum-time heading planner: :func:`plan` (one manoeuvre) and :func:`plan_many`
+(vectorised).
 
-Structure (Pontryagin, DESIGN.md section 2): at most one torque switch. Let ``G`` be the heading
-change of the single arc that takes ``r0`` to ``r3`` (``u_max`` if ``r3 > r0``, else
+Structure (Pontryagin, ``docs/structure.md``): at most one torque switch. Let ``G`` be the
+heading change of the single arc that takes ``r0`` to ``r3`` (``u_max`` if ``r3 > r0``, else
 ``u_min``): the switching curve through the target. If ``dpsi > G`` the optimum is ``u_max``
-then ``u_min``; if ``dpsi < G`` it is the mirror image (``u_min`` then ``u_max``), solved by the
-symmetry ``r -> -r``, ``u -> -u``; if equal, the single arc. Without a rate limit there is no
-cruise; with ``|r| <= r_max`` binding, bang - cruise at ``r_max`` (holding torque) - bang.
+then ``u_min``; if ``dpsi < G`` it is the mirror image (``u_min`` then ``u_max``), solved in
+the frame ``r -> -r``, ``u -> -u`` (:class:`~tot_closedform.model.TorqueOrder`); if equal,
+the single arc. Without a rate limit there is no cruise; with ``|r| <= r_max`` binding,
+bang - cruise at ``r_max`` (holding torque) - bang. A start beyond ``r_max`` first recovers
+(full torque against the rate until ``|r| = r_max``).
 
-The switch is found by a safeguarded Newton iteration on the duration ``sigma`` of the
-positive-rate part of the first arc (not on the switch rate: for long moves the switch rate is
-indistinguishable from the terminal rate in floating point, its duration is not). With
-``F(sigma)`` the heading reached minus the target, ``F' = r_s (1 - q_up(r_s)/q_down(r_s)) > 0``
-(DESIGN.md section 3, ``dDist/dr_s`` times ``dr_s/dsigma``).
+The switch is found by Halley's iteration (Newton's where Halley's denominator fails, bisection
+or bracket growth where a step leaves the bracket) on the duration ``sigma`` of the
+positive-rate part of the first arc, not on the switch rate: for long moves the switch rate is
+indistinguishable from the terminal rate in floating point, its duration is not
+(``docs/planner.md``). The miss ``F(sigma)`` (heading reached minus target) has
+``F' = r_s (1 - q_up(r_s)/q_down(r_s)) > 0``.
+
+Every formula the scalar and the batch paths share has one home here (the constants, the
+rate-limit slack test, the double integrator's switch rate, the blend weight of the initial
+guess, the slopes of ``F``, the stopping rule) or in :mod:`tot_closedform._arcs` (the arc
+integrals and their batch twin :mod:`tot_closedform._batch`); the tests hold the two paths
+against each other formula by formula.
 """
 
 from __future__ import annotations
@@ -23,24 +33,140 @@ from functools import cached_property
 import numpy as np
 
 from . import _arcs, _batch
+from .dynamics import holding_torque
 from .errors import (
     ConvergenceError,
     InvalidParameterError,
+    OutOfRangeError,
     UnreachableStateError,
     check_finite,
 )
-from .model import YawModel, terminal_rate
+from .model import TorqueOrder, YawModel
 from .trajectory import Phase, Trajectory
 
-__all__ = ["plan", "plan_many", "shortest_turn", "validate_request", "BatchPlan",
-           "ConvergenceError"]
+__all__ = ["BatchPlan", "ConvergenceError", "HEADING_MAX", "RATE_MAX", "RATE_LIMIT_MIN",
+           "plan", "plan_many", "shortest_turn", "validate_request"]
 
-
+# ---------------------------------------------------------------------------- constants
 _MAX_ITER = 100
 _RTOL = 2e-16
+"""Bisection stops once the bracket is this narrow relative to its upper end."""
 _CHUNK = 1 << 16
-_NEWTON_STOP = 1e-9  # relative Newton step after which the error is ~1e-18
-_HALLEY_STOP = 1e-6  # relative Halley step after which the error is ~1e-18
+_HALLEY_STOP = 1e-6
+"""A Halley step below this fraction of ``sigma`` leaves an error ~ its cube: ~1e-18."""
+_NEWTON_STOP = 1e-9
+"""A Newton step below this fraction of ``sigma`` leaves an error ~ its square: ~1e-18."""
+_PREDICTED = 1e-16
+"""Accepted predicted relative error ``step (step/prev)^2 / sigma`` of the next iterate."""
+_BLEND_FROM = 0.25
+_BLEND_X = 0.725
+_BLEND_P = 2.53
+"""The initial guess blends towards the long-move asymptote with the weight
+``1 - exp(-(x/0.725)^2.53)`` of ``x`` = the double integrator's switch rate over the terminal
+rate, for ``x > 0.25`` (fitted on the bundled vehicles, ``docs/planner.md``)."""
+_SLACK = 1e-9
+"""Relative margin of the rate-limit slack test."""
+_TAYLOR_MAX = 1e-5
+"""The converged step is applied by Taylor expansion only below this fraction of ``sigma``."""
+
+HEADING_MAX = 1e50
+"""Largest supported ``|psi0|``, ``|psi3|`` (rad), ``docs/planner.md`` "Supported ranges"."""
+RATE_MAX = 1e50
+"""Largest supported ``|r0|`` (rad/s)."""
+RATE_LIMIT_MIN = 1e-50
+"""Smallest supported rate limit ``r_max`` (rad/s)."""
+
+_OUT_OF_RANGE = "the range the closed-form planner supports in double precision " \
+                "(docs/planner.md)"
+
+
+# ---------------------------------------------------------------------------- shared formulas
+# Each works on python floats and on numpy arrays alike (scalar and batch paths).
+def limit_slack(a, b, cu, cd, rp, r_end, r_max, need):
+    """Whether the rate limit surely does not bind (``docs/planner.md``, "Cruise test").
+
+    ``need`` (rad) is below a lower bound of the heading of accelerating from ``rp >= 0`` to
+    ``r_max`` under ``cu`` and braking to ``r_end`` under ``cd`` (rad/s, rad/s^2). On positive
+    rates ``q_up <= cu`` and ``|q_down| <= -cd - b r_max - a r_max^2``, so the double
+    integrator's distances with those accelerations bound it from below (no arc needed). Never
+    true for ``r_end < 0``."""
+    q_brake = -cd - r_max * (b + a * r_max)
+    bound = (r_max * r_max - rp * rp) / (2.0 * cu) + (r_max * r_max - r_end * r_end) / (
+        2.0 * q_brake)
+    return (r_end >= 0.0) & (need < bound * (1.0 - _SLACK))
+
+
+def cruise_excess(target, p_acc, p_brake, p_tail):
+    """Heading (rad) left for a cruise at the limit: ``target`` minus the headings of
+    accelerating to ``r_max``, braking from it to ``r_end`` and the negative-rate tail; a
+    cruise exists where it is ``>= 0`` and lasts ``excess / r_max``."""
+    return target - p_acc - p_brake - p_tail
+
+
+def di_switch_rate_sq(cu, cd, rp, r3, target):
+    """Square of the double integrator's switch rate (rad^2/s^2) from ``rp`` to ``r3`` over
+    ``target`` rad with accelerations ``cu > 0 > cd``: the initial guess's short-move end."""
+    return (cu * r3 * r3 - cd * rp * rp - 2.0 * cu * cd * target) / (cu - cd)
+
+
+def blend_weight(x, expm1=math.expm1):
+    """Weight ``1 - exp(-(x/0.725)^2.53)`` of the long-move asymptote in the initial guess
+    (``expm1``: ``math.expm1`` or ``numpy.expm1``)."""
+    return -expm1(-((x / _BLEND_X) ** _BLEND_P))
+
+
+def miss(arcs, o, rp, r_end, miss0, s):
+    """The heading miss ``F(sigma)`` (rad) and its first two derivatives (rad/s, rad/s^2) at
+    ``sigma = s`` (``docs/planner.md``, "The miss function").
+
+    ``F = psi_up(rp -> r_s) + psi_down(r_s -> r_end) + miss0`` with ``r_s`` the rate after
+    ``s`` s of the first arc (from ``rp >= 0`` under ``o.cu``), the brake under ``o.cd``, and
+    ``miss0`` (rad) the fixed rest (the negative-rate tail minus the target);
+    ``F' = r_s (1 - q_u/q_d)``, ``F'' = q_u (1 - q_u/q_d - r_s q'(r_s) (cd - cu)/q_d^2)``.
+    ``arcs`` is :mod:`tot_closedform._arcs` (floats) or :mod:`tot_closedform._batch`
+    (arrays). Returns ``f, df, d2f, r_s, psi_up, t_b, p_b`` with ``t_b, p_b`` the brake's time
+    and heading negated (the arc from ``r_end`` up to ``r_s``, based at ``r_end``)."""
+    a, b, cu, cd = o.a, o.b, o.cu, o.cd
+    rs, ps = arcs.advance(rp, a, b, cu, s, o.r_up)
+    t_b, p_b = arcs.seg_dx(r_end, rs - r_end, a, b, cd)
+    q = rs * (b + a * rs)
+    qu = cu + q
+    qd = cd + q
+    one_m = 1.0 - qu / qd
+    return (ps - p_b + miss0, rs * one_m,
+            qu * (one_m - rs * (2.0 * a * rs + b) * (cd - cu) / (qd * qd)), rs, ps, t_b, p_b)
+
+
+def converged(step, s, prev, tol):
+    """The stopping rule: the step is below ``tol`` (``_HALLEY_STOP`` or ``_NEWTON_STOP``)
+    times ``sigma = s``, or clearly shorter than the previous one ``prev`` with a predicted
+    next error ``step (step/prev)^2`` below ``_PREDICTED s`` (``prev = inf``: no previous)."""
+    return (step <= tol * s) | ((step < 0.1 * prev) & (prev < math.inf)
+                                & (step * (step / prev) ** 2 <= _PREDICTED * s))
+
+
+def taylor_exit(d, rs, ps, t_b, p_b, a, b, cu, cd):
+    """The state one converged step ``d`` (s) further, by Taylor expansion (``docs/planner.md``).
+
+    From the switch rate ``rs`` (rad/s) and first-arc heading ``ps`` (rad) at ``sigma`` and
+    the brake's time ``t_b`` (s) and heading ``p_b`` (rad) from ``rs`` to its end, return the
+    four at ``sigma + d``: ``r`` to third order in ``d`` (``r' = q_u``, ``r'' = q_u' q_u``,
+    ``r''' = (2 a q_u + q_u'^2) q_u``), the heading to fourth, and the brake to third order in
+    the rate change. Used for ``|d| <= 1e-5 sigma``, where the remainder is below rounding."""
+    q = rs * (b + a * rs)
+    qu = cu + q
+    qd = cd + q
+    dq = 2.0 * a * rs + b
+    r3d = qu * (2.0 * a * qu + dq * dq) * d * d / 6.0
+    ps = ps + d * (rs + 0.5 * d * qu * (1.0 + d * dq / 3.0) + 0.25 * r3d * d)
+    D = d * (qu * (1.0 + 0.5 * dq * d) + r3d)  # the change of rs
+    iq = 1.0 / qd
+    # the brake rs -> r_end at rs + D (Q = q_d(rs) < 0): dt/dr = -1/Q, d2t = Q'/Q^2,
+    # d3t = 2a/Q^2 - 2 Q'^2/Q^3; dp/dr = r dt/dr
+    t_b = t_b + D * iq * (-1.0 + D * iq * (0.5 * dq + D * (a / 3.0 - dq * dq * iq / 3.0)))
+    p_b = p_b + D * iq * (-rs + D * (0.5 * (-1.0 + rs * dq * iq) + D * iq * (
+        dq / 3.0 + rs * a / 3.0 - rs * dq * dq * iq / 3.0)))
+    return rs + D, ps, t_b, p_b
 
 
 def shortest_turn(psi0: float, psi3: float) -> float:
@@ -65,21 +191,24 @@ def validate_request(model: YawModel, psi0: float, psi3: float, r0: float, r3: f
     model : YawModel
         The yaw model.
     psi0, psi3 : float
-        Start and target headings (rad).
+        Start and target headings (rad), ``|psi| <= HEADING_MAX``.
     r0, r3 : float
         Start and target yaw rates (rad/s).
     r_max : float or None
-        Yaw-rate limit (rad/s); ``None`` or ``inf`` for none.
+        Yaw-rate limit (rad/s), ``>= RATE_LIMIT_MIN``; ``None`` or ``inf`` for none.
     any_r0 : bool, optional
-        ``True`` (what :func:`plan` does): any finite start rate, also at or beyond a terminal
-        rate or beyond ``r_max`` (a measured state; ``docs/structure.md``). ``False`` (the
-        default, what the numeric formulations support): ``r0`` obeys the same bounds as
-        ``r3``.
+        ``True`` (what :func:`plan` does): any start rate with ``|r0| <= RATE_MAX``, also at
+        or beyond a terminal rate or beyond ``r_max`` (a measured state;
+        ``docs/structure.md``). ``False`` (the default, what the numeric formulations
+        support): ``r0`` obeys the same bounds as ``r3``.
 
     Raises
     ------
     InvalidParameterError
-        ``model`` is not a :class:`YawModel`, a number is NaN or infinite, ``r_max <= 0``.
+        ``model`` is not a :class:`YawModel`, a number is not a finite real number,
+        ``r_max <= 0``.
+    OutOfRangeError
+        A heading, ``|r0|`` or ``r_max`` outside the supported range (``docs/planner.md``).
     UnreachableStateError
         ``r3`` (and, unless ``any_r0``, ``r0``) not strictly between the terminal rates under
         ``u_min`` and ``u_max`` (no torque can hold it), or beyond ``r_max``.
@@ -90,20 +219,30 @@ def validate_request(model: YawModel, psi0: float, psi3: float, r0: float, r3: f
     psi3 = check_finite("psi3", psi3)
     r0 = check_finite("r0", r0)
     r3 = check_finite("r3", r3)
+    for name, v in (("psi0", psi0), ("psi3", psi3)):
+        if not abs(v) <= HEADING_MAX:
+            raise OutOfRangeError(name, v, f"|{name}| <= {HEADING_MAX:g} rad", _OUT_OF_RANGE)
+    if not abs(r0) <= RATE_MAX:
+        raise OutOfRangeError("r0", r0, f"|r0| <= {RATE_MAX:g} rad/s", _OUT_OF_RANGE)
     lo, hi = model.terminal_rate_min, model.terminal_rate_max
     if r_max is not None:
+        if isinstance(r_max, bool | complex):
+            raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s")
         try:
             rm = float(r_max)
         except (TypeError, ValueError):
             raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s") from None
         if not rm > 0.0:  # also NaN
             raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s")
+        if rm < RATE_LIMIT_MIN:
+            raise OutOfRangeError("r_max", rm, f">= {RATE_LIMIT_MIN:g} rad/s (or None)",
+                                  _OUT_OF_RANGE)
         r_max = None if math.isinf(rm) else rm
     for name, r in ((("r3", r3),) if any_r0 else (("r0", r0), ("r3", r3))):
         if not lo < r < hi:
             raise UnreachableStateError(
                 name, r, f"strictly between the terminal rates ({lo:.12g}, {hi:.12g}) rad/s",
-                "no torque in [u_min, u_max] can reach or hold it")
+                "no torque in [u_min, u_max] can hold it")
         if r_max is not None and abs(r) > r_max:
             raise UnreachableStateError(name, r, f"within +-r_max = {r_max!r} rad/s")
     return psi0, psi3, r0, r3, r_max
@@ -111,8 +250,9 @@ def validate_request(model: YawModel, psi0: float, psi3: float, r0: float, r3: f
 
 # ---------------------------------------------------------------------------- scalar core
 def _arc(rf: float, rt: float, a: float, b: float, c: float) -> tuple[float, float]:
-    """Time and heading change of one constant-torque arc from rate ``rf`` to ``rt``, split at
-    ``r = 0`` where it crosses zero (``A = a`` for ``r >= 0``, ``-a`` for ``r <= 0``)."""
+    """Time (s) and heading change (rad) of one constant-torque arc from rate ``rf`` to ``rt``
+    (rad/s), split at ``r = 0`` where it crosses zero (``A = a`` for ``r >= 0``, ``-a`` for
+    ``r <= 0``); ``c = u/alpha`` (rad/s^2)."""
     if rf * rt < 0.0:
         t1, p1 = _arcs.seg(rf, 0.0, a if rf > 0 else -a, b, c)
         t2, p2 = _arcs.seg(0.0, rt, a if rt > 0 else -a, b, c)
@@ -120,95 +260,65 @@ def _arc(rf: float, rt: float, a: float, b: float, c: float) -> tuple[float, flo
     return _arcs.seg(rf, rt, a if (rf > 0 or rt > 0) else -a, b, c)
 
 
-def _limit_slack(a, b, cu, cd, rp, r_end, r_max, need) -> bool:
-    """True when the rate limit surely does not bind: ``need`` (rad) is below a lower bound of
-    the heading of accelerating from ``rp >= 0`` to ``r_max`` and braking to ``r_end >= 0``.
-
-    On positive rates ``q_up <= cu`` and ``|q_down| <= -cd - b r_max - a r_max^2``, so the
-    double-integrator distances with those accelerations bound it from below (no arc needed)."""
-    if r_end < 0.0:
-        return False
-    q_brake = -cd - r_max * (b + a * r_max)
-    bound = (r_max * r_max - rp * rp) / (2.0 * cu) + (r_max * r_max - r_end * r_end) / (
-        2.0 * q_brake)
-    return need < bound * (1.0 - 1e-9)
+def _rest_offset(o: TorqueOrder) -> float:
+    """The heading (rad) a long rest-to-rest move needs beyond ``r_up sigma``: the lag of the
+    first arc from rest to ``r_up`` and the brake from ``r_up`` to rest (cached on ``o``)."""
+    off = o.rest_offset
+    if off is None:
+        off = _arcs.lag(0.0, o.r_up, o.a, o.b, o.cu, o.r_up) + _arcs.seg(o.r_up, 0.0, o.a, o.b,
+                                                                         o.cd)[1]
+        o.rest_offset = off
+    return off
 
 
-def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=None):
-    """Canonical branch: torque ``cu > 0`` then ``cd < 0`` (per unit alpha), ``dpsi >= G``.
+def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float | None,
+                pre: tuple[float, float, float, float] | None = None):
+    """The plan in the canonical frame of ``o``: torque ``cu > 0`` then ``cd < 0``,
+    ``dpsi >= G``; rates (rad/s) and heading (rad) in that frame.
 
-    ``req``, ``req_d`` (optional): the terminal rates ``terminal_rate(a, b, cu)`` and
-    ``-terminal_rate(a, b, -cd)``. Returns the arcs ``(duration, r_start, r_end, domain sign,
-    c, kind, approached rate, heading change)`` of the plan in the canonical frame, and the
-    switch (or cruise) rate. ``pre``: the rate-limit check's ``seg(r0, r_max)`` and
-    ``seg_dx(r3, r_max - r3)`` when already computed (``r0, r3 >= 0``)."""
-    if req is None:
-        req = terminal_rate(a, b, cu)
-    arcs = []
+    Returns the pieces ``(t_neg, p_neg, sigma, r_s, p_acc, t_cruise, t_b, p_b, t_tail,
+    p_tail)``: time (s) and heading (rad) of the first arc's negative-rate part ``r0 < 0 -> 0``,
+    the duration ``sigma`` of its positive-rate part, the switch (or cruise) rate ``r_s``
+    (rad/s) and that part's heading, the cruise's duration, the brake ``r_s -> max(r3, 0)``
+    and its negative-rate tail ``0 -> r3 < 0``; each duration computed directly, 0 where
+    absent. ``pre``: the rate-limit check's ``seg(r0, r_max)`` and ``seg_dx(r3, r_max - r3)``
+    when already computed (``r0, r3 >= 0``)."""
+    a, b, cu, cd, req = o.a, o.b, o.cu, o.cd, o.r_up
     if r0 < 0.0:
         t_neg, p_neg = _arcs.seg(r0, 0.0, -a, b, cu)
-        arcs.append((t_neg, r0, 0.0, -1.0, cu, "accelerate", math.inf, p_neg))
         rp = 0.0
     else:
-        p_neg = 0.0
+        t_neg = p_neg = 0.0
         rp = r0
     target = dpsi - p_neg
     # the brake's negative-rate tail 0 -> r3 < 0 does not depend on the switch
     if r3 < 0.0:
-        tail = (*_arcs.seg(0.0, r3, -a, b, cd), 0.0)
+        t_tail, p_tail = _arcs.seg(0.0, r3, -a, b, cd)
         r_end = 0.0
     else:
-        tail = (0.0, 0.0, r3)
+        t_tail = p_tail = 0.0
         r_end = r3
-    p_tail = tail[1]
 
     def finish(sigma, rs, p_acc, t_cruise, t_b=None, p_b=None):
-        """The arcs of the plan; ``t_b, p_b``: the brake rs -> r_end if already known."""
-        if sigma > 0.0:
-            arcs.append((sigma, rp, rs, 1.0, cu, "accelerate", req, p_acc))
-        if t_cruise > 0.0:
-            arcs.append((t_cruise, rs, rs, 1.0, 0.0, "cruise", math.inf, rs * t_cruise))
+        """The pieces; ``t_b, p_b``: the brake rs -> r_end if already known."""
         if t_b is None:
             t_b, p_b = _arcs.seg_dx(r_end, rs - r_end, a, b, cd)  # = seg(rs, r_end), negated
             t_b, p_b = -t_b, -p_b
-        if t_b > 0.0:
-            arcs.append((t_b, rs, r_end, 1.0, cd, "brake", math.inf, p_b))
-        if tail[0] > 0.0:
-            arcs.append((tail[0], 0.0, r3, -1.0, cd, "brake",
-                         -terminal_rate(a, b, -cd) if req_d is None else req_d, tail[1]))
-        return arcs, rs
+        return t_neg, p_neg, sigma, rs, p_acc, t_cruise, t_b, p_b, t_tail, p_tail
 
     s_lo, p_lo = _arcs.seg(rp, r3, a, b, cu) if r3 > rp else (0.0, 0.0)
     s_hi = math.inf
-    q0u = cu + rp * (b + a * rp)
-    if q0u == 0.0 or rp == req:
-        # rp is the first arc's equilibrium (r0 at the terminal rate): the first arc holds rp
-        # at full torque, its heading rp sigma is linear and the switch time is explicit
-        t_b, p_b = _arcs.seg_dx(r_end, rp - r_end, a, b, cd) if rp != r_end else (0.0, 0.0)
-        sig = max((target + p_b - p_tail) / rp, 0.0)
-        return finish(sig, rp, rp * sig, 0.0, -t_b, -p_b)
-    if r_max is not None and r_max < req and not _limit_slack(a, b, cu, cd, rp, r_end, r_max,
-                                                              target - p_tail):
+    if r_max is not None and r_max < req and not limit_slack(a, b, cu, cd, rp, r_end, r_max,
+                                                             target - p_tail):
         if pre is None:
             t_acc, p_acc = _arcs.seg(rp, r_max, a, b, cu)
             t_b, p_b = _arcs.seg_dx(r_end, r_max - r_end, a, b, cd)  # seg(r_max, r_end), negated
         else:
             t_acc, p_acc, t_b, p_b = pre
-        excess = target - p_acc + p_b - p_tail
+        excess = cruise_excess(target, p_acc, -p_b, p_tail)
         if excess >= 0.0:
             return finish(t_acc, r_max, p_acc, excess / r_max, -t_b, -p_b)
         s_hi = t_acc
-
-    # the first arc's Riccati constants (positive rates, u_max: D = b^2 - 4 a cu >= 0)
-    hq1 = a * rp + 0.5 * b
-    mu = math.sqrt(0.25 * b * b - a * cu)
-    near_eq = 0.5 * abs(req - rp)
-    above = rp > req  # r0 beyond the terminal rate, decaying to it: always the lag form
-    K = q0u / (rp - req) if math.isfinite(req) else 0.0
-
-    seg_dx = _arcs.seg_dx
-    tanh, log1p = math.tanh, math.log1p
-    miss0 = p_tail - target
 
     if s_lo > 0.0:
         rs_lo = r3
@@ -219,34 +329,19 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
         f_lo = (_arcs.seg(rp, r_end, a, b, cd)[1] if rp != r_end else 0.0) + p_tail - target
     if f_lo >= 0.0 or not s_hi > s_lo:
         return finish(s_lo, rs_lo, p_lo, 0.0)
-    s, h = _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail)
+    if rp == req or cu + rp * (b + a * rp) == 0.0:
+        # rp is the first arc's equilibrium (r0 at the terminal rate): the first arc holds rp
+        # at full torque, its heading rp sigma is linear and the switch time is explicit
+        t_b, p_b = _arcs.seg_dx(r_end, rp - r_end, a, b, cd) if rp != r_end else (0.0, 0.0)
+        sig = max((target + p_b - p_tail) / rp, 0.0)
+        return finish(sig, rp, rp * sig, 0.0, -t_b, -p_b)
+
+    s, h = _initial_sigma(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail)
     lo, hi = s_lo, s_hi
     prev = math.inf
-    has_eq = math.isfinite(req)
-    dcu = cd - cu
+    miss0 = p_tail - target
     for _ in range(_MAX_ITER):
-        # F: the heading miss f and its first two derivatives in sigma at s; the rate and
-        # heading after sigma = s are _arcs.advance with this arc's constants hoisted
-        z = mu * s
-        T = s * tanh(z) / z if z != 0.0 else s
-        x = q0u * T / (1.0 - hq1 * T)
-        rs = rp + x
-        if has_eq and (above or abs(req - rs) <= near_eq):  # _arcs.near_terminal
-            w = a * x / K
-            ps = req * s + x / K * (log1p(w) / w if w != 0.0 else 1.0)
-        else:
-            ps = seg_dx(rp, x, a, b, cu)[1]
-        q = rs * (b + a * rs)
-        qu = cu + q
-        qd = cd + q
-        one_m = 1.0 - qu / qd
-        # the brake rs -> r_end (0 <= r_end <= rs), based at r_end as seg() would
-        t_b, p_b = seg_dx(r_end, rs - r_end, a, b, cd)  # (negated)
-        f = ps - p_b + miss0
-        df = rs * one_m
-        # dr_s/dsigma = q_up(r_s); d/dr (q_up/q_down) = q'(cd - cu)/q_down^2
-        dq = 2.0 * a * rs + b
-        d2f = qu * (one_m - rs * dq * dcu / (qd * qd))
+        f, df, d2f, rs, ps, t_b, p_b = miss(_arcs, o, rp, r_end, miss0, s)
         if f == 0.0:
             return finish(s, rs, ps, 0.0, -t_b, -p_b)
         if f < 0.0:
@@ -257,32 +352,18 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
         den = 2.0 * df * df - f * d2f
         if df > 0.0 and den > 0.0:
             s_new = s - 2.0 * f * df / den
-            stop = _HALLEY_STOP
+            tol = _HALLEY_STOP
         else:
             s_new = s - f / df if df > 0.0 else math.nan
-            stop = _NEWTON_STOP
+            tol = _NEWTON_STOP
         step = abs(s_new - s)
-        # the error left after this step is ~ its size cubed (Halley) or squared (Newton)
-        if step <= stop * s or (
-                step < 0.1 * prev < math.inf and step ** 3 <= 1e-16 * s * prev ** 2):
+        if converged(step, s, prev, tol):
             if lo <= s_new <= hi and step > 4e-16 * s:  # else rs, ps of s are as good
-                # rs, ps at s_new by Taylor from s (r' = q_up, r'' = q_up' q_up): the step is
-                # below 5e-6 s, the d^3 (rate) and d^4 (heading) terms below rounding
-                # (with the third derivative of the rate, q_up (2 a q_up + q_up_r^2), too)
-                d = s_new - s
-                s = s_new
-                r3d = qu * (2.0 * a * qu + dq * dq) * d * d / 6.0
-                ps += d * (rs + 0.5 * d * qu * (1.0 + d * dq / 3.0) + 0.25 * r3d * d)
-                D = d * (qu * (1.0 + 0.5 * dq * d) + r3d)  # the change of rs
-                # the brake rs -> r_end at rs + D by Taylor in D (Q = q_down(rs) < 0):
-                # dt/dr = -1/Q, d2t = Q_r/Q^2, d3t = 2a/Q^2 - 2 Q_r^2/Q^3; dp/dr = r dt/dr
-                iq = 1.0 / qd
-                t_b = -t_b + D * iq * (-1.0 + D * iq * (0.5 * dq + D * (
-                    a / 3.0 - dq * dq * iq / 3.0)))
-                p_b = -p_b + D * iq * (-rs + D * (0.5 * (-1.0 + rs * dq * iq) + D * iq * (
-                    dq / 3.0 + rs * a / 3.0 - rs * dq * dq * iq / 3.0)))
-                rs += D
-                return finish(s, rs, ps, 0.0, t_b, p_b)
+                if step <= _TAYLOR_MAX * s:
+                    rs, ps, t_b, p_b = taylor_exit(s_new - s, rs, ps, -t_b, -p_b, a, b, cu, cd)
+                    return finish(s_new, rs, ps, 0.0, t_b, p_b)
+                rs, ps = _arcs.advance(rp, a, b, cu, s_new, req)
+                return finish(s_new, rs, ps, 0.0)
             return finish(s, rs, ps, 0.0, -t_b, -p_b)
         prev = step
         if not lo < s_new < hi:  # (also NaN) bisect, or expand an open bracket
@@ -304,51 +385,45 @@ def _solve_plus(a, b, cu, cd, r0, r3, dpsi, r_max, req=None, req_d=None, pre=Non
     return finish(s, rs, ps, 0.0)
 
 
-_OFFSETS: dict[tuple[float, ...], float] = {}
-
-
-def _asymptote_offset(a, b, cu, cd, rp, r_end, req) -> float:
-    """``lag(rp -> req) + brake(req -> r_end)`` (rad): the heading a long move needs beyond
-    ``req * sigma``. Rest-to-rest values are cached per vehicle and torque order."""
-    rest = rp == 0.0 and r_end == 0.0
-    if rest:
-        key = (a, b, cu, cd)
-        off = _OFFSETS.get(key)
-        if off is not None:
-            return off
-    off = _arcs.lag(rp, req - rp, a, b, cu, req) + _arcs.seg(req, r_end, a, b, cd)[1]
-    if rest and len(_OFFSETS) < 256:
-        _OFFSETS[key] = off
-    return off
-
-
-def _initial_sigma(a, b, cu, cd, r0, r3, rp, req, target, s_lo, s_hi, r_end, p_tail):
-    """Starting point of the Newton iteration and a time scale ``h`` (s) for bracket expansion.
+def _initial_sigma(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail):
+    """Starting point (s) of the switch iteration and a time scale ``h`` (s) for bracket
+    expansion (``docs/planner.md``, "Initial guess").
 
     The optimum lies between the double integrator's switch (short moves) and the long-move
     asymptote ``req sigma + lag(req) + brake(req) = target`` (exact up to
     ``exp(-2 mu sigma)``); the guess blends them by the double integrator's switch rate over
-    the terminal rate, and is kept strictly inside the bracket."""
+    the terminal rate (:func:`blend_weight`), and is kept strictly inside the bracket. From
+    beyond the terminal rate the asymptote alone."""
+    cu, req = o.cu, o.r_up
     h = math.sqrt(2.0 * abs(target) / cu) + (abs(r0) + abs(r3)) / cu
-    if rp > req:  # r0 beyond the terminal rate: the asymptote alone
-        s = (target - _asymptote_offset(a, b, cu, cd, rp, r_end, req) - p_tail) / req
-        x = 0.0
-    else:
-        rs_di = math.sqrt(max((cu * r3 * r3 - cd * max(r0, 0.0) ** 2
-                               - 2.0 * cu * cd * target) / (cu - cd), 0.0))
+    if rp > req:
+        s = (target - _asymptote_offset(o, rp, r_end) - p_tail) / req
+    else:  # (the cached rest-to-rest offset read directly: the common case)
+        rs_di = math.sqrt(max(di_switch_rate_sq(cu, o.cd, rp, r3, target), 0.0))
         s = (rs_di - rp) / cu
         x = rs_di / req  # (0 for req = inf)
-    if x > 0.25:
-        # blend towards the long-move asymptote, w = 1 - exp(-(x/0.725)^2.53): fitted to the
-        # optimum's sigma on the bundled vehicles (within ~15 % of the gap between the two)
-        s_as = (target - _asymptote_offset(a, b, cu, cd, rp, r_end, req) - p_tail) / req
-        if s_as > s:
-            s += (s_as - s) * -math.expm1(-((x / 0.725) ** 2.53))
+        if x > _BLEND_FROM:
+            off = o.rest_offset
+            if off is None or rp != 0.0 or r_end != 0.0:
+                off = _asymptote_offset(o, rp, r_end)
+            s_as = (target - off - p_tail) / req
+            if s_as > s:
+                s += (s_as - s) * blend_weight(x)
     if not s > s_lo:
         s = s_lo + h
     if s_hi < math.inf and not s < s_hi:
         s = 0.5 * (s_lo + s_hi)
     return s, h
+
+
+def _asymptote_offset(o: TorqueOrder, rp: float, r_end: float) -> float:
+    """``lag(rp -> req) + brake(req -> r_end)`` (rad): the heading a long move needs beyond
+    ``req sigma``."""
+    if rp == 0.0 and r_end == 0.0:
+        return _rest_offset(o)
+    req = o.r_up
+    return _arcs.lag(rp, req - rp, o.a, o.b, o.cu, req) + _arcs.seg(req, r_end, o.a, o.b,
+                                                                   o.cd)[1]
 
 
 def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float = 0.0,
@@ -360,128 +435,174 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     model : YawModel
         The yaw model (paper eq. 5-7).
     psi0, psi3 : float
-        Initial and target heading (rad). The change ``psi3 - psi0`` is taken literally
-        (multi-turn manoeuvres allowed); use :func:`shortest_turn` to wrap it.
+        Initial and target heading (rad), ``|psi| <= HEADING_MAX`` (1e50). The change
+        ``psi3 - psi0`` is taken literally (multi-turn manoeuvres allowed); use
+        :func:`shortest_turn` to wrap it.
     r0 : float
-        Initial yaw rate (rad/s): any finite value, a measured state. At or beyond a terminal
-        rate the rate decays towards it under either torque and the plan is still the
-        minimum-time one with at most one switch; beyond ``r_max`` the plan first applies
-        full torque against the rate until ``|r| = r_max`` (a ``"recover"`` phase, or the
-        start of the first phase when that has the same torque) and is the minimum-time plan
-        from there (``docs/structure.md``).
+        Initial yaw rate (rad/s): any value with ``|r0| <= RATE_MAX`` (1e50), a measured
+        state. At or beyond a terminal rate the rate decays towards it under either torque and
+        the plan is still the minimum-time one with at most one switch; beyond ``r_max`` the
+        plan first applies full torque against the rate until ``|r| = r_max`` (a
+        ``"recover"`` phase, or the start of the first phase when that has the same torque)
+        and is the minimum-time plan from there (``docs/structure.md``).
     r3 : float
         Final yaw rate (rad/s), strictly between the terminal rates and within ``r_max``.
     r_max : float, optional
-        Yaw-rate limit ``|r| <= r_max`` (rad/s). ``None``: no limit, the plan is bang-bang with
-        one switch and no cruise.
+        Yaw-rate limit ``|r| <= r_max`` (rad/s), ``>= RATE_LIMIT_MIN`` (1e-50). ``None`` (or
+        ``inf``): no limit, the plan is bang-bang with one switch and no cruise.
 
     Returns
     -------
     Trajectory
-        Duration, switch times, phases and the exact state ``at(t)``.
+        Duration, switch times, phases (each with its duration computed directly) and the
+        exact state ``at(t)``.
 
     Raises
     ------
     InvalidParameterError
-        NaN or infinite input, ``r_max <= 0``, a model that is not a YawModel
-        (``r_max = inf`` means no limit).
+        NaN, infinite, complex or boolean input, ``r_max <= 0``, a model that is not a
+        YawModel.
+    OutOfRangeError
+        A heading, ``r0`` or ``r_max`` outside the supported range (``docs/planner.md``,
+        "Supported ranges"; the model's own range is checked when it is built).
     UnreachableStateError
         ``r3`` at or beyond a terminal rate (no torque holds it), or beyond ``r_max``.
     """
-    d = model._derived if type(model) is YawModel else None
-    if not (d is not None and type(psi0) is float and type(psi3) is float
-            and type(r0) is float and type(r3) is float and d[6] < r0 < d[5]
-            and d[6] < r3 < d[5] and -math.inf < psi0 < math.inf
-            and -math.inf < psi3 < math.inf
-            and (r_max is None or (type(r_max) is float and 0.0 < r_max < math.inf
-                                   and abs(r0) <= r_max and abs(r3) <= r_max))):
+    if not (type(model) is YawModel and type(psi0) is float and type(psi3) is float
+            and type(r0) is float and type(r3) is float
+            and -HEADING_MAX <= psi0 <= HEADING_MAX and -HEADING_MAX <= psi3 <= HEADING_MAX
+            and -RATE_MAX <= r0 <= RATE_MAX
+            and model.terminal_rate_min < r3 < model.terminal_rate_max
+            and (r_max is None or (type(r_max) is float and RATE_LIMIT_MIN <= r_max < math.inf
+                                   and abs(r3) <= r_max))):
         # not the common all-float valid request: the full validation (and its errors)
         psi0, psi3, r0, r3, r_max = validate_request(model, psi0, psi3, r0, r3, r_max,
                                                      any_r0=True)
-        d = model._derived
     dpsi = psi3 - psi0
-    alpha, a, b, c_hi, c_lo, req_hi, req_lo = d
+    a, b = model.a, model.b
     r0_in = r0
     rec = None
     if r_max is not None and abs(r0) > r_max:
         # r0 beyond the rate limit: full torque against the rate until |r| = r_max, then the
         # usual plan from there (docs/structure.md, "Starting beyond the rate limit")
         r_in = math.copysign(r_max, r0)
-        A, c, u_rec = (a, c_lo, model.u_min) if r0 > 0.0 else (-a, c_hi, model.u_max)
+        A, c, u_rec = (a, model.c_min, model.u_min) if r0 > 0.0 else (-a, model.c_max,
+                                                                       model.u_max)
         t_rec, p_rec = _arcs.seg(r0, r_in, A, b, c)
         rec = (t_rec, r0, r_in, A, c, u_rec, p_rec)
         r0 = r_in
         dpsi -= p_rec
     # the switching curve: the heading G of the single arc r0 -> r3 (none when r0 == r3)
+    op, om = model._order_max_first, model._order_min_first
     pre = None
     mirror = None
     if r_max is not None and r0 != r3:
         # a cruise first: with r0, r3 >= 0 (in the frame of the move) G is at most the heading
         # of the cruise threshold (the single arc is part of accelerate-to-r_max-and-brake),
         # so a move beyond the threshold needs no G; the check is _solve_plus's own
-        sgn = 1.0 if r0 >= 0.0 and r3 >= 0.0 and dpsi >= 0.0 else (
-            -1.0 if r0 <= 0.0 and r3 <= 0.0 and dpsi <= 0.0 else 0.0)
-        if sgn != 0.0:
-            cu, cd, ru = (c_hi, c_lo, req_hi) if sgn > 0.0 else (-c_lo, -c_hi, -req_lo)
-            if r_max < ru and not _limit_slack(a, b, cu, cd, sgn * r0, sgn * r3, r_max,
-                                               sgn * dpsi):
-                R0, R3 = sgn * r0, sgn * r3
-                t_acc, p_acc = _arcs.seg(R0, r_max, a, b, cu)
-                t_b, p_b = _arcs.seg_dx(R3, r_max - R3, a, b, cd)
+        o = op if r0 >= 0.0 and r3 >= 0.0 and dpsi >= 0.0 else (
+            om if r0 <= 0.0 and r3 <= 0.0 and dpsi <= 0.0 else None)
+        if o is not None:
+            sg = o.sign
+            R0, R3 = sg * r0, sg * r3
+            if r_max < o.r_up and not limit_slack(a, b, o.cu, o.cd, R0, R3, r_max, sg * dpsi):
+                t_acc, p_acc = _arcs.seg(R0, r_max, a, b, o.cu)
+                t_b, p_b = _arcs.seg_dx(R3, r_max - R3, a, b, o.cd)
                 pre = (t_acc, p_acc, t_b, p_b)
-                if sgn * dpsi - p_acc + p_b - 0.0 >= 0.0:
-                    mirror = sgn < 0.0
-                pre_mirror = sgn < 0.0
+                if cruise_excess(sg * dpsi, p_acc, -p_b, 0.0) >= 0.0:
+                    mirror = sg < 0.0
+                pre_mirror = sg < 0.0
     if mirror is None:
-        mirror = dpsi < (_arc(r0, r3, a, b, c_hi if r3 >= r0 else c_lo)[1] if r0 != r3 else 0.0)
+        mirror = dpsi < (_arc(r0, r3, a, b, model.c_max if r3 >= r0 else model.c_min)[1]
+                         if r0 != r3 else 0.0)
     if pre is not None and mirror != pre_mirror:
         pre = None
-    if mirror:
-        arcs, rs = _solve_plus(a, b, -c_lo, -c_hi, -r0, -r3, -dpsi, r_max, -req_lo, -req_hi,
-                               pre)
-        sg = -1.0
-        u_acc, u_brk = model.u_min, model.u_max
-    else:
-        arcs, rs = _solve_plus(a, b, c_hi, c_lo, r0, r3, dpsi, r_max, req_hi, req_lo, pre)
-        sg = 1.0
-        u_acc, u_brk = model.u_max, model.u_min
+    o = om if mirror else op
+    sg = o.sign
+    pieces = _solve_plus(o, sg * r0, sg * r3, sg * dpsi, r_max, pre)
+    t_neg, p_neg, sigma, rs, p_acc, t_cr, t_b, p_b, t_tail, p_tail = pieces
+    # the phases in the original frame, one per constant torque, each duration computed
+    # directly (the sum of its parts' durations, never a difference of absolute times)
+    new = tuple.__new__
+    rs_o = sg * rs
     t = 0.0
     psi = psi0
-    phases: list[Phase] = []
-    seg_list = []
-    new = tuple.__new__
-    last_kind = None
-    last_u = None
-    if rec is not None:  # the recovery arc, already in the original frame
-        t_rec, rb, re, A, c, u, dp = rec
-        seg_list.append((0.0, rb, psi, A, c, u, math.inf, False))
-        phases.append(new(Phase, ("recover", 0.0, t_rec, u, rb, re, psi, psi + dp)))
-        last_kind, last_u = "recover", u
-        t, psi = t_rec, psi + dp
-    for dur, rb, re, s, c, kind, req, dp in arcs:  # back to the original frame
-        if mirror:
-            rb, re, c, dp, req, s = -rb, -re, -c, -dp, -req, -s
-        if kind == "cruise":
-            u = -alpha * (a * rb * abs(rb) + b * rb)  # model.holding_torque(rb)
+    phases = []
+    sw = []  # the switch times: the start of every phase but the first
+    if rec is not None:
+        t_rec, rb, re, _, _, u_rec, dp = rec
+        phases.append(new(Phase, ("recover", 0.0, t_rec, u_rec, rb, re, psi0, psi0 + dp)))
+        t = t_rec
+        psi = psi0 + dp
+    d = t_neg + sigma
+    if d > 0.0:
+        dp = sg * (p_neg + p_acc)
+        if rec is not None and u_rec == o.u_acc:  # the recovery continues as this phase
+            phases[0] = new(Phase, ("accelerate", 0.0, t_rec + d, u_rec, r0_in, rs_o, psi0,
+                                    psi + dp))
         else:
-            u = u_acc if kind == "accelerate" else u_brk
-        # (an arc that holds its rate, r0 at the terminal rate, is evaluated as a cruise)
-        seg_list.append((t, rb, psi, s * a, c, u, req, kind == "cruise" or rb == re))
-        if u == last_u and kind != "cruise" and last_kind != "cruise":
-            # one torque phase: the two one-sign parts of an arc, or a recovery and the arc
-            # that continues it (which names the phase)
-            last = phases.pop()
-            phases.append(new(Phase, (kind, last[1], last[2] + dur, u, last[4], re, last[6],
+            if phases:
+                sw.append(t)
+            phases.append(new(Phase, ("accelerate", t, d, o.u_acc, r0, rs_o, psi,
                                       psi + dp)))
-        else:
-            phases.append(new(Phase, (kind, t, dur, u, rb, re, psi, psi + dp)))
-            last_kind = kind
-        last_u = u
-        t += dur
+        t += d
         psi += dp
-    return Trajectory._make(model, psi0, psi3, r0_in, r3, r_max, t,
-                            tuple([ph[1] + ph[2] for ph in phases[:-1]]), sg * rs, tuple(phases),
-                            tuple(seg_list))
+    if t_cr > 0.0:
+        dp = rs_o * t_cr
+        u = holding_torque(rs_o, a, b, model.alpha)
+        if phases:
+            sw.append(t)
+        phases.append(new(Phase, ("cruise", t, t_cr, u, rs_o, rs_o, psi, psi + dp)))
+        t += t_cr
+        psi += dp
+    d = t_b + t_tail
+    if d > 0.0:
+        dp = sg * (p_b + p_tail)
+        if len(phases) == 1 and rec is not None and u_rec == o.u_brk and phases[0][0] \
+                == "recover":  # the recovery continues as the single brake arc
+            phases[0] = new(Phase, ("brake", 0.0, t_rec + d, u_rec, r0_in, r3, psi0, psi + dp))
+        else:
+            if phases:
+                sw.append(t)
+            phases.append(new(Phase, ("brake", t, d, o.u_brk, rs_o, r3, psi, psi + dp)))
+        t += d
+    return Trajectory._make(model, psi0, psi3, r0_in, r3, r_max, t, tuple(sw), rs_o,
+                            tuple(phases), (_trajectory_arcs, (model, o, sg * r0, pieces, rec,
+                                                                psi0)))
+
+
+def _trajectory_arcs(model: YawModel, o: TorqueOrder, r0: float, pieces: tuple,
+                     rec: tuple | None, psi0: float) -> tuple:
+    """The one-sign constant-torque arcs of a plan, for :meth:`Trajectory.at` (built on first
+    use): ``(t0, r_b, psi_b, A, c, u, approached rate, holds its rate)`` each, in the original
+    frame (``r0``: the start rate in the canonical frame of ``o``, after any recovery)."""
+    a = o.a
+    sg = o.sign
+    t_neg, p_neg, sigma, rs, p_acc, t_cr, t_b, p_b, t_tail, p_tail = pieces
+    out = []
+    t, psi = 0.0, psi0
+    if rec is not None:
+        t_rec, rb, _, A, c, u, dp = rec
+        out.append((0.0, rb, psi, A, c, u, math.inf, False))
+        t, psi = t_rec, psi + dp
+    if t_neg > 0.0:
+        out.append((t, sg * r0, psi, -sg * a, sg * o.cu, o.u_acc, math.inf, False))
+        t, psi = t + t_neg, psi + sg * p_neg
+    if sigma > 0.0:
+        rp = max(r0, 0.0)
+        # (an arc that holds its rate, r0 at the terminal rate, is evaluated as a cruise)
+        out.append((t, sg * rp, psi, sg * a, sg * o.cu, o.u_acc, sg * o.r_up, rp == rs))
+        t, psi = t + sigma, psi + sg * p_acc
+    if t_cr > 0.0:
+        out.append((t, sg * rs, psi, sg * a, 0.0, holding_torque(sg * rs, a, o.b, model.alpha),
+                    math.inf, True))
+        t, psi = t + t_cr, psi + sg * rs * t_cr
+    if t_b > 0.0:
+        out.append((t, sg * rs, psi, sg * a, sg * o.cd, o.u_brk, math.inf, False))
+        t, psi = t + t_b, psi + sg * p_b
+    if t_tail > 0.0:
+        out.append((t, 0.0, psi, -sg * a, sg * o.cd, o.u_brk, sg * o.r_down, False))
+    return tuple(out)
 
 
 # ---------------------------------------------------------------------------- batch
@@ -624,10 +745,11 @@ def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
     dpsi : array_like
         Heading changes ``psi3 - psi0`` (rad).
     r0, r3 : array_like, optional
-        Initial and final rates (rad/s), broadcast against ``dpsi``; ``r0`` anywhere (as for
-        :func:`plan`), ``r3`` strictly between the terminal rates and within ``r_max``.
+        Initial and final rates (rad/s), broadcast against ``dpsi``; ``r0`` anywhere with
+        ``|r0| <= RATE_MAX`` (as for :func:`plan`), ``r3`` strictly between the terminal rates
+        and within ``r_max``.
     r_max : array_like or None, optional
-        Rate limits (rad/s); ``None`` (or ``inf`` entries) for none.
+        Rate limits (rad/s), ``>= RATE_LIMIT_MIN``; ``None`` (or ``inf`` entries) for none.
 
     Returns
     -------
@@ -636,8 +758,9 @@ def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
 
     Raises
     ------
-    InvalidParameterError, UnreachableStateError
-        As :func:`plan`, naming the first offending element (``dpsi[3]``).
+    InvalidParameterError, OutOfRangeError, UnreachableStateError
+        As :func:`plan` (``|dpsi| <= 2 HEADING_MAX``), naming the first offending element
+        (``dpsi[3]``).
     """
     if not isinstance(model, YawModel):
         raise InvalidParameterError("model", model, "a tot_closedform.YawModel")
@@ -683,13 +806,12 @@ def _plan_chunk(model, dpsi, r0, r3, rm):
     out[6] = np.where(r0 > 0.0, model.u_min, model.u_max)
     out[7] = np.where(mirror, model.u_min, model.u_max)
     out[8] = np.where(mirror, model.u_max, model.u_min)
-    for flip, cu, cd in ((False, c_hi, c_lo), (True, -c_lo, -c_hi)):
+    for flip, o in ((False, model._order_max_first), (True, model._order_min_first)):
         k = np.nonzero(mirror == flip)[0]
         if k.size == 0:
             continue
-        sg = -1.0 if flip else 1.0
-        res = _solve_plus_many(a, b, cu, cd, sg * r0[k], sg * r3[k], sg * dpsi[k], rm[k],
-                               dpsi[k])
+        sg = o.sign
+        res = _solve_plus_many(o, sg * r0[k], sg * r3[k], sg * dpsi[k], rm[k], dpsi[k])
         out[0, k] = res[0]
         out[2:5, k] = res[1:4]
         out[5, k] = sg * res[4]
@@ -699,12 +821,13 @@ def _plan_chunk(model, dpsi, r0, r3, rm):
     return out
 
 
-def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
-    """Vectorised :func:`_solve_plus` for one torque order (scalars ``cu > 0 > cd``).
+def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
+    """Vectorised :func:`_solve_plus` in the canonical frame of the torque order ``o``.
 
-    Returns the duration, the accelerate, cruise and brake durations and the switch rate."""
+    Returns the duration, the accelerate, cruise and brake durations (s) and the switch rate
+    (rad/s, in the frame)."""
+    a, b, cu, cd, req = o.a, o.b, o.cu, o.cd, o.r_up
     n = D.size
-    req = terminal_rate(a, b, cu)
     neg = R0 < 0.0
     t_neg, p_neg = _batch.seg(np.where(neg, R0, 0.0), 0.0, -a, b, cu)
     rp = np.where(neg, 0.0, R0)
@@ -724,8 +847,8 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
     k = np.nonzero(rm < req)[0]
     if k.size:
         t_acc, p_acc = _batch.seg(rp[k], rm[k], a, b, cu)
-        p_brk = _batch.seg(rm[k], r_end[k], a, b, cd)[1] + p_tail[k]
-        excess = target[k] - p_acc - p_brk
+        p_brk = _batch.seg(rm[k], r_end[k], a, b, cd)[1] + p_tail[k]  # (with the tail)
+        excess = cruise_excess(target[k], p_acc, p_brk, 0.0)
         cruise = excess >= 0.0
         kc = k[cruise]
         sigma[kc] = t_acc[cruise]
@@ -733,29 +856,6 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         rs[kc] = rm[kc]
         todo[kc] = False
         s_hi[k[~cruise]] = t_acc[~cruise]
-
-    def F(rpa, rea, missa, s):
-        """Heading miss and its first two derivatives in sigma (``missa``: p_tail - target)."""
-        r_s, ps = _batch.advance(rpa, a, b, cu, s, req)
-        if isinstance(rea, float):  # every brake ends at rest: seg(r_s, 0), based at 0
-            pb = _batch.seg_dx(0.0, r_s, a, b, cd)[1]
-            np.negative(pb, out=pb)
-        else:
-            pb = _batch.seg(r_s, rea, a, b, cd)[1]
-        pb += missa
-        pb += ps
-        q = r_s * (b + a * r_s)
-        qu = cu + q
-        qd = cd + q
-        one_m = qu / qd
-        np.subtract(1.0, one_m, out=one_m)
-        d2f = r_s * (2.0 * a * r_s + b)
-        d2f *= (cd - cu)
-        d2f /= qd * qd
-        np.subtract(one_m, d2f, out=d2f)
-        d2f *= qu
-        one_m *= r_s
-        return pb, one_m, d2f
 
     idx = np.nonzero(todo)[0]
     if idx.size:  # a single arc when the lower end of the bracket already reaches the target
@@ -778,28 +878,23 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         lo = s_lo[idx].copy()
         hi = s_hi[idx].copy()
         h = np.sqrt(2.0 * np.abs(tg) / cu) + (np.abs(R0i) + np.abs(R3i)) / cu
-        rs_di = np.sqrt(np.maximum((cu * R3i ** 2 - cd * np.maximum(R0i, 0.0) ** 2
-                                    - 2.0 * cu * cd * tg) / (cu - cd), 0.0))
-        s = (rs_di - rpi) / cu
         # the same start as _initial_sigma: blended towards the long-move asymptote
+        rs_di = np.sqrt(np.maximum(di_switch_rate_sq(cu, cd, rpi, R3i, tg), 0.0))
+        s = (rs_di - rpi) / cu
         x = rs_di / req  # (0 for req = inf)
         above = rpi > req  # r0 beyond the terminal rate: the asymptote alone
         x[above] = 0.0
-        k = np.nonzero(x > 0.25)[0]
+        blend = x > _BLEND_FROM
+        k = np.nonzero(blend | above)[0]
         if k.size:
             if not (rpi[k].any() or r_end[idx[k]].any()):  # all rest to rest
-                off = _asymptote_offset(a, b, cu, cd, 0.0, 0.0, req)
+                off = _rest_offset(o)
             else:
                 off = (_batch.lag(rpi[k], req - rpi[k], a, b, cu, req)
                        + _batch.seg(np.full(k.size, req), r_end[idx[k]], a, b, cd)[1])
             s_as = (tg[k] - off - p_tail[idx[k]]) / req
-            w = -np.expm1(-((x[k] / 0.725) ** 2.53))
-            s[k] += np.maximum(s_as - s[k], 0.0) * w
-        k = np.nonzero(above)[0]
-        if k.size:
-            off = (_batch.lag(rpi[k], req - rpi[k], a, b, cu, req)
-                   + _batch.seg(np.full(k.size, req), r_end[idx[k]], a, b, cd)[1])
-            s[k] = (tg[k] - off - p_tail[idx[k]]) / req
+            s[k] = np.where(above[k], s_as,
+                            s[k] + np.maximum(s_as - s[k], 0.0) * blend_weight(x[k], np.expm1))
         s = np.where(s > lo, s, lo + h)
         s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
         act = None  # None: every element of idx is still iterating (no gathers)
@@ -808,14 +903,14 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
         # a start (end) rate 0 for all: a scalar, one q0 per arc in the batch kernels
         rpi = 0.0 if not rpi.any() else rpi
         rei = 0.0 if not rei.any() else rei
-        first = True
         for _ in range(_MAX_ITER):
             if act is None:
                 sa, la, ha, hh, pa = s, lo, hi, h, prev
-                f, df, d2f = F(rpi, rei, missi, sa)
+                f, df, d2f = miss(_batch, o, rpi, rei, missi, sa)[:3]
             else:
                 sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
-                f, df, d2f = F(_batch._sub(rpi, act), _batch._sub(rei, act), missi[act], sa)
+                f, df, d2f = miss(_batch, o, _batch._sub(rpi, act), _batch._sub(rei, act),
+                                  missi[act], sa)[:3]
             la = np.where(f < 0.0, sa, la)
             ha = np.where(f > 0.0, sa, ha)
             den = 2.0 * df * df - f * d2f
@@ -831,16 +926,10 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
                                      np.where(df > 0.0, sa - f / df, np.nan))
             open_ = ~np.isfinite(ha)
             step = np.abs(s_new - sa)
-            # as in _solve_plus: a Halley (Newton) step below 1e-6 (1e-9), or a predicted
-            # remaining error step^3/prev^2 below 1e-16
-            with np.errstate(invalid="ignore", over="ignore"):
-                if all_halley:
-                    tiny = step <= _HALLEY_STOP * sa
-                else:
-                    tiny = step <= np.where(halley, _HALLEY_STOP, _NEWTON_STOP) * sa
-                if not first:  # (prev = inf on the first pass)
-                    tiny |= (step < 0.1 * pa) & np.isfinite(pa) & (
-                        step ** 3 <= 1e-16 * sa * pa ** 2)
+            # the stopping rule of _solve_plus
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+                tiny = converged(step, sa, pa, _HALLEY_STOP if all_halley else
+                                 np.where(halley, _HALLEY_STOP, _NEWTON_STOP))
             inside = (la < s_new) & (s_new < ha)
             if all_halley and bool(inside.all()) and not bool(
                     (open_ & (s_new > 2.0 * sa + hh)).any()):
@@ -857,7 +946,6 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
                                  s_new)
                 conv = (f == 0.0) | (newton & tiny) | (
                     bad & ~open_ & ((ha - la) <= 4 * _RTOL * ha))
-            first = False
             if act is None:
                 lo, hi, prev, s = la, ha, step, s_new
                 if bool(conv.any()):
@@ -885,17 +973,31 @@ def _solve_plus_many(a, b, cu, cd, R0, R3, D, rm, dpsi_in):
 
 
 def _check_many(model, dpsi, r0, r3, rm, no_limit):
+    """:func:`validate_request` (``any_r0``) over arrays, naming the first bad element."""
     for name, v in (("dpsi", dpsi), ("r0", r0), ("r3", r3)):
         bad = ~np.isfinite(v)
         if bad.any():
             i = int(np.argmax(bad))
             raise InvalidParameterError(f"{name}[{i}]", float(v[i]), "a finite real number")
+    for name, v, lim, unit in (("dpsi", dpsi, 2.0 * HEADING_MAX, "rad"),
+                               ("r0", r0, RATE_MAX, "rad/s")):
+        bad = ~(np.abs(v) <= lim)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise OutOfRangeError(f"{name}[{i}]", float(v[i]), f"|{name}| <= {lim:g} {unit}",
+                                  _OUT_OF_RANGE)
     if not no_limit:
         bad = np.isnan(rm) | (rm <= 0.0)
         if bad.any():
             i = int(np.argmax(bad))
             raise InvalidParameterError(f"r_max[{i}]", float(rm[i]),
                                         "> 0 rad/s (inf for no limit)")
+        bad = rm < RATE_LIMIT_MIN
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise OutOfRangeError(f"r_max[{i}]", float(rm[i]),
+                                  f">= {RATE_LIMIT_MIN:g} rad/s (inf for no limit)",
+                                  _OUT_OF_RANGE)
     lo, hi = model.terminal_rate_min, model.terminal_rate_max
     bad = ~((lo < r3) & (r3 < hi))
     if bad.any():

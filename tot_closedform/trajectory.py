@@ -114,6 +114,8 @@ class Trajectory:
     switch_rate: float
     phases: tuple[Phase, ...]
     _arcs: tuple = field(repr=False, compare=False)
+    """The one-sign constant-torque arcs for :meth:`at`, or ``(builder, args)`` that builds
+    them on first use."""
 
     @classmethod
     def _make(cls, model, psi0, psi3, r0, r3, r_max, duration, switch_times, switch_rate,
@@ -121,15 +123,26 @@ class Trajectory:
         """The constructor without the frozen dataclass's per-field ``__setattr__`` (plan()'s
         hot path); the same object."""
         obj = object.__new__(cls)
-        obj.__dict__.update(model=model, psi0=psi0, psi3=psi3, r0=r0, r3=r3, r_max=r_max,
-                            duration=duration, switch_times=switch_times,
-                            switch_rate=switch_rate, phases=phases, _arcs=arcs)
+        d = obj.__dict__
+        d["model"] = model
+        d["psi0"] = psi0
+        d["psi3"] = psi3
+        d["r0"] = r0
+        d["r3"] = r3
+        d["r_max"] = r_max
+        d["duration"] = duration
+        d["switch_times"] = switch_times
+        d["switch_rate"] = switch_rate
+        d["phases"] = phases
+        d["_arcs"] = arcs
         return obj
 
     @cached_property
     def _segments(self) -> _batch.Segments:
         m = self.model
         arcs = self._arcs
+        if arcs and callable(arcs[0]):
+            arcs = arcs[0](*arcs[1])
         ends = ()
         if arcs and self.phases:  # the end of each arc: the next one's start, the plan's end
             ends = tuple((nxt[1], nxt[2]) for nxt in arcs[1:]) + (
