@@ -340,7 +340,7 @@ class Segments:
         if not cruise and self.ends and abs(req) == np.inf:
             re, psie = self.ends[n]
             if abs(re) < abs(rb) and re * rb >= 0.0:
-                from_end = re, psie, rb - re
+                from_end = re, psie
         ch = 1 << 15  # cache-sized chunks
         if isinstance(k, slice):
             parts = [slice(i, min(i + ch, k.stop)) for i in range(k.start, k.stop, ch)]
@@ -353,12 +353,13 @@ class Segments:
                 out[1, sl] = rb
                 out[2, sl] = 0.0
             elif from_end is not None:
-                # psi = psi_end - (heading from r down to r_end), based at r_end like seg()
-                re, psie, d0 = from_end
-                x = rate_change(rb, A, self.b, c, tau)
-                r = rb + x
-                x += d0  # r - r_end
-                out[0, sl] = psie + seg_dx(re, x, A, self.b, c)[1]
+                # an arc towards smaller |r|: psi = psi_end - (heading from r down to r_end),
+                # based at r_end like seg(); r within the arc's range (rb + x rounded can pass
+                # r_end by an ulp of rb, which would cross the kink at r = 0)
+                re, psie = from_end
+                r = rb + rate_change(rb, A, self.b, c, tau)
+                np.clip(r, min(rb, re), max(rb, re), out=r)
+                out[0, sl] = psie + seg_dx(re, r - re, A, self.b, c)[1]
                 out[1, sl] = r
                 out[2, sl] = c + r * (self.b + A * r)
             else:

@@ -53,12 +53,19 @@ class InvalidParameterError(ValueError):
         self.allowed = allowed
         self.detail = detail
         self.source = None if source is None else str(source)
-        msg = f"{name} = {value!r} is not allowed: must be {allowed}"
+        msg = f"{name} = {_short_repr(value)} is not allowed: must be {allowed}"
         if detail:
             msg += f" ({detail})"
         if self.source:
             msg = f"{self.source}: {msg}"
         super().__init__(msg)
+
+
+def _short_repr(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, shortened in the middle beyond ``limit`` characters (a 400-digit
+    integer, a long array)."""
+    r = repr(value)
+    return r if len(r) <= limit else f"{r[: limit // 2]}...{r[-limit // 4:]} ({len(r)} chars)"
 
 
 class UnreachableStateError(InvalidParameterError):
@@ -149,12 +156,16 @@ class DivergenceError(FloatingPointError):
 
 def check_finite(name: str, value: Any, source: str | None = None) -> float:
     """Return ``float(value)`` or raise :class:`InvalidParameterError` if it is not a finite
-    real number (booleans and complex numbers are refused too)."""
+    real number (booleans and complex numbers are refused too), :class:`OutOfRangeError` if it
+    is too large for a float (an integer beyond 1.8e308)."""
     if isinstance(value, bool) or isinstance(value, complex):
         raise InvalidParameterError(name, value, "a finite real number", source=source)
     try:
         v = float(value)
-    except (TypeError, ValueError, OverflowError):
+    except OverflowError:
+        raise OutOfRangeError(name, value, "a real number of magnitude below 1.8e308 (a "
+                              "float)", source=source) from None
+    except (TypeError, ValueError):
         raise InvalidParameterError(name, value, "a finite real number",
                                     source=source) from None
     if not math.isfinite(v):

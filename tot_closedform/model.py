@@ -26,8 +26,8 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as _toml  # type: ignore[no-redef]
 
-__all__ = ["COEFFICIENT_RANGE", "VEHICLE_DIR", "TorqueOrder", "YawModel", "load_vehicle",
-           "terminal_rate", "vehicle_names"]
+__all__ = ["COEFFICIENT_RANGE", "TORQUE_RATIO_MAX", "VEHICLE_DIR", "TorqueOrder", "YawModel",
+           "load_vehicle", "terminal_rate", "vehicle_names"]
 
 VEHICLE_DIR = Path(__file__).with_name("vehicles")
 
@@ -36,6 +36,11 @@ COEFFICIENT_RANGE = (1e-50, 1e50)
 ranges"): ``c_max = u_max/alpha`` and ``-c_min`` (rad/s^2), ``|a|`` (1/rad) and ``|b|`` (1/s)
 where non-zero, and the finite terminal rates (rad/s). Products of up to six such numbers, the
 most any intermediate quantity of the planner forms, stay inside double precision."""
+
+TORQUE_RATIO_MAX = 1e12
+"""Largest supported ratio of the torque bounds, ``max(u_max/-u_min, -u_min/u_max)``: beyond
+it the weaker torque's rates (its terminal rate) drown in the rounding of the stronger one's
+(``docs/planner.md``, "Supported ranges")."""
 
 
 def terminal_rate(a: float, b: float, c: float) -> float:
@@ -152,7 +157,8 @@ class YawModel:
         A number that is not finite, of the wrong sign, or ``alpha <= 0``.
     OutOfRangeError
         A derived number (``c_max``, ``-c_min``, non-zero ``|a|``, ``|b|``, a finite
-        terminal rate) outside :data:`COEFFICIENT_RANGE`.
+        terminal rate) outside :data:`COEFFICIENT_RANGE`, or torque bounds more than
+        :data:`TORQUE_RATIO_MAX` apart.
     """
 
     Iz: float
@@ -201,6 +207,12 @@ class YawModel:
                     name, v, f"{'0 or ' if zero_ok else ''}in [{lo:g}, {hi:g}] {unit}",
                     "the range the closed-form planner supports in double precision "
                     "(docs/planner.md)")
+        ratio = max(c_max / -c_min, -c_min / c_max)
+        if not ratio <= TORQUE_RATIO_MAX * (1.0 + 1e-12):  # (to rounding of the bounds)
+            raise OutOfRangeError(
+                "u_max/-u_min" if c_max > -c_min else "-u_min/u_max", ratio,
+                f"at most {TORQUE_RATIO_MAX:g}", "the range the closed-form planner supports "
+                "in double precision (docs/planner.md)")
         r_hi = terminal_rate(a, b, c_max)
         r_lo = -terminal_rate(a, b, -c_min)
         for name, v in (("terminal_rate_max", r_hi), ("-terminal_rate_min", -r_lo)):

@@ -55,9 +55,14 @@ _CHUNK = 1 << 16
 _HALLEY_STOP = 1e-6
 """A Halley step below this fraction of ``sigma`` leaves an error ~ its cube: ~1e-18."""
 _NEWTON_STOP = 1e-9
-"""A Newton step below this fraction of ``sigma`` leaves an error ~ its square: ~1e-18."""
+"""A Newton step below this fraction of ``sigma`` leaves an error ~ its square: ~1e-18.
+(Newton's step replaces Halley's where Halley's denominator ``1 - f F''/(2 F'^2)`` is outside
+``[0.5, 2]``.)"""
 _PREDICTED = 1e-16
 """Accepted predicted relative error ``step (step/prev)^2 / sigma`` of the next iterate."""
+_PREDICTED_STEP = 1e-3
+"""... for a step below this fraction of ``sigma`` only (the prediction assumes the asymptotic
+regime; a wild first step from a poor guess says nothing)."""
 _BLEND_FROM = 0.25
 _BLEND_X = 0.725
 _BLEND_P = 2.53
@@ -66,8 +71,12 @@ _BLEND_P = 2.53
 rate, for ``x > 0.25`` (fitted on the bundled vehicles, ``docs/planner.md``)."""
 _SLACK = 1e-9
 """Relative margin of the rate-limit slack test."""
+_RESOLUTION = 1e-9
+"""Largest heading change (relative) that one ulp of the switch time may cause
+(:func:`resolvable`); beyond it a plan would miss its target by more, so the planner raises."""
 _TAYLOR_MAX = 1e-5
-"""The converged step is applied by Taylor expansion only below this fraction of ``sigma``."""
+"""The converged step ``d`` is applied by Taylor expansion only where ``|d q'(r_s)|``, the step
+in units of the arc's time constant, is below this (the remainder is then ~1e-20 relative)."""
 
 HEADING_MAX = 1e50
 """Largest supported ``|psi0|``, ``|psi3|`` (rad), ``docs/planner.md`` "Supported ranges"."""
@@ -104,9 +113,14 @@ def cruise_excess(target, p_acc, p_brake, p_tail):
 
 
 def di_switch_rate_sq(cu, cd, rp, r3, target):
-    """Square of the double integrator's switch rate (rad^2/s^2) from ``rp`` to ``r3`` over
-    ``target`` rad with accelerations ``cu > 0 > cd``: the initial guess's short-move end."""
-    return (cu * r3 * r3 - cd * rp * rp - 2.0 * cu * cd * target) / (cu - cd)
+    """The double integrator's switch (the initial guess's short-move end): from ``rp`` to
+    ``r3`` (rad/s) over ``target`` (rad) with accelerations ``cu > 0 > cd`` (rad/s^2) (the
+    planner passes the positive-rate part: ``r_end = max(r3, 0)`` and the target less the
+    negative-rate tail's heading), the
+    square of its switch rate ``r_s^2`` and ``r_s^2 - rp^2`` (rad^2/s^2), the latter without
+    cancellation (the first arc then lasts ``(r_s^2 - rp^2)/((r_s + rp) cu)``)."""
+    gap = cu * (r3 * r3 - rp * rp - 2.0 * cd * target) / (cu - cd)
+    return gap + rp * rp, gap
 
 
 def blend_weight(x, expm1=math.expm1):
@@ -137,12 +151,25 @@ def miss(arcs, o, rp, r_end, miss0, s):
             qu * (one_m - rs * (2.0 * a * rs + b) * (cd - cu) / (qd * qd)), rs, ps, t_b, p_b)
 
 
-def converged(step, s, prev, tol):
-    """The stopping rule: the step is below ``tol`` (``_HALLEY_STOP`` or ``_NEWTON_STOP``)
-    times ``sigma = s``, or clearly shorter than the previous one ``prev`` with a predicted
-    next error ``step (step/prev)^2`` below ``_PREDICTED s`` (``prev = inf``: no previous)."""
-    return (step <= tol * s) | ((step < 0.1 * prev) & (prev < math.inf)
-                                & (step * (step / prev) ** 2 <= _PREDICTED * s))
+def converged(s, s_new, prev, tol):
+    """The stopping rule for the step from ``s`` to ``s_new`` (s): its length is below
+    ``tol`` (``_HALLEY_STOP`` or ``_NEWTON_STOP``) times the smaller of the two, or it is
+    clearly shorter than the previous step ``prev`` and below ``_PREDICTED_STEP`` times the
+    smaller, with a predicted next error ``step (step/prev)^2`` below ``_PREDICTED`` times the
+    smaller (``prev = inf``: no previous step). Relative to the smaller iterate: a step to near
+    0 is not "small"."""
+    step = abs(s_new - s)
+    small = 0.5 * (s + s_new - step)  # min(s, s_new)
+    return (step <= tol * small) | (
+        (step < 0.1 * prev) & (prev < math.inf) & (step <= _PREDICTED_STEP * small)
+        & (step * (step / prev) ** 2 <= _PREDICTED * small))
+
+
+def resolvable(df, s, heading_scale, spacing=math.ulp):
+    """Whether double precision resolves the switch: one ulp of ``sigma = s`` (s) moves the
+    heading by ``df ulp(s)`` (rad), which must stay below ``_RESOLUTION`` times the headings
+    involved (``heading_scale``, rad). ``spacing``: ``math.ulp`` or ``numpy.spacing``."""
+    return df * spacing(s) <= _RESOLUTION * heading_scale
 
 
 def taylor_exit(d, rs, ps, t_b, p_b, a, b, cu, cd):
@@ -152,7 +179,8 @@ def taylor_exit(d, rs, ps, t_b, p_b, a, b, cu, cd):
     the brake's time ``t_b`` (s) and heading ``p_b`` (rad) from ``rs`` to its end, return the
     four at ``sigma + d``: ``r`` to third order in ``d`` (``r' = q_u``, ``r'' = q_u' q_u``,
     ``r''' = (2 a q_u + q_u'^2) q_u``), the heading to fourth, and the brake to third order in
-    the rate change. Used for ``|d| <= 1e-5 sigma``, where the remainder is below rounding."""
+    the rate change. Used for ``|d q_u'(r_s)| <= 1e-5`` (the step is a tiny fraction of the
+    arc's time constant), where the remainder is below rounding."""
     q = rs * (b + a * rs)
     qu = cu + q
     qd = cd + q
@@ -340,31 +368,45 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
     lo, hi = s_lo, s_hi
     prev = math.inf
     miss0 = p_tail - target
+    t_b = p_b = None  # the brake at the final s, when known
     for _ in range(_MAX_ITER):
         f, df, d2f, rs, ps, t_b, p_b = miss(_arcs, o, rp, r_end, miss0, s)
+        t_b, p_b = -t_b, -p_b
         if f == 0.0:
-            return finish(s, rs, ps, 0.0, -t_b, -p_b)
+            break
         if f < 0.0:
             lo = s
         else:
             hi = s
-        # Halley's step (cubic convergence), Newton's where its denominator fails
-        den = 2.0 * df * df - f * d2f
-        if df > 0.0 and den > 0.0:
-            s_new = s - 2.0 * f * df / den
-            tol = _HALLEY_STOP
+        # Halley's step (cubic convergence), Newton's where Halley's correction is not within
+        # a factor 2 (far from the root, or F'' rounding noise at a terminal rate); both from
+        # the Newton step f/df, which cannot underflow as f df can
+        if df > 0.0:
+            nt = f / df
+            den = 1.0 - 0.5 * nt * (d2f / df)  # Halley: s - nt / den
+            if 0.5 <= den <= 2.0:
+                s_new = s - nt / den
+                tol = _HALLEY_STOP
+            else:
+                s_new = s - nt
+                tol = _NEWTON_STOP
         else:
-            s_new = s - f / df if df > 0.0 else math.nan
+            s_new = math.nan
             tol = _NEWTON_STOP
         step = abs(s_new - s)
-        if converged(step, s, prev, tol):
-            if lo <= s_new <= hi and step > 4e-16 * s:  # else rs, ps of s are as good
-                if step <= _TAYLOR_MAX * s:
-                    rs, ps, t_b, p_b = taylor_exit(s_new - s, rs, ps, -t_b, -p_b, a, b, cu, cd)
-                    return finish(s_new, rs, ps, 0.0, t_b, p_b)
-                rs, ps = _arcs.advance(rp, a, b, cu, s_new, req)
-                return finish(s_new, rs, ps, 0.0)
-            return finish(s, rs, ps, 0.0, -t_b, -p_b)
+        if converged(s, s_new, prev, tol):
+            # the converged iterate, inside the bracket (a root at a bracket end: a step that
+            # leaves it by rounding ends there)
+            s_new = min(max(s_new, lo), hi)
+            step = abs(s_new - s)
+            if step > 4e-16 * s:  # (else rs, ps of s are as good)
+                if step * abs(2.0 * a * rs + b) <= _TAYLOR_MAX:
+                    rs, ps, t_b, p_b = taylor_exit(s_new - s, rs, ps, t_b, p_b, a, b, cu, cd)
+                else:
+                    rs, ps = _arcs.advance(rp, a, b, cu, s_new, req)
+                    t_b = p_b = None
+                s = s_new
+            break
         prev = step
         if not lo < s_new < hi:  # (also NaN) bisect, or expand an open bracket
             s_new = 0.5 * (lo + hi) if hi < math.inf else 2.0 * s + h
@@ -377,12 +419,24 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
         s = s_new
         if done:
             rs, ps = _arcs.advance(rp, a, b, cu, s, req)
+            t_b = p_b = None
             break
     else:
         raise ConvergenceError(
             f"switch-time iteration did not converge in {_MAX_ITER} steps (bracket [{lo!r}, "
             f"{hi!r}] s); please report this manoeuvre: r0={r0!r}, r3={r3!r}, target={target!r}")
-    return finish(s, rs, ps, 0.0)
+    if not resolvable(df, s, abs(target) + abs(p_neg) + abs(p_tail)):
+        raise _unresolvable(df, s, math.ulp(s), r0, r3, target)
+    return finish(s, rs, ps, 0.0, t_b, p_b)
+
+
+def _unresolvable(df, s, ulp, r0, r3, target) -> OutOfRangeError:
+    return OutOfRangeError(
+        "manoeuvre", (r0, r3, target), "one whose switch time double precision resolves",
+        f"one ulp of the switch time ({ulp:.3g} s of {s:.6g} s) moves the heading by "
+        f"{df * ulp:.3g} rad, more than {_RESOLUTION:g} of the headings involved: rates or "
+        "torques too far apart for double precision (docs/planner.md, 'Supported ranges'; "
+        "rates and target in the frame of the first torque)")
 
 
 def _initial_sigma(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail):
@@ -399,9 +453,12 @@ def _initial_sigma(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail):
     if rp > req:
         s = (target - _asymptote_offset(o, rp, r_end) - p_tail) / req
     else:  # (the cached rest-to-rest offset read directly: the common case)
-        rs_di = math.sqrt(max(di_switch_rate_sq(cu, o.cd, rp, r3, target), 0.0))
-        s = (rs_di - rp) / cu
-        x = rs_di / req  # (0 for req = inf)
+        rs2, gap = di_switch_rate_sq(cu, o.cd, rp, r_end, target - p_tail)
+        rs_di = math.sqrt(max(rs2, 0.0))
+        s = gap / ((rs_di + rp) * cu) if rs_di > 0.0 else 0.0
+        # how far the double integrator's switch goes towards the terminal rate: (rs - rp) /
+        # (req - rp), rs - rp = s cu without cancellation; 0 for req = inf
+        x = s * cu / (req - rp)
         if x > _BLEND_FROM:
             off = o.rest_offset
             if off is None or rp != 0.0 or r_end != 0.0:
@@ -726,6 +783,9 @@ def _as_float_array(name: str, v) -> np.ndarray:
         if arr.dtype.kind == "O":
             try:
                 arr = arr.astype(float)
+            except OverflowError:
+                raise OutOfRangeError(name, v, "real numbers of magnitude below 1.8e308",
+                                      _OUT_OF_RANGE) from None
             except (TypeError, ValueError):
                 raise InvalidParameterError(name, v, "real numbers (an array of floats)") \
                     from None
@@ -879,10 +939,13 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
         hi = s_hi[idx].copy()
         h = np.sqrt(2.0 * np.abs(tg) / cu) + (np.abs(R0i) + np.abs(R3i)) / cu
         # the same start as _initial_sigma: blended towards the long-move asymptote
-        rs_di = np.sqrt(np.maximum(di_switch_rate_sq(cu, cd, rpi, R3i, tg), 0.0))
-        s = (rs_di - rpi) / cu
-        x = rs_di / req  # (0 for req = inf)
+        rs2, gap = di_switch_rate_sq(cu, cd, rpi, r_end[idx], tg - p_tail[idx])
+        rs_di = np.sqrt(np.maximum(rs2, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(rs_di > 0.0, gap / ((rs_di + rpi) * cu), 0.0)
         above = rpi > req  # r0 beyond the terminal rate: the asymptote alone
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = s * cu / (req - rpi)  # as _initial_sigma
         x[above] = 0.0
         blend = x > _BLEND_FROM
         k = np.nonzero(blend | above)[0]
@@ -907,28 +970,30 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
             if act is None:
                 sa, la, ha, hh, pa = s, lo, hi, h, prev
                 f, df, d2f = miss(_batch, o, rpi, rei, missi, sa)[:3]
+                dfl = df  # F' at each element's last iterate (the resolution check)
             else:
                 sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
                 f, df, d2f = miss(_batch, o, _batch._sub(rpi, act), _batch._sub(rei, act),
                                   missi[act], sa)[:3]
+                dfl[act] = df
             la = np.where(f < 0.0, sa, la)
             ha = np.where(f > 0.0, sa, ha)
-            den = 2.0 * df * df - f * d2f
-            halley = (df > 0.0) & (den > 0.0)
-            all_halley = bool(halley.all())
-            with np.errstate(divide="ignore", invalid="ignore"):
+            # Halley's step, Newton's where its denominator fails (as _solve_plus)
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                nt = f / df
+                den = 1.0 - 0.5 * nt * (d2f / df)
+                halley = (df > 0.0) & (den >= 0.5) & (den <= 2.0)
+                all_halley = bool(halley.all())
                 if all_halley:
-                    s_new = 2.0 * f * df
-                    s_new /= den
-                    np.subtract(sa, s_new, out=s_new)
+                    nt /= den
+                    s_new = sa - nt
                 else:
-                    s_new = np.where(halley, sa - 2.0 * f * df / den,
-                                     np.where(df > 0.0, sa - f / df, np.nan))
+                    s_new = np.where(halley, sa - nt / den, np.where(df > 0.0, sa - nt, np.nan))
             open_ = ~np.isfinite(ha)
             step = np.abs(s_new - sa)
             # the stopping rule of _solve_plus
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-                tiny = converged(step, sa, pa, _HALLEY_STOP if all_halley else
+                tiny = converged(sa, s_new, pa, _HALLEY_STOP if all_halley else
                                  np.where(halley, _HALLEY_STOP, _NEWTON_STOP))
             inside = (la < s_new) & (s_new < ha)
             if all_halley and bool(inside.all()) and not bool(
@@ -942,8 +1007,8 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
                 newton = ~bad & ~grow
                 s_new = np.where(bad, np.where(open_, 2.0 * sa + hh, 0.5 * (la + ha)),
                                  np.where(grow, 2.0 * sa + hh, s_new))
-                s_new = np.where((f == 0.0) | (tiny & ~((la <= s_new) & (s_new <= ha))), sa,
-                                 s_new)
+                # a converged step that leaves the bracket by rounding ends at the bracket end
+                s_new = np.where(f == 0.0, sa, np.where(tiny, np.clip(s_new, la, ha), s_new))
                 conv = (f == 0.0) | (newton & tiny) | (
                     bad & ~open_ & ((ha - la) <= 4 * _RTOL * ha))
             if act is None:
@@ -961,6 +1026,12 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
             raise ConvergenceError(
                 f"switch-time iteration did not converge in {_MAX_ITER} steps for a "
                 f"manoeuvre with dpsi={float(dpsi_in[i])!r}")
+        ok = resolvable(dfl, s, np.abs(tg) + np.abs(p_neg[idx]) + np.abs(p_tail[idx]),
+                        np.spacing)
+        if not ok.all():
+            j = int(np.argmin(ok))
+            raise _unresolvable(float(dfl[j]), float(s[j]), float(np.spacing(s[j])),
+                                float(R0[idx[j]]), float(R3[idx[j]]), float(tg[j]))
         sigma[idx] = s
     k = np.nonzero(todo)[0]
     rs[k] = _batch.rate_after(rp[k], a, b, cu, sigma[k])

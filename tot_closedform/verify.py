@@ -18,9 +18,33 @@ __all__ = ["final_miss", "integrate_phases"]
 
 
 def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
-                     rtol: float = 1e-12, atol: float = 1e-14,
-                     t_eval: Sequence[float] | None = None):
-    """Integrate the model through ``phases`` (objects with ``t_start``, ``t_end``, ``u``).
+                     rtol: float = 1e-12, atol: float | tuple[float, float] = 1e-14,
+                     t_eval: Sequence[float] | None = None, method: str = "DOP853"):
+    """Integrate the model through ``phases`` (objects with ``t_start``, ``duration``, ``u``).
+
+    The yaw model is autonomous, so each phase is integrated over its own time ``[0,
+    duration]`` (s) from the state the previous one ended in: a phase of 1e-13 s at the end
+    of a 1e6 s move keeps all its digits (``docs/api.md``: durations are stored exactly).
+
+    Parameters
+    ----------
+    model : YawModel
+        The yaw model; its right-hand side is :meth:`YawModel.f`.
+    psi0, r0 : float
+        Initial heading (rad) and yaw rate (rad/s).
+    phases : iterable
+        The torque schedule: ``u`` (N m) for ``duration`` (s) each, in order.
+    rtol, atol : float or pair of float, optional
+        Integrator tolerances (``atol`` for ``(psi, r)`` when a pair).
+    t_eval : sequence of float, optional
+        Times (s from the start) at which to report the state; each is located in the phase
+        whose ``[t_start, t_start + duration]`` contains it.
+    method : str, optional
+        The ``solve_ivp`` method: ``"DOP853"`` (the reference), or ``"Radau"`` for phases
+        much longer than the model's time constant, where DOP853's stability limit costs it
+        ``~ duration |2 a r + b|`` steps (Radau is A-stable and steps over the equilibrium;
+        it crosses the kink of ``|r|`` at ``r = 0``, where the right-hand side is only once
+        differentiable, under its error control instead of restarting there).
 
     Returns
     -------
@@ -41,36 +65,59 @@ def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
     cross.terminal = True
     for ph in phases:
         def rhs(t, y, u=ph.u):
-            return [y[1], model.a * y[1] * abs(y[1]) + model.b * y[1] + u / model.alpha]
+            return [y[1], model.f(y[1], u)]
 
-        t = ph.t_start
-        while t < ph.t_end:
-            sol = solve_ivp(rhs, (t, ph.t_end), y, method="DOP853", rtol=rtol, atol=atol,
-                            events=cross if y[1] != 0.0 else None,
-                            dense_output=times.size > 0)
+        dur = float(ph.duration)
+        # the requested times inside this phase, as times since its start
+        inside = times[(times >= ph.t_start) & (times <= ph.t_start + dur)]
+        local = np.clip(inside - ph.t_start, 0.0, dur)
+        tau = 0.0
+        crossed = False  # the rate is monotone on a phase: it crosses r = 0 at most once
+        while tau < dur:
+            sol = solve_ivp(rhs, (tau, dur), y, method=method, rtol=rtol, atol=atol,
+                            events=cross if y[1] != 0.0 and method == "DOP853"
+                            and not crossed else None,
+                            dense_output=local.size > 0)
             if sol.status < 0:
                 raise RuntimeError(f"solve_ivp failed: {sol.message}")
-            t_stop = float(sol.t[-1])
-            for x in times[(times >= t) & (times <= t_stop)]:
-                out.setdefault(float(x), sol.sol(x))
+            tau_stop = float(sol.t[-1])
+            for x, loc in zip(inside, local, strict=True):
+                if tau <= loc <= tau_stop:
+                    out.setdefault(float(x), sol.sol(loc))
+            # stopped at r = 0 (status 1): restart there, past the kink of |r|, with the state
+            # the integrator located (zeroing r would inject r' times the event's time error)
             y = sol.y[:, -1].copy()
-            if sol.status == 1:  # stopped at r = 0: restart on the other side of the kink
-                y[1] = 0.0
-            t = t_stop
+            crossed = crossed or sol.status == 1
+            tau = tau_stop
     return y, out
 
 
 def final_miss(model: YawModel, psi0: float, r0: float, psi3: float, r3: float,
-               phases: Iterable) -> tuple[float, float]:
+               phases: Iterable, *, rate_scale: float = 1.0, heading_scale: float = 1.0,
+               method: str = "DOP853") -> tuple[float, float]:
     """Final-state miss ``(|psi(T) - psi3|, |r(T) - r3|)`` (rad, rad/s) of the torque schedule
-    ``phases`` by two DOP853 integrations with different tolerances (rtol/atol 1e-12/1e-14 and
-    1e-13/1e-15), the smaller of the two.
+    ``phases`` by two integrations with different tolerances (rtol/atol 1e-12/1e-14 and
+    1e-13/1e-15, the absolute ones times ``heading_scale`` for the heading and
+    ``rate_scale`` for the rate), the smaller of the two.
 
     A wrong schedule misses in both; DOP853's occasional glitch (seen on long, slow arcs that
-    end at ``r = 0``, where the kink event lands a hair early) shows in one only."""
+    end at ``r = 0``, where the kink event lands a hair early) shows in one only.
+
+    Parameters
+    ----------
+    model, psi0, r0, psi3, r3, phases
+        The model, the boundary conditions (rad, rad/s) and the torque schedule.
+    rate_scale, heading_scale : float, optional
+        The magnitudes of the rates (rad/s) and headings (rad) the absolute tolerances are
+        relative to: pass the peak rate of a slow vehicle (a terminal rate of 1e-8 rad/s
+        needs ``atol ~ 1e-22``), the heading change of a micro-radian move.
+    method : str, optional
+        ``"DOP853"`` or ``"Radau"`` (see :func:`integrate_phases`).
+    """
     phases = list(phases)
     misses = []
     for rtol, atol in ((1e-12, 1e-14), (1e-13, 1e-15)):
-        y, _ = integrate_phases(model, psi0, r0, phases, rtol=rtol, atol=atol)
+        y, _ = integrate_phases(model, psi0, r0, phases, rtol=rtol,
+                                atol=(atol * heading_scale, atol * rate_scale), method=method)
         misses.append((abs(y[0] - psi3), abs(y[1] - r3)))
     return min(misses)
