@@ -27,7 +27,7 @@ checked against each other and against numerical integration in the tests.
 from __future__ import annotations
 
 import math
-from math import atan2, copysign, log, log1p, sqrt
+from math import atan2, copysign, cos, log, log1p, sin, sqrt, tanh
 
 SERIES_RHO = 0.05
 """Root magnitude below which the power series is used (truncation < 1e-17)."""
@@ -103,43 +103,52 @@ def seg_dx(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, fl
     return sgn * t, sgn * (rb * t + x * g * J)
 
 
-def rate_change(rb: float, A: float, b: float, c: float, tau: float) -> float:
-    """Change of rate ``r(tau) - rb`` (rad/s), to full relative precision."""
-    if tau == 0.0:
-        return 0.0
-    q0 = c + rb * (b + A * rb)
-    hq1 = A * rb + 0.5 * b
-    mu2 = 0.25 * b * b - A * c
-    z2 = mu2 * tau * tau
-    if z2 > 0.0:
-        z = math.sqrt(z2)
-        T = tau * math.tanh(z) / z
-        return q0 * T / (1.0 - hq1 * T)
-    if z2 < 0.0:
-        z = math.sqrt(-z2)
-        S = tau * math.sin(z) / z
-        return q0 * S / (math.cos(z) - hq1 * S)
-    return q0 * tau / (1.0 - hq1 * tau)
-
-
 def lag(rb: float, x: float, A: float, b: float, c: float, r_eq: float) -> float:
     """``int_rb^(rb+x) (r - r_eq)/q(r) dr`` (rad - rad/s * s), regular at the equilibrium
     ``r_eq``."""
     q0 = c + rb * (b + A * rb)
     K = q0 / (rb - r_eq)  # = A (rb - other root), finite as A -> 0
     w = A * x / K
-    return x / K * (math.log1p(w) / w if w != 0.0 else 1.0)  # log1p_ratio(w), inlined
+    return x / K * (log1p(w) / w if w != 0.0 else 1.0)  # log1p_ratio(w), inlined
 
 
-def advance(rb: float, A: float, b: float, c: float, tau: float,
-            r_eq: float) -> tuple[float, float]:
-    """Rate and heading change after ``tau`` s from ``rb``; ``r_eq`` is the terminal rate the arc
-    approaches (``inf`` when it approaches none)."""
-    x = rate_change(rb, A, b, c, tau)
+def advance(rb: float, A: float, b: float, c: float, tau: float, r_eq: float,
+            rate_only: bool = False) -> tuple[float, float] | float:
+    """Rate (rad/s) and heading change (rad) after ``tau`` s from ``rb`` (``docs/arcs.md``);
+    ``r_eq`` is the terminal rate the arc approaches (``inf`` when it approaches none).
+
+    The rate change is the Riccati solution ``x = q0 T/(1 - h T)``, ``T = tanh(mu tau)/mu``
+    (``sin``/``cos`` for ``mu^2 < 0``); the heading is ``r_eq tau + lag`` where
+    :func:`near_terminal` says so, else that of :func:`seg_dx`. ``rate_only``: return the
+    rate change ``x`` alone (:func:`rate_change`)."""
+    if tau == 0.0:
+        x = 0.0
+    else:
+        q0 = c + rb * (b + A * rb)
+        hq1 = A * rb + 0.5 * b
+        z2 = (0.25 * b * b - A * c) * tau * tau
+        if z2 > 0.0:
+            z = sqrt(z2)
+            T = tau * tanh(z) / z
+            x = q0 * T / (1.0 - hq1 * T)
+        elif z2 < 0.0:
+            z = sqrt(-z2)
+            T = tau * sin(z) / z
+            x = q0 * T / (cos(z) - hq1 * T)
+        else:
+            x = q0 * tau / (1.0 - hq1 * tau)
+    if rate_only:
+        return x
     r = rb + x
     if near_terminal(rb, r, r_eq):
         return r, r_eq * tau + lag(rb, x, A, b, c, r_eq)
     return r, seg_dx(rb, x, A, b, c)[1]
+
+
+def rate_change(rb: float, A: float, b: float, c: float, tau: float) -> float:
+    """Change of rate ``r(tau) - rb`` (rad/s) after ``tau`` s from ``rb``, to full relative
+    precision: :func:`advance`'s Riccati solution."""
+    return advance(rb, A, b, c, tau, math.inf, True)
 
 
 def near_terminal(rb, r, r_eq):

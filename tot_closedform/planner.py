@@ -129,38 +129,41 @@ def blend_weight(x, expm1=math.expm1):
     return -expm1(-((x / _BLEND_X) ** _BLEND_P))
 
 
-def miss(arcs, o, rp, r_end, miss0, s):
+def miss(arcs, a, b, cu, cd, req, rp, r_end, miss0, s):
     """The heading miss ``F(sigma)`` (rad) and its first two derivatives (rad/s, rad/s^2) at
     ``sigma = s`` (``docs/planner.md``, "The miss function").
 
     ``F = psi_up(rp -> r_s) + psi_down(r_s -> r_end) + miss0`` with ``r_s`` the rate after
-    ``s`` s of the first arc (from ``rp >= 0`` under ``o.cu``), the brake under ``o.cd``, and
-    ``miss0`` (rad) the fixed rest (the negative-rate tail minus the target);
-    ``F' = r_s (1 - q_u/q_d)``, ``F'' = q_u (1 - q_u/q_d - r_s q'(r_s) (cd - cu)/q_d^2)``.
-    ``arcs`` is :mod:`tot_closedform._arcs` (floats) or :mod:`tot_closedform._batch`
-    (arrays). Returns ``f, df, d2f, r_s, psi_up, t_b, p_b`` with ``t_b, p_b`` the brake's time
-    and heading negated (the arc from ``r_end`` up to ``r_s``, based at ``r_end``)."""
-    a, b, cu, cd = o.a, o.b, o.cu, o.cd
-    rs, ps = arcs.advance(rp, a, b, cu, s, o.r_up)
+    ``s`` s of the first arc (from ``rp >= 0`` under ``cu``, approaching ``req``), the brake
+    under ``cd``, and ``miss0`` (rad) the fixed rest (the negative-rate tail minus the
+    target); ``F' = r_s (1 - q_u/q_d) = r_s (cd - cu)/q_d``,
+    ``F'' = q_u (F'/r_s) (1 - r_s q'(r_s)/q_d)``. ``arcs`` is
+    :mod:`tot_closedform._arcs` (floats) or :mod:`tot_closedform._batch` (arrays). Returns
+    ``f, df, d2f, r_s, psi_up, t_b, p_b, q_u, q_d, q'`` with ``t_b, p_b`` the brake's time and
+    heading negated (the arc from ``r_end`` up to ``r_s``, based at ``r_end``) and
+    ``q_u, q_d, q'`` at ``r_s`` (rad/s^2, 1/s)."""
+    rs, ps = arcs.advance(rp, a, b, cu, s, req)
     t_b, p_b = arcs.seg_dx(r_end, rs - r_end, a, b, cd)
     q = rs * (b + a * rs)
     qu = cu + q
     qd = cd + q
-    one_m = 1.0 - qu / qd
-    return (ps - p_b + miss0, rs * one_m,
-            qu * (one_m - rs * (2.0 * a * rs + b) * (cd - cu) / (qd * qd)), rs, ps, t_b, p_b)
+    dq = 2.0 * a * rs + b
+    one_m = (cd - cu) / qd  # 1 - q_u/q_d, without cancellation (q_d - q_u = cd - cu)
+    return (ps - p_b + miss0, rs * one_m, qu * one_m * (1.0 - rs * dq / qd), rs, ps, t_b, p_b,
+            qu, qd, dq)
 
 
-def converged(s, s_new, prev, tol):
-    """The stopping rule for the step from ``s`` to ``s_new`` (s): its length is below
-    ``tol`` (``_HALLEY_STOP`` or ``_NEWTON_STOP``) times the smaller of the two, or it is
-    clearly shorter than the previous step ``prev`` and below ``_PREDICTED_STEP`` times the
-    smaller, with a predicted next error ``step (step/prev)^2`` below ``_PREDICTED`` times the
-    smaller (``prev = inf``: no previous step). Relative to the smaller iterate: a step to near
-    0 is not "small"."""
-    step = abs(s_new - s)
-    small = 0.5 * (s + s_new - step)  # min(s, s_new)
-    return (step <= tol * small) | (
+def converged(step, small, prev, tol):
+    """The stopping rule for a step of length ``step`` (s) between two iterates the smaller of
+    which is ``small`` (s): the step is below ``tol`` (``_HALLEY_STOP`` or ``_NEWTON_STOP``)
+    times ``small``, or it is clearly shorter than the previous step ``prev`` and below
+    ``_PREDICTED_STEP`` times ``small``, with a predicted next error ``step (step/prev)^2``
+    below ``_PREDICTED`` times ``small`` (``prev = inf``: no previous step). Relative to the
+    smaller iterate: a step to near 0 is not "small"."""
+    ok = step <= tol * small
+    if ok is True or (isinstance(prev, float) and prev == math.inf):
+        return ok  # (python floats: the usual exit; no previous step)
+    return ok | (
         (step < 0.1 * prev) & (prev < math.inf) & (step <= _PREDICTED_STEP * small)
         & (step * (step / prev) ** 2 <= _PREDICTED * small))
 
@@ -172,19 +175,17 @@ def resolvable(df, s, heading_scale, spacing=math.ulp):
     return df * spacing(s) <= _RESOLUTION * heading_scale
 
 
-def taylor_exit(d, rs, ps, t_b, p_b, a, b, cu, cd):
-    """The state one converged step ``d`` (s) further, by Taylor expansion (``docs/planner.md``).
+def taylor_exit(d, rs, ps, t_b, p_b, a, qu, qd, dq):
+    """The state one converged step ``d`` (s) further, by Taylor expansion (``docs/planner.md``,
+    "The Taylor exit").
 
-    From the switch rate ``rs`` (rad/s) and first-arc heading ``ps`` (rad) at ``sigma`` and
-    the brake's time ``t_b`` (s) and heading ``p_b`` (rad) from ``rs`` to its end, return the
-    four at ``sigma + d``: ``r`` to third order in ``d`` (``r' = q_u``, ``r'' = q_u' q_u``,
-    ``r''' = (2 a q_u + q_u'^2) q_u``), the heading to fourth, and the brake to third order in
-    the rate change. Used for ``|d q_u'(r_s)| <= 1e-5`` (the step is a tiny fraction of the
-    arc's time constant), where the remainder is below rounding."""
-    q = rs * (b + a * rs)
-    qu = cu + q
-    qd = cd + q
-    dq = 2.0 * a * rs + b
+    From the switch rate ``rs`` (rad/s) and first-arc heading ``ps`` (rad) at ``sigma``, the
+    brake's time ``t_b`` (s) and heading ``p_b`` (rad) from ``rs`` to its end, ``a`` (1/rad),
+    and ``q_u, q_d, q'`` at ``rs`` (as :func:`miss` returns them), return the four at
+    ``sigma + d``: ``r`` to third order in ``d`` (``r' = q_u``, ``r'' = q' q_u``,
+    ``r''' = (2 a q_u + q'^2) q_u``), the heading to fourth, and the brake to third order in
+    the rate change. Used for ``|d q'| <= 1e-5`` (the step a tiny fraction of the arc's time
+    constant), where the remainder is below rounding."""
     r3d = qu * (2.0 * a * qu + dq * dq) * d * d / 6.0
     ps = ps + d * (rs + 0.5 * d * qu * (1.0 + d * dq / 3.0) + 0.25 * r3d * d)
     D = d * (qu * (1.0 + 0.5 * dq * d) + r3d)  # the change of rs
@@ -327,13 +328,6 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
         t_tail = p_tail = 0.0
         r_end = r3
 
-    def finish(sigma, rs, p_acc, t_cruise, t_b=None, p_b=None):
-        """The pieces; ``t_b, p_b``: the brake rs -> r_end if already known."""
-        if t_b is None:
-            t_b, p_b = _arcs.seg_dx(r_end, rs - r_end, a, b, cd)  # = seg(rs, r_end), negated
-            t_b, p_b = -t_b, -p_b
-        return t_neg, p_neg, sigma, rs, p_acc, t_cruise, t_b, p_b, t_tail, p_tail
-
     s_lo, p_lo = _arcs.seg(rp, r3, a, b, cu) if r3 > rp else (0.0, 0.0)
     s_hi = math.inf
     if r_max is not None and r_max < req and not limit_slack(a, b, cu, cd, rp, r_end, r_max,
@@ -345,7 +339,7 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
             t_acc, p_acc, t_b, p_b = pre
         excess = cruise_excess(target, p_acc, -p_b, p_tail)
         if excess >= 0.0:
-            return finish(t_acc, r_max, p_acc, excess / r_max, -t_b, -p_b)
+            return t_neg, p_neg, t_acc, r_max, p_acc, excess / r_max, -t_b, -p_b, t_tail, p_tail
         s_hi = t_acc
 
     if s_lo > 0.0:
@@ -355,14 +349,15 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
     else:
         rs_lo = rp
         f_lo = (_arcs.seg(rp, r_end, a, b, cd)[1] if rp != r_end else 0.0) + p_tail - target
-    if f_lo >= 0.0 or not s_hi > s_lo:
-        return finish(s_lo, rs_lo, p_lo, 0.0)
+    if f_lo >= 0.0 or not s_hi > s_lo:  # a single arc: the first to rs_lo, the brake from it
+        t_b, p_b = _arcs.seg_dx(r_end, rs_lo - r_end, a, b, cd)
+        return t_neg, p_neg, s_lo, rs_lo, p_lo, 0.0, -t_b, -p_b, t_tail, p_tail
     if rp == req or cu + rp * (b + a * rp) == 0.0:
         # rp is the first arc's equilibrium (r0 at the terminal rate): the first arc holds rp
         # at full torque, its heading rp sigma is linear and the switch time is explicit
         t_b, p_b = _arcs.seg_dx(r_end, rp - r_end, a, b, cd) if rp != r_end else (0.0, 0.0)
         sig = max((target + p_b - p_tail) / rp, 0.0)
-        return finish(sig, rp, rp * sig, 0.0, -t_b, -p_b)
+        return t_neg, p_neg, sig, rp, rp * sig, 0.0, -t_b, -p_b, t_tail, p_tail
 
     s, h = _initial_sigma(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail)
     lo, hi = s_lo, s_hi
@@ -370,7 +365,8 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
     miss0 = p_tail - target
     t_b = p_b = None  # the brake at the final s, when known
     for _ in range(_MAX_ITER):
-        f, df, d2f, rs, ps, t_b, p_b = miss(_arcs, o, rp, r_end, miss0, s)
+        f, df, d2f, rs, ps, t_b, p_b, qu, qd, dq = miss(_arcs, a, b, cu, cd, req, rp, r_end,
+                                                        miss0, s)
         t_b, p_b = -t_b, -p_b
         if f == 0.0:
             break
@@ -394,14 +390,14 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
             s_new = math.nan
             tol = _NEWTON_STOP
         step = abs(s_new - s)
-        if converged(s, s_new, prev, tol):
+        if converged(step, s if s < s_new else s_new, prev, tol):
             # the converged iterate, inside the bracket (a root at a bracket end: a step that
             # leaves it by rounding ends there)
             s_new = min(max(s_new, lo), hi)
             step = abs(s_new - s)
             if step > 4e-16 * s:  # (else rs, ps of s are as good)
-                if step * abs(2.0 * a * rs + b) <= _TAYLOR_MAX:
-                    rs, ps, t_b, p_b = taylor_exit(s_new - s, rs, ps, t_b, p_b, a, b, cu, cd)
+                if step * abs(dq) <= _TAYLOR_MAX:
+                    rs, ps, t_b, p_b = taylor_exit(s_new - s, rs, ps, t_b, p_b, a, qu, qd, dq)
                 else:
                     rs, ps = _arcs.advance(rp, a, b, cu, s_new, req)
                     t_b = p_b = None
@@ -427,7 +423,10 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
             f"{hi!r}] s); please report this manoeuvre: r0={r0!r}, r3={r3!r}, target={target!r}")
     if not resolvable(df, s, abs(target) + abs(p_neg) + abs(p_tail)):
         raise _unresolvable(df, s, math.ulp(s), r0, r3, target)
-    return finish(s, rs, ps, 0.0, t_b, p_b)
+    if t_b is None:  # the brake rs -> r_end = seg(rs, r_end), negated
+        t_b, p_b = _arcs.seg_dx(r_end, rs - r_end, a, b, cd)
+        t_b, p_b = -t_b, -p_b
+    return t_neg, p_neg, s, rs, ps, 0.0, t_b, p_b, t_tail, p_tail
 
 
 def _unresolvable(df, s, ulp, r0, r3, target) -> OutOfRangeError:
@@ -834,17 +833,17 @@ def plan_many(model: YawModel, dpsi, r0=0.0, r3=0.0, r_max=None) -> BatchPlan:
     out = np.empty((9, dpsi.size))
     for i in range(0, dpsi.size, _CHUNK):  # chunks that stay in cache: ~2x faster than 1e6
         c = slice(i, i + _CHUNK)
-        out[:, c] = _plan_chunk(model, dpsi[c], r0[c], r3[c], rm[c])
+        out[:, c] = _plan_chunk(model, dpsi[c], r0[c], r3[c], rm[c], r_max is None)
     return BatchPlan(model, *(v.reshape(shape) for v in out))
 
 
-def _plan_chunk(model, dpsi, r0, r3, rm):
+def _plan_chunk(model, dpsi, r0, r3, rm, no_limit=False):
     """Rows: duration, recover, accelerate, cruise and brake durations, switch rate,
     recover, accelerate and brake torques (the fields of :class:`BatchPlan`)."""
     a, b = model.a, model.b
     c_hi, c_lo = model.c_max, model.c_min
     # a start beyond the rate limit: full torque against the rate back to it (as plan())
-    rec = np.nonzero(np.abs(r0) > rm)[0]
+    rec = np.zeros(0, dtype=np.intp) if no_limit else np.nonzero(np.abs(r0) > rm)[0]
     if rec.size:
         r0 = r0.copy()
         dpsi = dpsi.copy()
@@ -905,7 +904,8 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
     sigma = np.zeros(n)
     todo = np.ones(n, dtype=bool)
     k = np.nonzero(rm < req)[0]
-    if k.size:
+    limited = k.size > 0
+    if limited:
         t_acc, p_acc = _batch.seg(rp[k], rm[k], a, b, cu)
         p_brk = _batch.seg(rm[k], r_end[k], a, b, cd)[1] + p_tail[k]  # (with the tail)
         excess = cruise_excess(target[k], p_acc, p_brk, 0.0)
@@ -921,10 +921,12 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
     if idx.size:  # a single arc when the lower end of the bracket already reaches the target
         f_lo = (p_lo[idx] + _batch.seg(rs_lo[idx], r_end[idx], a, b, cd)[1] + p_tail[idx]
                 - target[idx])
-        done = (f_lo >= 0.0) | ~(s_hi[idx] > s_lo[idx])
+        done = f_lo >= 0.0
+        if limited:  # (a rate limit that binds: the bracket's upper end is finite)
+            done |= ~(s_hi[idx] > s_lo[idx])
         sigma[idx[done]] = s_lo[idx[done]]
         idx = idx[~done]
-    if idx.size:
+    if idx.size and rp.any():
         # a start at the first arc's equilibrium (r0 at the terminal rate): the first arc
         # holds the rate, the switch time is explicit (as _solve_plus)
         stat = (cu + rp[idx] * (b + a * rp[idx]) == 0.0) | (rp[idx] == req)
@@ -937,44 +939,58 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
         tg, rpi, R0i, R3i = target[idx], rp[idx], R0[idx], R3[idx]
         lo = s_lo[idx].copy()
         hi = s_hi[idx].copy()
-        h = np.sqrt(2.0 * np.abs(tg) / cu) + (np.abs(R0i) + np.abs(R3i)) / cu
-        # the same start as _initial_sigma: blended towards the long-move asymptote
-        rs2, gap = di_switch_rate_sq(cu, cd, rpi, r_end[idx], tg - p_tail[idx])
-        rs_di = np.sqrt(np.maximum(rs2, 0.0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = np.where(rs_di > 0.0, gap / ((rs_di + rpi) * cu), 0.0)
-        above = rpi > req  # r0 beyond the terminal rate: the asymptote alone
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = s * cu / (req - rpi)  # as _initial_sigma
-        x[above] = 0.0
-        blend = x > _BLEND_FROM
-        k = np.nonzero(blend | above)[0]
-        if k.size:
-            if not (rpi[k].any() or r_end[idx[k]].any()):  # all rest to rest
-                off = _rest_offset(o)
-            else:
-                off = (_batch.lag(rpi[k], req - rpi[k], a, b, cu, req)
-                       + _batch.seg(np.full(k.size, req), r_end[idx[k]], a, b, cd)[1])
-            s_as = (tg[k] - off - p_tail[idx[k]]) / req
-            s[k] = np.where(above[k], s_as,
-                            s[k] + np.maximum(s_as - s[k], 0.0) * blend_weight(x[k], np.expm1))
-        s = np.where(s > lo, s, lo + h)
-        s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
-        act = None  # None: every element of idx is still iterating (no gathers)
-        prev = np.full(idx.size, np.inf)
-        rei, missi = r_end[idx], p_tail[idx] - tg
+        rei, pti = r_end[idx], p_tail[idx]
         # a start (end) rate 0 for all: a scalar, one q0 per arc in the batch kernels
         rpi = 0.0 if not rpi.any() else rpi
-        rei = 0.0 if not rei.any() else rei
+        rest = (isinstance(rpi, float) and not rei.any() and not pti.any()
+                and not R0i.any())  # every move rest to rest
+        if rest:
+            rei = 0.0
+            h = np.sqrt(np.abs(tg) * (2.0 / cu))
+            tgp = tg
+        else:
+            h = np.sqrt(2.0 * np.abs(tg) / cu) + (np.abs(R0i) + np.abs(R3i)) / cu
+            tgp = tg - pti
+        # the same start as _initial_sigma: blended towards the long-move asymptote
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rs2, gap = di_switch_rate_sq(cu, cd, rpi, rei, tgp)
+            rs_di = np.sqrt(np.maximum(rs2, 0.0))
+            s = gap / ((rs_di + rpi) * cu)  # (NaN for rs_di = rp = 0: the fallback below)
+            x = s * cu / (req - rpi)  # as _initial_sigma
+        above = None if rest or isinstance(rpi, float) else rpi > req
+        if above is not None and above.any():  # r0 beyond the terminal rate: the asymptote
+            x[above] = 0.0
+            k = np.nonzero((x > _BLEND_FROM) | above)[0]
+        else:
+            above = None
+            k = np.nonzero(x > _BLEND_FROM)[0]
+        if k.size:
+            if rest:
+                off = _rest_offset(o)
+            else:
+                rpk = _batch._sub(rpi, k)
+                off = (_batch.lag(rpk, req - rpk, a, b, cu, req)
+                       + _batch.seg(np.full(k.size, req), _batch._sub(rei, k), a, b, cd)[1])
+            s_as = (tgp[k] - off) / req
+            sk = s[k]
+            sk += np.maximum(s_as - sk, 0.0) * blend_weight(x[k], np.expm1)
+            s[k] = sk if above is None else np.where(above[k], s_as, sk)
+        s = np.where(s > lo, s, lo + h)
+        if np.isfinite(hi).any():
+            s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
+        act = None  # None: every element of idx is still iterating (no gathers)
+        prev = math.inf  # (a scalar on the first pass: no previous step)
+        missi = pti - tg
+        rei = 0.0 if isinstance(rei, float) or not rei.any() else rei
         for _ in range(_MAX_ITER):
             if act is None:
                 sa, la, ha, hh, pa = s, lo, hi, h, prev
-                f, df, d2f = miss(_batch, o, rpi, rei, missi, sa)[:3]
+                f, df, d2f = miss(_batch, a, b, cu, cd, req, rpi, rei, missi, sa)[:3]
                 dfl = df  # F' at each element's last iterate (the resolution check)
             else:
                 sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
-                f, df, d2f = miss(_batch, o, _batch._sub(rpi, act), _batch._sub(rei, act),
-                                  missi[act], sa)[:3]
+                f, df, d2f = miss(_batch, a, b, cu, cd, req, _batch._sub(rpi, act),
+                                  _batch._sub(rei, act), missi[act], sa)[:3]
                 dfl[act] = df
             la = np.where(f < 0.0, sa, la)
             ha = np.where(f > 0.0, sa, ha)
@@ -993,7 +1009,7 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
             step = np.abs(s_new - sa)
             # the stopping rule of _solve_plus
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-                tiny = converged(sa, s_new, pa, _HALLEY_STOP if all_halley else
+                tiny = converged(step, np.minimum(sa, s_new), pa, _HALLEY_STOP if all_halley else
                                  np.where(halley, _HALLEY_STOP, _NEWTON_STOP))
             inside = (la < s_new) & (s_new < ha)
             if all_halley and bool(inside.all()) and not bool(
@@ -1045,39 +1061,40 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
 
 def _check_many(model, dpsi, r0, r3, rm, no_limit):
     """:func:`validate_request` (``any_r0``) over arrays, naming the first bad element."""
-    for name, v in (("dpsi", dpsi), ("r0", r0), ("r3", r3)):
-        bad = ~np.isfinite(v)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise InvalidParameterError(f"{name}[{i}]", float(v[i]), "a finite real number")
     for name, v, lim, unit in (("dpsi", dpsi, 2.0 * HEADING_MAX, "rad"),
                                ("r0", r0, RATE_MAX, "rad/s")):
-        bad = ~(np.abs(v) <= lim)
+        bad = ~(np.abs(v) <= lim)  # (also NaN and inf)
         if bad.any():
             i = int(np.argmax(bad))
+            if not np.isfinite(v[i]):
+                raise InvalidParameterError(f"{name}[{i}]", float(v[i]),
+                                            "a finite real number")
             raise OutOfRangeError(f"{name}[{i}]", float(v[i]), f"|{name}| <= {lim:g} {unit}",
                                   _OUT_OF_RANGE)
     if not no_limit:
-        bad = np.isnan(rm) | (rm <= 0.0)
+        bad = ~(rm >= RATE_LIMIT_MIN)  # (also NaN)
         if bad.any():
             i = int(np.argmax(bad))
-            raise InvalidParameterError(f"r_max[{i}]", float(rm[i]),
-                                        "> 0 rad/s (inf for no limit)")
-        bad = rm < RATE_LIMIT_MIN
-        if bad.any():
-            i = int(np.argmax(bad))
+            if not rm[i] > 0.0:
+                raise InvalidParameterError(f"r_max[{i}]", float(rm[i]),
+                                            "> 0 rad/s (inf for no limit)")
             raise OutOfRangeError(f"r_max[{i}]", float(rm[i]),
                                   f">= {RATE_LIMIT_MIN:g} rad/s (inf for no limit)",
                                   _OUT_OF_RANGE)
     lo, hi = model.terminal_rate_min, model.terminal_rate_max
-    bad = ~((lo < r3) & (r3 < hi))
+    bad = ~((lo < r3) & (r3 < hi))  # (also NaN; inf where the terminal rates are finite)
+    if not math.isfinite(hi):
+        bad |= ~np.isfinite(r3)
     if bad.any():
         i = int(np.argmax(bad))
+        if not np.isfinite(r3[i]):
+            raise InvalidParameterError(f"r3[{i}]", float(r3[i]), "a finite real number")
         raise UnreachableStateError(f"r3[{i}]", float(r3[i]),
                                     f"strictly between the terminal rates ({lo:.12g}, "
                                     f"{hi:.12g}) rad/s")
-    bad = np.abs(r3) > rm
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise UnreachableStateError(f"r3[{i}]", float(r3[i]),
-                                    f"within +-r_max = {float(rm[i])!r} rad/s")
+    if not no_limit:
+        bad = np.abs(r3) > rm
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise UnreachableStateError(f"r3[{i}]", float(r3[i]),
+                                        f"within +-r_max = {float(rm[i])!r} rad/s")
