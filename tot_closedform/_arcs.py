@@ -159,5 +159,5 @@ def near_terminal(rb, r, r_eq):
     arrays alike."""
     d0 = r_eq - rb
     d = r_eq - r
-    # |d| <= |d0|/2, or rb beyond r_eq (same sign); r_eq * 0 is 0 only for a finite r_eq
-    return ((d * d <= 0.25 * d0 * d0) | (d0 * r_eq < 0.0)) & (r_eq * 0.0 == 0.0)
+    # |d| <= |d0|/2, or rb beyond r_eq (same sign); never for an infinite r_eq
+    return ((d * d <= 0.25 * d0 * d0) | (d0 * r_eq < 0.0)) & (abs(r_eq) < math.inf)

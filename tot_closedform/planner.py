@@ -880,6 +880,48 @@ def _plan_chunk(model, dpsi, r0, r3, rm, no_limit=False):
     return out
 
 
+def _initial_sigma_many(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail):
+    """Vectorised :func:`_initial_sigma` (the same start, element by element): arrays, ``rp``
+    a scalar 0 when every start rate is non-positive."""
+    a, b, cu, cd, req = o.a, o.b, o.cu, o.cd, o.r_up
+    rest = (isinstance(rp, float) and not r_end.any() and not p_tail.any()
+            and not r0.any() and not r3.any())  # every move rest to rest
+    h = np.sqrt(2.0 * np.abs(target) / cu)
+    if rest:
+        r_end = 0.0
+        tgp = target
+    else:
+        h += (np.abs(r0) + np.abs(r3)) / cu
+        tgp = target - p_tail
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rs2, gap = di_switch_rate_sq(cu, cd, rp, r_end, tgp)
+        rs_di = np.sqrt(np.maximum(rs2, 0.0))
+        s = gap / ((rs_di + rp) * cu)  # (NaN for rs_di = rp = 0: the fallback below)
+        x = s * cu / (req - rp)
+    above = None if isinstance(rp, float) else rp > req
+    if above is not None and above.any():  # r0 beyond the terminal rate: the asymptote
+        x[above] = 0.0
+        k = np.nonzero((x > _BLEND_FROM) | above)[0]
+    else:
+        above = None
+        k = np.nonzero(x > _BLEND_FROM)[0]
+    if k.size:
+        if rest:
+            off = _rest_offset(o)
+        else:
+            rpk = _batch._sub(rp, k)
+            off = (_batch.lag(rpk, req - rpk, a, b, cu, req)
+                   + _batch.seg(np.full(k.size, req), _batch._sub(r_end, k), a, b, cd)[1])
+        s_as = (tgp[k] - off) / req
+        sk = s[k]
+        sk += np.maximum(s_as - sk, 0.0) * blend_weight(x[k], np.expm1)
+        s[k] = sk if above is None else np.where(above[k], s_as, sk)
+    s = np.where(s > s_lo, s, s_lo + h)
+    if np.isfinite(s_hi).any():
+        s = np.where(np.isfinite(s_hi) & ~(s < s_hi), 0.5 * (s_lo + s_hi), s)
+    return s, h
+
+
 def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
     """Vectorised :func:`_solve_plus` in the canonical frame of the torque order ``o``.
 
@@ -942,42 +984,7 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
         rei, pti = r_end[idx], p_tail[idx]
         # a start (end) rate 0 for all: a scalar, one q0 per arc in the batch kernels
         rpi = 0.0 if not rpi.any() else rpi
-        rest = (isinstance(rpi, float) and not rei.any() and not pti.any()
-                and not R0i.any())  # every move rest to rest
-        if rest:
-            rei = 0.0
-            h = np.sqrt(np.abs(tg) * (2.0 / cu))
-            tgp = tg
-        else:
-            h = np.sqrt(2.0 * np.abs(tg) / cu) + (np.abs(R0i) + np.abs(R3i)) / cu
-            tgp = tg - pti
-        # the same start as _initial_sigma: blended towards the long-move asymptote
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rs2, gap = di_switch_rate_sq(cu, cd, rpi, rei, tgp)
-            rs_di = np.sqrt(np.maximum(rs2, 0.0))
-            s = gap / ((rs_di + rpi) * cu)  # (NaN for rs_di = rp = 0: the fallback below)
-            x = s * cu / (req - rpi)  # as _initial_sigma
-        above = None if rest or isinstance(rpi, float) else rpi > req
-        if above is not None and above.any():  # r0 beyond the terminal rate: the asymptote
-            x[above] = 0.0
-            k = np.nonzero((x > _BLEND_FROM) | above)[0]
-        else:
-            above = None
-            k = np.nonzero(x > _BLEND_FROM)[0]
-        if k.size:
-            if rest:
-                off = _rest_offset(o)
-            else:
-                rpk = _batch._sub(rpi, k)
-                off = (_batch.lag(rpk, req - rpk, a, b, cu, req)
-                       + _batch.seg(np.full(k.size, req), _batch._sub(rei, k), a, b, cd)[1])
-            s_as = (tgp[k] - off) / req
-            sk = s[k]
-            sk += np.maximum(s_as - sk, 0.0) * blend_weight(x[k], np.expm1)
-            s[k] = sk if above is None else np.where(above[k], s_as, sk)
-        s = np.where(s > lo, s, lo + h)
-        if np.isfinite(hi).any():
-            s = np.where(np.isfinite(hi) & ~(s < hi), 0.5 * (lo + hi), s)
+        s, h = _initial_sigma_many(o, R0i, R3i, rpi, tg, lo, hi, rei, pti)
         act = None  # None: every element of idx is still iterating (no gathers)
         prev = math.inf  # (a scalar on the first pass: no previous step)
         missi = pti - tg
