@@ -26,60 +26,67 @@ PRESTERO = tc.load_vehicle("remus100_prestero")
 FOSSEN = tc.load_vehicle("remus100_fossen")
 RI = PAPER.terminal_rate_max
 
-# (model, psi0, psi3, r0, r3, r_max)
-CASES = [
-    (PAPER, 0.0, math.pi / 4, 0.0, 0.0, None),
-    (PAPER, 0.0, math.pi / 2, 0.0, 0.0, None),
-    (PAPER, 0.0, math.pi, 0.0, 0.0, None),
-    (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, None),
-    (PAPER, 1.0, 21.0, 0.0, 0.0, None),
-    (PAPER, 0.0, 1e3, 0.0, 0.0, None),
-    (PAPER, 0.0, -1e3, 0.0, 0.0, None),
-    (PAPER, 0.0, 1e-9, 0.0, 0.0, None),
-    (PAPER, 0.0, -1e-9, 0.0, 0.0, None),
-    (PAPER, 0.3, -2.0, 0.0, 0.0, None),
-    (PAPER, 0.0, 0.0, 0.0, 0.0, None),
-    (PAPER, 0.0, 0.0, 0.8, 0.0, None),          # psi3 == psi0 while turning: go back
-    (PAPER, 0.0, 0.0, 0.5, 0.5, None),          # same heading, same rate: full loop
-    (PAPER, 0.0, 2.0, 0.5, 0.0, None),
-    (PAPER, 0.0, 2.0, 0.0, 0.7, None),
-    (PAPER, 0.0, 2.0, 1.0, 1.0, None),
-    (PAPER, 0.0, 0.1, 1.2, 0.0, None),          # overshoot: r crosses zero
-    (PAPER, 0.0, -1.0, 1.0, 0.0, None),         # reversal
-    (PAPER, 0.0, 1.0, -1.0, 0.0, None),         # reversal, other way
-    (PAPER, 0.0, -0.5, 0.5, -0.5, None),
-    (PAPER, 0.0, 3.0, -1.0, 1.2, None),
-    (PAPER, 0.0, -3.0, -1.0, -1.0, None),
-    (PAPER, 0.0, -0.05, -1.0, -1.0, None),      # both rates negative, short
-    (PAPER, 0.0, 0.05, 1.0, 1.0, None),
-    (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, 0.5),
-    (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, 0.9 * RI),
-    (PAPER, 0.0, -2 * math.pi, 0.0, 0.0, 0.9 * RI),
-    (PAPER, 0.0, 0.3, 0.0, 0.0, 0.5),           # limit does not bind
-    (PAPER, 0.0, 5.0, 0.5, 0.2, 0.5),           # start at the limit
-    (PAPER, 0.0, -5.0, 0.4, -0.5, 0.5),
-    (PAPER, 0.0, 1e3, 0.0, 0.0, 1.0),
-    (ASYM, 0.0, 3.0, 0.0, 0.0, None),
-    (ASYM, 0.0, -3.0, 0.0, 0.0, None),
-    (ASYM, 0.0, 0.2, 1.0, -0.3, None),
-    (ASYM2, 0.0, 3.0, 0.0, 0.0, None),
-    (ASYM2, 0.0, -3.0, 0.2, 0.0, 0.8),
-    (D2POS, 0.0, math.pi, 0.0, 0.0, None),
-    (D2POS, 0.0, -math.pi, 0.3, 0.0, None),
-    (A0, 0.0, 4.0, 0.0, 0.0, None),
-    (A0, 0.0, -4.0, 1.0, 0.5, None),
-    (B0, 0.0, 4.0, 0.0, 0.0, None),
-    (B0, 0.0, 0.3, 2.0, -1.0, None),
-    (DI, 0.0, 4.0, 0.0, 0.0, None),
-    (DI, 0.0, -4.0, 1.0, -2.0, None),
-    (DI, 0.0, 4.0, 0.0, 0.0, 1.0),
-    (DI_ASYM, 0.0, 2.0, 0.0, 0.0, None),
-    (TINY, 0.0, 4.0, 0.0, 0.0, None),
-    (PRESTERO, 0.0, math.pi / 2, 0.0, 0.0, None),
-    (PRESTERO, 0.0, -math.pi, 0.2, 0.0, 0.4),
-    (FOSSEN, 0.0, math.pi / 2, 0.0, 0.0, None),
-    (FOSSEN, 0.0, 10.0, 0.1, -0.1, None),
-]
+# the fixed cases by name: (model, psi0, psi3, r0, r3, r_max)
+NAMED = {
+    "paper-quarter-turn": (PAPER, 0.0, math.pi / 4, 0.0, 0.0, None),
+    "paper-half-turn-pi/2": (PAPER, 0.0, math.pi / 2, 0.0, 0.0, None),
+    "paper-pi": (PAPER, 0.0, math.pi, 0.0, 0.0, None),
+    "paper-2pi": (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, None),
+    "paper-20rad-from-1": (PAPER, 1.0, 21.0, 0.0, 0.0, None),
+    "paper-1000rad": (PAPER, 0.0, 1e3, 0.0, 0.0, None),
+    "paper-minus-1000rad": (PAPER, 0.0, -1e3, 0.0, 0.0, None),
+    "paper-1e-9rad": (PAPER, 0.0, 1e-9, 0.0, 0.0, None),
+    "paper-minus-1e-9rad": (PAPER, 0.0, -1e-9, 0.0, 0.0, None),
+    "paper-negative-2.3rad": (PAPER, 0.3, -2.0, 0.0, 0.0, None),
+    "paper-zero-move": (PAPER, 0.0, 0.0, 0.0, 0.0, None),
+    "paper-same-heading-turning-go-back": (PAPER, 0.0, 0.0, 0.8, 0.0, None),
+    "paper-same-heading-same-rate-full-loop": (PAPER, 0.0, 0.0, 0.5, 0.5, None),
+    "paper-from-moving": (PAPER, 0.0, 2.0, 0.5, 0.0, None),
+    "paper-to-moving": (PAPER, 0.0, 2.0, 0.0, 0.7, None),
+    "paper-moving-to-moving": (PAPER, 0.0, 2.0, 1.0, 1.0, None),
+    "paper-overshoot-through-zero": (PAPER, 0.0, 0.1, 1.2, 0.0, None),  # overshoot: r crosses zero
+    "paper-reversal": (PAPER, 0.0, -1.0, 1.0, 0.0, None),  # reversal
+    "paper-reversal-other-way": (PAPER, 0.0, 1.0, -1.0, 0.0, None),  # reversal, other way
+    "paper-both-ends-moving-opposite": (PAPER, 0.0, -0.5, 0.5, -0.5, None),
+    "paper-negative-to-positive": (PAPER, 0.0, 3.0, -1.0, 1.2, None),
+    "paper-both-negative": (PAPER, 0.0, -3.0, -1.0, -1.0, None),
+    "paper-both-negative-short": (PAPER, 0.0, -0.05, -1.0, -1.0, None),
+    "paper-both-positive-short": (PAPER, 0.0, 0.05, 1.0, 1.0, None),
+    "paper-limit-0.5": (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, 0.5),
+    "paper-limit-0.9-terminal": (PAPER, 0.0, 2 * math.pi, 0.0, 0.0, 0.9 * RI),
+    "paper-limit-0.9-terminal-negative": (PAPER, 0.0, -2 * math.pi, 0.0, 0.0, 0.9 * RI),
+    "paper-limit-slack": (PAPER, 0.0, 0.3, 0.0, 0.0, 0.5),  # limit does not bind
+    "paper-start-at-limit": (PAPER, 0.0, 5.0, 0.5, 0.2, 0.5),  # start at the limit
+    "paper-limit-moving-negative": (PAPER, 0.0, -5.0, 0.4, -0.5, 0.5),
+    "paper-limit-1000rad": (PAPER, 0.0, 1e3, 0.0, 0.0, 1.0),
+    "asym-3rad": (ASYM, 0.0, 3.0, 0.0, 0.0, None),
+    "asym-minus-3rad": (ASYM, 0.0, -3.0, 0.0, 0.0, None),
+    "asym-short-moving": (ASYM, 0.0, 0.2, 1.0, -0.3, None),
+    "asym2-3rad": (ASYM2, 0.0, 3.0, 0.0, 0.0, None),
+    "asym2-limit-moving": (ASYM2, 0.0, -3.0, 0.2, 0.0, 0.8),
+    "d2pos-pi": (D2POS, 0.0, math.pi, 0.0, 0.0, None),
+    "d2pos-minus-pi-moving": (D2POS, 0.0, -math.pi, 0.3, 0.0, None),
+    "a0-4rad": (A0, 0.0, 4.0, 0.0, 0.0, None),
+    "a0-minus-4rad-moving": (A0, 0.0, -4.0, 1.0, 0.5, None),
+    "b0-4rad": (B0, 0.0, 4.0, 0.0, 0.0, None),
+    "b0-short-moving": (B0, 0.0, 0.3, 2.0, -1.0, None),
+    "di-4rad": (DI, 0.0, 4.0, 0.0, 0.0, None),
+    "di-minus-4rad-moving": (DI, 0.0, -4.0, 1.0, -2.0, None),
+    "di-limit": (DI, 0.0, 4.0, 0.0, 0.0, 1.0),
+    "di-asym-2rad": (DI_ASYM, 0.0, 2.0, 0.0, 0.0, None),
+    "tiny-damping-4rad": (TINY, 0.0, 4.0, 0.0, 0.0, None),
+    "prestero-pi/2": (PRESTERO, 0.0, math.pi / 2, 0.0, 0.0, None),
+    "prestero-minus-pi-limit": (PRESTERO, 0.0, -math.pi, 0.2, 0.0, 0.4),
+    "fossen-pi/2": (FOSSEN, 0.0, math.pi / 2, 0.0, 0.0, None),
+    "fossen-10rad-moving": (FOSSEN, 0.0, 10.0, 0.1, -0.1, None),
+}
+CASES = list(NAMED.values())
+IDS = list(NAMED)
+
+
+def _pick(*names):
+    """The named cases, for parametrize (ids are their names)."""
+    return {"argvalues": [NAMED[n] for n in names], "ids": list(names)}
 
 
 def _ids(case):
@@ -87,7 +94,7 @@ def _ids(case):
     return f"{m.name}-d{p3 - p0:.3g}-r{r0:g}>{r3:g}-lim{rm}"
 
 
-@pytest.mark.parametrize("case", CASES, ids=[_ids(c) for c in CASES])
+@pytest.mark.parametrize("case", CASES, ids=IDS)
 def test_final_state_matches_integration(case):
     model, psi0, psi3, r0, r3, r_max = case
     tr = plan(model, psi0, psi3, r0, r3, r_max)
@@ -112,7 +119,24 @@ def test_final_state_matches_integration(case):
         assert np.all(np.abs(tr.at(t).r) <= r_max * (1 + 1e-12))
 
 
-@pytest.mark.parametrize("case", CASES[::3], ids=[_ids(c) for c in CASES[::3]])
+@pytest.mark.parametrize("case", **_pick(
+    "paper-quarter-turn",
+    "paper-2pi",
+    "paper-minus-1000rad",
+    "paper-negative-2.3rad",
+    "paper-same-heading-same-rate-full-loop",
+    "paper-moving-to-moving",
+    "paper-reversal-other-way",
+    "paper-both-negative",
+    "paper-limit-0.5",
+    "paper-limit-slack",
+    "paper-limit-1000rad",
+    "asym-short-moving",
+    "d2pos-pi",
+    "a0-minus-4rad-moving",
+    "di-4rad",
+    "di-asym-2rad",
+    "prestero-minus-pi-limit"))
 def test_states_at_random_times_match_integration(case):
     model, psi0, psi3, r0, r3, r_max = case
     tr = plan(model, psi0, psi3, r0, r3, r_max)
@@ -130,7 +154,7 @@ def test_states_at_random_times_match_integration(case):
 
 
 def test_paper_reference_values():
-    # DESIGN.md section 1 (6 significant digits) and an independent shooting solution below
+    # docs/model.md (6 significant digits) and an independent shooting solution below
     for dpsi, T in ((math.pi / 2, 1.93756), (math.pi, 3.17714), (2 * math.pi, 5.61815)):
         assert plan(PAPER, 0.0, dpsi).duration == pytest.approx(T, abs=6e-6)
     tr = plan(PAPER, 0.0, math.pi / 2)
@@ -207,8 +231,8 @@ def test_smooth_across_the_limit():
 
 
 # ---------------------------------------------------------------------------- optimality
-@pytest.mark.parametrize("case", [CASES[1], CASES[3], CASES[14], CASES[17], CASES[33]],
-                         ids=_ids)
+@pytest.mark.parametrize("case", **_pick("paper-half-turn-pi/2", "paper-2pi", "paper-to-moving",
+                                         "paper-reversal", "asym-short-moving"))
 def test_dT_ddpsi_is_inverse_switch_rate(case):
     model, psi0, psi3, r0, r3, _ = case
     h = 1e-6
@@ -218,10 +242,10 @@ def test_dT_ddpsi_is_inverse_switch_rate(case):
     assert (Tp - Tm) / (2 * h) == pytest.approx(1.0 / rs, rel=1e-6)
 
 
-@pytest.mark.parametrize("case", [CASES[1], CASES[16], CASES[17], CASES[33], CASES[38]],
-                         ids=_ids)
+@pytest.mark.parametrize("case", **_pick("paper-half-turn-pi/2", "paper-overshoot-through-zero",
+                                         "paper-reversal", "asym-short-moving", "a0-4rad"))
 def test_costate_signs(case):
-    """DESIGN.md section 2: l1 = -1/r_s, l2(t1) = 0; l2' = -l1 - l2 (2a|r| + b) integrated
+    """docs/structure.md: l1 = -1/r_s, l2(t1) = 0; l2' = -l1 - l2 (2a|r| + b) integrated
     along the plan must be < 0 under u_max and > 0 under u_min (H = 0 at the switch)."""
     model, psi0, psi3, r0, r3, _ = case
     tr = plan(model, psi0, psi3, r0, r3)
@@ -242,8 +266,8 @@ def test_costate_signs(case):
         assert np.all(np.sign(l2) == np.where(u == model.u_max, -1.0, 1.0))
 
 
-@pytest.mark.parametrize("case", [CASES[2], CASES[16], CASES[18], CASES[31], CASES[40]],
-                         ids=_ids)
+@pytest.mark.parametrize("case", **_pick("paper-pi", "paper-overshoot-through-zero",
+                                         "paper-reversal-other-way", "asym-3rad", "b0-4rad"))
 def test_perturbed_switch_misses_target(case):
     """Switching earlier undershoots and later overshoots the heading when r reaches r3, so no
     schedule of this order reaches the target but the planned one; the other order is slower."""

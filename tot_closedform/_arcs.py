@@ -1,4 +1,4 @@
-"""Scalar closed-form arc integrals of ``r' = q(r) = A r^2 + b r + c`` (DESIGN.md section 3).
+"""Scalar closed-form arc integrals of ``r' = q(r) = A r^2 + b r + c`` (``docs/arcs.md``).
 
 On an arc of constant torque whose rate keeps one sign ``s`` (``A = s a``, ``c = u/alpha``) the
 time and the heading change from ``r_b`` to ``r_b + x`` are ``int dr/q`` and ``int r dr/q``. With
@@ -34,20 +34,33 @@ SERIES_RHO = 0.05
 SERIES_TERMS = 16
 
 
-def log1p_ratio(w: float) -> float:
-    """``log1p(w)/w`` with its limit 1 at ``w = 0``."""
-    return 1.0 if w == 0.0 else math.log1p(w) / w
-
-
 def seg(rb: float, re: float, A: float, b: float, c: float) -> tuple[float, float]:
-    """Time (s) and heading change (rad) from rate ``rb`` to ``re`` on ``r' = A r^2 + b r + c``.
+    """Time and heading change of the arc from rate ``rb`` to ``re`` on ``r' = A r^2 + b r + c``.
 
-    ``rb`` and ``re`` must have one sign (zero allowed) and ``q`` no root between them."""
+    Parameters
+    ----------
+    rb, re : float
+        Start and end rate (rad/s): one sign (zero allowed), no root of ``q`` between them.
+    A : float
+        ``s a`` for the arc's rate sign ``s`` (1/rad).
+    b : float
+        Linear damping coefficient (1/s).
+    c : float
+        Torque per unit inertia ``u/alpha`` (rad/s^2).
+
+    Returns
+    -------
+    t : float
+        Duration (s), negative when the rate would have to run backwards.
+    psi : float
+        Heading change (rad).
+    """
     return seg_dx(rb, re - rb, A, b, c)
 
 
 def seg_dx(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, float]:
-    """:func:`seg` from ``rb`` to ``rb + x``, with the rate change ``x`` given exactly."""
+    """:func:`seg` from ``rb`` to ``rb + x`` (rad/s), with the rate change ``x`` given exactly
+    (an arc ending within rounding of a terminal rate keeps its digits); ``docs/arcs.md``."""
     if x == 0.0:
         return 0.0, 0.0
     sgn = 1.0
@@ -104,8 +117,10 @@ def seg_dx(rb: float, x: float, A: float, b: float, c: float) -> tuple[float, fl
 
 
 def lag(rb: float, x: float, A: float, b: float, c: float, r_eq: float) -> float:
-    """``int_rb^(rb+x) (r - r_eq)/q(r) dr`` (rad - rad/s * s), regular at the equilibrium
-    ``r_eq``."""
+    """The lag ``int_rb^(rb+x) (r - r_eq)/q(r) dr`` (rad): the heading of the arc from ``rb``
+    to ``rb + x`` (rad/s) less ``r_eq`` (rad/s) times its duration, regular at the root
+    ``r_eq`` of ``q`` (``docs/arcs.md``, "Heading near a terminal rate"); ``A, b, c`` as
+    :func:`seg`."""
     q0 = c + rb * (b + A * rb)
     K = q0 / (rb - r_eq)  # = A (rb - other root), finite as A -> 0
     w = A * x / K
@@ -152,11 +167,11 @@ def rate_change(rb: float, A: float, b: float, c: float, tau: float) -> float:
 
 
 def near_terminal(rb, r, r_eq):
-    """Whether the heading of an arc from ``rb`` to ``r`` that approaches the terminal rate
-    ``r_eq`` is taken as ``r_eq tau + lag`` (:func:`advance`): from beyond ``r_eq`` always
-    (both terms of one sign), from inside once ``r`` has covered half the gap (the lag then
-    cancels ``r_eq tau`` by at most a factor 2). Never for ``r_eq = inf``. Floats or numpy
-    arrays alike."""
+    """Whether the heading of an arc from ``rb`` to ``r`` (rad/s) that approaches the terminal
+    rate ``r_eq`` (rad/s) is taken as ``r_eq tau + lag`` (:func:`advance`): from beyond
+    ``r_eq`` always (both terms of one sign), from inside once ``r`` has covered half the gap
+    (the lag then cancels ``r_eq tau`` by at most a factor 2). Never for ``r_eq = inf``.
+    Floats or numpy arrays alike (the rule of both :mod:`_arcs` and :mod:`_batch`)."""
     d0 = r_eq - rb
     d = r_eq - r
     # |d| <= |d0|/2, or rb beyond r_eq (same sign); never for an infinite r_eq

@@ -1,7 +1,9 @@
 """Vectorised (numpy) twin of :mod:`tot_closedform._arcs`, and trajectory segment evaluation.
 
-Same formulas as the scalar module (see its docstring), written over arrays with masks; each
-branch is evaluated only on the elements that take it.
+Same formulas as the scalar module (``docs/arcs.md``), written over arrays with masks; each
+branch is evaluated only on the elements that take it. Units as in :mod:`_arcs`: rates rad/s,
+``A`` 1/rad, ``b`` 1/s, ``c`` rad/s^2, times s, headings rad. ``tests/test_closedform_formulas``
+holds every function here against its scalar twin.
 """
 
 from __future__ import annotations
@@ -53,7 +55,8 @@ def _put(out: np.ndarray, k, val) -> None:
 
 
 def seg(rb, re, A, b, c) -> tuple[np.ndarray, np.ndarray]:
-    """Time and heading change from ``rb`` to ``re`` on ``r' = A r^2 + b r + c`` (elementwise).
+    """Time (s) and heading change (rad) from ``rb`` to ``re`` (rad/s) on
+    ``r' = A r^2 + b r + c``, elementwise (:func:`tot_closedform._arcs.seg`).
 
     ``rb`` and ``re`` broadcast to one shape; ``A``, ``b``, ``c`` are scalars or arrays of it."""
     rb, re = (np.asarray(v, dtype=float) for v in np.broadcast_arrays(rb, re))
@@ -213,7 +216,8 @@ def _complex_branch(k, rb, x, A, b, g, beta, gam, m, sq, l1):
 
 
 def rate_after(rb, A, b, c, tau) -> np.ndarray:
-    """Rate after ``tau`` s from ``rb`` on ``r' = A r^2 + b r + c`` (elementwise Riccati)."""
+    """Rate (rad/s) after ``tau`` s from ``rb`` on ``r' = A r^2 + b r + c`` (elementwise
+    Riccati)."""
     return rb + rate_change(rb, A, b, c, tau)
 
 
@@ -258,7 +262,8 @@ def rate_change(rb, A, b, c, tau) -> np.ndarray:
 
 
 def lag(rb, x, A, b, c, r_eq) -> np.ndarray:
-    """``int_rb^(rb+x) (r - r_eq)/q dr``, regular at the equilibrium ``r_eq`` (elementwise)."""
+    """The lag ``int_rb^(rb+x) (r - r_eq)/q dr`` (rad), regular at the root ``r_eq``,
+    elementwise (:func:`tot_closedform._arcs.lag`)."""
     q0 = c + rb * (b + A * rb)
     K = q0 / (rb - r_eq)
     return x / K * log1p_ratio(A * x / K)
