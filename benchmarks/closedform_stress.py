@@ -1,11 +1,13 @@
 """Stress test of the closed-form planner (a benchmark script, not a test).
 
 Plans ``--n`` random valid manoeuvres (random vehicles from the bundled presets and random
-reduced models, both directions, boundary rates anywhere inside the reachable range, with and
-without a rate limit, heading changes from 1e-9 to 1e3 rad) with :func:`plan_many`, checks every
-result (finite, positive, the switch inside the plan, rates within the limit), compares a sample
-with the scalar :func:`plan`, and integrates ``--integrate`` of them with scipy's DOP853 (an
-independent integrator; scipy is a test dependency).
+reduced models, both directions, boundary rates anywhere inside the reachable range, 10 % of the
+starts measured beyond a terminal rate or beyond the rate limit, with and without a rate limit,
+heading changes from 1e-9 to 1e3 rad) with :func:`plan_many`, checks every result (finite,
+the phase durations non-negative and adding up to the duration, the switch rate within the
+limit), compares a sample with the scalar :func:`plan` (duration and switch times), and
+integrates ``--integrate`` of them with scipy's DOP853 (an independent integrator; scipy is a
+test dependency), each phase for its own duration.
 
     python -m benchmarks.closedform_stress --n 1000000 --integrate 10000 --out stress.json
 
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -51,17 +54,42 @@ def random_manoeuvres(rng: np.random.Generator, model: YawModel, n: int):
     dpsi[rng.uniform(size=n) < 0.01] = 0.0
     rm = np.where(rng.uniform(size=n) < 0.3,
                   np.maximum(np.abs(r0), np.abs(r3)) * rng.uniform(1.0, 2.0, n) + 1e-3, np.inf)
+    # measured starts: beyond a terminal rate (x1 to x5), and beyond the rate limit
+    beyond = rng.uniform(size=n) < 0.1
+    side = np.where(rng.uniform(size=n) < 0.5, hi if math.isfinite(hi) else 10.0,
+                    lo if math.isfinite(lo) else -10.0)
+    r0 = np.where(beyond, side * rng.uniform(1.0, 5.0, n), r0)
+    over = beyond & np.isfinite(rm) & (rng.uniform(size=n) < 0.5)
+    rm = np.where(over, np.maximum(np.abs(r3) * 1.01, np.abs(r0) * rng.uniform(0.2, 0.9, n)),
+                  np.where(beyond & np.isfinite(rm), np.maximum(rm, np.abs(r0)), rm))
     return dpsi, r0, r3, rm
+
+
+def time_resolution(model: YawModel, tr) -> float:
+    """What the rounding of the rates allows for the duration (``docs/planner.md``,
+    "Accuracy"): ~eps |r| / |r'| at the ends of each arc whose time comes from its rates."""
+    scale = max([abs(tr.r0), abs(tr.r3)] + [abs(p.r_end) for p in tr.phases])
+    res = 0.0
+    for ph in tr.phases:
+        if ph.kind == "cruise":
+            continue
+        for r in ((ph.r_start,) if ph.kind == "accelerate" else (ph.r_start, ph.r_end)):
+            q = abs(float(model.f(r, ph.u)))
+            if q > 0.0:
+                res = max(res, 16 * 2.2e-16 * scale / q)
+    return res
 
 
 def integrate(model: YawModel, dpsi: float, r0: float, r3: float, r_max: float | None):
     """Relative final-state errors of the plan, integrated by DOP853 phase by phase (two
     tolerance settings, the smaller miss: see :func:`tot_closedform.verify.final_miss`)."""
     tr = plan(model, 0.0, dpsi, r0, r3, r_max)
-    e_psi, e_r = final_miss(model, 0.0, r0, dpsi, r3, tr.phases)
     t = np.linspace(0.0, tr.duration, 257)
     travelled = max(1.0, abs(dpsi), float(np.max(np.abs(tr.at(t).psi))))
-    return e_psi / travelled, e_r / max(1.0, abs(r3))
+    scale = max([1.0, abs(r0), abs(r3)] + [abs(p.r_end) for p in tr.phases])
+    e_psi, e_r = final_miss(model, 0.0, r0, dpsi, r3, tr.phases, rate_scale=scale,
+                            heading_scale=travelled)
+    return e_psi / travelled, e_r / scale
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -90,17 +118,23 @@ def main(argv: list[str] | None = None) -> int:
             continue
         summary["plan_many_s"] += time.perf_counter() - t0
         summary["n_planned"] += per
-        bad = ~(np.isfinite(bp.duration) & (bp.duration >= 0) & (bp.t_switch >= 0)
+        parts = (bp.recover_duration, bp.accelerate_duration, bp.cruise_duration,
+                 bp.brake_duration)
+        total = sum(parts)
+        bad = ~(np.isfinite(bp.duration) & (bp.duration >= 0)
+                & np.all([np.isfinite(x) & (x >= 0) for x in parts], axis=0)
+                & (np.abs(total - bp.duration) <= 1e-12 * bp.duration)
                 & (bp.t_switch <= bp.t_brake) & (bp.t_brake <= bp.duration * (1 + 1e-12))
                 & np.isfinite(bp.switch_rate)
-                & (np.abs(bp.switch_rate) <= rm * (1 + 1e-12)))
+                & (np.abs(bp.switch_rate) <= np.maximum(rm, np.abs(r0)) * (1 + 1e-12)))
         for i in np.nonzero(bad)[0][:5]:
             failures.append(f"{model.name}: inconsistent result for dpsi={dpsi[i]!r}, "
                             f"r0={r0[i]!r}, r3={r3[i]!r}, r_max={rm[i]!r}")
         for i in rng.choice(per, size=min(per, 200), replace=False):
             lim = None if not np.isfinite(rm[i]) else float(rm[i])
-            T = plan(model, 0.0, float(dpsi[i]), float(r0[i]), float(r3[i]), lim).duration
-            t_res = 16 * 2.2e-16 * (abs(r0[i]) + abs(r3[i])) / min(model.c_max, -model.c_min)
+            tr = plan(model, 0.0, float(dpsi[i]), float(r0[i]), float(r3[i]), lim)
+            T = tr.duration
+            t_res = time_resolution(model, tr)
             d = abs(bp.duration[i] - T)
             rel = d / T if T > 0 else d
             summary["max_rel_dT_batch_vs_scalar"] = max(summary["max_rel_dT_batch_vs_scalar"],
@@ -108,6 +142,12 @@ def main(argv: list[str] | None = None) -> int:
             summary["n_scalar_checked"] += 1
             if d > 1e-11 * T + t_res:
                 failures.append(f"{model.name}: plan_many {bp.duration[i]!r} != plan {T!r}")
+            sw = bp.switch_times.reshape(-1)[i]
+            if len(sw) != len(tr.switch_times) or any(
+                    abs(x - y) > 1e-11 * T + t_res
+                    for x, y in zip(sw, tr.switch_times, strict=True)):
+                failures.append(f"{model.name}: plan_many switch times {sw!r} != plan "
+                                f"{tr.switch_times!r}")
         n_int = args.integrate // len(models)
         done_int = 0
         for i in rng.permutation(per):

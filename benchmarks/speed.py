@@ -1,32 +1,32 @@
 """Speed, side by side in one run: closed form scalar and batch, trajectory evaluation,
 multiphase and collocation re-solves, and Ruckig on the double-integrator limit.
 
-Every figure is the median over repeats of the wall time of one call (for batches: of one
-element), measured with :func:`time.perf_counter`; ratios are to the closed-form scalar
-``plan()`` on the same manoeuvres. Numeric solvers are built (and solved once) before timing:
-these are *re-solve* times (DESIGN.md section 5: build once, solve many).
+Every figure is the time of one call (for batches: of one element) by :func:`timeit.repeat`:
+the best of ``repeats`` runs of ``number`` calls each (the least disturbed run), and where a
+figure covers several manoeuvres, the median over them (the entries' ``median_s``). Ratios are
+to the closed-form scalar ``plan()`` on the bench's manoeuvre mix. Numeric solvers are built (and
+solved once) before timing: these are *re-solve* times (build once, solve many;
+``docs/numeric.md``). The closed form's targets (``docs/planner.md``): ``plan()`` <= 10 us on
+rest-to-rest turns of 0.05 to 3 rad on the paper vehicle, ``plan_many()`` <= 0.5 us per
+manoeuvre over 1e6.
 """
 
 from __future__ import annotations
 
 import math
-import time
+import timeit
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-__all__ = ["run_speed", "double_integrator"]
+__all__ = ["run_speed", "double_integrator", "per_call"]
 
 
-def _median_time(fn: Callable[[], Any], repeats: int, inner: int = 1) -> float:
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(inner):
-            fn()
-        ts.append((time.perf_counter() - t0) / inner)
-    return float(np.median(ts))
+def per_call(fn: Callable[[], Any], repeats: int, number: int = 1) -> float:
+    """Seconds per call of ``fn``: the best of ``repeats`` :func:`timeit.repeat` runs of
+    ``number`` calls."""
+    return min(timeit.repeat(fn, number=number, repeat=repeats)) / number
 
 
 def double_integrator(model: Any) -> Any:
@@ -62,12 +62,22 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
     entries: list[dict[str, Any]] = []
     checks: dict[str, Any] = {}
 
-    # --- closed form scalar: per manoeuvre median, median over manoeuvres
-    per = [_median_time(lambda m=m: plan(model, 0.0, m[0], m[1], m[2], m[3]), reps,
-                        inner=50 if quick else 200) for m in man]
+    # --- closed form scalar: per manoeuvre the best run, the median over manoeuvres
+    inner = 200 if quick else 2000
+    per = [per_call(lambda m=m: plan(model, 0.0, m[0], m[1], m[2], m[3]), reps, inner)
+           for m in man]
     t_plan = float(np.median(per))
     entries.append({"name": "closed form plan() (scalar)", "median_s": t_plan, "ratio": 1.0,
-                    "note": f"median over {len(man)} manoeuvres"})
+                    "note": f"median over {len(man)} manoeuvres of the bench mix"})
+    # the issue's figure: rest-to-rest turns of 0.05 to 3 rad (target <= 10 us on the paper
+    # vehicle)
+    turns = np.linspace(0.05, 3.0, 8 if quick else 25)
+    per_r2r = [per_call(lambda d=float(d): plan(model, 0.0, d), reps, inner) for d in turns]
+    t_r2r = float(np.median(per_r2r))
+    entries.append({"name": "closed form plan() rest-to-rest turns 0.05-3 rad",
+                    "median_s": t_r2r, "ratio": t_r2r / t_plan,
+                    "note": f"median over {turns.size} turns on {model.name or 'the vehicle'} "
+                            "(target <= 10 us on the paper vehicle)"})
 
     # --- closed form batch (the issue's figure is per manoeuvre over 1e6; quick: 1e4)
     batch = min(batch, 10_000) if quick else batch
@@ -76,24 +86,25 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
     rr = min(model.terminal_rate_max, -model.terminal_rate_min)
     dpsi = rng.uniform(-4.0, 4.0, batch) * max(1.0, rr)
     dpsi[dpsi == 0] = 1.0
-    t_b = _median_time(lambda: plan_many(model, dpsi), reps_b) / batch
+    t_b = per_call(lambda: plan_many(model, dpsi), reps_b) / batch
     entries.append({"name": f"closed form plan_many() (batch of {batch}, per element)",
-                    "median_s": t_b, "ratio": t_b / t_plan, "note": "rest to rest, no limit"})
+                    "median_s": t_b, "ratio": t_b / t_plan,
+                    "note": "rest to rest, no limit (target <= 0.5 us over 1e6)"})
     r0 = rng.uniform(-0.8, 0.8, batch) * min(rr, 1e3)
     r3 = rng.uniform(-0.8, 0.8, batch) * min(rr, 1e3)
-    t_bm = _median_time(lambda: plan_many(model, dpsi, r0, r3), reps_b) / batch
+    t_bm = per_call(lambda: plan_many(model, dpsi, r0, r3), reps_b) / batch
     entries.append({"name": f"closed form plan_many(r0, r3) (batch of {batch}, per element)",
                     "median_s": t_bm, "ratio": t_bm / t_plan,
                     "note": "r0, r3 uniform in +-0.8 of the terminal rate"})
     lim = 0.8 * rr if math.isfinite(rr) else None
-    t_bl = _median_time(lambda: plan_many(model, dpsi, r_max=lim), reps_b) / batch
+    t_bl = per_call(lambda: plan_many(model, dpsi, r_max=lim), reps_b) / batch
     entries.append({"name": f"closed form plan_many(r_max) (batch of {batch}, per element)",
                     "median_s": t_bl, "ratio": t_bl / t_plan, "note": f"r_max = {lim:.4g}"})
 
     # --- trajectory evaluation
     tr = plan(model, 0.0, man[0][0], man[0][1], man[0][2], man[0][3])
     tt = np.linspace(0.0, tr.duration, n_at // (10 if quick else 1))
-    t_at = _median_time(lambda: tr.at(tt), max(3, reps // 2)) / len(tt)
+    t_at = per_call(lambda: tr.at(tt), max(3, reps // 2)) / len(tt)
     entries.append({"name": f"Trajectory.at() ({len(tt):.0e} times, per time)",
                     "median_s": t_at, "ratio": t_at / t_plan,
                     "note": "psi, r, rdot, u at each time"})
@@ -105,8 +116,8 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
         sub = man[: (4 if quick else 8)]
         for m in sub:  # build every structure needed, first solve
             s.solve(model, 0.0, m[0], m[1], m[2], m[3])
-        ts = [_median_time(lambda m=m, s=s: s.solve(model, 0.0, m[0], m[1], m[2], m[3]),
-                           max(3, reps // 2)) for m in sub]
+        ts = [per_call(lambda m=m, s=s: s.solve(model, 0.0, m[0], m[1], m[2], m[3]),
+                       max(3, reps // 2)) for m in sub]
         t = float(np.median(ts))
         entries.append({"name": f"MinTimeSolver {label} re-solve", "median_s": t,
                         "ratio": t / t_plan, "note": f"median over {len(sub)} manoeuvres"})
@@ -139,7 +150,7 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
     di = double_integrator(model)
     A = di.c_max
     d0 = abs(man[0][0])
-    t_di = _median_time(lambda: plan(di, 0.0, d0), reps, inner=200)
+    t_di = per_call(lambda: plan(di, 0.0, d0), reps, inner)
     T_di = plan(di, 0.0, d0).duration
     T_exact = 2.0 * math.sqrt(d0 / A)
     checks["double_integrator_plan_vs_formula"] = abs(T_di - T_exact) / T_exact
@@ -163,7 +174,7 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
         otg.calculate(inp, rtr)
         T_rk = rtr.duration
         checks["ruckig_vs_plan_a0"] = abs(T_rk - T_di) / T_di
-        t_rk = _median_time(lambda: otg.calculate(inp, rtr), reps, inner=1000)
+        t_rk = per_call(lambda: otg.calculate(inp, rtr), reps, 10 * inner)
         entries.append({"name": "Ruckig calculate() on a = b = 0", "median_s": t_rk,
                         "ratio": t_rk / t_plan,
                         "note": f"T = {T_rk:.12g} s; plan() on a = b = 0 takes "

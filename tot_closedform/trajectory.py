@@ -32,9 +32,27 @@ class Phase(NamedTuple):
     trajectory of the suite (closed form, the paper's construction, numeric optima).
 
     ``kind`` is ``"accelerate"`` for the bang phase before the switch (or the cruise),
-    ``"cruise"`` for the constant-rate phase of a rate-limited plan (holding torque), and
-    ``"brake"`` for the bang phase after it. Times in s from the start of the manoeuvre,
-    headings in rad, rates in rad/s, torque in N m (or the model's input units).
+    ``"cruise"`` for the constant-rate phase of a rate-limited plan (holding torque),
+    ``"brake"`` for the bang phase after it, and ``"recover"`` for the full torque against the
+    rate of a start beyond the rate limit (``docs/structure.md``) when it is a phase of its own.
+    Each phase is a maximal interval of constant input: consecutive phases differ in torque.
+    Times in s from the start of the manoeuvre, headings in rad, rates in rad/s, torque in N m
+    (or the model's input units).
+
+    Attributes
+    ----------
+    kind : str
+        ``"recover"``, ``"accelerate"``, ``"cruise"`` or ``"brake"``.
+    t_start : float
+        Start (s, from the start of the manoeuvre).
+    duration : float
+        Duration (s), stored exactly.
+    u : float
+        Torque (N m), constant over the phase.
+    r_start, r_end : float
+        Yaw rate at the start and the end (rad/s).
+    psi_start, psi_end : float
+        Heading at the start and the end (rad).
 
     ``duration`` is stored exactly as computed, not as a difference of absolute times: a brake
     of 1e-13 s at the end of a 1e6 s move keeps all its digits (``t_end`` is derived).
@@ -91,12 +109,14 @@ class Trajectory:
     psi0, psi3, r0, r3 : float
         Boundary conditions (rad, rad/s).
     r_max : float or None
-        Yaw-rate limit (rad/s) the plan respects, ``None`` for none.
+        Yaw-rate limit (rad/s) the plan respects (after the recovery when ``|r0| > r_max``),
+        ``None`` for none.
     duration : float
         Minimum arrival time ``T*`` (s).
     switch_times : tuple of float
-        Times (s) at which the torque changes, inside ``(0, duration)``: one for bang-bang,
-        two for bang-cruise-bang, none for a single arc.
+        Times (s, from the start) at which the torque changes, inside ``(0, duration)``: one
+        for bang-bang, two for bang-cruise-bang (or a recovery followed by a bang-bang plan),
+        none for a single arc; the starts of every phase but the first.
     switch_rate : float
         Yaw rate at the torque switch, or the cruise rate (rad/s, signed).
     phases : tuple of Phase
