@@ -5,21 +5,29 @@ The controller knows an estimated :class:`~tot_closedform.model.YawModel` (``alp
 
 ``psi' = r``,  ``r' = a(t) r|r| + b(t) r + (sat(u) + d(t)) / alpha(t)``
 
-with true coefficients that differ from the estimates by a constant offset or a sinusoidal
-variation (:class:`ParameterVariation`), an external torque ``d(t)`` (:class:`Disturbance`,
-paper Section 5: ``4 sin(5 t)`` N m from 10 s to 15 s) and the actuator saturation at the true
-torque bounds ``[u_min, u_max]``. Measurement noise is added by the simulator.
+(:func:`tot_closedform.dynamics.yaw_acceleration`) with true coefficients that differ from the
+estimates by a constant offset or a sinusoidal variation (:class:`ParameterVariation`), an
+external torque ``d(t)`` (:class:`Disturbance`, paper Section 5: ``4 sin(5 t)`` N m from 10 s
+to 15 s), the actuator saturation at the true torque bounds ``[u_min, u_max]`` and, optionally,
+actuator dynamics (:class:`~tot_control.plants.Actuator`). :class:`Plant` implements the plant
+protocol of :mod:`tot_control.plants` (``docs/control.md``). Measurement noise is added by the
+simulator.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
+import casadi as ca
 import numpy as np
 
+from tot_closedform.dynamics import holding_torque, yaw_acceleration
 from tot_closedform.errors import InvalidParameterError, check_finite
 from tot_closedform.model import YawModel
+
+from .plants import Actuator, is_symbolic
 
 __all__ = ["ParameterVariation", "Disturbance", "Plant", "corner_plants"]
 
@@ -70,8 +78,12 @@ class ParameterVariation:
         """Largest ``|d/dt (p/p_hat)|`` (1/s)."""
         return self.amplitude * self.omega
 
-    def factor(self, t: np.ndarray) -> np.ndarray:
-        """``p(t)/p_hat`` (dimensionless), vectorised over ``t`` (s)."""
+    def factor(self, t: Any) -> Any:
+        """``p(t)/p_hat`` (dimensionless), vectorised over ``t`` (s); CasADi ``t`` too."""
+        if is_symbolic(t):
+            if self.amplitude == 0.0:
+                return 1.0 + self.offset
+            return 1.0 + self.offset + self.amplitude * ca.sin(self.omega * t + self.phase)
         t = np.asarray(t, dtype=float)
         return 1.0 + self.offset + self.amplitude * np.sin(self.omega * t + self.phase)
 
@@ -136,8 +148,20 @@ class Disturbance:
     def __call__(self, t: np.ndarray) -> np.ndarray:
         """``d(t)`` (N m), vectorised over ``t`` (s)."""
         t = np.asarray(t, dtype=float)
-        on = (t >= self.t_on) & (t < self.t_off)
-        return np.where(on, self.amplitude * np.sin(self.omega * t + self.phase), 0.0)
+        return np.where(self.active(t), self.wave(t), 0.0)
+
+    def active(self, t: np.ndarray) -> np.ndarray:
+        """True where ``t`` (s) is inside the window ``[t_on, t_off)``."""
+        t = np.asarray(t, dtype=float)
+        return (t >= self.t_on) & (t < self.t_off) & (self.amplitude > 0.0)
+
+    def wave(self, t: Any) -> Any:
+        """``amplitude sin(omega t + phase)`` (N m) regardless of the window; CasADi ``t``
+        too."""
+        if self.amplitude == 0.0:
+            return 0.0 * t
+        sin = ca.sin if is_symbolic(t) else np.sin
+        return self.amplitude * sin(self.omega * t + self.phase)
 
 
 @dataclass(frozen=True)
@@ -152,6 +176,11 @@ class Plant:
         Deviation of the true ``alpha`` (kg m^2), ``a`` (1/rad), ``b`` (1/s) from the estimates.
     disturbance : Disturbance
         External torque ``d(t)`` (N m).
+    actuator : Actuator, optional
+        Actuator dynamics between the (clipped) command and the torque the vehicle feels; the
+        state is then ``(psi, r, torque)``.
+    name : str
+        A label for tables.
     """
 
     nominal: YawModel
@@ -159,10 +188,14 @@ class Plant:
     a: ParameterVariation = field(default_factory=ParameterVariation)
     b: ParameterVariation = field(default_factory=ParameterVariation)
     disturbance: Disturbance = field(default_factory=Disturbance.none)
+    actuator: Actuator | None = None
+    name: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.nominal, YawModel):
             raise InvalidParameterError("nominal", self.nominal, "a YawModel")
+        if self.actuator is not None and not isinstance(self.actuator, Actuator):
+            raise InvalidParameterError("actuator", self.actuator, "an Actuator or None")
         if self.alpha.max_relative >= 1.0:
             raise InvalidParameterError("alpha", self.alpha, "a variation with |offset| + "
                                         "amplitude < 1 (alpha must stay positive)")
@@ -187,7 +220,7 @@ class Plant:
         """True lower torque bound (N m)."""
         return self.nominal.u_min
 
-    def coefficients(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def coefficients(self, t: Any) -> tuple[Any, Any, Any]:
         """True ``(alpha, a, b)`` at time(s) ``t`` (s), vectorised."""
         m = self.nominal
         return (m.alpha * self.alpha.factor(t), m.a * self.a.factor(t), m.b * self.b.factor(t))
@@ -201,7 +234,50 @@ class Plant:
         al, a, b = self.coefficients(t)
         r = np.asarray(r, dtype=float)
         us = np.clip(np.asarray(u, dtype=float), self.u_min, self.u_max)
-        return a * r * np.abs(r) + b * r + (us + self.disturbance(t)) / al
+        return yaw_acceleration(r, us, a, b, al, self.disturbance(t))
+
+    # ------------------------------------------------------------- the plant protocol
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """``("psi", "r")``, and ``"torque"`` (the actuator's output) with an actuator."""
+        return ("psi", "r") if self.actuator is None else ("psi", "r", "torque")
+
+    def initial_state(self, psi0: float, r0: float) -> list[float]:
+        """``[psi0, r0]`` (and the actuator at the torque that holds ``r0`` at ``t = 0``)."""
+        x = [float(psi0), float(r0)]
+        if self.actuator is not None:
+            al, a, b = (float(v) for v in self.coefficients(np.asarray(0.0)))
+            x.append(self.saturate(float(holding_torque(float(r0), a, b, al))))
+        return x
+
+    def outputs(self, x: Any) -> tuple[Any, Any]:
+        """Heading (rad) and yaw rate (rad/s): the first two state components."""
+        return x[0], x[1]
+
+    def exogenous(self, t_mid: np.ndarray) -> np.ndarray:
+        """The disturbance window as a per-step switch (1 on, 0 off) at the steps' midpoints
+        ``t_mid`` (s), shape ``(1, len(t_mid))``: a window edge on a grid point acts on whole
+        steps."""
+        return self.disturbance.active(t_mid).astype(float)[None, :]
+
+    def disturbance_torque(self, t: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
+        """``d(t)`` (N m) at the grid times ``t``, switched by the per-step window ``w``."""
+        on = self.disturbance.active(t) if w is None else np.asarray(w)[0] > 0.5
+        return np.where(on, self.disturbance.wave(np.asarray(t, dtype=float)), 0.0)
+
+    def derivative(self, t: Any, x: Any, u: Any, w: Any) -> list[Any]:
+        """``(psi', r'[, torque'])`` of eq. 5 with the true coefficients at ``t`` (s), the
+        clipped command ``u`` (N m) and the disturbance switched by ``w[0]``; any backend."""
+        r = x[1]
+        m = self.nominal
+        al = m.alpha * self.alpha.factor(t)
+        a = m.a * self.a.factor(t)
+        b = m.b * self.b.factor(t)
+        d = w[0] * self.disturbance.wave(t)
+        if self.actuator is None:
+            return [r, yaw_acceleration(r, u, a, b, al, d)]
+        tq = x[2]
+        return [r, yaw_acceleration(r, tq, a, b, al, d), self.actuator.derivative(tq, u)]
 
     def bounds(self) -> tuple[float, float, float, float]:
         """The eq. 46 bounds this plant satisfies: ``(Omega, D, Delta_a, Delta_b)``.
