@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from tot_closedform.model import YawModel
+from tot_closedform.errors import InvalidParameterError
+from tot_closedform.model import YawModel, load_vehicle
 from tot_control import (
     UncertaintyBounds,
     feasible_derating,
@@ -43,7 +44,7 @@ def _samples(ref, n, rng, bnd):
 def test_corrected_smc_gain_gives_reaching_condition_for_every_admissible_plant(eta):
     ref = paper_reference(0.4)
     bnd = paper_bounds(M)
-    K = smc_gain(M, bnd, eta, ref)
+    K = smc_gain(M, bnd, eta, ref, on_excess="ignore")
     rng = np.random.default_rng(1)
     st, alpha, a, b, d = _samples(ref, 4000, rng, bnd)
     # also the corners of the box, where the bound is attained
@@ -66,7 +67,7 @@ def test_corrected_smc_gain_is_tight_over_the_corners(eta):
 
     ref = paper_reference(0.4)
     bnd = paper_bounds(M)
-    K = smc_gain(M, bnd, eta, ref)
+    K = smc_gain(M, bnd, eta, ref, on_excess="ignore")
     st = ref.at(np.linspace(0.0, ref.duration, 2001))
     v = -M.a * st.r * np.abs(st.r) - M.b * st.r + st.rdot
     worst = -math.inf
@@ -85,7 +86,7 @@ def test_printed_eq44_gain_violates_the_reaching_condition():
     ref = paper_reference(0.4)
     bnd = paper_bounds(M)
     Kp = paper_smc_gain(bnd, 0.5, ref)
-    assert Kp < smc_gain(M, bnd, 0.5, ref) / 3.0
+    assert Kp < smc_gain(M, bnd, 0.5, ref, on_excess="ignore") / 3.0
     st = ref.at(np.array([10.0]))  # cruise at 0.5 rad/s
     r, rdd = float(st.r[0]), float(st.rdot[0])
     v = -M.a * r * abs(r) - M.b * r + rdd
@@ -100,7 +101,7 @@ def test_printed_eq44_sign_cancellation_for_negative_rates():
     kp = paper_smc_gain(bnd, 0.5, (r, np.zeros(1)))
     # |Delta_a |r| r + Delta_b r + eta| nearly cancels at r = -0.5
     assert kp - bnd.D < 0.25 * bnd.Omega
-    assert smc_gain(M, bnd, 0.5, (r, np.zeros(1))) > 15.0
+    assert smc_gain(M, bnd, 0.5, (r, np.zeros(1)), on_excess="ignore") > 15.0
 
 
 def test_stsmc_gains_follow_levant_condition_and_printed_eq45_uses_D():
@@ -158,3 +159,95 @@ def test_feasible_derating_formula_and_cruise_feasibility():
     assert hold < M.u_max
     assert feasible_derating(M, UncertaintyBounds(), r) == 1.0
     assert feasible_derating(M, bnd, 1.2) == 0.0
+
+
+# ------------------------------------------------ gains sized for the actuator (issue 12)
+FOSSEN = load_vehicle("remus100_fossen")
+
+
+def test_relative_bounds_come_from_the_model_not_the_paper_vehicle():
+    """The defaults scale with the model given (20 % / 80 % / 80 %) and declare no
+    disturbance; the paper's D = 4 N m must be passed explicitly."""
+    b = UncertaintyBounds.relative(FOSSEN)
+    assert b.Omega == pytest.approx(0.2 * FOSSEN.alpha)
+    assert b.Delta_a == pytest.approx(0.8 * abs(FOSSEN.a))
+    assert b.Delta_b == pytest.approx(0.8 * abs(FOSSEN.b))
+    assert b.D == 0.0 and b.D_rate == 0.0
+    f = UncertaintyBounds.relative(FOSSEN, D_fraction=0.1)
+    assert f.D == pytest.approx(0.1 * FOSSEN.u_max)
+    assert paper_bounds(M).D == 4.0  # the paper's own vehicle keeps its disturbance
+
+
+def _fossen_reference(k=0.5):
+    from tot_closedform import plan
+
+    return plan(FOSSEN.derated(k), 0.0, math.pi / 2)
+
+
+def test_smc_gain_warns_or_raises_when_the_actuator_cannot_give_it():
+    import warnings
+
+    from tot_closedform.errors import ActuatorLimitError, ActuatorLimitWarning
+
+    ref = _fossen_reference()
+    bnd = UncertaintyBounds.relative(FOSSEN)
+    with pytest.warns(ActuatorLimitWarning, match="actuator leaves only"):
+        K = smc_gain(FOSSEN, bnd, 0.5, ref)
+    assert K > FOSSEN.u_max  # more than the whole actuator: the issue's silent case
+    with pytest.raises(ActuatorLimitError):
+        smc_gain(FOSSEN, bnd, 0.5, ref, on_excess="raise")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert smc_gain(FOSSEN, bnd, 0.5, ref, on_excess="ignore") == K
+        # a small declared uncertainty fits in the headroom the derated plan leaves: silent
+        small = UncertaintyBounds.relative(FOSSEN, alpha=0.02, a=0.05, b=0.05)
+        k2 = smc_gain(FOSSEN, small, 0.02, ref)
+    # the headroom check is the plain arithmetic of the equivalent control along the plan
+    st = ref.at(np.linspace(0.0, ref.duration, 4001))
+    ueq = FOSSEN.alpha * st.rdot + FOSSEN.holding_torque(st.r)
+    head = float(np.min(np.minimum(FOSSEN.u_max - ueq, ueq - FOSSEN.u_min)))
+    assert head == pytest.approx(0.5 * FOSSEN.u_max, rel=1e-6)
+    assert k2 < head < K
+    with pytest.raises(InvalidParameterError):
+        smc_gain(FOSSEN, bnd, 0.5, ref, on_excess="maybe")
+
+
+def test_stsmc_gains_named_and_checked_against_the_actuator():
+    from tot_closedform.errors import ActuatorLimitWarning
+
+    ref = _fossen_reference()
+    with pytest.warns(ActuatorLimitWarning):
+        g = stsmc_gains(FOSSEN, UncertaintyBounds.relative(FOSSEN), 1.0, ref)
+    assert g.K1 == g[0] and g.K2 == g[1] and g.K2 > 0.0
+
+
+def test_paper_gain_exceeds_what_the_derated_reference_leaves():
+    """Simulation 2's corrected gain (24.1 N m) is more than the 18 N m the 0.4-derated
+    reference leaves of the 30 N m actuator: a warning, not silence."""
+    from tot_closedform.errors import ActuatorLimitWarning
+
+    with pytest.warns(ActuatorLimitWarning):
+        K = smc_gain(M, paper_bounds(M), 0.5, paper_reference(0.4))
+    assert 18.0 < K < 30.0
+
+
+def test_sampled_boundary_layer_removes_the_chattering_of_the_sampled_smc():
+    """At 10 ms the eq. 41 layer phi = 0.02 rad/s is thinner than one sample's jump of s
+    (h K / alpha_min = 0.046 rad/s): full-range chattering in the hold. The layer of
+    sampled_boundary_layer stops it, and the tracking stays within Simulation 3's bound."""
+    from tot_control import SMC, sampled_boundary_layer, simulate
+    from tot_control.scenarios import paper_plant
+
+    ref = paper_reference(0.4)
+    bnd = paper_bounds(M)
+    K = smc_gain(M, bnd, 3.0, ref, on_excess="ignore")
+    h = 1e-2
+    phi = sampled_boundary_layer(M, bnd, K, h)
+    assert phi == pytest.approx(1.5 * h * K / (M.alpha - bnd.Omega))
+    runs = {p: simulate(paper_plant(M), SMC(M, 2.0, K, phi=p), ref, 25.0, controller_dt=h)
+            for p in (0.02, phi)}
+    hold = runs[phi].t > 20.0
+    thin, wide = (float(np.sum(np.abs(np.diff(runs[p].u_cmd[hold])))) / 5.0 for p in (0.02, phi))
+    assert thin > 1e3  # N m/s: a flip of the full range every sample or so
+    assert wide < 1.0
+    assert runs[phi].metrics.max_abs_s < 0.055

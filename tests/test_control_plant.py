@@ -201,3 +201,171 @@ def test_invalid_simulation_settings_raise(kw):
         simulate(Plant.exact(M), SMC(M, 1.0, 1.0), _Rest(), 1.0, **kw)
     with pytest.raises(InvalidParameterError):
         simulate(Plant.exact(M), SMC(M, 1.0, 1.0), _Rest(), -1.0)
+
+
+# ------------------------------------------------------------------ the plant protocol
+from tot_control import CallablePlant, HeadingCommand  # noqa: E402
+from tot_control.plants import Actuator  # noqa: E402
+
+
+def _yaw_f(t, x, u):
+    """The paper vehicle written by a user, with operators only (traceable)."""
+    r = x[1]
+    return [r, M.a * r * abs(r) + M.b * r + u / M.alpha]
+
+
+def test_callable_plant_is_traced_and_equals_the_builtin_plant():
+    ref = __import__("tot_control.scenarios", fromlist=["paper_reference"]).paper_reference(0.4)
+    c = SMC(M, 2.0, 5.0)
+    user = CallablePlant(_yaw_f, u_min=M.u_min, u_max=M.u_max)
+    a = simulate(user, c, ref, 4.0)
+    b = simulate(Plant.exact(M), c, ref, 4.0)
+    assert a.info["plant_rhs"] == "traced"
+    assert np.max(np.abs(a.psi - b.psi)) < 1e-12 and np.max(np.abs(a.r - b.r)) < 1e-12
+    assert np.allclose(a.rdot, M.f(a.r, a.u), rtol=0, atol=1e-12)
+
+
+def test_untraceable_callable_plant_runs_through_a_callback_and_matches_scipy():
+    """math.sin and an if on the value cannot be traced with CasADi symbols (math.sin of a
+    symbol even returns nan silently): the trace check notices and the simulator calls the
+    function numerically; the result matches DOP853 to the RK4 accuracy."""
+    def f(t, x, u):
+        r = x[1]
+        gust = 0.5 * math.sin(3.0 * t) if t >= 0.0 else 0.0
+        return [r, M.a * r * abs(r) + M.b * r + (u + gust) / M.alpha]
+
+    user = CallablePlant(f, u_min=M.u_min, u_max=M.u_max)
+    res = simulate(user, _OpenLoop(), _Rest(), 1.0, dt=1e-3, controller_dt=0.05, r0=0.1,
+                   metric_window=None)
+    assert res.info["plant_rhs"] == "callback"
+    y = np.array([0.0, 0.1])
+    for k in range(20):
+        t0 = 0.05 * k
+        u = min(max(40.0 * math.sin(1.3 * t0) + 5.0, M.u_min), M.u_max)
+        sol = solve_ivp(lambda t, yy, u=u: f(t, yy, u), (t0, t0 + 0.05), y, method="DOP853",
+                        rtol=1e-12, atol=1e-13, max_step=0.01)
+        y = sol.y[:, -1]
+    assert abs(res.psi[-1] - y[0]) < 1e-7 and abs(res.r[-1] - y[1]) < 1e-6
+
+
+def test_step_only_plant_is_advanced_by_its_own_step():
+    """A user's own simulator (exact discretisation of r' = -r + u): the simulator calls
+    step() once per integration step and records what it returns."""
+    class Exact:
+        state_names = ("psi", "r")
+        u_min, u_max = -1.0, 1.0
+
+        def initial_state(self, psi0, r0):
+            return [psi0, r0]
+
+        def outputs(self, x):
+            return x[0], x[1]
+
+        def step(self, t, x, u, h):
+            e = math.exp(-h)
+            r1 = u + (x[1] - u) * e
+            return [x[0] + u * h + (x[1] - u) * (1.0 - e), r1]
+
+    class Const:
+        lam = 1.0
+
+        def initial_state(self):
+            return ()
+
+        def update(self, state, psi, r, psi_d, r_d, rdot_d, dt):
+            return 0.5, 0.0, state
+
+    res = simulate(Exact(), Const(), _Rest(), 2.0, dt=1e-2)
+    assert res.info["plant_rhs"] == "step"
+    t = res.t
+    assert np.allclose(res.r, 0.5 * (1.0 - np.exp(-t)), atol=1e-14)
+    assert np.allclose(res.psi, 0.5 * (t - 1.0 + np.exp(-t)), atol=1e-13)
+
+
+def test_cvodes_and_rk_agree_with_scipy():
+    plant = _tv_plant()
+    ref = _scipy_reference(plant, 0.05, 3.0, 0.3, -0.2)
+    idx = np.arange(0, 3001, 50)
+    for method, tol in (("rk", 1e-9), ("cvodes", 1e-8)):
+        res = simulate(plant, _OpenLoop(), _Rest(), 3.0, dt=1e-3, controller_dt=0.05,
+                       psi0=0.3, r0=-0.2, metric_window=None, method=method)
+        assert np.max(np.abs(res.psi[idx] - ref[:, 0])) < tol
+        assert np.max(np.abs(res.r[idx] - ref[:, 1])) < tol
+
+
+def test_actuator_lag_and_rate_limit_match_scipy():
+    """Plant with a first-order, rate-limited actuator: the state gains the delivered torque,
+    which follows y' = clip((u - y)/T, -R, R)."""
+    act = Actuator(time_constant=0.2, rate_limit=50.0)
+    plant = Plant(M, actuator=act)
+    assert plant.state_names == ("psi", "r", "torque")
+    res = simulate(plant, _OpenLoop(), _Rest(), 2.0, dt=1e-3, controller_dt=0.05,
+                   metric_window=None)
+    y = np.array(plant.initial_state(0.0, 0.0))
+    for k in range(40):
+        t0 = 0.05 * k
+        u = plant.saturate(40.0 * math.sin(1.3 * t0) + 5.0)
+
+        def rhs(t, s, u=u):
+            return [s[1], M.a * s[1] * abs(s[1]) + M.b * s[1] + s[2] / M.alpha,
+                    min(max((u - s[2]) / 0.2, -50.0), 50.0)]
+
+        y = solve_ivp(rhs, (t0, t0 + 0.05), y, method="DOP853", rtol=1e-12, atol=1e-13,
+                      max_step=0.005).y[:, -1]
+    assert np.max(np.abs(res.x[-1] - y)) < 1e-6
+    dq = np.diff(res.x[:, 2]) / 1e-3
+    assert np.max(np.abs(dq)) <= 50.0 + 1e-6  # the rate limit binds ...
+    assert np.max(np.abs(dq)) > 49.0  # ... and is reached
+    with pytest.raises(InvalidParameterError):  # a step longer than the lag
+        simulate(plant, _OpenLoop(), _Rest(), 1.0, dt=0.5)
+
+
+def test_divergence_raises_divergence_error():
+    from tot_closedform.errors import DivergenceError
+
+    user = CallablePlant(lambda t, x, u: [x[1], x[1] * x[1]], u_min=-1.0, u_max=1.0)
+    with pytest.raises(DivergenceError, match="diverged"):
+        simulate(user, _OpenLoop(), _Rest(), 5.0, r0=2.0, metric_window=None)
+
+
+def test_heading_command_takes_the_shortest_turn_and_reports_metrics():
+    cmd = HeadingCommand(0.1, 2.0 * math.pi - 0.1)
+    assert cmd.target == pytest.approx(-0.1)
+    assert HeadingCommand(0.0, math.pi).target == pytest.approx(math.pi)  # half turn: +
+    st = cmd.at(np.array([-1.0, 0.0, 5.0]))
+    assert np.allclose(st.psi, [0.1, -0.1, -0.1]) and not np.any(st.r)
+    res = simulate(Plant.exact(M), PID.pole_placement(M, 2.0), 2.0 * math.pi - 0.1, 8.0,
+                   psi0=0.1, t_ref_start=0.5)
+    assert res.target == pytest.approx(-0.1)
+    assert abs(res.psi[-1] + 0.1) < 1e-3
+    m = res.metrics
+    assert m.reference_duration == 0.0 and m.arrival_time > 0.0
+    assert m.overshoot >= 0.0 and m.hold_max_heading_error <= 0.01
+    assert math.isnan(m.max_abs_s) is False  # the PID reports s (it has lam)
+
+
+@pytest.mark.parametrize("bad", [
+    {"reference": "north"},
+    {"plant": object()},
+    {"x0": [0.0, 0.0, 0.0]},
+    {"method": "euler"},
+])
+def test_bad_simulate_arguments_raise(bad):
+    kw = {"plant": Plant.exact(M), "reference": _Rest()}
+    kw.update(bad)
+    p, r = kw.pop("plant"), kw.pop("reference")
+    with pytest.raises(InvalidParameterError):
+        simulate(p, SMC(M, 1.0, 1.0), r, 1.0, **kw)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: CallablePlant("not callable"),
+    lambda: CallablePlant(_yaw_f, state_names=("psi",)),
+    lambda: CallablePlant(_yaw_f, r_index=0),
+    lambda: CallablePlant(_yaw_f, u_min=1.0, u_max=-1.0),
+    lambda: Actuator(time_constant=0.0),
+    lambda: Actuator(time_constant=0.1, rate_limit=0.0),
+])
+def test_invalid_plants_raise(make):
+    with pytest.raises(InvalidParameterError):
+        make()

@@ -13,6 +13,8 @@ import math
 from typing import Any
 
 __all__ = [
+    "ActuatorLimitError",
+    "ActuatorLimitWarning",
     "ConvergenceError",
     "DivergenceError",
     "InvalidFileError",
@@ -121,6 +123,16 @@ class ConvergenceError(RuntimeError):
 
 class DivergenceError(FloatingPointError):
     """A simulation's state became non-finite (the closed loop or the plant diverged)."""
+
+
+class ActuatorLimitWarning(UserWarning):
+    """A controller gain asks for more input than the actuator can give (``tot_control``'s
+    gain helpers; the reaching condition then holds only where the command is not clipped)."""
+
+
+class ActuatorLimitError(InvalidParameterError):
+    """A controller gain exceeds what the actuator can give, and the caller asked for an error
+    (``on_excess="raise"`` in ``tot_control``'s gain helpers)."""
 
 
 def check_finite(name: str, value: Any, source: str | None = None) -> float:

@@ -12,15 +12,21 @@ from .controllers import (
     SMC,
     STSMC,
     Controller,
+    GainCheck,
+    STSMCGains,
     UncertaintyBounds,
+    equivalent_control,
     paper_smc_gain,
     paper_stsmc_gains,
     perturbation_rate_bound,
+    sampled_boundary_layer,
     sat,
     smc_gain,
+    smc_gain_check,
     stsmc_gains,
 )
 from .plant import Disturbance, ParameterVariation, Plant, corner_plants
+from .plants import Actuator, CallablePlant, ControlledPlant
 from .scenarios import (
     PAPER_DERATING,
     PAPER_LAMBDA,
@@ -32,9 +38,21 @@ from .scenarios import (
     paper_reference,
     paper_simulation,
 )
-from .simulate import MeasurementNoise, Metrics, SimulationResult, simulate
+from .simulate import (
+    HeadingCommand,
+    MeasurementNoise,
+    Metrics,
+    SimulationResult,
+    simulate,
+    wrap_angle,
+)
 
 __all__ = [
+    "Actuator",
+    "CallablePlant",
+    "ControlledPlant",
+    "HeadingCommand",
+    "wrap_angle",
     "PID",
     "SMC",
     "STSMC",
@@ -58,6 +76,11 @@ __all__ = [
     "paper_simulation",
     "paper_smc_gain",
     "paper_stsmc_gains",
+    "GainCheck",
+    "STSMCGains",
+    "equivalent_control",
+    "sampled_boundary_layer",
+    "smc_gain_check",
     "perturbation_rate_bound",
     "sat",
     "simulate",

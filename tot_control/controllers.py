@@ -50,21 +50,47 @@ those isolated jumps are absorbed in finite time, with a short ``|s|`` transient
 The paper's eq. 45 instead asks ``K2 >= D`` (a bound on ``d``, not on ``d'``; the paper's
 own ``d = 4 sin 5t`` has ``|d'| = 20`` N m/s) and ``K1 >= Omega |...| / sqrt|s|``
 (unbounded as ``s -> 0``); :func:`paper_stsmc_gains` evaluates it at a chosen ``|s|``.
+
+Sampling and the actuator
+-------------------------
+A sampled controller is not the continuous law. The explicit (forward Euler) super-twisting
+law has an unbounded gain ``K1/sqrt|s|`` at ``s = 0``: at 20 ms on the paper's plant it holds a
+limit cycle of the full torque range in the hold. :class:`STSMC` therefore uses by default the
+*implicit* discretisation (Brogliato, Polyakov, Efimov 2020, IEEE TAC 65(6)): the switching
+term is evaluated at the predicted next ``s``, which solves a scalar equation in closed form;
+with it the sample period bounds the effective gain and the limit cycle is gone
+(``docs/control.md``). The sign SMC's boundary layer must be at least the jump of ``s`` in one
+sample (:func:`sampled_boundary_layer`).
+
+Every gain helper compares what it asks with what the actuator can give along the reference
+(the headroom ``min(u_max - u_eq, u_eq - u_min)`` around the equivalent control ``u_eq``) and
+warns (:class:`~tot_closedform.errors.ActuatorLimitWarning`) or raises
+(:class:`~tot_closedform.errors.ActuatorLimitError`, ``on_excess="raise"``) when it asks more.
+The derivations are in ``docs/control.md``.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError, check_finite
+from tot_closedform.dynamics import damping, holding_torque
+from tot_closedform.errors import (
+    ActuatorLimitError,
+    ActuatorLimitWarning,
+    InvalidParameterError,
+    check_finite,
+)
 from tot_closedform.model import YawModel
 
 __all__ = [
     "Controller",
+    "GainCheck",
+    "STSMCGains",
     "SMC",
     "STSMC",
     "PID",
@@ -75,6 +101,9 @@ __all__ = [
     "stsmc_gains",
     "paper_stsmc_gains",
     "perturbation_rate_bound",
+    "sampled_boundary_layer",
+    "smc_gain_check",
+    "equivalent_control",
 ]
 
 
@@ -143,12 +172,24 @@ class UncertaintyBounds:
 
     @classmethod
     def relative(cls, model: YawModel, alpha: float = 0.2, a: float = 0.8, b: float = 0.8,
-                 D: float = 4.0, D_rate: float = 20.0, omega: float = 0.0) -> UncertaintyBounds:
-        """Bounds from relative errors (paper Section 5: 20 %, 80 %, 80 %, ``D = 4`` N m).
+                 D: float = 0.0, D_rate: float = 0.0, omega: float = 0.0,
+                 D_fraction: float | None = None) -> UncertaintyBounds:
+        """Bounds from relative errors of ``model``'s own coefficients.
 
-        ``omega`` (rad/s) bounds the frequency of time-varying errors (rates = bound * omega);
-        ``D_rate`` bounds ``|d'|`` (N m/s; 20 for ``4 sin 5t``)."""
+        The defaults are the relative sizes of the paper's Section 5 (20 % on ``alpha``, 80 %
+        on ``a`` and ``b``) applied to *this* model, and no disturbance: a disturbance is
+        declared, in the model's input units, by ``D`` (and ``D_rate``, its rate bound per
+        second) or as a fraction of the actuator, ``D_fraction`` (``D = D_fraction *
+        min(u_max, -u_min)``). The paper's ``D = 4`` N m, ``|d'| <= 20`` N m/s belong to the
+        paper's vehicle: :func:`tot_control.scenarios.paper_bounds` passes them.
+
+        ``omega`` (rad/s) bounds the frequency of time-varying errors (rates = bound * omega)."""
         om = _pos("omega", omega)
+        for nm, v in (("alpha", alpha), ("a", a), ("b", b)):
+            _pos(nm, v)
+        if D_fraction is not None:
+            frac = _pos("D_fraction", D_fraction)
+            D = frac * min(model.u_max, -model.u_min)
         Om, Da, Db = alpha * model.alpha, a * abs(model.a), b * abs(model.b)
         return cls(Omega=Om, D=D, Delta_a=Da, Delta_b=Db, Omega_rate=Om * om,
                    Delta_a_rate=Da * om, Delta_b_rate=Db * om, D_rate=D_rate)
@@ -175,13 +216,57 @@ def _reference_samples(reference: Any, n: int = 4001) -> tuple[np.ndarray, np.nd
     return np.atleast_1d(np.asarray(r, dtype=float)), np.atleast_1d(np.asarray(rdot, float))
 
 
+def equivalent_control(model_hat: YawModel, r: Any, rdot: Any) -> Any:
+    """Input that gives the acceleration ``rdot`` at rate ``r`` on the model (eq. 37 on the
+    surface): ``alpha_hat rdot + holding_torque(r)`` (input units), i.e. ``alpha_hat v``."""
+    return model_hat.alpha * rdot + holding_torque(r, model_hat.a, model_hat.b,
+                                                   model_hat.alpha)
+
+
+class GainCheck(NamedTuple):
+    """What a gain asks of the actuator along the reference (input units)."""
+
+    demand: float
+    """Largest switching (or perturbation-cancelling) input the gain asks for."""
+    headroom: float
+    """Smallest ``min(u_max - u_eq, u_eq - u_min)`` along the reference (negative when the
+    reference itself needs more than the actuator)."""
+
+    @property
+    def exceeds(self) -> bool:
+        """True when the demand is more than the headroom."""
+        return self.demand > self.headroom
+
+
+def _headroom(model_hat: YawModel, reference: Any) -> float:
+    rd, rdd = _reference_samples(reference)
+    ueq = equivalent_control(model_hat, rd, rdd)
+    return float(np.min(np.minimum(model_hat.u_max - ueq, ueq - model_hat.u_min)))
+
+
+def _check_actuator(what: str, check: GainCheck, on_excess: str) -> None:
+    if on_excess not in ("warn", "raise", "ignore"):
+        raise InvalidParameterError("on_excess", on_excess, "'warn', 'raise' or 'ignore'")
+    if not check.exceeds or on_excess == "ignore":
+        return
+    msg = (f"{what} asks for {check.demand:.4g} (input units) beyond the equivalent control, "
+           f"but the actuator leaves only {check.headroom:.4g} along the reference: the "
+           "reaching condition cannot hold where the command is clipped (derate the "
+           "reference, lower eta or declare a smaller uncertainty)")
+    if on_excess == "raise":
+        raise ActuatorLimitError(what, check.demand, f"<= the actuator headroom "
+                                 f"{check.headroom:.6g}", detail=msg)
+    warnings.warn(msg, ActuatorLimitWarning, stacklevel=3)
+
+
 def smc_gain(model_hat: YawModel, bounds: UncertaintyBounds, eta: float, reference: Any,
-             r_margin: float = 0.0) -> float:
-    """Sufficient SMC gain ``K`` (N m), eq. (**) of the module docstring (corrected eq. 44).
+             r_margin: float = 0.0, *, on_excess: str = "warn") -> float:
+    """Sufficient SMC gain ``K`` (input units), eq. (**) of the module docstring (corrected
+    eq. 44).
 
     ``max`` over the reference of ``(alpha_hat + Omega)(Delta_a r^2 + Delta_b |r| + eta)
     + Omega |v| + D`` with ``r = |r_d| + r_margin`` and ``v = rdot_d - a_hat r_d|r_d| - b_hat r_d``
-    (on the surface ``e_r ~ 0``).
+    (on the surface ``e_r ~ 0``). Everything comes from ``model_hat`` and ``bounds``.
 
     Parameters
     ----------
@@ -195,15 +280,41 @@ def smc_gain(model_hat: YawModel, bounds: UncertaintyBounds, eta: float, referen
         The reference to be tracked (rad/s, rad/s^2).
     r_margin : float
         Extra rate (rad/s) added to ``|r_d|`` to cover tracking errors.
+    on_excess : {"warn", "raise", "ignore"}
+        What to do when ``K`` exceeds the actuator's headroom along the reference
+        (:func:`smc_gain_check`): an :class:`~tot_closedform.errors.ActuatorLimitWarning`, an
+        :class:`~tot_closedform.errors.ActuatorLimitError`, or nothing.
     """
     eta = _pos("eta", eta)
     r_margin = _pos("r_margin", r_margin)
     rd, rdd = _reference_samples(reference)
     r = np.abs(rd) + r_margin
-    v = rdd - model_hat.a * rd * np.abs(rd) - model_hat.b * rd
+    v = rdd - damping(rd, model_hat.a, model_hat.b)
     am = model_hat.alpha + bounds.Omega
     k = am * (bounds.Delta_a * r * r + bounds.Delta_b * r + eta) + bounds.Omega * np.abs(v)
-    return float(np.max(k) + bounds.D)
+    K = float(np.max(k) + bounds.D)
+    _check_actuator("the SMC gain K", GainCheck(K, _headroom(model_hat, reference)),
+                    on_excess)
+    return K
+
+
+def smc_gain_check(model_hat: YawModel, K: float, reference: Any) -> GainCheck:
+    """The SMC switching gain ``K`` against the actuator's headroom along the reference."""
+    return GainCheck(_pos("K", K), _headroom(model_hat, reference))
+
+
+def sampled_boundary_layer(model_hat: YawModel, bounds: UncertaintyBounds, K: float,
+                           sample_time: float, margin: float = 1.5) -> float:
+    """Boundary layer ``phi`` (rad/s) of eq. 41 for a controller sampled every ``sample_time``.
+
+    Inside the layer the sampled loop is ``s_(k+1) ~ s_k (1 - h gamma K / phi)`` with
+    ``gamma = 1/alpha <= 1/(alpha_hat - Omega)``; it decays without sign flips for
+    ``phi >= h gamma_max K``. Returns ``margin`` times that (``docs/control.md``)."""
+    h = _pos("sample_time", sample_time, strict=True)
+    am = model_hat.alpha - bounds.Omega
+    if not am > 0.0:
+        raise InvalidParameterError("Omega", bounds.Omega, f"< alpha_hat = {model_hat.alpha}")
+    return _pos("margin", margin, strict=True) * h * _pos("K", K) / am
 
 
 def paper_smc_gain(bounds: UncertaintyBounds, eta: float, reference: Any) -> float:
@@ -235,26 +346,43 @@ def perturbation_rate_bound(model_hat: YawModel, bounds: UncertaintyBounds,
     if not am > 0.0:
         raise InvalidParameterError("Omega", bounds.Omega, f"< alpha_hat = {model_hat.alpha}")
     r = np.abs(rd)
-    v = np.abs(rdd - model_hat.a * rd * r - model_hat.b * rd)
+    v = np.abs(rdd - damping(rd, model_hat.a, model_hat.b))
     eps_rate = model_hat.alpha * bounds.Omega_rate / am**2
     c = (bounds.Delta_a_rate * r * r + 2.0 * bounds.Delta_a * r * np.abs(rdd)
          + bounds.Delta_b_rate * r + bounds.Delta_b * np.abs(rdd) + eps_rate * v)
     return float(np.max(c) + bounds.D_rate / am + bounds.D * bounds.Omega_rate / am**2)
 
 
+class STSMCGains(NamedTuple):
+    """Super-twisting gains (``docs/control.md``)."""
+
+    K1: float
+    """Gain of the ``sqrt|s|`` term (input units / sqrt(rad/s))."""
+    K2: float
+    """Gain of the integral term (input units / s)."""
+
+
 def stsmc_gains(model_hat: YawModel, bounds: UncertaintyBounds, eta: float,
-                reference: Any) -> tuple[float, float]:
+                reference: Any, *, on_excess: str = "warn") -> STSMCGains:
     """Sufficient super-twisting gains ``(K1, K2)`` (Levant's condition; corrected eq. 45).
 
-    ``K2 = (C + eta)/Gamma_m`` (N m/s) and
+    ``K2 = (C + eta)/Gamma_m`` (input units/s) and
     ``K1 = sqrt(4 C Gamma_M (Gamma_m K2 + C) / (Gamma_m^3 (Gamma_m K2 - C)))``
-    (N m / sqrt(rad/s)), with ``C`` from :func:`perturbation_rate_bound`,
+    (input units / sqrt(rad/s)), with ``C`` from :func:`perturbation_rate_bound`,
     ``Gamma_m = 1/(alpha_hat + Omega)``, ``Gamma_M = 1/(alpha_hat - Omega)``.
+
+    The integral term converges to the matched perturbation, up to ``K_pert = (alpha_hat +
+    Omega)(Delta_a r^2 + Delta_b |r|) + Omega |v| + D`` (the SMC gain with ``eta = 0``); when
+    that exceeds the actuator's headroom along the reference, ``on_excess`` decides (as in
+    :func:`smc_gain`). The sample period enters through :class:`STSMC`'s implicit
+    discretisation, not through these continuous-time gains (``docs/control.md``).
 
     Parameters
     ----------
     eta : float
         Margin of the integral channel over the perturbation rate (rad/s^3), ``> 0``.
+    on_excess : {"warn", "raise", "ignore"}
+        See :func:`smc_gain`.
     """
     eta = _pos("eta", eta, strict=True)
     C = perturbation_rate_bound(model_hat, bounds, reference)
@@ -262,7 +390,10 @@ def stsmc_gains(model_hat: YawModel, bounds: UncertaintyBounds, eta: float,
     gM = 1.0 / (model_hat.alpha - bounds.Omega)
     K2 = (C + eta) / gm
     K1 = math.sqrt(4.0 * C * gM * (gm * K2 + C) / (gm**3 * (gm * K2 - C)))
-    return K1, K2
+    pert = smc_gain(model_hat, bounds, 0.0, reference, on_excess="ignore")
+    _check_actuator("the perturbation the ST-SMC integral must cancel",
+                    GainCheck(pert, _headroom(model_hat, reference)), on_excess)
+    return STSMCGains(K1, K2)
 
 
 def paper_stsmc_gains(bounds: UncertaintyBounds, eta: float, reference: Any,
@@ -333,24 +464,34 @@ class SMC:
 
     def update(self, state: tuple[float, ...], psi: float, r: float, psi_d: float, r_d: float,
                rdot_d: float, dt: float) -> tuple[float, float, tuple[float, ...]]:
-        m = self.model_hat
         er = r - r_d
         s = er + self.lam * (psi - psi_d)
-        v = -m.a * r * abs(r) - m.b * r + rdot_d - self.lam * er
         if self.phi is None:
             sw = _sign(s)
         else:
             x = s / self.phi
             sw = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
-        return m.alpha * v - self.K * sw, s, state
+        return equivalent_control(self.model_hat, r, rdot_d - self.lam * er) - self.K * sw, s, \
+            state
 
 
 @dataclass(frozen=True)
 class STSMC:
     """Super-twisting sliding-mode controller, eq. 37 with eq. 39.
 
-    ``u = alpha_hat v - K1 sqrt|s| sign(s) + w``, ``w' = -K2 sign(s)`` (forward Euler at the
-    controller rate, ``w(0) = 0``).
+    ``u = alpha_hat v - K1 sqrt|s| sign(s) + w``, ``w' = -K2 sign(s)``, ``w(0) = 0``, sampled
+    every ``dt`` with either discretisation (``docs/control.md``):
+
+    - ``"implicit"`` (default; Brogliato, Polyakov, Efimov 2020): with ``g = 1/alpha_hat``,
+      the predicted ``z = s_k + dt g w_k`` and ``k1 = dt g K1``, ``k2 = dt^2 g K2``, the next
+      ``s`` solves ``s + k1 sqrt|s| sign(s) + k2 sign(s) = z``: ``s = 0`` with
+      ``sign(s) := z/k2`` when ``|z| <= k2``, else ``sqrt|s| = (-k1 + sqrt(k1^2 + 4(|z| -
+      k2)))/2``; then ``w_(k+1) = w_k - dt K2 sign(s)`` and ``u_sw = -K1 sqrt|s| sign(s) +
+      w_(k+1)``. The switching term is bounded by what one sample can use, so the sampled
+      loop has no discretisation limit cycle.
+    - ``"explicit"``: forward Euler, ``u_sw = -K1 sqrt|s_k| sign(s_k) + w_k``,
+      ``w_(k+1) = w_k - dt K2 sign(s_k)`` (the textbook sampled form; it limit-cycles when
+      ``dt`` is not small against the gains).
 
     Parameters
     ----------
@@ -365,6 +506,8 @@ class STSMC:
     antiwindup : bool
         Freeze ``w`` while the command is beyond a torque bound and ``-K2 sign(s)`` would push
         it further out (conditional integration). Default True.
+    discretization : {"implicit", "explicit"}
+        How the sampled law is computed (see above). Default ``"implicit"``.
     """
 
     model_hat: YawModel
@@ -372,13 +515,19 @@ class STSMC:
     K1: float
     K2: float
     antiwindup: bool = True
+    discretization: str = "implicit"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "lam", _check_common(self.model_hat, self.lam))
         object.__setattr__(self, "K1", _pos("K1", self.K1))
         object.__setattr__(self, "K2", _pos("K2", self.K2))
+        if self.discretization not in ("implicit", "explicit"):
+            raise InvalidParameterError("discretization", self.discretization,
+                                        "'implicit' or 'explicit'")
 
-    name = "ST-SMC"
+    @property
+    def name(self) -> str:
+        return "ST-SMC" if self.discretization == "implicit" else "ST-SMC (explicit)"
 
     def initial_state(self) -> tuple[float, ...]:
         return (0.0,)
@@ -389,12 +538,29 @@ class STSMC:
         (w,) = state
         er = r - r_d
         s = er + self.lam * (psi - psi_d)
-        v = -m.a * r * abs(r) - m.b * r + rdot_d - self.lam * er
-        sg = _sign(s)
-        u = m.alpha * v - self.K1 * math.sqrt(abs(s)) * sg + w
-        dw = -self.K2 * sg * dt
+        if self.discretization == "explicit":
+            sg = _sign(s)
+            usw = -self.K1 * math.sqrt(abs(s)) * sg + w
+            dw = -self.K2 * sg * dt
+        else:
+            g = 1.0 / m.alpha
+            k1 = dt * g * self.K1
+            k2 = dt * dt * g * self.K2
+            z = s + dt * g * w
+            if abs(z) <= k2:  # the predicted s reaches 0 within the sample
+                sg = z / k2 if k2 > 0.0 else 0.0
+                root = 0.0
+            else:
+                root = 0.5 * (-k1 + math.sqrt(k1 * k1 + 4.0 * (abs(z) - k2)))
+                sg = 1.0 if z > 0.0 else -1.0
+            dw = -self.K2 * sg * dt
+            usw = -self.K1 * root * sg + w
+        base = equivalent_control(m, r, rdot_d - self.lam * er) + usw
+        implicit = self.discretization == "implicit"
+        u = base + dw if implicit else base
         if self.antiwindup and ((u > m.u_max and dw > 0.0) or (u < m.u_min and dw < 0.0)):
             dw = 0.0
+            u = base
         return u, s, (w + dw,)
 
 
@@ -458,7 +624,7 @@ class PID:
         (ie,) = state
         ep = psi - psi_d
         er = r - r_d
-        ff = m.alpha * (rdot_d - m.a * r_d * abs(r_d) - m.b * r_d) if self.feedforward else 0.0
+        ff = equivalent_control(m, r_d, rdot_d) if self.feedforward else 0.0
         u = ff - self.Kp * ep - self.Ki * ie - self.Kd * er
         die = ep * dt
         # integral term is -Ki*ie: growing ie lowers u

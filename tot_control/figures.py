@@ -14,7 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from .controllers import paper_smc_gain, paper_stsmc_gains, smc_gain, stsmc_gains
+from .controllers import (
+    paper_smc_gain,
+    paper_stsmc_gains,
+    smc_gain,
+    smc_gain_check,
+    stsmc_gains,
+)
 from .plant import corner_plants
 from .plots import (
     plot_derating,
@@ -64,6 +70,9 @@ def paper_runs() -> dict[str, SimulationResult]:
         "sim3_smc_sign_noise": paper_simulation(3, controller="smc", noise=PAPER_NOISE),
         "sim3_stsmc_100Hz": paper_simulation(3, controller_dt=1e-2),
         "sim3_smc_sign_100Hz": paper_simulation(3, controller="smc", controller_dt=1e-2),
+        "sim3_stsmc_50Hz": paper_simulation(3, controller_dt=2e-2),
+        "sim3_stsmc_50Hz_explicit": paper_simulation(3, controller_dt=2e-2,
+                                                     discretization="explicit"),
     }
     labels = {
         "sim3_smc_sign": "SMC-sign, Sim 3 conditions (eta = 3)",
@@ -78,6 +87,8 @@ def paper_runs() -> dict[str, SimulationResult]:
         "sim3_smc_sign_noise": "SMC-sign, Sim 3 + noise (1 mrad, 5 mrad/s)",
         "sim3_stsmc_100Hz": "ST-SMC, Sim 3 at 100 Hz",
         "sim3_smc_sign_100Hz": "SMC-sign, Sim 3 at 100 Hz",
+        "sim3_stsmc_50Hz": "ST-SMC (implicit), Sim 3 at 50 Hz",
+        "sim3_stsmc_50Hz_explicit": "ST-SMC (forward Euler), Sim 3 at 50 Hz",
     }
     return {k: (replace(v, label=labels[k]) if k in labels else v) for k, v in runs.items()}
 
@@ -118,12 +129,15 @@ def paper_metrics(runs: dict[str, SimulationResult] | None = None,
             "feasible_derating_worst_case": feasible_derating(m, bnd, PAPER_MANOEUVRE.r_max),
         },
         "gains": {
-            "smc_K_corrected_eta0.5": smc_gain(m, bnd, 0.5, ref),
+            "smc_K_corrected_eta0.5": smc_gain(m, bnd, 0.5, ref, on_excess="ignore"),
             "smc_K_printed_eq44_eta0.5": paper_smc_gain(bnd, 0.5, ref),
-            "smc_K_corrected_eta3": smc_gain(m, bnd, 3.0, ref),
+            "smc_K_corrected_eta3": smc_gain(m, bnd, 3.0, ref, on_excess="ignore"),
             "smc_K_printed_eq44_eta3": paper_smc_gain(bnd, 3.0, ref),
-            "stsmc_K1_K2_corrected_eta3": list(stsmc_gains(m, bnd, 3.0, ref)),
+            "stsmc_K1_K2_corrected_eta3": list(stsmc_gains(m, bnd, 3.0, ref,
+                                                           on_excess="ignore")),
             "stsmc_K1_K2_printed_eq45": list(paper_stsmc_gains(bnd, 3.0, ref, 0.055)),
+            "actuator_headroom_along_derated_reference": smc_gain_check(m, 1.0, ref).headroom,
+            "perturbation_torque_bound": smc_gain(m, bnd, 0.0, ref, on_excess="ignore"),
         },
         "runs": {k: {"label": v.label, **v.metrics.to_dict(), "info": v.info}
                  for k, v in runs.items()},
@@ -161,7 +175,8 @@ def write_paper_figures(out_dir: str | Path, sweep: bool = True) -> list[Path]:
     ``fig7_sim3_stsmc.png``, ``fig8_sim3_sliding.png`` (as the paper's Fig. 4-8),
     ``chattering_torque_zoom.png``, ``pid_baseline_errors.png``, ``pid_baseline.png``,
     ``gains_as_printed_sliding.png``, ``no_derating_sliding.png``,
-    ``chattering_noise_zoom.png``; with ``sweep``: ``derating_sweep.png`` and
+    ``chattering_noise_zoom.png``, ``stsmc_sampling_hold.png`` (the explicit and the implicit
+    ST-SMC in the hold at 50 Hz); with ``sweep``: ``derating_sweep.png`` and
     ``sampling_noise_sensitivity.png``.
     """
     out = Path(out_dir)
@@ -195,6 +210,8 @@ def write_paper_figures(out_dir: str | Path, sweep: bool = True) -> list[Path]:
         plot_torque_zoom([runs["sim3_smc_sign_noise"], runs["sim3_stsmc_noise"],
                           runs["sim3_smc_sign_100Hz"], runs["sim3_stsmc_100Hz"]],
                          out / "chattering_noise_zoom.png"),
+        plot_torque_zoom([runs["sim3_stsmc_50Hz_explicit"], runs["sim3_stsmc_50Hz"]],
+                         out / "stsmc_sampling_hold.png", window=(21.0, 22.0)),
     ]
     metrics = paper_metrics(runs, sweep=sweep)
     if sweep:

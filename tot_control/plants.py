@@ -39,7 +39,6 @@ surge-sway-yaw vehicle of :mod:`tot_vehicle`) implement it.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -49,7 +48,7 @@ import numpy as np
 
 from tot_closedform.errors import InvalidParameterError, check_finite
 
-__all__ = ["Actuator", "CallablePlant", "ControlledPlant", "VehiclePlant", "is_symbolic"]
+__all__ = ["Actuator", "CallablePlant", "ControlledPlant", "is_symbolic"]
 
 
 def is_symbolic(x: Any) -> bool:

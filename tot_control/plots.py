@@ -1,17 +1,18 @@
-"""Matplotlib figures (Agg backend, PNG) like the paper's Fig. 4-8."""
+"""Matplotlib figures (PNG) like the paper's Fig. 4-8.
+
+The backend is the caller's choice (``MPLBACKEND`` or ``matplotlib.use`` in an application;
+``tot-bench`` selects Agg); this module never selects one.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .simulate import SimulationResult  # noqa: E402
+from .simulate import SimulationResult
 
 __all__ = ["plot_tracking", "plot_sliding", "plot_torque_zoom", "plot_derating",
            "plot_errors", "plot_sampling_noise"]

@@ -21,7 +21,9 @@ Choices (the paper gives neither the heading change nor ``lambda``):
   box that is no faster than 1 rad/s. :func:`tot_control.plant.corner_plants` gives the eight
   constant worst-case corners (tested as well).
 * Gains: the corrected bounds of :mod:`tot_control.controllers` (eq. 44-45 as printed are not
-  sufficient; see :func:`paper_simulation` with ``gains="paper"``).
+  sufficient; see :func:`paper_simulation` with ``gains="paper"``). The ST-SMC is sampled with
+  the implicit discretisation (``docs/control.md``); ``discretization="explicit"`` gives the
+  forward-Euler law.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from .controllers import (
     paper_smc_gain,
     paper_stsmc_gains,
     smc_gain,
+    smc_gain_check,
     stsmc_gains,
 )
 from .plant import Disturbance, ParameterVariation, Plant
@@ -174,27 +177,32 @@ def paper_reference(derating: float = 1.0, manoeuvre: Manoeuvre = PAPER_MANOEUVR
 
 def paper_controller(kind: str, reference: Any, eta: float, bounds: UncertaintyBounds,
                      model_hat: YawModel | None = None, lam: float = PAPER_LAMBDA,
-                     gains: str = "corrected", phi: float = 0.02, pid_omega: float = 2.0
-                     ) -> SMC | STSMC | PID:
+                     gains: str = "corrected", phi: float = 0.02, pid_omega: float = 2.0,
+                     discretization: str = "implicit") -> SMC | STSMC | PID:
     """A controller of :data:`CONTROLLER_KINDS` with its gains from the bounds.
 
     ``gains="corrected"`` uses :func:`~tot_control.controllers.smc_gain` /
     :func:`~tot_control.controllers.stsmc_gains`; ``gains="paper"`` the printed eq. 44 / 45
     (eq. 45 evaluated at ``|s| = 0.055``). ``phi`` (rad/s) is the boundary layer of
-    ``"smc-sat"``; the PID has a triple pole at ``-pid_omega`` (rad/s)."""
+    ``"smc-sat"``; the PID has a triple pole at ``-pid_omega`` (rad/s); ``discretization`` is
+    the ST-SMC's (:class:`~tot_control.controllers.STSMC`).
+
+    The paper's gains ask for more than the actuator leaves beside the reference torque (the
+    paper does not check it): the helpers are called with ``on_excess="ignore"`` here and
+    :func:`paper_simulation` records the check in its ``info``."""
     m = paper_model() if model_hat is None else model_hat
     if gains not in ("corrected", "paper"):
         raise InvalidParameterError("gains", gains, "'corrected' or 'paper'")
     if kind in ("smc", "smc-sat"):
-        K = smc_gain(m, bounds, eta, reference) if gains == "corrected" else paper_smc_gain(
-            bounds, eta, reference)
+        K = (smc_gain(m, bounds, eta, reference, on_excess="ignore") if gains == "corrected"
+             else paper_smc_gain(bounds, eta, reference))
         return SMC(m, lam, K, phi=phi if kind == "smc-sat" else None)
     if kind == "stsmc":
         if gains == "corrected":
-            K1, K2 = stsmc_gains(m, bounds, max(eta, 1e-9), reference)
+            K1, K2 = stsmc_gains(m, bounds, max(eta, 1e-9), reference, on_excess="ignore")
         else:
             K1, K2 = paper_stsmc_gains(bounds, eta, reference, 0.055)
-        return STSMC(m, lam, K1, K2)
+        return STSMC(m, lam, K1, K2, discretization=discretization)
     if kind in ("pid", "pid-ff"):
         return PID.pole_placement(m, pid_omega, lam=lam, feedforward=kind == "pid-ff")
     raise InvalidParameterError("kind", kind, f"one of {CONTROLLER_KINDS}")
@@ -205,7 +213,7 @@ def paper_simulation(n: int, *, controller: str | None = None, gains: str = "cor
                      eta: float | None = None, lam: float = PAPER_LAMBDA,
                      manoeuvre: Manoeuvre = PAPER_MANOEUVRE, dt: float = 1e-3,
                      controller_dt: float | None = None, noise: MeasurementNoise | None = None,
-                     ) -> SimulationResult:
+                     discretization: str = "implicit") -> SimulationResult:
     """Reproduce the paper's Simulation ``n`` (Section 5).
 
     1. SMC (sign, eq. 37-38), exact model, no disturbance, ``eta = 0.5``, reference at full
@@ -219,7 +227,8 @@ def paper_simulation(n: int, *, controller: str | None = None, gains: str = "cor
     ``gains`` ("corrected" or "paper"), ``plant`` (e.g. a corner of
     :func:`~tot_control.plant.corner_plants`; the gains are still designed from
     :func:`paper_bounds`), ``derating``, ``eta``, ``lam`` (1/s), ``manoeuvre``, ``dt``,
-    ``controller_dt`` (s), ``noise``.
+    ``controller_dt`` (s), ``noise``, ``discretization`` (the ST-SMC's, "implicit" or
+    "explicit").
     """
     if n not in (1, 2, 3):
         raise InvalidParameterError("n", n, "1, 2 or 3")
@@ -230,7 +239,8 @@ def paper_simulation(n: int, *, controller: str | None = None, gains: str = "cor
     kind = ("stsmc" if n == 3 else "smc") if controller is None else controller
     ref = paper_reference(k, manoeuvre, m)
     bounds = paper_bounds(m, uncertain)
-    ctrl = paper_controller(kind, ref, e, bounds, m, lam=lam, gains=gains)
+    ctrl = paper_controller(kind, ref, e, bounds, m, lam=lam, gains=gains,
+                            discretization=discretization)
     p = paper_plant(m, uncertain) if plant is None else plant
     label = f"Sim {n}: {ctrl.name}" + (" (paper gains)" if gains == "paper" else "")
     res = simulate(p, ctrl, ref, manoeuvre.t_end, dt=dt, controller_dt=controller_dt,
@@ -240,8 +250,20 @@ def paper_simulation(n: int, *, controller: str | None = None, gains: str = "cor
     info.update({"simulation": n, "derating": k, "eta": e, "gains": gains,
                  "psi0": manoeuvre.psi0, "psi3": manoeuvre.psi3, "r_max": manoeuvre.r_max,
                  "uncertain": uncertain,
+                 "actuator_headroom": _headroom_info(ctrl, ref, bounds),
                  "reference_switch_times": [float(x) for x in ref.switch_times]})
     return replace(res, info=info)
+
+
+def _headroom_info(ctrl: Any, ref: Any, bounds: UncertaintyBounds) -> dict[str, float]:
+    """What the controller's switching part asks against the actuator's headroom along the
+    reference (input units)."""
+    m = ctrl.model_hat
+    if isinstance(ctrl, SMC):
+        chk = smc_gain_check(m, ctrl.K, ref)
+    else:  # the perturbation the integral (or the PID) must cancel
+        chk = smc_gain_check(m, smc_gain(m, bounds, 0.0, ref, on_excess="ignore"), ref)
+    return {"demand": chk.demand, "headroom": chk.headroom}
 
 
 def derating_sweep(ks: Any, kind: str = "smc", n: int = 2) -> dict[float, float]:
