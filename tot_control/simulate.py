@@ -590,8 +590,13 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     u_ref = np.asarray(ref.u, dtype=float)
 
     if x0 is None:
-        p0 = float(psi_d[0]) if psi0 is None else check_finite("psi0", psi0)
-        v0 = float(r_d[0]) if r0 is None else check_finite("r0", r0)
+        if psi0 is not None:
+            p0 = check_finite("psi0", psi0)
+        else:  # the reference's initial heading (a step command's heading before the step)
+            p0 = reference.psi0 if isinstance(reference, HeadingCommand) else float(
+                reference.at(np.asarray([0.0])).psi[0])
+        v0 = (0.0 if isinstance(reference, HeadingCommand) else float(
+            reference.at(np.asarray([0.0])).r[0])) if r0 is None else check_finite("r0", r0)
         x = np.asarray(plant.initial_state(p0, v0), dtype=float).reshape(-1)
     stepper = _Stepper(plant, dt, method)
     nx = stepper.nx
