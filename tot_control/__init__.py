@@ -26,7 +26,7 @@ from .controllers import (
     stsmc_gains,
 )
 from .plant import Disturbance, ParameterVariation, Plant, corner_plants
-from .plants import Actuator, CallablePlant, ControlledPlant
+from .plants import Actuator, CallablePlant, ControlledPlant, VehiclePlant
 from .scenarios import (
     PAPER_DERATING,
     PAPER_LAMBDA,
@@ -51,6 +51,7 @@ __all__ = [
     "Actuator",
     "CallablePlant",
     "ControlledPlant",
+    "VehiclePlant",
     "HeadingCommand",
     "wrap_angle",
     "PID",

@@ -41,10 +41,14 @@ from tot_closedform.model import YawModel
 __all__ = ["AutopilotState", "BrakingCurve", "TimeOptimalAutopilot"]
 
 _TWO_PI = 2.0 * math.pi
+_PREDICTION_HORIZON = 50
+"""Longest prediction over missed samples, in sample periods (beyond it the estimate waits)."""
 
 
 def _wrap(x: float) -> float:
-    """``x`` wrapped to ``(-pi, pi]``."""
+    """``x`` wrapped to ``(-pi, pi]`` (0 for a non-finite ``x``)."""
+    if not math.isfinite(x):
+        return 0.0
     y = math.fmod(x + math.pi, _TWO_PI)
     if y <= 0.0:
         y += _TWO_PI
@@ -348,14 +352,15 @@ class TimeOptimalAutopilot:
         """Heading and rate ``dt`` s ahead on the model under the held ``u`` (Euler steps of
         at most one sample period: a predictor for a missed measurement, not a simulation)."""
         m = self.model
-        n = min(max(1, math.ceil(dt / self.sample_time)), 1000)
+        dt = min(dt, _PREDICTION_HORIZON * self.sample_time)
+        n = max(1, math.ceil(dt / self.sample_time))
         h = dt / n
         for _ in range(n):
             rn = r + h * yaw_acceleration(r, u, m.a, m.b, m.alpha)
-            if not math.isfinite(rn):
+            pn = psi + 0.5 * h * (r + rn)
+            if not (math.isfinite(rn) and math.isfinite(pn)):
                 break
-            psi += 0.5 * h * (r + rn)
-            r = rn
+            psi, r = pn, rn
         return psi, r
 
     # ------------------------------------------------------------------ the protocols
@@ -370,7 +375,6 @@ class TimeOptimalAutopilot:
         ``t`` (s), ``psi`` (rad, wrapped or not), ``r`` (rad/s), ``target`` (rad, any
         multiple of 2 pi). Non-finite or missing values are replaced as described in the
         module docstring; nothing here raises."""
-        m = self.model
         try:
             t = float(t)
             psi = float(psi)

@@ -48,7 +48,7 @@ import numpy as np
 
 from tot_closedform.errors import InvalidParameterError, check_finite
 
-__all__ = ["Actuator", "CallablePlant", "ControlledPlant", "is_symbolic"]
+__all__ = ["Actuator", "CallablePlant", "ControlledPlant", "VehiclePlant", "is_symbolic"]
 
 
 def is_symbolic(x: Any) -> bool:
@@ -214,3 +214,113 @@ class CallablePlant:
             return list(self.f(t, x, u))
         y = x[n]
         return [*self.f(t, x[:n], y), self.actuator.derivative(y, u)]
+
+
+_RATE_LIMIT_LAG = 2e-3
+"""Time constant (s) that realises a pure rudder rate limit (no fin lag) as the limit of a short
+lag: it trails an exact ramp by at most ``rate * 2 ms`` in angle."""
+
+
+@dataclass(frozen=True)
+class VehiclePlant:
+    """The coupled surge-sway-yaw vehicle of :mod:`tot_vehicle` as a plant (rudder in, heading
+    and rate out), with the vehicle's fin lag and rudder rate limit.
+
+    State ``(u, v, r, psi, x, y)`` and, when the vehicle has an actuator (``T_delta`` or
+    ``delta_rate_max``), the rudder angle ``delta`` (``docs/vehicle.md`` for the dynamics,
+    :func:`tot_vehicle.dynamics.derivatives`). The rudder follows
+    ``delta' = clip((delta_c - delta)/T_delta, -delta_rate_max, delta_rate_max)``; a rate limit
+    without a lag is realised with a 2 ms lag (it trails the exact ramp by ``2 ms`` times the
+    rate).
+
+    The command is in the input units of the controller's model: ``input="rudder"`` (rad, in
+    the turning sense of :func:`tot_vehicle.reduce`: ``delta = sign(N_uud) u``) or
+    ``input="moment"`` (N m: ``delta = u / (N_uud U0^2)``); ``rudder_per_input`` overrides the
+    factor. :meth:`for_model` takes both from a :class:`tot_vehicle.ReducedYawModel`.
+
+    Parameters
+    ----------
+    vehicle : tot_vehicle.Vehicle
+        The coupled vehicle.
+    input : {"rudder", "moment"}
+        What the command is.
+    rudder_per_input : float, optional
+        ``delta_c = rudder_per_input * u``; default from ``input`` as above.
+    """
+
+    vehicle: Any
+    input: str = "rudder"
+    rudder_per_input: float | None = None
+    actuator: Actuator | None = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        from tot_vehicle import Vehicle
+
+        v = self.vehicle
+        if not isinstance(v, Vehicle):
+            raise InvalidParameterError("vehicle", v, "a tot_vehicle.Vehicle")
+        if self.input not in ("rudder", "moment"):
+            raise InvalidParameterError("input", self.input, "'rudder' or 'moment'")
+        if self.rudder_per_input is None:
+            per = (math.copysign(1.0, v.N_uud) if self.input == "rudder"
+                   else 1.0 / (v.N_uud * v.U0 * v.U0))
+        else:
+            per = check_finite("rudder_per_input", self.rudder_per_input)
+            if per == 0.0:
+                raise InvalidParameterError("rudder_per_input", per, "!= 0")
+        object.__setattr__(self, "rudder_per_input", per)
+        act = None
+        if v.has_rudder_state:
+            T = v.T_delta if v.T_delta is not None else _RATE_LIMIT_LAG
+            act = Actuator(T, math.inf if v.delta_rate_max is None else v.delta_rate_max)
+        object.__setattr__(self, "actuator", act)
+
+    @classmethod
+    def for_model(cls, vehicle: Any, model: Any) -> VehiclePlant:
+        """The plant whose command is ``model``'s input (a ``ReducedYawModel`` records its
+        ``input`` and ``rudder_per_input``; any other model is taken as a rudder model)."""
+        return cls(vehicle, input=getattr(model, "input", "rudder"),
+                   rudder_per_input=getattr(model, "rudder_per_input", None))
+
+    @property
+    def name(self) -> str:
+        return str(self.vehicle.name or "vehicle")
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        base = ("u", "v", "r", "psi", "x", "y")
+        return base + ("delta",) if self.actuator is not None else base
+
+    @property
+    def u_max(self) -> float:
+        """Largest command (input units): the rudder limit in the model's input."""
+        return self.vehicle.delta_max / abs(self.rudder_per_input)
+
+    @property
+    def u_min(self) -> float:
+        return -self.u_max
+
+    def initial_state(self, psi0: float, r0: float) -> list[float]:
+        """Straight running at ``U0`` on heading ``psi0`` (rad) with yaw rate ``r0`` (rad/s),
+        at the origin, no sway, rudder 0."""
+        x = [self.vehicle.U0, 0.0, float(r0), float(psi0), 0.0, 0.0]
+        return x + [0.0] if self.actuator is not None else x
+
+    def outputs(self, x: Any) -> tuple[Any, Any]:
+        """Heading (rad) and yaw rate (rad/s)."""
+        return x[3], x[2]
+
+    def rudder(self, x: Any, u: Any) -> Any:
+        """The rudder angle (rad) acting: the state's, or the clipped command's."""
+        return x[6] if self.actuator is not None else self.rudder_per_input * u
+
+    def derivative(self, t: Any, x: Any, u: Any) -> list[Any]:
+        """``dx/dt`` of the coupled model (:func:`tot_vehicle.dynamics.derivatives`), any
+        backend."""
+        from tot_vehicle.dynamics import derivatives
+
+        d = self.rudder(x, u)
+        out = list(derivatives(x[0], x[1], x[2], x[3], d, self.vehicle))
+        if self.actuator is not None:
+            out.append(self.actuator.derivative(d, self.rudder_per_input * u))
+        return out
