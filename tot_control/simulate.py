@@ -394,24 +394,45 @@ class _Stepper:
         got = self._cache.get(m)
         if got is not None:
             return got[1:]
-        grid = self.dt * np.arange(1, m + 1)
-        if self.method == "rk":  # RK4, one step per grid interval, as one SX function
-            F = ca.integrator("plant", "rk", self.dae, 0.0, grid,
-                              {"number_of_finite_elements": 1, "simplify": True})
-            if self.traced is not None:
-                F = F.expand()
-        else:
-            F = ca.integrator("plant", "cvodes", self.dae, 0.0, grid,
-                              {"abstol": 1e-12, "reltol": 1e-10, "max_num_steps": 100000})
-        buf, ev = F.buffer()
         xin = np.zeros(self.nx)
         pin = np.zeros(2)
         win = np.zeros(max(self.nw * m, 1))
         xout = np.zeros(self.nx * m)
-        buf.set_arg(0, memoryview(xin))
-        buf.set_arg(2, memoryview(pin))
-        if self.nw:
-            buf.set_arg(3, memoryview(win))
+        if self.method == "rk":
+            # one RK4 step of dt as a function, chained over the m steps of a sample by
+            # mapaccum (linear in m; an integrator with an output grid and "simplify" rebuilds
+            # every output from the start), as one SX function when the plant was traced
+            F1 = ca.integrator("plant_step", "rk", self.dae, 0.0, [self.dt],
+                               {"number_of_finite_elements": 1, "simplify": True})
+            sym = ca.SX if self.traced is not None else ca.MX
+            if self.traced is not None:
+                F1 = F1.expand()
+            x = sym.sym("x", self.nx)
+            p = sym.sym("p", 2)
+            w = sym.sym("w", self.nw)
+            args = {"x0": x, "p": p}
+            if self.nw:
+                args["u"] = w
+            step = ca.Function("plant_step", [x, p, w], [F1(**args)["xf"]])
+            X0 = sym.sym("x0", self.nx)
+            q = sym.sym("q", 2)
+            W = sym.sym("W", self.nw, m)
+            P = ca.vertcat(ca.repmat(q[0], 1, m), q[1] + self.dt * ca.DM(np.arange(m)).T)
+            F = ca.Function("plant_chunk", [X0, q, W], [step.mapaccum("acc", m)(X0, P, W)])
+            buf, ev = F.buffer()
+            buf.set_arg(0, memoryview(xin))
+            buf.set_arg(1, memoryview(pin))
+            if self.nw:
+                buf.set_arg(2, memoryview(win))
+        else:
+            grid = self.dt * np.arange(1, m + 1)
+            F = ca.integrator("plant", "cvodes", self.dae, 0.0, grid,
+                              {"abstol": 1e-12, "reltol": 1e-10, "max_num_steps": 100000})
+            buf, ev = F.buffer()
+            buf.set_arg(0, memoryview(xin))
+            buf.set_arg(2, memoryview(pin))
+            if self.nw:
+                buf.set_arg(3, memoryview(win))
         buf.set_res(0, memoryview(xout))
         self._cache[m] = (buf, ev, xin, pin, win, xout)  # buf keeps the memory bound
         return ev, xin, pin, win, xout
@@ -619,23 +640,35 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     cdt_eff = m * dt
     nw = stepper.nw
     Wf = None if W is None else W.T.reshape(-1)  # step-major: the w of step i at i*nw
-    rows: list[np.ndarray] = [x.reshape(1, nx)]
+    Xf = np.empty((n + 1) * nx)  # the states, time-major
+    Xf[:nx] = x
     Us: list[float] = []
     UCs: list[float] = []
-    if stepper.use_step:
-        bound = None
-    else:
-        bound = stepper.bind(m)
-        ev, xin, pin, win, xout = bound
+    step_only = stepper.use_step
+    if not step_only:
+        ev, xin, pin, win, xout = stepper.bind(m)
         xin[:] = x
+        cur = xin
+    else:
+        cur = x
+
+    def check(upto: int) -> None:  # the state is finite up to grid point ``upto``
+        block = Xf[:(upto + 1) * nx].reshape(-1, nx)
+        ok = np.all(np.isfinite(block), axis=1)
+        if not ok.all():
+            bad = int(np.argmin(ok))
+            raise DivergenceError(f"the simulation diverged at t = {t_l[bad]:.4g} s (the "
+                                  "plant's state became non-finite)")
+
     for k in range(nk):
         i = k * m
         mm = m if i + m <= n else n - i
-        if bound is not None and mm != m:  # the last, shorter sample interval
+        if not step_only and mm != m:  # the last, shorter sample interval
             x_last = xin.copy()
             ev, xin, pin, win, xout = stepper.bind(mm)
             xin[:] = x_last
-        ps, rs = outputs(x if bound is None else xin)
+            cur = xin
+        ps, rs = outputs(cur)
         uc, _, state = update(state, float(ps) + npsi[k], float(rs) + nr[k], psid_l[i],
                               rd_l[i], rdd_l[i], cdt_eff)
         uc = float(uc)
@@ -644,26 +677,22 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
             u = 0.0
         Us.append(u)
         UCs.append(uc)
-        if bound is None:
-            chunk = stepper.step_chunk(t_l[i], x, u, mm)
-            x = chunk[-1]
-            last = x.tolist()
+        if step_only:
+            chunk = stepper.step_chunk(t_l[i], cur, u, mm)
+            Xf[(i + 1) * nx:(i + 1 + mm) * nx] = chunk.reshape(-1)
+            cur = chunk[-1]
         else:
             pin[0] = u
             pin[1] = t_l[i]
             if nw:
                 win[:] = Wf[i * nw:(i + mm) * nw]
             ev()
-            chunk = xout.reshape(mm, nx).copy()
+            Xf[(i + 1) * nx:(i + 1 + mm) * nx] = xout
             xin[:] = xout[-nx:]
-            last = xin.tolist()
-        rows.append(chunk)
-        if not math.isfinite(math.fsum(last)):
-            Xb = np.concatenate(rows)
-            bad = int(np.argmax(~np.all(np.isfinite(Xb), axis=1)))
-            raise DivergenceError(f"the simulation diverged at t = {t_l[bad]:.4g} s (the "
-                                  "plant's state became non-finite)")
-    X = np.concatenate(rows)
+        if k % 64 == 63:  # a non-finite state propagates: checking now and then suffices
+            check(i + mm)
+    check(n)
+    X = Xf.reshape(n + 1, nx)
     reps = np.full(nk, m)
     reps[-1] = n - (nk - 1) * m
     U = np.append(np.repeat(Us, reps), Us[-1])
