@@ -1,12 +1,18 @@
-"""SMC and super-twisting SMC tracking of time-optimal heading trajectories (paper Section 4-5).
+"""Closed-loop control of the heading: SMC / super-twisting SMC tracking of time-optimal
+references (paper Sections 4-5), the time-optimal autopilot, and a simulator for any plant.
 
-Modules: :mod:`~tot_control.plant` (true plant: parameter errors, disturbance, saturation),
-:mod:`~tot_control.controllers` (SMC eq. 37-38/41, ST-SMC eq. 39, PID, gains eq. 44-45
-corrected), :mod:`~tot_control.simulate` (RK4 + zero-order-hold controller, metrics),
+Modules: :mod:`~tot_control.plants` (the plant protocol, a user's own plant, the coupled
+vehicle as a plant, actuator dynamics), :mod:`~tot_control.plant` (the uncertain 1-DOF plant:
+parameter errors, disturbance), :mod:`~tot_control.controllers` (SMC eq. 37-38/41, ST-SMC
+eq. 39 with the implicit discretisation, PID, gains eq. 44-45 corrected and checked against
+the actuator), :mod:`~tot_control.autopilot` (proximate time-optimal feedback),
+:mod:`~tot_control.simulate` (CasADi integration, zero-order-hold controller, metrics),
 :mod:`~tot_control.scenarios` (the paper's Simulations 1-3), :mod:`~tot_control.plots` and
-:mod:`~tot_control.figures` (figures like the paper's Fig. 4-8).
+:mod:`~tot_control.figures` (figures like the paper's Fig. 4-8). See ``docs/control.md`` and
+``docs/autopilot.md``.
 """
 
+from .autopilot import TimeOptimalAutopilot
 from .controllers import (
     PID,
     SMC,
@@ -48,6 +54,7 @@ from .simulate import (
 )
 
 __all__ = [
+    "TimeOptimalAutopilot",
     "Actuator",
     "CallablePlant",
     "ControlledPlant",
