@@ -395,60 +395,17 @@ def cmd_track(args: argparse.Namespace, console: Any, command: str) -> int:
 def _errata_outputs(out: Path, model: Any, console: Any, command: str, table: bool = True
                     ) -> tuple[list[Path], list[Path], list[str]]:
     """Evaluate the errata, print the table, write errata.csv/json/png; return (figures,
-    tables, failures)."""
-    from rich.table import Table
+    tables, failures) (:func:`benchmarks.errata.write_errata`)."""
+    from .errata import write_errata
 
-    from .errata import evaluate_errata, plot_errata
-    from .report import write_csv, write_json
-
-    rows = evaluate_errata(model)
-    t = Table(title="Paper errata: printed vs corrected vs integrated", header_style="bold")
-    for c in ("erratum", "eq.", "quantity", "printed", "corrected", "integrated",
-              "printed miss", "max|corrected-int|", "verdict"):
-        t.add_column(c, justify="right" if c in ("printed", "corrected", "integrated") or
-                     c.startswith("max") or c == "printed miss" else "left")
-
-    def f(x: Any) -> str:
-        return "-" if x is None else (f"{x:.6g}" if isinstance(x, float) else str(x))
-
-    def _printed_miss(r: dict) -> float | None:
-        # the worse of: printed vs the true arc, printed vs the arc its own claim implies
-        # (e.g. the cruise torque 0 does not hold the cruise rate)
-        vals = [v for v in (r.get("max_abs_printed_minus_integrated"),
-                            r.get("max_abs_printed_minus_its_claim")) if v is not None]
-        return max(vals) if vals else None
-
-    for r in rows:
-        t.add_row(r["key"], r["equation"], r.get("quantity", ""), f(r.get("printed")),
-                  f(r.get("corrected")), f(r.get("integrated")),
-                  f(_printed_miss(r)),
-                  f(r.get("max_abs_corrected_minus_integrated")), r["verdict"])
-    if table:
-        console.print(t)
-    flat = [{k: v for k, v in r.items() if k not in ("cases", "integrated_curve",
-                                                      "integrated_printed_curve")}
-            for r in rows]
-    bad = [f"erratum {r['key']} ({r['quantity']}): corrected form disagrees with the "
-           "integration" for r in flat if r.get("corrected_ok") is False]
-    tables = [write_csv(out / "errata.csv", flat),
-              write_json(out / "errata.json", {"command": command, "errata": flat,
-                                               "failures": bad})]
-    fig = plot_errata(rows, out / "errata.png")
-    return [fig], tables, bad
+    return write_errata(out, model, console, command, table)
 
 
 def cmd_errata(args: argparse.Namespace, console: Any, command: str) -> int:
-    from .report import environment, write_report
+    from .errata import errata_command
 
-    t0 = time.perf_counter()
     m = _model_arg(args.vehicle_name) if args.vehicle_name else None
-    out: Path = args.out
-    figs, tables, bad = _errata_outputs(out, m, console, command)
-    write_report(out, title="tot-bench errata", env=environment(), command=command,
-                 wall_s=time.perf_counter() - t0, summary=None, figures=figs, tables=tables,
-                 failures=bad)
-    console.print(f"wrote {out}/errata.csv, errata.json, errata.png, report.md")
-    return EXIT_DISAGREE if bad else 0
+    return EXIT_DISAGREE if errata_command(args.out, m, console, command) else 0
 
 
 def main(argv: list[str] | None = None) -> int:

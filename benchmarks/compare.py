@@ -142,7 +142,7 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], models: dict[str, Any],
             dpsi, r0, r3, rm = fig2_case(m)
             res = get_solver("multiphase").solve(m, 0.0, dpsi, r0, r3, rm)
             try:
-                pt = paper_trajectory(m, 0.0, dpsi, rm, r0, r3)
+                pt = paper_trajectory(m, 0.0, dpsi, r0, r3, r1=rm)
             except Exception:
                 pt = None
             figs.append(plots.plot_trajectory(m, 0.0, dpsi, r0, r3, rm, res,

@@ -134,7 +134,7 @@ def paper_penalty_table(models: dict[str, Any], ks: np.ndarray | None = None,
             for k in ks:
                 r1 = float(k) * rinf
                 try:
-                    T = paper_trajectory(m, 0.0, d, r1).duration
+                    T = paper_trajectory(m, 0.0, d, r1=r1).duration
                     src = "paper"
                 except ShortMoveError:
                     T = plan(m, 0.0, d, r_max=r1).duration

@@ -220,7 +220,7 @@ def _paper(row: dict[str, Any], case: Case, model: Any, tol: Tolerances,
         return
     t0 = time.perf_counter()
     try:
-        pt = paper_trajectory(model, 0.0, case.dpsi, case.r_max, case.r0, case.r3)
+        pt = paper_trajectory(model, 0.0, case.dpsi, case.r0, case.r3, r1=case.r_max)
     except ShortMoveError:
         numeric("short move")
         return

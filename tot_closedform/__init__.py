@@ -3,8 +3,9 @@
 ``plan(model, psi0, psi3, r0, r3, r_max)`` returns the minimum-time :class:`Trajectory` of the
 decoupled yaw model ``psi' = r``, ``r' = a r|r| + b r + u/alpha``, ``u in [u_min, u_max]``:
 bang-bang with one switch and no cruise without a rate limit, bang-cruise-bang with one
-(DESIGN.md section 2). ``plan_many`` is the vectorised batch version. The paper's own equations,
-with their errata corrected, live in :mod:`tot_closedform.paper`.
+(``docs/structure.md``). ``plan_many`` is the vectorised batch version. The paper's own
+equations, as printed and corrected, its three-period construction and its errata live in
+:mod:`tot_closedform.paper` (``import tot_closedform.paper as P``; not re-exported here).
 """
 
 from .errors import (
@@ -16,31 +17,15 @@ from .errors import (
     UnreachableStateError,
 )
 from .model import YawModel, load_vehicle, terminal_rate, vehicle_names
-from .paper import (
-    ERRATA,
-    Erratum,
-    ErratumCase,
-    PaperState,
-    PaperTrajectory,
-    Reference,
-    paper_trajectory,
-)
 from .planner import BatchPlan, plan, plan_many, shortest_turn
 from .trajectory import ManoeuvreTrajectory, Phase, Trajectory, TrajectoryState
 
 __all__ = [
-    "ERRATA",
     "BatchPlan",
     "ConvergenceError",
     "DivergenceError",
     "InvalidFileError",
-    "Erratum",
-    "ErratumCase",
-    "PaperState",
-    "PaperTrajectory",
-    "Reference",
     "ShortMoveError",
-    "paper_trajectory",
     "InvalidParameterError",
     "ManoeuvreTrajectory",
     "Phase",
