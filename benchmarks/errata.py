@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -169,10 +169,8 @@ class ErratumRow:
 
     def record(self) -> dict[str, Any]:
         """The row without its arrays, for CSV and JSON."""
-        d = asdict(self)
-        for k in ("case", "integrated_curve", "integrated_printed_curve"):
-            d.pop(k)
-        return d
+        skip = ("case", "integrated_curve", "integrated_printed_curve")
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in skip}
 
 
 def _maxdiff(a: np.ndarray, b: np.ndarray) -> float:
@@ -348,7 +346,8 @@ def markdown_table(rows: list[ErratumRow]) -> list[str]:
              "form passes when it matches to 1e-7 relative to the quantity's scale. Errata of "
              "notation are listed, not checked. Each erratum and its evidence: "
              "`docs/errata.md`.", "",
-             "| " + " | ".join(_COLUMNS) + " |", "|" + "---|" * len(_COLUMNS)]
+             "| " + " | ".join(c.replace("|", "\\|") for c in _COLUMNS) + " |",
+             "|" + "---|" * len(_COLUMNS)]
     lines += ["| " + " | ".join(c) + " |" for c in esc]
     return lines + ["", LEGEND]
 

@@ -168,7 +168,10 @@ def test_table_cells_have_no_unexplained_dash(rows):
     assert "n/a" in cells and "n/a: not applicable" in BE.LEGEND
     md = "\n".join(BE.markdown_table(rows))
     assert "What was checked" in md and BE.LEGEND in md
-    assert md.count("\n| ") == len(rows) + 1  # header and one line per row
+    lines = [ln for ln in md.splitlines() if ln.startswith("|")]
+    assert len(lines) == len(rows) + 2  # header, rule, one line per row
+    for ln in lines:  # every line has the columns' cells: no unescaped "|" inside a cell
+        assert len(re.split(r"(?<!\\)\|", ln)) == len(BE._COLUMNS) + 2, ln
 
 
 def test_figure_axes_have_units(rows):

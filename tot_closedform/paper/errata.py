@@ -249,10 +249,11 @@ def _brake_to(m: YawModel) -> _Setup:
 
 def _long(m: YawModel) -> _Setup:
     """The long-move test with ``psi0 = -1 rad`` and ``r1 = 0.9 r_inf``, for 60 targets from
-    0.05 to 3 times the critical distance ``D(r1)`` beyond ``psi0``."""
+    0.025 to 2.975 times the critical distance ``D(r1)`` beyond ``psi0`` (none at 1: exactly
+    on the threshold the verdict is decided by rounding)."""
     r1, psi0 = 0.9 * m.terminal_rate_max, -1.0
     D = psi1_star(m, r1, psi0) - psi0 + dpsi3_star(m, r1)
-    return _Setup(m, psi0 + D * np.linspace(0.05, 3.0, 60), "psi3 (rad), psi0 = -1 rad",
+    return _Setup(m, psi0 + D * np.linspace(0.025, 2.975, 60), "psi3 (rad), psi0 = -1 rad",
                   (Reference(0.0, psi0, 0.0, m.u_max, r1), Reference(0.0, 0.0, r1, m.u_min, 0.0)),
                   psi=psi0, r1=r1)
 
