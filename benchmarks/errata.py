@@ -420,7 +420,8 @@ def write_errata(out: Path, model: YawModel | None, console: Any, command: str,
     figures, tables : list of Path
         The files written.
     failures : list of str
-        One line per comparison whose corrected form disagrees with the integration.
+        One line per comparison whose corrected form disagrees with the integration, or one
+        line saying that nothing was checked when no erratum applies to the vehicle.
     """
     return _outputs(Path(out), evaluate_errata(model), console, command, table)
 
@@ -434,6 +435,8 @@ def _outputs(out: Path, rows: list[ErratumRow], console: Any, command: str, tabl
     flat = [r.record() for r in rows]
     bad = [f"erratum {r.key} ({r.quantity}): corrected form disagrees with the integration"
            for r in rows if r.corrected_ok is False]
+    if all(r.corrected_ok is None for r in rows):  # never a success that checked nothing
+        bad.append("no erratum applies to this vehicle: nothing was checked")
     out.mkdir(parents=True, exist_ok=True)
     tables = [write_csv(out / "errata.csv", flat),
               write_json(out / "errata.json", {"command": command, "legend": LEGEND,

@@ -213,3 +213,15 @@ def test_errata_command_fails_when_a_corrected_form_disagrees(tmp_path, monkeypa
     out = tmp_path / "bad"
     assert main(["errata", "--out", str(out)]) == 1
     assert "FAIL: erratum 10/A4 (r): corrected form disagrees" in (out / "report.md").read_text()
+
+
+def test_errata_command_never_succeeds_having_checked_nothing(tmp_path):
+    """A vehicle with a = 0: the paper's forms divide by a, no erratum applies."""
+    veh = tmp_path / "linear.toml"
+    veh.write_text('name = "linear"\n[model]\na = 0.0\nb = -1.0\nalpha = 1.0\n'
+                   'u_max = 1.0\nu_min = -1.0\n')
+    out = tmp_path / "lin"
+    assert main(["errata", "--vehicle-name", str(veh), "--out", str(out)]) == 1
+    report = (out / "report.md").read_text()
+    assert "FAIL: no erratum applies to this vehicle: nothing was checked" in report
+    assert "not applicable to this vehicle" in report

@@ -26,6 +26,32 @@ Conventions
   in rad, rates in rad/s, accelerations in rad/s^2, torques in N m. Functions of ``t`` accept
   floats or numpy arrays and return the same kind. The closed forms are the paper's, not
   conditioned for ``a -> 0``; :func:`tot_closedform.plan` is.
+
+Parameters shared by the functions
+----------------------------------
+t : float or numpy.ndarray
+    Time(s) on the paper's clock (s).
+model : YawModel
+    The vehicle: ``a`` (1/rad), ``b`` (1/s), ``alpha`` (kg m^2), ``u_max``, ``u_min`` (N m);
+    ``c1 = u_max/alpha``, ``c2 = u_min/alpha`` (rad/s^2).
+psi0, r0, t0 : float
+    Heading (rad), yaw rate (rad/s) and time (s) at the start of the acceleration (eq. 19-20).
+r1 : float
+    The cruise rate ``r1*`` (rad/s, signed like the domain): the end of the acceleration, the
+    start of the braking.
+t1s, psi1s : float
+    ``t1*`` (s) and ``psi1*`` (rad, absolute) at the end of the acceleration (eq. 23, 25).
+t2, psi2 : float
+    Time (s) and heading (rad) at the start of the braking (eq. 32, eq. 14 at ``t2``).
+r3 : float
+    The final yaw rate (rad/s, eq. 21).
+domain : int
+    ``+1`` (Appendix A, ``r >= 0``) or ``-1`` (Appendix B, ``r <= 0``).
+printed : bool
+    ``True`` evaluates the form as the paper prints it (the erratum named in the docstring).
+
+Returns are in the units named in each docstring; functions of ``t`` return a float for a
+float ``t`` and an array shaped like ``t`` otherwise.
 """
 
 from __future__ import annotations
