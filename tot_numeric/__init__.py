@@ -25,9 +25,10 @@ Collocation: mean relative error 6.4e-3, 1.4e-3, 2.5e-4, 4.9e-5, 1.7e-5 at N = 1
 100, 200 (observed rate N^-2.2), never shorter than ``T*``; N = 100 re-solve about 30 ms.
 """
 
+from .coupled import CoupledTurnResult, TurnPhase, solve_min_time_turn
 from .result import ManoeuvreResult, MinTimeResult
 from .solver import DEFAULTS, MinTimeSolver, clear_cache, solve_min_time
 from .verify import resimulate
 
-__all__ = ["DEFAULTS", "ManoeuvreResult", "MinTimeResult", "MinTimeSolver", "clear_cache", "resimulate",
-           "solve_min_time"]
+__all__ = ["DEFAULTS", "CoupledTurnResult", "ManoeuvreResult", "MinTimeResult", "MinTimeSolver",
+           "TurnPhase", "clear_cache", "resimulate", "solve_min_time", "solve_min_time_turn"]
