@@ -80,6 +80,7 @@ class Row:
     peak_command: float
     command_units: str
     sample_time_s: float
+    plan_derating: float
     notes: str = ""
 
 
@@ -271,14 +272,13 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
     span = float(res.t[-1] - start)
     tv = float(np.sum(np.abs(np.diff(res.u[sel]))) / span) if span > 0 else math.nan
     scale = math.degrees(1.0) if g.units == "deg" else 1.0
-    if kind.endswith("plan"):
-        notes = "; ".join(x for x in (notes, f"plan derated to {k:.3g}") if x)
     row = Row(plant=pname, plant_group=g.name, turn_deg=deg, controller=kind,
               model=g.model_source, arrival_s=arr, t_star_s=T, t_star_source=src,
               ratio=arr / T if math.isfinite(T) and T > 0 else math.nan,
               overshoot_deg=math.degrees(m.overshoot), hold_variation=tv * scale,
               peak_command=m.peak_abs_u_cmd * scale,
-              command_units="deg" if g.units == "deg" else "N m", sample_time_s=h, notes=notes)
+              command_units="deg" if g.units == "deg" else "N m", sample_time_s=h,
+              plan_derating=k if kind.endswith("plan") else math.nan, notes=notes)
     return row, res
 
 
@@ -375,6 +375,11 @@ def _tables(rows: list[Row]) -> list[Any]:
                 if r.controller not in lst:
                     lst.append(r.controller)
         out.append(t)
+        ks = [r.plan_derating for r in mine if math.isfinite(r.plan_derating)]
+        if ks:
+            rng = f"{min(ks):.3g}" if max(ks) - min(ks) < 5e-4 else f"{min(ks):.3g}-{max(ks):.3g}"
+            out.append(Text(f"  plans derated to k = {rng} (the torque bounds the tracked plan "
+                            "is computed with, as a fraction of the actuator's)"))
         for k, who in notes.items():
             out.append(Text(f"  {', '.join(who)}: {k}"))
     return out
