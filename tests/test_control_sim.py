@@ -230,3 +230,22 @@ def test_negative_turn_with_delayed_start():
     assert res.metrics.max_heading_error < 2e-4
     assert abs(res.psi[-1] - (1.0 - math.pi)) < 1e-4
     assert ref.duration - 0.3 < res.metrics.arrival_time < ref.duration + 0.05
+
+
+def test_any_manoeuvre_trajectory_is_a_reference():
+    """The paper's construction (PaperTrajectory, with the trajectory interface of
+    docs/api.md) is tracked like plan()'s result: the two references describe the same
+    motion (corrected equations, the same cruise rate), so the closed loops agree."""
+    import tot_closedform.paper as P
+    from tot_closedform import plan
+
+    m = M.derated(0.5)
+    ref_p = P.paper_trajectory(m, 0.0, 3.0, r1=0.5)
+    ref_c = plan(m, 0.0, 3.0, r_max=0.5)
+    assert ref_p.duration == pytest.approx(ref_c.duration, rel=1e-9)
+    c = SMC(M, 2.0, 5.0)
+    a = simulate(Plant.exact(M), c, ref_p, ref_c.duration + 2.0)
+    b = simulate(Plant.exact(M), c, ref_c, ref_c.duration + 2.0)
+    assert np.max(np.abs(a.psi_d - b.psi_d)) < 1e-9
+    assert np.max(np.abs(a.psi - b.psi)) < 1e-8
+    assert abs(a.psi[-1] - 3.0) < 1e-4
