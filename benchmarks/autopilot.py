@@ -100,6 +100,7 @@ class _Group:
     units: str  # "N m" or "deg" (a rudder model, shown in degrees)
     window_end: float = 0.0
     notes: list[str] = field(default_factory=list)
+    actuator: dict[str, float] = field(default_factory=dict)  # what the autopilot is told
 
 
 # ------------------------------------------------------------------ the groups
@@ -195,9 +196,14 @@ def _coupled_groups(presets: Sequence[str]) -> list[_Group]:
 
         bounds = UncertaintyBounds.relative(model, alpha=0.2, a=0.5, b=0.5)
         c = model.u_max / model.alpha
+        act: dict[str, float] = {}
+        if veh.T_delta is not None:
+            act["actuator_lag"] = veh.T_delta
+        if veh.delta_rate_max is not None:
+            act["actuator_rate_limit"] = veh.delta_rate_max / abs(plant.rudder_per_input)
         out.append(_Group(name, model, src, {name: plant}, t_star, bounds, None, 1.0,
                           (0.2 * c, 1.0 * c), "deg" if _is_rudder(model, plant) else "N m",
-                          notes=notes))
+                          notes=notes, actuator=act))
     return out
 
 
@@ -235,7 +241,7 @@ def _controller(kind: str, g: _Group, ref: Any, psi3: float, h: float) -> tuple[
         warnings.simplefilter("always")
         if kind == "autopilot":
             c: Any = TimeOptimalAutopilot(m, sample_time=h, uncertainty=(
-                g.bounds if g.name == "paper" else None))
+                g.bounds if g.name == "paper" else None), **g.actuator)
         elif kind == "ST-SMC plan":
             K1, K2 = stsmc_gains(m, g.bounds, g.eta[1], ref)
             c = STSMC(m, g.lam, K1, K2)

@@ -267,3 +267,28 @@ def test_invalid_settings_raise(kw):
         TimeOptimalAutopilot(M, **args)
     with pytest.raises(InvalidParameterError):
         TimeOptimalAutopilot("paper", sample_time=TS)
+
+
+def test_a_declared_actuator_keeps_the_coupled_loop_free_of_limit_cycles():
+    """The coupled REMUS 100 with a 0.1 s fin lag and a 30 deg/s rudder rate limit: told
+    nothing, the 15/s rate loop drives the rudder into a full-range limit cycle; told the lag
+    and the rate limit, the slower loop lands the turn and holds it (the model is the
+    vehicle's steady-turn reduction)."""
+    from tot_control import VehiclePlant
+    from tot_vehicle import Vehicle
+
+    base = Vehicle.preset("remus100_prestero")
+    model = base.reduce("steady-turn", input="rudder")
+    veh = base.with_actuator(delta_rate_max=math.radians(30.0), T_delta=0.1)
+    plant = VehiclePlant.for_model(veh, model)
+    naive = TimeOptimalAutopilot(model, sample_time=TS)
+    told = TimeOptimalAutopilot(model, sample_time=TS, actuator_lag=0.1,
+                                actuator_rate_limit=math.radians(30.0))
+    assert told.rate_bandwidth < naive.rate_bandwidth
+    runs = [simulate(plant, ap, math.pi / 2, 25.0, dt=2e-3, controller_dt=TS, band=BAND)
+            for ap in (naive, told)]
+    late = runs[0].t > 18.0
+    assert np.ptp(runs[0].u[late]) > 0.9 * (model.u_max - model.u_min)  # the limit cycle
+    assert np.ptp(runs[1].u[late]) < 1e-3 * model.u_max
+    assert runs[1].metrics.arrival_time < 15.0
+    assert runs[1].metrics.overshoot < math.radians(1.0)

@@ -210,14 +210,18 @@ class TimeOptimalAutopilot:
         uses the weakest admissible brake (largest inertia, least damping, the disturbance
         against the brake), still with ``braking_fraction``.
     rate_bandwidth : float, optional
-        Rate-loop bandwidth ``k`` (1/s); default ``min(0.3/sample_time, 0.45/actuator_lag,
-        30)``.
+        Rate-loop bandwidth ``k`` (1/s); default ``min(0.3/sample_time, 0.45/T, 30)`` with
+        ``T`` the actuator's lag plus the equivalent lag of its rate limit.
     heading_bandwidth : float, optional
         Slope ``omega`` of the linear zone (1/s), the slower closed-loop pole near the target;
         default ``max(k/2, 1.1 omega_min)`` with ``omega_min = |b| + 2 sqrt(|a| c)`` of the
         braking model (the smallest slope that joins the curve smoothly).
     actuator_lag : float
         Time constant of the actuator (s, ``>= 0``) the rate loop must stay below.
+    actuator_rate_limit : float, optional
+        Slew limit of the actuator (input units/s, ``> 0``). It counts as a further lag of
+        ``(u_max - u_min) / (4 R)`` seconds in the default rate-loop bandwidth
+        (``docs/autopilot.md``).
     turn : {"shortest", "positive", "negative"}
         Direction of a new turn: the shortest from the point where a full brake would stop
         (default), or always positive / negative.
@@ -233,6 +237,7 @@ class TimeOptimalAutopilot:
     rate_bandwidth: float | None = None
     heading_bandwidth: float | None = None
     actuator_lag: float = 0.0
+    actuator_rate_limit: float | None = None
     turn: str = "shortest"
     r_max: float | None = None
     curves: tuple[BrakingCurve, BrakingCurve] = field(init=False, repr=False)
@@ -262,8 +267,16 @@ class TimeOptimalAutopilot:
             if not rm > 0.0:
                 raise InvalidParameterError("r_max", self.r_max, "> 0 rad/s (None for none)")
             object.__setattr__(self, "r_max", rm)
+        if self.actuator_rate_limit is not None:
+            R = check_finite("actuator_rate_limit", self.actuator_rate_limit)
+            if not R > 0.0:
+                raise InvalidParameterError("actuator_rate_limit", R, "> 0 (None for none)")
+            object.__setattr__(self, "actuator_rate_limit", R)
+            lag_eq = lag + (m.u_max - m.u_min) / (4.0 * R)
+        else:
+            lag_eq = lag
         if self.rate_bandwidth is None:
-            k = min(0.3 / h, 30.0, 0.45 / lag if lag > 0.0 else math.inf)
+            k = min(0.3 / h, 30.0, 0.45 / lag_eq if lag_eq > 0.0 else math.inf)
         else:
             k = check_finite("rate_bandwidth", self.rate_bandwidth)
             if not k > 0.0:
