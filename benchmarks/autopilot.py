@@ -140,26 +140,34 @@ def _paper_group(quick: bool) -> _Group:
                   window_end=15.0)
 
 
-def _identified_model(vehicle: Any, notes: list[str]) -> tuple[Any, str]:
-    """A yaw model of the coupled vehicle (rudder input): fitted from one 20/20 zig-zag log by
-    tot_identify if it is available, else the steady-turn reduction."""
+def _identified_model(vehicle: Any, notes: list[str]) -> tuple[Any, str, float | None]:
+    """A yaw model of the coupled vehicle with the rudder as its input, and the rudder angle
+    per unit of the model's input: fitted by tot_identify from one zig-zag log (20/20, or the
+    fin limit if smaller; 60 s at 20 Hz) when that package is available, else the vehicle's
+    steady-turn reduction."""
     try:
         from tot_identify import ZigZag, fit_yaw_model, synthesize_log
     except ImportError:
         notes.append("tot_identify is not available: the controllers use the steady-turn "
                      "reduction (rudder input) instead of an identified model")
-        return vehicle.reduce("steady-turn", input="rudder"), "steady-turn reduction (rudder)"
+        return (vehicle.reduce("steady-turn", input="rudder"), "steady-turn reduction (rudder)",
+                None)
     amp = min(math.radians(20.0), vehicle.delta_max)
     log = synthesize_log(vehicle, ZigZag(amp, math.radians(20.0)), 60.0, rate=20.0,
                          name=f"{vehicle.name} zig-zag")
     dmax = vehicle.delta_max
     res = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax,
                         name=f"{vehicle.name} identified")
+    src = (f"identified from one {math.degrees(amp):.3g}/20 zig-zag log (tot_identify, "
+           "60 s at 20 Hz)")
     if not res.success:
-        notes.append(f"the zig-zag fit failed ({res.message}): steady-turn reduction used")
-        return vehicle.reduce("steady-turn", input="rudder"), "steady-turn reduction (rudder)"
-    deg = round(math.degrees(amp))
-    return res.model, f"identified from one {deg}/20 zig-zag log (tot_identify, 60 s, 20 Hz)"
+        notes.append(f"the fit is not a success by tot_identify's criteria, its model is "
+                     f"used as fitted: {res.message}")
+        src += ", fit flagged"
+    m = res.model
+    notes.append(f"identified a = {m.a:.4g} 1/rad, b = {m.b:.4g} 1/s, alpha = {m.alpha:.4g} "
+                 f"s^2 (input: {getattr(res, 'input_sign', 1):+d} x rudder)")
+    return m, src, float(getattr(res, "input_sign", 1))
 
 
 def _coupled_groups(presets: Sequence[str]) -> list[_Group]:
@@ -170,8 +178,9 @@ def _coupled_groups(presets: Sequence[str]) -> list[_Group]:
     for name in presets:
         veh = Vehicle.preset(name)
         notes: list[str] = []
-        model, src = _identified_model(veh, notes)
-        plant = VehiclePlant.for_model(veh, model)
+        model, src, per = _identified_model(veh, notes)
+        plant = (VehiclePlant.for_model(veh, model) if per is None
+                 else VehiclePlant(veh, input="rudder", rudder_per_input=per))
         try:
             from tot_numeric import solve_min_time_turn
         except ImportError:
