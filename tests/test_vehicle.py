@@ -14,7 +14,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from test_vehicle_reference import dop853, reference_rhs  # tests/ is on sys.path
 
 from tot_closedform import plan
 from tot_closedform.errors import DivergenceError, InvalidFileError, InvalidParameterError
@@ -31,50 +31,6 @@ from tot_vehicle.dynamics import coefficients_from_vector
 REMUS = Vehicle.preset("remus100_prestero")
 NPS = Vehicle.preset("npsauv_healey")
 DEG = math.pi / 180.0
-
-
-# ----------------------------------------------------------------------------- reference
-def reference_rhs(veh: Vehicle, delta_of_t=None, actuator=None):
-    """The coupled equations written out again (numpy solve of the mass matrix).
-
-    ``delta_of_t(t)``: the rudder as a function of time (no rudder state); ``actuator``:
-    ``(cmd, R, T)`` for a rudder state with rate limit ``R`` and/or lag ``T``."""
-    m = veh.m
-    M = np.array([[m - veh.Y_vdot, m * veh.x_g - veh.Y_rdot],
-                  [m * veh.x_g - veh.N_vdot, veh.Iz - veh.N_rdot]])
-
-    def rhs(t, s):
-        u, v, r, psi = s[:4]
-        if actuator is None:
-            d = delta_of_t(t)
-        else:
-            d = s[6]
-        X = (veh.X_uu * u * abs(u) + (m + veh.X_vr) * v * r + (veh.X_rr + m * veh.x_g) * r ** 2
-             + veh.X_prop)
-        Y = (veh.Y_vv * v * abs(v) + veh.Y_rr * r * abs(r) + veh.Y_uv * u * v
-             + (veh.Y_ur - m) * u * r + veh.Y_uud * u * u * d)
-        N = (veh.N_vv * v * abs(v) + veh.N_rr * r * abs(r) + veh.N_uv * u * v
-             + (veh.N_ur - m * veh.x_g) * u * r + veh.N_uud * u * u * d)
-        vd, rd = np.linalg.solve(M, [Y, N])
-        out = [X / (m - veh.X_udot), vd, rd, r, u * math.cos(psi) - v * math.sin(psi),
-               u * math.sin(psi) + v * math.cos(psi)]
-        if actuator is not None:
-            cmd, R, T = actuator
-            c = cmd(t)
-            w = (c - d) / T if T else (0.0 if c == d else math.copysign(R, c - d))
-            if R is not None:
-                w = max(-R, min(R, w))
-            out.append(w)
-        return out
-
-    return rhs
-
-
-def dop853(rhs, y0, t0, t1, t_eval=None, events=None):
-    sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=1e-12, atol=1e-12,
-                    dense_output=True, events=events)
-    assert sol.status >= 0, sol.message
-    return sol
 
 
 def state_scale(veh: Vehicle) -> np.ndarray:

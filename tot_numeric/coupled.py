@@ -71,7 +71,7 @@ _NPAR = _NC + 10
 #: Ipopt options of the discovery collocation and the refinement (the caller's override them).
 IPOPT_COUPLED: dict[str, Any] = {"print_level": 0, "sb": "yes", "tol": 1e-10,
                                  "acceptable_tol": 1e-8, "max_iter": 1000,
-                                 "mu_strategy": "adaptive", "mumps_mem_percent": 200}
+                                 "mu_strategy": "monotone", "mumps_mem_percent": 200}
 IPOPT_REFINE: dict[str, Any] = {"print_level": 0, "sb": "yes", "tol": 1e-10,
                                 "constr_viol_tol": 1e-12, "acceptable_tol": 1e-8,
                                 "acceptable_constr_viol_tol": 1e-10, "max_iter": 150,
@@ -238,23 +238,40 @@ _REVERSIBLE: dict[bytes, tuple[float, float]] = {}
 
 
 def _check_reversible(vehicle: Vehicle) -> None:
-    """The full-rudder steady turns must have opposite signs, else the rudder cannot reverse
-    the vehicle's own turn and ``r = 0`` may be unreachable (UnreachableStateError)."""
+    """A vehicle unstable in straight running settles, rudder at 0, into a turn of its own. If
+    the full opposite rudder cannot reverse that turn (a simulation from it stays on the same
+    side), the turn is a trap from which ``r = 0`` is unreachable and the problem is refused
+    (UnreachableStateError), before any NLP is built."""
     key = vehicle.parameter_vector().tobytes() + np.float64(vehicle.delta_max).tobytes()
     rates = _REVERSIBLE.get(key)
     if rates is None:
-        from tot_vehicle.card import steady_turn
+        from tot_vehicle.card import settle_time
 
         plain = vehicle.replace(delta_rate_max=None, T_delta=None)
-        rates = tuple(steady_turn(plain, s * vehicle.delta_max, check=False).r
-                      for s in (1.0, -1.0))
+        rates = (0.0, 0.0)
+        if not _stable_straight(plain):
+            t_long = settle_time(plain)
+            # rudder at 0 from a small yaw rate: the vehicle's own turn (to +r)
+            own = plain.simulate(0.0, t_long, x0=(plain.U0, 0.0, 1e-3, 0.0),
+                                 output_dt=t_long / 8).final
+            if own.r > 1e-6:
+                back = -math.copysign(plain.delta_max, plain.N_uud)  # the rudder towards -r
+                f = plain.simulate(back, t_long, x0=(own.u, own.v, own.r, 0.0),
+                                   output_dt=t_long / 8).final
+                rates = (own.r, f.r)
         _REVERSIBLE[key] = rates
-    if not rates[0] * rates[1] < 0.0:
+    if rates[0] > 0.0 and rates[1] > 0.0:
         raise UnreachableStateError(
-            "delta_max", vehicle.delta_max, "a rudder that can turn the vehicle both ways",
-            detail=f"the full-rudder steady turns are {math.degrees(rates[0]):.4g} and "
-                   f"{math.degrees(rates[1]):.4g} deg/s: the rudder cannot stop the "
-                   "vehicle's own turn, so r = 0 cannot be reached")
+            "vehicle", vehicle.name or "vehicle", "a rudder that can reverse the vehicle's own "
+            "turn", detail=f"with the rudder at 0 it settles into a turn at "
+                           f"{math.degrees(rates[0]):.4g} deg/s, and the full opposite rudder "
+                           f"cannot stop it (it settles at {math.degrees(rates[1]):.4g} deg/s "
+                           "on the same side): r = 0 cannot be reached from that turn")
+
+
+def _stable_straight(vehicle: Vehicle) -> bool:
+    A = np.linalg.solve(vehicle.mass_matrix, vehicle.linear_sway_yaw())
+    return bool(np.all(np.linalg.eigvals(A).real < 0.0))  # straight running at U0
 
 
 # ============================================================================== dynamics
@@ -1163,6 +1180,9 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
         if not csol["converged"]:
             failures.append(f"N = {N}: the discovery collocation did not converge "
                             f"({csol['status']})")
+            if len(failures) > 1 and all("collocation did not converge" in f
+                                         for f in failures):
+                break  # it failed twice: a finer mesh will not help
             result = _result(req, (), np.zeros(0), success=False, status=csol["status"],
                              message="; ".join(failures), iterations=iterations, build=build,
                              solve=time.perf_counter() - t_start - build, method="collocation",
