@@ -81,7 +81,7 @@ _SMOOTH_EPS = 1e-4
 _DEFECT_TOL = 1e-7
 _DEFECT_TOL_COLLOCATION = 1e-2
 _COLLOCATION_SLACK = 1e-9  # the refined T* may exceed the collocation's T by this (relative)
-_NEWTON_FLOOR = 1e-10  # terminal residual (rad, rad/s, m/s) accepted at the integrator's floor
+_NEWTON_FLOOR = 1e-10  # conditions met to this (rad, rad/s, m/s): the integrator's noise ~5e-11
 
 
 class TurnPhase(NamedTuple):
@@ -769,9 +769,10 @@ class _Refine:
 
     def newton(self, req: _Request, durations: np.ndarray, max_iter: int = 40
                ) -> dict[str, Any]:
-        """Newton's method on the equality conditions (square structures): the Jacobian is
-        recomputed only when the residual falls by less than a factor 4 per step (a chord
-        iteration otherwise), with a backtracking line search on the residual's norm."""
+        """Newton's method on the equality conditions (square structures): the Jacobian from
+        the variational equations at the start and whenever the residual falls by less than a
+        factor 4 in a step, Broyden's rank-one update otherwise; a backtracking line search on
+        the residual's norm."""
         eq = ~self._ineq
         x = np.asarray(durations, dtype=float).copy()
         g, J = self.residuals(req, x)
@@ -799,9 +800,9 @@ class _Refine:
                 if np.isfinite(nn) and (nn < (1.0 - 1e-4 * alpha) * norm or nn <= 1e-14):
                     break
                 alpha *= 0.5
-                if alpha < 1e-4:
+                if alpha < 0.01:
                     break
-            if alpha < 1e-4:  # no more descent: at the integrator's noise floor, or stuck
+            if alpha < 0.01:  # no more descent: at the integrator's noise floor, or stuck
                 if norm <= _NEWTON_FLOOR:
                     status = "Newton: converged"
                     break
@@ -812,14 +813,17 @@ class _Refine:
                 status = "Newton: no descent"
                 break
             slow = nn > 0.25 * norm
+            dx = xn - x
+            dg = gn - g
             x, g, norm = xn, gn, nn
-            small = float(np.max(np.abs(alpha * step))) <= 1e-12 * max(1.0, float(np.sum(x)))
-            if norm <= 1e-14 or (small and norm <= _NEWTON_FLOOR):
+            if norm <= _NEWTON_FLOOR:  # the integrator's accuracy: T to ~1e-10 relative
                 status = "Newton: converged"
                 break
             if slow:
                 g, J = self.residuals(req, x)
                 n_jac += 1
+            else:  # Broyden's rank-one update of the Jacobian (superlinear, no integration)
+                J = J + np.outer(dg - J @ dx, dx) / float(dx @ dx)
         ok = status == "Newton: converged"
         feasible = ok and bool(np.all(x >= -1e-12 * max(1.0, float(np.sum(np.abs(x)))))) and (
             not np.any(self._ineq) or bool(np.all(g[self._ineq] <= 1e-10)))
@@ -937,20 +941,22 @@ def _pmp_check(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
         Lam = Ls[0]
     lam_grid.reverse()
 
-    def fg(zv: np.ndarray, ctrl: float) -> tuple[np.ndarray, np.ndarray]:
-        f_none, g_none, f_lag, g_lag = Fp(zv, ctrl, pf)
-        if nz == 4:
-            return np.asarray(f_none).ravel()[:4], np.asarray(g_none).ravel()[:4]
-        return np.asarray(f_lag).ravel(), np.asarray(g_lag).ravel()
+    Fm = _CACHE.get(("pmpmap", n_grid))
+    if Fm is None:
+        Fm = _CACHE[("pmpmap", n_grid)] = Fp.map(n_grid + 1)
 
+    def fg(Zs: np.ndarray, ctrl: float) -> tuple[np.ndarray, np.ndarray]:
+        """f and df/dcontrol at every grid state of a phase (columns)."""
+        f_none, g_none, f_lag, g_lag = Fm(Zs, ctrl, pf)
+        if nz == 4:
+            return np.asarray(f_none)[:4], np.asarray(g_none)[:4]
+        return np.asarray(f_lag), np.asarray(g_lag)
+
+    fgs = [fg(Zs, cmd) for _, _, cmd, Zs, _ in segs]
     eqs = []
     for i in range(len(segs) - 1):  # sigma = 0 at each switch (end of phase i)
-        _, _, cmd, Zs, _ = segs[i]
-        _, g = fg(Zs[:, -1], cmd)
-        eqs.append(g @ lam_grid[i][-1])
-    _, _, cmd_last, Zl, _ = segs[-1]
-    f_end, _ = fg(Zl[:, -1], cmd_last)
-    eqs.append(f_end @ lam_grid[-1][-1])
+        eqs.append(fgs[i][1][:, -1] @ lam_grid[i][-1])
+    eqs.append(fgs[-1][0][:, -1] @ lam_grid[-1][-1])
     A = np.vstack(eqs)
     rhs = np.zeros(A.shape[0])
     rhs[-1] = -1.0
@@ -959,20 +965,17 @@ def _pmp_check(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
     sig, Hs, ts = [], [], []
     bad = []
     t_cur = 0.0
-    sig_max = 0.0
     per_phase = []
-    for i, (_, T, cmd, Zs, _) in enumerate(segs):
-        s_ph = []
-        for j in range(n_grid + 1):
-            f, g = fg(Zs[:, j], cmd)
-            lam = lam_grid[i][j] @ nu
-            s_ph.append(float(g @ lam))
-            Hs.append(1.0 + float(f @ lam))
-            ts.append(t_cur + T * j / n_grid)
-        per_phase.append(np.array(s_ph))
-        sig.extend(s_ph)
-        sig_max = max(sig_max, float(np.max(np.abs(s_ph))))
+    for i, (_, T, _, _, _) in enumerate(segs):
+        f, g = fgs[i]
+        lam = np.stack([L @ nu for L in lam_grid[i]], axis=1)  # nz x (n_grid + 1)
+        s_ph = np.sum(g * lam, axis=0)
+        per_phase.append(s_ph)
+        sig.extend(s_ph.tolist())
+        Hs.extend((1.0 + np.sum(f * lam, axis=0)).tolist())
+        ts.extend((t_cur + T * np.arange(n_grid + 1) / n_grid).tolist())
         t_cur += T
+    sig_max = float(np.max(np.abs(sig)))
     for i, (name, _, cmd, _, _) in enumerate(segs):
         sp = per_phase[i][1:-1] * math.copysign(1.0, cmd)  # must be < 0 inside the phase
         wrong = sp > -1e-9 * sig_max
@@ -998,7 +1001,7 @@ def _reintegrate(req: _Request, structure: tuple[str, ...], durations: np.ndarra
     total = float(np.sum(durations))
     x0 = VehicleState(req.z0[0], req.z0[1], req.z0[2], req.z0[3], 0.0, 0.0,
                       req.z0[4] if req.kind != "none" else 0.0)
-    sim = simulate(req.sim_vehicle, sched, total, x0=x0, output_dt=total / 240.0)
+    sim = simulate(req.sim_vehicle, sched, total, x0=x0, output_dt=total / 160.0)
     f = sim.final
     scales = {"psi": max(abs(req.dpsi), 1e-6), "r": max(float(np.max(np.abs(sim.r))), 1e-9),
               "v": max(float(np.max(np.abs(sim.v))), 1e-6 * req.vehicle.U0),
@@ -1035,8 +1038,8 @@ def _phases(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
             sim: Simulation) -> tuple[TurnPhase, ...]:
     starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
     ends = starts + durations
-    a = sim.at(starts)
-    b = sim.at(np.minimum(ends, sim.t_end))
+    a = _recorded(sim, starts, right=True)
+    b = _recorded(sim, np.minimum(ends, sim.t_end), right=False)
     out = []
     for i, name in enumerate(structure):
         cmd = _phase_controls(req, name)[3]
@@ -1046,6 +1049,22 @@ def _phases(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
                              float(a.r[i]), float(b.r[i]), float(a.psi[i]), float(b.psi[i]),
                              float(a.v[i]), float(b.v[i])))
     return tuple(out)
+
+
+def _recorded(sim: Simulation, times: np.ndarray, right: bool) -> VehicleState:
+    """The state at phase boundaries: the simulation records every command change (both
+    sides of a rudder jump), so the recorded point is exact; :meth:`Simulation.at` otherwise."""
+    idx = []
+    for t in times:
+        k = int(np.searchsorted(sim.t, t, side="right" if right else "left"))
+        k = k - 1 if right else k
+        k = min(max(k, 0), sim.t.size - 1)
+        if abs(sim.t[k] - t) > 1e-12 * max(1.0, sim.t_end):
+            return sim.at(times)
+        idx.append(k)
+    ii = np.array(idx)
+    return VehicleState(sim.u[ii], sim.v[ii], sim.r[ii], sim.psi[ii], sim.x[ii], sim.y[ii],
+                        sim.delta[ii])
 
 
 def _result(req: _Request, structure: tuple[str, ...], durations: np.ndarray, *,
@@ -1241,19 +1260,21 @@ def _collocation_result(req: _Request, coll: _Collocation, csol: dict[str, Any],
 
 
 def _warm_durations(req: _Request, guess: CoupledTurnResult) -> np.ndarray | None:
-    """The guess's durations, the first (turning) phase stretched by the heading difference at
-    the guess's peak rate."""
+    """The guess's durations, its longest phase (where most of the turn happens) stretched by
+    the heading difference at the rate the guess has at that phase's end."""
     if not guess.phases or guess.terminal != req.terminal:
         return None
     kinds = {p.kind[:-1] for p in guess.phases}
-    if ("bang" in kinds) != (req.kind == "none"):
+    if ("bang" in kinds) != (req.kind == "none") or ("lag" in kinds) != (req.kind in (
+            "lag", "ratelag")) or (kinds & {"ramp", "hold"} and req.R is None):
         return None
     d = np.array([p.duration for p in guess.phases], dtype=float)
     old = guess.psi3 - guess.psi0
     if old * req.dpsi <= 0.0:
         return None
-    rate = max(float(np.max(np.abs(guess.r))), 1e-6) if guess.r.size else 1e-6
-    d[0] = max(d[0] + (abs(req.dpsi) - abs(old)) / rate, 0.05 * d[0])
+    i = int(np.argmax(d))
+    rate = max(abs(guess.phases[i].r_end), 1e-6)
+    d[i] = max(d[i] + (abs(req.dpsi) - abs(old)) / rate, 0.05 * d[i])
     return d
 
 

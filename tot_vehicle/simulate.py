@@ -64,7 +64,13 @@ def _integrators(rtol: float, atol: float) -> tuple[ca.Function, ca.Function]:
     grid = np.linspace(0.0, 1.0, _K + 1)[1:]
     chunk = ca.integrator("tot_vehicle_chunk", "cvodes", dae, 0.0, grid, opts)
     one = ca.integrator("tot_vehicle_step", "cvodes", dae, 0.0, [1.0], opts)
-    return chunk, one.map(_BLOCK)
+    return chunk, one
+
+
+@lru_cache(maxsize=32)
+def _mapped(rtol: float, atol: float, n: int) -> ca.Function:
+    """The single-step integrator mapped over ``n`` queries (sizes 1, 4, 16, 64)."""
+    return _integrators(rtol, atol)[1].map(n)
 
 
 def state_vector(vehicle: Vehicle, x0: Any) -> np.ndarray:
@@ -172,18 +178,21 @@ class Simulation:
         starts, z0, pr = self._chunks
         j = np.clip(np.searchsorted(starts, flat, side="right") - 1, 0, starts.size - 1)
         h = flat - starts[j]
-        _, F = _integrators(self.rtol, self.atol)
         out = np.empty((7, flat.size))
         for b0 in range(0, flat.size, _BLOCK):
             sl = slice(b0, min(b0 + _BLOCK, flat.size))
             n = sl.stop - sl.start
-            Z = np.zeros((7, _BLOCK))
-            P = np.zeros((_NP + 4, _BLOCK))
-            P[:, :] = pr[:, [j[sl.start]]]  # harmless padding
+            size = next(k for k in (1, 4, 16, _BLOCK) if k >= n)
+            F = _mapped(self.rtol, self.atol, size)
+            Z = np.zeros((7, size))
+            P = np.zeros((_NP + 4, size))
+            Z[:, :] = z0[:, [j[sl.start]]]  # harmless padding
+            P[:, :] = pr[:, [j[sl.start]]]
+            P[_NP, :] = 0.0
             Z[:, :n] = z0[:, j[sl]]
             P[:, :n] = pr[:, j[sl]]
             P[_NP, :n] = h[sl]
-            res = np.asarray(F(x0=Z, p=P)["xf"])
+            res = np.asarray(F(x0=Z, p=P)["xf"]).reshape(7, size)
             out[:, sl] = res[:, :n]
         shaped = [out[i].reshape(tt.shape) for i in range(7)]
         if tt.ndim == 0:
