@@ -831,12 +831,15 @@ class _Refine:
                 "converged": feasible, "iterations": it, "residual": norm, "g": g,
                 "jacobians": n_jac}
 
-    def solve(self, req: _Request, durations: np.ndarray) -> dict[str, Any]:
+    def solve(self, req: _Request, durations: np.ndarray, newton_only: bool = False
+              ) -> dict[str, Any]:
         t0 = time.perf_counter()
         build = 0.0
-        if self.square:
-            out = self.newton(req, durations)
-            if out["converged"]:
+        if self.square or newton_only:
+            out = self.newton(req, durations) if self.square else {
+                "durations": durations, "status": "not square", "converged": False,
+                "iterations": 0}
+            if out["converged"] or newton_only:
                 out["time_s"] = time.perf_counter() - t0
                 out["build_s"] = 0.0
                 out["method"] = "newton"
@@ -845,7 +848,15 @@ class _Refine:
         lbg = np.where(self._ineq, -np.inf, 0.0)
         ubg = np.zeros(self._ineq.size)
         x0 = np.maximum(np.asarray(durations, dtype=float), 0.0)
-        sol = solver(x0=x0, p=req.params(), lbx=0.0, ubx=np.inf, lbg=lbg, ubg=ubg)
+        ub = 10.0 * max(float(np.sum(x0)), 1e-3)  # no phase longer than 10x the guessed turn
+        try:
+            sol = solver(x0=x0, p=req.params(), lbx=0.0, ubx=ub, lbg=lbg, ubg=ubg)
+        except RuntimeError as exc:  # CVODES gave up inside Ipopt's evaluations
+            return {"durations": x0, "status": "integrator failure: "
+                    + (str(exc).strip().splitlines() or ["?"])[-1][-120:],
+                    "converged": False, "iterations": 0,
+                    "time_s": time.perf_counter() - t0 - build, "build_s": build,
+                    "method": "ipopt"}
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         x = np.asarray(sol["x"]).ravel()
@@ -1261,7 +1272,7 @@ def _collocation_result(req: _Request, coll: _Collocation, csol: dict[str, Any],
 
 def _warm_durations(req: _Request, guess: CoupledTurnResult) -> np.ndarray | None:
     """The guess's durations, its longest phase (where most of the turn happens) stretched by
-    the heading difference at the rate the guess has at that phase's end."""
+    the heading difference at that phase's mean yaw rate."""
     if not guess.phases or guess.terminal != req.terminal:
         return None
     kinds = {p.kind[:-1] for p in guess.phases}
@@ -1273,7 +1284,10 @@ def _warm_durations(req: _Request, guess: CoupledTurnResult) -> np.ndarray | Non
     if old * req.dpsi <= 0.0:
         return None
     i = int(np.argmax(d))
-    rate = max(abs(guess.phases[i].r_end), 1e-6)
+    ph = guess.phases[i]
+    rate = abs(ph.psi_end - ph.psi_start) / ph.duration if ph.duration > 0 else 0.0
+    if not rate > 1e-9:
+        return None
     d[i] = max(d[i] + (abs(req.dpsi) - abs(old)) / rate, 0.05 * d[i])
     return d
 
@@ -1337,7 +1351,7 @@ def _refine_one(req: _Request, structure: tuple[str, ...], durations: np.ndarray
     for _ in range(len(structure) + 1):
         nlp, b = _refine_nlp(req.kind, req.terminal, structure,
                              _freeze(acc.get("ipopt_user")))
-        rsol = nlp.solve(req, durations)
+        rsol = nlp.solve(req, durations, newton_only=bool(acc.get("warm")))
         acc["build"] += b + rsol["build_s"]
         timings["refine_build_s"] = timings.get("refine_build_s", 0.0) + b + rsol["build_s"]
         timings["refine_solve_s"] = timings.get("refine_solve_s", 0.0) + rsol["time_s"]
@@ -1393,7 +1407,7 @@ def _refine_and_verify(req: _Request, structure: tuple[str, ...], durations: np.
     """Refine each candidate structure (:func:`_candidates`) and return the first verified
     result, or the last failure."""
     acc = {"timings": info["timings"], "build": build, "iterations": iterations,
-           "ipopt_user": info.get("ipopt_user")}
+           "ipopt_user": info.get("ipopt_user"), "warm": warm_start}
     result: CoupledTurnResult | None = None
     notes: list[str] = []
     for struct, dur, label in _candidates(req, tuple(structure), durations, pulses):
