@@ -89,7 +89,7 @@ def test_refined_turn_meets_target_in_independent_integration(veh, deg, terminal
 
 
 def test_structure_is_not_the_one_switch_profile():
-    """DESIGN: ending on a straight course is not the paper's bang-bang with one switch."""
+    """Ending on a straight course is not the paper's bang-bang with one switch."""
     res = solve_min_time_turn(REMUS, 90 * DEG, terminal="straight")
     assert res.success and len(res.structure) == 3 and len(res.switch_times) == 2
     head = solve_min_time_turn(REMUS, 90 * DEG, terminal="heading")

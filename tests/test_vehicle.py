@@ -194,9 +194,9 @@ def test_time_schedule_equals_duration_schedule():
 
 # ----------------------------------------------------------------------------- facts
 def test_prestero_full_rudder_facts():
-    """DESIGN facts: full rudder -13.6 deg from straight running at 1.54 m/s: r peaks near
-    14.1 deg/s after about 1.7 s and settles at 12.19 deg/s with v = -0.077 m/s, u = 1.284 m/s;
-    frozen-sway terminal rate 10.1 deg/s."""
+    """The printed facts (docs/vehicle.md, section 2): full rudder -13.6 deg from straight
+    running at 1.54 m/s: r peaks near 14.1 deg/s after about 1.7 s and settles at 12.19 deg/s
+    with v = -0.077 m/s, u = 1.284 m/s; frozen-sway terminal rate 10.1 deg/s."""
     veh = REMUS
     assert veh.U0 == 1.54 and abs(veh.delta_max - 13.6 * DEG) < 1e-15
     rhs = reference_rhs(veh, lambda t: -veh.delta_max)
@@ -241,7 +241,7 @@ def test_stability_index_and_eigenvalues():
             J[:, j] = (np.array(rhs(0, sp))[[1, 2]] - np.array(rhs(0, sm))[[1, 2]]) / (2 * h)
         ev = np.sort_complex(np.linalg.eigvals(J))
         np.testing.assert_allclose(np.sort_complex(card.eigenvalues), ev, rtol=1e-6)
-    assert REMUS.stability_index < 0  # DESIGN: the Munk moment dominates
+    assert REMUS.stability_index < 0  # the Munk moment dominates (docs/vehicle.md, section 5)
 
 
 def test_unstable_vehicle_turns_with_rudder_zero():
@@ -275,7 +275,7 @@ def test_frozen_sway_reduction_formulas():
     assert m.b == pytest.approx(veh.N_ur * veh.U0 / alpha, rel=1e-15)
     assert m.u_max == pytest.approx(abs(veh.N_uud) * veh.U0 ** 2 * veh.delta_max, rel=1e-15)
     assert "frozen-sway" in m.name and "moment" in m.name and m.input == "moment"
-    # DESIGN section 7: alpha = 8.33, a = -11.28, b = -0.370 at 1.54 m/s
+    # the printed reduction: alpha = 8.33, a = -11.28, b = -0.370 at 1.54 m/s
     assert round(m.alpha, 2) == 8.33 and round(m.a, 2) == -11.28 and round(m.b, 3) == -0.370
     # a positive moment is a negative rudder angle
     assert m.rudder(m.u_max) == pytest.approx(-veh.delta_max)

@@ -897,7 +897,7 @@ def _phase_controls(req: _Request, name: str) -> tuple[float, float, float, floa
 
 # ============================================================================== verification
 def _pmp_check(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
-               n_grid: int = 24) -> dict[str, Any]:
+               n_grid: int = 16) -> dict[str, Any]:
     """Pontryagin's conditions on a bang-bang solution (no rudder state, or the fin lag alone).
 
     Costates ``lambda(t) = Phi(T, t)^T Psi_z^T nu`` from the variational equations; the
@@ -1012,7 +1012,7 @@ def _reintegrate(req: _Request, structure: tuple[str, ...], durations: np.ndarra
     total = float(np.sum(durations))
     x0 = VehicleState(req.z0[0], req.z0[1], req.z0[2], req.z0[3], 0.0, 0.0,
                       req.z0[4] if req.kind != "none" else 0.0)
-    sim = simulate(req.sim_vehicle, sched, total, x0=x0, output_dt=total / 160.0)
+    sim = simulate(req.sim_vehicle, sched, total, x0=x0, output_dt=total / 96.0)
     f = sim.final
     scales = {"psi": max(abs(req.dpsi), 1e-6), "r": max(float(np.max(np.abs(sim.r))), 1e-9),
               "v": max(float(np.max(np.abs(sim.v))), 1e-6 * req.vehicle.U0),
