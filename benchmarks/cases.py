@@ -5,18 +5,20 @@ A :class:`Case` is one manoeuvre of one vehicle: ``psi0 = 0`` to ``psi3 = dpsi``
 ``r0`` to ``r3`` with an optional rate limit ``r_max``. Every number is in SI units (rad, rad/s).
 
 Scaling. Each vehicle has a *reference rate* ``r_ref``: the smaller of its two terminal rates
-(the yaw rate full torque approaches asymptotically, DESIGN.md section 2), or, for a vehicle
+(the yaw rate full torque approaches asymptotically, ``docs/model.md``), or, for a vehicle
 without damping (``a = b = 0``, infinite terminal rate), ``sqrt(c_max * 1 rad)``. Rate limits
 and boundary rates are fractions of ``r_ref``; headings are multiples of ``D``, the heading
 change of accelerating from rest to ``0.8 r_ref`` and braking back to rest (the paper's
 ``psi1* + dpsi3*``, the threshold between its "short" and "long" moves at that cruise rate).
+A case label reads ``<k>D<sign>[ lim][ r0r3]``: ``k`` multiples of ``D``, the direction, ``lim``
+for ``r_max = 0.8 r_ref``, ``r0r3`` for ``r0 = 0.3 r_ref``, ``r3 = 0.2 r_ref`` (signed like the
+move; without it rest to rest).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from pathlib import Path
 from typing import Any
 
 __all__ = [
@@ -25,7 +27,6 @@ __all__ = [
     "LIMIT_FRACTION",
     "RATE_FRACTIONS",
     "default_cases",
-    "load_models",
     "reference_rate",
     "long_move_distance",
 ]
@@ -58,18 +59,21 @@ class Case:
     paper: bool = True
     move: str = ""  # "short" / "long" in units of D (informative)
     guess: str = "plan"  # numeric initial guess: "plan" (warm start) or "search" (cold)
+    ipopt: tuple[tuple[str, Any], ...] = ()  # Ipopt options (name, value) of the numeric solves
 
     @property
     def key(self) -> str:
         rm = "none" if self.r_max is None else f"{self.r_max:.10g}"
         ns = ",".join(str(n) for n in self.intervals)
         g = "" if self.guess == "plan" else f"|guess={self.guess}"
+        ip = "" if not self.ipopt else "|ipopt=" + ";".join(f"{k}={v!r}" for k, v in self.ipopt)
         return (f"{self.vehicle}|dpsi={self.dpsi:.10g}|r0={self.r0:.10g}|r3={self.r3:.10g}"
-                f"|rmax={rm}|N={ns}|mp={int(self.multiphase)}|paper={int(self.paper)}{g}")
+                f"|rmax={rm}|N={ns}|mp={int(self.multiphase)}|paper={int(self.paper)}{g}{ip}")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["intervals"] = list(self.intervals)
+        d["ipopt"] = [list(kv) for kv in self.ipopt]
         d["key"] = self.key
         return d
 
@@ -78,6 +82,8 @@ class Case:
         fields = {k: d[k] for k in cls.__dataclass_fields__ if k in d}
         if "intervals" in fields:
             fields["intervals"] = tuple(int(n) for n in fields["intervals"])
+        if "ipopt" in fields:
+            fields["ipopt"] = tuple((str(k), v) for k, v in fields["ipopt"])
         return cls(**fields)
 
 
@@ -127,24 +133,4 @@ def default_cases(name: str, model: Any, distances: tuple[float, ...] = DEFAULT_
                              f"{' r0r3' if moving else ''}")
                     out.append(Case(vehicle=name, dpsi=sgn * k * D, r0=r0, r3=r3, r_max=r_max,
                                     label=label, intervals=tuple(intervals), move=move))
-    return out
-
-
-def load_models(vehicles: list[str] | None = None, files: list[str] | None = None
-                ) -> dict[str, Any]:
-    """``{name: YawModel}`` for preset names (default: every preset of
-    :func:`tot_closedform.vehicle_names`) and user TOML files (named by their ``name`` field
-    or file stem)."""
-    from tot_closedform import load_vehicle, vehicle_names
-
-    out: dict[str, Any] = {}
-    names = vehicle_names() if vehicles is None else list(vehicles)
-    for n in names:
-        out[n] = load_vehicle(n)
-    for f in files or []:
-        m = load_vehicle(Path(f))
-        name = m.name or Path(f).stem
-        while name in out:
-            name += "'"
-        out[name] = m
     return out

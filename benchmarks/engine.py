@@ -2,25 +2,36 @@
 per finished case so that an interrupted run resumes where it stopped and loses nothing.
 
 The JSONL file is the record: every finished case is appended (``flush`` + ``fsync``) by the
-parent process as soon as it is done; on resume the cases whose ``key`` is already in the file
-are skipped. A line cut short by a kill is ignored (and the case solved again).
+parent process as soon as it is done, with what was measured (:func:`benchmarks.runner.
+measure_case`; the checks are evaluated afresh by every run that reports them). A run resumes
+by default: the cases whose ``key`` is already in the file are not solved again, provided the
+line was written by the same software (``code``: a digest of the solver and benchmark sources
+and the CasADi version) for the same vehicle numbers (``model``); other lines are stale and
+their cases are solved again. A line cut short by a kill is ignored (and its case solved
+again).
+
+Ctrl-C (:mod:`benchmarks.interrupt`): the case being solved is dropped, every finished case is
+already on disk, pool workers are stopped (they ignore SIGINT, so none of them returns an
+interrupted solve) and ``KeyboardInterrupt`` propagates.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
-from collections.abc import Iterable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from . import runner
+from . import interrupt, runner
 from .cases import Case
 from .runner import Tolerances
 
-__all__ = ["execute", "read_jsonl", "append_jsonl"]
+__all__ = ["execute", "read_jsonl", "append_jsonl", "RunRecord", "code_digest", "model_numbers"]
 
 
 def _clean(v: Any) -> Any:
@@ -46,6 +57,7 @@ def _restore(v: Any) -> Any:
 def read_jsonl(path: Path) -> list[dict[str, Any]]:
     """Rows of a results JSONL file (malformed lines, e.g. one cut short by a kill, skipped)."""
     rows: list[dict[str, Any]] = []
+    path = Path(path)
     if not path.exists():
         return rows
     with open(path, encoding="utf-8") as fh:
@@ -58,15 +70,17 @@ def read_jsonl(path: Path) -> list[dict[str, Any]]:
             except json.JSONDecodeError:
                 continue
             if isinstance(row, dict) and "key" in row:
-                rows.append({k: (v if k == "failures" else _restore(v)) for k, v in row.items()})
+                rows.append({k: (v if k in ("failures", "model", "ipopt") else _restore(v))
+                             for k, v in row.items()})
     return rows
 
 
 def append_jsonl(path: Path, row: dict[str, Any]) -> None:
-    """Append one row as a JSON line, durably (``fsync``), starting on a fresh line."""
+    """Append one row as a JSON line, durably (``fsync``), starting on a fresh line; an
+    interrupt is held back until the line is complete."""
     path.parent.mkdir(parents=True, exist_ok=True)
     data = json.dumps(_clean(row), sort_keys=True)
-    with open(path, "a+b") as fh:
+    with interrupt.critical(), open(path, "a+b") as fh:
         fh.seek(0, os.SEEK_END)
         if fh.tell() > 0:
             fh.seek(-1, os.SEEK_END)
@@ -75,6 +89,33 @@ def append_jsonl(path: Path, row: dict[str, Any]) -> None:
         fh.write(data.encode("utf-8") + b"\n")
         fh.flush()
         os.fsync(fh.fileno())
+
+
+@lru_cache(maxsize=1)
+def code_digest() -> str:
+    """A digest of what produces a measurement: the sources of ``tot_closedform``,
+    ``tot_numeric``, :mod:`benchmarks.runner` and :mod:`benchmarks.cases`, and the CasADi
+    version. A results line with another digest is stale."""
+    import importlib
+
+    import casadi
+
+    h = hashlib.sha256(f"casadi {casadi.__version__}".encode())
+    files: list[Path] = []
+    for pkg in ("tot_closedform", "tot_numeric"):
+        root = Path(importlib.import_module(pkg).__file__).parent
+        files += sorted(root.rglob("*.py"))
+    here = Path(__file__).parent
+    files += [here / "runner.py", here / "cases.py"]
+    for f in files:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def model_numbers(model: Any) -> dict[str, float]:
+    """The numbers of a vehicle that a measurement depends on."""
+    return {k: float(getattr(model, k)) for k in ("a", "b", "alpha", "u_max", "u_min")}
 
 
 def _progress(console: Any, total: int, description: str, enabled: bool) -> Any:
@@ -87,103 +128,174 @@ def _progress(console: Any, total: int, description: str, enabled: bool) -> Any:
         TimeRemainingColumn,
     )
 
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), TimeRemainingColumn(), console=console,
-                    disable=not enabled, transient=False)
+    return Progress(TextColumn("{task.description}", markup=False, style="bold"), BarColumn(),
+                    MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
+                    console=console, disable=not enabled, transient=False)
 
 
-def _pool_call(case_dict: dict[str, Any], model: Any, tol: dict[str, float],
-               inject: dict[str, float]) -> dict[str, Any]:
-    return runner.run_case(Case.from_dict(case_dict), model, Tolerances(**tol), inject)
+def _pool_call(args: tuple[dict[str, Any], Any]) -> dict[str, Any]:
+    case_dict, model = args
+    return runner.measure_case(Case.from_dict(case_dict), model)
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """What :func:`execute` did.
+
+    Attributes
+    ----------
+    rows : list of dict
+        The evaluated rows (:func:`benchmarks.runner.evaluate`), in task order.
+    solved : int
+        Cases solved by this run.
+    resumed : int
+        Cases taken from the results file (solved by an earlier run of the same software).
+    stale : int
+        Cases of the results file solved again (other software or other vehicle numbers).
+    jsonl : Path
+        The results file.
+    """
+
+    rows: list[dict[str, Any]]
+    solved: int
+    resumed: int
+    stale: int
+    jsonl: Path
 
 
 def execute(tasks: Iterable[tuple[Case, Any]], jsonl: Path, *, jobs: int = 1,
-            dask: str | None = None, resume: bool = True, tolerances: Tolerances | None = None,
-            inject: dict[str, float] | None = None, console: Any = None,
-            description: str = "cases", progress: bool = True) -> list[dict[str, Any]]:
-    """Solve every ``(case, model)`` task and return the rows in task order.
+            dask: str | Any | None = None, resume: bool = True,
+            tolerances: Tolerances | None = None, inject: dict[str, float] | None = None,
+            console: Any = None, description: str = "cases", progress: bool = True
+            ) -> RunRecord:
+    """Solve every ``(case, model)`` task, record it in ``jsonl`` and return the evaluated rows.
 
-    ``resume=True`` keeps the rows already in ``jsonl`` (matched by ``case.key``) and solves only
-    the others; ``resume=False`` starts the file afresh. ``jobs > 1`` uses a process pool,
-    ``dask`` the address of a Dask scheduler (``tcp://host:port``) or a
-    ``distributed.Client``."""
+    ``resume=True`` keeps the rows already in ``jsonl`` (matched by ``case.key``, the code
+    digest and the vehicle numbers) and solves only the others; ``resume=False`` starts the
+    file afresh. ``jobs > 1`` uses a process pool, ``dask`` the address of a Dask scheduler
+    (``tcp://host:port``) or a ``distributed.Client``. ``inject`` perturbs the evaluated times
+    (never the record); default: :func:`benchmarks.runner.env_inject`.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        Ctrl-C: every case finished before it is in ``jsonl``, the one being solved is not.
+    """
     tasks = list(tasks)
     tol = tolerances or Tolerances()
     inject = runner.env_inject() if inject is None else dict(inject)
     jsonl = Path(jsonl)
+    code = code_digest()
+    want = {c.key: model_numbers(m) for c, m in tasks}
     done: dict[str, dict[str, Any]] = {}
+    stale: set[str] = set()
     if resume:
         for row in read_jsonl(jsonl):
-            done[row["key"]] = row
+            k = row["key"]
+            if k not in want:
+                continue
+            if row.get("code") == code and row.get("model") == want[k]:
+                done[k] = row
+                stale.discard(k)
+            elif k not in done:
+                stale.add(k)
     else:
         jsonl.parent.mkdir(parents=True, exist_ok=True)
         jsonl.write_text("")
-    todo = [(c, m) for c, m in tasks if c.key not in done]
+    todo: list[tuple[Case, Any]] = []
     seen: set[str] = set()
-    todo = [(c, m) for c, m in todo if not (c.key in seen or seen.add(c.key))]
+    for c, m in tasks:
+        if c.key not in done and c.key not in seen:
+            seen.add(c.key)
+            todo.append((c, m))
     new: dict[str, dict[str, Any]] = {}
+    models = {c.key: m for c, m in tasks}
 
     def finish(row: dict[str, Any]) -> None:
+        row = {**row, "code": code, "model": model_numbers(models[row["key"]])}
         append_jsonl(jsonl, row)
         new[row["key"]] = row
 
-    n_skip = len(tasks) - len(todo)
-    with _progress(console, len(tasks), description, progress) as prog:
-        task = prog.add_task(description + (f" ({n_skip} resumed)" if n_skip else ""),
-                             total=len(tasks), completed=n_skip)
-        if not todo:
-            pass
-        elif dask is not None:
-            _run_dask(todo, dask, tol, inject, finish, lambda: prog.advance(task))
-        elif jobs > 1 and len(todo) > 1:
-            _run_pool(todo, jobs, tol, inject, finish, lambda: prog.advance(task))
-        else:
-            for c, m in todo:
-                finish(runner.run_case(c, m, tol, inject))
+    n_done = len(tasks) - len(todo)
+    note = f" ({n_done} resumed)" if n_done else ""
+    try:
+        with _progress(console, len(tasks), description, progress) as prog:
+            task = prog.add_task(description + note, total=len(tasks), completed=n_done)
+
+            def advance() -> None:
                 prog.advance(task)
+
+            if not todo:
+                pass
+            elif dask is not None:
+                _run_dask(todo, dask, finish, advance)
+            elif jobs > 1 and len(todo) > 1:
+                _run_pool(todo, jobs, finish, advance)
+            else:
+                for c, m in todo:
+                    finish(runner.measure_case(c, m))
+                    advance()
+    except KeyboardInterrupt:
+        interrupt.acknowledge()  # being handled: the finished cases are on disk
+        raise
     out = []
+    emitted: set[str] = set()
     for c, _ in tasks:
         row = new.get(c.key) or done.get(c.key)
-        if row is not None and (not out or out[-1]["key"] != c.key):
-            out.append(row)
-    return out
+        if row is not None and c.key not in emitted:
+            emitted.add(c.key)
+            out.append(runner.evaluate(row, tol, inject))
+    return RunRecord(rows=out, solved=len(new), resumed=len(done), stale=len(stale),
+                     jsonl=jsonl)
 
 
-def _run_pool(todo: list[tuple[Case, Any]], jobs: int, tol: Tolerances,
-              inject: dict[str, float], finish: Any, advance: Any) -> None:
+def _run_pool(todo: list[tuple[Case, Any]], jobs: int, finish: Callable[[dict], None],
+              advance: Callable[[], None]) -> None:
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")  # no fork of a process holding CasADi/Rich threads
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as ex:
-        pending = {ex.submit(_pool_call, c.to_dict(), m, tol.to_dict(), inject)
-                   for c, m in todo}
-        try:
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    finish(f.result())
-                    advance()
-        except BaseException:
-            for f in pending:
-                f.cancel()
-            raise
-
-
-def _run_dask(todo: list[tuple[Case, Any]], address: Any, tol: Tolerances,
-              inject: dict[str, float], finish: Any, advance: Any) -> None:
+    pool = ctx.Pool(min(jobs, len(todo)), initializer=interrupt.ignore_sigint)
     try:
-        from distributed import Client, as_completed
-    except ImportError as exc:  # pragma: no cover - optional extra
-        raise SystemExit("--dask needs the optional extra: pip install 'tot[dask]'") from exc
+        results = pool.imap_unordered(_pool_call, [(c.to_dict(), m) for c, m in todo])
+        try:
+            for row in results:
+                finish(row)
+                advance()
+        except KeyboardInterrupt:
+            interrupt.acknowledge()
+            while True:  # keep what the workers finished before the interrupt
+                try:
+                    row = results.next(timeout=0)
+                except (StopIteration, mp.TimeoutError):
+                    break
+                finish(row)
+            raise
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def _run_dask(todo: list[tuple[Case, Any]], address: Any, finish: Callable[[dict], None],
+              advance: Callable[[], None]) -> None:
+    from distributed import Client, as_completed
+
     own = not isinstance(address, Client)
     client = Client(address) if own else address
     try:
-        futs = [client.submit(_pool_call, c.to_dict(), m, tol.to_dict(), inject, pure=False)
-                for c, m in todo]
+        futs = [client.submit(_pool_call, (c.to_dict(), m), pure=False) for c, m in todo]
+        taken: set[Any] = set()
         try:
             for f in as_completed(futs):
                 finish(f.result())
+                taken.add(f.key)
                 advance()
+        except KeyboardInterrupt:
+            interrupt.acknowledge()
+            for f in futs:  # keep what the workers finished before the interrupt
+                if f.key not in taken and f.status == "finished":
+                    finish(f.result())
+            client.cancel(futs)
+            raise
         except BaseException:
             client.cancel(futs)
             raise

@@ -1,4 +1,8 @@
-"""Figures of the benchmark (matplotlib, Agg backend, PNG)."""
+"""Figures of the benchmark (matplotlib, PNG), units on every axis.
+
+No backend is selected here (library code never does): ``tot-bench`` selects Agg when
+``MPLBACKEND`` is unset, a caller chooses its own.
+"""
 
 from __future__ import annotations
 
@@ -6,20 +10,22 @@ import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import matplotlib.ticker
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import matplotlib.ticker  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .report import method_names  # noqa: E402
+from .report import method_names
 
 __all__ = ["plot_trajectory", "plot_convergence", "plot_paper_penalty", "plot_accuracy",
            "plot_speed", "paper_penalty_table"]
 
 
 def _save(fig: Any, path: Path) -> Path:
+    from . import interrupt
+
+    if interrupt.interrupted():  # nothing is written after an interrupt
+        plt.close(fig)
+        raise KeyboardInterrupt
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
@@ -49,15 +55,17 @@ def plot_trajectory(model: Any, psi0: float, psi3: float, r0: float, r3: float,
         for s in tr.switch_times:
             ax.axvline(s, color="0.6", lw=0.8, ls=":")
     if paper is not None:
-        tp = np.linspace(paper.t0, paper.t3, 600)
-        tp[-1] = np.nextafter(paper.t3, paper.t0)
+        tp = np.linspace(0.0, paper.duration, 600)
+        tp[-1] = np.nextafter(paper.duration, 0.0)
         ps = paper.at(tp)
         for ax, y in zip(axs, (ps.u, ps.r, ps.rdot, ps.psi), strict=True):
             ax.plot(tp, y, "--", color="C3", lw=1.2, label="paper eq. 10-33 (corrected)")
     if numeric is not None and getattr(numeric, "t", None) is not None and len(numeric.t):
+        from tot_closedform.dynamics import yaw_acceleration
+
         tn, un, rn, pn = (np.asarray(x, float) for x in (numeric.t, numeric.u, numeric.r,
                                                            numeric.psi))
-        rdn = model.f(rn, un)
+        rdn = yaw_acceleration(rn, un, model.a, model.b, model.alpha)
         step = max(1, len(tn) // 80)
         for ax, y in zip(axs, (un, rn, rdn, pn), strict=True):
             ax.plot(tn[::step], y[::step], "o", ms=3.5, mfc="none", color="C1",
@@ -104,9 +112,10 @@ def plot_convergence(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.set_xticks(ns)
         ax.set_xticklabels([f"{int(n)}" for n in ns])
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    ax.set_xlabel("collocation intervals N")
-    ax.set_ylabel("|T - T*| / T*")
-    ax.set_title(f"Convergence of the arrival time ({len(rows)} cases)")
+    ax.set_xlabel("collocation intervals N (count)")
+    ax.set_ylabel("|T - T*| / T*  (relative, dimensionless)")
+    ax.set_title(f"Convergence of the arrival time ({len(rows)} cases; thin grey: each case, "
+                 f"values below {floor:g} drawn at {floor:g})", fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -121,7 +130,9 @@ def paper_penalty_table(models: dict[str, Any], ks: np.ndarray | None = None,
     short for that cruise rate the paper hands it to a numeric solver; the exact rate-limited
     optimum ``plan(r_max = k r_inf)`` stands in and the point is marked ``short``."""
     from tot_closedform import plan
-    from tot_closedform.paper import ShortMoveError, paper_trajectory
+    from tot_closedform.errors import ShortMoveError
+
+    from .runner import paper_construction
 
     ks = np.array([0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.97, 0.99]) if ks is None else ks
     out = []
@@ -134,7 +145,7 @@ def paper_penalty_table(models: dict[str, Any], ks: np.ndarray | None = None,
             for k in ks:
                 r1 = float(k) * rinf
                 try:
-                    T = paper_trajectory(m, 0.0, d, r1).duration
+                    T = paper_construction(m, 0.0, d, 0.0, 0.0, r1).duration
                     src = "paper"
                 except ShortMoveError:
                     T = plan(m, 0.0, d, r_max=r1).duration
@@ -144,30 +155,46 @@ def paper_penalty_table(models: dict[str, Any], ks: np.ndarray | None = None,
     return out
 
 
+#: Penalties below this (%) are drawn on it: a log axis has no 0 (short moves: exactly 0).
+PENALTY_FLOOR_PCT = 1e-4
+
+
 def plot_paper_penalty(table: list[dict[str, Any]], path: Path) -> Path:
-    """The paper against the optimum: penalty (%) of cruising at k r_inf, per vehicle."""
+    """The paper against the optimum: time penalty (%) of cruising at ``k r_inf``, per vehicle.
+
+    o: the paper's three-period equations; x: a short move for that cruise rate (it never
+    reaches ``r1``: the paper hands it to a numeric solver, whose optimum is ``T*`` itself, a
+    penalty of 0), drawn on the floor :data:`PENALTY_FLOOR_PCT`."""
     names = list(dict.fromkeys(r["vehicle"] for r in table))
-    fig, axs = plt.subplots(1, max(1, len(names)), figsize=(4.2 * max(1, len(names)), 4.2),
+    fig, axs = plt.subplots(1, max(1, len(names)), figsize=(4.4 * max(1, len(names)), 4.9),
                             sharey=True, squeeze=False)
+    floor = PENALTY_FLOOR_PCT
     for ax, name in zip(axs[0], names, strict=False):
         rs = [r for r in table if r["vehicle"] == name]
         for i, d in enumerate(dict.fromkeys(r["dpsi"] for r in rs)):
             sub = [r for r in rs if r["dpsi"] == d]
             k = np.array([r["k"] for r in sub])
             p = np.array([100.0 * r["penalty"] for r in sub])
-            ax.semilogy(k, np.maximum(p, 1e-4), "-", color=f"C{i}",
+            ax.semilogy(k, np.maximum(p, floor), "-", color=f"C{i}",
                         label=f"dpsi = {d:.4g} rad (T* = {sub[0]['T_star']:.4g} s)")
             pe = np.array([r["source"] == "paper" for r in sub])
-            ax.semilogy(k[pe], np.maximum(p[pe], 1e-4), "o", color=f"C{i}", ms=4)
-            ax.semilogy(k[~pe], np.maximum(p[~pe], 1e-4), "x", color=f"C{i}", ms=6)
+            ax.semilogy(k[pe], np.maximum(p[pe], floor), "o", color=f"C{i}", ms=4)
+            ax.semilogy(k[~pe], np.maximum(p[~pe], floor), "x", color=f"C{i}", ms=6)
+        ax.semilogy([], [], "ko", ms=4, label="o: the paper's equations")
+        ax.semilogy([], [], "kx", ms=6, label=f"x: short move, penalty 0 (drawn at {floor:g} %)")
         ax.set_title(name, fontsize=10)
-        ax.set_xlabel("cruise rate r1 / r_inf")
+        ax.set_xlabel("cruise rate r1 / r_inf (dimensionless)")
+        ax.set_ylim(bottom=floor / 2)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    axs[0][0].set_ylabel("T_paper / T* - 1 (%)   (o paper eq., x short move)")
-    fig.suptitle("The paper's three-period construction against the unconstrained optimum",
+    axs[0][0].set_ylabel("time penalty T_paper / T* - 1 (%)")
+    fig.suptitle("The paper's three-period construction against the unconstrained optimum T*",
                  fontsize=10)
-    fig.tight_layout()
+    fig.text(0.5, 0.01, "x: the move is short for that cruise rate (it never reaches r1); the "
+             "paper hands it to a numeric solver, whose optimum equals T*: no penalty. A log "
+             f"axis has no 0: penalties below {floor:g} % are drawn at {floor:g} %.",
+             ha="center", va="bottom", fontsize=7, wrap=True)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     return _save(fig, path)
 
 
@@ -188,8 +215,9 @@ def plot_accuracy(rows: list[dict[str, Any]], tolerances: Any, path: Path) -> Pa
     for j in range(1, len(names)):
         if names[j] != names[j - 1]:
             ax.axvline(j - 0.5, color="0.5", lw=0.8)
-    ax.set_xlabel("case (grouped by vehicle: " + ", ".join(dict.fromkeys(names)) + ")")
-    ax.set_ylabel("|T - T*| / T*  (floor 1e-17)")
+    ax.set_xlabel("case index, grouped by vehicle: " + ", ".join(dict.fromkeys(names))
+                  + " (count)")
+    ax.set_ylabel("|T - T*| / T*  (relative; 0 drawn at 1e-17)")
     ax.set_title("Arrival time of each method against the closed form plan()")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, ncol=4)
@@ -213,7 +241,8 @@ def plot_speed(entries: list[dict[str, Any]], path: Path) -> Path:
     ax.set_yticklabels(names, fontsize=8)
     ax.set_xscale("log")
     ax.set_xlim(vals[np.isfinite(vals)].min() / 3, vals[np.isfinite(vals)].max() * 800)
-    ax.set_xlabel("median time per call (s); ratio to closed-form scalar plan()")
+    ax.set_xlabel("median time per call (s, log scale); in brackets: ratio to the closed-form "
+                  "scalar plan()")
     ax.grid(alpha=0.3, which="major", axis="x")
     fig.tight_layout()
     return _save(fig, path)

@@ -13,6 +13,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from . import interrupt
 from .engine import _clean
 
 __all__ = ["environment", "ipopt_version", "write_csv", "write_json", "write_report",
@@ -161,7 +162,9 @@ def env_columns(env: dict[str, Any]) -> dict[str, Any]:
 def write_csv(path: Path, rows: list[dict[str, Any]], env: dict[str, Any] | None = None
               ) -> Path:
     """One row per case; columns: the union of the rows' keys (case first, then methods);
-    with ``env``, the versions of :func:`env_columns` are appended to every row."""
+    with ``env``, the versions of :func:`env_columns` are appended to every row. Nothing is
+    written after an interrupt (:func:`benchmarks.interrupt.checkpoint`)."""
+    interrupt.checkpoint()
     if env is not None:
         extra = env_columns(env)
         rows = [{**r, **extra} for r in rows]
@@ -184,6 +187,9 @@ def write_csv(path: Path, rows: list[dict[str, Any]], env: dict[str, Any] | None
 
 
 def write_json(path: Path, payload: dict[str, Any]) -> Path:
+    """``payload`` as indented JSON (NaN as null, infinities as strings); nothing is written
+    after an interrupt."""
+    interrupt.checkpoint()
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(_clean(payload), indent=1, sort_keys=False, default=str) + "\n",
                     encoding="utf-8")
@@ -200,9 +206,16 @@ def write_report(out: Path, *, title: str, env: dict[str, Any], command: str,
                  wall_s: float, summary: list[dict[str, Any]] | None,
                  figures: list[Path], tables: list[Path], failures: list[str],
                  speed: list[dict[str, Any]] | None = None,
-                 extra: list[str] | None = None) -> Path:
-    """``report.md``: what ran, on what, the summary, links to the figures and tables."""
-    L = [f"# {title}", "", f"Command: `{command}`  ", f"Wall time: {wall_s:.1f} s", ""]
+                 extra: list[str] | None = None, checks: list[str] | None = None) -> Path:
+    """``report.md``: what ran, on what, the summary, links to the figures and tables.
+
+    ``checks`` lists, in words, the pass/fail checks the command ran (``[]``: it ran none, and
+    the report says so); ``failures`` the ones that failed. With ``checks=None`` the report
+    only says whether a check failed. ``wall_s`` is this run's wall time (s). Nothing is
+    written after an interrupt."""
+    interrupt.checkpoint()
+    L = [f"# {title}", "", f"Command: `{command}`  ", f"Wall time of this run: {wall_s:.1f} s",
+         ""]
     L += ["## Environment", "", "| item | version |", "|---|---|"]
     for k in ("python", "numpy", "casadi", "ipopt", "matplotlib", "rich", "ruckig", "dask",
               "tot"):
@@ -228,10 +241,17 @@ def write_report(out: Path, *, title: str, env: dict[str, Any], command: str,
                      f"{s.get('note', '')} |")
         L.append("")
     L += ["## Checks", ""]
+    if checks:
+        L += ["Checked (a check that does not hold fails the exit status):", ""]
+        L += [f"- {c}" for c in checks] + [""]
+    elif checks is not None:
+        L += ["This command runs no pass/fail check: its numbers are measurements.", ""]
     if failures:
         L += [f"- FAIL: {f}" for f in failures]
-    else:
-        L.append("All closed-form/numeric agreement checks passed.")
+    elif checks:
+        L.append("Every check listed above passed.")
+    elif checks is None:
+        L.append("No check failed.")
     L.append("")
     if extra:
         L += extra + [""]

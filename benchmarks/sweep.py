@@ -8,31 +8,20 @@ the paper's equations (or tot_numeric for short moves), multiphase and collocati
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 from .cases import Case, reference_rate
 
-__all__ = ["grid_cases", "parse_floats", "parse_rmax"]
+__all__ = ["grid_cases"]
 
 
-def parse_floats(text: str) -> list[float]:
-    return [float(x) for x in text.split(",") if x.strip()]
-
-
-def parse_rmax(text: str) -> list[float | None]:
-    """``"none,0.8,0.9"``: fractions of each vehicle's reference rate; ``none`` = no limit."""
-    out: list[float | None] = []
-    for x in text.split(","):
-        x = x.strip().lower()
-        if not x:
-            continue
-        out.append(None if x in ("none", "inf", "0") else float(x))
-    return out
-
-
-def grid_cases(models: dict[str, Any], dpsis: list[float], rmax_fractions: list[float | None],
-               intervals: list[int], guess: str = "plan") -> list[tuple[Case, Any]]:
-    """Every combination; ``dpsi`` in rad (signed), ``r_max`` as ``fraction * r_ref``."""
+def grid_cases(models: dict[str, Any], dpsis: Sequence[float],
+               rmax_fractions: Sequence[float | None], intervals: Sequence[int],
+               guess: str = "plan", ipopt: tuple[tuple[str, Any], ...] = ()
+               ) -> list[tuple[Case, Any]]:
+    """Every combination; ``dpsi`` in rad (signed), ``r_max = fraction * r_ref`` (rad/s,
+    ``None``: no limit), ``guess`` and ``ipopt`` as in :class:`~benchmarks.cases.Case`."""
     out = []
     for name, m in models.items():
         rr = reference_rate(m)
@@ -42,5 +31,5 @@ def grid_cases(models: dict[str, Any], dpsis: list[float], rmax_fractions: list[
                 for n in intervals:
                     lab = f"dpsi={d:g} rmax={'none' if f is None else f'{f:g}r'} N={n}"
                     out.append((Case(vehicle=name, dpsi=d, r_max=rm, label=lab,
-                                     intervals=(int(n),), guess=guess), m))
+                                     intervals=(int(n),), guess=guess, ipopt=tuple(ipopt)), m))
     return out

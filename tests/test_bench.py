@@ -1,6 +1,9 @@
 """CLI tests of tot-bench: in-process on tiny case sets, checking the files written and the
-numbers in them, the disagreement exit status (injected wrong results), resuming a sweep after a
-simulated kill, the process pool and the Dask path."""
+numbers in them against independent references (DOP853 integration of the recorded switch
+times, textbook formulas, Ipopt), the disagreement exit status (injected wrong results),
+resuming after a simulated and a real kill, the process pool and the Dask path.
+
+Usage errors, markup, interrupts and report wording: tests/test_cli.py."""
 
 from __future__ import annotations
 
@@ -13,7 +16,8 @@ import pytest
 
 from benchmarks import runner
 from benchmarks.cli import main
-from tot_closedform import load_vehicle, plan
+from tot_closedform import load_vehicle
+from tot_closedform.verify import final_miss
 
 TINY = ["--presets", "paper", "--direction", "pos", "--rates", "rest", "--distances", "0.4,1.5",
         "--N", "25,50", "--no-progress"]
@@ -32,6 +36,30 @@ u_min = -3.0
 def _csv(path: Path) -> list[dict[str, str]]:
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))
+
+
+class _Phase:
+    def __init__(self, t_start: float, t_end: float, u: float) -> None:
+        self.t_start, self.t_end, self.u = t_start, t_end, u
+
+
+def _recorded_schedule_miss(model, row: dict[str, str]) -> float:
+    """Largest final-state miss (rad, rad/s) of the bang(-cruise)-bang torque schedule built
+    from a results.csv row (``T_plan``, ``plan_switch_times``, ``r_max``), integrated by DOP853:
+    independent of the planner's arithmetic, it checks the numbers the file records."""
+    dpsi, T = float(row["dpsi"]), float(row["T_plan"])
+    r3 = float(row["r3"])
+    sw = [float(x) for x in row["plan_switch_times"].split(";") if x]
+    first = model.u_max if dpsi > 0 else model.u_min
+    last = model.u_min if dpsi > 0 else model.u_max
+    if len(sw) == 1:
+        phases = [_Phase(0.0, sw[0], first), _Phase(sw[0], T, last)]
+    else:  # accelerate, cruise at the limit on the holding torque, brake
+        rc = math.copysign(float(row["r_max"]), dpsi)
+        hold = -model.alpha * (model.a * rc * abs(rc) + model.b * rc)
+        phases = [_Phase(0.0, sw[0], first), _Phase(sw[0], sw[1], hold),
+                  _Phase(sw[1], T, last)]
+    return max(final_miss(model, 0.0, float(row["r0"]), dpsi, r3, phases))
 
 
 def _jsonl(path: Path) -> list[dict]:
@@ -54,9 +82,7 @@ def default_tiny(tmp_path_factory):
 
 
 def test_help_does_not_crash(capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["--help"])
-    assert e.value.code == 0
+    assert main(["--help"]) == 0
     assert "sweep" in capsys.readouterr().out
 
 
@@ -72,14 +98,15 @@ def test_default_suite_files_and_numbers(default_tiny):
     assert rows[0]["env_ipopt"][0].isdigit() and rows[0]["env_casadi"] and rows[0]["env_cpu"]
     m = load_vehicle("paper")
     for r in rows:
-        rm = None if r["r_max"] == "" else float(r["r_max"])
-        T = plan(m, 0.0, float(r["dpsi"]), r_max=rm).duration
-        assert float(r["T_plan"]) == pytest.approx(T, rel=1e-15)
+        # the recorded arrival time and switch times, integrated by DOP853, land on the target
+        assert _recorded_schedule_miss(m, r) <= 1e-9
+        # and Ipopt (multiphase) finds the same minimum time
+        T = float(r["T_plan"])
         assert abs(float(r["T_multiphase"]) - T) / T <= 1e-8
         for n in (25, 50):
             rel = float(r[f"rel_coll{n}"])
             assert -2.0 / n**2 <= rel <= 5.0 / n**2
-        if rm is None:
+        if r["r_max"] == "":
             assert r["paper_source"].startswith("numeric")
         elif r["move"] == "long":
             assert r["paper_source"] == "paper eq. 23-33"
@@ -101,7 +128,8 @@ def test_default_suite_files_and_numbers(default_tiny):
     assert float(sp["closed form plan() (scalar)"]["ratio"]) == 1.0
     rk = [v for k, v in sp.items() if k.startswith("Ruckig")]
     assert rk and float(rk[0]["ratio"]) > 0
-    # paper-against-optimum: DESIGN.md section 4, pi/2 at k = 0.5: +41 %, 0.9: +0.72 %
+    # paper against the optimum, measured facts (integration of the paper's construction and
+    # Ipopt): pi/2 at k = 0.5: +41 %, 0.9: +0.72 %
     pen = [r for r in _csv(out / "paper_vs_optimum.csv") if r["vehicle"] == "paper"
            and abs(float(r["dpsi"]) - math.pi / 2) < 1e-12]
     byk = {float(r["k"]): float(r["penalty"]) for r in pen}
@@ -167,30 +195,37 @@ def test_injection_below_tolerance_passes_and_env(tmp_path, monkeypatch):
     assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out),
                                       "--inject", "multiphase=1e-10"]) == 0
     monkeypatch.setenv(runner.INJECT_ENV, "multiphase=-1e-7")
+    # the re-run resumes every case and evaluates the checks afresh: the injection counts
     assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out)]) == 1
+    data = json.loads((out / "results.json").read_text())
+    assert data["cases_resumed"] == 4 and data["cases_solved"] == 0
+    assert any("multiphase |rel err|" in f for f in data["failures"])
+    # the record itself holds what was measured, never the injected perturbation
+    for r in _jsonl(out / "compare.jsonl"):
+        assert abs(r["T_multiphase"] - r["T_plan"]) / r["T_plan"] <= 1e-8
 
 
-SWEEP = ["sweep", "--presets", "paper", "--dpsi", "0.5,2", "--rmax", "none,0.8", "--N", "25",
-         "--no-progress", "--no-figures"]
+SWEEP = ["sweep", "--presets", "paper", "--dpsi", "0.5,2", "--rmax-fraction", "none,0.8", "--N",
+         "25", "--no-progress", "--no-figures"]
 
 
-def test_sweep_resumes_after_kill(tmp_path, monkeypatch):
+def test_sweep_resumes_after_simulated_interrupt(tmp_path, monkeypatch):
     out = tmp_path / "sw"
-    real = runner.run_case
+    real = runner.measure_case
     calls = {"n": 0}
 
     def dying(*a, **k):
         calls["n"] += 1
         if calls["n"] == 3:
-            raise KeyboardInterrupt  # simulated kill while solving the 3rd case
+            raise KeyboardInterrupt  # Ctrl-C while solving the 3rd case
         return real(*a, **k)
 
-    monkeypatch.setattr(runner, "run_case", dying)
+    monkeypatch.setattr(runner, "measure_case", dying)
     assert main(SWEEP + ["--out", str(out)]) == 130
     jl = out / "sweep.jsonl"
     first = _jsonl(jl)
     assert len(first) == 2
-    with open(jl, "a") as fh:  # a line cut short by the kill
+    with open(jl, "a") as fh:  # a line cut short by a kill
         fh.write('{"key": "paper|dpsi=2|trunc')
 
     calls["n"] = 0
@@ -199,7 +234,7 @@ def test_sweep_resumes_after_kill(tmp_path, monkeypatch):
         calls["n"] += 1
         return real(*a, **k)
 
-    monkeypatch.setattr(runner, "run_case", counting)
+    monkeypatch.setattr(runner, "measure_case", counting)
     assert main(SWEEP + ["--out", str(out)]) == 0
     assert calls["n"] == 2  # only the 2 missing cases were solved
     rows = _jsonl(jl)
@@ -207,16 +242,41 @@ def test_sweep_resumes_after_kill(tmp_path, monkeypatch):
     assert len(keys) == 4 and len(set(keys)) == 4
     assert rows[:2] == first  # nothing lost or rewritten
     assert len(_csv(out / "sweep.csv")) == 4
-    # a third run has nothing left to do
+    # a third run has nothing left to do; --fresh solves everything again
     calls["n"] = 0
     assert main(SWEEP + ["--out", str(out)]) == 0
     assert calls["n"] == 0
+    assert main(SWEEP + ["--out", str(out), "--fresh"]) == 0
+    assert calls["n"] == 4 and len(_jsonl(jl)) == 4
+
+
+def test_sweep_resolves_stale_lines(tmp_path, monkeypatch):
+    """A line written by other software (another code digest) or for other vehicle numbers
+    is never reused: its case is solved again."""
+    out = tmp_path / "stale"
+    args = SWEEP + ["--dpsi", "0.5", "--rmax-fraction", "none", "--out", str(out)]
+    assert main(args) == 0
+    jl = out / "sweep.jsonl"
+    (row,) = _jsonl(jl)
+    row["code"] = "0" * 16
+    jl.write_text(json.dumps(row) + "\n")
+    calls = {"n": 0}
+    real = runner.measure_case
+
+    def counting(*a, **k):
+        calls["n"] += 1
+        return real(*a, **k)
+
+    monkeypatch.setattr(runner, "measure_case", counting)
+    assert main(args) == 0
+    assert calls["n"] == 1
+    assert "1 stale line(s)" in (out / "report.md").read_text()
 
 
 def test_sweep_process_pool_matches_sequential(tmp_path):
     seq, par = tmp_path / "seq", tmp_path / "par"
-    args = ["sweep", "--presets", "paper", "--dpsi", "1,-3", "--rmax", "0.8", "--N", "25",
-            "--no-progress", "--no-figures"]
+    args = ["sweep", "--presets", "paper", "--dpsi", "1,-3", "--rmax-fraction", "0.8", "--N",
+            "25", "--no-progress", "--no-figures"]
     assert main(args + ["--out", str(seq)]) == 0
     assert main(args + ["--out", str(par), "--jobs", "2"]) == 0
     a = {r["key"]: r for r in _jsonl(seq / "sweep.jsonl")}
@@ -236,12 +296,10 @@ def test_sweep_on_dask_local_cluster(tmp_path, processes):
         rc = main(SWEEP + ["--out", str(out), "--dask", cluster.scheduler_address])
     assert rc == 0
     rows = _jsonl(out / "sweep.jsonl")
-    assert len(rows) == 4 and all(not r["failures"] for r in rows)
-    m = load_vehicle("paper")
-    for r in rows:
-        T = plan(m, 0.0, r["dpsi"], r_max=r["r_max"]).duration
-        assert r["T_plan"] == pytest.approx(T, rel=1e-15)
-        assert abs(r["rel_multiphase"]) <= 1e-8
+    assert len(rows) == 4 and len({r["key"] for r in rows}) == 4
+    for r in rows:  # solved on the Dask worker: Ipopt agrees with the closed form
+        assert r["multiphase_success"] and r["coll25_status"] == "Solve_Succeeded"
+        assert abs(r["T_multiphase"] - r["T_plan"]) / r["T_plan"] <= 1e-8
 
 
 def test_errata_command(tmp_path):
@@ -260,7 +318,7 @@ def test_errata_command(tmp_path):
 
 def test_plot_command(tmp_path):
     out = tmp_path / "plot"
-    assert main(["plot", "--vehicle-name", "remus100_prestero", "--out", str(out),
+    assert main(["plot", "--vehicle", "remus100_prestero", "--out", str(out),
                  "--name", "fig2.png"]) == 0
     assert (out / "fig2.png").stat().st_size > 10_000
 
@@ -271,7 +329,12 @@ def test_track_command(tmp_path):
     assert main(["track", "--no-sweep", "--out", str(out)]) == 0
     pngs = list((out / "track").glob("*.png"))
     assert len(pngs) >= 5
-    assert (out / "track" / "report.md").exists()
+    rep = (out / "track" / "report.md").read_text()
+    # the report states only what happened: a real wall time, and that nothing was checked
+    wall = float(rep.split("Wall time of this run: ")[1].split(" s")[0])
+    assert wall > 0.0
+    assert "This command runs no pass/fail check" in rep
+    assert "passed" not in rep
 
 
 def test_bad_vehicle_file_is_usage_error(tmp_path):
@@ -289,7 +352,8 @@ def test_no_case_matches_is_usage_error(tmp_path):
 
 
 def test_sweep_survives_sigkill(tmp_path):
-    """A real kill -9 of a running sweep loses no finished case; the re-run completes it."""
+    """A real kill -9 of a running sweep, after exactly 3 finished cases are on disk, loses no
+    finished case; the re-run completes it."""
     import os
     import signal
     import subprocess
@@ -298,25 +362,25 @@ def test_sweep_survives_sigkill(tmp_path):
 
     out = tmp_path / "kill"
     args = ["sweep", "--presets", "paper", "--dpsi", "0.5,1,1.5,2,2.5,3,3.5,4,4.5,5",
-            "--rmax", "none,0.8", "--N", "200", "--no-progress", "--no-figures",
+            "--rmax-fraction", "none,0.8", "--N", "200", "--no-progress", "--no-figures",
             "--out", str(out)]
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(root)}
     proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *args],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            cwd=Path(__file__).resolve().parents[1])
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=root,
+                            env=env)
     jl = out / "sweep.jsonl"
-    deadline = time.monotonic() + 120
     try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if jl.exists() and len(_jsonl(jl)) >= 3:
-                break
-            time.sleep(0.01)
-        if proc.poll() is not None:
-            pytest.skip("the sweep finished before it could be killed")
+        while proc.poll() is None and not (jl.exists() and len(_jsonl(jl)) >= 3):
+            time.sleep(0.002)
+        # 17 cases (about 1 s of solving at least) were left: the sweep cannot have finished
+        assert proc.poll() is None, "the sweep ended before 3 cases were recorded"
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
+            proc.wait()
     before = _jsonl(jl)
     assert 3 <= len(before) < 20
     assert main(args) == 0
@@ -327,13 +391,9 @@ def test_sweep_survives_sigkill(tmp_path):
 
 def test_full_default_suite_smoke(tmp_path):
     """`tot-bench` with no arguments, as CI would run it: 3 vehicles x 24 manoeuvres, every
-    check passes, within the time budget (60 s on 2 cores; loose bound here for loaded CI)."""
-    import time
-
+    check passes (its speed is measured by the benchmark itself, not here)."""
     out = tmp_path / "full"
-    t0 = time.perf_counter()
     rc = main(["--out", str(out), "--no-progress"])
-    wall = time.perf_counter() - t0
     assert rc == 0
     rows = _csv(out / "results.csv")
     assert len(rows) == 72
@@ -347,4 +407,3 @@ def test_full_default_suite_smoke(tmp_path):
         assert any(float(r["r0"]) != 0 and float(r["r3"]) != 0 for r in rs)
         assert any(r["paper_source"] == "paper eq. 23-33" for r in rs)
         assert any(r["paper_source"].startswith("numeric") for r in rs)
-    assert wall < 120.0

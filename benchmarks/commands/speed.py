@@ -1,0 +1,80 @@
+"""``tot-bench speed``: closed form vs numeric re-solves vs Ruckig, as ratios."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from typing import Any
+
+from .options import EXIT_OK, Parents, describe, positive_int, say
+
+NAME = "speed"
+
+
+def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        NAME, help="closed form vs numeric re-solves vs Ruckig, as ratios",
+        parents=[parents.out, parents.vehicle],
+        description=describe(
+            "Median time per call of the closed form (scalar and batch), trajectory "
+                    "evaluation, the numeric re-solves and Ruckig on the double-integrator "
+                    "limit, side by side in one run, as ratios to plan(). Measurements only: "
+                    "no pass/fail check."))
+    p.add_argument("--repeats", type=positive_int, default=7,
+                   help="timing repeats (the median is reported)")
+    p.add_argument("--quick", action="store_true", help="fewer manoeuvres and repeats")
+    p.add_argument("--N", dest="intervals", type=positive_int, default=50, metavar="N",
+                   help="collocation intervals N of the collocation re-solve")
+    return p
+
+
+def speed_table(speed: dict[str, Any]) -> Any:
+    """The speed entries as a Rich table (plain-text cells)."""
+    from rich.table import Table
+    from rich.text import Text
+
+    t = Table(title=Text(f"Speed on {speed['checks'].get('vehicle')} (medians)"),
+              header_style="bold")
+    for c in ("what", "per call", "ratio to plan()", "note"):
+        t.add_column(c, justify="left" if c in ("what", "note") else "right")
+    for e in speed["entries"]:
+        v = e["median_s"]
+        per = "-" if not math.isfinite(v) else (f"{v * 1e9:.1f} ns" if v < 1e-6 else
+                                                f"{v * 1e6:.2f} us" if v < 1e-3 else
+                                                f"{v * 1e3:.2f} ms")
+        r = e.get("ratio")
+        t.add_row(Text(e["name"]), Text(per),
+                  Text("-" if r is None or not math.isfinite(r) else f"{r:.3g}"),
+                  Text(str(e.get("note", ""))))
+    return t
+
+
+def run(args: argparse.Namespace, console: Any) -> int:
+    from .. import interrupt, plots
+    from ..report import environment, write_csv, write_json, write_report
+    from ..speed import run_speed
+
+    t0 = time.perf_counter()
+    m = args.vehicle.model
+    say(console, f"speed: timing every method on {m.name or args.vehicle.spec} "
+                 f"({'quick' if args.quick else f'{args.repeats} repeats'}) ...")
+    sp = run_speed(m, repeats=args.repeats, quick=args.quick, coll_n=args.intervals)
+    interrupt.checkpoint()
+    console.print(speed_table(sp))
+    out = args.out
+    env = environment()
+    tables = [write_csv(out / "speed.csv", sp["entries"]),
+              write_json(out / "speed.json", {"command": args.command_line, "environment": env,
+                                              **sp})]
+    fig = plots.plot_speed(sp["entries"], out / "speed.png")
+    ch = sp.get("checks", {})
+    extra = ["Measured side by side (not checked): "
+             + "; ".join(f"`{k}` = {v:.3g}" for k, v in ch.items() if isinstance(v, float))
+             + " (relative differences of the arrival times)."] if any(
+                 isinstance(v, float) for v in ch.values()) else []
+    write_report(out, title="tot-bench speed", env=env, command=args.command_line,
+                 wall_s=time.perf_counter() - t0, summary=None, figures=[fig], tables=tables,
+                 failures=[], speed=sp["entries"], checks=[], extra=extra)
+    say(console, f"wrote {out}/speed.csv, speed.json, speed.png, report.md")
+    return EXIT_OK

@@ -1,0 +1,447 @@
+"""tot-bench as a command-line tool: usage errors (one line, exit 2), text printed verbatim,
+Ctrl-C (exit 130, finished cases kept, nothing false recorded, re-run resumes), the zero move,
+label patterns, report wording and the matplotlib backend.
+
+The numbers behind the checks are tested in tests/test_bench.py."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from benchmarks import runner
+from benchmarks.cli import main
+from tot_closedform import load_vehicle, plan
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
+
+GOOD_TOML = """name = "ok"
+[model]
+a = -0.5
+b = -1.0
+alpha = 1.0
+u_max = 1.0
+u_min = -1.0
+"""
+
+
+def _jsonl_lines(path: Path) -> list[dict]:
+    """Every line of a results file, each of which must be complete JSON."""
+    return [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+
+
+def _usage_error(capsys, argv: list[str]) -> str:
+    """Run ``main(argv)``; assert a usage error (exit 2, one line on stderr, no traceback);
+    return that line."""
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("tot-bench") and ": error: " in lines[0], err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+# --------------------------------------------------------------------------- usage errors
+# Class: a numeric option that is negative, zero, NaN, infinite or not a number.
+BAD_NUMBERS = [
+    ("sweep", "--rmax-fraction", "-0.5"),
+    ("sweep", "--rmax-fraction", "0"),  # once silently "no limit"
+    ("sweep", "--rmax-fraction", "0.0"),
+    ("sweep", "--rmax-fraction", "nan"),
+    ("sweep", "--dpsi", "nan"),
+    ("sweep", "--dpsi", "1,inf"),
+    ("sweep", "--dpsi", ""),
+    ("compare", "--max-cases", "0"),  # once "all cases"
+    ("compare", "--max-cases", "-3"),
+    ("compare", "--jobs", "0"),  # once accepted
+    ("sweep", "--jobs", "-1"),
+    ("compare", "--N", "0"),
+    ("compare", "--N", "25,x"),
+    ("compare", "--distances", "-1"),
+    ("compare", "--distances", "nan"),
+    ("compare", "--tol-multiphase", "0"),
+    ("compare", "--tol-paper", "inf"),
+    ("compare", "--tol-collocation", "-1"),
+    ("speed", "--repeats", "0"),
+    ("speed", "--N", "0"),
+    ("plot", "--psi3", "nan"),
+    ("plot", "--r0", "inf"),
+    ("plot", "--rmax", "0"),
+    ("plot", "--rmax", "-1"),
+    ("plot", "--N", "0"),
+]
+
+
+@pytest.mark.parametrize("cmd, opt, value", BAD_NUMBERS)
+def test_bad_number_is_usage_error(capsys, tmp_path, cmd, opt, value):
+    line = _usage_error(capsys, [cmd, opt, value, "--out", str(tmp_path)])
+    assert f"argument {opt}" in line
+
+
+def test_unrecognised_and_abbreviated_options_are_usage_errors(capsys, tmp_path):
+    # --rmax is plot's (rad/s); sweep's is --rmax-fraction: no silent abbreviation either way
+    line = _usage_error(capsys, ["sweep", "--rmax", "0.5", "--out", str(tmp_path)])
+    assert line.startswith("tot-bench sweep: error: unrecognized arguments: --rmax")
+    _usage_error(capsys, ["plot", "--rmax-fraction", "0.5"])
+    _usage_error(capsys, ["compare", "--dist", "1"])
+    _usage_error(capsys, ["nonsense"])
+
+
+# Class: a file option that is missing, a directory, unreadable, or malformed.
+def _file_cases(tmp: Path) -> list[tuple[list[str], str]]:
+    (tmp / "d.toml").mkdir()
+    (tmp / "no_umax.toml").write_text("[model]\na = -0.5\nb = -1.0\nalpha = 1.0\n"
+                                      "u_min = -1.0\n")
+    (tmp / "model5.toml").write_text('name = "m"\nmodel = 5\n')
+    (tmp / "syntax.toml").write_text("[model\n")
+    (tmp / "positive_a.toml").write_text(GOOD_TOML.replace("a = -0.5", "a = 0.5"))
+    (tmp / "afile").write_text("x")
+    t = str(tmp)
+    return [
+        (["compare", "--vehicle", f"{t}/missing.toml"], "does not exist"),
+        (["compare", "--vehicle", f"{t}/d.toml"], "is a directory"),
+        (["plot", "--vehicle", f"{t}/no_umax.toml"], "no_umax.toml"),  # was a KeyError
+        (["plot", "--vehicle", f"{t}/model5.toml"], "model5.toml"),  # was a TypeError
+        (["speed", "--vehicle", f"{t}/syntax.toml"], "syntax.toml"),
+        (["errata", "--vehicle", f"{t}/positive_a.toml"], "positive_a.toml"),
+        (["plot", "--vehicle", "no_such_preset"], "neither a bundled preset"),
+        (["compare", "--presets", "paper,nope"], "unknown preset"),
+        (["compare", "--out", f"{t}/afile"], "not a directory"),
+        (["compare", "--out", f"{t}/afile/sub"], "cannot create"),
+        (["sweep", "--jsonl", t], "is a directory"),
+        (["plot", "--name", "../up.png"], "without a folder"),
+    ]
+
+
+def test_bad_files_are_usage_errors(capsys, tmp_path):
+    for argv, needle in _file_cases(tmp_path):
+        line = _usage_error(capsys, argv)
+        assert needle in line, (argv, line)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may read a file without read permission")
+def test_unreadable_vehicle_file_is_usage_error(capsys, tmp_path):
+    f = tmp_path / "secret.toml"
+    f.write_text(GOOD_TOML)
+    f.chmod(0)
+    assert "not readable" in _usage_error(capsys, ["plot", "--vehicle", str(f)])
+
+
+# Class: a value that is fine alone but impossible in context (found after parsing).
+def test_late_input_errors_are_usage_errors(capsys, tmp_path):
+    out = str(tmp_path / "o")
+    line = _usage_error(capsys, ["compare", "--presets", "none", "--out", out])  # was exit 1
+    assert "--presets" in line
+    line = _usage_error(capsys, ["plot", "--psi3", "0", "--out", out])  # was ZeroDivisionError
+    assert "nothing to plot" in line
+    line = _usage_error(capsys, ["compare", "--presets", "paper", "--label", "nope", "--out",
+                                 out])
+    assert "no case matches" in line
+    line = _usage_error(capsys, ["plot", "--psi3", "1", "--r0", "5", "--out", out])
+    assert "r0 = 5.0" in line
+
+
+def test_invalid_ipopt_option_is_one_clean_line(capsys, tmp_path):
+    line = _usage_error(capsys, ["compare", "--ipopt", "no_such_option=1", "--out",
+                                 str(tmp_path)])
+    assert "invalid Ipopt option 'no_such_option=1'" in line and "no_such_option" in line
+    line = _usage_error(capsys, ["plot", "--ipopt", "tol=abc", "--out", str(tmp_path)])
+    assert "tol=abc" in line
+    _usage_error(capsys, ["sweep", "--ipopt", "max_iter", "--out", str(tmp_path)])
+
+
+def test_valid_ipopt_option_reaches_the_solver(tmp_path):
+    out = tmp_path / "ip"
+    assert main(["compare", "--presets", "paper", "--label", "1.5D+", "--N", "25",
+                 "--ipopt", "max_iter=2", "--no-figures", "--no-progress",
+                 "--out", str(out)]) == 1  # 2 iterations: collocation cannot converge
+    (row,) = _jsonl_lines(out / "compare.jsonl")
+    assert row["coll25_status"] == "Maximum_Iterations_Exceeded"
+    assert row["ipopt"] == [["max_iter", 2]] and "ipopt=max_iter=2" in row["key"]
+
+
+# --------------------------------------------------------------------------- markup
+def test_error_messages_are_printed_verbatim(capsys, tmp_path):
+    # [u_min, u_max] was eaten by Rich markup
+    line = _usage_error(capsys, ["plot", "--psi3", "1", "--r0", "5", "--out", str(tmp_path)])
+    assert "no torque in [u_min, u_max] can reach or hold it" in line
+    # a path with markup is shown as typed
+    assert "[red]nope.toml" in _usage_error(capsys, ["plot", "--vehicle", "[red]nope.toml"])
+    # and a closing tag no longer crashes (rich.errors.MarkupError)
+    assert "x[/]y.toml" in _usage_error(capsys, ["plot", "--vehicle", "x[/]y.toml"])
+
+
+def test_user_text_in_tables_and_messages_is_verbatim(capsys, tmp_path):
+    d = tmp_path / "br[red]"
+    d.mkdir()
+    f = d / "v[x].toml"
+    f.write_text(GOOD_TOML.replace('name = "ok"', 'name = "[bold]evil[/] :smile:"'))
+    out = d / "o[/]ut"
+    assert main(["compare", "--presets", "none", "--vehicle", str(f), "--label", "5D+",
+                 "--N", "25", "--no-figures", "--no-progress", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "[bold]evil[/] :smile:" in text  # the vehicle name in the table
+    assert f"wrote {out}/report.md" in text  # the folder in the closing message
+
+
+# --------------------------------------------------------------------------- zero move
+def test_zero_move_is_exact_not_a_failure(capsys, tmp_path):
+    """--distances 0: rest to rest T* = 0 and every method returns T = 0 (relative error 0, no
+    failure); the moving cases at dpsi = 0 are real manoeuvres, checked against Ipopt."""
+    out = tmp_path / "zero"
+    assert main(["compare", "--presets", "paper", "--distances", "0", "--N", "25",
+                 "--no-figures", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    data = json.loads((out / "results.json").read_text())
+    rows = data["rows"]
+    assert len(rows) == 8 and data["failures"] == []
+    for r in rows:
+        assert r["dpsi"] == 0.0 and r["failures"] == []
+        if r["r0"] == 0.0 and r["r3"] == 0.0:
+            assert r["T_plan"] == 0.0 and r["T_multiphase"] == 0.0 and r["T_coll25"] == 0.0
+            assert r["rel_multiphase"] == 0.0 and r["rel_coll25"] == 0.0
+            assert r["coll25_status"] == "Trivial_Zero_Move"  # a success, not "no converge"
+        else:
+            assert r["T_plan"] > 0.0
+            assert abs(r["T_multiphase"] - r["T_plan"]) / r["T_plan"] <= 1e-8
+    # the progress display counts cases, not "cases x vehicles"
+    assert "compare: 8 cases on 1 vehicle(s)" in printed and " x 1 vehicles" not in printed
+
+
+def test_rel_of_zero_move():
+    assert runner._rel(0.0, 0.0) == 0.0
+    assert runner._rel(1e-9, 0.0) == float("inf")  # any T > 0 fails a relative tolerance
+
+
+# --------------------------------------------------------------------------- labels
+def test_label_is_a_whole_label_pattern():
+    from benchmarks.compare import select_cases
+
+    models = {"paper": load_vehicle("paper")}
+    labels = [c.label for c, _ in select_cases(models, label="5D+")]
+    assert labels == ["5D+"]  # not 1.5D+ (the help's own example)
+    labels = [c.label for c, _ in select_cases(models, label="5D+*")]
+    assert labels == ["5D+", "5D+ r0r3", "5D+ lim", "5D+ lim r0r3"]
+    labels = [c.label for c, _ in select_cases(models, label="*lim r0r3")]
+    assert len(labels) == 6 and all(x.endswith(" lim r0r3") for x in labels)
+    assert len(select_cases(models, max_cases=3)) == 3
+
+
+# --------------------------------------------------------------------------- help
+def test_every_option_has_help_and_its_default(capsys):
+    from benchmarks.cli import _build
+
+    _, modules = _build()
+    for name, (_, sub) in modules.items():
+        for a in sub._actions:
+            if a.help == "==SUPPRESS==" or a.dest == "help":
+                continue
+            assert a.help, (name, a.dest)
+            h = sub.formatter_class(prog="x")._get_help_string(a)
+            if a.nargs != 0 and a.default not in (None, [], ()):
+                assert "(default: %(default)s)" in h, (name, a.dest)
+    assert main(["sweep", "--help"]) == 0
+    h = capsys.readouterr().out
+    assert "(default: 0.25,0.5,1,2,4,8,-1,-4)" in h  # sweep --dpsi
+    assert main(["speed", "--help"]) == 0
+    assert "(default: 7)" in capsys.readouterr().out  # speed --repeats
+    assert main(["compare", "--help"]) == 0
+    h = capsys.readouterr().out
+    assert "D is the heading change" in h and "Case labels read" in h
+    assert "resumes by default" in h and "--fresh" in h
+
+
+def test_shared_options_have_one_meaning():
+    """An option declared by several subcommands has the same type and help everywhere (one
+    definition: the parents); the only deliberate differences are listed here."""
+    from benchmarks.cli import _build
+
+    _, modules = _build()
+    seen: dict[str, tuple] = {}
+    allowed = {"--vehicle", "--N"}  # several vehicles vs one; a list vs one N (same meaning)
+    for _, sub in modules.values():
+        for a in sub._actions:
+            for o in a.option_strings:
+                sig = (a.type, a.help)
+                if o in seen and o not in allowed:
+                    assert seen[o] == sig, o
+                seen.setdefault(o, sig)
+    assert "--vehicle-name" not in seen and "--resume" not in seen
+
+
+# --------------------------------------------------------------------------- reports
+def test_report_states_only_what_was_checked(tmp_path):
+    from benchmarks.report import write_report
+
+    env = {"machine": {}}
+    kw = dict(env=env, command="c", wall_s=12.5, summary=None, figures=[], tables=[])
+    rep = write_report(tmp_path, title="t", failures=[], checks=[], **kw).read_text()
+    assert "runs no pass/fail check" in rep and "passed" not in rep
+    assert "Wall time of this run: 12.5 s" in rep
+    rep = write_report(tmp_path, title="t", failures=[], checks=["A holds"], **kw).read_text()
+    assert "- A holds" in rep and "Every check listed above passed." in rep
+    rep = write_report(tmp_path, title="t", failures=["A broke"], checks=["A holds"],
+                       **kw).read_text()
+    assert "FAIL: A broke" in rep and "passed" not in rep
+
+
+# --------------------------------------------------------------------------- backend
+def test_backend_chosen_by_the_cli_only():
+    code = ("import matplotlib; matplotlib.use('svg'); import benchmarks.plots; "
+            "print(matplotlib.get_backend()); "
+            "import subprocess, sys, os; "
+            "env = {k: v for k, v in os.environ.items() if k != 'MPLBACKEND'}; "
+            "c = 'from benchmarks.cli import _select_backend; _select_backend(); "
+            "import matplotlib; print(matplotlib.get_backend())'; "
+            "print(subprocess.run([sys.executable, '-c', c], env=env, capture_output=True, "
+            "text=True).stdout.strip()); "
+            "print(subprocess.run([sys.executable, '-c', c], env={**env, 'MPLBACKEND': 'svg'}, "
+            "capture_output=True, text=True).stdout.strip())")
+    out = subprocess.run([sys.executable, "-c", code], env=ENV, capture_output=True, text=True,
+                         check=True).stdout.lower().split()
+    assert out == ["svg", "agg", "svg"]
+
+
+# --------------------------------------------------------------------------- interrupts
+class _Swallowing:
+    """A solver that behaves like CasADi under Ctrl-C at its ``at``-th solve: SIGINT arrives
+    during the solve, the KeyboardInterrupt is swallowed, a failed result comes back."""
+
+    def __init__(self, inner, counter, at: int, how: str) -> None:
+        self.inner, self.counter, self.at, self.how = inner, counter, at, how
+
+    def solve(self, *a, **k):
+        self.counter["n"] += 1
+        if self.counter["n"] != self.at:
+            return self.inner.solve(*a, **k)
+        res = self.inner.solve(*a, **k)
+        from dataclasses import replace
+
+        if self.how == "flag":  # the signal arrives and is swallowed
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(5.0)  # the handler raises KeyboardInterrupt here
+            except KeyboardInterrupt:
+                pass
+            return replace(res, success=False, status="NonIpopt_Exception_Thrown",
+                           message="Ipopt did not converge: NonIpopt_Exception_Thrown")
+        # no flag (the signal went to someone else): the status says it
+        return replace(res, success=False, status="User_Requested_Stop",
+                       message="Ipopt did not converge: User_Requested_Stop")
+
+
+@pytest.mark.parametrize("how", ["flag", "status"])
+def test_swallowed_interrupt_is_never_recorded(tmp_path, monkeypatch, capsys, how):
+    real = runner.get_solver
+    counter = {"n": 0}
+    monkeypatch.setattr(runner, "get_solver",
+                        lambda *a, **k: _Swallowing(real(*a, **k), counter, 3, how))
+    out = tmp_path / how
+    argv = ["compare", "--presets", "paper", "--direction", "pos", "--rates", "rest",
+            "--distances", "0.4,1.5", "--N", "25", "--no-figures", "--no-progress",
+            "--out", str(out)]
+    t0 = time.perf_counter()
+    assert main(argv) == 130  # 2 solves per case: the 3rd is the 2nd case's multiphase
+    assert time.perf_counter() - t0 < 5.0 or how == "status"  # did not wait out the sleep
+    err = capsys.readouterr().err
+    assert "1 finished case(s) are kept" in err and "re-run the same command" in err
+    rows = _jsonl_lines(out / "compare.jsonl")
+    assert len(rows) == 1 and rows[0]["multiphase_success"] and rows[0]["label"] == "0.4D+"
+    assert not (out / "results.csv").exists()  # nothing is written after an interrupt
+    monkeypatch.setattr(runner, "get_solver", real)
+    assert main(argv) == 0  # re-run: resumes and completes
+    data = json.loads((out / "results.json").read_text())
+    assert data["cases_resumed"] == 1 and data["cases_solved"] == 3
+
+
+def _wait_lines(proc: subprocess.Popen, path: Path, n: int) -> None:
+    while proc.poll() is None:
+        if path.exists() and sum(1 for x in path.read_text().splitlines() if x.strip()) >= n:
+            return
+        time.sleep(0.002)
+
+
+def _check_kept_rows(rows: list[dict], m) -> None:
+    """Every kept line is complete and correct: the recorded T* is plan()'s, Ipopt agrees,
+    and no line records an interrupted solve."""
+    for r in rows:
+        T = plan(m, 0.0, r["dpsi"], r["r0"], r["r3"], r["r_max"]).duration
+        assert r["T_plan"] == T
+        assert r["multiphase_success"] is True
+        assert abs(r["T_multiphase"] - T) / T <= 1e-8
+        for k, v in r.items():
+            if k.endswith("_status"):
+                assert v in ("Solve_Succeeded", "Solved_To_Acceptable_Level"), (k, v)
+        assert "Interrupt" not in json.dumps(r)
+
+
+def test_sigint_stops_compare_keeps_finished_cases_and_resumes(tmp_path):
+    """A real `tot-bench compare` subprocess gets SIGINT after 2 finished cases: exit 130
+    promptly, the kept lines are complete and correct, and the same command resumes."""
+    out = tmp_path / "int"
+    argv = ["compare", "--presets", "paper", "--direction", "pos", "--N", "400",
+            "--no-figures", "--no-progress", "--out", str(out)]
+    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *argv], cwd=ROOT,
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    jl = out / "compare.jsonl"
+    try:
+        _wait_lines(proc, jl, 2)
+        # 10 cases (about 1 s of solving at least) were left: it cannot have finished
+        assert proc.poll() is None, "compare ended before 2 cases were recorded"
+        time.sleep(0.05)  # into the 3rd case's collocation solve: CasADi swallows the
+        proc.send_signal(signal.SIGINT)  # KeyboardInterrupt there (the case under test)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "finished case(s) are kept" in err
+    kept = _jsonl_lines(jl)  # every line parses: none was cut short
+    assert 2 <= len(kept) < 12
+    _check_kept_rows(kept, load_vehicle("paper"))
+    assert not (out / "results.csv").exists()
+    # the same command resumes: only the missing cases are solved, the kept lines stay
+    assert main(argv) == 0
+    rows = _jsonl_lines(jl)
+    assert len(rows) == 12 and rows[: len(kept)] == kept
+    data = json.loads((out / "results.json").read_text())
+    assert data["cases_resumed"] == len(kept) and data["cases_solved"] == 12 - len(kept)
+
+
+def test_sigint_stops_a_pool_sweep(tmp_path):
+    """The process-pool path: SIGINT to the parent after 2 finished cases; exit 130, the
+    workers are stopped (they ignore SIGINT, so none returns an interrupted solve)."""
+    out = tmp_path / "pool"
+    argv = ["sweep", "--presets", "paper", "--dpsi", "0.5,1,2,3,4,5", "--rmax-fraction",
+            "none,0.8", "--N", "400", "--jobs", "2", "--no-figures", "--no-progress",
+            "--out", str(out)]
+    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *argv], cwd=ROOT,
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    jl = out / "sweep.jsonl"
+    try:
+        _wait_lines(proc, jl, 2)
+        assert proc.poll() is None, "the sweep ended before 2 cases were recorded"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    kept = _jsonl_lines(jl)
+    assert 2 <= len(kept) < 12
+    _check_kept_rows(kept, load_vehicle("paper"))
