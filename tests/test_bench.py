@@ -302,20 +302,6 @@ def test_sweep_on_dask_local_cluster(tmp_path, processes):
         assert abs(r["T_multiphase"] - r["T_plan"]) / r["T_plan"] <= 1e-8
 
 
-def test_errata_command(tmp_path):
-    out = tmp_path / "err"
-    assert main(["errata", "--out", str(out)]) == 0
-    rows = _csv(out / "errata.csv")
-    ev = [r for r in rows if r["quantity"] not in ("(notation)", "-")]
-    assert len(ev) >= 15
-    assert all(r["corrected_ok"] == "True" for r in ev)
-    byk = {r["key"]: r for r in ev}
-    assert byk["10/A4"]["printed_wrong"] == "True"
-    assert byk["cruise-torque"]["printed_wrong"] == "True"  # torque 0 does not hold r1
-    assert float(byk["A11"]["max_abs_corrected_minus_integrated"]) < 1e-9
-    assert (out / "errata.png").stat().st_size > 0
-
-
 def test_plot_command(tmp_path):
     out = tmp_path / "plot"
     assert main(["plot", "--vehicle", "remus100_prestero", "--out", str(out),

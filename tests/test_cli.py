@@ -445,3 +445,14 @@ def test_sigint_stops_a_pool_sweep(tmp_path):
     kept = _jsonl_lines(jl)
     assert 2 <= len(kept) < 12
     _check_kept_rows(kept, load_vehicle("paper"))
+
+
+def test_console_prints_every_string_verbatim():
+    """The command's console has markup and emoji codes off: whoever prints through it (the
+    errata table too), brackets and colons survive."""
+    from benchmarks.cli import _console
+
+    c = _console()
+    with c.capture() as cap:
+        c.print("no torque in [u_min, u_max]; x[/]y.toml [red]nope :smile:")
+    assert cap.get().strip() == "no torque in [u_min, u_max]; x[/]y.toml [red]nope :smile:"

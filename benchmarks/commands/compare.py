@@ -133,9 +133,9 @@ def run(args: argparse.Namespace, console: Any) -> int:
         console.print(speed_table(speed))
     efigs, etabs, efails, echecks = [], [], [], []
     if args.with_errata:
-        from .errata import errata_outputs
+        from ..errata import write_errata
 
-        efigs, etabs, efails = errata_outputs()(out, None, console, args.command_line)
+        efigs, etabs, efails = write_errata(out, None, console, args.command_line)
         echecks = ["each erratum's corrected form against an independent integration of the "
                    "model"]
     env = environment()

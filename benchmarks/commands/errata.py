@@ -1,34 +1,14 @@
-"""``tot-bench errata``: each paper erratum, printed vs corrected vs integrated.
-
-The command's body (``cmd_errata``, ``_errata_outputs``) belongs to the errata module; this
-module registers it and finds it (in :mod:`benchmarks.errata`, or in :mod:`benchmarks.cli`
-until it moves there)."""
+"""``tot-bench errata``: each paper erratum, printed vs corrected vs integrated (the work is
+:func:`benchmarks.errata.errata_command`)."""
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
 from typing import Any
 
-from .options import Parents, describe, vehicle_spec
+from .options import EXIT_DISAGREE, EXIT_OK, Parents, describe, vehicle_spec
 
 NAME = "errata"
-
-
-def _find(*names: str) -> Callable[..., Any]:
-    from .. import cli, errata
-
-    for mod in (errata, cli):
-        for n in names:
-            f = getattr(mod, n, None)
-            if callable(f):
-                return f
-    raise ImportError(f"none of {names} in benchmarks.errata or benchmarks.cli")
-
-
-def errata_outputs() -> Callable[..., Any]:
-    """``(out, model, console, command) -> (figures, tables, failures)``."""
-    return _find("errata_outputs", "_errata_outputs")
 
 
 def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
@@ -37,9 +17,9 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
         parents=[parents.out],
         description=describe(
             "Each erratum of the paper: the printed form, the corrected form and an "
-                    "independent integration of the model, side by side (errata.csv, "
-                    "errata.json, errata.png). Check: every corrected form agrees with the "
-                    "integration."))
+            "independent integration of the model (CVODES), side by side (errata.csv, "
+            "errata.json, errata.png, report.md; docs/errata.md explains every column). "
+            "Check: every corrected form agrees with the integration."))
     p.add_argument("--vehicle", type=vehicle_spec, default=None, metavar="NAME|FILE",
                    help="a bundled preset name or a vehicle TOML file to evaluate the errata "
                         "on (default: each erratum's own vehicle)")
@@ -47,5 +27,8 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
-    args.vehicle_name = None if args.vehicle is None else args.vehicle.spec  # cmd_errata's name
-    return int(_find("cmd_errata")(args, console, args.command_line))
+    from ..errata import errata_command
+
+    model = None if args.vehicle is None else args.vehicle.model
+    bad = errata_command(args.out, model, console, args.command_line)
+    return EXIT_DISAGREE if bad else EXIT_OK

@@ -51,7 +51,7 @@ def run(args: argparse.Namespace, console: Any) -> int:
         say(console, what + " ...")
         paths = write_paper_figures(out, sweep=not args.no_sweep)
     else:
-        with console.status(Text(what + " (elapsed time on the right)"), spinner="dots") as st:
+        with console.status(Text(what + " ... 0 s"), spinner="dots") as st:
             import threading
 
             stop = threading.Event()
