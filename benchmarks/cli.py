@@ -132,6 +132,9 @@ def main(argv: list[str] | None = None) -> int:
             sub.error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help (0) or a usage error (2): argparse printed it
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    except KeyboardInterrupt:  # while the options were checked: nothing has started
+        sys.stderr.write("tot-bench: interrupted\n")
+        return EXIT_INTERRUPTED
     if args.command is None:  # pragma: no cover - argv[0] is always a command here
         parser.print_help()
         return 0

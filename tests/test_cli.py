@@ -364,11 +364,28 @@ def test_swallowed_interrupt_is_never_recorded(tmp_path, monkeypatch, capsys, ho
     assert data["cases_resumed"] == 1 and data["cases_solved"] == 3
 
 
-def _wait_lines(proc: subprocess.Popen, path: Path, n: int) -> None:
-    while proc.poll() is None:
-        if path.exists() and sum(1 for x in path.read_text().splitlines() if x.strip()) >= n:
-            return
-        time.sleep(0.002)
+def _interrupt_after(argv: list[str], jsonl: Path, n: int, delay: float = 0.0
+                     ) -> tuple[int, str]:
+    """Run ``tot-bench argv`` in a subprocess, send it SIGINT once ``jsonl`` holds ``n``
+    lines (and ``delay`` s more); return its exit status and stderr. The run must still be
+    going when its n-th line appears (the test chooses enough cases): it fails otherwise."""
+    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *argv], cwd=ROOT,
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        while proc.poll() is None and not (
+                jsonl.exists() and sum(1 for x in jsonl.read_text().splitlines()
+                                       if x.strip()) >= n):
+            time.sleep(0.002)
+        assert proc.poll() is None, f"the run ended before {n} cases were recorded"
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, err
 
 
 def _check_kept_rows(rows: list[dict], m) -> None:
@@ -391,22 +408,11 @@ def test_sigint_stops_compare_keeps_finished_cases_and_resumes(tmp_path):
     out = tmp_path / "int"
     argv = ["compare", "--presets", "paper", "--direction", "pos", "--N", "400",
             "--no-figures", "--no-progress", "--out", str(out)]
-    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *argv], cwd=ROOT,
-                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
     jl = out / "compare.jsonl"
-    try:
-        _wait_lines(proc, jl, 2)
-        # 10 cases (about 1 s of solving at least) were left: it cannot have finished
-        assert proc.poll() is None, "compare ended before 2 cases were recorded"
-        time.sleep(0.05)  # into the 3rd case's collocation solve: CasADi swallows the
-        proc.send_signal(signal.SIGINT)  # KeyboardInterrupt there (the case under test)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 130, err
+    # 10 cases (about 1 s of solving at least) are left after 2: it cannot have finished;
+    # 50 ms later the 3rd case's collocation solve runs, where CasADi swallows the interrupt
+    rc, err = _interrupt_after(argv, jl, 2, delay=0.05)
+    assert rc == 130, err
     assert "Traceback" not in err and "finished case(s) are kept" in err
     kept = _jsonl_lines(jl)  # every line parses: none was cut short
     assert 2 <= len(kept) < 12
@@ -427,20 +433,9 @@ def test_sigint_stops_a_pool_sweep(tmp_path):
     argv = ["sweep", "--presets", "paper", "--dpsi", "0.5,1,2,3,4,5", "--rmax-fraction",
             "none,0.8", "--N", "400", "--jobs", "2", "--no-figures", "--no-progress",
             "--out", str(out)]
-    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *argv], cwd=ROOT,
-                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
     jl = out / "sweep.jsonl"
-    try:
-        _wait_lines(proc, jl, 2)
-        assert proc.poll() is None, "the sweep ended before 2 cases were recorded"
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 130, err
+    rc, err = _interrupt_after(argv, jl, 2)
+    assert rc == 130, err
     assert "Traceback" not in err
     kept = _jsonl_lines(jl)
     assert 2 <= len(kept) < 12

@@ -11,6 +11,7 @@ from .options import (
     EXIT_OK,
     Parents,
     describe,
+    kept_message,
     models_of,
     nonnegative_float,
     number_list,
@@ -71,11 +72,7 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
 
 
 def interrupted(args: argparse.Namespace) -> str:
-    from ..engine import read_jsonl
-
-    jl = args.out / "compare.jsonl"
-    return (f"interrupted: {len(read_jsonl(jl))} finished case(s) are kept in {jl}; re-run the "
-            "same command to resume (--fresh starts over)")
+    return kept_message(args.out / "compare.jsonl")
 
 
 def tolerances_of(args: argparse.Namespace) -> Any:

@@ -24,7 +24,7 @@ __all__ = [
     "finite_float", "positive_float", "nonnegative_float", "positive_int", "number_list",
     "rmax_fraction_list", "rate_limit", "vehicle_spec", "preset_list", "output_dir",
     "results_file", "ipopt_option", "inject_spec", "dask_address", "figure_name",
-    "say", "error_line", "models_of", "describe",
+    "say", "error_line", "models_of", "describe", "kept_message",
 ]
 
 EXIT_OK = 0
@@ -419,6 +419,14 @@ def say(console: Any, text: str, style: str | None = None) -> None:
     from rich.text import Text
 
     console.print(Text(str(text), style=style or ""))
+
+
+def kept_message(jsonl: Path) -> str:
+    """What Ctrl-C leaves behind in a resumable run, and how to resume."""
+    from ..engine import read_jsonl
+
+    return (f"interrupted: {len(read_jsonl(jsonl))} finished case(s) are kept in {jsonl}; "
+            "re-run the same command to resume (--fresh starts over)")
 
 
 def error_line(prog: str, message: str) -> None:

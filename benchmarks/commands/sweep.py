@@ -14,6 +14,7 @@ from .options import (
     dask_address,
     describe,
     finite_float,
+    kept_message,
     models_of,
     number_list,
     results_file,
@@ -59,11 +60,7 @@ def _jsonl(args: argparse.Namespace) -> Path:
 
 
 def interrupted(args: argparse.Namespace) -> str:
-    from ..engine import read_jsonl
-
-    jl = _jsonl(args)
-    return (f"interrupted: {len(read_jsonl(jl))} finished case(s) are kept in {jl}; re-run the "
-            "same command to resume (--fresh starts over)")
+    return kept_message(_jsonl(args))
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
