@@ -148,14 +148,21 @@ def main(argv: list[str] | None = None) -> int:
         try:
             rc = int(module.run(args, console))
             interrupt.checkpoint()  # an interrupt swallowed at the very end still counts
+        except Exception as exc:
+            if not interrupt.interrupted():
+                if isinstance(exc, ValueError | OSError):  # bad input found late: usage
+                    error_line(prog, str(exc) or type(exc).__name__)
+                    return EXIT_USAGE
+                raise
+            # after Ctrl-C, an error is its consequence (e.g. CasADi's CVODES reports an
+            # interrupted right-hand side as CV_RHSFUNC_FAIL): the run was interrupted
+            rc = EXIT_INTERRUPTED
         except KeyboardInterrupt:
+            rc = EXIT_INTERRUPTED
+        if rc == EXIT_INTERRUPTED:
             interrupt.acknowledge()
             msg = module.interrupted(args) if hasattr(module, "interrupted") else "interrupted"
             sys.stderr.write(f"{prog}: {msg}\n")
-            return EXIT_INTERRUPTED
-        except (ValueError, OSError) as exc:  # bad input found late: a usage error
-            error_line(prog, str(exc) or type(exc).__name__)
-            return EXIT_USAGE
     return rc
 
 

@@ -182,6 +182,7 @@ def execute(tasks: Iterable[tuple[Case, Any]], jsonl: Path, *, jobs: int = 1,
         Ctrl-C: every case finished before it is in ``jsonl``, the one being solved is not.
     """
     tasks = list(tasks)
+    runner.preload()  # no import (and its exec'd code) while cases run: see runner.preload
     tol = tolerances or Tolerances()
     inject = runner.env_inject() if inject is None else dict(inject)
     jsonl = Path(jsonl)

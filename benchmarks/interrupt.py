@@ -11,8 +11,9 @@ a command runs (:func:`guard`):
   if the flag is set, so that a swallowed interrupt can never be recorded as a result;
   :func:`is_interrupt_status` recognises an interrupted solve by its status or message too;
 - a ``KeyboardInterrupt`` nobody handles within :data:`REDELIVER_S` (because CasADi swallowed
-  it in code that does not call :func:`checkpoint`) is delivered again, until a handler calls
-  :func:`acknowledge`;
+  it in code that does not call :func:`checkpoint`) is delivered again
+  (:func:`_thread.interrupt_main`, no OS signal), until a handler calls :func:`acknowledge`;
+  a redelivery that arrives after that is dropped;
 - inside :func:`critical` (appending one result line) the interrupt is held back until the
   line is complete.
 
@@ -22,9 +23,10 @@ worker never returns an interrupted solve.
 
 from __future__ import annotations
 
-import os
+import _thread
 import signal
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -44,10 +46,12 @@ class _State:
     handled = False  # a handler took care of the KeyboardInterrupt
     depth = 0  # nesting of critical()
     pending = False  # SIGINT held back by critical()
+    redelivered = False  # a redelivery is on its way to the handler
     timer: threading.Timer | None = None
 
 
 _S = _State()
+_LOCK = threading.Lock()
 
 
 def interrupted() -> bool:
@@ -68,27 +72,35 @@ def is_interrupt_status(status: str, message: str = "") -> bool:
 
 def acknowledge() -> None:
     """Say that the ``KeyboardInterrupt`` is being handled: stop delivering it again."""
-    _S.handled = True
-    t, _S.timer = _S.timer, None
+    with _LOCK:
+        _S.handled = True
+        t, _S.timer = _S.timer, None
     if t is not None:
         t.cancel()
 
 
 def _redeliver() -> None:
-    _S.timer = None
-    if _S.active and _S.flag and not _S.handled:
-        os.kill(os.getpid(), signal.SIGINT)
+    with _LOCK:  # never after acknowledge(): a late delivery would hit the cleanup
+        _S.timer = None
+        if _S.active and _S.flag and not _S.handled:
+            _S.redelivered = True
+            _thread.interrupt_main(signal.SIGINT)  # as if SIGINT arrived again, no OS signal
 
 
 def _arm() -> None:
-    if _S.timer is None and not _S.handled:
-        t = threading.Timer(REDELIVER_S, _redeliver)
-        t.daemon = True
-        _S.timer = t
-        t.start()
+    with _LOCK:
+        if _S.timer is None and not _S.handled:
+            t = threading.Timer(REDELIVER_S, _redeliver)
+            t.daemon = True
+            _S.timer = t
+            t.start()
 
 
 def _handler(signum: int, frame: Any) -> None:
+    if _S.redelivered:
+        _S.redelivered = False
+        if _S.handled:  # it arrived after all: already being handled, drop it
+            return
     _S.flag = True
     if _S.depth:
         _S.pending = True
@@ -105,12 +117,17 @@ def guard() -> Iterator[None]:
         yield
         return
     old = signal.getsignal(signal.SIGINT)
-    _S.active, _S.flag, _S.handled, _S.depth, _S.pending = True, False, False, 0, False
+    _S.active, _S.flag, _S.handled, _S.depth = True, False, False, 0
+    _S.pending = _S.redelivered = False
     signal.signal(signal.SIGINT, _handler)
     try:
         yield
     finally:
         acknowledge()
+        for _ in range(1000):  # let a redelivery already on its way reach our handler
+            if not _S.redelivered:
+                break
+            time.sleep(0.001)
         signal.signal(signal.SIGINT, old)
         _S.active = False
 

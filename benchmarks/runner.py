@@ -49,7 +49,7 @@ from . import interrupt
 from .cases import Case
 
 __all__ = ["Tolerances", "get_solver", "parse_inject", "env_inject", "measure_case",
-           "evaluate", "paper_construction", "INJECT_ENV", "INJECTABLE"]
+           "evaluate", "paper_construction", "preload", "INJECT_ENV", "INJECTABLE"]
 
 #: Environment variable with injected relative perturbations, e.g. ``"multiphase=1e-3"``.
 INJECT_ENV = "TOT_BENCH_INJECT"
@@ -123,6 +123,19 @@ def get_solver(method: str, intervals: int | None = None,
                           ipopt_options=dict(ipopt) or None)
         _SOLVERS[key] = s
     return s
+
+
+def preload() -> None:
+    """Import every module :func:`measure_case` needs, before any case runs.
+
+    Importing a module runs code (dataclass and namedtuple creation ``exec`` their methods);
+    a Ctrl-C that lands there is still caught, but CPython (3.11) then remembers an
+    "unhandled" KeyboardInterrupt and ends the process by SIGINT (status -2) instead of with
+    the exit status 130 that ``tot-bench`` returns. With the imports done first, Ctrl-C lands
+    in solver code."""
+    import tot_closedform.errors  # noqa: F401
+    import tot_closedform.paper  # noqa: F401
+    import tot_numeric  # noqa: F401
 
 
 def paper_construction(model: Any, psi0: float, psi3: float, r0: float, r3: float,

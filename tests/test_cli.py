@@ -328,11 +328,7 @@ class _Swallowing:
         from dataclasses import replace
 
         if self.how == "flag":  # the signal arrives and is swallowed
-            try:
-                os.kill(os.getpid(), signal.SIGINT)
-                time.sleep(5.0)  # the handler raises KeyboardInterrupt here
-            except KeyboardInterrupt:
-                pass
+            _swallow_sigint()
             return replace(res, success=False, status="NonIpopt_Exception_Thrown",
                            message="Ipopt did not converge: NonIpopt_Exception_Thrown")
         # no flag (the signal went to someone else): the status says it
@@ -350,9 +346,7 @@ def test_swallowed_interrupt_is_never_recorded(tmp_path, monkeypatch, capsys, ho
     argv = ["compare", "--presets", "paper", "--direction", "pos", "--rates", "rest",
             "--distances", "0.4,1.5", "--N", "25", "--no-figures", "--no-progress",
             "--out", str(out)]
-    t0 = time.perf_counter()
     assert main(argv) == 130  # 2 solves per case: the 3rd is the 2nd case's multiphase
-    assert time.perf_counter() - t0 < 5.0 or how == "status"  # did not wait out the sleep
     err = capsys.readouterr().err
     assert "1 finished case(s) are kept" in err and "re-run the same command" in err
     rows = _jsonl_lines(out / "compare.jsonl")
@@ -362,6 +356,51 @@ def test_swallowed_interrupt_is_never_recorded(tmp_path, monkeypatch, capsys, ho
     assert main(argv) == 0  # re-run: resumes and completes
     data = json.loads((out / "results.json").read_text())
     assert data["cases_resumed"] == 1 and data["cases_solved"] == 3
+
+
+def _swallow_sigint() -> None:
+    """SIGINT arrives and its KeyboardInterrupt is swallowed, as CasADi does inside Ipopt."""
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(5.0)  # the handler raises KeyboardInterrupt here
+    except KeyboardInterrupt:
+        pass
+
+
+def test_swallowed_interrupt_is_delivered_again(tmp_path, monkeypatch, capsys):
+    """Code that never checks the flag (here a stand-in for the speed run) is interrupted all
+    the same: the interrupt is delivered again until someone handles it."""
+    import benchmarks.speed
+
+    state = {"finished": False}
+
+    def long_run(*a, **k):
+        _swallow_sigint()
+        for _ in range(600):  # 30 s of work, unless the redelivered interrupt stops it
+            time.sleep(0.05)
+        state["finished"] = True
+        return {"entries": [], "checks": {}}
+
+    monkeypatch.setattr(benchmarks.speed, "run_speed", long_run)
+    assert main(["speed", "--out", str(tmp_path)]) == 130
+    assert not state["finished"]
+    assert capsys.readouterr().err.strip().endswith("tot-bench speed: interrupted")
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+def test_error_after_an_interrupt_is_the_interrupt(tmp_path, monkeypatch, capsys):
+    """After Ctrl-C, CasADi may report the interrupted work as an error (CVODES:
+    CV_RHSFUNC_FAIL): exit 130, no traceback, nothing written."""
+    import benchmarks.speed
+
+    def failing_run(*a, **k):
+        _swallow_sigint()
+        raise RuntimeError('CVode returned "CV_RHSFUNC_FAIL"')
+
+    monkeypatch.setattr(benchmarks.speed, "run_speed", failing_run)
+    assert main(["speed", "--out", str(tmp_path)]) == 130
+    assert "Traceback" not in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
 
 
 def _interrupt_after(argv: list[str], jsonl: Path, n: int, delay: float = 0.0

@@ -91,7 +91,7 @@ def print_failures(console: Any, fails: list[str]) -> None:
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
-    from .. import interrupt
+    from .. import interrupt, plots  # noqa: F401 - imported before the cases (runner.preload)
     from ..compare import failures_of, rich_table, select_cases, summary_table, write_outputs
     from ..engine import execute
     from ..report import environment, summarize
