@@ -221,7 +221,7 @@ def test_errata_command_never_succeeds_having_checked_nothing(tmp_path):
     veh.write_text('name = "linear"\n[model]\na = 0.0\nb = -1.0\nalpha = 1.0\n'
                    'u_max = 1.0\nu_min = -1.0\n')
     out = tmp_path / "lin"
-    assert main(["errata", "--vehicle-name", str(veh), "--out", str(out)]) == 1
+    assert main(["errata", "--vehicle", str(veh), "--out", str(out)]) == 1
     report = (out / "report.md").read_text()
     assert "FAIL: no erratum applies to this vehicle: nothing was checked" in report
     assert "not applicable to this vehicle" in report

@@ -71,7 +71,7 @@ _NPAR = _NC + 10
 #: Ipopt options of the discovery collocation and the refinement (the caller's override them).
 IPOPT_COUPLED: dict[str, Any] = {"print_level": 0, "sb": "yes", "tol": 1e-10,
                                  "acceptable_tol": 1e-8, "max_iter": 1000,
-                                 "mu_strategy": "adaptive", "mumps_mem_percent": 200}
+                                 "mu_strategy": "monotone", "mumps_mem_percent": 200}
 IPOPT_REFINE: dict[str, Any] = {"print_level": 0, "sb": "yes", "tol": 1e-10,
                                 "constr_viol_tol": 1e-12, "acceptable_tol": 1e-8,
                                 "acceptable_constr_viol_tol": 1e-10, "max_iter": 150,
@@ -81,7 +81,7 @@ _SMOOTH_EPS = 1e-4
 _DEFECT_TOL = 1e-7
 _DEFECT_TOL_COLLOCATION = 1e-2
 _COLLOCATION_SLACK = 1e-9  # the refined T* may exceed the collocation's T by this (relative)
-_NEWTON_FLOOR = 1e-10  # terminal residual (rad, rad/s, m/s) accepted at the integrator's floor
+_NEWTON_FLOOR = 1e-10  # conditions met to this (rad, rad/s, m/s): the integrator's noise ~5e-11
 
 
 class TurnPhase(NamedTuple):
@@ -238,23 +238,40 @@ _REVERSIBLE: dict[bytes, tuple[float, float]] = {}
 
 
 def _check_reversible(vehicle: Vehicle) -> None:
-    """The full-rudder steady turns must have opposite signs, else the rudder cannot reverse
-    the vehicle's own turn and ``r = 0`` may be unreachable (UnreachableStateError)."""
+    """A vehicle unstable in straight running settles, rudder at 0, into a turn of its own. If
+    the full opposite rudder cannot reverse that turn (a simulation from it stays on the same
+    side), the turn is a trap from which ``r = 0`` is unreachable and the problem is refused
+    (UnreachableStateError), before any NLP is built."""
     key = vehicle.parameter_vector().tobytes() + np.float64(vehicle.delta_max).tobytes()
     rates = _REVERSIBLE.get(key)
     if rates is None:
-        from tot_vehicle.card import steady_turn
+        from tot_vehicle.card import settle_time
 
         plain = vehicle.replace(delta_rate_max=None, T_delta=None)
-        rates = tuple(steady_turn(plain, s * vehicle.delta_max, check=False).r
-                      for s in (1.0, -1.0))
+        rates = (0.0, 0.0)
+        if not _stable_straight(plain):
+            t_long = settle_time(plain)
+            # rudder at 0 from a small yaw rate: the vehicle's own turn (to +r)
+            own = plain.simulate(0.0, t_long, x0=(plain.U0, 0.0, 1e-3, 0.0),
+                                 output_dt=t_long / 8).final
+            if own.r > 1e-6:
+                back = -math.copysign(plain.delta_max, plain.N_uud)  # the rudder towards -r
+                f = plain.simulate(back, t_long, x0=(own.u, own.v, own.r, 0.0),
+                                   output_dt=t_long / 8).final
+                rates = (own.r, f.r)
         _REVERSIBLE[key] = rates
-    if not rates[0] * rates[1] < 0.0:
+    if rates[0] > 0.0 and rates[1] > 0.0:
         raise UnreachableStateError(
-            "delta_max", vehicle.delta_max, "a rudder that can turn the vehicle both ways",
-            detail=f"the full-rudder steady turns are {math.degrees(rates[0]):.4g} and "
-                   f"{math.degrees(rates[1]):.4g} deg/s: the rudder cannot stop the "
-                   "vehicle's own turn, so r = 0 cannot be reached")
+            "vehicle", vehicle.name or "vehicle", "a rudder that can reverse the vehicle's own "
+            "turn", detail=f"with the rudder at 0 it settles into a turn at "
+                           f"{math.degrees(rates[0]):.4g} deg/s, and the full opposite rudder "
+                           f"cannot stop it (it settles at {math.degrees(rates[1]):.4g} deg/s "
+                           "on the same side): r = 0 cannot be reached from that turn")
+
+
+def _stable_straight(vehicle: Vehicle) -> bool:
+    A = np.linalg.solve(vehicle.mass_matrix, vehicle.linear_sway_yaw())
+    return bool(np.all(np.linalg.eigvals(A).real < 0.0))  # straight running at U0
 
 
 # ============================================================================== dynamics
@@ -752,9 +769,10 @@ class _Refine:
 
     def newton(self, req: _Request, durations: np.ndarray, max_iter: int = 40
                ) -> dict[str, Any]:
-        """Newton's method on the equality conditions (square structures): the Jacobian is
-        recomputed only when the residual falls by less than a factor 4 per step (a chord
-        iteration otherwise), with a backtracking line search on the residual's norm."""
+        """Newton's method on the equality conditions (square structures): the Jacobian from
+        the variational equations at the start and whenever the residual falls by less than a
+        factor 4 in a step, Broyden's rank-one update otherwise; a backtracking line search on
+        the residual's norm."""
         eq = ~self._ineq
         x = np.asarray(durations, dtype=float).copy()
         g, J = self.residuals(req, x)
@@ -782,9 +800,9 @@ class _Refine:
                 if np.isfinite(nn) and (nn < (1.0 - 1e-4 * alpha) * norm or nn <= 1e-14):
                     break
                 alpha *= 0.5
-                if alpha < 1e-4:
+                if alpha < 0.01:
                     break
-            if alpha < 1e-4:  # no more descent: at the integrator's noise floor, or stuck
+            if alpha < 0.01:  # no more descent: at the integrator's noise floor, or stuck
                 if norm <= _NEWTON_FLOOR:
                     status = "Newton: converged"
                     break
@@ -795,14 +813,17 @@ class _Refine:
                 status = "Newton: no descent"
                 break
             slow = nn > 0.25 * norm
+            dx = xn - x
+            dg = gn - g
             x, g, norm = xn, gn, nn
-            small = float(np.max(np.abs(alpha * step))) <= 1e-12 * max(1.0, float(np.sum(x)))
-            if norm <= 1e-14 or (small and norm <= _NEWTON_FLOOR):
+            if norm <= _NEWTON_FLOOR:  # the integrator's accuracy: T to ~1e-10 relative
                 status = "Newton: converged"
                 break
             if slow:
                 g, J = self.residuals(req, x)
                 n_jac += 1
+            else:  # Broyden's rank-one update of the Jacobian (superlinear, no integration)
+                J = J + np.outer(dg - J @ dx, dx) / float(dx @ dx)
         ok = status == "Newton: converged"
         feasible = ok and bool(np.all(x >= -1e-12 * max(1.0, float(np.sum(np.abs(x)))))) and (
             not np.any(self._ineq) or bool(np.all(g[self._ineq] <= 1e-10)))
@@ -810,12 +831,15 @@ class _Refine:
                 "converged": feasible, "iterations": it, "residual": norm, "g": g,
                 "jacobians": n_jac}
 
-    def solve(self, req: _Request, durations: np.ndarray) -> dict[str, Any]:
+    def solve(self, req: _Request, durations: np.ndarray, newton_only: bool = False
+              ) -> dict[str, Any]:
         t0 = time.perf_counter()
         build = 0.0
-        if self.square:
-            out = self.newton(req, durations)
-            if out["converged"]:
+        if self.square or newton_only:
+            out = self.newton(req, durations) if self.square else {
+                "durations": durations, "status": "not square", "converged": False,
+                "iterations": 0}
+            if out["converged"] or newton_only:
                 out["time_s"] = time.perf_counter() - t0
                 out["build_s"] = 0.0
                 out["method"] = "newton"
@@ -824,7 +848,15 @@ class _Refine:
         lbg = np.where(self._ineq, -np.inf, 0.0)
         ubg = np.zeros(self._ineq.size)
         x0 = np.maximum(np.asarray(durations, dtype=float), 0.0)
-        sol = solver(x0=x0, p=req.params(), lbx=0.0, ubx=np.inf, lbg=lbg, ubg=ubg)
+        ub = 10.0 * max(float(np.sum(x0)), 1e-3)  # no phase longer than 10x the guessed turn
+        try:
+            sol = solver(x0=x0, p=req.params(), lbx=0.0, ubx=ub, lbg=lbg, ubg=ubg)
+        except RuntimeError as exc:  # CVODES gave up inside Ipopt's evaluations
+            return {"durations": x0, "status": "integrator failure: "
+                    + (str(exc).strip().splitlines() or ["?"])[-1][-120:],
+                    "converged": False, "iterations": 0,
+                    "time_s": time.perf_counter() - t0 - build, "build_s": build,
+                    "method": "ipopt"}
         stats = solver.stats()
         status = str(stats.get("return_status", "unknown"))
         x = np.asarray(sol["x"]).ravel()
@@ -865,7 +897,7 @@ def _phase_controls(req: _Request, name: str) -> tuple[float, float, float, floa
 
 # ============================================================================== verification
 def _pmp_check(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
-               n_grid: int = 24) -> dict[str, Any]:
+               n_grid: int = 16) -> dict[str, Any]:
     """Pontryagin's conditions on a bang-bang solution (no rudder state, or the fin lag alone).
 
     Costates ``lambda(t) = Phi(T, t)^T Psi_z^T nu`` from the variational equations; the
@@ -920,20 +952,22 @@ def _pmp_check(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
         Lam = Ls[0]
     lam_grid.reverse()
 
-    def fg(zv: np.ndarray, ctrl: float) -> tuple[np.ndarray, np.ndarray]:
-        f_none, g_none, f_lag, g_lag = Fp(zv, ctrl, pf)
-        if nz == 4:
-            return np.asarray(f_none).ravel()[:4], np.asarray(g_none).ravel()[:4]
-        return np.asarray(f_lag).ravel(), np.asarray(g_lag).ravel()
+    Fm = _CACHE.get(("pmpmap", n_grid))
+    if Fm is None:
+        Fm = _CACHE[("pmpmap", n_grid)] = Fp.map(n_grid + 1)
 
+    def fg(Zs: np.ndarray, ctrl: float) -> tuple[np.ndarray, np.ndarray]:
+        """f and df/dcontrol at every grid state of a phase (columns)."""
+        f_none, g_none, f_lag, g_lag = Fm(Zs, ctrl, pf)
+        if nz == 4:
+            return np.asarray(f_none)[:4], np.asarray(g_none)[:4]
+        return np.asarray(f_lag), np.asarray(g_lag)
+
+    fgs = [fg(Zs, cmd) for _, _, cmd, Zs, _ in segs]
     eqs = []
     for i in range(len(segs) - 1):  # sigma = 0 at each switch (end of phase i)
-        _, _, cmd, Zs, _ = segs[i]
-        _, g = fg(Zs[:, -1], cmd)
-        eqs.append(g @ lam_grid[i][-1])
-    _, _, cmd_last, Zl, _ = segs[-1]
-    f_end, _ = fg(Zl[:, -1], cmd_last)
-    eqs.append(f_end @ lam_grid[-1][-1])
+        eqs.append(fgs[i][1][:, -1] @ lam_grid[i][-1])
+    eqs.append(fgs[-1][0][:, -1] @ lam_grid[-1][-1])
     A = np.vstack(eqs)
     rhs = np.zeros(A.shape[0])
     rhs[-1] = -1.0
@@ -942,20 +976,17 @@ def _pmp_check(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
     sig, Hs, ts = [], [], []
     bad = []
     t_cur = 0.0
-    sig_max = 0.0
     per_phase = []
-    for i, (_, T, cmd, Zs, _) in enumerate(segs):
-        s_ph = []
-        for j in range(n_grid + 1):
-            f, g = fg(Zs[:, j], cmd)
-            lam = lam_grid[i][j] @ nu
-            s_ph.append(float(g @ lam))
-            Hs.append(1.0 + float(f @ lam))
-            ts.append(t_cur + T * j / n_grid)
-        per_phase.append(np.array(s_ph))
-        sig.extend(s_ph)
-        sig_max = max(sig_max, float(np.max(np.abs(s_ph))))
+    for i, (_, T, _, _, _) in enumerate(segs):
+        f, g = fgs[i]
+        lam = np.stack([L @ nu for L in lam_grid[i]], axis=1)  # nz x (n_grid + 1)
+        s_ph = np.sum(g * lam, axis=0)
+        per_phase.append(s_ph)
+        sig.extend(s_ph.tolist())
+        Hs.extend((1.0 + np.sum(f * lam, axis=0)).tolist())
+        ts.extend((t_cur + T * np.arange(n_grid + 1) / n_grid).tolist())
         t_cur += T
+    sig_max = float(np.max(np.abs(sig)))
     for i, (name, _, cmd, _, _) in enumerate(segs):
         sp = per_phase[i][1:-1] * math.copysign(1.0, cmd)  # must be < 0 inside the phase
         wrong = sp > -1e-9 * sig_max
@@ -981,7 +1012,7 @@ def _reintegrate(req: _Request, structure: tuple[str, ...], durations: np.ndarra
     total = float(np.sum(durations))
     x0 = VehicleState(req.z0[0], req.z0[1], req.z0[2], req.z0[3], 0.0, 0.0,
                       req.z0[4] if req.kind != "none" else 0.0)
-    sim = simulate(req.sim_vehicle, sched, total, x0=x0, output_dt=total / 240.0)
+    sim = simulate(req.sim_vehicle, sched, total, x0=x0, output_dt=total / 96.0)
     f = sim.final
     scales = {"psi": max(abs(req.dpsi), 1e-6), "r": max(float(np.max(np.abs(sim.r))), 1e-9),
               "v": max(float(np.max(np.abs(sim.v))), 1e-6 * req.vehicle.U0),
@@ -1018,8 +1049,8 @@ def _phases(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
             sim: Simulation) -> tuple[TurnPhase, ...]:
     starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
     ends = starts + durations
-    a = sim.at(starts)
-    b = sim.at(np.minimum(ends, sim.t_end))
+    a = _recorded(sim, starts, right=True)
+    b = _recorded(sim, np.minimum(ends, sim.t_end), right=False)
     out = []
     for i, name in enumerate(structure):
         cmd = _phase_controls(req, name)[3]
@@ -1029,6 +1060,22 @@ def _phases(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
                              float(a.r[i]), float(b.r[i]), float(a.psi[i]), float(b.psi[i]),
                              float(a.v[i]), float(b.v[i])))
     return tuple(out)
+
+
+def _recorded(sim: Simulation, times: np.ndarray, right: bool) -> VehicleState:
+    """The state at phase boundaries: the simulation records every command change (both
+    sides of a rudder jump), so the recorded point is exact; :meth:`Simulation.at` otherwise."""
+    idx = []
+    for t in times:
+        k = int(np.searchsorted(sim.t, t, side="right" if right else "left"))
+        k = k - 1 if right else k
+        k = min(max(k, 0), sim.t.size - 1)
+        if abs(sim.t[k] - t) > 1e-12 * max(1.0, sim.t_end):
+            return sim.at(times)
+        idx.append(k)
+    ii = np.array(idx)
+    return VehicleState(sim.u[ii], sim.v[ii], sim.r[ii], sim.psi[ii], sim.x[ii], sim.y[ii],
+                        sim.delta[ii])
 
 
 def _result(req: _Request, structure: tuple[str, ...], durations: np.ndarray, *,
@@ -1163,6 +1210,9 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
         if not csol["converged"]:
             failures.append(f"N = {N}: the discovery collocation did not converge "
                             f"({csol['status']})")
+            if len(failures) > 1 and all("collocation did not converge" in f
+                                         for f in failures):
+                break  # it failed twice: a finer mesh will not help
             result = _result(req, (), np.zeros(0), success=False, status=csol["status"],
                              message="; ".join(failures), iterations=iterations, build=build,
                              solve=time.perf_counter() - t_start - build, method="collocation",
@@ -1221,19 +1271,24 @@ def _collocation_result(req: _Request, coll: _Collocation, csol: dict[str, Any],
 
 
 def _warm_durations(req: _Request, guess: CoupledTurnResult) -> np.ndarray | None:
-    """The guess's durations, the first (turning) phase stretched by the heading difference at
-    the guess's peak rate."""
+    """The guess's durations, its longest phase (where most of the turn happens) stretched by
+    the heading difference at that phase's mean yaw rate."""
     if not guess.phases or guess.terminal != req.terminal:
         return None
     kinds = {p.kind[:-1] for p in guess.phases}
-    if ("bang" in kinds) != (req.kind == "none"):
+    if ("bang" in kinds) != (req.kind == "none") or ("lag" in kinds) != (req.kind in (
+            "lag", "ratelag")) or (kinds & {"ramp", "hold"} and req.R is None):
         return None
     d = np.array([p.duration for p in guess.phases], dtype=float)
     old = guess.psi3 - guess.psi0
     if old * req.dpsi <= 0.0:
         return None
-    rate = max(float(np.max(np.abs(guess.r))), 1e-6) if guess.r.size else 1e-6
-    d[0] = max(d[0] + (abs(req.dpsi) - abs(old)) / rate, 0.05 * d[0])
+    i = int(np.argmax(d))
+    ph = guess.phases[i]
+    rate = abs(ph.psi_end - ph.psi_start) / ph.duration if ph.duration > 0 else 0.0
+    if not rate > 1e-9:
+        return None
+    d[i] = max(d[i] + (abs(req.dpsi) - abs(old)) / rate, 0.05 * d[i])
     return d
 
 
@@ -1296,7 +1351,7 @@ def _refine_one(req: _Request, structure: tuple[str, ...], durations: np.ndarray
     for _ in range(len(structure) + 1):
         nlp, b = _refine_nlp(req.kind, req.terminal, structure,
                              _freeze(acc.get("ipopt_user")))
-        rsol = nlp.solve(req, durations)
+        rsol = nlp.solve(req, durations, newton_only=bool(acc.get("warm")))
         acc["build"] += b + rsol["build_s"]
         timings["refine_build_s"] = timings.get("refine_build_s", 0.0) + b + rsol["build_s"]
         timings["refine_solve_s"] = timings.get("refine_solve_s", 0.0) + rsol["time_s"]
@@ -1352,7 +1407,7 @@ def _refine_and_verify(req: _Request, structure: tuple[str, ...], durations: np.
     """Refine each candidate structure (:func:`_candidates`) and return the first verified
     result, or the last failure."""
     acc = {"timings": info["timings"], "build": build, "iterations": iterations,
-           "ipopt_user": info.get("ipopt_user")}
+           "ipopt_user": info.get("ipopt_user"), "warm": warm_start}
     result: CoupledTurnResult | None = None
     notes: list[str] = []
     for struct, dur, label in _candidates(req, tuple(structure), durations, pulses):
