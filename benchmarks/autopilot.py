@@ -158,6 +158,7 @@ def _identified_model(vehicle: Any, notes: list[str]) -> tuple[Any, str, float |
     dmax = vehicle.delta_max
     res = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax,
                         name=f"{vehicle.name} identified")
+    _checkpoint()
     src = (f"identified from one {math.degrees(amp):.3g}/20 zig-zag log (tot_identify, "
            "60 s at 20 Hz)")
     if not res.success:
@@ -195,6 +196,7 @@ def _coupled_groups(presets: Sequence[str]) -> list[_Group]:
                 return math.nan, "unavailable"
             if psi3 not in cache:
                 res = solver(veh, psi3, terminal="straight")
+                _checkpoint()  # Ipopt ran: an interrupt it swallowed stops here
                 if res.success:
                     cache[psi3] = (float(res.duration), "coupled optimum (straight)")
                 else:
@@ -606,9 +608,11 @@ def run(args: argparse.Namespace, console: Any, command: str = "") -> int:
                 progress.advance(task)
     except KeyboardInterrupt:
         interrupted = True
+        _acknowledge()
     finally:
         if progress is not None:
             progress.stop()
+    command = getattr(args, "command_line", command)
     meta = {"command": command, "turns_deg": list(turns), "sample_time_s": h,
             "band_deg": float(args.band), "interrupted": interrupted,
             "groups": {g.name: {"model": g.model_source, "notes": g.notes,
@@ -650,6 +654,34 @@ def run(args: argparse.Namespace, console: Any, command: str = "") -> int:
     return status
 
 
+def _checkpoint() -> None:
+    """Raise ``KeyboardInterrupt`` if Ctrl-C arrived while CasADi ran (it swallows it), when
+    running under ``tot-bench`` (:mod:`benchmarks.interrupt`)."""
+    try:
+        from . import interrupt
+    except ImportError:  # pragma: no cover - run outside the package
+        return
+    interrupt.checkpoint()
+
+
+def _acknowledge() -> None:
+    """Tell :mod:`benchmarks.interrupt` that the interrupt is handled (keep the rows)."""
+    try:
+        from . import interrupt
+    except ImportError:  # pragma: no cover
+        return
+    interrupt.acknowledge()
+
+
+def default_suite_part(out: Path, console: Any, progress: bool = True) -> int:
+    """The quick autopilot part of the default ``tot-bench`` suite (about 10 s): the paper's
+    time-varying plant and two corners and REMUS 100 (Prestero), turns of 45 and 90 deg."""
+    ns = argparse.Namespace(out=Path(out), no_progress=not progress, quick=True, turns=None,
+                            sample_time=0.02, band=0.5, coupled=None, no_paper=False,
+                            no_figures=False)
+    return run(ns, console, "tot-bench (default suite: autopilot part)")
+
+
 def _has(mod: str) -> bool:
     import importlib.util
 
@@ -672,7 +704,11 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     cmd = " ".join(["python -m benchmarks.autopilot", *(sys.argv[1:] if argv is None
                                                        else argv)])
-    return run(args, Console(), cmd)
+    console = Console(width=120) if not sys.stdout.isatty() else Console()
+    try:
+        return run(args, console, cmd)
+    except KeyboardInterrupt:  # outside the simulation loop (preparing, writing)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover
