@@ -1,0 +1,61 @@
+"""Identification of the planning model from logged manoeuvres (``docs/identification.md``).
+
+:func:`fit_yaw_model` fits ``r' = a r|r| + b r + u/alpha`` (the yaw model of
+:mod:`tot_closedform`) to logs of heading, yaw rate and input by output error: the model is
+simulated from the logged input and the heading and rate errors are minimised over
+``a <= 0``, ``b <= 0``, ``alpha > 0`` and the initial states, by multiple shooting with CasADi
+and Ipopt. The result's ``model`` is a :class:`~tot_closedform.YawModel` ready for
+:func:`tot_closedform.plan`. Logs are CSV files (:func:`load_log`, :func:`write_log`) or
+synthetic (:func:`synthesize_log` with a :class:`ZigZag`, :class:`Turn` or :class:`PRBS` on the
+yaw model, the coupled vehicle of ``tot_vehicle`` or a plant of your own).
+"""
+
+from .excitation import (
+    PRBS,
+    Excitation,
+    FunctionPlant,
+    Plant,
+    Schedule,
+    Turn,
+    YawPlant,
+    ZigZag,
+    as_plant,
+    sample_times,
+    synthesize_log,
+)
+from .fit import (
+    PARAMETERS,
+    Coefficients,
+    IdentificationResult,
+    LogResiduals,
+    fit_logs,
+    fit_yaw_model,
+)
+from .log import MIN_SAMPLES, Log, load_log, write_log
+from .trajectory import FittedTrajectory, unwrap_heading
+
+__all__ = [
+    "MIN_SAMPLES",
+    "PARAMETERS",
+    "PRBS",
+    "Coefficients",
+    "Excitation",
+    "FittedTrajectory",
+    "FunctionPlant",
+    "IdentificationResult",
+    "Log",
+    "LogResiduals",
+    "Plant",
+    "Schedule",
+    "Turn",
+    "YawPlant",
+    "ZigZag",
+    "as_plant",
+    "fit_logs",
+    "fit_yaw_model",
+    "load_log",
+    "sample_times",
+    "synthesize_log",
+    "unwrap_heading",
+    "write_log",
+]

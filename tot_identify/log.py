@@ -1,0 +1,298 @@
+"""Manoeuvre logs: the :class:`Log` record, the CSV format, :func:`load_log` and :func:`write_log`.
+
+The format (``docs/identification.md``) is a CSV file with one header row naming each column
+and its unit in brackets, then one row per sample::
+
+    # optional comment lines start with '#'
+    t [s],psi [rad],r [rad/s],delta [rad]
+    0.00,0.0,0.0,-0.2373
+    0.05,0.0001,0.0052,-0.2373
+
+Required columns: ``t`` (s), ``psi`` (``rad`` or ``deg``), ``r`` (``rad/s`` or ``deg/s``) and
+exactly one input column: ``u`` (a torque, ``N m``) or ``delta`` (a rudder angle, ``rad`` or
+``deg``). The input is the value applied from its sample until the next one (zero-order hold).
+Other columns (any name, any unit) are kept in :attr:`Log.extra` and written back. Values in
+degrees are converted to radians on reading; a :class:`Log` always holds SI units.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tot_closedform.errors import InvalidFileError, InvalidParameterError
+
+__all__ = ["INPUT_KINDS", "Log", "MIN_SAMPLES", "load_log", "write_log"]
+
+MIN_SAMPLES = 10
+"""The fewest samples a log may have (three parameters and an initial state are fitted)."""
+
+INPUT_KINDS = {"torque": "u", "rudder": "delta"}
+"""The logged input's kind and its column name: a torque ``u`` (N m) or a rudder angle
+``delta`` (rad)."""
+
+# column -> {unit as written: factor to SI}
+_UNITS: dict[str, dict[str, float]] = {
+    "t": {"s": 1.0},
+    "psi": {"rad": 1.0, "deg": math.pi / 180.0},
+    "r": {"rad/s": 1.0, "deg/s": math.pi / 180.0},
+    "u": {"N m": 1.0, "Nm": 1.0, "N*m": 1.0},
+    "delta": {"rad": 1.0, "deg": math.pi / 180.0},
+}
+_SI_UNIT = {"t": "s", "psi": "rad", "r": "rad/s", "u": "N m", "delta": "rad"}
+_HEADER_RE = re.compile(r"^\s*([^\[\]]*?)\s*\[\s*([^\[\]]*?)\s*\]\s*$")
+
+
+@dataclass(frozen=True, eq=False)
+class Log:
+    """One logged (or synthetic) manoeuvre, SI units.
+
+    Attributes
+    ----------
+    t : (N,) ndarray
+        Sample times (s), strictly increasing (possibly uneven).
+    psi : (N,) ndarray
+        Heading (rad), wrapped or unwrapped.
+    r : (N,) ndarray
+        Yaw rate (rad/s).
+    u : (N,) ndarray
+        The input applied from each sample to the next (zero-order hold): a torque (N m) or a
+        rudder angle (rad), see :attr:`input_kind`.
+    input_kind : {"torque", "rudder"}
+        What ``u`` is.
+    name : str
+        A label (the file's name for a loaded log).
+    source : str
+        Where it came from (the path of a loaded file, or how a synthetic log was made).
+    extra : dict of str to ndarray
+        Other columns of the file, by header text, unconverted.
+
+    Logs compare by identity (``eq=False``): they hold numpy arrays.
+    """
+
+    t: np.ndarray
+    psi: np.ndarray
+    r: np.ndarray
+    u: np.ndarray
+    input_kind: str = "torque"
+    name: str = ""
+    source: str = ""
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.input_kind not in INPUT_KINDS:
+            raise InvalidParameterError("input_kind", self.input_kind,
+                                        f"one of {sorted(INPUT_KINDS)}")
+        arrays = validate_arrays(self.t, self.psi, self.r, self.u,
+                                 source=self.source or self.name or None)
+        for key, value in zip(("t", "psi", "r", "u"), arrays, strict=True):
+            value.setflags(write=False)
+            object.__setattr__(self, key, value)
+        extra = {}
+        for key, value in dict(self.extra).items():
+            arr = np.array(value, dtype=float)
+            if arr.shape != self.t.shape:
+                raise InvalidParameterError(f"extra[{key!r}]", arr.shape,
+                                            f"the shape of t, {self.t.shape}")
+            arr.setflags(write=False)
+            extra[str(key)] = arr
+        object.__setattr__(self, "extra", extra)
+
+    @property
+    def input_column(self) -> str:
+        """The input's column name in the file: ``"u"`` or ``"delta"``."""
+        return INPUT_KINDS[self.input_kind]
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]`` (s)."""
+        return float(self.t[-1] - self.t[0])
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    def __repr__(self) -> str:
+        return (f"Log(name={self.name!r}, samples={len(self)}, duration={self.duration:.6g} s, "
+                f"input_kind={self.input_kind!r})")
+
+
+def validate_arrays(t: Any, psi: Any, r: Any, u: Any, *, source: str | None = None,
+                    rows: Sequence[int] | None = None, row_label: str = "sample"
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Check one log's arrays and return them as float arrays.
+
+    The checks of :func:`load_log` and :func:`tot_identify.fit_yaw_model`: equal 1-D lengths,
+    at least :data:`MIN_SAMPLES` samples, every value finite, ``t`` strictly increasing, and an
+    input that moves. ``rows`` gives the file line of each sample, for the messages.
+
+    Raises
+    ------
+    InvalidParameterError
+        (:class:`InvalidFileError` when ``source`` names a file) naming the sample or row.
+    """
+    err = InvalidFileError if source else InvalidParameterError
+    out = []
+    for name, value in (("t", t), ("psi", psi), ("r", r), ("u", u)):
+        try:
+            arr = np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            raise err(name, type(value).__name__, "a 1-D array of real numbers",
+                      source=source) from None
+        if arr.ndim != 1:
+            raise err(name, f"shape {arr.shape}", "a 1-D array", source=source)
+        out.append(arr)
+    n = out[0].size
+    for name, arr in zip(("psi", "r", "u"), out[1:], strict=True):
+        if arr.size != n:
+            raise err(name, f"{arr.size} samples", f"as many samples as t ({n})", source=source)
+    if n < MIN_SAMPLES:
+        raise err("samples", n, f">= {MIN_SAMPLES}", detail="too few samples to fit a, b, "
+                  "alpha and the initial state", source=source)
+
+    def where(i: int) -> str:
+        return f"{row_label} {i if rows is None else rows[i]}"
+
+    for name, arr in zip(("t", "psi", "r", "u"), out, strict=True):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            i = int(bad[0])
+            raise err(f"{name} at {where(i)}", float(arr[i]), "a finite number",
+                      detail=f"{bad.size} non-finite value(s) in column {name}", source=source)
+    dt = np.diff(out[0])
+    bad = np.flatnonzero(~(dt > 0.0))
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise err(f"t at {where(i)}", float(out[0][i]),
+                  f"> the previous time {float(out[0][i - 1])!r} s (strictly increasing)",
+                  source=source)
+    if np.all(out[3] == out[3][0]):
+        raise err("u", float(out[3][0]), "an input that changes at least once",
+                  detail="a constant input does not excite the dynamics: the inertia cannot "
+                  "be separated from the damping", source=source)
+    return out[0], out[1], out[2], out[3]
+
+
+def _parse_header(cells: list[str], path: str, line: int) -> dict[str, tuple[int, float, str]]:
+    """Map each known column to (index, factor to SI, unit); raise on a malformed header."""
+    found: dict[str, tuple[int, float, str]] = {}
+    for j, cell in enumerate(cells):
+        m = _HEADER_RE.match(cell)
+        if not m:
+            raise InvalidFileError(f"header column {j + 1}", cell.strip(),
+                                   "'NAME [UNIT]', e.g. 't [s]'",
+                                   detail=f"line {line}: every column names its unit in "
+                                   "brackets", source=path)
+        name, unit = m.group(1), m.group(2)
+        if name in found:
+            raise InvalidFileError(f"header column {j + 1}", cell.strip(), "a column name "
+                                   "used once", detail=f"line {line}: {name!r} repeats",
+                                   source=path)
+        if name in _UNITS:
+            if unit not in _UNITS[name]:
+                raise InvalidFileError(f"unit of {name}", unit,
+                                       f"one of {sorted(_UNITS[name])}",
+                                       detail=f"line {line}", source=path)
+            found[name] = (j, _UNITS[name][unit], unit)
+        else:
+            found[name] = (j, float("nan"), unit)
+    missing = [c for c in ("t", "psi", "r") if c not in found]
+    if missing:
+        raise InvalidFileError("columns", sorted(found), "a header with t [s], psi [rad], "
+                               "r [rad/s] and u [N m] or delta [rad]",
+                               detail=f"missing {', '.join(missing)}", source=path)
+    inputs = [c for c in ("u", "delta") if c in found]
+    if len(inputs) != 1:
+        raise InvalidFileError("input column", inputs or "none",
+                               "exactly one of u [N m] (torque) or delta [rad] (rudder)",
+                               source=path)
+    return found
+
+
+def load_log(path: str | Path) -> Log:
+    """Read a log in the CSV format of this module's docstring (``docs/identification.md``).
+
+    Raises
+    ------
+    InvalidFileError
+        For a missing file, a header without the required columns or units, a row with the
+        wrong number of cells, a value that is not a finite number, a time that does not
+        increase, fewer than :data:`MIN_SAMPLES` rows, or an input that never changes; the
+        message names the file and the line.
+    """
+    p = Path(path)
+    src = str(p)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise InvalidFileError("path", src, "an existing file", source=src) from None
+    except UnicodeDecodeError as exc:
+        raise InvalidFileError("encoding", "not UTF-8", "a UTF-8 text file",
+                               detail=str(exc), source=src) from None
+    except OSError as exc:
+        raise InvalidFileError("path", src, "a readable file", detail=str(exc),
+                               source=src) from None
+    header: dict[str, tuple[int, float, str]] | None = None
+    names: list[str] = []
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    for lineno, cells in enumerate(csv.reader(text.splitlines()), start=1):
+        if not cells or (len(cells) == 1 and not cells[0].strip()):
+            continue
+        if cells[0].lstrip().startswith("#"):
+            continue
+        if header is None:
+            header = _parse_header(cells, src, lineno)
+            names = [c.strip() for c in cells]
+            continue
+        if len(cells) != len(names):
+            raise InvalidFileError(f"line {lineno}", len(cells),
+                                   f"{len(names)} cells, one per header column", source=src)
+        vals = []
+        for j, cell in enumerate(cells):
+            try:
+                vals.append(float(cell))
+            except ValueError:
+                raise InvalidFileError(f"{names[j]} at line {lineno}", cell.strip(),
+                                       "a number", source=src) from None
+        rows.append(vals)
+        lines.append(lineno)
+    if header is None:
+        raise InvalidFileError("header", "none", "a header row such as "
+                               "'t [s],psi [rad],r [rad/s],u [N m]'", source=src)
+    data = np.array(rows, dtype=float).reshape(len(rows), len(names))
+    col = {}
+    for key in ("t", "psi", "r", "u", "delta"):
+        if key in header:
+            j, factor, _ = header[key]
+            col[key] = data[:, j] * factor
+    kind = "torque" if "u" in col else "rudder"
+    t, psi, r, u = validate_arrays(col["t"], col["psi"], col["r"], col[INPUT_KINDS[kind]],
+                                   source=src, rows=lines, row_label="line")
+    known = {"t", "psi", "r", "u", "delta"}
+    extra = {names[j]: data[:, j] for key, (j, _, _) in header.items() if key not in known}
+    return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=p.stem, source=src, extra=extra)
+
+
+def write_log(log: Log, path: str | Path) -> Path:
+    """Write ``log`` in the CSV format of :func:`load_log` (SI units, full precision, the
+    ``extra`` columns after the required ones). Returns the path."""
+    p = Path(path)
+    col = log.input_column
+    header = ["t [s]", "psi [rad]", "r [rad/s]", f"{col} [{_SI_UNIT[col]}]", *log.extra]
+    cols = [log.t, log.psi, log.r, log.u, *log.extra.values()]
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with open(p, "w", newline="", encoding="utf-8") as fh:
+        if log.source:
+            fh.write("# " + " ".join(log.source.split()) + "\n")
+        w = csv.writer(fh)
+        w.writerow(header)
+        for row in zip(*cols, strict=True):
+            w.writerow([repr(float(x)) for x in row])
+    return p
