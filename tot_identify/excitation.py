@@ -30,7 +30,7 @@ from .log import INPUT_KINDS, Log
 __all__ = ["PRBS", "Excitation", "FunctionPlant", "Plant", "Schedule", "Turn", "YawPlant",
            "ZigZag", "as_plant", "sample_times", "synthesize_log"]
 
-Controller = Callable[[float, float, float], float]
+Controller = Callable[[float, float, float], 'float | None']
 
 
 def _positive(name: str, value: Any) -> float:
@@ -53,7 +53,8 @@ class Excitation(Protocol):
 
     def controller(self) -> Controller:
         """A fresh, stateful ``(t, psi, r) -> input`` (s, rad, rad/s), called once per sample
-        in time order."""
+        in time order; returning ``None`` ends the log at that sample (its input is then the
+        previous one)."""
 
 
 @dataclass(frozen=True)
@@ -115,21 +116,31 @@ class Turn:
         Input magnitude (N m or rad).
     direction : {+1, -1}
         Sign of the first input.
+    settle : float or None
+        The log ends ``settle`` seconds (default 1) after the turn has stopped; ``None``
+        holds the input at 0 until ``t_end``. (On a vehicle that is unstable in straight
+        running, a long tail at zero input is a turn the yaw model cannot produce.)
     """
 
     size: float
     amplitude: float
     direction: int = 1
+    settle: float | None = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "size", _positive("size", self.size))
         object.__setattr__(self, "amplitude", _positive("amplitude", self.amplitude))
         object.__setattr__(self, "direction", _sign("direction", self.direction))
+        if self.settle is not None:
+            v = check_finite("settle", self.settle)
+            if v < 0.0:
+                raise InvalidParameterError("settle", v, ">= 0 s, or None")
+            object.__setattr__(self, "settle", v)
 
     def controller(self) -> Controller:
-        state = {"phase": 0, "psi0": None, "r_sign": 0.0}
+        state: dict[str, Any] = {"phase": 0, "psi0": None, "r_sign": 0.0, "t_stop": None}
 
-        def ctrl(t: float, psi: float, r: float) -> float:
+        def ctrl(t: float, psi: float, r: float) -> float | None:
             if state["psi0"] is None:
                 state["psi0"] = psi
             u = self.direction * self.amplitude
@@ -138,6 +149,10 @@ class Turn:
                 state["r_sign"] = math.copysign(1.0, r)
             if state["phase"] == 1 and r * state["r_sign"] <= 0.0:
                 state["phase"] = 2
+                state["t_stop"] = t
+            if (state["phase"] == 2 and self.settle is not None
+                    and t >= state["t_stop"] + self.settle - 1e-9):
+                return None
             return (u, -u, 0.0)[state["phase"]]
 
         return ctrl
@@ -390,7 +405,17 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         psi[k], r[k] = p.measure(x)
         for key, val in p.extra(x).items():
             extra.setdefault(key, np.empty(n))[k] = val
-        u[k] = float(ctrl(float(t[k]), psi[k], r[k]))
+        cmd = ctrl(float(t[k]), psi[k], r[k])
+        if cmd is None:  # the excitation ends the log here
+            if k < 2:
+                raise InvalidParameterError("excitation", "ended", "a log of >= 2 samples",
+                                            detail=f"it ended at t = {t[k]:.6g} s")
+            u[k] = u[k - 1]
+            n = k + 1
+            t, psi, r, u = t[:n], psi[:n], r[:n], u[:n]
+            extra = {key: val[:n] for key, val in extra.items()}
+            break
+        u[k] = float(cmd)
         if not math.isfinite(u[k]):
             raise InvalidParameterError("excitation", u[k], "a finite input",
                                         detail=f"at t = {t[k]:.6g} s")

@@ -35,6 +35,7 @@ METHODS = ("output-error", "equation-error")
 
 _SPLIT = 8            # sub-intervals of an interval in which the yaw rate changes sign
 _MAX_ROUNDS = 8       # NLP solves (weight update, refinements) before giving up
+_AT_BOUND = 1e-7      # a scaled parameter this close to its bound is on it
 _IPOPT = {"print_level": 0, "sb": "yes", "tol": 1e-12, "constr_viol_tol": 1e-12,
           "acceptable_tol": 1e-9, "acceptable_constr_viol_tol": 1e-10, "max_iter": 300,
           "mu_strategy": "adaptive", "bound_relax_factor": 0.0, "mumps_scaling": 8}
@@ -133,6 +134,8 @@ class IdentificationResult:
     input_sign : int
         +1, or -1 when the logged input moves the heading the other way (e.g. a rudder with
         ``N_uud < 0``): the model's input is then ``-u`` and its bounds ``(-u_min, -u_max)``.
+    input_kind : str
+        ``"torque"``, ``"rudder"`` or ``""`` (not given): what the logged input is.
     r_weight : float
         The weight (s^2) of the squared rate residuals relative to the heading's.
     time_constant : float
@@ -170,6 +173,7 @@ class IdentificationResult:
     active_bounds: tuple[str, ...] = ()
     unconstrained: Coefficients | None = None
     input_sign: int = 1
+    input_kind: str = ""
     r_weight: float = 0.0
     time_constant: float = 0.0
     substeps: int = 0
@@ -512,6 +516,7 @@ def fit_logs(logs: Sequence[Log], *, u_max: float, u_min: float, **options: Any
         raise InvalidParameterError("logs", sorted(kinds), "logs with one input kind "
                                     "(all torque or all rudder)")
     options.setdefault("names", [lg.name or f"log {i + 1}" for i, lg in enumerate(logs)])
+    options.setdefault("input_kind", logs[0].input_kind)
     return fit_yaw_model([lg.t for lg in logs], [lg.psi for lg in logs],
                          [lg.r for lg in logs], [lg.u for lg in logs],
                          u_max=u_max, u_min=u_min, **options)
@@ -520,7 +525,7 @@ def fit_logs(logs: Sequence[Log], *, u_max: float, u_min: float, **options: Any
 def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float, u_min: float,
                   r_weight: float | str = "auto", method: str = "output-error",
                   input_sign: int | str = "auto", name: str = "identified",
-                  names: Sequence[str] = (), accuracy: float = 1e-9,
+                  names: Sequence[str] = (), input_kind: str = "", accuracy: float = 1e-9,
                   max_substeps: int = 64, max_relative_stderr: float = 0.3,
                   ipopt_options: dict[str, Any] | None = None) -> IdentificationResult:
     """Fit ``r' = a r|r| + b r + u/alpha`` to logged manoeuvres by output error.
@@ -551,6 +556,8 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float, u_min: floa
         The fitted model's name.
     names : sequence of str
         The logs' names (for messages and residuals).
+    input_kind : {"", "torque", "rudder"}
+        What the input is (recorded in the result, for labels).
     accuracy : float
         Floor of the NLP discretisation's error target, relative to the logged heading range
         and largest rate (the target is otherwise 5 % of the rms residuals).
@@ -589,6 +596,8 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float, u_min: floa
     if not (input_sign == "auto" or (not isinstance(input_sign, bool)
                                      and input_sign in (1, -1))):
         raise InvalidParameterError("input_sign", input_sign, "'auto', 1 or -1")
+    if input_kind not in ("", "torque", "rudder"):
+        raise InvalidParameterError("input_kind", input_kind, "'', 'torque' or 'rudder'")
     accuracy = check_finite("accuracy", accuracy)
     if not 0.0 < accuracy < 1e-2:
         raise InvalidParameterError("accuracy", accuracy, "in (0, 1e-2)")
@@ -614,9 +623,10 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float, u_min: floa
     else:
         sign = float(input_sign)
     theta_ee = theta_ee * np.array([1.0, 1.0, sign])
-    info: dict[str, Any] = {"equation_error": {"a": float(theta_ee[0]), "b": float(theta_ee[1]),
-                                               "k": float(theta_ee[2]),
-                                               "stderr_k": float(math.sqrt(cov_ee[2, 2]))}}
+    info: dict[str, Any] = {
+        "input_kind": input_kind,
+        "equation_error": {"a": float(theta_ee[0]), "b": float(theta_ee[1]),
+                           "k": float(theta_ee[2]), "stderr_k": float(math.sqrt(cov_ee[2, 2]))}}
     # magnitudes of the parameters from the data: the input's acceleration K*U balances
     # a R^2 or b R at the largest rate
     K = abs(theta_ee[2]) if theta_ee[2] != 0.0 else R / (Umax * max(d.t[-1] for d in data))
@@ -714,8 +724,11 @@ def _verify(data: list[_Data], nlp: _NLP, theta: np.ndarray, X: np.ndarray, sign
     """Re-simulate the fit with CVODES from each log's fitted initial state; residuals and the
     NLP's discretisation error relative to its target."""
     a, b, k = theta
+    # an estimate on its bound (within Ipopt's interior-point distance) is the bound
+    a = 0.0 if a / nlp.S[0] > -_AT_BOUND else a
+    b = 0.0 if b / nlp.S[1] > -_AT_BOUND else b
     try:
-        model = YawModel.from_coefficients(min(a, 0.0), min(b, 0.0), 1.0 / k, bm[0], bm[1])
+        model = YawModel.from_coefficients(a, b, 1.0 / k, bm[0], bm[1])
     except (InvalidParameterError, ZeroDivisionError) as exc:
         return {"error": f"the fitted coefficients are not a model: {exc}"}
     trs, res = [], []
@@ -766,7 +779,8 @@ def _assemble(data, nlp, z, status, verdict, sign, bm, name, info, w, nsub, iter
             model=model, success=False, status=status, message="; ".join(reasons),
             method="output-error", coefficients=Coefficients(a, b, 1.0 / k), stderr=zero,
             covariance=np.zeros((3, 3)), correlation=np.eye(3), rms_psi=0.0, rms_r=0.0,
-            residuals=(), trajectories=(), input_sign=int(sign), r_weight=w, substeps=nsub,
+            residuals=(), trajectories=(), input_sign=int(sign), input_kind=info["input_kind"],
+            r_weight=w, substeps=nsub,
             iterations=iterations, solve_time_s=time.perf_counter() - t_begin,
             samples=sum(d.t.size for d in data), names=tuple(d.name for d in data), info=info)
     model = verdict["model"]
@@ -789,7 +803,7 @@ def _assemble(data, nlp, z, status, verdict, sign, bm, name, info, w, nsub, iter
 
     # active bounds: a <= 0, b <= 0 (k > 0 cannot bind at a finite alpha)
     scaled = theta / nlp.S
-    active = [(i, nm) for i, nm in ((0, "a <= 0"), (1, "b <= 0")) if scaled[i] > -1e-7]
+    active = [(i, nm) for i, nm in ((0, "a <= 0"), (1, "b <= 0")) if scaled[i] > -_AT_BOUND]
     unconstrained = None
     if active and converged:
         lb2, ub2 = lb.copy(), ub.copy()
@@ -810,7 +824,7 @@ def _assemble(data, nlp, z, status, verdict, sign, bm, name, info, w, nsub, iter
             for i, nm in active:
                 sym = PARAMETERS[i]
                 val = float(th2[i])
-                if val > 2.0 * seu[i] and val > 1e-7 * nlp.S[i]:
+                if val > 2.0 * seu[i] and val > _AT_BOUND * nlp.S[i]:
                     reasons.append(
                         f"the bound {nm} binds: released, the fit gives {sym} = {val:.6g} "
                         f"(+- {seu[i]:.3g}, anti-damping), so the model structure does not fit "
@@ -823,6 +837,9 @@ def _assemble(data, nlp, z, status, verdict, sign, bm, name, info, w, nsub, iter
             reasons.append(f"the bounds {', '.join(nm for _, nm in active)} are active and "
                            f"the fit with them released did not converge ({st2})")
 
+    if scaled[2] < _AT_BOUND:
+        reasons.append(f"alpha = {coef.alpha:.6g} is at its bound (k = 1/alpha = 0): the fitted "
+                       "model ignores the input, so the data do not fit the model structure")
     # identifiability
     tau = 1.0 / (abs(coef.b) + 2.0 * abs(coef.a) * R)
     longest = max(float(d.t[-1]) for d in data)
@@ -864,7 +881,8 @@ def _assemble(data, nlp, z, status, verdict, sign, bm, name, info, w, nsub, iter
         rms_psi=verdict["rms_psi"], rms_r=verdict["rms_r"],
         residuals=tuple(verdict["residuals"]), trajectories=trs,
         active_bounds=tuple(nm for _, nm in active), unconstrained=unconstrained,
-        input_sign=int(sign), r_weight=float(w), time_constant=float(tau), substeps=nsub,
+        input_sign=int(sign), input_kind=info["input_kind"], r_weight=float(w),
+        time_constant=float(tau), substeps=nsub,
         discretisation_error=disc, iterations=iterations,
         solve_time_s=time.perf_counter() - t_begin, samples=sum(d.t.size for d in data),
         names=tuple(d.name for d in data), info=info)
@@ -904,5 +922,6 @@ def _equation_error_result(data, theta, cov_k, sign, bm, name, info, t_begin, ma
         method="equation-error", coefficients=coef, stderr=se, covariance=cov,
         correlation=corr, rms_psi=float(np.sqrt(np.mean(allp**2))),
         rms_r=float(np.sqrt(np.mean(allr**2))), residuals=tuple(res), trajectories=tuple(trs),
-        input_sign=int(sign), solve_time_s=time.perf_counter() - t_begin,
+        input_sign=int(sign), input_kind=info["input_kind"],
+        solve_time_s=time.perf_counter() - t_begin,
         samples=sum(d.t.size for d in data), names=tuple(d.name for d in data), info=info)
