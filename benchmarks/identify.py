@@ -272,7 +272,11 @@ def study(presets: list[str], *, noise_deg: float = 0.1, seed: int = 0, rate: fl
           turns_deg: tuple[float, ...] = STUDY_TURNS_DEG, progress: Any = None
           ) -> dict[str, Any]:
     """The excitation study (``docs/identification.md``): returns ``{"rows": [...],
-    "optimum": {vehicle: {deg: T*}}, "best": {vehicle: label}}``.
+    "optimum": {vehicle: {deg: T*}}, "optimum_heading": {...}, "best": {vehicle: label}}``.
+
+    ``T*`` is the coupled optimum that ends on a straight course (``r = v = 0``), the
+    comparison; ``optimum_heading`` the one that ends with ``r = 0`` only (sway left over), a
+    lower bound no yaw-model plan that ends in a straight run can reach.
 
     Each row: a vehicle, an excitation (or a reduction of ``tot_vehicle`` as a baseline), the
     fitted coefficients, ``success`` and the active bounds, and for each held-out turn the
@@ -284,22 +288,27 @@ def study(presets: list[str], *, noise_deg: float = 0.1, seed: int = 0, rate: fl
 
     rows: list[dict[str, Any]] = []
     optimum: dict[str, dict[float, float]] = {}
+    optimum_heading: dict[str, dict[float, float]] = {}
     best: dict[str, str] = {}
     d = math.radians
     for vname in presets:
         v = Vehicle.preset(vname)
         tstar: dict[float, float] = {}
-        guess = None
-        for deg in turns_deg:
-            res = solve_min_time_turn(v, d(deg), guess=guess)
-            if not res.success:
-                raise RuntimeError(f"{vname}: the coupled optimum for {deg} deg failed: "
-                                   f"{res.message}")
-            tstar[deg] = res.duration
-            guess = res
-            if progress:
-                progress(f"{vname}: T*({deg} deg) = {res.duration:.4g} s")
+        theading: dict[float, float] = {}
+        for terminal, store in (("straight", tstar), ("heading", theading)):
+            guess = None
+            for deg in turns_deg:
+                res = solve_min_time_turn(v, d(deg), terminal=terminal, guess=guess)
+                if not res.success:
+                    raise RuntimeError(f"{vname}: the coupled optimum ({terminal}) for {deg} "
+                                       f"deg failed: {res.message}")
+                store[deg] = res.duration
+                guess = res
+                if progress:
+                    progress(f"{vname}: T*({deg} deg, terminal {terminal}) = "
+                             f"{res.duration:.4g} s")
         optimum[vname] = tstar
+        optimum_heading[vname] = theading
         t_zz = 8.0 * tstar[90] if 90 in tstar else 60.0
 
         def ratios(model: Any, tstar: dict[float, float] = tstar) -> dict[str, float]:
@@ -341,7 +350,8 @@ def study(presets: list[str], *, noise_deg: float = 0.1, seed: int = 0, rate: fl
         fitted = [row for row in rows if row["vehicle"] == vname
                   and not row["excitation"].startswith("reduction")]
         best[vname] = min(fitted, key=lambda rw: rw["max_error"])["excitation"]
-    return {"rows": rows, "optimum": optimum, "best": best, "turns_deg": list(turns_deg),
+    return {"rows": rows, "optimum": optimum, "optimum_heading": optimum_heading,
+            "best": best, "turns_deg": list(turns_deg),
             "noise_deg": noise_deg, "rate_hz": rate, "seed": seed}
 
 
@@ -364,12 +374,14 @@ def _study_table(data: dict[str, Any]) -> Any:
         t.add_row(Text(row["vehicle"]), Text(row["excitation"]),
                   *(Text(f"{row['ratios'][f'{g:g}']:.3f}") for g in turns),
                   Text(f"{row['max_error']:.1%}"), Text(status))
-    opt = Table(title=Text("Coupled optimum T* (s)"))
+    opt = Table(title=Text("Coupled optimum T* (s): ending straight (r = v = 0) / with r = 0 "
+                           "only"))
     opt.add_column("vehicle")
     for deg in turns:
         opt.add_column(f"{deg:g} deg", justify="right")
     for vname, ts in data["optimum"].items():
-        opt.add_row(Text(vname), *(Text(f"{ts[g]:.4g}") for g in turns))
+        th = data["optimum_heading"][vname]
+        opt.add_row(Text(vname), *(Text(f"{ts[g]:.4g} / {th[g]:.4g}") for g in turns))
     return t, opt
 
 
@@ -387,6 +399,9 @@ def _study_figure(data: dict[str, Any]) -> Any:
             red = row["excitation"].startswith("reduction")
             ax.plot(turns, [row["ratios"][f"{g:g}"] for g in turns], "--" if red else "-o",
                     ms=3, lw=1.0 if red else 1.4, label=row["excitation"])
+        ax.plot(turns, [data["optimum_heading"][vname][g] / data["optimum"][vname][g]
+                        for g in turns], ":", color="k", lw=1.2,
+                label="coupled optimum ending with r = 0 only")
         ax.axhline(1.0, color="k", lw=0.8)
         ax.axhspan(0.92, 1.08, color="0.9", zorder=0, label="+-8 %")
         ax.set_xlabel("held-out turn |psi3 - psi0| [deg]")
