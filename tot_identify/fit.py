@@ -719,6 +719,21 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float, u_min: floa
                      t_begin, lb, ub, max_relative_stderr, R)
 
 
+def _residuals(d: _Data, tr: FittedTrajectory) -> LogResiduals:
+    """Measured minus fitted over one log."""
+    e_psi, e_r = d.psi - tr.psi, d.r - tr.r
+    return LogResiduals(name=d.name, t=d.t, psi=e_psi, r=e_r,
+                        rms_psi=float(np.sqrt(np.mean(e_psi**2))),
+                        rms_r=float(np.sqrt(np.mean(e_r**2))))
+
+
+def _rms(res: Sequence[LogResiduals]) -> tuple[float, float]:
+    """Root-mean-square heading and rate residuals over every log."""
+    allp = np.concatenate([x.psi for x in res])
+    allr = np.concatenate([x.r for x in res])
+    return float(np.sqrt(np.mean(allp**2))), float(np.sqrt(np.mean(allr**2)))
+
+
 def _verify(data: list[_Data], nlp: _NLP, theta: np.ndarray, X: np.ndarray, sign: float,
             bm: tuple[float, float], accuracy: float, Ps: float, R: float) -> dict[str, Any]:
     """Re-simulate the fit with CVODES from each log's fitted initial state; residuals and the
@@ -745,14 +760,8 @@ def _verify(data: list[_Data], nlp: _NLP, theta: np.ndarray, X: np.ndarray, sign
         trs.append(tr)
         dpsi = max(dpsi, float(np.max(np.abs(tr.psi - Xl[0]))))
         dr = max(dr, float(np.max(np.abs(tr.r - Xl[1]))))
-        e_psi, e_r = d.psi - tr.psi, d.r - tr.r
-        res.append(LogResiduals(name=d.name, t=d.t, psi=e_psi, r=e_r,
-                                rms_psi=float(np.sqrt(np.mean(e_psi**2))),
-                                rms_r=float(np.sqrt(np.mean(e_r**2)))))
-    allp = np.concatenate([x.psi for x in res])
-    allr = np.concatenate([x.r for x in res])
-    rms_psi = float(np.sqrt(np.mean(allp**2)))
-    rms_r = float(np.sqrt(np.mean(allr**2)))
+        res.append(_residuals(d, tr))
+    rms_psi, rms_r = _rms(res)
     target_psi = max(0.05 * rms_psi, accuracy * Ps)
     target_r = max(0.05 * rms_r, accuracy * R)
     return {"model": model, "trajectories": trs, "residuals": res, "rms_psi": rms_psi,
@@ -839,7 +848,9 @@ def _assemble(data, nlp, z, status, verdict, sign, bm, name, info, w, nsub, iter
 
     if scaled[2] < _AT_BOUND:
         reasons.append(f"alpha = {coef.alpha:.6g} is at its bound (k = 1/alpha = 0): the fitted "
-                       "model ignores the input, so the data do not fit the model structure")
+                       "model ignores the input, so the data do not fit the model structure "
+                       f"(or the input sign {int(sign):+d} is wrong: try input_sign="
+                       f"{-int(sign)})")
     # identifiability
     tau = 1.0 / (abs(coef.b) + 2.0 * abs(coef.a) * R)
     longest = max(float(d.t[-1]) for d in data)
@@ -909,19 +920,15 @@ def _equation_error_result(data, theta, cov_k, sign, bm, name, info, t_begin, ma
         tr = FittedTrajectory.simulate(model, int(sign), d.t, d.u, float(d.psi[0]),
                                        float(d.r[0]), name=d.name)
         trs.append(tr)
-        e_psi, e_r = d.psi - tr.psi, d.r - tr.r
-        res.append(LogResiduals(name=d.name, t=d.t, psi=e_psi, r=e_r,
-                                rms_psi=float(np.sqrt(np.mean(e_psi**2))),
-                                rms_r=float(np.sqrt(np.mean(e_r**2)))))
-    allp = np.concatenate([x.psi for x in res])
-    allr = np.concatenate([x.r for x in res])
+        res.append(_residuals(d, tr))
+    rms_psi, rms_r = _rms(res)
     msg = (f"equation-error fit: a = {a:.6g}, b = {b:.6g}, alpha = {1.0 / k:.6g}; "
            "NOT a success: " + "; ".join(reasons))
     return IdentificationResult(
         model=model, success=False, status="equation-error", message=msg,
         method="equation-error", coefficients=coef, stderr=se, covariance=cov,
-        correlation=corr, rms_psi=float(np.sqrt(np.mean(allp**2))),
-        rms_r=float(np.sqrt(np.mean(allr**2))), residuals=tuple(res), trajectories=tuple(trs),
+        correlation=corr, rms_psi=rms_psi, rms_r=rms_r, residuals=tuple(res),
+        trajectories=tuple(trs),
         input_sign=int(sign), input_kind=info["input_kind"],
         solve_time_s=time.perf_counter() - t_begin,
         samples=sum(d.t.size for d in data), names=tuple(d.name for d in data), info=info)
