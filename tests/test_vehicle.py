@@ -14,7 +14,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from test_vehicle_reference import dop853, reference_rhs  # tests/ is on sys.path
 
 from tot_closedform import plan
 from tot_closedform.errors import DivergenceError, InvalidFileError, InvalidParameterError
@@ -31,50 +31,6 @@ from tot_vehicle.dynamics import coefficients_from_vector
 REMUS = Vehicle.preset("remus100_prestero")
 NPS = Vehicle.preset("npsauv_healey")
 DEG = math.pi / 180.0
-
-
-# ----------------------------------------------------------------------------- reference
-def reference_rhs(veh: Vehicle, delta_of_t=None, actuator=None):
-    """The coupled equations written out again (numpy solve of the mass matrix).
-
-    ``delta_of_t(t)``: the rudder as a function of time (no rudder state); ``actuator``:
-    ``(cmd, R, T)`` for a rudder state with rate limit ``R`` and/or lag ``T``."""
-    m = veh.m
-    M = np.array([[m - veh.Y_vdot, m * veh.x_g - veh.Y_rdot],
-                  [m * veh.x_g - veh.N_vdot, veh.Iz - veh.N_rdot]])
-
-    def rhs(t, s):
-        u, v, r, psi = s[:4]
-        if actuator is None:
-            d = delta_of_t(t)
-        else:
-            d = s[6]
-        X = (veh.X_uu * u * abs(u) + (m + veh.X_vr) * v * r + (veh.X_rr + m * veh.x_g) * r ** 2
-             + veh.X_prop)
-        Y = (veh.Y_vv * v * abs(v) + veh.Y_rr * r * abs(r) + veh.Y_uv * u * v
-             + (veh.Y_ur - m) * u * r + veh.Y_uud * u * u * d)
-        N = (veh.N_vv * v * abs(v) + veh.N_rr * r * abs(r) + veh.N_uv * u * v
-             + (veh.N_ur - m * veh.x_g) * u * r + veh.N_uud * u * u * d)
-        vd, rd = np.linalg.solve(M, [Y, N])
-        out = [X / (m - veh.X_udot), vd, rd, r, u * math.cos(psi) - v * math.sin(psi),
-               u * math.sin(psi) + v * math.cos(psi)]
-        if actuator is not None:
-            cmd, R, T = actuator
-            c = cmd(t)
-            w = (c - d) / T if T else (0.0 if c == d else math.copysign(R, c - d))
-            if R is not None:
-                w = max(-R, min(R, w))
-            out.append(w)
-        return out
-
-    return rhs
-
-
-def dop853(rhs, y0, t0, t1, t_eval=None, events=None):
-    sol = solve_ivp(rhs, (t0, t1), y0, method="DOP853", rtol=1e-12, atol=1e-12,
-                    dense_output=True, events=events)
-    assert sol.status >= 0, sol.message
-    return sol
 
 
 def state_scale(veh: Vehicle) -> np.ndarray:
@@ -238,9 +194,9 @@ def test_time_schedule_equals_duration_schedule():
 
 # ----------------------------------------------------------------------------- facts
 def test_prestero_full_rudder_facts():
-    """DESIGN facts: full rudder -13.6 deg from straight running at 1.54 m/s: r peaks near
-    14.1 deg/s after about 1.7 s and settles at 12.19 deg/s with v = -0.077 m/s, u = 1.284 m/s;
-    frozen-sway terminal rate 10.1 deg/s."""
+    """The printed facts (docs/vehicle.md, section 2): full rudder -13.6 deg from straight
+    running at 1.54 m/s: r peaks near 14.1 deg/s after about 1.7 s and settles at 12.19 deg/s
+    with v = -0.077 m/s, u = 1.284 m/s; frozen-sway terminal rate 10.1 deg/s."""
     veh = REMUS
     assert veh.U0 == 1.54 and abs(veh.delta_max - 13.6 * DEG) < 1e-15
     rhs = reference_rhs(veh, lambda t: -veh.delta_max)
@@ -285,7 +241,7 @@ def test_stability_index_and_eigenvalues():
             J[:, j] = (np.array(rhs(0, sp))[[1, 2]] - np.array(rhs(0, sm))[[1, 2]]) / (2 * h)
         ev = np.sort_complex(np.linalg.eigvals(J))
         np.testing.assert_allclose(np.sort_complex(card.eigenvalues), ev, rtol=1e-6)
-    assert REMUS.stability_index < 0  # DESIGN: the Munk moment dominates
+    assert REMUS.stability_index < 0  # the Munk moment dominates (docs/vehicle.md, section 5)
 
 
 def test_unstable_vehicle_turns_with_rudder_zero():
@@ -319,7 +275,7 @@ def test_frozen_sway_reduction_formulas():
     assert m.b == pytest.approx(veh.N_ur * veh.U0 / alpha, rel=1e-15)
     assert m.u_max == pytest.approx(abs(veh.N_uud) * veh.U0 ** 2 * veh.delta_max, rel=1e-15)
     assert "frozen-sway" in m.name and "moment" in m.name and m.input == "moment"
-    # DESIGN section 7: alpha = 8.33, a = -11.28, b = -0.370 at 1.54 m/s
+    # the printed reduction: alpha = 8.33, a = -11.28, b = -0.370 at 1.54 m/s
     assert round(m.alpha, 2) == 8.33 and round(m.a, 2) == -11.28 and round(m.b, 3) == -0.370
     # a positive moment is a negative rudder angle
     assert m.rudder(m.u_max) == pytest.approx(-veh.delta_max)
