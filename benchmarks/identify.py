@@ -26,13 +26,16 @@ import argparse
 import csv
 import json
 import math
+import os
 import shlex
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-__all__ = ["build_parser", "main", "register", "run", "study", "write_vehicle_toml"]
+__all__ = ["NAME", "main", "register", "run", "speed", "study", "write_vehicle_toml"]
+
+NAME = "identify"
 
 EXIT_NOT_SUCCESS = 1
 EXIT_USAGE = 2
@@ -94,15 +97,6 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser] | tuple = (
     return p
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The stand-alone parser of ``python -m benchmarks.identify``."""
-    p = argparse.ArgumentParser(prog="python -m benchmarks.identify",
-                                description=(__doc__ or "").split("\n\n")[0])
-    _add_arguments(p)
-    p.set_defaults(func=run)
-    return p
-
-
 def _console() -> Any:
     from rich.console import Console
 
@@ -110,9 +104,18 @@ def _console() -> Any:
 
 
 def _usage_error(console: Any, message: str) -> int:
-    console.print(f"tot-bench identify: error: {message}", markup=False, highlight=False,
-                  style="bold red")
+    """One usage-error line on stderr; returns exit status 2."""
+    sys.stderr.write(f"tot-bench identify: error: {' '.join(str(message).split())}\n")
+    sys.stderr.flush()
     return EXIT_USAGE
+
+
+def _checkpoint() -> None:
+    """Raise ``KeyboardInterrupt`` if Ctrl-C arrived, even one CasADi swallowed
+    (:mod:`benchmarks.interrupt`), so that nothing is written after an interrupt."""
+    from . import interrupt
+
+    interrupt.checkpoint()
 
 
 # ---------------------------------------------------------------------------------- fit mode
@@ -208,6 +211,7 @@ def _fit_mode(args: argparse.Namespace, console: Any, command: str) -> int:
     with console.status("fitting ...") if not args.no_progress else _null():
         result = fit_logs(logs, u_max=u_max, u_min=u_min, r_weight=r_weight,
                           method=args.method, input_sign=sign, name=name)
+    _checkpoint()
     console.print(_coefficient_table(result, f"{name}: {result.method} fit of "
                                              f"{len(logs)} log(s)"))
     console.print(result.message, markup=False, highlight=False,
@@ -425,11 +429,13 @@ def _study_mode(args: argparse.Namespace, console: Any, command: str) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     def progress(msg: str) -> None:
+        _checkpoint()
         if not args.no_progress:
             console.print(msg, markup=False, highlight=False)
 
     t0 = time.perf_counter()
     data = study(names, noise_deg=args.noise_deg, seed=args.seed, progress=progress)
+    _checkpoint()
     data["command"] = command
     data["wall_time_s"] = time.perf_counter() - t0
     table, opt = _study_table(data)
@@ -494,6 +500,7 @@ def _speed_mode(args: argparse.Namespace, console: Any, command: str) -> int:
     out = args.out or Path("tot-bench-results") / "identify"
     out.mkdir(parents=True, exist_ok=True)
     rows = speed(noise_deg=args.noise_deg, seed=args.seed)
+    _checkpoint()
     t = Table(title=Text("Fit time, 60 s logs at 20 Hz (target < 2 s)"))
     for col in ("vehicle", "excitation", "samples", "wall s", "CPU s", "Ipopt it.",
                 "RK4 sub-steps", "success"):
@@ -510,34 +517,57 @@ def _speed_mode(args: argparse.Namespace, console: Any, command: str) -> int:
 
 
 # ---------------------------------------------------------------------------------- entry
-def run(args: argparse.Namespace, console: Any, command: str) -> int:
-    """Run ``identify`` with parsed ``args``; returns the exit status (module docstring)."""
+def run(args: argparse.Namespace, console: Any, command: str | None = None) -> int:
+    """Run ``identify`` with parsed ``args``; returns the exit status (module docstring).
+
+    ``command`` is the command line as typed (default ``args.command_line``, as
+    :mod:`benchmarks.cli` sets it). A ``ValueError`` or ``OSError`` (a malformed log, a bad
+    value) is a one-line usage error on stderr, exit 2; a ``KeyboardInterrupt`` propagates to
+    the caller's handler (:func:`main` turns it into exit status 130)."""
+    command = command or getattr(args, "command_line", "tot-bench identify")
     modes = sum(bool(x) for x in (args.study, args.speed, args.logs))
     if modes != 1:
         return _usage_error(console, "give log files to fit, or --study, or --speed (one)")
     try:
-        import matplotlib
-
-        matplotlib.use("Agg")  # the CLI, not the library, selects the backend
         if args.study:
             return _study_mode(args, console, command)
         if args.speed:
             return _speed_mode(args, console, command)
         return _fit_mode(args, console, command)
-    except KeyboardInterrupt:
-        console.print("interrupted: files written so far are kept", markup=False,
-                      highlight=False, style="yellow")
-        return EXIT_INTERRUPTED
     except (ValueError, OSError) as exc:  # a bad log, a bad parameter, an unreadable path
+        _checkpoint()  # after Ctrl-C an error is its consequence, not a usage error
         return _usage_error(console, f"{type(exc).__name__}: {exc}")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m benchmarks.identify``; returns the exit status."""
+    """``python -m benchmarks.identify``; returns the exit status (Ctrl-C: 130)."""
+    from . import interrupt
+    from .commands.options import Parser
+
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+    parser = Parser(prog="python -m benchmarks.identify",
+                    description=(__doc__ or "").split("\n\n")[0])
+    _add_arguments(parser)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, one line)
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     command = "python -m benchmarks.identify " + " ".join(shlex.quote(a) for a in argv)
-    return int(args.func(args, _console(), command))
+    if "MPLBACKEND" not in os.environ and "matplotlib.pyplot" not in sys.modules:
+        import matplotlib
+
+        matplotlib.use("Agg")  # the CLI, not the library, selects the backend
+    with interrupt.guard():
+        try:
+            rc = int(run(args, _console(), command))
+            interrupt.checkpoint()
+        except KeyboardInterrupt:
+            rc = EXIT_INTERRUPTED
+        if rc == EXIT_INTERRUPTED:
+            interrupt.acknowledge()
+            sys.stderr.write("tot-bench identify: interrupted: the files written before it "
+                             "are kept\n")
+    return rc
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -138,9 +138,12 @@ def test_cli_fits_writes_a_loadable_vehicle_and_figures(tmp_path, capsys):
 
 def test_cli_exit_statuses(tmp_path, capsys):
     assert main([]) == 2
+    capsys.readouterr()
     assert main([str(tmp_path / "missing.csv"), "--no-progress"]) == 2
-    err = capsys.readouterr().out
-    assert "missing.csv" in err
+    err = capsys.readouterr().err
+    assert "missing.csv" in err and len(err.strip().splitlines()) == 1  # one line
+    assert main(["--study", "--speed"]) == 2
+    assert main(["x.csv", "--r-weight", "heavy"]) == 2
     # a fit that is not a success (the anti-damping of an unstable vehicle): no TOML unless
     # --force, exit status 1
     from tot_vehicle import Vehicle

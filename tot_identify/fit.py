@@ -369,6 +369,10 @@ class _NLP:
         sol = self.solver(x0=z0, p=[w, 1.0 / f_scale], lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         st = self.solver.stats()
         status = str(st["return_status"])
+        if status == "User_Requested_Stop":
+            # no callback is installed: only Ctrl-C stops Ipopt this way (CasADi swallows the
+            # KeyboardInterrupt and returns as if the solve had failed)
+            raise KeyboardInterrupt
         z = np.asarray(sol["x"]).ravel()
         if status == "Search_Direction_Becomes_Too_Small":
             viol = float(np.max(np.abs(np.asarray(sol["g"])))) if self.n_g else 0.0
