@@ -1,0 +1,73 @@
+"""Issue 12's acceptance on the coupled REMUS 100 (Prestero): the autopilot with a yaw model
+identified from one zig-zag log, against the coupled minimum-time turn T* (tot_numeric,
+verified by its own re-integration), on the coupled plant (tot_vehicle's dynamics), at a 20 ms
+sample period. The closed loop is also run through tot_vehicle's own CVODES simulator (an
+independent integration of the same loop) to confirm the trajectory."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tot_control import TimeOptimalAutopilot, VehiclePlant, simulate
+from tot_identify import ZigZag, fit_yaw_model, synthesize_log
+from tot_numeric import solve_min_time_turn
+from tot_vehicle import Vehicle
+
+TS = 0.02
+BAND = math.radians(0.5)
+
+
+@pytest.fixture(scope="module")
+def remus():
+    veh = Vehicle.preset("remus100_prestero")
+    amp = min(math.radians(20.0), veh.delta_max)  # the fin limit, 13.6 deg
+    log = synthesize_log(veh, ZigZag(amp, math.radians(20.0)), 60.0, rate=20.0)
+    fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=veh.delta_max,
+                        u_min=-veh.delta_max)
+    # the fit is usable (tot_identify flags the binding b <= 0 bound: coupled dynamics)
+    assert fit.model.a < 0.0 and fit.model.alpha > 0.0 and fit.input_sign == -1
+    plant = VehiclePlant(veh, input="rudder", rudder_per_input=float(fit.input_sign))
+    return veh, fit.model, plant
+
+
+@pytest.mark.parametrize("deg", [45, 90, 180])
+def test_identified_autopilot_lands_the_coupled_turn(remus, deg):
+    veh, model, plant = remus
+    psi3 = math.radians(deg)
+    opt = solve_min_time_turn(veh, psi3, terminal="straight")
+    assert opt.success
+    T = opt.duration
+    ap = TimeOptimalAutopilot(model, sample_time=TS)
+    res = simulate(plant, ap, psi3, T + 25.0, dt=TS / 10, controller_dt=TS, band=BAND)
+    m = res.metrics
+    arr = m.arrival_time
+    # within 0.5 deg from the arrival on, for at least 20 s
+    assert math.isfinite(arr) and res.t[-1] - arr >= 20.0
+    assert np.max(np.abs(res.psi[res.t >= arr] - psi3)) <= BAND
+    assert arr <= 1.10 * T
+    assert m.overshoot <= math.radians(1.0)
+    hold = (res.t >= arr) & (res.t <= arr + 20.0)
+    tv = float(np.sum(np.abs(np.diff(res.u[hold]))) / 20.0)
+    assert tv < math.radians(1.0)  # rudder total variation in the hold < 1 deg/s
+    assert np.all(np.abs(res.u_cmd) <= veh.delta_max + 1e-12)
+
+
+def test_the_closed_loop_agrees_with_tot_vehicle_own_integration(remus):
+    """The same autopilot as a feedback law of tot_vehicle.simulate (CVODES, 1e-12, restarted
+    at each sample): the heading and rate at the samples agree with tot_control's RK4."""
+    veh, model, plant = remus
+    psi3 = math.pi / 2
+    ap = TimeOptimalAutopilot(model, sample_time=TS)
+    res = simulate(plant, ap, psi3, 12.0, dt=TS / 10, controller_dt=TS)
+    ap2 = TimeOptimalAutopilot(model, sample_time=TS)
+    per = plant.rudder_per_input
+    sim = veh.simulate(lambda t, s: per * ap2.command(t, s.psi, s.r, psi3), 12.0,
+                       sample_time=TS)
+    t = np.arange(0.0, 12.0, TS)
+    st = sim.at(t)
+    idx = np.round(t / (TS / 10)).astype(int)
+    assert np.max(np.abs(res.psi[idx] - st.psi)) < 1e-9  # measured 4e-11 rad
+    assert np.max(np.abs(res.r[idx] - st.r)) < 1e-9  # measured 2e-10 rad/s
