@@ -483,46 +483,36 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
 
 # ------------------------------------------------------------------ the command
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The subcommand's own options."""
+    """The subcommand's own options (the names and meanings of the other subcommands':
+    ``--degrees`` and ``--coupled-presets`` as in ``tot-bench coupled``)."""
+    from .commands.options import number_list, positive_float
+
     p.add_argument("--quick", action="store_true",
                    help="a subset for the default suite: the paper's time-varying plant and "
                         "two corners, REMUS 100 (Prestero), turns of 45 and 90 deg")
-    p.add_argument("--turns", type=_turn_list, default=None, metavar="DEG,...",
-                   help="turn sizes (deg), comma separated (default 10,45,90,180; "
-                        "--quick: 45,90)")
-    p.add_argument("--sample-time", type=_positive, default=0.02, metavar="S",
-                   help="controller sample period (s) (default 0.02)")
-    p.add_argument("--band", type=_positive, default=0.5, metavar="DEG",
-                   help="arrival band (deg) (default 0.5)")
-    p.add_argument("--coupled", default=None, metavar="LIST",
-                   help="coupled presets of tot_vehicle, comma separated, or 'none' (default: "
-                        "all; --quick: remus100_prestero)")
+    p.add_argument("--degrees", type=number_list(_turn, "turn sizes in deg (0, 360]"),
+                   default=None, metavar="DEG,...",
+                   help="turn sizes (deg), comma separated; without it 10,45,90,180 "
+                        "(--quick: 45,90)")
+    p.add_argument("--sample-time", type=positive_float, default=0.02, metavar="S",
+                   help="controller sample period (s)")
+    p.add_argument("--band", type=positive_float, default=0.5, metavar="DEG",
+                   help="arrival band (deg)")
+    p.add_argument("--coupled-presets", default=None, metavar="NAMES",
+                   help="coupled presets of tot_vehicle, comma separated, 'all' or 'none'; "
+                        "without it all (--quick: remus100_prestero)")
     p.add_argument("--no-paper", action="store_true", help="skip the paper vehicle")
     p.add_argument("--no-figures", action="store_true", help="no PNG figures")
 
 
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: must be a number > 0")
+def _turn(text: str) -> float:
+    """A turn size (deg) in (0, 360]."""
+    from .commands.options import positive_float
+
+    v = positive_float(text)
+    if v > 360.0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a turn of at most 360 deg")
     return v
-
-
-def _turn_list(text: str) -> tuple[float, ...]:
-    out = []
-    for part in text.split(","):
-        if part.strip():
-            v = _positive(part)
-            if v > 360.0:
-                raise argparse.ArgumentTypeError(f"{part!r} is not allowed: a turn of at "
-                                                 "most 360 deg")
-            out.append(v)
-    if not out:
-        raise argparse.ArgumentTypeError("at least one turn size")
-    return tuple(out)
 
 
 def register(subparsers: Any, parents: Any) -> argparse.ArgumentParser:
@@ -531,7 +521,7 @@ def register(subparsers: Any, parents: Any) -> argparse.ArgumentParser:
     par = [getattr(parents, n) for n in ("out", "progress") if getattr(parents, n, None)]
     p = subparsers.add_parser(
         NAME, parents=par, help="the time-optimal autopilot against SMC / ST-SMC tracking",
-        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=_DESCRIPTION)
     if not any(getattr(parents, n, None) for n in ("out",)):
         p.add_argument("--out", type=Path, default=Path("tot-bench-results"), metavar="DIR",
                        help="output folder")
@@ -550,13 +540,16 @@ def run(args: argparse.Namespace, console: Any, command: str = "") -> int:
 
     t0 = time.perf_counter()
     out = Path(args.out) / NAME
-    turns = args.turns or (QUICK_TURNS if args.quick else DEFAULT_TURNS)
-    if args.coupled is None:
+    turns = args.degrees or (QUICK_TURNS if args.quick else DEFAULT_TURNS)
+    spec = args.coupled_presets
+    if spec is None:
         coupled = ["remus100_prestero"] if args.quick else preset_names()
-    elif args.coupled.strip().lower() == "none":
+    elif spec.strip().lower() == "none":
         coupled = []
+    elif spec.strip().lower() == "all":
+        coupled = preset_names()
     else:
-        coupled = [s.strip() for s in args.coupled.split(",") if s.strip()]
+        coupled = [s.strip() for s in spec.split(",") if s.strip()]
         bad = [s for s in coupled if s not in preset_names()]
         if bad:
             console.print(Text(f"tot-bench autopilot: error: unknown coupled preset(s) "
@@ -676,8 +669,8 @@ def _acknowledge() -> None:
 def default_suite_part(out: Path, console: Any, progress: bool = True) -> int:
     """The quick autopilot part of the default ``tot-bench`` suite (about 10 s): the paper's
     time-varying plant and two corners and REMUS 100 (Prestero), turns of 45 and 90 deg."""
-    ns = argparse.Namespace(out=Path(out), no_progress=not progress, quick=True, turns=None,
-                            sample_time=0.02, band=0.5, coupled=None, no_paper=False,
+    ns = argparse.Namespace(out=Path(out), no_progress=not progress, quick=True, degrees=None,
+                            sample_time=0.02, band=0.5, coupled_presets=None, no_paper=False,
                             no_figures=False)
     return run(ns, console, "tot-bench (default suite: autopilot part)")
 
@@ -695,10 +688,11 @@ def main(argv: list[str] | None = None) -> int:
     matplotlib.use("Agg")  # a command-line tool chooses the backend
     from rich.console import Console
 
-    p = argparse.ArgumentParser(prog="python -m benchmarks.autopilot", description=_DESCRIPTION,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    from .commands.options import Parser
+
+    p = Parser(prog="python -m benchmarks.autopilot", description=_DESCRIPTION)
     p.add_argument("--out", type=Path, default=Path("tot-bench-results"), metavar="DIR",
-                   help="output folder (default ./tot-bench-results)")
+                   help="output folder")
     p.add_argument("--no-progress", action="store_true", help="no progress display")
     add_arguments(p)
     args = p.parse_args(argv)

@@ -11,7 +11,7 @@ import benchmarks.autopilot as bench
 
 
 def test_quick_paper_run_writes_rows_and_checks(tmp_path, capsys):
-    code = bench.main(["--quick", "--coupled", "none", "--turns", "45", "--no-figures",
+    code = bench.main(["--quick", "--coupled-presets", "none", "--degrees", "45", "--no-figures",
                        "--no-progress", "--out", str(tmp_path)])
     out = capsys.readouterr().out
     rows = list(csv.DictReader((tmp_path / "autopilot" / "autopilot.csv").open()))
@@ -39,7 +39,7 @@ def test_ctrl_c_keeps_finished_rows_and_exits_130(tmp_path, monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(bench, "_run_case", flaky)
-    code = bench.main(["--quick", "--coupled", "none", "--turns", "45", "--no-progress",
+    code = bench.main(["--quick", "--coupled-presets", "none", "--degrees", "45", "--no-progress",
                        "--out", str(tmp_path)])
     assert code == 130
     rows = list(csv.DictReader((tmp_path / "autopilot" / "autopilot.csv").open()))
@@ -49,8 +49,8 @@ def test_ctrl_c_keeps_finished_rows_and_exits_130(tmp_path, monkeypatch):
     assert not (tmp_path / "autopilot" / "autopilot_paper.png").exists()
 
 
-@pytest.mark.parametrize("argv", [["--turns", "0"], ["--turns", "x"], ["--sample-time", "-1"],
-                                  ["--band", "nan"]])
+@pytest.mark.parametrize("argv", [["--degrees", "0"], ["--degrees", "x"], ["--degrees", "400"],
+                                  ["--sample-time", "-1"], ["--band", "nan"]])
 def test_usage_errors_exit_2(argv, tmp_path):
     with pytest.raises(SystemExit) as e:
         bench.main([*argv, "--out", str(tmp_path)])
@@ -58,7 +58,7 @@ def test_usage_errors_exit_2(argv, tmp_path):
 
 
 def test_unknown_coupled_preset_is_a_usage_error(tmp_path):
-    assert bench.main(["--coupled", "nope", "--no-paper", "--out", str(tmp_path)]) == 2
+    assert bench.main(["--coupled-presets", "nope", "--no-paper", "--out", str(tmp_path)]) == 2
 
 
 def test_register_adds_the_subcommand():
@@ -68,4 +68,4 @@ def test_register_adds_the_subcommand():
     sub = ap.add_subparsers(dest="command")
     bench.register(sub, object())
     args = ap.parse_args(["autopilot", "--quick", "--no-figures"])
-    assert args.func is bench.run and args.quick and args.turns is None
+    assert args.func is bench.run and args.quick and args.degrees is None
