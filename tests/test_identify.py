@@ -18,12 +18,11 @@ import pytest
 from tot_closedform import YawModel, load_vehicle, plan
 from tot_closedform.errors import InvalidParameterError
 from tot_closedform.verify import integrate_phases
+from tot_control import CallablePlant
 from tot_identify import (
     PRBS,
-    FunctionPlant,
     Schedule,
     Turn,
-    YawPlant,
     ZigZag,
     fit_logs,
     fit_yaw_model,
@@ -66,13 +65,54 @@ def test_generator_is_exact_against_dop853():
         PRESTERO.terminal_rate_max * 0.05) + 10.0
 
 
+@pytest.mark.parametrize("actuator", [None, {"T_delta": 0.15}], ids=["rudder", "fin-lag"])
+def test_vehicle_log_is_exact_against_tot_vehicle_simulate(actuator):
+    """The coupled vehicle through tot_control's plant (VehiclePlant) and PlantIntegrator,
+    against tot_vehicle's own CVODES integration (restarted at every command change) of the
+    logged rudder schedule, on uneven samples."""
+    from tot_vehicle import Vehicle
+
+    v = Vehicle.preset("remus100_prestero")
+    if actuator:
+        v = v.with_actuator(**actuator)
+    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 30.0, rate=20, jitter=0.5, seed=6)
+    assert log.input_kind == "rudder"
+    sim = v.simulate([(float(t), float(u)) for t, u in zip(log.t, log.u, strict=True)],
+                     float(log.t[-1]), schedule="times")
+    st = sim.at(log.t)
+    assert np.max(np.abs(st.psi - log.psi)) < 1e-9 and np.max(np.abs(st.r - log.r)) < 1e-9
+    assert np.max(np.abs(st.v - log.extra["v [m/s]"])) < 1e-9
+    assert np.max(np.abs(st.u - log.extra["surge [m/s]"])) < 1e-9
+    if actuator:  # the fin lags the command: the actual angle is logged too
+        assert np.max(np.abs(st.delta - log.extra["delta_actual [rad]"])) < 1e-9
+        assert np.max(np.abs(log.extra["delta_actual [rad]"] - log.u)) > D(5)
+    else:
+        assert "delta_actual [rad]" not in log.extra
+    # the rudder command is logged as commanded: +delta_max first, whichever way it turns
+    assert log.u[0] == v.delta_max and set(np.unique(log.u)) == {-v.delta_max, v.delta_max}
+
+
+def test_excitations_are_controllers_of_tot_control_simulate():
+    """An excitation is a sampled feedback law with the controller protocol: tot_control's
+    simulate on a uniform grid gives the log's inputs and states."""
+    from tot_control import simulate
+
+    for exc in (ZigZag(PAPER.u_max, D(20)), Turn(D(30), PAPER.u_max, settle=None),
+                PRBS(PAPER.u_max, 1.0, seed=3),
+                Schedule([0.0, 2.0, 5.0], [PAPER.u_max, -PAPER.u_max, 0.5 * PAPER.u_max])):
+        log = synthesize_log(PAPER, exc, 12.0, rate=10)
+        res = simulate(PAPER, exc, 0.0, 12.0, dt=0.1, controller_dt=0.1, method="cvodes")
+        assert np.array_equal(res.u[:-1], log.u[:-1]), exc
+        assert np.max(np.abs(res.psi - log.psi)) < 1e-7 and np.max(np.abs(res.r - log.r)) < 1e-7
+
+
 @pytest.mark.parametrize("case", ["paper-zigzag-uneven-wrapped", "fossen-prbs",
                                   "prestero-schedule-two-logs"])
 def test_noise_free_fit_recovers_coefficients(case):
     if case.startswith("paper"):
         m = PAPER
-        base = synthesize_log(YawPlant(m, psi0=3.0), ZigZag(m.u_max, D(20)), 20.0, rate=10,
-                              jitter=0.5, seed=2)
+        base = synthesize_log(m, ZigZag(m.u_max, D(20)), 20.0, rate=10, jitter=0.5,
+                              seed=2, psi0=3.0)
         psi, r = dop853(m, base.t, base.u, psi0=3.0)
         wrapped = psi - 2 * np.pi * np.round(psi / (2 * np.pi))
         assert np.max(np.abs(wrapped - psi)) > 1.0  # the heading does wrap
@@ -86,7 +126,7 @@ def test_noise_free_fit_recovers_coefficients(case):
         m = PRESTERO
         sched = Schedule([0.0, 1.5, 3.0, 6.0, 7.0], [m.u_max, -m.u_max, 0.3 * m.u_max,
                                                      -0.6 * m.u_max, m.u_max])
-        logs = [synthesize_log(YawPlant(m, psi0=p0, r0=r0), sched, 10.0, rate=20)
+        logs = [synthesize_log(m, sched, 10.0, rate=20, psi0=p0, r0=r0)
                 for p0, r0 in ((0.0, 0.0), (1.0, -0.2))]
         ts, ps, rs, us = [], [], [], []
         for lg, (p0, r0) in zip(logs, ((0.0, 0.0), (1.0, -0.2)), strict=True):
@@ -199,13 +239,13 @@ def test_log_shorter_than_the_time_constant_is_not_a_success(noise):
 
 
 def test_input_without_effect_is_not_a_success():
-    # the heading and rate ignore the input: a free decay
-    def step(x, u, h):
-        r = x[1] * math.exp(-h)
-        return [x[0] + x[1] * (1.0 - math.exp(-h)), r]
+    # the heading and rate ignore the input: a free decay (a user's own plant)
+    def f(t, x, u):
+        return [x[1], -x[1]]
 
-    log = synthesize_log(FunctionPlant(step, x0=[0.0, 0.3]), PRBS(1.0, 0.5, seed=2), 10.0,
-                         rate=20, noise_psi=D(0.1), noise_r=D(0.05), seed=3)
+    log = synthesize_log(CallablePlant(f), PRBS(1.0, 0.5, seed=2), 10.0, rate=20,
+                         noise_psi=D(0.1), noise_r=D(0.05), seed=3, r0=0.3)
+    assert log.r[0] == pytest.approx(0.3, abs=0.01)  # r0 (noise sd 9e-4 rad/s)
     res = fit_logs([log], u_max=1.0, u_min=-1.0)
     assert not res.success, res.message
 
@@ -213,23 +253,11 @@ def test_input_without_effect_is_not_a_success():
 def test_anti_damping_plant_reports_the_binding_bound():
     a, b, alpha = -0.5, 0.3, 2.0   # b > 0: no YawModel can hold it
 
-    def step(x, u, h, n=200):  # the user's own plant: a fine RK4
-        psi, r = x
-        dt = h / n
+    def f(t, x, u):  # the user's own plant
+        r = x[1]
+        return [r, a * r * abs(r) + b * r + u / alpha]
 
-        def f(r):
-            return a * r * abs(r) + b * r + u / alpha
-
-        for _ in range(n):
-            k1 = f(r)
-            k2 = f(r + 0.5 * dt * k1)
-            k3 = f(r + 0.5 * dt * k2)
-            k4 = f(r + dt * k3)
-            psi += dt * (r + dt / 6.0 * (k1 + k2 + k3))
-            r += dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-        return [psi, r]
-
-    log = synthesize_log(FunctionPlant(step), ZigZag(1.0, D(20)), 20.0, rate=20)
+    log = synthesize_log(f, ZigZag(1.0, D(20)), 20.0, rate=20)
     res = fit_logs([log], u_max=1.0, u_min=-1.0)
     assert not res.success
     assert res.active_bounds == ("b <= 0",)

@@ -31,8 +31,8 @@ from tot_closedform.trajectory import TrajectoryState
 
 from .plant import Plant
 
-__all__ = ["HeadingCommand", "MeasurementNoise", "Metrics", "SimulationResult", "simulate",
-           "compute_metrics", "arrival_time", "chattering_index", "wrap_angle"]
+__all__ = ["HeadingCommand", "MeasurementNoise", "Metrics", "PlantIntegrator", "SimulationResult",
+           "simulate", "compute_metrics", "arrival_time", "chattering_index", "wrap_angle"]
 
 
 def wrap_angle(x: Any) -> Any:
@@ -318,6 +318,7 @@ class _Stepper:
         self.has_w = hasattr(plant, "exogenous")
         self.nw = int(np.shape(plant.exogenous(np.zeros(1)))[0]) if self.has_w else 0
         self._cache: dict[int, tuple[Any, ...]] = {}
+        self._scaled: Any = None
         self.use_step = not hasattr(plant, "derivative")
         if self.use_step:
             if not hasattr(plant, "step"):
@@ -437,6 +438,34 @@ class _Stepper:
         self._cache[m] = (buf, ev, xin, pin, win, xout)  # buf keeps the memory bound
         return ev, xin, pin, win, xout
 
+    def advance(self, t0: float, x: np.ndarray, u: float, h: float) -> np.ndarray:
+        """The state ``h`` seconds (any length > 0) after ``x`` at time ``t0`` under the held
+        input ``u``: one CVODES run on the interval's time scaled to ``[0, 1]`` (tolerances
+        1e-12, Adams; one integrator serves every ``h``), the exogenous inputs evaluated at the
+        interval's middle; a step-only plant: one ``plant.step(t0, x, u, h)``."""
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if self.use_step:
+            return np.asarray(self.plant.step(t0, x, u, h), dtype=float).reshape(-1)
+        if self._scaled is None:
+            self._scaled = self._scaled_integrator()
+        w = (np.asarray(self.plant.exogenous(np.array([t0 + 0.5 * h])), dtype=float).reshape(-1)
+             if self.nw else np.zeros(0))
+        out = self._scaled(x0=x, p=np.concatenate([[u, t0, h], w]))
+        return np.asarray(out["xf"], dtype=float).reshape(-1)
+
+    def _scaled_integrator(self) -> Any:
+        """CVODES on ``tau in [0, 1]``: ``dx/dtau = h f(t0 + h tau, x, u, w)``, parameters
+        ``(u, t0, h, w)``."""
+        sym = ca.SX if self.traced is not None else ca.MX
+        x = sym.sym("x", self.nx)
+        tau = sym.sym("tau")
+        q = sym.sym("q", 3 + self.nw)
+        u, t0, h, w = q[0], q[1], q[2], q[3:]
+        dae = {"x": x, "p": q, "t": tau, "ode": h * self.rhs(t0 + h * tau, x, u, w)}
+        return ca.integrator("plant_interval", "cvodes", dae, 0.0, [1.0],
+                             {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 200000,
+                              "linear_multistep_method": "adams"})
+
     def step_chunk(self, t0: float, x: np.ndarray, u: float, m: int) -> np.ndarray:
         """A step-only plant: ``m`` calls of ``plant.step``, states shape ``(m, nx)``."""
         out = np.empty((m, self.nx))
@@ -488,6 +517,28 @@ class _NumericRhs(ca.Callback):
         else:
             out = self.plant.derivative(t, x, u)
         return [ca.DM(np.asarray(out, dtype=float).reshape(-1))]
+
+
+class PlantIntegrator:
+    """A plant (the protocol of :mod:`tot_control.plants`, or a ``YawModel``: its exact plant)
+    compiled once for exact steps of any length under a held input: the sampling loop of a
+    caller whose samples are not on one grid (``tot_identify.synthesize_log``: uneven
+    sampling, a log that ends when its excitation says so).
+
+    :meth:`advance` integrates the plant's ``derivative`` by CVODES (tolerances 1e-12) on the
+    interval's time scaled to ``[0, 1]``, so one integrator serves every interval length (a
+    step-only plant: one ``step(t0, x, u, h)`` call). The input is applied as given: clip it to
+    ``[plant.u_min, plant.u_max]`` first, as :func:`simulate` does.
+    """
+
+    def __init__(self, plant: Any) -> None:
+        self.plant = _as_plant(plant)
+        self._stepper = _Stepper(self.plant, 1.0, "cvodes")
+
+    def advance(self, t0: float, x: Any, u: float, h: float) -> np.ndarray:
+        """The state after ``h`` seconds (``> 0``) from ``x`` at time ``t0`` (s) under the held
+        input ``u`` (the plant's input units)."""
+        return self._stepper.advance(float(t0), x, float(u), float(h))
 
 
 def _as_plant(plant: Any) -> Any:

@@ -6,20 +6,20 @@ simulated from the logged input and the heading and rate errors are minimised ov
 ``a <= 0``, ``b <= 0``, ``alpha > 0`` and the initial states, by multiple shooting with CasADi
 and Ipopt. The result's ``model`` is a :class:`~tot_closedform.YawModel` ready for
 :func:`tot_closedform.plan`. Logs are CSV files (:func:`load_log`, :func:`write_log`) or
-synthetic (:func:`synthesize_log` with a :class:`ZigZag`, :class:`Turn` or :class:`PRBS` on the
-yaw model, the coupled vehicle of ``tot_vehicle`` or a plant of your own).
+synthetic (:func:`synthesize_log` with a :class:`ZigZag`, :class:`Turn`, :class:`PRBS` or
+:class:`Schedule` on any plant of ``tot_control``'s plant protocol: the yaw model, the coupled
+vehicle of ``tot_vehicle``, a function of your own).
 """
 
 from .excitation import (
     PRBS,
     Excitation,
-    FunctionPlant,
-    Plant,
+    ExcitationState,
     Schedule,
     Turn,
-    YawPlant,
     ZigZag,
     as_plant,
+    input_kind_of,
     sample_times,
     synthesize_log,
 )
@@ -40,17 +40,16 @@ __all__ = [
     "PRBS",
     "Coefficients",
     "Excitation",
+    "ExcitationState",
     "FittedTrajectory",
-    "FunctionPlant",
     "IdentificationResult",
     "Log",
     "LogResiduals",
-    "Plant",
     "Schedule",
     "Turn",
-    "YawPlant",
     "ZigZag",
     "as_plant",
+    "input_kind_of",
     "fit_logs",
     "fit_yaw_model",
     "load_log",

@@ -1,12 +1,18 @@
 """Synthetic logs: excitation signals and the plants they drive (``docs/identification.md``).
 
 An *excitation* decides the input at each sample from the time and the measured heading and
-rate (:class:`ZigZag`, :class:`Turn`, :class:`PRBS`, or an open-loop :class:`Schedule`). A
-*plant* advances its state over one sample interval under a held input (:class:`YawPlant`: the
-yaw model, integrated exactly by CVODES; :class:`FunctionPlant`: a callable of your own; the
-coupled vehicle of ``tot_vehicle`` through :func:`as_plant`). :func:`synthesize_log` runs one
-on the other at the sample times and returns a :class:`~tot_identify.log.Log`, optionally with
-white noise on the heading and rate, uneven sampling and a wrapped heading.
+rate (:class:`ZigZag`, :class:`Turn`, :class:`PRBS`, or an open-loop :class:`Schedule`): a
+sampled feedback law with the controller protocol of :func:`tot_control.simulate`
+(``initial_state``/``update``), so ``tot_control.simulate`` runs it as it runs any controller.
+A *plant* is any plant of the protocol of :mod:`tot_control.plants`: the yaw model (its exact
+:class:`tot_control.Plant`), the coupled vehicle of ``tot_vehicle``
+(:class:`tot_control.VehiclePlant`, rudder in), a user's ``f(t, x, u)``
+(:class:`tot_control.CallablePlant`), or a plant of your own; :func:`as_plant` picks the
+adapter. :func:`synthesize_log` samples the plant at the log's times (possibly uneven), asks
+the excitation for the input, holds it to the next sample while
+:class:`tot_control.PlantIntegrator` integrates the plant exactly (CVODES, 1e-12), and returns
+a :class:`~tot_identify.log.Log`, optionally with white noise on the heading and rate and a
+wrapped heading.
 
 The input changes only at the samples (an autopilot that acts on what it logs), so the log's
 zero-order-hold input is exactly the input the plant saw.
@@ -15,22 +21,22 @@ zero-order-hold input is exactly the input the plant saw.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from tot_closedform.errors import InvalidParameterError, check_finite
 from tot_closedform.model import YawModel
-from tot_numeric.verify import resimulate
+from tot_control.plant import Plant
+from tot_control.plants import CallablePlant, VehiclePlant
+from tot_control.simulate import PlantIntegrator
 
 from .log import INPUT_KINDS, Log
 
-__all__ = ["PRBS", "Excitation", "FunctionPlant", "Plant", "Schedule", "Turn", "YawPlant",
-           "ZigZag", "as_plant", "sample_times", "synthesize_log"]
-
-Controller = Callable[[float, float, float], 'float | None']
+__all__ = ["PRBS", "Excitation", "ExcitationState", "Schedule", "Turn", "ZigZag", "as_plant",
+           "input_kind_of", "sample_times", "synthesize_log"]
 
 
 def _positive(name: str, value: Any) -> float:
@@ -47,18 +53,61 @@ def _sign(name: str, value: Any) -> int:
 
 
 # ------------------------------------------------------------------------------ excitations
-@runtime_checkable
-class Excitation(Protocol):
-    """What :func:`synthesize_log` needs of an excitation."""
+class ExcitationState(NamedTuple):
+    """What an excitation remembers between samples (immutable: ``update`` is a pure step).
 
-    def controller(self) -> Controller:
-        """A fresh, stateful ``(t, psi, r) -> input`` (s, rad, rad/s), called once per sample
-        in time order; returning ``None`` ends the log at that sample (its input is then the
-        previous one)."""
+    ``t`` the time of the last sample (s), ``started`` whether one was seen, ``psi0`` the
+    heading at the first sample (rad), ``u`` the last input, ``mode``/``side``/``mark`` the
+    excitation's own memory (see each class), ``done`` the log should end here."""
+
+    t: float = 0.0
+    started: bool = False
+    psi0: float = 0.0
+    u: float = 0.0
+    mode: int = 0
+    side: float = 0.0
+    mark: float = 0.0
+    done: bool = False
+
+
+class Excitation:
+    """Base of the excitations: a sampled law ``(t, psi, r) -> input`` with an immutable state.
+
+    A subclass implements :meth:`step`; :meth:`update` is the controller protocol of
+    :func:`tot_control.simulate` (the time advances by ``dt`` per sample, the reference is not
+    used) and :meth:`finished` says when a log should end.
+    """
+
+    def initial_state(self) -> ExcitationState:
+        """The state before the first sample."""
+        return ExcitationState()
+
+    def step(self, state: ExcitationState, t: float, psi: float, r: float
+             ) -> tuple[float, ExcitationState]:
+        """The input for the sample at time ``t`` (s) with heading ``psi`` (rad) and rate
+        ``r`` (rad/s), and the next state. Samples come in time order."""
+        raise NotImplementedError
+
+    def update(self, state: ExcitationState, psi: float, r: float, psi_d: float, r_d: float,
+               rdot_d: float, dt: float) -> tuple[float, float, ExcitationState]:
+        """The controller protocol of :func:`tot_control.simulate`: ``(u, nan, state)``; the
+        first sample is at ``t = 0``, each next one ``dt`` (s) later."""
+        t = state.t + dt if state.started else 0.0
+        u, st = self.step(state, t, psi, r)
+        return u, math.nan, st
+
+    def finished(self, state: ExcitationState) -> bool:
+        """True once the log should end (at the sample that returned this state)."""
+        return state.done
+
+    @staticmethod
+    def _first(state: ExcitationState, t: float, psi: float) -> ExcitationState:
+        return state._replace(t=t) if state.started else state._replace(t=t, started=True,
+                                                                        psi0=psi)
 
 
 @dataclass(frozen=True)
-class ZigZag:
+class ZigZag(Excitation):
     """The ``m/n`` zig-zag (Kempf) manoeuvre: input ``+-amplitude``, reversed each time the
     heading passes ``heading`` beyond the initial heading on the side it is turning to.
 
@@ -85,25 +134,23 @@ class ZigZag:
         object.__setattr__(self, "heading", _positive("heading", self.heading))
         object.__setattr__(self, "first", _sign("first", self.first))
 
-    def controller(self) -> Controller:
-        state = {"u": self.first * self.amplitude, "side": 0.0, "psi0": None}
-
-        def ctrl(t: float, psi: float, r: float) -> float:
-            if state["psi0"] is None:
-                state["psi0"] = psi
-            d = psi - state["psi0"]
-            if state["side"] == 0.0 and abs(d) >= self.heading:
-                state["side"] = math.copysign(1.0, d)
-            if state["side"] != 0.0 and state["side"] * d >= self.heading:
-                state["u"] = -state["u"]
-                state["side"] = -state["side"]
-            return state["u"]
-
-        return ctrl
+    def step(self, state: ExcitationState, t: float, psi: float, r: float
+             ) -> tuple[float, ExcitationState]:
+        if not state.started:
+            state = self._first(state, t, psi)._replace(u=self.first * self.amplitude)
+        else:
+            state = state._replace(t=t)
+        d = psi - state.psi0
+        u, side = state.u, state.side
+        if side == 0.0 and abs(d) >= self.heading:
+            side = math.copysign(1.0, d)
+        if side != 0.0 and side * d >= self.heading:
+            u, side = -u, -side
+        return u, state._replace(u=u, side=side)
 
 
 @dataclass(frozen=True)
-class Turn:
+class Turn(Excitation):
     """A full-input turn of a given size: ``direction * amplitude`` until the heading has
     changed by ``size``, then the opposite input until the yaw rate reverses (the turn is
     stopped), then 0.
@@ -118,8 +165,9 @@ class Turn:
         Sign of the first input.
     settle : float or None
         The log ends ``settle`` seconds (default 1) after the turn has stopped; ``None``
-        holds the input at 0 until ``t_end``. (On a vehicle that is unstable in straight
-        running, a long tail at zero input is a turn the yaw model cannot produce.)
+        holds the input at 0 until ``t_end`` (so does :func:`tot_control.simulate`, which runs
+        to its own end). (On a vehicle that is unstable in straight running, a long tail at
+        zero input is a turn the yaw model cannot produce.)
     """
 
     size: float
@@ -137,29 +185,30 @@ class Turn:
                 raise InvalidParameterError("settle", v, ">= 0 s, or None")
             object.__setattr__(self, "settle", v)
 
-    def controller(self) -> Controller:
-        state: dict[str, Any] = {"phase": 0, "psi0": None, "r_sign": 0.0, "t_stop": None}
+    def step(self, state: ExcitationState, t: float, psi: float, r: float
+             ) -> tuple[float, ExcitationState]:
+        # mode 0: turning; 1: braking (side: the sign of r when it began); 2: stopped at mark
+        state = self._first(state, t, psi)
+        mode, side, mark = state.mode, state.side, state.mark
+        if mode == 0 and abs(psi - state.psi0) >= self.size:
+            mode, side = 1, math.copysign(1.0, r)
+        if mode == 1 and r * side <= 0.0:
+            mode, mark = 2, t
+        done = mode == 2 and self.settle is not None and t >= mark + self.settle - 1e-9
+        u = self.direction * self.amplitude
+        u = (u, -u, 0.0)[mode]
+        return u, state._replace(u=u, mode=mode, side=side, mark=mark, done=done)
 
-        def ctrl(t: float, psi: float, r: float) -> float | None:
-            if state["psi0"] is None:
-                state["psi0"] = psi
-            u = self.direction * self.amplitude
-            if state["phase"] == 0 and abs(psi - state["psi0"]) >= self.size:
-                state["phase"] = 1
-                state["r_sign"] = math.copysign(1.0, r)
-            if state["phase"] == 1 and r * state["r_sign"] <= 0.0:
-                state["phase"] = 2
-                state["t_stop"] = t
-            if (state["phase"] == 2 and self.settle is not None
-                    and t >= state["t_stop"] + self.settle - 1e-9):
-                return None
-            return (u, -u, 0.0)[state["phase"]]
 
-        return ctrl
+@lru_cache(maxsize=64)
+def _prbs_bits(seed: int, n: int) -> tuple[float, ...]:
+    """The first ``n`` signs of the sequence of ``seed`` (one draw each, in order)."""
+    rng = np.random.default_rng(seed)
+    return tuple(float(rng.choice((-1.0, 1.0))) for _ in range(n))
 
 
 @dataclass(frozen=True)
-class PRBS:
+class PRBS(Excitation):
     """A pseudo-random binary sequence ``+-amplitude``: a new random sign every ``bit_time``
     (s), from the seed (reproducible).
 
@@ -181,21 +230,16 @@ class PRBS:
         object.__setattr__(self, "amplitude", _positive("amplitude", self.amplitude))
         object.__setattr__(self, "bit_time", _positive("bit_time", self.bit_time))
 
-    def controller(self) -> Controller:
-        rng = np.random.default_rng(self.seed)
-        bits: list[float] = []
-
-        def ctrl(t: float, psi: float, r: float) -> float:
-            k = int(math.floor(t / self.bit_time + 1e-9))
-            while len(bits) <= k:
-                bits.append(float(rng.choice((-1.0, 1.0))))
-            return self.amplitude * bits[k]
-
-        return ctrl
+    def step(self, state: ExcitationState, t: float, psi: float, r: float
+             ) -> tuple[float, ExcitationState]:
+        k = max(int(math.floor(t / self.bit_time + 1e-9)), 0)
+        n = 1 << (k + 1).bit_length()  # draws in blocks: the same signs whatever the log
+        u = self.amplitude * _prbs_bits(int(self.seed), n)[k]
+        return u, self._first(state, t, psi)._replace(u=u)
 
 
 @dataclass(frozen=True, eq=False)
-class Schedule:
+class Schedule(Excitation):
     """An open-loop piecewise-constant input: ``values[i]`` from ``times[i]`` (s) on (before
     ``times[0]``: ``values[0]``)."""
 
@@ -215,108 +259,65 @@ class Schedule:
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "values", v)
 
-    def controller(self) -> Controller:
-        def ctrl(t: float, psi: float, r: float) -> float:
-            i = int(np.searchsorted(self.times, t + 1e-12, side="right")) - 1
-            return float(self.values[max(i, 0)])
-
-        return ctrl
+    def step(self, state: ExcitationState, t: float, psi: float, r: float
+             ) -> tuple[float, ExcitationState]:
+        # 1e-9 s: a switch time reached by summing sample periods still switches on time
+        i = int(np.searchsorted(self.times, t + 1e-9, side="right")) - 1
+        u = float(self.values[max(i, 0)])
+        return u, self._first(state, t, psi)._replace(u=u)
 
 
 # ------------------------------------------------------------------------------------ plants
-@runtime_checkable
-class Plant(Protocol):
-    """What :func:`synthesize_log` needs of a plant."""
+def as_plant(obj: Any, **kwargs: Any) -> Any:
+    """A plant of the protocol of :mod:`tot_control.plants` for :func:`synthesize_log`.
 
-    input_kind: str
-
-    def initial_state(self) -> np.ndarray:
-        """The state at the start of the log."""
-
-    def step(self, state: np.ndarray, u: float, h: float) -> np.ndarray:
-        """The state after ``h`` seconds under the held input ``u``."""
-
-    def measure(self, state: np.ndarray) -> tuple[float, float]:
-        """``(psi, r)`` (rad, rad/s) of a state."""
-
-    def extra(self, state: np.ndarray) -> dict[str, float]:
-        """Other logged quantities (``"name [unit]" -> value``); may be empty."""
-
-
-@dataclass(frozen=True)
-class YawPlant:
-    """The yaw model ``psi' = r``, ``r' = a r|r| + b r + u/alpha``, integrated exactly between
-    samples by CVODES (:func:`tot_numeric.verify.resimulate`, tolerances 1e-12); state
-    ``(psi, r)``. Its input is the model's (``input_kind`` says what to call it)."""
-
-    model: YawModel
-    psi0: float = 0.0
-    r0: float = 0.0
-    input_kind: str = "torque"
-
-    def initial_state(self) -> np.ndarray:
-        return np.array([self.psi0, self.r0], dtype=float)
-
-    def step(self, state: np.ndarray, u: float, h: float) -> np.ndarray:
-        return resimulate(self.model, float(state[0]), float(state[1]), [h], [u])[0]
-
-    def measure(self, state: np.ndarray) -> tuple[float, float]:
-        return float(state[0]), float(state[1])
-
-    def extra(self, state: np.ndarray) -> dict[str, float]:
-        return {}
-
-
-@dataclass(frozen=True)
-class FunctionPlant:
-    """A plant of your own: ``step(state, u, h) -> state`` with ``state[0]`` the heading (rad)
-    and ``state[1]`` the yaw rate (rad/s); ``x0`` the initial state."""
-
-    step_function: Callable[[np.ndarray, float, float], Any]
-    x0: Any = field(default_factory=lambda: np.zeros(2))
-    input_kind: str = "torque"
-
-    def initial_state(self) -> np.ndarray:
-        x = np.array(self.x0, dtype=float).ravel()
-        if x.size < 2:
-            raise InvalidParameterError("x0", x.tolist(), "a state with psi and r first")
-        return x
-
-    def step(self, state: np.ndarray, u: float, h: float) -> np.ndarray:
-        return np.array(self.step_function(state, u, h), dtype=float).ravel()
-
-    def measure(self, state: np.ndarray) -> tuple[float, float]:
-        return float(state[0]), float(state[1])
-
-    def extra(self, state: np.ndarray) -> dict[str, float]:
-        return {}
-
-
-def as_plant(obj: Any, **kwargs: Any) -> Plant:
-    """A :class:`Plant` from a :class:`YawModel` (:class:`YawPlant`), a ``tot_vehicle``
-    vehicle (its rudder input), a callable ``step(state, u, h)`` (:class:`FunctionPlant`), or a
-    plant (returned as is). ``kwargs`` go to the adapter."""
+    - a :class:`~tot_closedform.YawModel`: its exact plant, :class:`tot_control.Plant`
+      (``Plant.exact``; input a torque, N m);
+    - a :class:`tot_vehicle.Vehicle`: :class:`tot_control.VehiclePlant` with the rudder angle
+      itself as the input (``rudder_per_input=1``: the log's ``delta`` is the rudder command,
+      rad, whichever way it turns the vehicle), with the vehicle's fin lag and rate limit;
+    - a callable ``f(t, x, u) -> dx/dt``: :class:`tot_control.CallablePlant` (``kwargs``:
+      ``state_names``, ``u_min``, ``u_max``, ...);
+    - a plant (anything with ``state_names``, ``u_min``, ``u_max``, ``initial_state`` and
+      ``outputs``): returned as is.
+    """
     if isinstance(obj, YawModel):
-        return YawPlant(obj, **kwargs)
-    if all(hasattr(obj, m) for m in ("initial_state", "step", "measure", "input_kind")):
+        return Plant.exact(obj)
+    if all(hasattr(obj, m) for m in ("state_names", "u_min", "u_max", "initial_state",
+                                     "outputs")):
         return obj
-    vehicle_plant = _vehicle_plant(obj, kwargs)
-    if vehicle_plant is not None:
-        return vehicle_plant
+    from tot_vehicle import Vehicle
+
+    if isinstance(obj, Vehicle):
+        return VehiclePlant(obj, input="rudder", rudder_per_input=1.0, **kwargs)
     if callable(obj):
-        return FunctionPlant(obj, **kwargs)
+        return CallablePlant(obj, **kwargs)
     raise InvalidParameterError("plant", type(obj).__name__,
-                                "a YawModel, a tot_vehicle.Vehicle, a step(state, u, h) "
-                                "callable or a Plant")
+                                "a YawModel, a tot_vehicle.Vehicle, a callable f(t, x, u) or a "
+                                "plant of tot_control.plants")
 
 
-def _vehicle_plant(obj: Any, kwargs: dict[str, Any]) -> Plant | None:
-    """The coupled-vehicle adapter, when ``tot_vehicle`` is installed and ``obj`` is one."""
-    try:
-        from .vehicle import VehiclePlant, is_vehicle
-    except ImportError:  # pragma: no cover - tot_vehicle not installed
-        return None
-    return VehiclePlant(obj, **kwargs) if is_vehicle(obj) else None
+def input_kind_of(plant: Any) -> str:
+    """What a plant's input is for a log: ``"rudder"`` for a vehicle driven by its rudder, else
+    the plant's ``input_kind`` attribute, else ``"torque"``."""
+    if isinstance(plant, VehiclePlant):
+        return "rudder" if plant.input == "rudder" else "torque"
+    return str(getattr(plant, "input_kind", "torque"))
+
+
+#: Extra log columns of state components (name -> column header) where the state name would
+#: read as another column (``u``, ``delta``) or needs a unit; other names get ``[-]``.
+_STATE_COLUMNS = {"u": "surge [m/s]", "v": "v [m/s]", "x": "x [m]", "y": "y [m]",
+                  "delta": "delta_actual [rad]", "torque": "torque_actual [N m]"}
+
+
+def _extra_columns(plant: Any) -> list[tuple[int, str]]:
+    """(index, header) of the state components other than the heading and the rate."""
+    names = tuple(plant.state_names)
+    probe = np.arange(len(names), dtype=float)
+    psi_i, r_i = (int(v) for v in plant.outputs(probe))
+    return [(i, _STATE_COLUMNS.get(n, f"{n} [-]")) for i, n in enumerate(names)
+            if i not in (psi_i, r_i)]
 
 
 # ---------------------------------------------------------------------------------- the log
@@ -344,12 +345,19 @@ def sample_times(t_end: float, rate: float, jitter: float = 0.0,
 def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: float = 20.0,
                    times: Any = None, jitter: float = 0.0, noise_psi: float = 0.0,
                    noise_r: float = 0.0, seed: int | None = None, wrap: bool = False,
-                   name: str = "", input_kind: str | None = None) -> Log:
+                   name: str = "", input_kind: str | None = None, psi0: float = 0.0,
+                   r0: float = 0.0, x0: Any = None) -> Log:
     """Drive ``plant`` by ``excitation`` and log it.
+
+    At each sample time the excitation sees the plant's (noise-free) heading and rate and
+    returns the input; the input, clipped to the plant's ``[u_min, u_max]`` as
+    :func:`tot_control.simulate` clips it, is held to the next sample while
+    :class:`tot_control.PlantIntegrator` integrates the plant exactly (CVODES, tolerances
+    1e-12) over that interval, whatever its length.
 
     Parameters
     ----------
-    plant : YawModel, tot_vehicle.Vehicle, callable or Plant
+    plant : YawModel, tot_vehicle.Vehicle, callable or plant
         See :func:`as_plant`.
     excitation : Excitation
         :class:`ZigZag`, :class:`Turn`, :class:`PRBS`, :class:`Schedule` or your own.
@@ -371,15 +379,20 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
     name : str
         The log's name.
     input_kind : {"torque", "rudder"}, optional
-        Overrides the plant's.
+        Overrides the plant's (:func:`input_kind_of`).
+    psi0, r0 : float
+        Initial heading (rad) and yaw rate (rad/s): ``plant.initial_state(psi0, r0)``.
+    x0 : sequence of float, optional
+        The plant's full initial state instead (``plant.state_names``).
 
     Returns
     -------
     Log
-        ``source`` says how it was made.
+        ``source`` says how it was made; the plant's other state components (surge, sway,
+        position, actual rudder angle of a vehicle) are extra columns.
     """
     p = as_plant(plant)
-    kind = input_kind or p.input_kind
+    kind = input_kind or input_kind_of(p)
     if kind not in INPUT_KINDS:
         raise InvalidParameterError("input_kind", kind, f"one of {sorted(INPUT_KINDS)}")
     noise_psi = check_finite("noise_psi", noise_psi)
@@ -394,36 +407,44 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         if t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0.0):
             raise InvalidParameterError("times", f"{t.size} values", "finite, strictly "
                                         "increasing, at least 2")
-    ctrl = excitation.controller()
-    x = p.initial_state()
+    if x0 is None:
+        x = np.asarray(p.initial_state(check_finite("psi0", psi0), check_finite("r0", r0)),
+                       dtype=float).reshape(-1)
+    else:
+        x = np.asarray(x0, dtype=float).reshape(-1)
+        if x.size != len(p.state_names) or not np.all(np.isfinite(x)):
+            raise InvalidParameterError("x0", x0, f"{len(p.state_names)} finite numbers "
+                                        f"({', '.join(p.state_names)})")
+    integrator = PlantIntegrator(p)
+    columns = _extra_columns(p)
+    lo, hi = float(p.u_min), float(p.u_max)
+    state = excitation.initial_state()
     n = t.size
-    psi = np.empty(n)
-    r = np.empty(n)
+    X = np.empty((n, x.size))
     u = np.empty(n)
-    extra: dict[str, np.ndarray] = {}
     for k in range(n):
-        psi[k], r[k] = p.measure(x)
-        for key, val in p.extra(x).items():
-            extra.setdefault(key, np.empty(n))[k] = val
-        cmd = ctrl(float(t[k]), psi[k], r[k])
-        if cmd is None:  # the excitation ends the log here
+        X[k] = x
+        ps, rs = (float(v) for v in p.outputs(x))
+        cmd, state = excitation.step(state, float(t[k]), ps, rs)
+        if excitation.finished(state):  # the excitation ends the log here
             if k < 2:
                 raise InvalidParameterError("excitation", "ended", "a log of >= 2 samples",
                                             detail=f"it ended at t = {t[k]:.6g} s")
             u[k] = u[k - 1]
             n = k + 1
-            t, psi, r, u = t[:n], psi[:n], r[:n], u[:n]
-            extra = {key: val[:n] for key, val in extra.items()}
+            t, X, u = t[:n], X[:n], u[:n]
             break
-        u[k] = float(cmd)
-        if not math.isfinite(u[k]):
-            raise InvalidParameterError("excitation", u[k], "a finite input",
+        cmd = float(cmd)
+        if not math.isfinite(cmd):
+            raise InvalidParameterError("excitation", cmd, "a finite input",
                                         detail=f"at t = {t[k]:.6g} s")
+        u[k] = min(max(cmd, lo), hi)
         if k < n - 1:
-            x = p.step(x, u[k], float(t[k + 1] - t[k]))
+            x = integrator.advance(float(t[k]), x, u[k], float(t[k + 1] - t[k]))
             if not np.all(np.isfinite(x)):
                 raise FloatingPointError(f"the plant's state is not finite at t = "
                                          f"{t[k + 1]:.6g} s")
+    psi, r = (np.array(v, dtype=float) for v in p.outputs(X.T))
     if noise_psi > 0.0:
         psi = psi + noise_psi * rng.standard_normal(n)
     if noise_r > 0.0:
@@ -432,4 +453,5 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         psi = psi - 2.0 * np.pi * np.round(psi / (2.0 * np.pi))
     src = (f"synthetic: {type(p).__name__}, {excitation!r}, {n} samples over {t[-1]:.6g} s, "
            f"noise psi {noise_psi:g} rad, r {noise_r:g} rad/s, seed {seed}")
+    extra = {col: X[:, i].copy() for i, col in columns}
     return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=name, source=src, extra=extra)
