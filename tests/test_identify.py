@@ -92,6 +92,26 @@ def test_vehicle_log_is_exact_against_tot_vehicle_simulate(actuator):
     assert log.u[0] == v.delta_max and set(np.unique(log.u)) == {-v.delta_max, v.delta_max}
 
 
+def test_untraceable_user_plant_is_exact_against_dop853():
+    """A user's f(t, x, u) with an ``if`` on a value cannot be traced by CasADi: it runs
+    through tot_control's callback, still exact on uneven samples."""
+    from scipy.integrate import solve_ivp
+
+    def f(t, x, u):
+        r = float(x[1])
+        quad = -0.5 * r * r if r > 0 else 0.5 * r * r  # an if: not traceable
+        return [r, quad - r + u / 2.0]
+
+    log = synthesize_log(f, ZigZag(1.0, D(20)), 10.0, rate=10, jitter=0.5, seed=1)
+    y = np.zeros(2)
+    for k in range(log.t.size - 1):
+        assert abs(y[0] - log.psi[k]) < 1e-9 and abs(y[1] - log.r[k]) < 1e-9, k
+        y = solve_ivp(lambda t, x, u=log.u[k]: [x[1], -0.5 * x[1] * abs(x[1]) - x[1] + u / 2],
+                      (log.t[k], log.t[k + 1]), y, method="DOP853", rtol=1e-12,
+                      atol=1e-12).y[:, -1]
+    assert np.ptp(log.u) == 2.0  # it zig-zagged
+
+
 def test_excitations_are_controllers_of_tot_control_simulate():
     """An excitation is a sampled feedback law with the controller protocol: tot_control's
     simulate on a uniform grid gives the log's inputs and states."""

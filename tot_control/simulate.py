@@ -493,7 +493,9 @@ class _NumericRhs(ca.Callback):
     def __init__(self, plant: Any, nx: int, nw: int) -> None:
         ca.Callback.__init__(self)
         self.plant, self.nx, self.nw = plant, nx, nw
-        self.construct("plant_rhs", {})
+        # finite differences where an integrator asks for a Jacobian (CVODES' Newton
+        # iteration: PlantIntegrator); the fixed-step path never does
+        self.construct("plant_rhs", {"enable_fd": True})
 
     def get_n_in(self) -> int:
         return 4
