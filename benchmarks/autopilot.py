@@ -1,4 +1,5 @@
-"""``tot-bench autopilot``: the time-optimal autopilot against SMC / ST-SMC tracking and a step.
+"""The work of ``tot-bench autopilot`` (``benchmarks/commands/autopilot.py`` is the command):
+the time-optimal autopilot against SMC / ST-SMC tracking and a step.
 
 For each plant and each turn (10-180 deg by default), four controllers, all sampled at the
 same period (20 ms by default), each given the same planning model of the plant:
@@ -16,50 +17,74 @@ Plants:
   with the wave disturbance ``4 sin 5t`` on 10-15 s); controllers designed on the nominal model
   with the declared bounds; ``T*`` is ``plan()``'s minimum time on the true 1-DOF plant (the
   nominal one for the time-varying plant);
-- every coupled preset of :mod:`tot_vehicle` (rudder in; fin lag and rate limit if the preset
-  has them), controlled with a yaw model fitted by ``tot_identify`` from one zig-zag log when
-  that package is available, else the vehicle's steady-turn reduction (the output says which);
-  ``T*`` is the coupled minimum-time turn of ``tot_numeric.solve_min_time_turn`` (straight
-  running at the end) when available, else not reported.
+- each coupled vehicle of :mod:`tot_vehicle` (rudder in; fin lag and rate limit if it has
+  them), controlled with a yaw model fitted by ``tot_identify`` from one zig-zag log; ``T*``
+  is the coupled minimum-time turn of ``tot_numeric.solve_min_time_turn`` (straight running at
+  the end).
 
 Measured: arrival time (the heading enters the band and stays until the end), its ratio to
 ``T*``, the overshoot, the command's total variation per second in the hold (from the arrival,
-and after the disturbance window, to the end: 20 s or more) and the peak command. The table is
-printed (and written as CSV and JSON), one figure per plant (PNG). Ctrl-C stops, keeps the
-finished rows and exits 130. The checks of issue 12 that the run could evaluate are printed
-with their numbers; exit status 1 if one of them fails.
+and after the disturbance window, to the end: 20 s or more) and the peak command. The checks of
+issue 12 that apply to the plants run are evaluated with their numbers (one that cannot be
+evaluated, e.g. without a verified ``T*``, counts as failed). :func:`execute` writes
+``OUT/autopilot/``: ``autopilot.jsonl`` (each simulation as it finishes: what Ctrl-C keeps),
+``autopilot.csv``, ``autopilot.json``, one figure per plant group, ``report.md``.
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
-import json
 import math
-import sys
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-NAME = "autopilot"
-EXIT_OK, EXIT_CHECK, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+from . import interrupt
+
+__all__ = ["AutopilotRun", "CONTROLLERS", "DEFAULT_TURNS", "QUICK_TURNS", "Row",
+           "default_suite_part", "execute", "main", "preload"]
+
 CONTROLLERS = ("autopilot", "SMC plan", "ST-SMC plan", "SMC step")
 DEFAULT_TURNS = (10.0, 45.0, 90.0, 180.0)
 QUICK_TURNS = (45.0, 90.0)
+QUICK_COUPLED = ("remus100_prestero",)
 HOLD = 20.0  # s simulated after the later of the plan's end and T*
 STEPS_PER_SAMPLE = 10  # RK4 steps of the plant per controller sample
-_DESCRIPTION = ("The time-optimal autopilot (tot_control.autopilot) against SMC and ST-SMC "
-                "tracking a derated plan and SMC on a step command, on the paper's vehicle "
-                "under the Simulation 2-3 uncertainty and on each coupled preset of tot_vehicle: "
-                "arrival time and its ratio to the plant's own optimum T*, overshoot, command "
-                "variation in the hold. Table, CSV/JSON and one figure per plant in "
-                "OUT/autopilot. Exit status: 0, 1 if a check of issue 12 fails, 2 usage error, "
-                "130 interrupted (finished rows kept).")
+
+
+@dataclass(frozen=True)
+class AutopilotRun:
+    """What one run simulates.
+
+    Attributes
+    ----------
+    coupled : dict of str to tot_vehicle.Vehicle
+        The coupled plants (may be empty).
+    turns : tuple of float
+        Turn sizes (deg).
+    paper : bool
+        Include the paper's vehicle.
+    quick : bool
+        Of the paper's eight corners only two ("alpha+ a- b-", "alpha- a+ b+").
+    sample_time : float
+        Controller sample period (s).
+    band_deg : float
+        Arrival band (deg).
+    figures, progress : bool
+    """
+
+    coupled: dict[str, Any]
+    turns: tuple[float, ...] = DEFAULT_TURNS
+    paper: bool = True
+    quick: bool = False
+    sample_time: float = 0.02
+    band_deg: float = 0.5
+    figures: bool = True
+    progress: bool = True
 
 
 @dataclass(frozen=True)
@@ -140,25 +165,19 @@ def _paper_group(quick: bool) -> _Group:
                   window_end=15.0)
 
 
-def _identified_model(vehicle: Any, notes: list[str]) -> tuple[Any, str, float | None]:
-    """A yaw model of the coupled vehicle with the rudder as its input, and the rudder angle
-    per unit of the model's input: fitted by tot_identify from one zig-zag log (20/20, or the
-    fin limit if smaller; 60 s at 20 Hz) when that package is available, else the vehicle's
-    steady-turn reduction."""
-    try:
-        from tot_identify import ZigZag, fit_yaw_model, synthesize_log
-    except ImportError:
-        notes.append("tot_identify is not available: the controllers use the steady-turn "
-                     "reduction (rudder input) instead of an identified model")
-        return (vehicle.reduce("steady-turn", input="rudder"), "steady-turn reduction (rudder)",
-                None)
+def _identified_model(vehicle: Any, notes: list[str]) -> tuple[Any, str, float]:
+    """A yaw model of the coupled vehicle with the rudder as its input, fitted by tot_identify
+    from one zig-zag log (20/20, or the fin limit if smaller; 60 s at 20 Hz), and the rudder
+    angle per unit of the model's input (its input sign)."""
+    from tot_identify import ZigZag, fit_yaw_model, synthesize_log
+
     amp = min(math.radians(20.0), vehicle.delta_max)
     log = synthesize_log(vehicle, ZigZag(amp, math.radians(20.0)), 60.0, rate=20.0,
                          name=f"{vehicle.name} zig-zag")
     dmax = vehicle.delta_max
     res = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax,
                         name=f"{vehicle.name} identified")
-    _checkpoint()
+    interrupt.checkpoint()  # Ipopt swallows Ctrl-C
     src = (f"identified from one {math.degrees(amp):.3g}/20 zig-zag log (tot_identify, "
            "60 s at 20 Hz)")
     if not res.success:
@@ -167,36 +186,27 @@ def _identified_model(vehicle: Any, notes: list[str]) -> tuple[Any, str, float |
         src += ", fit flagged"
     m = res.model
     notes.append(f"identified a = {m.a:.4g} 1/rad, b = {m.b:.4g} 1/s, alpha = {m.alpha:.4g} "
-                 f"s^2 (input: {getattr(res, 'input_sign', 1):+d} x rudder)")
-    return m, src, float(getattr(res, "input_sign", 1))
+                 f"s^2 (input: {res.input_sign:+d} x rudder)")
+    return m, src, float(res.input_sign)
 
 
-def _coupled_groups(presets: Sequence[str]) -> list[_Group]:
+def _coupled_groups(vehicles: dict[str, Any]) -> list[_Group]:
     from tot_control import UncertaintyBounds, VehiclePlant
-    from tot_vehicle import Vehicle
+    from tot_numeric import solve_min_time_turn
 
     out = []
-    for name in presets:
-        veh = Vehicle.preset(name)
+    for name, veh in vehicles.items():
         notes: list[str] = []
         model, src, per = _identified_model(veh, notes)
-        plant = (VehiclePlant.for_model(veh, model) if per is None
-                 else VehiclePlant(veh, input="rudder", rudder_per_input=per))
-        try:
-            from tot_numeric import solve_min_time_turn
-        except ImportError:
-            solve_min_time_turn = None
-            notes.append("tot_numeric.solve_min_time_turn is not available: no coupled T*, "
-                         "no ratios")
+        plant = VehiclePlant(veh, input="rudder", rudder_per_input=per)
         cache: dict[float, tuple[float, str]] = {}
 
-        def t_star(pname: str, psi3: float, veh=veh, solver=solve_min_time_turn,
-                   cache=cache, notes=notes) -> tuple[float, str]:
-            if solver is None:
-                return math.nan, "unavailable"
+        def t_star(pname: str, psi3: float, veh: Any = veh,
+                   cache: dict[float, tuple[float, str]] = cache,
+                   notes: list[str] = notes) -> tuple[float, str]:
             if psi3 not in cache:
-                res = solver(veh, psi3, terminal="straight")
-                _checkpoint()  # Ipopt ran: an interrupt it swallowed stops here
+                res = solve_min_time_turn(veh, psi3, terminal="straight")
+                interrupt.checkpoint()  # Ipopt ran: an interrupt it swallowed stops here
                 if res.success:
                     cache[psi3] = (float(res.duration), "coupled optimum (straight)")
                 else:
@@ -213,13 +223,8 @@ def _coupled_groups(presets: Sequence[str]) -> list[_Group]:
         if veh.delta_rate_max is not None:
             act["actuator_rate_limit"] = veh.delta_rate_max / abs(plant.rudder_per_input)
         out.append(_Group(name, model, src, {name: plant}, t_star, bounds, None, 1.0,
-                          (0.2 * c, 1.0 * c), "deg" if _is_rudder(model, plant) else "N m",
-                          notes=notes, actuator=act))
+                          (0.2 * c, 1.0 * c), "deg", notes=notes, actuator=act))
     return out
-
-
-def _is_rudder(model: Any, plant: Any) -> bool:
-    return getattr(plant, "input", "rudder") == "rudder"
 
 
 # ------------------------------------------------------------------ one case
@@ -358,66 +363,48 @@ def _fmt(x: float, nd: int = 3) -> str:
     return "-" if not math.isfinite(x) else f"{x:.{nd}f}"
 
 
-def _tables(rows: list[Row]) -> list[Any]:
-    """One Rich table per plant group (user text as ``Text``: never parsed as markup); the
-    peak command is in the CSV/JSON, the notes under each table."""
-    from rich import box
-    from rich.table import Table
-    from rich.text import Text
+@dataclass(frozen=True)
+class GroupTable:
+    """The table of one plant group: ``title``, ``columns``, ``rows`` of cells and the
+    ``notes`` printed under it."""
 
+    title: str
+    columns: tuple[Any, ...]
+    rows: tuple[tuple[str, ...], ...]
+    notes: tuple[str, ...]
+
+
+def group_tables(rows: list[Row]) -> list[GroupTable]:
+    """One table per plant group; the peak command is in the CSV/JSON, the notes under each
+    table."""
     out = []
     for grp in dict.fromkeys(r.plant_group for r in rows):
         mine = [r for r in rows if r.plant_group == grp]
         u = mine[0].command_units
         several = len({r.plant for r in mine}) > 1
-        t = Table(title=Text(f"{grp} (model: {mine[0].model})"), header_style="bold",
-                  title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False,
-                  padding=(0, 0, 0, 1))
-        heads = ((("plant", "left"),) if several else ()) + (
-            ("turn\ndeg", "right"), ("controller", "left"), ("arrival\ns", "right"),
-            ("T*\ns", "right"), ("arrival\n/T*", "right"), ("overshoot\ndeg", "right"),
-            (f"hold var.\n{u}/s", "right"))
-        for col, just in heads:
-            t.add_column(Text(col), justify=just, no_wrap=True)  # type: ignore[arg-type]
+        cols = (("plant",) if several else ()) + (
+            ("turn deg", "right"), "controller", ("arrival s", "right"), ("T* s", "right"),
+            ("arrival/T*", "right"), ("overshoot deg", "right"), (f"hold var. {u}/s", "right"))
+        cells = []
         notes: dict[str, list[str]] = {}
         for r in mine:
-            cells = [Text(f"{r.turn_deg:g}"), Text(r.controller), Text(_fmt(r.arrival_s)),
-                     Text(_fmt(r.t_star_s)), Text(_fmt(r.ratio)),
-                     Text(_fmt(r.overshoot_deg, 2)), Text(_fmt(r.hold_variation, 3))]
-            if several:
-                cells.insert(0, Text(r.plant[len(grp):].strip() or r.plant))
-            t.add_row(*cells)
+            c = [f"{r.turn_deg:g}", r.controller, _fmt(r.arrival_s), _fmt(r.t_star_s),
+                 _fmt(r.ratio), _fmt(r.overshoot_deg, 2), _fmt(r.hold_variation, 3)]
+            cells.append(tuple(([r.plant[len(grp):].strip() or r.plant] if several else []) + c))
             if r.notes:
                 lst = notes.setdefault(r.notes, [])
                 if r.controller not in lst:
                     lst.append(r.controller)
-        out.append(t)
+        lines = []
         ks = [r.plan_derating for r in mine if math.isfinite(r.plan_derating)]
         if ks:
             rng = f"{min(ks):.3g}" if max(ks) - min(ks) < 5e-4 else f"{min(ks):.3g}-{max(ks):.3g}"
-            out.append(Text(f"  plans derated to k = {rng} (the torque bounds the tracked plan "
-                            "is computed with, as a fraction of the actuator's)"))
-        for k, who in notes.items():
-            out.append(Text(f"  {', '.join(who)}: {k}"))
+            lines.append(f"plans derated to k = {rng} (the torque bounds the tracked plan is "
+                         "computed with, as a fraction of the actuator's)")
+        lines += [f"{', '.join(who)}: {k}" for k, who in notes.items()]
+        out.append(GroupTable(f"{grp} (model: {mine[0].model})", cols, tuple(cells),
+                              tuple(lines)))
     return out
-
-
-def _write(rows: list[Row], out: Path, meta: dict[str, Any]) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    cp = out / "autopilot.csv"
-    with cp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(Row.__dataclass_fields__))
-        w.writeheader()
-        for r in rows:
-            w.writerow(asdict(r))
-    jp = out / "autopilot.json"
-
-    def clean(v: Any) -> Any:
-        return None if isinstance(v, float) and not math.isfinite(v) else v
-
-    jp.write_text(json.dumps({"meta": meta, "rows": [{k: clean(v) for k, v in asdict(r).items()}
-                                                     for r in rows]}, indent=2))
-    return [cp, jp]
 
 
 def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Path:
@@ -475,234 +462,146 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
         a.legend(fontsize=7)
     fig.suptitle(f"tot-bench autopilot, {g.name}: model = {g.model_source}", fontsize=10)
     fig.tight_layout()
-    p = out / f"autopilot_{g.name}.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return p
+    from .plots import save_figure
+
+    slug = "".join(c if c.isalnum() or c in "-_" else "_" for c in g.name)
+    return save_figure(fig, out / f"autopilot_{slug}.png")
 
 
-# ------------------------------------------------------------------ the command
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The subcommand's own options (the names and meanings of the other subcommands':
-    ``--degrees`` and ``--coupled-presets`` as in ``tot-bench coupled``)."""
-    from .commands.options import number_list, positive_float
+# ------------------------------------------------------------------ the run
+def _groups(cfg: AutopilotRun, console: Any) -> list[_Group]:
+    from .commands.options import say
 
-    p.add_argument("--quick", action="store_true",
-                   help="a subset for the default suite: the paper's time-varying plant and "
-                        "two corners, REMUS 100 (Prestero), turns of 45 and 90 deg")
-    p.add_argument("--degrees", type=number_list(_turn, "turn sizes in deg (0, 360]"),
-                   default=None, metavar="DEG,...",
-                   help="turn sizes (deg), comma separated; without it 10,45,90,180 "
-                        "(--quick: 45,90)")
-    p.add_argument("--sample-time", type=positive_float, default=0.02, metavar="S",
-                   help="controller sample period (s)")
-    p.add_argument("--band", type=positive_float, default=0.5, metavar="DEG",
-                   help="arrival band (deg)")
-    p.add_argument("--coupled-presets", default=None, metavar="NAMES",
-                   help="coupled presets of tot_vehicle, comma separated, 'all' or 'none'; "
-                        "without it all (--quick: remus100_prestero)")
-    p.add_argument("--no-paper", action="store_true", help="skip the paper vehicle")
-    p.add_argument("--no-figures", action="store_true", help="no PNG figures")
+    groups = [_paper_group(cfg.quick)] if cfg.paper else []
+    if cfg.coupled:
+        say(console, "autopilot: preparing the coupled plants (a zig-zag log, its fit) ...")
+        groups.extend(_coupled_groups(cfg.coupled))
+    return groups
 
 
-def _turn(text: str) -> float:
-    """A turn size (deg) in (0, 360]."""
-    from .commands.options import positive_float
+def preload() -> None:
+    """Import every module the run needs before it starts (:func:`benchmarks.runner.preload`
+    says why: a Ctrl-C inside an import would end the process by SIGINT, not exit 130)."""
+    import tot_control.autopilot  # noqa: F401
+    import tot_control.scenarios  # noqa: F401
+    import tot_identify  # noqa: F401
+    import tot_numeric  # noqa: F401
+    import tot_vehicle  # noqa: F401
 
-    v = positive_float(text)
-    if v > 360.0:
-        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: a turn of at most 360 deg")
-    return v
-
-
-def register(subparsers: Any, parents: Any) -> argparse.ArgumentParser:
-    """Add the ``autopilot`` subcommand (``parents``: the shared parent parsers; their
-    ``out`` and ``progress`` are used when present)."""
-    par = [getattr(parents, n) for n in ("out", "progress") if getattr(parents, n, None)]
-    p = subparsers.add_parser(
-        NAME, parents=par, help="the time-optimal autopilot against SMC / ST-SMC tracking",
-        description=_DESCRIPTION)
-    if not any(getattr(parents, n, None) for n in ("out",)):
-        p.add_argument("--out", type=Path, default=Path("tot-bench-results"), metavar="DIR",
-                       help="output folder")
-    if not getattr(parents, "progress", None):
-        p.add_argument("--no-progress", action="store_true", help="no progress display")
-    add_arguments(p)
-    p.set_defaults(func=run)
-    return p
+    from . import plots  # noqa: F401 - pyplot too
 
 
-def run(args: argparse.Namespace, console: Any, command: str = "") -> int:
-    """Run the benchmark; returns the exit status."""
-    from rich.text import Text
-
-    from tot_vehicle import preset_names
+def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
+    """Run ``cfg``, print the tables and checks, write ``out/autopilot/``; returns a
+    :class:`benchmarks.report.SuitePart`. Each simulation is appended to ``autopilot.jsonl``
+    as it finishes; after Ctrl-C nothing else is written."""
+    preload()
+    from .commands.options import say
+    from .engine import append_jsonl, progress_bar
+    from .report import (
+        SuitePart,
+        environment,
+        markdown_table,
+        text_table,
+        write_csv,
+        write_json,
+        write_report,
+    )
 
     t0 = time.perf_counter()
-    out = Path(args.out) / NAME
-    turns = args.degrees or (QUICK_TURNS if args.quick else DEFAULT_TURNS)
-    spec = args.coupled_presets
-    if spec is None:
-        coupled = ["remus100_prestero"] if args.quick else preset_names()
-    elif spec.strip().lower() == "none":
-        coupled = []
-    elif spec.strip().lower() == "all":
-        coupled = preset_names()
-    else:
-        coupled = [s.strip() for s in spec.split(",") if s.strip()]
-        bad = [s for s in coupled if s not in preset_names()]
-        if bad:
-            console.print(Text(f"tot-bench autopilot: error: unknown coupled preset(s) "
-                               f"{', '.join(bad)} (known: {', '.join(preset_names())})"),
-                          style="red")
-            return EXIT_USAGE
-    h = float(args.sample_time)
-    band = math.radians(float(args.band))
-    console.print(Text(f"tot-bench autopilot: turns {', '.join(f'{x:g}' for x in turns)} deg, "
-                       f"sample period {h * 1e3:g} ms, arrival band {args.band:g} deg"))
+    d = out / "autopilot"
+    d.mkdir(parents=True, exist_ok=True)
+    jsonl = d / "autopilot.jsonl"
+    jsonl.write_text("", encoding="utf-8")  # this run's rows only
+    turns, h = tuple(cfg.turns), float(cfg.sample_time)
+    band = math.radians(cfg.band_deg)
+    say(console, f"autopilot: turns {', '.join(f'{x:g}' for x in turns)} deg, sample period "
+                 f"{h * 1e3:g} ms, arrival band {cfg.band_deg:g} deg")
+    groups = _groups(cfg, console)
+    cases = [(g, pn, deg, k) for g in groups for pn in g.plants for deg in turns
+             for k in CONTROLLERS]
     rows: list[Row] = []
-    figures: list[Path] = []
-    groups: list[_Group] = []
-    interrupted = False
-    progress = None
-    try:
-        if not args.no_paper:
-            groups.append(_paper_group(args.quick))
-        if coupled:
-            console.print(Text("preparing the coupled plants (models"
-                               + (", identification" if _has("tot_identify") else "")
-                               + ") ..."))
-            groups.extend(_coupled_groups(coupled))
-        cases = [(g, pn, d, k) for g in groups for pn in g.plants for d in turns
-                 for k in CONTROLLERS]
-        show = not getattr(args, "no_progress", False) and console.is_terminal
-        if show:
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-            progress = Progress(TextColumn("{task.description}"), BarColumn(),
-                                TextColumn("{task.completed}/{task.total}"),
-                                TimeElapsedColumn(), console=console, transient=True)
-            progress.start()
-            task = progress.add_task("simulating", total=len(cases))
-        traces: dict[str, dict[str, Any]] = {g.name: {} for g in groups}
-        trace_turn = {g.name: min(turns, key=lambda d: abs(d - 90.0)) for g in groups}
-        last = None
-        for g, pn, d, kind in cases:
-            if not show and (g.name, pn) != last:
-                console.print(Text(f"  {pn}: {len(turns) * len(CONTROLLERS)} simulations"))
-                last = (g.name, pn)
-            if progress is not None:
-                progress.update(task, description=f"{pn} {d:g} deg {kind}")
-            row, res = _run_case(g, pn, d, kind, h, band)
+    traces: dict[str, dict[str, Any]] = {g.name: {} for g in groups}
+    trace_turn = min(turns, key=lambda x: abs(x - 90.0))
+    what = f"autopilot: {len(cases)} simulations"
+    if not cfg.progress or not console.is_terminal:
+        say(console, what + " ...")
+    with progress_bar(console, len(cases), what, cfg.progress) as prog:
+        task = prog.add_task(what, total=len(cases))
+        for g, pn, deg, kind in cases:
+            row, res = _run_case(g, pn, deg, kind, h, band)
+            append_jsonl(jsonl, {"key": f"{pn} {deg:g} {kind}", **asdict(row)})
             rows.append(row)
-            if pn == next(iter(g.plants)) and d == trace_turn[g.name]:
+            if pn == next(iter(g.plants)) and deg == trace_turn:
                 traces[g.name][kind] = res
-            if progress is not None:
-                progress.advance(task)
-    except KeyboardInterrupt:
-        interrupted = True
-        _acknowledge()
-    finally:
-        if progress is not None:
-            progress.stop()
-    command = getattr(args, "command_line", command)
-    meta = {"command": command, "turns_deg": list(turns), "sample_time_s": h,
-            "band_deg": float(args.band), "interrupted": interrupted,
-            "groups": {g.name: {"model": g.model_source, "notes": g.notes,
-                                "plants": list(g.plants)} for g in groups},
-            "wall_time_s": time.perf_counter() - t0}
-    paths = _write(rows, out, meta) if rows else []
-    if rows:
-        console.print(Text("arrival: the heading is within the band from then to the end; "
-                           "hold: from the arrival (and the end of the disturbance window) to "
-                           f"the end, {HOLD:g} s or more"))
-        for t in _tables(rows):
-            console.print(t)
-    if interrupted:
-        console.print(Text(f"interrupted: {len(rows)} finished simulations kept in {out}"),
-                      style="yellow")
-        return EXIT_INTERRUPTED
-    if not args.no_figures:
-        try:
-            for g in groups:
-                figures.append(_figure(g, rows, traces[g.name], out))
-        except KeyboardInterrupt:
-            console.print(Text(f"interrupted while drawing: results kept in {out}"),
-                          style="yellow")
-            return EXIT_INTERRUPTED
+            prog.update(task, advance=1, description=f"autopilot: {pn} {deg:g} deg {kind}")
+    say(console, "arrival: the heading is within the band from then to the end; hold: from "
+                 f"the arrival (and the end of the disturbance window) to the end, {HOLD:g} s "
+                 "or more")
+    report: list[str] = []
+    for gt in group_tables(rows):
+        console.print(text_table(gt.title, gt.columns, gt.rows))
+        for line in gt.notes:
+            say(console, f"  {line}")
+        report += [f"## {gt.title}", "", *markdown_table(gt.columns, gt.rows), "",
+                   *(f"- {line}" for line in gt.notes), ""]
     for g in groups:
-        console.print(Text(f"{g.name}: controllers designed on {g.model_source}"))
+        say(console, f"{g.name}: controllers designed on {g.model_source}")
         for n in g.notes:
-            console.print(Text(f"  note: {n}"))
-    status = EXIT_OK
-    for what, ok, numbers in _checks(rows):
-        tag = "not checked" if ok is None else ("PASS" if ok else "FAIL")
-        console.print(Text(f"check {tag}: {what}: {numbers}"),
-                      style=None if ok is None else ("green" if ok else "red"))
-        if ok is False:
-            status = EXIT_CHECK
-    for p in paths + figures:
-        console.print(Text(f"wrote {p}"))
-    console.print(Text(f"{len(rows)} simulations in {time.perf_counter() - t0:.1f} s"))
-    return status
+            say(console, f"  note: {n}")
+        report += [f"{g.name}: controllers designed on {g.model_source}.", "",
+                   *(f"- {n}" for n in g.notes), ""]
+    checks, failures = [], []
+    for what_, ok, numbers in _checks(rows):
+        tag = "not evaluated" if ok is None else ("PASS" if ok else "FAIL")
+        say(console, f"check {tag}: {what_}: {numbers}",
+            "green" if ok else ("red" if ok is False else "yellow"))
+        checks.append(what_)
+        if not ok:  # one that cannot be evaluated is not a pass
+            failures.append(f"{what_}: {numbers}" + (" (not evaluated)" if ok is None else ""))
+        report.append(f"- check {tag}: {what_}: {numbers}")
+    env = environment()
+    meta = {"command": command, "environment": env, "turns_deg": list(turns),
+            "sample_time_s": h, "band_deg": cfg.band_deg,
+            "groups": {g.name: {"model": g.model_source, "notes": g.notes,
+                                "plants": list(g.plants)} for g in groups}}
+    flat = [asdict(r) for r in rows]
+    tables = [write_csv(d / "autopilot.csv", flat),
+              write_json(d / "autopilot.json", {"meta": meta, "rows": flat}), jsonl]
+    figures = [_figure(g, rows, traces[g.name], d) for g in groups] if cfg.figures else []
+    wall = time.perf_counter() - t0
+    rep = write_report(d, title="tot-bench autopilot: the time-optimal autopilot against SMC "
+                       "and ST-SMC tracking", env=env, command=command, wall_s=wall,
+                       summary=None, figures=figures, tables=tables, failures=failures,
+                       checks=checks, extra=report)
+    say(console, f"wrote {d}/report.md, autopilot.csv, autopilot.json, autopilot.jsonl"
+                 + (", *.png" if figures else "") + f"  ({len(rows)} simulations, "
+                 f"{wall:.1f} s)")
+    summary = [line for gt in group_tables(rows)
+               for line in (f"{gt.title}:", "", *markdown_table(gt.columns, gt.rows), "")]
+    return SuitePart(name="autopilot", checks=tuple(checks), failures=tuple(failures),
+                     tables=tuple(tables), figures=tuple(figures), report=rep,
+                     summary=tuple(summary), wall_s=wall)
 
 
-def _checkpoint() -> None:
-    """Raise ``KeyboardInterrupt`` if Ctrl-C arrived while CasADi ran (it swallows it), when
-    running under ``tot-bench`` (:mod:`benchmarks.interrupt`)."""
-    try:
-        from . import interrupt
-    except ImportError:  # pragma: no cover - run outside the package
-        return
-    interrupt.checkpoint()
+def default_suite_part(out: Path, console: Any, command: str, progress: bool = True) -> Any:
+    """The quick autopilot part of the default ``tot-bench`` suite (``autopilot --quick``):
+    the paper's time-varying plant and two corners and REMUS 100 (Prestero), turns of 45 and
+    90 deg; a :class:`benchmarks.report.SuitePart`."""
+    from tot_vehicle import Vehicle
 
-
-def _acknowledge() -> None:
-    """Tell :mod:`benchmarks.interrupt` that the interrupt is handled (keep the rows)."""
-    try:
-        from . import interrupt
-    except ImportError:  # pragma: no cover
-        return
-    interrupt.acknowledge()
-
-
-def default_suite_part(out: Path, console: Any, progress: bool = True) -> int:
-    """The quick autopilot part of the default ``tot-bench`` suite (about 10 s): the paper's
-    time-varying plant and two corners and REMUS 100 (Prestero), turns of 45 and 90 deg."""
-    ns = argparse.Namespace(out=Path(out), no_progress=not progress, quick=True, degrees=None,
-                            sample_time=0.02, band=0.5, coupled_presets=None, no_paper=False,
-                            no_figures=False)
-    return run(ns, console, "tot-bench (default suite: autopilot part)")
-
-
-def _has(mod: str) -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec(mod) is not None
+    cfg = AutopilotRun(coupled={n: Vehicle.preset(n) for n in QUICK_COUPLED},
+                       turns=QUICK_TURNS, quick=True, progress=progress)
+    return execute(cfg, out, console, command)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m benchmarks.autopilot [options]``."""
-    import matplotlib
+    """``python -m benchmarks.autopilot ...`` is ``tot-bench autopilot ...``."""
+    import sys
 
-    matplotlib.use("Agg")  # a command-line tool chooses the backend
-    from rich.console import Console
+    from .cli import main as cli_main
 
-    from .commands.options import Parser
-
-    p = Parser(prog="python -m benchmarks.autopilot", description=_DESCRIPTION)
-    p.add_argument("--out", type=Path, default=Path("tot-bench-results"), metavar="DIR",
-                   help="output folder")
-    p.add_argument("--no-progress", action="store_true", help="no progress display")
-    add_arguments(p)
-    args = p.parse_args(argv)
-    cmd = " ".join(["python -m benchmarks.autopilot", *(sys.argv[1:] if argv is None
-                                                       else argv)])
-    console = Console(width=120) if not sys.stdout.isatty() else Console()
-    try:
-        return run(args, console, cmd)
-    except KeyboardInterrupt:  # outside the simulation loop (preparing, writing)
-        return EXIT_INTERRUPTED
+    return cli_main(["autopilot", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -69,9 +69,13 @@ from .commands.options import (
 __all__ = ["main", "build_parser", "COMMANDS", "EXIT_DISAGREE", "EXIT_USAGE",
            "EXIT_INTERRUPTED"]
 
+#: What ``tot-bench`` with no command runs (options after it go to ``compare``).
+DEFAULT_SUITE = ["compare", "--with-speed", "--with-errata", "--with-coupled", "--with-autopilot"]
+
 EPILOG = """\
-With no COMMAND: the default suite, 'compare --with-speed --with-errata' (options after it go
-to compare). 'tot-bench COMMAND --help' lists each command's options and defaults.
+With no COMMAND: the default suite, 'compare --with-speed --with-errata --with-coupled
+--with-autopilot' (options after it go to compare; leave a part out by running compare with
+the others). 'tot-bench COMMAND --help' lists each command's options and defaults.
 
 Exit status: 0 every check passed; 1 a check failed (a closed-form/numeric disagreement beyond
 its tolerance); 2 usage error (a bad option value, vehicle file or manoeuvre: one line on
@@ -123,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     typed = "tot-bench " + shlex.join(argv)
     if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help")):
-        argv = ["compare", "--with-speed", "--with-errata"] + argv  # the default suite
+        argv = DEFAULT_SUITE + argv
     parser, modules = _build()
     try:
         args, extra = parser.parse_known_args(argv)

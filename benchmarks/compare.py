@@ -153,8 +153,10 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], models: dict[str, Any],
                   extra_tables: list[Path] | None = None,
                   extra_failures: list[str] | None = None,
                   extra_checks: list[str] | None = None,
+                  extra_report: list[str] | None = None,
                   record: Any = None) -> dict[str, Any]:
     """CSV, JSON, figures and report.md for compare-style rows; returns the JSON payload.
+    ``extra_report``: Markdown lines appended to report.md (the default suite's parts).
 
     ``record`` (a :class:`benchmarks.engine.RunRecord`) says how many cases this run solved
     and how many it resumed; the report says so."""
@@ -241,6 +243,7 @@ def write_outputs(out: Path, rows: list[dict[str, Any]], models: dict[str, Any],
                   + (f" {record.stale} stale line(s) of other software or vehicle numbers "
                      "were solved again." if record.stale else "")
                   + " Compute times are those of the run that solved each case."]
+    extra += ["", *(extra_report or [])]
     checks = checks_done(tol, rows) + list(extra_checks or [])
     write_report(out, title="tot-bench: closed form against the numeric optimum", env=env,
                  command=command, wall_s=wall, summary=summary, figures=figs, tables=tables,

@@ -1,5 +1,6 @@
-"""``tot-bench coupled``: the paper's closed form against the minimum-time turn of the coupled
-surge-sway-yaw vehicle (``docs/vehicle.md``).
+"""The work of ``tot-bench coupled`` (``benchmarks/commands/coupled.py`` is the command): the
+paper's closed form against the minimum-time turn of the coupled surge-sway-yaw vehicle
+(``docs/vehicle.md``).
 
 For each coupled vehicle (``tot_vehicle`` presets or files) and each heading change:
 
@@ -11,59 +12,77 @@ For each coupled vehicle (``tot_vehicle`` presets or files) and each heading cha
   sway at its ``T``, and where the vehicle settles with the rudder then at 0;
 - with rudder rate limits, how ``T*`` grows.
 
-Outputs in ``--out``: ``coupled.csv``, ``coupled_rate.csv``, ``coupled.json``, figures
-(``coupled_trajectory_*.png``, ``coupled_path_*.png``, ``coupled_ratio.png``) and, with
-``--speed``, ``coupled_speed.json``. Ctrl-C stops, keeps the finished rows and exits 130.
-The exit status is 1 when a coupled optimum could not be verified.
-
-Self-contained: :func:`register` adds the subcommand to a ``tot-bench`` parser, :func:`run`
-runs it, :func:`default_suite_part` is the quick part of the default suite, and
-``python -m benchmarks.coupled`` runs it on its own.
+:func:`execute` runs it and writes ``OUT/coupled/``: ``coupled.jsonl`` (each row as it
+finishes: what Ctrl-C keeps), ``coupled.csv``, ``coupled_rate.csv``, ``coupled.json``, figures
+(``coupled_trajectory_*.png``, ``coupled_path_*.png``, ``coupled_ratio.png``), with the speed
+run ``coupled_speed.json``, and ``report.md``. :func:`default_suite_part` is the quick part of
+the default suite. A coupled optimum that could not be verified is a failed check.
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
-import json
 import math
-import platform
-import shlex
 import statistics
-import sys
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["DEFAULT_DEGREES", "coupled_rows", "default_suite_part", "main", "rate_rows",
-           "register", "run", "speed_figures"]
+from . import interrupt
 
-DEFAULT_DEGREES = (5, 10, 20, 30, 45, 60, 90, 120, 150, 180)
-QUICK_DEGREES = (10, 45, 90, 180)
+__all__ = ["DEFAULT_DEGREES", "QUICK", "CoupledRun", "coupled_rows", "default_suite_part",
+           "execute", "main", "preload", "rate_rows", "speed_figures"]
+
+DEFAULT_DEGREES = (5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0, 120.0, 150.0, 180.0)
 DEFAULT_RATES_DEG_S = (30.0, 15.0, 7.5)
-RATE_DEGREES = (45, 90, 180)
+RATE_DEGREES = (45.0, 90.0, 180.0)
+FIGURE_DEGREES = (90.0,)
 REDUCTIONS = ("frozen-sway", "steady-turn")
-EXIT_UNVERIFIED = 1
-EXIT_INTERRUPTED = 130
 _SETTLE_EXTRA = 10.0  # s after the plan's T at which the open-loop heading is also reported
 
 
+@dataclass(frozen=True)
+class CoupledRun:
+    """What one run computes (angles in deg, rudder rates in deg/s).
+
+    Attributes
+    ----------
+    vehicles : dict of str to tot_vehicle.Vehicle
+    degrees : tuple of float
+        Heading changes of the main table.
+    rates : tuple of float
+        Rudder rate limits of the rate table (empty: no rate table).
+    rate_degrees : tuple of float
+        Heading changes of the rate table.
+    figure_degrees : tuple of float
+        Heading changes with trajectory and path figures.
+    speed : bool
+        Also time the coupled solver (:func:`speed_figures`).
+    figures : bool
+        Write figures.
+    progress : bool
+        Show a progress bar.
+    """
+
+    vehicles: dict[str, Any]
+    degrees: tuple[float, ...] = DEFAULT_DEGREES
+    rates: tuple[float, ...] = DEFAULT_RATES_DEG_S
+    rate_degrees: tuple[float, ...] = RATE_DEGREES
+    figure_degrees: tuple[float, ...] = FIGURE_DEGREES
+    speed: bool = False
+    figures: bool = True
+    progress: bool = True
+
+
+#: The quick subset (``--quick``, the default suite): what differs from :class:`CoupledRun`.
+QUICK = {"degrees": (10.0, 45.0, 90.0, 180.0), "rates": (15.0,), "rate_degrees": (90.0,),
+         "figure_degrees": (90.0,), "speed": False}
+
+
 # =============================================================================== computation
-def _vehicles(presets: str, files: Sequence[str]) -> dict[str, Any]:
-    from tot_vehicle import Vehicle, preset_names
-
-    names = preset_names() if presets == "all" else (
-        [] if presets == "none" else [x.strip() for x in presets.split(",") if x.strip()])
-    out = {n: Vehicle.preset(n) for n in names}
-    for f in files:
-        v = Vehicle.from_toml(f)
-        out[v.name or Path(f).stem] = v
-    return out
-
-
 def _open_loop(vehicle: Any, model: Any, dpsi: float) -> dict[str, Any]:
     """The closed-form plan on a reduction, its rudder run open loop on the coupled model."""
     from tot_closedform import plan
@@ -86,16 +105,16 @@ def _open_loop(vehicle: Any, model: Any, dpsi: float) -> dict[str, Any]:
 
 
 def coupled_rows(vehicles: dict[str, Any], degrees: Sequence[float],
-                 step: Callable[[str], None] | None = None,
-                 rows: list[dict[str, Any]] | None = None,
+                 on_row: Callable[[dict[str, Any], str], None] | None = None,
                  keep: dict[tuple[str, float], dict[str, Any]] | None = None
                  ) -> list[dict[str, Any]]:
     """One row per vehicle and heading change (deg, ascending; each solve warm-started from the
-    previous one). ``rows`` is appended to as rows finish (kept on Ctrl-C); ``keep`` receives
-    the full objects (results, simulations) of each row for the figures."""
+    previous one). ``on_row(row, what)`` is called as each row finishes (to record it: what
+    Ctrl-C keeps); ``keep`` receives the full objects (results, simulations) of each row for
+    the figures. Checks for an interrupt after every Ipopt solve."""
     from tot_numeric import solve_min_time_turn
 
-    rows = [] if rows is None else rows
+    rows: list[dict[str, Any]] = []
     for name, veh in vehicles.items():
         reds = {m: veh.reduce(m, input="rudder") for m in REDUCTIONS}
         prev: dict[str, Any] = {}
@@ -103,14 +122,14 @@ def coupled_rows(vehicles: dict[str, Any], degrees: Sequence[float],
             dpsi = math.radians(deg)
             res = {}
             for term in ("straight", "heading"):
-                g = prev.get(term)
-                r = solve_min_time_turn(veh, dpsi, terminal=term, guess=g)
+                r = solve_min_time_turn(veh, dpsi, terminal=term, guess=prev.get(term))
+                interrupt.checkpoint()  # Ipopt swallows Ctrl-C: never record that solve
                 res[term] = r
                 if r.success:
                     prev[term] = r
             s, h = res["straight"], res["heading"]
             row: dict[str, Any] = {
-                "vehicle": name, "dpsi_deg": float(deg),
+                "key": f"{name} {deg:g}", "vehicle": name, "dpsi_deg": float(deg),
                 "T_star_s": s.duration, "structure": "-".join(s.structure),
                 "switch_times_s": list(s.switch_times), "success": bool(s.success),
                 "message": s.message, "defect": s.defect,
@@ -140,37 +159,42 @@ def coupled_rows(vehicles: dict[str, Any], degrees: Sequence[float],
             if keep is not None:
                 keep[(name, float(deg))] = {"straight": s, "heading": h, "open_loop": ol,
                                             "vehicle": veh}
-            if step:
-                step(f"{name} {deg:g} deg")
+            if on_row:
+                on_row(row, f"{name} {deg:g} deg")
     return rows
 
 
 def rate_rows(vehicles: dict[str, Any], degrees: Sequence[float],
               rates_deg_s: Sequence[float], base: dict[tuple[str, float], float],
-              step: Callable[[str], None] | None = None,
-              rows: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+              on_row: Callable[[dict[str, Any], str], None] | None = None
+              ) -> list[dict[str, Any]]:
     """``T*`` (ending straight) with each rudder rate limit, and its ratio to the unlimited
-    ``T*`` (``base[(vehicle, deg)]``, solved here when missing)."""
+    ``T*`` (``base[(vehicle, deg)]``, solved here when missing); ``on_row`` as in
+    :func:`coupled_rows`."""
     from tot_numeric import solve_min_time_turn
 
-    rows = [] if rows is None else rows
+    rows: list[dict[str, Any]] = []
     for name, veh in vehicles.items():
         for deg in degrees:
             dpsi = math.radians(deg)
             T0 = base.get((name, float(deg)))
             if T0 is None:
                 r0 = solve_min_time_turn(veh, dpsi)
+                interrupt.checkpoint()
                 T0 = r0.duration if r0.success else math.nan
                 base[(name, float(deg))] = T0
             for R in rates_deg_s:
                 r = solve_min_time_turn(veh, dpsi, delta_rate_max=math.radians(R))
-                rows.append({"vehicle": name, "dpsi_deg": float(deg), "rate_limit_deg_s": R,
-                             "T_star_s": r.duration, "T_star_unlimited_s": T0,
-                             "growth": r.duration / T0 if r.success else math.nan,
-                             "structure": "-".join(r.structure), "success": bool(r.success),
-                             "message": r.message, "defect": r.defect})
-                if step:
-                    step(f"{name} {deg:g} deg, {R:g} deg/s")
+                interrupt.checkpoint()
+                row = {"key": f"{name} {deg:g} rate {R:g}", "vehicle": name,
+                       "dpsi_deg": float(deg), "rate_limit_deg_s": R,
+                       "T_star_s": r.duration, "T_star_unlimited_s": T0,
+                       "growth": r.duration / T0 if r.success else math.nan,
+                       "structure": "-".join(r.structure), "success": bool(r.success),
+                       "message": r.message, "defect": r.defect}
+                rows.append(row)
+                if on_row:
+                    on_row(row, f"{name} {deg:g} deg, {R:g} deg/s")
     return rows
 
 
@@ -201,6 +225,7 @@ def speed_figures(vehicle: Any = None, repeats: int = 5, psi3_deg: float = 90.0
             if prepare:
                 prepare()
             w, c, res = timed(lambda k=k, call=call: call(k))
+            interrupt.checkpoint()
             if not res.success:
                 raise RuntimeError(f"speed run not verified: {res.message}")
             walls.append(w)
@@ -208,10 +233,12 @@ def speed_figures(vehicle: Any = None, repeats: int = 5, psi3_deg: float = 90.0
             stages.append(res.info["timings"])
         out[label] = _summary(walls, cpus, stages)
     base = solve_min_time_turn(veh, psi3)
+    interrupt.checkpoint()
     walls, cpus, stages = [], [], []
     for k in range(max(repeats, 10)):
         new = psi3 + math.radians(5.0 * ((k % 4) + 1))  # a new target, warm from the old one
         w, c, res = timed(lambda new=new: solve_min_time_turn(veh, new, guess=base))
+        interrupt.checkpoint()
         if not res.success or not res.info.get("refine", {}).get("warm_start"):
             raise RuntimeError(f"warm speed run not verified or not warm: {res.message}")
         walls.append(w)
@@ -231,34 +258,32 @@ def _summary(walls: list[float], cpus: list[float], stages: list[dict[str, float
 
 
 # =============================================================================== output
-def _text(x: Any) -> Any:
-    from rich.text import Text
-
-    return Text(str(x))
-
-
 def _fmt(x: Any, spec: str = ".4g") -> str:
     if isinstance(x, float):
         return "-" if not math.isfinite(x) else format(x, spec)
     return str(x)
 
 
-def rich_table(rows: list[dict[str, Any]], title: str) -> Any:
-    """The main table (plain text cells: vehicle names come from files)."""
-    from rich.table import Table
+MAIN_COLUMNS = ("vehicle", ("dpsi deg", "right"), ("T* s (straight)", "right"), "structure",
+                ("T* s (heading)", "right"), ("T fs s", "right"), ("T fs/T*", "right"),
+                ("T st s", "right"), ("T st/T*", "right"),
+                ("fs open loop: psi(T) deg", "right"), ("r(T) deg/s", "right"),
+                ("v(T) m/s", "right"), "settles", ("st open loop: psi(T) deg", "right"),
+                "verified")
+#: What the columns of the main table mean (its caption, and report.md).
+MAIN_NOTES = ("T*: coupled optimum ending straight (r = v = 0) / on the heading (r = 0); fs, "
+              "st: the closed form plan() on the frozen-sway / steady-turn reduction (rudder "
+              "input), T/T* its ratio to T* (straight); open loop: that rudder plan run on the "
+              "coupled model, heading, rate and sway at its T, where it settles with the "
+              "rudder at 0 after it")
 
-    t = Table(title=title, header_style="bold")
-    cols = ["vehicle", "dpsi deg", "T* s (straight)", "structure", "T* s (heading)",
-            "T fs s", "T fs/T*", "T st s", "T st/T*", "fs open loop: psi(T) deg",
-            "r(T) deg/s", "v(T) m/s", "settles", "st open loop: psi(T) deg", "verified"]
-    for c in cols:
-        t.add_column(c, justify="left" if c in ("vehicle", "structure", "settles") else "right")
-    for r in rows:
-        settle = (f"turns {r['openloop_frozen_sway_settle_r_deg_s']:.3g} deg/s"
-                  if r["openloop_frozen_sway_still_turning"]
-                  else f"{r['openloop_frozen_sway_settle_psi_deg']:.4g} deg")
-        t.add_row(*(_text(x) for x in (
-            r["vehicle"], _fmt(r["dpsi_deg"], "g"), _fmt(r["T_star_s"], ".6g"),
+
+def main_cells(r: dict[str, Any]) -> list[str]:
+    """The cells of one row of the main table (:data:`MAIN_COLUMNS`)."""
+    settle = (f"turns {r['openloop_frozen_sway_settle_r_deg_s']:.3g} deg/s"
+              if r["openloop_frozen_sway_still_turning"]
+              else f"{r['openloop_frozen_sway_settle_psi_deg']:.4g} deg")
+    return [r["vehicle"], _fmt(r["dpsi_deg"], "g"), _fmt(r["T_star_s"], ".6g"),
             r["structure"], _fmt(r["T_star_heading_s"], ".6g"),
             _fmt(r["T_frozen_sway_s"], ".5g"), _fmt(r["ratio_frozen_sway"], ".3f"),
             _fmt(r["T_steady_turn_s"], ".5g"), _fmt(r["ratio_steady_turn"], ".3f"),
@@ -266,87 +291,40 @@ def rich_table(rows: list[dict[str, Any]], title: str) -> Any:
             _fmt(r["openloop_frozen_sway_r_T_deg_s"], ".3g"),
             _fmt(r["openloop_frozen_sway_v_T_m_s"], ".3g"), settle,
             _fmt(r["openloop_steady_turn_psi_T_deg"], ".4g"),
-            "yes" if r["success"] and r["success_heading"] else "NO")))
-    return t
+            "yes" if r["success"] and r["success_heading"] else "NO"]
 
 
-def rate_table(rows: list[dict[str, Any]]) -> Any:
-    from rich.table import Table
+RATE_COLUMNS = ("vehicle", ("dpsi deg", "right"), ("rate limit deg/s", "right"),
+                ("T* s", "right"), ("T*/T*(no limit)", "right"), "structure", "verified")
 
-    t = Table(title="Coupled T* (ending straight) with a rudder rate limit", header_style="bold")
-    for c in ("vehicle", "dpsi deg", "rate limit deg/s", "T* s", "T*/T*(no limit)",
-              "structure", "verified"):
-        t.add_column(c, justify="left" if c in ("vehicle", "structure") else "right")
-    for r in rows:
-        t.add_row(*(_text(x) for x in (
-            r["vehicle"], _fmt(r["dpsi_deg"], "g"), _fmt(r["rate_limit_deg_s"], "g"),
+
+def rate_cells(r: dict[str, Any]) -> list[str]:
+    """The cells of one row of the rate table (:data:`RATE_COLUMNS`)."""
+    return [r["vehicle"], _fmt(r["dpsi_deg"], "g"), _fmt(r["rate_limit_deg_s"], "g"),
             _fmt(r["T_star_s"], ".6g"), _fmt(r["growth"], ".4f"), r["structure"],
-            "yes" if r["success"] else "NO")))
-    return t
+            "yes" if r["success"] else "NO"]
 
 
-def speed_table(sp: dict[str, Any]) -> Any:
-    from rich.table import Table
+SPEED_COLUMNS = ("what", ("wall", "right"), ("CPU", "right"), ("target", "right"),
+                 "where the time goes (mean)")
+_SPEED_NAMES = {"cold": "refined solve from cold (NLPs built)",
+                "cached": "refined solve, NLPs cached (discovery + refinement)",
+                "warm": "re-solve with a new psi3 (warm start)"}
 
-    t = Table(title=f"Coupled solve speed on {sp['vehicle']} ({sp['psi3_deg']:g} deg, ending "
-                    "straight; medians)", header_style="bold")
-    for c in ("what", "wall", "CPU", "target", "where the time goes (mean)"):
-        t.add_column(c, justify="left" if c in ("what", "where the time goes (mean)")
-                     else "right")
-    names = {"cold": "refined solve from cold (NLPs built)",
-             "cached": "refined solve, NLPs cached (discovery + refinement)",
-             "warm": "re-solve with a new psi3 (warm start)"}
+
+def speed_cells(sp: dict[str, Any]) -> list[list[str]]:
+    """The rows of the speed table (:data:`SPEED_COLUMNS`) of :func:`speed_figures`."""
+    out = []
     for k in ("cold", "cached", "warm"):
         e = sp[k]
         where = ", ".join(f"{n.removesuffix('_s')} {v * 1e3:.0f} ms"
                           for n, v in sorted(e["stages_mean_s"].items(), key=lambda kv: -kv[1])
                           if v >= 5e-4)
         tgt = sp["targets_s"].get(k)
-        t.add_row(*(_text(x) for x in (names[k], f"{e['median_wall_s'] * 1e3:.1f} ms",
-                                       f"{e['median_cpu_s'] * 1e3:.1f} ms",
-                                       "-" if tgt is None else f"<= {tgt * 1e3:g} ms", where)))
-    return t
-
-
-def _plain(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
-def write_tables(out: Path, rows: list[dict[str, Any]], rrows: list[dict[str, Any]],
-                 meta: dict[str, Any]) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, rs in (("coupled.csv", rows), ("coupled_rate.csv", rrows)):
-        p = out / name
-        keys = list(rs[0].keys()) if rs else []
-        with open(p, "w", newline="", encoding="utf-8") as fh:
-            w = csv.DictWriter(fh, fieldnames=keys)
-            w.writeheader()
-            for r in rs:
-                w.writerow({k: (json.dumps(v) if isinstance(v, list) else v)
-                            for k, v in r.items()})
-        paths.append(p)
-    p = out / "coupled.json"
-    p.write_text(json.dumps(_plain({**meta, "rows": rows, "rate_rows": rrows}), indent=1),
-                 encoding="utf-8")
-    paths.append(p)
-    return paths
-
-
-def _environment() -> dict[str, Any]:
-    import casadi
-
-    return {"python": platform.python_version(), "numpy": np.__version__,
-            "casadi": casadi.__version__, "machine": platform.machine(),
-            "platform": platform.platform()}
+        out.append([_SPEED_NAMES[k], f"{e['median_wall_s'] * 1e3:.1f} ms",
+                    f"{e['median_cpu_s'] * 1e3:.1f} ms",
+                    "-" if tgt is None else f"<= {tgt * 1e3:g} ms", where])
+    return out
 
 
 # =============================================================================== figures
@@ -395,9 +373,9 @@ def plot_trajectory(entry: dict[str, Any], path: Path, title: str) -> Path:
     axs[-1, 0].set_xlabel("time t (s)")
     axs[0, 0].legend(fontsize=7, loc="lower right")
     axs[0, 0].set_title(title, fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path
+    from .plots import save_figure
+
+    return save_figure(fig, path)
 
 
 def _four(axs: Any, t: np.ndarray, st: Any, label: str, ls: str, col: str, lw: float) -> None:
@@ -433,9 +411,9 @@ def plot_path(entry: dict[str, Any], path: Path, title: str) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     ax.set_title(title + "\n(markers: o arrival of the optimum, s the plan's T)", fontsize=10)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path
+    from .plots import save_figure
+
+    return save_figure(fig, path)
 
 
 def plot_ratios(rows: list[dict[str, Any]], rrows: list[dict[str, Any]], path: Path) -> Path:
@@ -469,211 +447,171 @@ def plot_ratios(rows: list[dict[str, Any]], rrows: list[dict[str, Any]], path: P
     ax.grid(alpha=0.3, which="both")
     if rrows:
         ax.legend(fontsize=7)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path
+    from .plots import save_figure
+
+    return save_figure(fig, path)
 
 
-# =============================================================================== command
-def _has_option(parents: Sequence[argparse.ArgumentParser], opt: str) -> bool:
-    return any(opt in p._option_string_actions for p in parents)
-
-
-def add_options(p: argparse.ArgumentParser,
-                parents: Sequence[argparse.ArgumentParser] = ()) -> None:
-    """The options of ``coupled`` (those a parent already defines are not added again)."""
-    if not _has_option(parents, "--out"):
-        p.add_argument("--out", type=Path, default=Path("tot-bench-results"),
-                       help="output folder (default: ./tot-bench-results)")
-    if not _has_option(parents, "--no-progress"):
-        p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--coupled-presets", default="all", metavar="NAMES",
-                   help="coupled vehicles (tot_vehicle presets), comma separated, 'all' "
-                        "(default) or 'none'")
-    p.add_argument("--coupled-vehicle", action="append", default=[], metavar="FILE",
-                   help="a coupled vehicle TOML file (repeatable), added to the presets")
-    p.add_argument("--degrees", default=",".join(f"{d:g}" for d in DEFAULT_DEGREES),
-                   help="heading changes in deg, comma separated (default 5 to 180)")
-    p.add_argument("--rates", default=",".join(f"{r:g}" for r in DEFAULT_RATES_DEG_S),
-                   help="rudder rate limits in deg/s for the rate table ('' for none)")
-    p.add_argument("--rate-degrees", default=",".join(f"{d:g}" for d in RATE_DEGREES),
-                   help="heading changes (deg) of the rate table")
-    p.add_argument("--figure-degrees", default="90",
-                   help="heading changes (deg) with trajectory and path figures ('' none)")
-    p.add_argument("--quick", action="store_true",
-                   help=f"degrees {','.join(map(str, QUICK_DEGREES))}, one rate limit, no "
-                        "speed run")
-    p.add_argument("--speed", action="store_true",
-                   help="also time the coupled solver (cold, cached, warm re-solve)")
-    p.add_argument("--no-figures", action="store_true", help="no PNG figures")
-
-
-def register(subparsers: Any, parents: Sequence[argparse.ArgumentParser] = ()) -> Any:
-    """Add the ``coupled`` subcommand to a ``tot-bench`` parser's subparsers."""
-    p = subparsers.add_parser(
-        "coupled", parents=list(parents),
-        help="the closed form against the minimum-time turn of the coupled vehicle",
-        description=__doc__.split("\n\n")[0].replace("``", ""))
-    add_options(p, parents)
-    p.set_defaults(func=run)
-    return p
-
-
-def _usage(msg: str) -> None:
-    """A usage error: one clean line on stderr, exit status 2."""
-    sys.stderr.write(f"tot-bench coupled: error: {msg}\n")
-    raise SystemExit(2)
-
-
-def _numbers(text: str, what: str) -> list[float]:
-    try:
-        vals = [float(x) for x in str(text).split(",") if x.strip()]
-    except ValueError:
-        _usage(f"{what}: not a list of numbers: {text!r}")
-    if any(not math.isfinite(v) or v <= 0 for v in vals):
-        _usage(f"{what}: every value must be a finite number > 0")
-    return vals
-
-
-def run(args: argparse.Namespace, console: Any, command: str) -> int:
-    """Run ``tot-bench coupled``; returns the exit status (0, 1 unverified, 130 interrupted)."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    t_start = time.perf_counter()
-    degrees = QUICK_DEGREES if args.quick else _numbers(args.degrees, "--degrees")
-    rates = _numbers(args.rates, "--rates")
-    if args.quick and rates:
-        rates = rates[1:2] or rates[:1]
-    rate_degrees = _numbers(args.rate_degrees, "--rate-degrees") if rates else []
-    if args.quick:
-        rate_degrees = [90.0]
-    fig_degrees = [] if args.no_figures else _numbers(args.figure_degrees, "--figure-degrees")
-    if any(d > 360 for d in list(degrees) + list(rate_degrees)):
-        _usage("heading changes must be <= 360 deg")
-    vehicles = _vehicles(args.coupled_presets, args.coupled_vehicle)
-    if not vehicles:
-        _usage("no coupled vehicle selected (--coupled-presets none and no --coupled-vehicle)")
-    out: Path = args.out
-    rows: list[dict[str, Any]] = []
-    rrows: list[dict[str, Any]] = []
-    keep: dict[tuple[str, float], dict[str, Any]] = {}
-    all_deg = sorted(set(degrees) | set(fig_degrees))
-    n_tasks = len(vehicles) * (len(all_deg) + len(rate_degrees) * len(rates))
-    meta: dict[str, Any] = {"command": command, "environment": _environment(),
-                            "vehicles": {n: {"source": v.source, "U0": v.U0,
-                                             "delta_max_deg": math.degrees(v.delta_max)}
-                                         for n, v in vehicles.items()},
-                            "checked": _checked_text()}
-    interrupted = False
-    progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=console,
-                        disable=bool(getattr(args, "no_progress", False)), transient=False)
-    try:
-        with progress:
-            task = progress.add_task("coupled", total=n_tasks)
-
-            def step(what: str) -> None:
-                progress.update(task, advance=1, description=f"coupled: {what}")
-
-            coupled_rows(vehicles, all_deg, step, rows, keep)
-            base = {(r["vehicle"], r["dpsi_deg"]): r["T_star_s"] for r in rows if r["success"]}
-            if rates:
-                rate_rows(vehicles, rate_degrees, rates, base, step, rrows)
-    except KeyboardInterrupt:
-        interrupted = True
-    table_rows = [r for r in rows if r["dpsi_deg"] in set(map(float, degrees))]
-    meta["interrupted"] = interrupted
-    meta["wall_s"] = time.perf_counter() - t_start
-    speed = None
-    if args.speed and not args.quick and not interrupted:
-        try:
-            veh = vehicles.get("remus100_prestero", next(iter(vehicles.values())))
-            speed = speed_figures(veh)
-            (out / "coupled_speed.json").parent.mkdir(parents=True, exist_ok=True)
-            (out / "coupled_speed.json").write_text(json.dumps(_plain(speed), indent=1),
-                                                    encoding="utf-8")
-        except KeyboardInterrupt:
-            interrupted = True
-    paths = write_tables(out, table_rows, rrows, meta)
-    if table_rows:
-        for name in vehicles:
-            sub = [r for r in table_rows if r["vehicle"] == name]
-            if sub:
-                console.print(rich_table(sub, f"{name}: closed form vs coupled minimum-time turn"))
-    if rrows:
-        console.print(rate_table(rrows))
-    if speed:
-        console.print(speed_table(speed))
-    if not interrupted and not args.no_figures:
-        for (name, deg), entry in keep.items():
-            if deg in set(map(float, fig_degrees)):
-                tag = f"{_slug(name)}_{deg:g}"
-                title = f"{name}: {deg:g} deg turn"
-                paths.append(plot_trajectory(entry, out / f"coupled_trajectory_{tag}.png",
-                                             title))
-                paths.append(plot_path(entry, out / f"coupled_path_{tag}.png", title))
-        if table_rows:
-            paths.append(plot_ratios(table_rows, rrows, out / "coupled_ratio.png"))
-    from rich.text import Text
-
-    console.print(Text(f"wrote {', '.join(p.name for p in paths)} in {out} "
-                       f"({time.perf_counter() - t_start:.1f} s)"))
-    bad = [r for r in rows if not (r["success"] and r["success_heading"])] + [
-        r for r in rrows if not r["success"]]
-    if interrupted:
-        console.print(Text("interrupted: the finished rows are saved", style="yellow"))
-        return EXIT_INTERRUPTED
-    console.print(Text(_checked_text()))
-    if bad:
-        console.print(Text(f"{len(bad)} coupled optimum(s) NOT verified:", style="bold red"))
-        for r in bad[:20]:
-            console.print(Text(f"  {r['vehicle']} {r['dpsi_deg']:g} deg: {r['message']}"))
-        return EXIT_UNVERIFIED
-    return 0
-
-
-def _checked_text() -> str:
-    return ("Checked for every coupled optimum: the refined rudder schedule re-integrated "
-            "independently (CVODES) meets the target to 1e-7 of the turn's scale; for "
-            "bang-bang and fin-lag turns Pontryagin's switching function changes sign at each "
-            "switch and nowhere else (H = 0); where a discovery collocation ran, T* is not "
-            "above its T. Closed-form T from tot_closedform.plan on each reduction; open-loop "
-            "figures from tot_vehicle.simulate. Not checked: global optimality beyond the "
-            "discovered structure.")
+# =============================================================================== the run
+CHECKS = ("every coupled optimum (ending straight, and on the heading; with each rudder rate "
+          "limit) is verified by tot_numeric: its refined rudder schedule re-integrated "
+          "independently (CVODES) meets the target to 1e-7 of the turn's scale; for bang-bang "
+          "and fin-lag turns Pontryagin's switching function changes sign at each switch and "
+          "nowhere else (H = 0); where a discovery collocation ran, T* is not above its T",)
+NOT_CHECKED = ("Measured, not checked: the closed form's T on each reduction "
+               "(tot_closedform.plan) and its ratio to T*, the open-loop runs of its rudder plan "
+               "on the coupled model (tot_vehicle.simulate), the growth of T* with a rudder rate "
+               "limit. Not checked: global optimality beyond the discovered structure.")
 
 
 def _slug(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
 
 
-def default_suite_part(out: Path, console: Any, progress: bool = True) -> int:
-    """The quick coupled part of the default ``tot-bench`` suite (well under 15 s): both
-    presets at 10, 45, 90 and 180 deg, one rate limit at 90 deg, figures at 90 deg."""
-    ns = argparse.Namespace(out=Path(out), no_progress=not progress, coupled_presets="all",
-                            coupled_vehicle=[], degrees="", rates="15", rate_degrees="90",
-                            figure_degrees="90", quick=True, speed=False, no_figures=False)
-    return run(ns, console, "tot-bench (default suite: coupled part)")
+def preload() -> None:
+    """Import every module the run needs before it starts (:func:`benchmarks.runner.preload`
+    says why: a Ctrl-C inside an import would end the process by SIGINT, not exit 130)."""
+    import tot_numeric  # noqa: F401
+    import tot_vehicle.card  # noqa: F401
+
+    from . import plots  # noqa: F401 - pyplot too
+
+
+def execute(cfg: CoupledRun, out: Path, console: Any, command: str) -> Any:
+    """Run ``cfg``, print its tables and write ``out/coupled/``; returns a
+    :class:`benchmarks.report.SuitePart` (its ``failures``: the optima not verified).
+
+    Each row is appended to ``coupled.jsonl`` as it finishes; after Ctrl-C
+    (``KeyboardInterrupt``) nothing else is written."""
+    preload()
+    from .commands.options import say
+    from .engine import append_jsonl, progress_bar
+    from .report import (
+        SuitePart,
+        environment,
+        markdown_table,
+        text_table,
+        write_csv,
+        write_json,
+        write_report,
+    )
+
+    t0 = time.perf_counter()
+    d = out / "coupled"
+    d.mkdir(parents=True, exist_ok=True)
+    jsonl = d / "coupled.jsonl"
+    jsonl.write_text("", encoding="utf-8")  # this run's rows only
+    vehicles = cfg.vehicles
+    fig_deg = tuple(cfg.figure_degrees) if cfg.figures else ()
+    all_deg = sorted(set(cfg.degrees) | set(fig_deg))
+    rate_deg = tuple(cfg.rate_degrees) if cfg.rates else ()
+    n_rows = len(vehicles) * (len(all_deg) + len(rate_deg) * len(cfg.rates))
+    keep: dict[tuple[str, float], dict[str, Any]] = {}
+    failures: list[str] = []
+    speed = None
+    what = f"coupled: {n_rows} rows on {len(vehicles)} vehicle(s)"
+    if not cfg.progress or not console.is_terminal:
+        say(console, what + " ...")
+    with progress_bar(console, n_rows, what, cfg.progress) as prog:
+        task = prog.add_task(what, total=n_rows)
+
+        def record(row: dict[str, Any], done: str) -> None:
+            append_jsonl(jsonl, row)
+            prog.update(task, advance=1, description=f"coupled: {done}")
+
+        rows = coupled_rows(vehicles, all_deg, record, keep)
+        base = {(r["vehicle"], r["dpsi_deg"]): r["T_star_s"] for r in rows if r["success"]}
+        rrows = rate_rows(vehicles, rate_deg, cfg.rates, base, record) if rate_deg else []
+    if cfg.speed:
+        veh = vehicles.get("remus100_prestero", next(iter(vehicles.values())))
+        say(console, f"coupled: timing the solver on {veh.name} ...")
+        try:
+            speed = speed_figures(veh)
+        except RuntimeError as exc:
+            interrupt.checkpoint()  # after Ctrl-C an error is its consequence
+            failures.append(f"speed run: {exc}")
+    shown = set(map(float, cfg.degrees))
+    table_rows = [r for r in rows if r["dpsi_deg"] in shown]
+    for name in vehicles:
+        sub = [main_cells(r)[1:] for r in table_rows if r["vehicle"] == name]
+        if sub:  # one table per vehicle: its name in the title
+            console.print(text_table(f"{name}: closed form vs coupled minimum-time turn",
+                                     MAIN_COLUMNS[1:], sub, caption=MAIN_NOTES))
+    if rrows:
+        console.print(text_table("Coupled T* (ending straight) with a rudder rate limit",
+                                 RATE_COLUMNS, [rate_cells(r) for r in rrows]))
+    if speed:
+        console.print(text_table(f"Coupled solve speed on {speed['vehicle']} "
+                                 f"({speed['psi3_deg']:g} deg, ending straight; medians)",
+                                 SPEED_COLUMNS, speed_cells(speed)))
+    env = environment()
+    meta = {"command": command, "environment": env, "checked": list(CHECKS),
+            "vehicles": {n: {"source": v.source, "U0": v.U0,
+                             "delta_max_deg": math.degrees(v.delta_max)}
+                         for n, v in vehicles.items()}}
+    tables = [write_csv(d / "coupled.csv", table_rows),
+              write_csv(d / "coupled_rate.csv", rrows),
+              write_json(d / "coupled.json", {**meta, "rows": table_rows, "rate_rows": rrows}),
+              jsonl]
+    if speed:
+        tables.append(write_json(d / "coupled_speed.json", {**meta, **speed}))
+    figures: list[Path] = []
+    for (name, deg), entry in keep.items():
+        if deg in set(map(float, fig_deg)):
+            tag, title = f"{_slug(name)}_{deg:g}", f"{name}: {deg:g} deg turn"
+            figures.append(plot_trajectory(entry, d / f"coupled_trajectory_{tag}.png", title))
+            figures.append(plot_path(entry, d / f"coupled_path_{tag}.png", title))
+    if cfg.figures and table_rows:
+        figures.append(plot_ratios(table_rows, rrows, d / "coupled_ratio.png"))
+    failures += [f"{r['vehicle']} {r['dpsi_deg']:g} deg: coupled optimum not verified: "
+                 f"{r['message'] if not r['success'] else r['message_heading']}"
+                 for r in rows if not (r["success"] and r["success_heading"])]
+    failures += [f"{r['vehicle']} {r['dpsi_deg']:g} deg, rudder rate {r['rate_limit_deg_s']:g} "
+                 f"deg/s: coupled optimum not verified: {r['message']}"
+                 for r in rrows if not r["success"]]
+    summary = markdown_table(MAIN_COLUMNS, [main_cells(r) for r in table_rows])
+    extra = ["## Closed form vs coupled minimum-time turn", "", *summary, "", MAIN_NOTES + ".",
+             ""]
+    if rrows:
+        extra += ["## With a rudder rate limit", "",
+                  *markdown_table(RATE_COLUMNS, [rate_cells(r) for r in rrows]), ""]
+    if speed:
+        extra += ["## Speed of the coupled solver", "",
+                  *markdown_table(SPEED_COLUMNS, speed_cells(speed)), ""]
+    extra.append(NOT_CHECKED)
+    wall = time.perf_counter() - t0
+    checks = list(CHECKS) + (["the timed solves are verified (and warm where warm)"]
+                             if cfg.speed else [])
+    rep = write_report(d, title="tot-bench coupled: the closed form against the coupled "
+                       "minimum-time turn", env=env, command=command, wall_s=wall,
+                       summary=None, figures=figures, tables=tables, failures=failures,
+                       checks=checks, extra=extra)
+    say(console, f"wrote {d}/report.md, coupled.csv, coupled_rate.csv, coupled.json, "
+                 f"coupled.jsonl" + (", *.png" if figures else "") + f"  ({wall:.1f} s)")
+    return SuitePart(name="coupled", checks=tuple(checks), failures=tuple(failures),
+                     tables=tuple(tables), figures=tuple(figures), report=rep,
+                     summary=tuple(summary), wall_s=wall)
+
+
+def default_suite_part(out: Path, console: Any, command: str, progress: bool = True) -> Any:
+    """The quick coupled part of the default ``tot-bench`` suite (``coupled --quick``): every
+    coupled preset at 10, 45, 90 and 180 deg, a 15 deg/s rudder rate limit at 90 deg, figures
+    at 90 deg; a :class:`benchmarks.report.SuitePart`."""
+    from tot_vehicle import Vehicle, preset_names
+
+    cfg = CoupledRun(vehicles={n: Vehicle.preset(n) for n in preset_names()},
+                     progress=progress, **QUICK)
+    return execute(cfg, out, console, command)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m benchmarks.coupled [options]`` (the options of ``tot-bench coupled``)."""
-    from rich.console import Console
+    """``python -m benchmarks.coupled ...`` is ``tot-bench coupled ...``."""
+    import sys
 
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.coupled",
-                                 description=__doc__.split("\n\n")[0].replace("``", ""))
-    add_options(ap)
-    args = ap.parse_args(argv)
-    console = Console(width=220) if not sys.stdout.isatty() else Console()
-    command = "python -m benchmarks.coupled " + " ".join(shlex.quote(a) for a in argv)
-    try:
-        return run(args, console, command.strip())
-    except KeyboardInterrupt:  # outside the loop (e.g. while writing)
-        return EXIT_INTERRUPTED
-    except (ValueError, OSError) as exc:
-        console.print(f"tot-bench coupled: error: {type(exc).__name__}: {exc}", markup=False)
-        return 2
+    from .cli import main as cli_main
+
+    return cli_main(["coupled", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    raise SystemExit(main())

@@ -31,7 +31,8 @@ from . import interrupt, runner
 from .cases import Case
 from .runner import Tolerances
 
-__all__ = ["execute", "read_jsonl", "append_jsonl", "RunRecord", "code_digest", "model_numbers"]
+__all__ = ["execute", "read_jsonl", "append_jsonl", "RunRecord", "code_digest", "model_numbers",
+           "progress_bar"]
 
 
 def _clean(v: Any) -> Any:
@@ -118,7 +119,9 @@ def model_numbers(model: Any) -> dict[str, float]:
     return {k: float(getattr(model, k)) for k in ("a", "b", "alpha", "u_max", "u_min")}
 
 
-def _progress(console: Any, total: int, description: str, enabled: bool) -> Any:
+def progress_bar(console: Any, total: int, description: str, enabled: bool) -> Any:
+    """The progress display of a command (description as plain text, done/total, elapsed and
+    remaining time); ``enabled=False``: none. Use as a context manager and ``add_task``."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -220,7 +223,7 @@ def execute(tasks: Iterable[tuple[Case, Any]], jsonl: Path, *, jobs: int = 1,
     n_done = len(tasks) - len(todo)
     note = f" ({n_done} resumed)" if n_done else ""
     try:
-        with _progress(console, len(tasks), description, progress) as prog:
+        with progress_bar(console, len(tasks), description, progress) as prog:
             task = prog.add_task(description + note, total=len(tasks), completed=n_done)
 
             def advance() -> None:

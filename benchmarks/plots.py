@@ -17,10 +17,12 @@ import numpy as np
 from .report import method_names
 
 __all__ = ["plot_trajectory", "plot_convergence", "plot_paper_penalty", "plot_accuracy",
-           "plot_speed", "paper_penalty_table"]
+           "plot_speed", "paper_penalty_table", "save_figure"]
 
 
-def _save(fig: Any, path: Path) -> Path:
+def save_figure(fig: Any, path: Path) -> Path:
+    """Save ``fig`` (a pyplot figure or a bare ``matplotlib.figure.Figure``) as ``path`` (120
+    dpi, the folder created) and close it; nothing is written after an interrupt."""
     from . import interrupt
 
     if interrupt.interrupted():  # nothing is written after an interrupt
@@ -76,7 +78,7 @@ def plot_trajectory(model: Any, psi0: float, psi3: float, r0: float, r3: float,
     fig.suptitle(title or f"{model.name}: {psi0:.4g} -> {psi3:.4g} rad, r0 = {r0:.3g}, "
                  f"r3 = {r3:.3g} rad/s, r_max = {rm}; T* = {tr.duration:.9g} s", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_convergence(rows: list[dict[str, Any]], path: Path) -> Path:
@@ -119,7 +121,7 @@ def plot_convergence(rows: list[dict[str, Any]], path: Path) -> Path:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def paper_penalty_table(models: dict[str, Any], ks: np.ndarray | None = None,
@@ -195,7 +197,7 @@ def plot_paper_penalty(table: list[dict[str, Any]], path: Path) -> Path:
              f"axis has no 0: penalties below {floor:g} % are drawn at {floor:g} %.",
              ha="center", va="bottom", fontsize=7, wrap=True)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_accuracy(rows: list[dict[str, Any]], tolerances: Any, path: Path) -> Path:
@@ -222,7 +224,7 @@ def plot_accuracy(rows: list[dict[str, Any]], tolerances: Any, path: Path) -> Pa
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, ncol=4)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_speed(entries: list[dict[str, Any]], path: Path) -> Path:
@@ -245,4 +247,4 @@ def plot_speed(entries: list[dict[str, Any]], path: Path) -> Path:
                   "scalar plan()")
     ax.grid(alpha=0.3, which="major", axis="x")
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -9,6 +9,8 @@ import os
 import platform
 import subprocess
 import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -17,7 +19,7 @@ from . import interrupt
 from .engine import _clean
 
 __all__ = ["environment", "ipopt_version", "write_csv", "write_json", "write_report",
-           "summarize", "method_names"]
+           "summarize", "method_names", "text_table", "markdown_table", "SuitePart"]
 
 
 @lru_cache(maxsize=1)
@@ -161,9 +163,10 @@ def env_columns(env: dict[str, Any]) -> dict[str, Any]:
 
 def write_csv(path: Path, rows: list[dict[str, Any]], env: dict[str, Any] | None = None
               ) -> Path:
-    """One row per case; columns: the union of the rows' keys (case first, then methods);
-    with ``env``, the versions of :func:`env_columns` are appended to every row. Nothing is
-    written after an interrupt (:func:`benchmarks.interrupt.checkpoint`)."""
+    """One row per case; columns: the union of the rows' keys (case first, then methods; a
+    list or mapping as JSON in its cell); with ``env``, the versions of :func:`env_columns`
+    are appended to every row. Nothing is written after an interrupt
+    (:func:`benchmarks.interrupt.checkpoint`)."""
     interrupt.checkpoint()
     if env is not None:
         extra = env_columns(env)
@@ -182,6 +185,9 @@ def write_csv(path: Path, rows: list[dict[str, Any]], env: dict[str, Any] | None
             rr = dict(r)
             if isinstance(rr.get("failures"), list):
                 rr["failures"] = "; ".join(rr["failures"])
+            for k, v in rr.items():  # a list or mapping in one cell: as JSON
+                if isinstance(v, list | tuple | dict):
+                    rr[k] = json.dumps(_clean(v))
             w.writerow({k: ("" if rr.get(k) is None else rr.get(k)) for k in cols})
     return path
 
@@ -256,7 +262,8 @@ def write_report(out: Path, *, title: str, env: dict[str, Any], command: str,
     if extra:
         L += extra + [""]
     if tables:
-        L += ["## Tables", ""] + [f"- [{p.name}]({os.path.relpath(p, out)})" for p in tables] + [""]
+        rel = [os.path.relpath(p, out) for p in tables]
+        L += ["## Tables", ""] + [f"- [{r}]({r})" for r in rel] + [""]
     if figures:
         L += ["## Figures", ""]
         for p in figures:
@@ -264,3 +271,73 @@ def write_report(out: Path, *, title: str, env: dict[str, Any], command: str,
     path = out / "report.md"
     path.write_text("\n".join(L), encoding="utf-8")
     return path
+
+
+# --------------------------------------------------------------------------- tables
+def _cells(row: Sequence[Any]) -> list[Any]:
+    from rich.text import Text
+
+    return [c if isinstance(c, Text) else Text(str(c)) for c in row]
+
+
+def text_table(title: str, columns: Sequence[str | tuple[str, str]],
+               rows: Iterable[Sequence[Any]], *, caption: str | None = None) -> Any:
+    """A Rich table whose every cell is plain text (user text printed verbatim: never
+    markup). ``columns``: names (left-justified) or ``(name, "right")``; a cell is a value
+    (shown by ``str``) or a ``rich.text.Text`` (to style it)."""
+    from rich.table import Table
+    from rich.text import Text
+
+    t = Table(title=Text(title), header_style="bold",
+              caption=None if caption is None else Text(caption))
+    for c in columns:
+        name, just = (c, "left") if isinstance(c, str) else c
+        t.add_column(Text(name), justify=just)  # type: ignore[arg-type]
+    for r in rows:
+        t.add_row(*_cells(r))
+    return t
+
+
+def markdown_table(columns: Sequence[str | tuple[str, str]],
+                   rows: Iterable[Sequence[Any]]) -> list[str]:
+    """The same table as Markdown lines (for ``report.md``), ``|`` escaped in cells."""
+    def cell(x: Any) -> str:
+        return str(x).replace("|", "\\|").replace("\n", " ")
+
+    names = [c if isinstance(c, str) else c[0] for c in columns]
+    rule = ["---:" if not isinstance(c, str) and c[1] == "right" else "---" for c in columns]
+    out = ["| " + " | ".join(cell(n) for n in names) + " |", "|" + "|".join(rule) + "|"]
+    out += ["| " + " | ".join(cell(x) for x in r) + " |" for r in rows]
+    return out
+
+
+@dataclass(frozen=True)
+class SuitePart:
+    """What one command, or one part of a command or of the default suite, checked and wrote.
+
+    Attributes
+    ----------
+    name : str
+        What ran (``"coupled"``, ``"autopilot"``, ``"identify study"``).
+    checks : tuple of str
+        The pass/fail checks it ran, in words.
+    failures : tuple of str
+        The checks that failed (the exit status is 1 when there is one).
+    tables, figures : tuple of Path
+        The files it wrote.
+    report : Path or None
+        Its own ``report.md``, if it wrote one.
+    summary : tuple of str
+        Markdown lines for a ``report.md`` that includes it (its main table).
+    wall_s : float
+        Its wall time (s).
+    """
+
+    name: str
+    checks: tuple[str, ...] = ()
+    failures: tuple[str, ...] = ()
+    tables: tuple[Path, ...] = ()
+    figures: tuple[Path, ...] = ()
+    report: Path | None = None
+    summary: tuple[str, ...] = ()
+    wall_s: float = 0.0

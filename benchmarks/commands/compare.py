@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import time
 from typing import Any
 
@@ -16,6 +17,7 @@ from .options import (
     nonnegative_float,
     number_list,
     positive_int,
+    print_failures,
     say,
 )
 
@@ -68,11 +70,27 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                    help="only the first COUNT matching cases (default: all)")
     p.add_argument("--with-speed", action="store_true", help="add the quick speed run")
     p.add_argument("--with-errata", action="store_true", help="add the errata table/figure")
+    p.add_argument("--with-coupled", action="store_true",
+                   help="add the quick coupled part ('tot-bench coupled --quick', in "
+                        "OUT/coupled)")
+    p.add_argument("--with-autopilot", action="store_true",
+                   help="add the quick autopilot part ('tot-bench autopilot --quick', in "
+                        "OUT/autopilot)")
     return p
 
 
+#: The parts of the default suite after the cases: (option, command, its record of rows).
+PARTS = (("with_coupled", "coupled", "coupled.jsonl", "row(s)"),
+         ("with_autopilot", "autopilot", "autopilot.jsonl", "simulation(s)"))
+
+
 def interrupted(args: argparse.Namespace) -> str:
-    return kept_message(args.out / "compare.jsonl")
+    msg = kept_message(args.out / "compare.jsonl")
+    for _, name, record, what in PARTS:  # the parts that had started
+        if name in getattr(args, "parts_started", ()):
+            msg += "; " + kept_message(args.out / name / record, what, resumes=False).replace(
+                "interrupted: ", f"{name}: ")
+    return msg
 
 
 def tolerances_of(args: argparse.Namespace) -> Any:
@@ -82,14 +100,6 @@ def tolerances_of(args: argparse.Namespace) -> Any:
     return tol, (args.inject if args.inject is not None else env_inject())
 
 
-def print_failures(console: Any, fails: list[str]) -> None:
-    say(console, f"{len(fails)} check(s) failed:", "bold red")
-    for f in fails[:30]:
-        say(console, f"  {f}", "red")
-    if len(fails) > 30:
-        say(console, f"  ... and {len(fails) - 30} more (results.json lists them all)", "red")
-
-
 def run(args: argparse.Namespace, console: Any) -> int:
     from .. import interrupt, plots  # noqa: F401 - imported before the cases (runner.preload)
     from ..compare import failures_of, rich_table, select_cases, summary_table, write_outputs
@@ -97,6 +107,9 @@ def run(args: argparse.Namespace, console: Any) -> int:
     from ..report import environment, summarize
 
     t0 = time.perf_counter()
+    for flag, name, _, _ in PARTS:  # before the cases (runner.preload says why)
+        if getattr(args, flag):
+            importlib.import_module(f"..{name}", __package__).preload()
     models = models_of(args)
     tasks = select_cases(models, direction=args.direction, limit=args.limit, move=args.move,
                          rates=args.rates, label=args.label, intervals=args.intervals,
@@ -135,17 +148,36 @@ def run(args: argparse.Namespace, console: Any) -> int:
         efigs, etabs, efails = write_errata(out, None, console, args.command_line)
         echecks = ["each erratum's corrected form against an independent integration of the "
                    "model"]
+    parts = []
+    args.parts_started = []
+    for flag, name, _, _ in PARTS:
+        if getattr(args, flag):
+            args.parts_started.append(name)
+            mod = importlib.import_module(f"..{name}", __package__)
+            say(console, f"{name} (quick; 'tot-bench {name} --quick' runs it alone) ...")
+            parts.append(mod.default_suite_part(out, console, args.command_line,
+                                                progress=not args.no_progress))
+    efigs += [f for p in parts for f in p.figures]
+    etabs += [t for p in parts for t in (p.report, *p.tables) if t is not None]
+    efails += [f"{p.name}: {f}" for p in parts for f in p.failures]
+    echecks += [f"{p.name}: {c}" for p in parts for c in p.checks]
+    ereport = [line for p in parts for line in (
+        f"## {p.name} (quick; its own report: `{p.report.relative_to(out)}`, "
+        f"{p.wall_s:.1f} s)", "", *p.summary, "")]
     env = environment()
     write_outputs(out, rows, models, env=env, tol=tol, command=args.command_line, t_start=t0,
                   figures=not args.no_figures, speed=speed, console=console,
                   extra_figures=efigs, extra_tables=etabs, extra_failures=efails,
-                  extra_checks=echecks, record=rec)
+                  extra_checks=echecks, extra_report=ereport, record=rec)
     fails = failures_of(rows) + efails
     wall = time.perf_counter() - t0
     say(console, f"wrote {out}/report.md, results.csv, results.json, compare.jsonl"
-                 + ("" if args.no_figures else ", *.png") + f"  ({wall:.1f} s)")
+                 + ("" if args.no_figures else ", *.png")
+                 + "".join(f", {p.name}/" for p in parts) + f"  ({wall:.1f} s)")
     if fails:
-        print_failures(console, fails)
+        print_failures(console, fails, "results.json")
         return EXIT_DISAGREE
-    say(console, "all closed-form/numeric checks passed", "bold green")
+    say(console, "all closed-form/numeric checks passed" if not parts else
+        "every check passed (closed form/numeric, " + ", ".join(p.name for p in parts) + ")",
+        "bold green")
     return EXIT_OK

@@ -21,10 +21,14 @@ from typing import Any
 __all__ = [
     "EXIT_OK", "EXIT_DISAGREE", "EXIT_USAGE", "EXIT_INTERRUPTED",
     "Parser", "HelpFormatter", "Parents", "VehicleArg", "make_parents",
-    "finite_float", "positive_float", "nonnegative_float", "positive_int", "number_list",
+    "finite_float", "positive_float", "nonnegative_float", "positive_int", "nonnegative_int",
+    "number_list",
     "rmax_fraction_list", "rate_limit", "vehicle_spec", "preset_list", "output_dir",
     "results_file", "ipopt_option", "inject_spec", "dask_address", "figure_name",
-    "say", "error_line", "models_of", "describe", "kept_message",
+    "turn_degrees", "degree_list", "or_none", "coupled_preset_list", "coupled_vehicle_spec",
+    "readable_file", "new_file",
+    "say", "error_line", "models_of", "coupled_vehicles_of", "describe", "kept_message",
+    "print_failures",
 ]
 
 EXIT_OK = 0
@@ -107,6 +111,17 @@ def positive_int(text: str) -> int:
     return v
 
 
+def nonnegative_int(text: str) -> int:
+    """An integer >= 0 (e.g. a seed)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise _T(f"{text!r} is not an integer (must be an integer >= 0)") from None
+    if v < 0:
+        raise _T(f"{text!r} is not allowed: must be an integer >= 0")
+    return v
+
+
 def number_list(item: Callable[[str], Any], what: str) -> Callable[[str], tuple[Any, ...]]:
     """The one list parser: ``"a,b,c"`` -> a tuple of ``item(x)``, in order, repeats dropped,
     at least one value; ``what`` describes an item in error messages."""
@@ -155,6 +170,28 @@ def rate_limit(text: str) -> float | str | None:
     return v
 
 
+def turn_degrees(text: str) -> float:
+    """A heading change in degrees, in ``(0, 360]``."""
+    v = _float(text, "a heading change in deg, in (0, 360]")
+    if not 0.0 < v <= 360.0:
+        raise _T(f"{text!r} is not allowed: a heading change is in (0, 360] deg")
+    return v
+
+
+#: ``--degrees`` (and the other lists of heading changes): deg, each in (0, 360].
+degree_list = number_list(turn_degrees, "heading changes in deg, each in (0, 360]")
+
+
+def or_none(parse: Callable[[str], tuple[Any, ...]]) -> Callable[[str], tuple[Any, ...]]:
+    """A list parser that also takes ``'none'`` (the empty tuple)."""
+
+    def parse_or_none(text: str) -> tuple[Any, ...]:
+        return () if text.strip().lower() == "none" else parse(text)
+
+    parse_or_none.__name__ = f"{parse.__name__} or 'none'"
+    return parse_or_none
+
+
 @dataclass(frozen=True)
 class VehicleArg:
     """A ``--vehicle`` value: as typed (``spec``) and the loaded model."""
@@ -172,8 +209,33 @@ def _readable_file(text: str, what: str) -> Path:
         raise _T(f"{what} {text!r} does not exist")
     if p.is_dir():
         raise _T(f"{what} {text!r} is a directory, not a file")
+    if not p.is_file():  # a FIFO or a device: reading it could block or never end
+        raise _T(f"{what} {text!r} is not a regular file")
     if not os.access(p, os.R_OK):
         raise _T(f"{what} {text!r} is not readable")
+    return p
+
+
+def readable_file(what: str) -> Callable[[str], Path]:
+    """A regular file that exists and is readable; ``what`` names it in messages."""
+
+    def parse(text: str) -> Path:
+        return _readable_file(text, what)
+
+    parse.__name__ = what
+    return parse
+
+
+def new_file(text: str) -> Path:
+    """A file to write: not a directory, in a folder that exists or can be created."""
+    p = Path(text)
+    if p.is_dir():
+        raise _T(f"{text!r} is a directory, not a file")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise _T(f"{text!r} is not writable")
+    q = _nearest_existing(p.parent)
+    if not q.is_dir() or not os.access(q, os.W_OK | os.X_OK):
+        raise _T(f"cannot create {text!r}: {str(q)!r} is not a writable directory")
     return p
 
 
@@ -211,6 +273,37 @@ def preset_list(text: str) -> list[str] | None:
         raise _T(f"{text!r}: unknown preset(s) {', '.join(map(repr, bad))}; the presets are "
                  f"{', '.join(vehicle_names())} (or 'all', 'none')")
     return list(dict.fromkeys(names))
+
+
+def coupled_preset_list(text: str) -> list[str]:
+    """Coupled vehicles of ``tot_vehicle``: comma-separated preset names, ``'all'`` or
+    ``'none'`` (``[]``)."""
+    from tot_vehicle import preset_names
+
+    low = text.strip().lower()
+    if low in ("all", "none"):
+        return list(preset_names()) if low == "all" else []
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    bad = [n for n in names if n not in preset_names()]
+    if bad or not names:
+        raise _T(f"{text!r}: unknown coupled preset(s) {', '.join(map(repr, bad))}; the "
+                 f"presets are {', '.join(preset_names())} (or 'all', 'none')")
+    return list(dict.fromkeys(names))
+
+
+def coupled_vehicle_spec(text: str) -> VehicleArg:
+    """A coupled-vehicle TOML file (``tot_vehicle.Vehicle.from_toml``), checked and loaded
+    now."""
+    from tot_vehicle import Vehicle
+
+    _readable_file(text, "coupled vehicle file")
+    try:
+        veh = Vehicle.from_toml(text)
+    except Exception as exc:  # a malformed file: name it and say why, in one line
+        kind = "" if isinstance(exc, ValueError) else f"{type(exc).__name__}: "
+        msg = " ".join(str(exc).split())
+        raise _T(msg if text in msg else f"{text}: {kind}{msg}") from None
+    return VehicleArg(text, veh)
 
 
 def _nearest_existing(p: Path) -> Path:
@@ -331,6 +424,12 @@ class Parents:
     numeric : ``--cold``, ``--ipopt NAME=VALUE`` (repeatable)
     batch : ``--N LIST``, ``--jobs``, ``--fresh``, ``--no-figures``: resumable runs of many
         cases (``compare``, ``sweep``)
+    figures : ``--no-figures``
+    quick : ``--quick``: the subset the default suite runs
+    speed : ``--speed``: also time the command's solver
+    coupled : ``--coupled-presets LIST``, ``--coupled-vehicle FILE`` (repeatable): coupled
+        vehicles of ``tot_vehicle`` (:func:`coupled_vehicles_of`)
+    degrees : ``--degrees LIST``: heading changes (deg); without it the command's own set
     """
 
     out: argparse.ArgumentParser
@@ -340,6 +439,11 @@ class Parents:
     tolerances: argparse.ArgumentParser
     numeric: argparse.ArgumentParser
     batch: argparse.ArgumentParser
+    figures: argparse.ArgumentParser
+    quick: argparse.ArgumentParser
+    speed: argparse.ArgumentParser
+    coupled: argparse.ArgumentParser
+    degrees: argparse.ArgumentParser
 
 
 VEHICLE_HELP = "a bundled preset name or a vehicle TOML file"
@@ -348,8 +452,9 @@ VEHICLE_HELP = "a bundled preset name or a vehicle TOML file"
 def make_parents() -> Parents:
     """Build the parent parsers (fresh ones for each :func:`benchmarks.cli.build_parser`)."""
 
-    def parent() -> argparse.ArgumentParser:
-        return argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    def parent(*parents: argparse.ArgumentParser) -> argparse.ArgumentParser:
+        return argparse.ArgumentParser(add_help=False, allow_abbrev=False,
+                                       parents=list(parents))
 
     out = parent()
     out.add_argument("--out", type=output_dir, default="tot-bench-results", metavar="DIR",
@@ -392,7 +497,35 @@ def make_parents() -> Parents:
                          help="an Ipopt option for every numeric solve, e.g. max_iter=500 "
                               "(repeatable; checked before the run)")
 
-    batch = parent()
+    figures = parent()
+    figures.add_argument("--no-figures", action="store_true", help="write no PNG figures")
+
+    quick = parent()
+    quick.add_argument("--quick", action="store_true",
+                       help="the quick subset the default suite runs (see the description)")
+
+    speed = parent()
+    speed.add_argument("--speed", action="store_true",
+                       help="also time this command's solver: median wall and CPU time (see "
+                            "the description)")
+
+    coupled = parent()
+    coupled.add_argument("--coupled-presets", type=coupled_preset_list, default=None,
+                         metavar="LIST",
+                         help="coupled vehicles (tot_vehicle presets): comma-separated names, "
+                              "'all' or 'none'; without it every preset (autopilot --quick: "
+                              "remus100_prestero only)")
+    coupled.add_argument("--coupled-vehicle", type=coupled_vehicle_spec, action="append",
+                         default=None, metavar="FILE",
+                         help="a coupled vehicle TOML file (tot_vehicle format), added to the "
+                              "presets (repeatable)")
+
+    degrees = parent()
+    degrees.add_argument("--degrees", type=degree_list, default=None, metavar="LIST",
+                         help="heading changes (deg, each in (0, 360]), comma separated; "
+                              "without it the command's own set (see the description)")
+
+    batch = parent(figures)
     batch.add_argument("--N", dest="intervals", type=number_list(positive_int, "integers >= 1"),
                        default="25,50,100,200", metavar="LIST",
                        help="collocation intervals N, comma separated")
@@ -401,9 +534,9 @@ def make_parents() -> Parents:
     batch.add_argument("--fresh", action="store_true",
                        help="start the results file afresh (by default a run resumes: the "
                             "cases already in it, solved by the same software, are kept)")
-    batch.add_argument("--no-figures", action="store_true", help="write no PNG figures")
     return Parents(out=out, vehicles=vehicles, vehicle=vehicle, progress=progress,
-                   tolerances=tolerances, numeric=numeric, batch=batch)
+                   tolerances=tolerances, numeric=numeric, batch=batch, figures=figures,
+                   quick=quick, speed=speed, coupled=coupled, degrees=degrees)
 
 
 def describe(*paragraphs: str) -> str:
@@ -421,12 +554,53 @@ def say(console: Any, text: str, style: str | None = None) -> None:
     console.print(Text(str(text), style=style or ""))
 
 
-def kept_message(jsonl: Path) -> str:
-    """What Ctrl-C leaves behind in a resumable run, and how to resume."""
+def kept_message(jsonl: Path, what: str = "case(s)", resumes: bool = True) -> str:
+    """What Ctrl-C leaves behind in a run that records each finished item in ``jsonl`` (and,
+    for a resumable run, how to resume)."""
     from ..engine import read_jsonl
 
-    return (f"interrupted: {len(read_jsonl(jsonl))} finished case(s) are kept in {jsonl}; "
-            "re-run the same command to resume (--fresh starts over)")
+    n = len(read_jsonl(jsonl)) if Path(jsonl).exists() else 0
+    return (f"interrupted: {n} finished {what} are kept in {jsonl}"
+            + ("; re-run the same command to resume (--fresh starts over)" if resumes
+               else " (nothing else is written after Ctrl-C)"))
+
+
+def print_failures(console: Any, fails: list[str], listed_in: str = "report.md") -> None:
+    """The failed checks, the first 30 of them (all are in ``listed_in``)."""
+    say(console, f"{len(fails)} check(s) failed:", "bold red")
+    for f in fails[:30]:
+        say(console, f"  {f}", "red")
+    if len(fails) > 30:
+        say(console, f"  ... and {len(fails) - 30} more ({listed_in} lists them all)", "red")
+
+
+def coupled_vehicles_of(args: argparse.Namespace,
+                        default: list[str] | None = None) -> dict[str, Any]:
+    """``{name: tot_vehicle.Vehicle}`` of ``--coupled-presets`` (without it ``default``, else
+    every preset) and ``--coupled-vehicle`` (by the file's ``name``, else its stem; a repeated
+    name gets a prime).
+
+    Raises
+    ------
+    InvalidParameterError
+        No vehicle at all (``--coupled-presets none`` without ``--coupled-vehicle``).
+    """
+    from tot_closedform.errors import InvalidParameterError
+    from tot_vehicle import Vehicle, preset_names
+
+    names = args.coupled_presets
+    if names is None:
+        names = list(preset_names()) if default is None else default
+    out: dict[str, Any] = {n: Vehicle.preset(n) for n in names}
+    for v in args.coupled_vehicle or []:
+        name = v.model.name or Path(v.spec).stem
+        while name in out:
+            name += "'"
+        out[name] = v.model
+    if not out:
+        raise InvalidParameterError("--coupled-presets", "none", "at least one coupled "
+                                    "vehicle when no --coupled-vehicle is given")
+    return out
 
 
 def error_line(prog: str, message: str) -> None:

@@ -69,7 +69,8 @@ def run(args: argparse.Namespace, console: Any) -> int:
     from ..engine import execute
     from ..report import environment, summarize, write_csv, write_json, write_report
     from ..sweep import grid_cases
-    from .compare import print_failures, tolerances_of
+    from .compare import tolerances_of
+    from .options import print_failures
 
     t0 = time.perf_counter()
     models = models_of(args)
@@ -114,6 +115,6 @@ def run(args: argparse.Namespace, console: Any) -> int:
                  checks=checks_done(tol, rows), extra=extra)
     say(console, f"wrote {jsonl} ({len(rows)} cases), {out}/sweep.csv, sweep.json, report.md")
     if fails:
-        print_failures(console, fails)
+        print_failures(console, fails, "sweep.json")
         return EXIT_DISAGREE
     return EXIT_OK

@@ -1,0 +1,141 @@
+"""``tot-bench identify``: fit the planning model to logs; the excitation study; the fit's speed
+(the work is :mod:`benchmarks.identify`, ``docs/identification.md``)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+from .options import (
+    EXIT_DISAGREE,
+    EXIT_OK,
+    Parents,
+    coupled_vehicles_of,
+    describe,
+    finite_float,
+    new_file,
+    nonnegative_float,
+    nonnegative_int,
+    positive_float,
+    print_failures,
+    readable_file,
+    say,
+)
+
+NAME = "identify"
+
+
+def r_weight(text: str) -> float | str:
+    """The weight of the rate residuals: a number > 0 (s^2) or ``'auto'``."""
+    return "auto" if text.strip().lower() == "auto" else positive_float(text)
+
+
+def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
+    from ..identify import STUDY_TURNS_DEG
+
+    p = subparsers.add_parser(
+        NAME, help="fit the planning model (a, b, alpha) to logs; --study, --speed",
+        parents=[parents.out, parents.coupled, parents.degrees, parents.speed,
+                 parents.figures, parents.progress],
+        description=describe(
+            "Fit: LOG.csv ... (docs/identification.md: columns t [s], psi [rad|deg], r "
+            "[rad/s|deg/s], u [N m] or delta [rad|deg]) -> the output-error fit of r' = a r|r| "
+            "+ b r + u/alpha with shared coefficients: the coefficients with their standard "
+            "errors, a vehicle TOML that tot-bench --vehicle and tot_closedform.load_vehicle "
+            "read (--toml; written only for a successful fit unless --force), one figure per "
+            "log (measured vs fitted heading and rate, residuals, input).",
+            "--study: on the coupled vehicles (--coupled-presets, --coupled-vehicle), fits from "
+            "zig-zags and full-rudder turns (logs at 20 Hz with --noise-deg noise), and each "
+            "fitted model's planned time against the coupled optimum T* on held-out turns "
+            "(--degrees; without it " + ",".join(f"{g:g}" for g in STUDY_TURNS_DEG) + ").",
+            "--speed: the fit's wall and CPU time on 60 s logs at 20 Hz (a measurement).",
+            "Everything goes to OUT/identify with report.md. Checks (exit status 1 when one "
+            "fails): the fit is a success by tot_identify's criteria and its TOML reads back; "
+            "the study's coupled optima are verified. Ctrl-C: exit 130; the study's finished "
+            "rows are in OUT/identify/identify_study.jsonl."))
+    p.add_argument("logs", nargs="*", type=readable_file("log file"), metavar="LOG.csv",
+                   help="logs to fit together (shared coefficients)")
+    p.add_argument("--toml", type=new_file, default=None, metavar="FILE",
+                   help="the vehicle TOML of the fit; without it OUT/identify/vehicle.toml")
+    p.add_argument("--model-name", default=None, metavar="NAME",
+                   help="the fitted model's name; without it the TOML's file stem")
+    p.add_argument("--u-max", type=finite_float, default=None, metavar="U",
+                   help="upper input bound in the logs' units; without it max |u| logged")
+    p.add_argument("--u-min", type=finite_float, default=None, metavar="U",
+                   help="lower input bound in the logs' units; without it -max |u| logged")
+    p.add_argument("--r-weight", type=r_weight, default="auto", metavar="W",
+                   help="weight of the rate residuals (s^2, > 0) or 'auto'")
+    p.add_argument("--fit-method", choices=("output-error", "equation-error"),
+                   default="output-error", help="the fit (equation error: a fast start only)")
+    p.add_argument("--input-sign", choices=("auto", "1", "-1"), default="auto",
+                   help="sign of the model's input relative to the logged one")
+    p.add_argument("--force", action="store_true",
+                   help="write the TOML even when the fit is not a success")
+    p.add_argument("--study", action="store_true",
+                   help="the excitation study on the coupled vehicles (needs no logs)")
+    p.add_argument("--noise-deg", type=nonnegative_float, default=0.1, metavar="DEG",
+                   help="--study, --speed: heading noise of the synthetic logs (deg; the rate "
+                        "gets half of it in deg/s)")
+    p.add_argument("--seed", type=nonnegative_int, default=0,
+                   help="--study, --speed: the noise seed")
+    return p
+
+
+def interrupted(args: argparse.Namespace) -> str:
+    from .options import kept_message
+
+    jsonl = args.out / NAME / "identify_study.jsonl"
+    if args.study and jsonl.exists():
+        return kept_message(jsonl, "study row(s)", resumes=False)
+    return "interrupted (nothing is written after Ctrl-C)"
+
+
+def run(args: argparse.Namespace, console: Any) -> int:
+    from tot_identify import load_log
+
+    from ..identify import STUDY_TURNS_DEG, fit_part, speed_part, study_part
+    from ..report import environment, write_report
+
+    if not (args.logs or args.study or args.speed):
+        raise ValueError("nothing to do: give log files to fit, --study or --speed")
+    if not args.logs:
+        for opt, given in (("--toml", args.toml), ("--force", args.force),
+                           ("--model-name", args.model_name), ("--u-max", args.u_max),
+                           ("--u-min", args.u_min)):
+            if given not in (None, False):
+                raise ValueError(f"{opt} applies to a fit: give the log files to fit")
+    t0 = time.perf_counter()
+    d = args.out / NAME
+    d.mkdir(parents=True, exist_ok=True)
+    parts = []
+    if args.logs:
+        logs = [load_log(p) for p in args.logs]  # a malformed log: a usage error, now
+        toml = args.toml or d / "vehicle.toml"
+        sign: Any = args.input_sign if args.input_sign == "auto" else int(args.input_sign)
+        parts.append(fit_part(logs, d, console, toml=toml, name=args.model_name or toml.stem,
+                              u_max=args.u_max, u_min=args.u_min, r_weight=args.r_weight,
+                              method=args.fit_method, input_sign=sign, force=args.force,
+                              figures=not args.no_figures, progress=not args.no_progress))
+    if args.study:
+        parts.append(study_part(coupled_vehicles_of(args), d, console, args.command_line,
+                                noise_deg=args.noise_deg, seed=args.seed,
+                                turns_deg=tuple(args.degrees or STUDY_TURNS_DEG),
+                                figures=not args.no_figures, progress=not args.no_progress))
+    if args.speed:
+        parts.append(speed_part(d, console, args.command_line, noise_deg=args.noise_deg,
+                                seed=args.seed))
+    checks = [c for p in parts for c in p.checks]
+    fails = [f for p in parts for f in p.failures]
+    tables = [t for p in parts for t in p.tables]
+    figs = [f for p in parts for f in p.figures]
+    wall = time.perf_counter() - t0
+    write_report(d, title="tot-bench identify", env=environment(), command=args.command_line,
+                 wall_s=wall, summary=None, figures=figs, tables=tables, failures=fails,
+                 checks=checks, extra=[line for p in parts for line in p.summary])
+    say(console, f"wrote {d}/report.md, " + ", ".join(p.name for p in tables + figs)
+        + f"  ({wall:.1f} s)")
+    if fails:
+        print_failures(console, fails)
+        return EXIT_DISAGREE
+    return EXIT_OK
