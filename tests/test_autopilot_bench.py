@@ -1,4 +1,6 @@
-"""benchmarks.autopilot (``tot-bench autopilot``): outputs, checks, Ctrl-C."""
+"""``tot-bench autopilot`` (benchmarks/commands/autopilot.py, benchmarks/autopilot.py): outputs,
+checks, Ctrl-C, usage errors, the part of the default suite. The SIGINT subprocess test is in
+tests/test_cli.py."""
 
 from __future__ import annotations
 
@@ -8,16 +10,22 @@ import json
 import pytest
 
 import benchmarks.autopilot as bench
+from benchmarks.cli import main
+from benchmarks.report import SuitePart
+
+PAPER_ONLY = ["autopilot", "--quick", "--coupled-presets", "none", "--degrees", "45",
+              "--no-progress"]
 
 
 def test_quick_paper_run_writes_rows_and_checks(tmp_path, capsys):
-    code = bench.main(["--quick", "--coupled-presets", "none", "--degrees", "45", "--no-figures",
-                       "--no-progress", "--out", str(tmp_path)])
+    code = main(PAPER_ONLY + ["--no-figures", "--out", str(tmp_path)])
     out = capsys.readouterr().out
-    rows = list(csv.DictReader((tmp_path / "autopilot" / "autopilot.csv").open()))
+    d = tmp_path / "autopilot"
+    rows = list(csv.DictReader((d / "autopilot.csv").open()))
     assert len(rows) == 3 * len(bench.CONTROLLERS)  # 3 paper plants x 4 controllers
-    data = json.loads((tmp_path / "autopilot" / "autopilot.json").read_text())
-    assert data["meta"]["interrupted"] is False and len(data["rows"]) == len(rows)
+    data = json.loads((d / "autopilot.json").read_text())
+    assert len(data["rows"]) == len(rows) and data["meta"]["environment"]["casadi"]
+    assert len((d / "autopilot.jsonl").read_text().splitlines()) == len(rows)
     ap = [r for r in rows if r["controller"] == "autopilot"]
     smc = {r["plant"]: float(r["arrival_s"]) for r in rows if r["controller"] == "SMC plan"}
     for r in ap:  # the numbers behind the printed check
@@ -25,47 +33,80 @@ def test_quick_paper_run_writes_rows_and_checks(tmp_path, capsys):
         assert float(r["t_star_s"]) > 0.0 and float(r["ratio"]) == pytest.approx(
             float(r["arrival_s"]) / float(r["t_star_s"]))
     assert "check PASS: paper corners" in out
+    rep = (d / "report.md").read_text()
+    assert "- paper corners: autopilot arrives no later" in rep
+    assert "Every check listed above passed." in rep
     assert code == 0
 
 
-def test_ctrl_c_keeps_finished_rows_and_exits_130(tmp_path, monkeypatch):
+def test_a_check_that_cannot_be_evaluated_fails(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(bench, "_checks", lambda rows: [("the thing holds", None, "no T*")])
+    assert main(PAPER_ONLY + ["--no-figures", "--out", str(tmp_path)]) == 1
+    out = capsys.readouterr().out
+    assert "check not evaluated: the thing holds: no T*" in out
+    rep = (tmp_path / "autopilot" / "report.md").read_text()
+    assert "FAIL: the thing holds: no T* (not evaluated)" in rep
+
+
+def test_ctrl_c_keeps_finished_rows_and_exits_130(tmp_path, monkeypatch, capsys):
     real = bench._run_case
     calls = {"n": 0}
 
-    def flaky(*args, **kwargs):
+    def interrupting(*args, **kwargs):
         calls["n"] += 1
         if calls["n"] == 3:
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(bench, "_run_case", flaky)
-    code = bench.main(["--quick", "--coupled-presets", "none", "--degrees", "45", "--no-progress",
-                       "--out", str(tmp_path)])
-    assert code == 130
-    rows = list(csv.DictReader((tmp_path / "autopilot" / "autopilot.csv").open()))
-    assert len(rows) == 2
-    data = json.loads((tmp_path / "autopilot" / "autopilot.json").read_text())
-    assert data["meta"]["interrupted"] is True
-    assert not (tmp_path / "autopilot" / "autopilot_paper.png").exists()
+    monkeypatch.setattr(bench, "_run_case", interrupting)
+    assert main(PAPER_ONLY + ["--out", str(tmp_path)]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted: 2 finished simulation(s) are kept in" in err
+    d = tmp_path / "autopilot"
+    rows = [json.loads(x) for x in (d / "autopilot.jsonl").read_text().splitlines()]
+    assert [r["controller"] for r in rows] == ["autopilot", "SMC plan"]
+    assert sorted(p.name for p in d.iterdir()) == ["autopilot.jsonl"]  # nothing after Ctrl-C
 
 
-@pytest.mark.parametrize("argv", [["--degrees", "0"], ["--degrees", "x"], ["--degrees", "400"],
-                                  ["--sample-time", "-1"], ["--band", "nan"]])
-def test_usage_errors_exit_2(argv, tmp_path):
-    with pytest.raises(SystemExit) as e:
-        bench.main([*argv, "--out", str(tmp_path)])
-    assert e.value.code == 2
+@pytest.mark.parametrize("argv, needle", [
+    (["--degrees", "0"], "--degrees"), (["--degrees", "x"], "--degrees"),
+    (["--degrees", "400"], "(0, 360]"), (["--sample-time", "-1"], "--sample-time"),
+    (["--band", "nan"], "--band"), (["--coupled-presets", "nope"], "unknown coupled preset"),
+    (["--no-paper", "--coupled-presets", "none"], "nothing to simulate")])
+def test_usage_errors_are_one_line_exit_2(argv, needle, tmp_path, capsys):
+    assert main(["autopilot", *argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tot-bench autopilot: error:"), err
+    assert needle in err[0]
 
 
-def test_unknown_coupled_preset_is_a_usage_error(tmp_path):
-    assert bench.main(["--coupled-presets", "nope", "--no-paper", "--out", str(tmp_path)]) == 2
+def test_settings_of_the_options():
+    from benchmarks.cli import build_parser
+    from benchmarks.commands.autopilot import settings_of
+
+    p = build_parser()
+    quick = settings_of(p.parse_args(["autopilot", "--quick"]))
+    assert list(quick.coupled) == ["remus100_prestero"] and quick.turns == bench.QUICK_TURNS
+    assert quick.quick and quick.paper
+    full = settings_of(p.parse_args(["autopilot", "--coupled-presets", "all",
+                                     "--degrees", "30,60"]))
+    assert set(full.coupled) == {"remus100_prestero", "npsauv_healey"}
+    assert full.turns == (30.0, 60.0) and not full.quick
+    assert settings_of(p.parse_args(["autopilot", "--coupled-presets", "none"])).coupled == {}
 
 
-def test_register_adds_the_subcommand():
-    import argparse
+def test_python_m_is_the_subcommand(capsys):
+    assert bench.main(["--band", "nan"]) == 2
+    assert capsys.readouterr().err.startswith("tot-bench autopilot: error:")
 
-    ap = argparse.ArgumentParser()
-    sub = ap.add_subparsers(dest="command")
-    bench.register(sub, object())
-    args = ap.parse_args(["autopilot", "--quick", "--no-figures"])
-    assert args.func is bench.run and args.quick and args.degrees is None
+
+def test_the_default_suite_counts_the_autopilot_part(tmp_path, monkeypatch, capsys):
+    def part(out, console, command, progress=True):
+        return SuitePart("autopilot", checks=("lands",), failures=("REMUS: late",))
+
+    monkeypatch.setattr(bench, "default_suite_part", part)
+    argv = ["compare", "--presets", "paper", "--label", "5D+", "--N", "25", "--with-autopilot",
+            "--no-figures", "--no-progress", "--out", str(tmp_path)]
+    assert main(argv) == 1
+    rep = (tmp_path / "report.md").read_text()
+    assert "- autopilot: lands" in rep and "FAIL: autopilot: REMUS: late" in rep

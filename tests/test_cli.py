@@ -129,12 +129,35 @@ def test_bad_files_are_usage_errors(capsys, tmp_path):
         assert needle in line, (argv, line)
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may read a file without read permission")
-def test_unreadable_vehicle_file_is_usage_error(capsys, tmp_path):
+def test_unreadable_vehicle_file_is_usage_error(capsys, tmp_path, monkeypatch):
+    """A file the user may not read: one line, exit 2. Root may read a file without read
+    permission, so the permission check of the option (os.access) is made to answer as it does
+    for any other user: the same code path for every user, deterministic."""
+    import benchmarks.commands.options as options
+
     f = tmp_path / "secret.toml"
     f.write_text(GOOD_TOML)
     f.chmod(0)
+    real = os.access
+
+    def access(path, mode, **kw):
+        if Path(path) == f and mode & os.R_OK:
+            return False
+        return real(path, mode, **kw)
+
+    monkeypatch.setattr(options.os, "access", access)
     assert "not readable" in _usage_error(capsys, ["plot", "--vehicle", str(f)])
+    assert "not readable" in _usage_error(capsys, ["coupled", "--coupled-vehicle", str(f)])
+
+
+def test_a_fifo_is_not_a_file_to_read(capsys, tmp_path):
+    """A FIFO (or a device) exists and is readable, but reading it blocks: refused before
+    anything opens it (a test that would hang without the check)."""
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    for argv in (["plot", "--vehicle", str(fifo)], ["coupled", "--coupled-vehicle", str(fifo)],
+                 ["identify", str(fifo)]):
+        assert "is not a regular file" in _usage_error(capsys, argv), argv
 
 
 # Class: a value that is fine alone but impossible in context (found after parsing).
@@ -479,6 +502,85 @@ def test_sigint_stops_a_pool_sweep(tmp_path):
     kept = _jsonl_lines(jl)
     assert 2 <= len(kept) < 12
     _check_kept_rows(kept, load_vehicle("paper"))
+
+
+def test_sigint_stops_coupled_and_keeps_the_finished_rows(tmp_path):
+    """A real `tot-bench coupled` subprocess gets SIGINT after 2 finished rows (4 more to
+    solve): exit 130, every kept row complete and correct, nothing else written."""
+    import math
+
+    from tot_numeric import solve_min_time_turn
+    from tot_vehicle import Vehicle
+
+    out = tmp_path / "c"
+    argv = ["coupled", "--coupled-presets", "remus100_prestero", "--degrees",
+            "10,20,30,45,60,90", "--rudder-rates", "none", "--no-figures", "--no-progress",
+            "--out", str(out)]
+    jl = out / "coupled" / "coupled.jsonl"
+    rc, err = _interrupt_after(argv, jl, 2, delay=0.05)
+    assert rc == 130, err
+    assert "Traceback" not in err and "finished row(s) are kept in" in err
+    kept = _jsonl_lines(jl)
+    assert 2 <= len(kept) < 6
+    veh = Vehicle.preset("remus100_prestero")
+    for r in kept:
+        ref = solve_min_time_turn(veh, math.radians(r["dpsi_deg"]))
+        assert r["success"] and abs(r["T_star_s"] - ref.duration) <= 1e-8 * ref.duration
+    assert sorted(p.name for p in jl.parent.iterdir()) == ["coupled.jsonl"]
+
+
+def test_sigint_stops_autopilot_and_keeps_the_finished_simulations(tmp_path):
+    """`tot-bench autopilot` on the paper's nine plants (144 simulations) gets SIGINT after 5:
+    exit 130, the kept rows are complete and their T* is plan()'s, nothing else written."""
+    import math
+
+    from benchmarks.autopilot import Row
+    from tot_control.scenarios import paper_model
+
+    out = tmp_path / "a"
+    argv = ["autopilot", "--coupled-presets", "none", "--no-figures", "--no-progress",
+            "--out", str(out)]
+    jl = out / "autopilot" / "autopilot.jsonl"
+    rc, err = _interrupt_after(argv, jl, 5)
+    assert rc == 130, err
+    assert "Traceback" not in err and "finished simulation(s) are kept in" in err
+    kept = _jsonl_lines(jl)
+    assert 5 <= len(kept) < 144
+    m = paper_model()
+    for r in kept:
+        assert set(Row.__dataclass_fields__) <= set(r)
+        assert r["plant"] == "paper time-varying"  # the first plant: 16 simulations
+        assert r["t_star_s"] == plan(m, 0.0, math.radians(r["turn_deg"])).duration
+        assert r["arrival_s"] > 0.0
+    assert sorted(p.name for p in jl.parent.iterdir()) == ["autopilot.jsonl"]
+
+
+def test_sigint_stops_the_identify_study_and_keeps_the_finished_rows(tmp_path):
+    """`tot-bench identify --study` gets SIGINT after its 2 baseline rows and the first fit (5
+    fits to go): exit 130, the kept rows correct, nothing else written."""
+    import math
+
+    from tot_numeric import solve_min_time_turn
+    from tot_vehicle import Vehicle
+
+    out = tmp_path / "i"
+    argv = ["identify", "--study", "--coupled-presets", "remus100_prestero", "--degrees",
+            "45,90", "--no-figures", "--no-progress", "--out", str(out)]
+    jl = out / "identify" / "identify_study.jsonl"
+    rc, err = _interrupt_after(argv, jl, 3)
+    assert rc == 130, err
+    assert "Traceback" not in err and "finished study row(s) are kept in" in err
+    kept = _jsonl_lines(jl)
+    assert 3 <= len(kept) < 8
+    v = Vehicle.preset("remus100_prestero")
+    for r in kept[:2]:  # the reductions: plan() on them over the coupled optimum
+        m = v.reduce(r["excitation"].removeprefix("reduction: "), input="rudder")
+        for deg in (45, 90):
+            T = solve_min_time_turn(v, math.radians(deg)).duration
+            ratio = plan(m, 0.0, math.radians(deg)).duration / T
+            assert abs(r["ratios"][str(deg)] - ratio) <= 1e-8
+    assert all(r["excitation"] == "zig-zag 10/10" for r in kept[2:3])
+    assert sorted(p.name for p in jl.parent.iterdir()) == ["identify_study.jsonl"]
 
 
 def test_console_prints_every_string_verbatim():

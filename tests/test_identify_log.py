@@ -3,12 +3,13 @@ synthetic generators' options and the ``identify`` command (benchmarks/identify.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
-from benchmarks.identify import main
+from benchmarks.cli import main
 from tot_closedform import load_vehicle
 from tot_closedform.errors import InvalidFileError, InvalidParameterError
 from tot_identify import (
@@ -122,42 +123,104 @@ def test_cli_fits_writes_a_loadable_vehicle_and_figures(tmp_path, capsys):
     log = synthesize_log(PAPER, ZigZag(PAPER.u_max, D(20)), 20.0, rate=10, noise_psi=D(0.2),
                          noise_r=D(0.1), seed=2, name="zz")
     csv = write_log(log, tmp_path / "zz.csv")
-    out = tmp_path / "fitted.toml"
-    rc = main([str(csv), "--out", str(out), "--u-max", "30", "--u-min", "-30",
-               "--no-progress"])
+    toml = tmp_path / "fitted.toml"
+    rc = main(["identify", str(csv), "--toml", str(toml), "--u-max", "30", "--u-min", "-30",
+               "--no-progress", "--out", str(tmp_path / "out")])
     text = capsys.readouterr().out
     assert rc == 0, text
-    m = load_vehicle(out)
+    m = load_vehicle(toml)
     assert m.name == "fitted" and (m.u_max, m.u_min) == (30.0, -30.0)
     assert m.a == pytest.approx(PAPER.a, rel=0.1) and m.alpha == pytest.approx(PAPER.alpha,
                                                                                rel=0.01)
-    assert str(csv) in out.read_text()  # the log is the source
-    assert (tmp_path / "fitted_zz.png").stat().st_size > 10_000
+    assert str(csv) in toml.read_text()  # the log is the source
+    d = tmp_path / "out" / "identify"
+    assert (d / "fitted_zz.png").stat().st_size > 10_000  # --out: the figures' folder
+    fit = json.loads((d / "identify_fit.json").read_text())
+    assert fit["coefficients"]["alpha"] == m.alpha and fit["success"] is True
+    rep = (d / "report.md").read_text()
+    assert "the fit is a success" in rep and "Every check listed above passed." in rep
     assert "alpha" in text and "success" in text
+    # without --toml: OUT/identify/vehicle.toml, named after its stem
+    assert main(["identify", str(csv), "--no-figures", "--no-progress", "--out",
+                 str(tmp_path / "o2")]) == 0
+    assert load_vehicle(tmp_path / "o2" / "identify" / "vehicle.toml").name == "vehicle"
 
 
-def test_cli_exit_statuses(tmp_path, capsys):
-    assert main([]) == 2
-    capsys.readouterr()
-    assert main([str(tmp_path / "missing.csv"), "--no-progress"]) == 2
-    err = capsys.readouterr().err
-    assert "missing.csv" in err and len(err.strip().splitlines()) == 1  # one line
-    assert main(["--study", "--speed"]) == 2
-    assert main(["x.csv", "--r-weight", "heavy"]) == 2
-    # a fit that is not a success (the anti-damping of an unstable vehicle): no TOML unless
-    # --force, exit status 1
+def _usage(capsys, argv: list[str]) -> str:
+    assert main(["identify", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tot-bench identify: error:"), err
+    return err[0]
+
+
+def test_cli_usage_errors_are_one_line(tmp_path, capsys):
+    assert "nothing to do" in _usage(capsys, ["--out", str(tmp_path)])
+    assert "missing.csv" in _usage(capsys, [str(tmp_path / "missing.csv")])
+    assert "is a directory" in _usage(capsys, [str(tmp_path)])
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t [s],psi [rad]\n0,0\n")
+    assert "bad.csv" in _usage(capsys, [str(bad), "--out", str(tmp_path)])  # load_log's
+    good = write_log(synthesize_log(PAPER, ZigZag(PAPER.u_max, D(20)), 5.0, rate=10),
+                     tmp_path / "g.csv")
+    assert "--r-weight" in _usage(capsys, [str(good), "--r-weight", "heavy"])
+    assert "--r-weight" in _usage(capsys, [str(good), "--r-weight", "-1"])
+    assert "--toml" in _usage(capsys, ["--study", "--toml", "x.toml"])
+    assert "--toml" in _usage(capsys, [str(good), "--toml", str(tmp_path)])
+    assert "--seed" in _usage(capsys, ["--study", "--seed", "-1"])
+    assert "--noise-deg" in _usage(capsys, ["--speed", "--noise-deg", "nan"])
+    assert "unknown coupled preset" in _usage(capsys, ["--study", "--coupled-presets", "x"])
+    rudder = Log(t=log_times(), psi=np.zeros(12), r=np.zeros(12),
+                 u=np.where(np.arange(12) < 6, 0.1, -0.1), input_kind="rudder")
+    mixed = [str(good), str(write_log(rudder, tmp_path / "rudder.csv"))]
+    assert "input kind" in _usage(capsys, [*mixed, "--out", str(tmp_path)])
+
+
+def log_times() -> np.ndarray:
+    return np.arange(12) * 0.1
+
+
+def test_cli_a_fit_that_is_not_a_success(tmp_path, capsys):
+    """The anti-damping of an unstable vehicle: exit status 1, no TOML unless --force."""
     from tot_vehicle import Vehicle
 
     v = Vehicle.preset("remus100_prestero")
     log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 30.0, rate=10, noise_psi=D(0.1),
                          noise_r=D(0.05), seed=1, name="remus")
     csv = write_log(log, tmp_path / "remus.csv")
-    out = tmp_path / "remus.toml"
-    args = [str(csv), "--out", str(out), "--no-figures", "--no-progress",
-            "--u-max", str(v.delta_max), "--u-min", str(-v.delta_max)]
-    assert main(args) == 1 and not out.exists()
-    assert "not written" in capsys.readouterr().out
-    assert main(args + ["--force"]) == 1 and out.exists()
-    m = load_vehicle(out)
+    toml = tmp_path / "remus.toml"
+    args = ["identify", str(csv), "--toml", str(toml), "--no-figures", "--no-progress",
+            "--u-max", str(v.delta_max), "--u-min", str(-v.delta_max), "--out", str(tmp_path)]
+    assert main(args) == 1 and not toml.exists()
+    out = capsys.readouterr().out
+    assert "not written" in out and "1 check(s) failed" in out
+    assert "FAIL: the fit is not a success" in (tmp_path / "identify" / "report.md").read_text()
+    assert main(args + ["--force"]) == 1 and toml.exists()
+    m = load_vehicle(toml)
     assert m.b == 0.0  # on its bound
-    assert "MINUS" in out.read_text()  # the input-sign flip is recorded
+    assert "MINUS" in toml.read_text()  # the input-sign flip is recorded
+
+
+def test_cli_study_on_two_turns(tmp_path, capsys):
+    """--study with --degrees: T* of each held-out turn and of 90 deg (the zig-zag's length),
+    the ratios against plan() of each fitted model, rows recorded as they finish."""
+    import math
+
+    from tot_closedform import plan
+    from tot_numeric import solve_min_time_turn
+    from tot_vehicle import Vehicle
+
+    assert main(["identify", "--study", "--coupled-presets", "remus100_prestero", "--degrees",
+                 "45", "--no-progress", "--out", str(tmp_path)]) == 0
+    d = tmp_path / "identify"
+    data = json.loads((d / "identify_study.json").read_text())
+    rows = data["rows"]
+    assert len(rows) == 8 and data["turns_deg"] == [45.0] and data["failures"] == []
+    assert len((d / "identify_study.jsonl").read_text().splitlines()) == 8
+    v = Vehicle.preset("remus100_prestero")
+    tstar = solve_min_time_turn(v, math.radians(45)).duration
+    assert data["optimum"]["remus100_prestero"]["45.0"] == pytest.approx(tstar, rel=1e-8)
+    red = next(r for r in rows if r["excitation"] == "reduction: steady-turn")
+    T = plan(v.reduce("steady-turn", input="rudder"), 0.0, math.radians(45)).duration
+    assert red["ratios"]["45"] == pytest.approx(T / tstar, rel=1e-8)
+    assert (d / "identify_study.png").stat().st_size > 10_000
+    assert "best excitation for planning" in capsys.readouterr().out

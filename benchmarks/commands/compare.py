@@ -162,8 +162,9 @@ def run(args: argparse.Namespace, console: Any) -> int:
     efails += [f"{p.name}: {f}" for p in parts for f in p.failures]
     echecks += [f"{p.name}: {c}" for p in parts for c in p.checks]
     ereport = [line for p in parts for line in (
-        f"## {p.name} (quick; its own report: `{p.report.relative_to(out)}`, "
-        f"{p.wall_s:.1f} s)", "", *p.summary, "")]
+        f"## {p.name} (quick, {p.wall_s:.1f} s"
+        + (f"; its own report: `{p.report.relative_to(out)}`)" if p.report else ")"), "",
+        *p.summary, "")]
     env = environment()
     write_outputs(out, rows, models, env=env, tol=tol, command=args.command_line, t_start=t0,
                   figures=not args.no_figures, speed=speed, console=console,

@@ -50,13 +50,14 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "tot_numeric (independent re-integration of its rudder schedule, Pontryagin's "
             "switching function, not above the discovery collocation). Ctrl-C: exit 130, "
             "the finished rows are in OUT/coupled/coupled.jsonl."))
-    p.add_argument("--rates", type=or_none(number_list(positive_float, "numbers > 0")),
-                   default=None, metavar="LIST",
-                   help="rudder rate limits (deg/s) of the rate table, comma separated, or "
-                        f"'none'; without it {_degrees(DEFAULT_RATES_DEG_S)} (--quick: "
+    p.add_argument("--rudder-rates", dest="rates", default=None, metavar="LIST",
+                   type=or_none(number_list(positive_float, "numbers > 0")),
+                   help="rudder rate limits (deg/s) of the rudder-rate table, comma separated, "
+                        f"or 'none'; without it {_degrees(DEFAULT_RATES_DEG_S)} (--quick: "
                         f"{_degrees(QUICK['rates'])})")
-    p.add_argument("--rate-degrees", type=degree_list, default=None, metavar="LIST",
-                   help="heading changes (deg) of the rate table; without it "
+    p.add_argument("--rudder-rate-degrees", dest="rate_degrees", type=degree_list,
+                   default=None, metavar="LIST",
+                   help="heading changes (deg) of the rudder-rate table; without it "
                         f"{_degrees(RATE_DEGREES)} (--quick: {_degrees(QUICK['rate_degrees'])})")
     p.add_argument("--figure-degrees", type=or_none(degree_list), default=None, metavar="LIST",
                    help="heading changes (deg) with trajectory and path figures, or 'none'; "

@@ -15,15 +15,15 @@ NAME = "speed"
 def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         NAME, help="closed form vs numeric re-solves vs Ruckig, as ratios",
-        parents=[parents.out, parents.vehicle],
+        parents=[parents.out, parents.vehicle, parents.quick],
         description=describe(
             "Median time per call of the closed form (scalar and batch), trajectory "
                     "evaluation, the numeric re-solves and Ruckig on the double-integrator "
                     "limit, side by side in one run, as ratios to plan(). Measurements only: "
-                    "no pass/fail check."))
+                    "no pass/fail check.",
+            "--quick (the default suite's part): fewer manoeuvres and repeats."))
     p.add_argument("--repeats", type=positive_int, default=7,
                    help="timing repeats (the median is reported)")
-    p.add_argument("--quick", action="store_true", help="fewer manoeuvres and repeats")
     p.add_argument("--N", dest="intervals", type=positive_int, default=50, metavar="N",
                    help="collocation intervals N of the collocation re-solve")
     return p
