@@ -2,18 +2,21 @@
 
 ``tot-bench`` with no arguments runs the default suite: every bundled vehicle x 24 manoeuvres,
 each solved by the closed form ``plan()``, the paper's equations, multiphase Ipopt and
-collocation at N = 25, 50, 100, 200, plus a quick speed comparison and the errata table; it
-writes CSV, JSON, PNG figures and ``report.md`` to ``--out`` (default ``./tot-bench-results``)
-and exits non-zero when a closed-form/numeric disagreement exceeds its tolerance.
-``docs/cli.md`` describes the commands, the exit statuses and the output files.
+collocation at N = 25, 50, 100, 200, plus a quick speed comparison, the errata table, the
+quick coupled part (``coupled --quick``) and the quick autopilot part (``autopilot --quick``);
+it writes CSV, JSON, PNG figures and ``report.md`` to ``--out`` (default
+``./tot-bench-results``) and exits non-zero when a check fails. ``docs/cli.md`` describes the
+commands, the exit statuses and the output files.
 
 Subcommands: ``compare`` (the suite, with filters), ``sweep`` (a resumable grid on a process
 pool or Dask), ``speed``, ``plot`` (one manoeuvre, like the paper's Fig. 2), ``track``
 (closed-loop simulations of tot_control), ``errata`` (the paper's errata, printed vs corrected
-vs integrated).
+vs integrated), ``coupled`` (the closed form against the coupled vehicle's minimum-time turn),
+``identify`` (fit the planning model to logs; the excitation study), ``autopilot`` (the
+time-optimal autopilot against SMC / ST-SMC tracking).
 
 Exit statuses: 0 every check passed, 1 a check failed (a closed-form/numeric disagreement
-beyond its tolerance), 2 usage error (one line on stderr), 130 interrupted.
+beyond its tolerance, ...), 2 usage error (one line on stderr), 130 interrupted.
 
 Adding a subcommand
 -------------------
@@ -26,8 +29,10 @@ Each subcommand is a module ``benchmarks/commands/<name>.py`` listed in
     Adds the subparser: ``subparsers.add_parser(NAME, help=..., description=...,
     parents=[parents.out, parents.vehicle, ...])``, then its own options. Shared options come
     from the parents (:class:`benchmarks.commands.options.Parents`: ``out``, ``vehicles``,
-    ``vehicle``, ``progress``, ``tolerances``, ``numeric``, ``batch``), never re-declared, so
-    that an option has one name and one meaning everywhere. Every value is validated by a
+    ``vehicle``, ``progress``, ``tolerances``, ``numeric``, ``batch``, ``figures``, ``quick``,
+    ``speed``, ``coupled``, ``degrees``), never re-declared, so that an option has one name
+    and one meaning everywhere (a default that differs per command is ``None`` in the parent
+    and resolved by the command, its help saying so). Every value is validated by a
     ``type=`` function of :mod:`benchmarks.commands.options` (``positive_int``,
     ``number_list(...)``, ``vehicle_spec``, ...): a bad value is a one-line usage error, exit 2.
     Every option has a help text; defaults are shown automatically.
@@ -80,7 +85,7 @@ the others). 'tot-bench COMMAND --help' lists each command's options and default
 Exit status: 0 every check passed; 1 a check failed (a closed-form/numeric disagreement beyond
 its tolerance); 2 usage error (a bad option value, vehicle file or manoeuvre: one line on
 stderr); 130 interrupted (compare and sweep keep every finished case: re-run the same command
-to resume)."""
+to resume; coupled, autopilot and identify --study keep their finished rows)."""
 
 
 def _build() -> tuple[argparse.ArgumentParser, dict[str, Any]]:
