@@ -44,6 +44,17 @@ from typing import Any
 import numpy as np
 
 from . import interrupt
+from .commands.options import say
+from .engine import append_jsonl, progress_bar, start_jsonl
+from .report import (
+    SuitePart,
+    environment,
+    markdown_table,
+    text_table,
+    write_csv,
+    write_json,
+    write_report,
+)
 
 __all__ = ["AutopilotRun", "CONTROLLERS", "DEFAULT_TURNS", "QUICK_TURNS", "Row",
            "default_suite_part", "execute", "main", "preload"]
@@ -470,8 +481,6 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
 
 # ------------------------------------------------------------------ the run
 def _groups(cfg: AutopilotRun, console: Any) -> list[_Group]:
-    from .commands.options import say
-
     groups = [_paper_group(cfg.quick)] if cfg.paper else []
     if cfg.coupled:
         say(console, "autopilot: preparing the coupled plants (a zig-zag log, its fit) ...")
@@ -496,23 +505,9 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
     :class:`benchmarks.report.SuitePart`. Each simulation is appended to ``autopilot.jsonl``
     as it finishes; after Ctrl-C nothing else is written."""
     preload()
-    from .commands.options import say
-    from .engine import append_jsonl, progress_bar
-    from .report import (
-        SuitePart,
-        environment,
-        markdown_table,
-        text_table,
-        write_csv,
-        write_json,
-        write_report,
-    )
-
     t0 = time.perf_counter()
     d = out / "autopilot"
-    d.mkdir(parents=True, exist_ok=True)
-    jsonl = d / "autopilot.jsonl"
-    jsonl.write_text("", encoding="utf-8")  # this run's rows only
+    jsonl = start_jsonl(d / "autopilot.jsonl")
     turns, h = tuple(cfg.turns), float(cfg.sample_time)
     band = math.radians(cfg.band_deg)
     say(console, f"autopilot: turns {', '.join(f'{x:g}' for x in turns)} deg, sample period "
@@ -597,11 +592,9 @@ def default_suite_part(out: Path, console: Any, command: str, progress: bool = T
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m benchmarks.autopilot ...`` is ``tot-bench autopilot ...``."""
-    import sys
+    from .cli import module_main
 
-    from .cli import main as cli_main
-
-    return cli_main(["autopilot", *(sys.argv[1:] if argv is None else argv)])
+    return module_main("autopilot", argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

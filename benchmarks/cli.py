@@ -71,7 +71,7 @@ from .commands.options import (
     make_parents,
 )
 
-__all__ = ["main", "build_parser", "COMMANDS", "EXIT_DISAGREE", "EXIT_USAGE",
+__all__ = ["main", "module_main", "build_parser", "COMMANDS", "EXIT_DISAGREE", "EXIT_USAGE",
            "EXIT_INTERRUPTED"]
 
 #: What ``tot-bench`` with no command runs (options after it go to ``compare``).
@@ -173,6 +173,12 @@ def main(argv: list[str] | None = None) -> int:
             msg = module.interrupted(args) if hasattr(module, "interrupted") else "interrupted"
             sys.stderr.write(f"{prog}: {msg}\n")
     return rc
+
+
+def module_main(name: str, argv: list[str] | None = None) -> int:
+    """``python -m benchmarks.<name> ARGS`` is ``tot-bench <name> ARGS`` (``argv`` default
+    ``sys.argv[1:]``): the modules of the work call this, and have no parser of their own."""
+    return main([name, *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":  # pragma: no cover

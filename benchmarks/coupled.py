@@ -32,6 +32,17 @@ from typing import Any
 import numpy as np
 
 from . import interrupt
+from .commands.options import say
+from .engine import append_jsonl, progress_bar, start_jsonl
+from .report import (
+    SuitePart,
+    environment,
+    markdown_table,
+    text_table,
+    write_csv,
+    write_json,
+    write_report,
+)
 
 __all__ = ["DEFAULT_DEGREES", "QUICK", "CoupledRun", "coupled_rows", "default_suite_part",
            "execute", "main", "preload", "rate_rows", "speed_figures"]
@@ -484,23 +495,9 @@ def execute(cfg: CoupledRun, out: Path, console: Any, command: str) -> Any:
     Each row is appended to ``coupled.jsonl`` as it finishes; after Ctrl-C
     (``KeyboardInterrupt``) nothing else is written."""
     preload()
-    from .commands.options import say
-    from .engine import append_jsonl, progress_bar
-    from .report import (
-        SuitePart,
-        environment,
-        markdown_table,
-        text_table,
-        write_csv,
-        write_json,
-        write_report,
-    )
-
     t0 = time.perf_counter()
     d = out / "coupled"
-    d.mkdir(parents=True, exist_ok=True)
-    jsonl = d / "coupled.jsonl"
-    jsonl.write_text("", encoding="utf-8")  # this run's rows only
+    jsonl = start_jsonl(d / "coupled.jsonl")
     vehicles = cfg.vehicles
     fig_deg = tuple(cfg.figure_degrees) if cfg.figures else ()
     all_deg = sorted(set(cfg.degrees) | set(fig_deg))
@@ -606,11 +603,9 @@ def default_suite_part(out: Path, console: Any, command: str, progress: bool = T
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m benchmarks.coupled ...`` is ``tot-bench coupled ...``."""
-    import sys
+    from .cli import module_main
 
-    from .cli import main as cli_main
-
-    return cli_main(["coupled", *(sys.argv[1:] if argv is None else argv)])
+    return module_main("coupled", argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -21,7 +21,8 @@ import hashlib
 import json
 import math
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -31,8 +32,8 @@ from . import interrupt, runner
 from .cases import Case
 from .runner import Tolerances
 
-__all__ = ["execute", "read_jsonl", "append_jsonl", "RunRecord", "code_digest", "model_numbers",
-           "progress_bar"]
+__all__ = ["execute", "read_jsonl", "append_jsonl", "start_jsonl", "RunRecord", "code_digest",
+           "model_numbers", "progress_bar", "status_display"]
 
 
 def _clean(v: Any) -> Any:
@@ -92,6 +93,15 @@ def append_jsonl(path: Path, row: dict[str, Any]) -> None:
         os.fsync(fh.fileno())
 
 
+def start_jsonl(path: Path) -> Path:
+    """An empty JSONL file for this run's rows (its folder created): the record of a run that
+    does not resume (``coupled``, ``autopilot``, ``identify --study``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("", encoding="utf-8")
+    return path
+
+
 @lru_cache(maxsize=1)
 def code_digest() -> str:
     """A digest of what produces a measurement: the sources of ``tot_closedform``,
@@ -134,6 +144,34 @@ def progress_bar(console: Any, total: int, description: str, enabled: bool) -> A
     return Progress(TextColumn("{task.description}", markup=False, style="bold"), BarColumn(),
                     MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
                     console=console, disable=not enabled, transient=False)
+
+
+@contextmanager
+def status_display(console: Any, what: str, enabled: bool) -> Iterator[None]:
+    """One long call: a spinner with ``what`` and the elapsed seconds on a terminal (when
+    ``enabled``), else ``what`` printed once."""
+    import threading
+    import time
+
+    from rich.text import Text
+
+    if not enabled or not console.is_terminal:
+        console.print(Text(what + " ..."))
+        yield
+        return
+    t0 = time.perf_counter()
+    with console.status(Text(what + " ... 0 s"), spinner="dots") as st:
+        stop = threading.Event()
+
+        def tick() -> None:  # the elapsed time, so that a long call visibly progresses
+            while not stop.wait(1.0):
+                st.update(Text(f"{what} ... {time.perf_counter() - t0:.0f} s"))
+
+        threading.Thread(target=tick, daemon=True).start()
+        try:
+            yield
+        finally:
+            stop.set()
 
 
 def _pool_call(args: tuple[dict[str, Any], Any]) -> dict[str, Any]:

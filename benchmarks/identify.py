@@ -25,6 +25,9 @@ from pathlib import Path
 from typing import Any
 
 from . import interrupt
+from .commands.options import say
+from .engine import append_jsonl, progress_bar, start_jsonl, status_display
+from .report import SuitePart, markdown_table, text_table, write_csv, write_json
 
 __all__ = ["STUDY_TURNS_DEG", "fit_part", "main", "speed", "speed_part", "study",
            "study_part", "write_vehicle_toml"]
@@ -121,9 +124,7 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
     from tot_identify import fit_logs
     from tot_identify.plots import fit_figure
 
-    from .commands.options import say
     from .plots import save_figure
-    from .report import SuitePart, markdown_table, text_table, write_json
 
     kinds = {lg.input_kind for lg in logs}
     if len(kinds) != 1:
@@ -135,12 +136,7 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
         u_min = -umax_logged if u_min is None else u_min
         say(console, f"input bounds not given: using +-max|u| of the logs (u_max = "
                      f"{u_max:.6g}, u_min = {u_min:.6g}); set --u-max/--u-min")
-    if progress and console.is_terminal:
-        with console.status("fitting ..."):
-            result = fit_logs(logs, u_max=u_max, u_min=u_min, r_weight=r_weight,
-                              method=method, input_sign=input_sign, name=name)
-    else:
-        say(console, f"identify: fitting {len(logs)} log(s) ...")
+    with status_display(console, f"identify: fitting {len(logs)} log(s)", progress):
         result = fit_logs(logs, u_max=u_max, u_min=u_min, r_weight=r_weight, method=method,
                           input_sign=input_sign, name=name)
     interrupt.checkpoint()  # Ipopt swallows Ctrl-C: never report that fit
@@ -358,13 +354,9 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
                figures: bool = True, progress: bool = True) -> Any:
     """Run :func:`study`, print its tables and write ``identify_study.jsonl`` (row by row),
     ``.csv``, ``.json`` and ``.png`` in ``out``."""
-    from .commands.options import say
-    from .engine import append_jsonl, progress_bar
     from .plots import save_figure
-    from .report import SuitePart, markdown_table, text_table, write_csv, write_json
 
-    jsonl = out / "identify_study.jsonl"
-    jsonl.write_text("", encoding="utf-8")  # this run's rows only
+    jsonl = start_jsonl(out / "identify_study.jsonl")
     total = study_steps(vehicles, turns_deg)
     what = f"identify --study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
     if not progress or not console.is_terminal:
@@ -451,8 +443,6 @@ SPEED_COLUMNS = ("vehicle", "excitation", ("samples", "right"), ("wall s", "righ
 def speed_part(out: Path, console: Any, command: str, *, noise_deg: float, seed: int
                ) -> Any:
     """Run :func:`speed`, print its table, write ``identify_speed.csv``/``.json``."""
-    from .commands.options import say
-    from .report import SuitePart, markdown_table, text_table, write_csv, write_json
 
     say(console, "identify --speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
     rows = speed(noise_deg=noise_deg, seed=seed)
@@ -469,11 +459,9 @@ def speed_part(out: Path, console: Any, command: str, *, noise_deg: float, seed:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m benchmarks.identify ...`` is ``tot-bench identify ...``."""
-    import sys
+    from .cli import module_main
 
-    from .cli import main as cli_main
-
-    return cli_main(["identify", *(sys.argv[1:] if argv is None else argv)])
+    return module_main("identify", argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

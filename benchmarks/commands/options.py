@@ -100,26 +100,24 @@ def nonnegative_float(text: str) -> float:
     return v
 
 
-def positive_int(text: str) -> int:
-    """An integer >= 1."""
+def _int(text: str, lowest: int) -> int:
     try:
         v = int(text)
     except ValueError:
-        raise _T(f"{text!r} is not an integer (must be an integer >= 1)") from None
-    if v < 1:
-        raise _T(f"{text!r} is not allowed: must be an integer >= 1")
+        raise _T(f"{text!r} is not an integer (must be an integer >= {lowest})") from None
+    if v < lowest:
+        raise _T(f"{text!r} is not allowed: must be an integer >= {lowest}")
     return v
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1."""
+    return _int(text, 1)
 
 
 def nonnegative_int(text: str) -> int:
     """An integer >= 0 (e.g. a seed)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise _T(f"{text!r} is not an integer (must be an integer >= 0)") from None
-    if v < 0:
-        raise _T(f"{text!r} is not allowed: must be an integer >= 0")
-    return v
+    return _int(text, 0)
 
 
 def number_list(item: Callable[[str], Any], what: str) -> Callable[[str], tuple[Any, ...]]:
@@ -249,30 +247,37 @@ def vehicle_spec(text: str) -> VehicleArg:
                      "nor a vehicle file ending in .toml")
     else:
         _readable_file(text, "vehicle file")
+    return _loaded(text, load_vehicle)
+
+
+def _loaded(text: str, load: Callable[[str], Any]) -> VehicleArg:
+    """``load(text)`` as a :class:`VehicleArg`; a malformed file: one line naming it and why."""
     try:
-        model = load_vehicle(text)
-    except Exception as exc:  # a malformed file: name it and say why, in one line
+        return VehicleArg(text, load(text))
+    except Exception as exc:
         kind = "" if isinstance(exc, ValueError) else f"{type(exc).__name__}: "
-        msg = str(exc)
+        msg = " ".join(str(exc).split())
         raise _T(msg if text in msg else f"{text}: {kind}{msg}") from None
-    return VehicleArg(text, model)
+
+
+def _preset_names(text: str, known: list[str], what: str) -> list[str] | None:
+    """``'all'`` (None), ``'none'`` (``[]``) or comma-separated names among ``known``."""
+    low = text.strip().lower()
+    if low in ("all", "none"):
+        return None if low == "all" else []
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise _T(f"{text!r}: unknown {what}(s) {', '.join(map(repr, bad))}; the presets are "
+                 f"{', '.join(known)} (or 'all', 'none')")
+    return list(dict.fromkeys(names))
 
 
 def preset_list(text: str) -> list[str] | None:
     """``'all'`` (None: every preset), ``'none'`` (``[]``) or comma-separated preset names."""
     from tot_closedform import vehicle_names
 
-    low = text.strip().lower()
-    if low == "all":
-        return None
-    if low == "none":
-        return []
-    names = [x.strip() for x in text.split(",") if x.strip()]
-    bad = [n for n in names if n not in vehicle_names()]
-    if bad or not names:
-        raise _T(f"{text!r}: unknown preset(s) {', '.join(map(repr, bad))}; the presets are "
-                 f"{', '.join(vehicle_names())} (or 'all', 'none')")
-    return list(dict.fromkeys(names))
+    return _preset_names(text, list(vehicle_names()), "preset")
 
 
 def coupled_preset_list(text: str) -> list[str]:
@@ -280,15 +285,8 @@ def coupled_preset_list(text: str) -> list[str]:
     ``'none'`` (``[]``)."""
     from tot_vehicle import preset_names
 
-    low = text.strip().lower()
-    if low in ("all", "none"):
-        return list(preset_names()) if low == "all" else []
-    names = [x.strip() for x in text.split(",") if x.strip()]
-    bad = [n for n in names if n not in preset_names()]
-    if bad or not names:
-        raise _T(f"{text!r}: unknown coupled preset(s) {', '.join(map(repr, bad))}; the "
-                 f"presets are {', '.join(preset_names())} (or 'all', 'none')")
-    return list(dict.fromkeys(names))
+    names = _preset_names(text, list(preset_names()), "coupled preset")
+    return list(preset_names()) if names is None else names
 
 
 def coupled_vehicle_spec(text: str) -> VehicleArg:
@@ -297,13 +295,7 @@ def coupled_vehicle_spec(text: str) -> VehicleArg:
     from tot_vehicle import Vehicle
 
     _readable_file(text, "coupled vehicle file")
-    try:
-        veh = Vehicle.from_toml(text)
-    except Exception as exc:  # a malformed file: name it and say why, in one line
-        kind = "" if isinstance(exc, ValueError) else f"{type(exc).__name__}: "
-        msg = " ".join(str(exc).split())
-        raise _T(msg if text in msg else f"{text}: {kind}{msg}") from None
-    return VehicleArg(text, veh)
+    return _loaded(text, Vehicle.from_toml)
 
 
 def _nearest_existing(p: Path) -> Path:
@@ -585,21 +577,29 @@ def coupled_vehicles_of(args: argparse.Namespace,
     InvalidParameterError
         No vehicle at all (``--coupled-presets none`` without ``--coupled-vehicle``).
     """
-    from tot_closedform.errors import InvalidParameterError
     from tot_vehicle import Vehicle, preset_names
 
     names = args.coupled_presets
     if names is None:
         names = list(preset_names()) if default is None else default
-    out: dict[str, Any] = {n: Vehicle.preset(n) for n in names}
-    for v in args.coupled_vehicle or []:
+    return _add_files({n: Vehicle.preset(n) for n in names}, args.coupled_vehicle,
+                      "--coupled-presets", "--coupled-vehicle")
+
+
+def _add_files(out: dict[str, Any], files: list[VehicleArg] | None, option: str,
+               file_option: str) -> dict[str, Any]:
+    """The presets ``out`` and the vehicles of ``files`` by their ``name`` field or file stem
+    (a repeated name gets a prime); at least one."""
+    from tot_closedform.errors import InvalidParameterError
+
+    for v in files or []:
         name = v.model.name or Path(v.spec).stem
         while name in out:
             name += "'"
         out[name] = v.model
     if not out:
-        raise InvalidParameterError("--coupled-presets", "none", "at least one coupled "
-                                    "vehicle when no --coupled-vehicle is given")
+        raise InvalidParameterError(option, "none", f"at least one vehicle when no "
+                                    f"{file_option} is given")
     return out
 
 
@@ -619,19 +619,9 @@ def models_of(args: argparse.Namespace) -> dict[str, Any]:
         No vehicle at all (``--presets none`` without ``--vehicle``).
     """
     from tot_closedform import load_vehicle, vehicle_names
-    from tot_closedform.errors import InvalidParameterError
 
-    out: dict[str, Any] = {}
-    for n in vehicle_names() if args.presets is None else args.presets:
-        out[n] = load_vehicle(n)
-    for v in args.vehicle or []:
-        if v.spec in out and v.spec in vehicle_names():
-            continue  # a preset named twice
-        name = v.model.name or Path(v.spec).stem
-        while name in out:
-            name += "'"
-        out[name] = v.model
-    if not out:
-        raise InvalidParameterError("--presets", "none", "at least one vehicle when no "
-                                    "--vehicle is given")
-    return out
+    out = {n: load_vehicle(n) for n in (vehicle_names() if args.presets is None
+                                        else args.presets)}
+    files = [v for v in args.vehicle or []  # a preset named twice counts once
+             if not (v.spec in out and v.spec in vehicle_names())]
+    return _add_files(out, files, "--presets", "--vehicle")

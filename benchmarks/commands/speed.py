@@ -31,23 +31,20 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
 
 def speed_table(speed: dict[str, Any]) -> Any:
     """The speed entries as a Rich table (plain-text cells)."""
-    from rich.table import Table
-    from rich.text import Text
+    from ..report import text_table
 
-    t = Table(title=Text(f"Speed on {speed['checks'].get('vehicle')} (medians)"),
-              header_style="bold")
-    for c in ("what", "per call", "ratio to plan()", "note"):
-        t.add_column(c, justify="left" if c in ("what", "note") else "right")
+    rows = []
     for e in speed["entries"]:
         v = e["median_s"]
         per = "-" if not math.isfinite(v) else (f"{v * 1e9:.1f} ns" if v < 1e-6 else
                                                 f"{v * 1e6:.2f} us" if v < 1e-3 else
                                                 f"{v * 1e3:.2f} ms")
         r = e.get("ratio")
-        t.add_row(Text(e["name"]), Text(per),
-                  Text("-" if r is None or not math.isfinite(r) else f"{r:.3g}"),
-                  Text(str(e.get("note", ""))))
-    return t
+        rows.append((e["name"], per, "-" if r is None or not math.isfinite(r) else f"{r:.3g}",
+                     str(e.get("note", ""))))
+    return text_table(f"Speed on {speed['checks'].get('vehicle')} (medians)",
+                      ("what", ("per call", "right"), ("ratio to plan()", "right"), "note"),
+                      rows)
 
 
 def run(args: argparse.Namespace, console: Any) -> int:

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .options import EXIT_OK, EXIT_USAGE, Parents, describe, say
+from .options import EXIT_OK, Parents, describe, say
 
 NAME = "track"
 
@@ -32,54 +32,29 @@ def _metric_cell(k: str, v: Any) -> str:
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
-    from rich.table import Table
-    from rich.text import Text
+    from tot_control.figures import write_paper_figures
 
     from .. import interrupt
-    from ..report import environment, write_report
+    from ..engine import status_display
+    from ..report import environment, text_table, write_report
 
-    try:
-        from tot_control.figures import write_paper_figures
-    except ImportError as exc:
-        say(console, f"tot_control.figures is not available: {exc}", "red")
-        return EXIT_USAGE
     t0 = time.perf_counter()
     out = args.out / "track"
     what = ("track: simulating the paper's Simulations 1-3 and the comparisons"
             + ("" if args.no_sweep else ", then the derating and noise sweeps"))
-    if args.no_progress or not console.is_terminal:
-        say(console, what + " ...")
+    with status_display(console, what, not args.no_progress):
         paths = write_paper_figures(out, sweep=not args.no_sweep)
-    else:
-        with console.status(Text(what + " ... 0 s"), spinner="dots") as st:
-            import threading
-
-            stop = threading.Event()
-
-            def tick() -> None:  # the elapsed time, so that a long run visibly progresses
-                while not stop.wait(1.0):
-                    st.update(Text(f"{what} ... {time.perf_counter() - t0:.0f} s"))
-
-            th = threading.Thread(target=tick, daemon=True)
-            th.start()
-            try:
-                paths = write_paper_figures(out, sweep=not args.no_sweep)
-            finally:
-                stop.set()
     interrupt.checkpoint()
-    t = Table(title=Text("Closed-loop tracking (tot_control, paper Simulations 1-3)"),
-              header_style="bold")
-    t.add_column("run")
-    t.add_column("metrics (the first six; all in tot_control_metrics.json)")
+    rows = []
     js = [Path(p) for p in paths if str(p).endswith(".json")]
     if js:
         data = json.loads(js[0].read_text())
         runs = data.get("runs", data)
-        for k, v in runs.items():
-            if isinstance(v, dict):
-                t.add_row(Text(k), Text(", ".join(_metric_cell(kk, vv)
-                                                  for kk, vv in list(v.items())[:6])))
-    console.print(t)
+        rows = [(k, ", ".join(_metric_cell(kk, vv) for kk, vv in list(v.items())[:6]))
+                for k, v in runs.items() if isinstance(v, dict)]
+    console.print(text_table("Closed-loop tracking (tot_control, paper Simulations 1-3)",
+                             ("run", "metrics (the first six; all in tot_control_metrics.json)"),
+                             rows))
     figs = [Path(p) for p in paths if str(p).endswith(".png")]
     wall = time.perf_counter() - t0
     write_report(out, title="tot-bench track", env=environment(), command=args.command_line,
