@@ -153,3 +153,35 @@ def test_the_default_suite_runs_and_counts_the_coupled_part(tmp_path, monkeypatc
     assert "| a table |" in rep and "[coupled/report.md](coupled/report.md)" in rep
     data = json.loads((tmp_path / "results.json").read_text())
     assert data["failures"] == ["coupled: npsauv 90 deg: injected"]
+
+
+def test_ctrl_c_in_the_default_suite_part_says_what_is_kept(tmp_path, monkeypatch, capsys):
+    from benchmarks.engine import append_jsonl, start_jsonl
+
+    def part(out, console, command, progress=True):
+        jl = start_jsonl(out / "coupled" / "coupled.jsonl")
+        append_jsonl(jl, {"key": "v 10", "dpsi_deg": 10.0})
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench, "default_suite_part", part)
+    argv = ["compare", "--presets", "paper", "--label", "5D+", "--N", "25", "--with-coupled",
+            "--with-autopilot", "--no-figures", "--no-progress", "--out", str(tmp_path)]
+    assert main(argv) == 130
+    err = capsys.readouterr().err
+    assert "1 finished case(s) are kept in" in err and "compare.jsonl" in err
+    assert "coupled: 1 finished row(s) are kept in" in err
+    assert "autopilot" not in err  # it had not started
+    assert not (tmp_path / "report.md").exists()
+
+
+def test_user_text_is_printed_verbatim(tmp_path, capsys):
+    src = (Path(bench.__file__).parents[1] / "tot_vehicle" / "vehicles" /
+           "remus100_prestero.toml").read_text()
+    f = tmp_path / "v[x].toml"
+    f.write_text(src.replace('name = "remus100_prestero"', 'name = "[bold]evil[/] :smile:"'))
+    assert main(["coupled", "--coupled-presets", "none", "--coupled-vehicle", str(f),
+                 "--degrees", "30", "--rudder-rates", "none", "--no-figures", "--no-progress",
+                 "--out", str(tmp_path / "o[/]")]) == 0
+    out = capsys.readouterr().out
+    assert "[bold]evil[/] :smile:: closed form vs coupled minimum-time turn" in out
+    assert f"wrote {tmp_path / 'o[/]'}/coupled/report.md" in out
