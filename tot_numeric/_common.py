@@ -1,10 +1,17 @@
-"""Shared pieces of the numeric solvers: input checks, collocation coefficients, Ipopt options,
-and access to the closed-form planner of :mod:`tot_closedform` (optional at run time)."""
+"""Shared pieces of the numeric solvers: input checks, collocation coefficients, Ipopt options
+(and their validation), and access to the closed-form planner of :mod:`tot_closedform`
+(optional at run time)."""
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import math
-from collections.abc import Callable
+import os
+import re
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
 from functools import lru_cache
 from typing import Any
 
@@ -20,11 +27,12 @@ __all__ = [
     "collocation_coefficients",
     "get_plan",
     "ipopt_converged",
+    "validate_ipopt_options",
     "validate_request",
 ]
 
 #: Ipopt options used unless overridden: silent, tight tolerances (the multiphase target is a
-#: relative arrival-time error of 1e-8, DESIGN.md section 5).
+#: relative arrival-time error of 1e-8, ``docs/numeric.md``).
 IPOPT_DEFAULTS: dict[str, Any] = {
     "print_level": 0,
     "sb": "yes",
@@ -85,7 +93,7 @@ def validate_request(model: Any, psi0: float, psi3: float, r0: float, r3: float,
         ``r_max <= 0`` or ``u_rate_max <= 0``.
     UnreachableStateError
         ``r0`` or ``r3`` is not strictly between the terminal rates under ``u_min`` and
-        ``u_max`` (no trajectory can start or end there, DESIGN.md section 3), or exceeds
+        ``u_max`` (no trajectory can start or end there, ``docs/structure.md``), or exceeds
         ``r_max``.
     """
     psi0, psi3, r0, r3, r_max = validate_plan_request(model, psi0, psi3, r0, r3, r_max)
@@ -140,9 +148,124 @@ def collocation_coefficients(degree: int, scheme: str) -> tuple[np.ndarray, np.n
 
 
 def merge_ipopt_options(user: dict[str, Any] | None) -> dict[str, Any]:
-    """Ipopt defaults updated with the caller's options (keys with or without ``ipopt.``)."""
+    """Ipopt defaults updated with the caller's options (keys with or without ``ipopt.``;
+    check them first with :func:`validate_ipopt_options`)."""
     opts = dict(IPOPT_DEFAULTS)
     given = {(k[6:] if k.startswith("ipopt.") else k): v for k, v in (user or {}).items()}
     opts.update(given)
     opts["_user"] = given  # kept so that warm-start presets cannot override the caller
     return opts
+
+
+# ---------------------------------------------------------------------- Ipopt option checks
+_VALID_OPTION_SETS: set[tuple[tuple[str, str], ...]] = set()
+
+
+@contextlib.contextmanager
+def _captured_stdout() -> Iterator[dict[str, str]]:
+    """Redirect the process's file descriptor 1 (where Ipopt prints) into a temporary file
+    for the duration; the yielded dict gets what was printed as ``"text"`` at the exit."""
+    out = {"text": ""}
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        with contextlib.suppress(AttributeError, ValueError):  # stdout closed or replaced
+            sys.stdout.flush()
+        try:
+            saved = os.dup(1)
+        except OSError:  # pragma: no cover - no fd 1 (embedded interpreter)
+            yield out
+            return
+        os.dup2(tmp.fileno(), 1)
+        try:
+            yield out
+        finally:
+            with contextlib.suppress(Exception):  # flush C stdio before switching back
+                ctypes.CDLL(None).fflush(None)
+            os.dup2(saved, 1)
+            os.close(saved)
+            tmp.seek(0)
+            out["text"] = tmp.read().decode("utf-8", "replace")
+
+
+def _probe(options: dict[str, Any]) -> tuple[str | None, str]:
+    """Build and run a one-variable Ipopt problem with ``options``; ``(error or None, what
+    Ipopt printed)``. ``error`` is CasADi's message, or ``"Invalid_Option"`` when Ipopt
+    accepted the options at build time but refused them at the solve (e.g. an unavailable
+    linear solver)."""
+    x = ca.SX.sym("x")
+    error: str | None = None
+    with _captured_stdout() as printed:
+        try:
+            solver = ca.nlpsol("ipopt_option_probe", "ipopt", {"x": x, "f": (x - 1.0) ** 2},
+                               {"ipopt": options, "print_time": False, "error_on_fail": False})
+            solver(x0=0.0)
+            if solver.stats().get("return_status") == "Invalid_Option":
+                error = "Invalid_Option"
+        except RuntimeError as exc:
+            error = str(exc)
+    return error, printed["text"]
+
+
+def _allowed_from_ipopt(name: str, printed: str) -> str:
+    """The allowed values of option ``name`` from Ipopt's own documentation text."""
+    m = re.search(r"###\s*" + re.escape(name) + r"\s*\(([^)]*)\)\s*###(.*?)(?:\n\s*\n|\Z)",
+                  printed, re.S)
+    if not m:
+        return "a value of the type and range Ipopt expects for this option"
+    kind, body = m.group(1).strip(), m.group(2)
+    rng = re.search(r"^\s*(\S+\s*<=?\s*\(.*?\)\s*<=?\s*\S+)\s*$", body, re.M)
+    if rng:
+        return f"{kind.lower()} in {rng.group(1)} (default in parentheses)"
+    settings = re.findall(r"^\t(\S+)(?: \(|$)", body, re.M)
+    if settings:
+        return f"one of {', '.join(settings)}"
+    return f"a valid {kind.lower()}"
+
+
+def validate_ipopt_options(user: dict[str, Any] | None) -> dict[str, Any]:
+    """Check the caller's Ipopt options before any NLP is built; return them as given.
+
+    Every option set is tried once on a one-variable problem (with Ipopt's output captured);
+    when Ipopt or CasADi refuses it, each option is tried on its own to name the culprit.
+
+    Raises
+    ------
+    InvalidParameterError
+        ``ipopt_options`` is not a dict with string keys, names an option Ipopt does not have,
+        or gives one a value of the wrong type or out of its range (the message names the
+        option, the value and Ipopt's allowed range).
+    """
+    if user is None:
+        return {}
+    if not isinstance(user, dict):
+        raise InvalidParameterError("ipopt_options", user, "None or a dict of Ipopt options")
+    for key in user:
+        if not isinstance(key, str) or not key or key.startswith("_"):
+            raise InvalidParameterError("ipopt_options", user,
+                                        "a dict whose keys are Ipopt option names",
+                                        f"bad key {key!r}")
+    given = {(k[6:] if k.startswith("ipopt.") else k): v for k, v in user.items()}
+    frozen = tuple(sorted((k, repr(v)) for k, v in given.items()))
+    if not given or frozen in _VALID_OPTION_SETS:
+        return dict(user)
+    base = {**IPOPT_DEFAULTS, "max_iter": 3}
+    error, _ = _probe({**base, **given})
+    if error is None:
+        _VALID_OPTION_SETS.add(frozen)
+        return dict(user)
+    for key, value in given.items():
+        err, printed = _probe({**base, key: value})
+        if err is None:
+            continue
+        if "No such IPOPT option" in err:
+            raise InvalidParameterError(f"ipopt_options[{key!r}]", value,
+                                        "the name of an Ipopt option",
+                                        f"Ipopt has no option {key!r}") from None
+        if err == "Invalid_Option":
+            raise InvalidParameterError(f"ipopt_options[{key!r}]", value,
+                                        "a setting this Ipopt build supports",
+                                        "Ipopt refused it at the solve (Invalid_Option)") from None
+        detail = "type mismatch" if "type mismatch" in err else "Ipopt refused the value"
+        raise InvalidParameterError(f"ipopt_options[{key!r}]", value,
+                                    _allowed_from_ipopt(key, printed), detail) from None
+    raise InvalidParameterError("ipopt_options", user, "a combination of options Ipopt accepts",
+                                f"refused together: {error.splitlines()[-1][:200]}")

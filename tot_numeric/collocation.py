@@ -1,4 +1,4 @@
-"""Single-phase direct collocation with free final time (DESIGN.md section 5).
+"""Single-phase direct collocation with free final time (``docs/numeric.md``, "Collocation").
 
 Scaled time ``tau = t / T`` on ``[0, 1]``, ``N`` uniform intervals, Radau IIA or Gauss-Legendre
 collocation of degree ``d`` for the state ``(psi, r)``; the torque is piecewise constant per
@@ -9,11 +9,13 @@ the holding torque of ``r0`` and ``r3`` (the vehicle is in equilibrium before an
 manoeuvre). No closed form exists with a slew limit: this is the case where the numeric solver
 is the only answer.
 
-The quadratic damping ``r|r|`` is not twice differentiable at ``r = 0``; it is replaced by
-``r sqrt(r^2 + eps^2)`` (``eps`` = ``smooth_eps``, default ``1e-4`` rad/s), which is smooth,
-odd, and differs from ``r|r|`` by less than ``eps^2 / 2`` everywhere (5e-9 rad^2/s^2 by default,
-far below the discretisation error), so Ipopt converges on overshoot and reversal manoeuvres
-where ``r`` crosses zero. The re-integration that gives the defect uses the exact ``r|r|``.
+The quadratic damping ``r|r|`` is not twice differentiable at ``r = 0``; the model
+(:func:`tot_closedform.dynamics.yaw_acceleration`) is evaluated with ``absf(r) =
+sqrt(r^2 + eps^2)``, i.e. ``r|r|`` becomes ``r sqrt(r^2 + eps^2)`` (``eps`` = ``smooth_eps``,
+default ``1e-4`` rad/s), which is smooth, odd, and differs from ``r|r|`` by less than
+``eps^2 / 2`` everywhere (5e-9 rad^2/s^2 by default, far below the discretisation error), so
+Ipopt converges on overshoot and reversal manoeuvres where ``r`` crosses zero. The
+re-integration that verifies the result uses the exact ``|r|``.
 """
 
 from __future__ import annotations
@@ -25,14 +27,16 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from tot_closedform.dynamics import holding_torque, yaw_acceleration
 from tot_closedform.model import YawModel
 
 from ._common import BoundaryConditions, collocation_coefficients, ipopt_converged
-from .verify import final_defect, resimulate
+from .multiphase import final_dual_infeasibility
+from .result import ControlHistory
 
 __all__ = ["CollocationNLP"]
 
-_N_PARAMS = 8  # a, b, psi0, psi3, r0, r3, eps, (unused slot kept for layout stability)
+_N_PARAMS = 8  # a, b, alpha, psi0, psi3, r0, r3, eps
 
 
 class CollocationNLP:
@@ -67,7 +71,7 @@ class CollocationNLP:
         tau, C, D, _ = collocation_coefficients(d, scheme)
         self.tau = tau
         p = ca.SX.sym("p", _N_PARAMS)
-        a, b, psi0, psi3, r0, r3, eps = (p[i] for i in range(7))
+        a, b, alpha, psi0, psi3, r0, r3, eps = (p[i] for i in range(_N_PARAMS))
         nx = 3 if slew else 2
         T = ca.SX.sym("T")
         X = ca.SX.sym("X", nx, N * (d + 1))  # column k*(d+1)+m: interval k, point m
@@ -75,14 +79,17 @@ class CollocationNLP:
         U = ca.SX.sym("U", N)  # c_k = u_k/alpha (no slew) or w_k = (du/dt)_k/alpha (slew)
         h = 1.0 / N
 
-        def rdot(r: ca.SX, c: ca.SX) -> ca.SX:
-            return a * r * ca.sqrt(r * r + eps * eps) + b * r + c
+        def smooth_abs(r: ca.SX) -> ca.SX:
+            return ca.sqrt(r * r + eps * eps)
+
+        def rdot(r: ca.SX, c: ca.SX) -> ca.SX:  # c = u/alpha, the NLP's torque variable
+            return yaw_acceleration(r, alpha * c, a, b, alpha, absf=smooth_abs)
 
         g = []
         g.append(X[0, 0] - psi0)
         g.append(X[1, 0] - r0)
-        if slew:
-            g.append(X[2, 0] + (a * r0 * ca.fabs(r0) + b * r0))  # c(0) = hold(r0)/alpha
+        if slew:  # the torque starts and ends at the holding torque (exact |r|: parameters)
+            g.append(X[2, 0] - holding_torque(r0, a, b, alpha) / alpha)
         for k in range(N):
             cols = [X[:, k * (d + 1) + m] for m in range(d + 1)]
             for m in range(1, d + 1):
@@ -98,7 +105,7 @@ class CollocationNLP:
         g.append(XN[0] - psi3)
         g.append(XN[1] - r3)
         if slew:
-            g.append(XN[2] + (a * r3 * ca.fabs(r3) + b * r3))
+            g.append(XN[2] - holding_torque(r3, a, b, alpha) / alpha)
         x = ca.vertcat(T, ca.vec(X), XN, U)
         gg = ca.vertcat(*g)
         self.n_x = x.size1()
@@ -171,7 +178,7 @@ class CollocationNLP:
         t0 = time.perf_counter()
         lbx, ubx = self.bounds(model, bc)
         x0 = np.clip(self.initial_vector(model, bc, T_guess, state), lbx, ubx)
-        p = [model.a, model.b, bc.psi0, bc.psi3, bc.r0, bc.r3, self.smooth_eps, 0.0]
+        p = [model.a, model.b, model.alpha, bc.psi0, bc.psi3, bc.r0, bc.r3, self.smooth_eps]
         t_ip = time.perf_counter()
         sol = self.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         t_ip = time.perf_counter() - t_ip
@@ -181,6 +188,7 @@ class CollocationNLP:
         out = self._extract(model, bc, x)
         out.update(status=status, converged=ipopt_converged(status) and bool(stats["success"]),
                    iterations=int(stats.get("iter_count", 0)),
+                   inf_du=final_dual_infeasibility(stats),
                    solve_time_s=time.perf_counter() - t0, ipopt_time_s=t_ip,
                    structure=("collocation",), x=x)
         return out
@@ -202,47 +210,71 @@ class CollocationNLP:
         if self.slew:
             u = np.append(Xk[2], XN[2]) * model.alpha
             c_nodes = np.append(X.reshape(nx, N, d + 1)[2, :, 0], XN[2])
-            u_iv = 0.5 * (c_nodes[:-1] + c_nodes[1:]) * model.alpha  # interval mean torque
-            xf = resimulate(model, bc.psi0, bc.r0, h, c_nodes[:1] * model.alpha,
-                            slew_rates=U * model.alpha)[-1]
+            u_nodes = np.clip(c_nodes * model.alpha, model.u_min, model.u_max)
+            u_iv = 0.5 * (u_nodes[:-1] + u_nodes[1:])  # interval mean torque
+            control = ControlHistory(durations=h, u=u_nodes[:-1],
+                                     du_dt=np.diff(u_nodes) / max(T / N, 1e-300))
+            # ramping intervals: at the slew limit, or changing by a step's worth in one
+            changing = ((np.abs(control.du_dt) > 0.5 * (bc.u_rate_max or math.inf))
+                        | (np.abs(np.diff(u_nodes)) > 0.05 * (model.u_max - model.u_min)))
         else:
-            u_iv = U * model.alpha
+            u_iv = np.clip(U * model.alpha, model.u_min, model.u_max)
             u = np.append(np.repeat(u_iv, int(keep.sum())), u_iv[-1])
-            xf = resimulate(model, bc.psi0, bc.r0, h, u_iv)[-1]
+            control = ControlHistory(durations=h, u=u_iv)
+            changing = None
         return {
             "duration": T,
-            "switch_times": estimate_switch_times(u_iv, T / N, model.u_max - model.u_min),
+            "switch_times": estimate_switch_times(u_iv, T / N, model.u_max - model.u_min,
+                                                  changing=changing),
             "t": t,
             "psi": psi,
             "r": r,
             "u": u,
             "interval_torque": u_iv,
-            "defect": final_defect(xf, bc.psi3, bc.r3),
-            "resimulated_final_state": xf,
+            "control": control,
         }
 
 
-def estimate_switch_times(u: np.ndarray, h: float, u_range: float,
-                          jump: float = 0.05) -> tuple[float, ...]:
-    """Torque-change times of a piecewise-constant torque on a uniform mesh of step ``h``.
+def estimate_switch_times(u: np.ndarray, h: float, u_range: float, jump: float = 0.05,
+                          changing: np.ndarray | None = None) -> tuple[float, ...]:
+    """Torque-change times (s) of a torque given per interval on a uniform mesh of step ``h``.
 
-    Boundaries where the torque jumps by more than ``jump * u_range`` are grouped into runs;
-    each run between plateau levels ``u_before`` and ``u_after`` gives one switch time, placed so
-    that a single step at it has the same torque integral as the run's intermediate values."""
+    Intervals in a change are grouped into runs: without ``changing``, the boundaries where the
+    torque ``u`` (N m, per interval) jumps by more than ``jump * u_range``; with it (the slew
+    limit, where the torque ramps over many intervals), the intervals flagged in ``changing``.
+    Each run between plateau levels ``u_before`` and ``u_after`` gives one switch time, placed
+    so that a single step at it has the same torque integral as the run's intermediate values.
+    A ramp that starts at ``t = 0`` or ends at ``t = T`` (from or to a holding torque) is not a
+    switch. These are estimates (``docs/numeric.md``): within about 0.06 ``h`` of the exact
+    switch measured on bang-bang manoeuvres."""
     n = u.size
-    big = np.flatnonzero(np.abs(np.diff(u)) > jump * u_range)  # jump between k and k+1
+    if changing is None:
+        big = np.flatnonzero(np.abs(np.diff(u)) > jump * u_range)  # jump between k and k+1
+        runs = _runs(big)
+        spans = [(first, last + 1) for first, last in runs]  # plateau intervals around it
+    else:
+        spans = [(first - 1, last + 1) for first, last in _runs(np.flatnonzero(changing))]
     out: list[float] = []
-    i = 0
-    while i < big.size:
-        j = i
-        while j + 1 < big.size and big[j + 1] == big[j] + 1:
-            j += 1
-        first, last = big[i], big[j] + 1  # plateau intervals around the run
-        ub, ua = u[first], u[min(last, n - 1)]
+    for first, last in spans:
+        if first < 0 or last > n - 1:
+            continue  # a ramp from the initial or to the final holding torque
+        ub, ua = u[first], u[last]
         t_sw = (first + 1) * h
         if ub != ua:
             for k in range(first + 1, last):
                 t_sw += h * float(np.clip((u[k] - ua) / (ub - ua), 0.0, 1.0))
         out.append(t_sw)
-        i = j + 1
     return tuple(out)
+
+
+def _runs(idx: np.ndarray) -> list[tuple[int, int]]:
+    """Runs of consecutive integers in the sorted ``idx``: ``[(first, last), ...]``."""
+    out: list[tuple[int, int]] = []
+    i = 0
+    while i < idx.size:
+        j = i
+        while j + 1 < idx.size and idx[j + 1] == idx[j] + 1:
+            j += 1
+        out.append((int(idx[i]), int(idx[j])))
+        i = j + 1
+    return out

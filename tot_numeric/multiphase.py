@@ -1,18 +1,19 @@
 """Multi-phase direct collocation: one phase per arc, the torque fixed to its bang value.
 
-Each *subphase* is one arc with constant torque and a yaw rate of one sign, so the model is
-smooth on it: ``r' = s a r^2 + b r + c`` with ``s = sign(r)`` (the ``r|r|`` kink at ``r = 0`` is
-never inside a subphase; an arc that crosses ``r = 0`` is split there, with ``r = 0`` imposed at
-the split, DESIGN.md section 3). Every subphase has its own duration variable and a uniform mesh
-of ``intervals`` collocation intervals of the given degree in scaled time; a cruise at the rate
-limit ``s r_max`` (holding torque, DESIGN.md section 2) is a single duration variable. The
-minimum of the summed durations is found by Ipopt. With the torque fixed, the only error left is
-the collocation's (DESIGN.md section 5: Radau degree 3 with 10 intervals per arc gives 2e-8).
+Each *subphase* is one arc with constant torque and a yaw rate of one sign ``s``, so the model
+is smooth on it: :func:`tot_closedform.dynamics.yaw_acceleration` with ``absf = s r`` gives
+``r' = s a r^2 + b r + u/alpha`` (the ``r|r|`` kink at ``r = 0`` is never inside a subphase; an
+arc that crosses ``r = 0`` is split there, with ``r = 0`` imposed at the split). Every subphase
+has its own duration variable and a mesh of ``intervals`` collocation intervals of the given
+degree in scaled time, graded to the guess (:func:`graded_mesh`); a cruise at the rate limit
+``s r_max`` (holding torque) is a single duration variable. Ipopt minimises the summed
+durations. With the torque fixed, the only error left is the collocation's. See
+``docs/numeric.md``, "Multiphase".
 
 A *structure* is a tuple of subphase codes: ``"max+"``, ``"max-"``, ``"min+"``, ``"min-"``
 (torque ``u_max`` or ``u_min``, rate sign), ``"cruise+"``, ``"cruise-"``. It comes from
 :func:`tot_closedform.plan` when available (:func:`structure_from_plan`), else every candidate
-of :func:`candidate_structures` is solved and the fastest converged one kept.
+of :func:`candidate_structures` is solved and the fastest verified one kept.
 """
 
 from __future__ import annotations
@@ -26,10 +27,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from tot_closedform.dynamics import yaw_acceleration
 from tot_closedform.model import YawModel
 
 from ._common import BoundaryConditions, collocation_coefficients, ipopt_converged
-from .verify import final_defect, resimulate
+from .result import ControlHistory
 
 __all__ = [
     "MultiphaseNLP",
@@ -54,7 +56,7 @@ def _evaluate(state: Any, requests: list[tuple[int, np.ndarray]]
         return many(requests)
     return [state(j, tt) for j, tt in requests]
 
-_N_PARAMS = 9  # a, b, c_max, c_min, psi0, psi3, r0, r3, r_max
+_N_PARAMS = 10  # a, b, alpha, u_max, u_min, psi0, psi3, r0, r3, r_max
 
 #: Ipopt options for a start from the closed form (see :meth:`MultiphaseNLP.solver`).
 WARM_IPOPT: dict[str, Any] = {"mu_strategy": "monotone", "mu_init": 1e-9,
@@ -107,7 +109,7 @@ class MultiphaseNLP:
         self.tau = tau
         n_bang = sum(1 for code in self.structure if not _is_cruise(code))
         p = ca.SX.sym("p", _N_PARAMS + n_bang * K)
-        a, b, c_max, c_min, psi0, psi3, r0, r3, r_max = (p[i] for i in range(_N_PARAMS))
+        a, b, alpha, u_max, u_min, psi0, psi3, r0, r3, r_max = (p[i] for i in range(_N_PARAMS))
         i_mesh = _N_PARAMS  # mesh fractions of each bang subphase follow (sum 1 each)
         xs: list[ca.SX] = []
         g: list[ca.SX] = []
@@ -141,7 +143,11 @@ class MultiphaseNLP:
                 subs.append(_Sub(code, iT, None, None))
                 continue
             s = _sign(code)
-            c = c_max if code.startswith("max") else c_min
+            u = u_max if code.startswith("max") else u_min
+
+            def absf(r: ca.SX, s: int = s) -> ca.SX:  # |r| on an arc of rate sign s
+                return s * r
+
             idx = np.zeros((K, d + 1, 2), dtype=int)
             X = [[None] * (d + 1) for _ in range(K)]
             for k in range(K):
@@ -165,7 +171,7 @@ class MultiphaseNLP:
                     dr = sum(C[l, m] * X[k][l][1] for l in range(d + 1))
                     rk = X[k][m][1]
                     g.append(dpsi - h * T * rk)
-                    g.append(dr - h * T * (s * a * rk * rk + b * rk + c))
+                    g.append(dr - h * T * yaw_acceleration(rk, u, a, b, alpha, absf=absf))
                 nxt = X[k + 1][0] if k + 1 < K else (pe, re)
                 g.append(nxt[0] - sum(D[l] * X[k][l][0] for l in range(d + 1)))
                 g.append(nxt[1] - sum(D[l] * X[k][l][1] for l in range(d + 1)))
@@ -275,8 +281,8 @@ class MultiphaseNLP:
         lbx, ubx = self.bounds(bc.r_max)
         x0, meshes = self.initial_vector(guess, graded)
         x0 = np.clip(x0, lbx, ubx)
-        p = np.concatenate([[model.a, model.b, model.c_max, model.c_min, bc.psi0, bc.psi3,
-                             bc.r0, bc.r3, rm if math.isfinite(rm) else 0.0], *meshes])
+        p = np.concatenate([[model.a, model.b, model.alpha, model.u_max, model.u_min, bc.psi0,
+                             bc.psi3, bc.r0, bc.r3, rm if math.isfinite(rm) else 0.0], *meshes])
         t_ip = time.perf_counter()
         sol = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         t_ip = time.perf_counter() - t_ip
@@ -286,6 +292,7 @@ class MultiphaseNLP:
         out = self._extract(model, bc, x, meshes)
         out.update(status=status, converged=ipopt_converged(status) and bool(stats["success"]),
                    iterations=int(stats.get("iter_count", 0)),
+                   inf_du=final_dual_infeasibility(stats),
                    solve_time_s=time.perf_counter() - t0, structure=self.structure,
                    x=x, meshes=meshes, ipopt_time_s=t_ip, build_time_s=build)
         return out
@@ -328,17 +335,22 @@ class MultiphaseNLP:
             t_cur += T
         total = float(sum(durations))
         # torque changes: boundaries between different kinds, ignoring (near-)empty subphases
-        switch_times = []
+        # (a duration Ipopt drove to its zero bound)
         tiny = 1e-10 * max(total, 1e-300)
-        t_acc = 0.0
-        prev_kind = None
-        for T, kind in zip(durations, kinds, strict=True):
-            if T > tiny:
-                if prev_kind is not None and kind != prev_kind:
-                    switch_times.append(t_acc)
-                prev_kind = kind
-            t_acc += T
-        xf = resimulate(model, bc.psi0, bc.r0, np.array(durations), np.array(torques))[-1]
+        phase_kinds: list[str] = []
+        phase_subs: list[list[int]] = []
+        for j, (T, kind) in enumerate(zip(durations, kinds, strict=True)):
+            if T <= tiny:
+                continue
+            if phase_kinds and phase_kinds[-1] == kind and phase_subs[-1][-1] == j - 1:
+                phase_subs[-1].append(j)
+            elif phase_kinds and phase_kinds[-1] == kind:  # same kind across an empty one
+                phase_subs[-1].extend(range(phase_subs[-1][-1] + 1, j + 1))
+            else:
+                phase_kinds.append(kind)
+                phase_subs.append([j])
+        starts = np.append(0.0, np.cumsum(durations))
+        switch_times = tuple(float(starts[subs[0]]) for subs in phase_subs[1:])
         sizes = np.array([a.size for a in ts])
         ends = np.cumsum(sizes)
         return {
@@ -346,14 +358,22 @@ class MultiphaseNLP:
             "slices": [(int(e - n), int(e)) for e, n in zip(ends, sizes, strict=True)],
             "durations": np.array(durations),
             "torques": np.array(torques),
-            "switch_times": tuple(switch_times),
+            "control": ControlHistory(durations=np.array(durations), u=np.array(torques)),
+            "phase_groups": [(k, subs) for k, subs in zip(phase_kinds, phase_subs, strict=True)],
+            "switch_times": switch_times,
             "t": np.concatenate(ts),
             "psi": np.concatenate(psis),
             "r": np.concatenate(rs),
             "u": np.concatenate(us),
-            "defect": final_defect(xf, bc.psi3, bc.r3),
-            "resimulated_final_state": xf,
         }
+
+
+def final_dual_infeasibility(stats: dict[str, Any]) -> float:
+    """Ipopt's unscaled dual infeasibility at its last iterate (``inf`` if not reported)."""
+    try:
+        return float(stats["iterations"]["inf_du"][-1])
+    except (KeyError, IndexError, TypeError):
+        return math.inf
 
 
 _N_MONITOR = 256
@@ -556,10 +576,9 @@ def heuristic_guess(model: YawModel, bc: BoundaryConditions, structure: Structur
         if cd.startswith("cruise"):
             durations.append(0.0)
             continue
-        c = model.c_max if cd.startswith("max") else model.c_min
-        rmid = 0.5 * (ra + rb)
-        acc = abs(c + model.a * rmid * abs(rmid) + model.b * rmid)
-        durations.append(abs(rb - ra) / max(acc, 0.2 * abs(c)))
+        u = model.u_max if cd.startswith("max") else model.u_min
+        acc = abs(float(model.f(0.5 * (ra + rb), u)))
+        durations.append(abs(rb - ra) / max(acc, 0.2 * abs(u / model.alpha)))
     psis = [bc.psi0]
     for T, ra, rb in zip(durations, starts, ends, strict=True):
         psis.append(psis[-1] + 0.5 * (ra + rb) * T)

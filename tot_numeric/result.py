@@ -1,14 +1,24 @@
 """The result objects of the numeric minimum-time solvers (:class:`ManoeuvreResult`,
-:class:`MinTimeResult`)."""
+:class:`MinTimeResult`) and the control history they carry (:class:`ControlHistory`).
+
+See ``docs/numeric.md`` for what ``success`` means and ``docs/api.md`` for the trajectory
+interface every result implements.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-__all__ = ["ManoeuvreResult", "MinTimeResult"]
+from tot_closedform.dynamics import yaw_acceleration
+from tot_closedform.errors import InvalidParameterError
+from tot_closedform.model import YawModel
+from tot_closedform.trajectory import TrajectoryState
+
+__all__ = ["ControlHistory", "ManoeuvreResult", "MinTimeResult"]
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -26,15 +36,19 @@ class ManoeuvreResult:
         True only when the solver converged **and** the result was verified at the problem's
         own scale: the independent re-integration :attr:`defect` is within :attr:`defect_tol`
         and, where an exact optimum is known, the duration is not shorter than it allows
-        (``docs/numeric.md``).
+        (``docs/numeric.md``, "What success means").
     status : str
-        The solver's return status (e.g. Ipopt's ``"Solve_Succeeded"``).
+        The solver's return status (e.g. Ipopt's ``"Solve_Succeeded"``), or one of tot's own:
+        ``"Trivial_Zero_Move"`` (nothing to solve) and ``"Solved_To_Double_Precision"`` (Ipopt
+        stopped because its step fell below what double precision resolves, and the point
+        passed every verification; Ipopt's own status is in ``info["ipopt_status"]``).
     message : str
         Human-readable summary: what converged, what was checked, why not a success.
     duration : float
         Arrival time ``T`` (s).
     switch_times : tuple of float
-        Times (s, from the start) at which the input changes, inside ``(0, duration)``.
+        Times (s, from the start) at which the input changes, inside ``(0, duration)``; a
+        split of an arc at ``r = 0`` is not a switch.
     phases : tuple
         The phases in order (:class:`tot_closedform.Phase` for yaw results), each with its
         duration stored exactly.
@@ -46,13 +60,16 @@ class ManoeuvreResult:
     method : str
         The formulation (``"multiphase"``, ``"collocation"``, ...).
     defect : float
-        Final-state error of the independent re-integration of the returned input.
+        Dimensionless verification defect: the largest error of the independent
+        re-integration of the returned input (final state, path limits), each component
+        divided by its scale (heading span, rate scale, torque range; ``docs/numeric.md``).
+        The absolute components are in ``info["defect_components"]``.
     defect_tol : float
-        The tolerance :attr:`defect` was held to (at the problem's scale).
+        The relative tolerance :attr:`defect` was held to.
     structure : tuple of str
         The phase sequence solved.
     info : dict
-        Extra details (candidates tried, solver statistics, parameters).
+        Extra details (candidates tried, solver statistics, scales, the exact bound).
 
     Results compare by identity (``eq=False``): they hold numpy arrays.
     """
@@ -84,6 +101,8 @@ class ManoeuvreResult:
 
     def __getitem__(self, key: str) -> Any:
         """Dictionary-style access, as for scipy's ``OptimizeResult``."""
+        if key.startswith("_"):
+            raise KeyError(key)
         try:
             return getattr(self, key)
         except AttributeError:
@@ -91,7 +110,38 @@ class ManoeuvreResult:
 
     def keys(self) -> list[str]:
         """Names of the result fields."""
-        return [f for f in self.__dataclass_fields__ if f != "info"]
+        return [f for f in self.__dataclass_fields__ if f != "info" and not f.startswith("_")]
+
+
+@dataclass(frozen=True, eq=False)
+class ControlHistory:
+    """The input a numeric solver returned, as the re-integration and :meth:`MinTimeResult.at`
+    apply it: consecutive segments, each with a torque that is constant (no slew limit) or
+    linear in time (slew limit).
+
+    Attributes
+    ----------
+    durations : (M,) ndarray
+        Segment durations (s), ``>= 0``.
+    u : (M,) ndarray
+        Torque at the start of each segment (N m), within ``[u_min, u_max]``.
+    du_dt : (M,) ndarray or None
+        Torque rate on each segment (N m/s), or ``None`` for a piecewise-constant torque.
+    """
+
+    durations: np.ndarray
+    u: np.ndarray
+    du_dt: np.ndarray | None = None
+
+    @property
+    def slew(self) -> bool:
+        """True for a continuous, piecewise-linear torque."""
+        return self.du_dt is not None
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        """Segment boundaries (s from the start), ``M + 1`` values from 0."""
+        return np.append(0.0, np.cumsum(self.durations))
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -105,10 +155,91 @@ class MinTimeResult(ManoeuvreResult):
     t, psi, r, u : numpy.ndarray
         Time (s), heading (rad), yaw rate (rad/s) and torque (N m) on the solution grid (mesh
         and collocation points, increasing ``t``; a time is repeated at a phase boundary so that
-        a torque step shows as a step).
+        a torque step shows as a step). These are the NLP's values at its nodes.
+    model : YawModel
+        The vehicle solved for.
+    psi0, psi3, r0, r3 : float
+        Boundary conditions (rad, rad/s).
+    control : ControlHistory or None
+        The returned input, as re-integrated (``None`` only for a result with no solution).
+
+    Notes
+    -----
+    :meth:`at` is the motion of the exact model under :attr:`control`, integrated by CVODES
+    from ``(psi0, r0)`` at the problem's scale (``docs/numeric.md``, "The trajectory of a
+    result"): not an interpolation of the nodes. It arrives at ``(psi3, r3)`` up to the
+    :attr:`defect`. Phases of a multiphase result have the solved arc durations; those of a
+    collocation result are estimates from its switch-time estimates.
     """
 
     t: np.ndarray
     psi: np.ndarray
     r: np.ndarray
     u: np.ndarray
+    model: YawModel | None = field(default=None, repr=False)
+    psi0: float = 0.0
+    psi3: float = 0.0
+    r0: float = 0.0
+    r3: float = 0.0
+    control: ControlHistory | None = field(default=None, repr=False)
+    #: re-integrated (psi - psi0, r[, u]) at the segment boundaries, (M + 1, 2 or 3)
+    _knots: np.ndarray | None = field(default=None, repr=False)
+    #: heading and rate scales of the re-integration (rad, rad/s)
+    _scale: tuple[float, float] = field(default=(1.0, 1.0), repr=False)
+
+    def at(self, t: float | np.ndarray) -> TrajectoryState:
+        """State at time(s) ``t`` (s from the start), vectorised over numpy arrays.
+
+        The exact model integrated under the returned input (CVODES, relative tolerance 1e-12
+        at the problem's scale). Outside ``[0, duration)`` the boundary state is held, as by
+        :meth:`tot_closedform.Trajectory.at`: before the start ``(psi0, r0)``, from the end on
+        ``(psi3, r3)``, both with ``rdot = 0`` and the holding torque of that rate.
+
+        Parameters
+        ----------
+        t : float or ndarray
+            Time(s) (s from the start of the manoeuvre), finite.
+
+        Returns
+        -------
+        TrajectoryState
+            ``psi`` (rad), ``r`` (rad/s), ``rdot`` (rad/s^2), ``u`` (N m), shaped like ``t``.
+
+        Raises
+        ------
+        InvalidParameterError
+            ``t`` is not finite.
+        """
+        from .verify import dense_states
+
+        tt = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(tt)):
+            raise InvalidParameterError("t", t, "finite times (s)")
+        m = self.model
+        flat = tt.ravel()
+        psi = np.empty(flat.size)
+        r = np.empty(flat.size)
+        u = np.empty(flat.size)
+        before = flat < 0.0
+        after = flat >= self.duration
+        inside = ~(before | after)
+        psi[before], r[before], u[before] = self.psi0, self.r0, float(m.holding_torque(self.r0))
+        psi[after], r[after], u[after] = self.psi3, self.r3, float(m.holding_torque(self.r3))
+        if np.any(inside) and self.control is not None and self._knots is not None:
+            dp, rr, uu = dense_states(m, self.control, self._knots, self._scale, flat[inside])
+            psi[inside] = self.psi0 + dp
+            r[inside] = rr
+            u[inside] = uu
+        elif np.any(inside):  # pragma: no cover - a result without a solution has duration 0
+            psi[inside], r[inside], u[inside] = self.psi0, self.r0, m.holding_torque(self.r0)
+        rdot = np.where(inside, yaw_acceleration(r, u, m.a, m.b, m.alpha), 0.0)
+        shape = tt.shape
+        return TrajectoryState(psi.reshape(shape), r.reshape(shape), rdot.reshape(shape),
+                               u.reshape(shape))
+
+    def sample(self, n: int = 200) -> tuple[np.ndarray, TrajectoryState]:
+        """``n`` equally spaced times over ``[0, duration]`` (s) and the state at them."""
+        if isinstance(n, bool) or int(n) != n or int(n) < 2:
+            raise InvalidParameterError("n", n, "an integer >= 2")
+        t = np.linspace(0.0, self.duration, int(n))
+        return t, self.at(t)

@@ -1,8 +1,13 @@
 """Public entry points: :class:`MinTimeSolver` (build once, solve many) and
-:func:`solve_min_time` (one call, cached solvers)."""
+:func:`solve_min_time` (one call, cached solvers).
+
+What ``success`` means, the tolerances and the exact bound are in ``docs/numeric.md``
+("What success means"); :meth:`MinTimeSolver._assess` implements it.
+"""
 
 from __future__ import annotations
 
+import math
 import time
 from collections import OrderedDict
 from typing import Any
@@ -11,8 +16,15 @@ import numpy as np
 
 from tot_closedform.errors import InvalidParameterError
 from tot_closedform.model import YawModel
+from tot_closedform.trajectory import Phase, TrajectoryState
 
-from ._common import BoundaryConditions, get_plan, merge_ipopt_options, validate_request
+from ._common import (
+    BoundaryConditions,
+    get_plan,
+    merge_ipopt_options,
+    validate_ipopt_options,
+    validate_request,
+)
 from .collocation import CollocationNLP
 from .multiphase import (
     MultiphaseNLP,
@@ -21,24 +33,89 @@ from .multiphase import (
     plan_guess,
     structure_from_plan,
 )
-from .result import MinTimeResult
+from .result import ControlHistory, MinTimeResult
+from .verify import Verification, dense_states, verify
 
-__all__ = ["MinTimeSolver", "solve_min_time", "clear_cache", "DEFAULTS"]
+__all__ = ["MinTimeSolver", "solve_min_time", "clear_cache", "DEFAULTS", "BOUND_MARGIN"]
 
 #: Method defaults of the discretisation (chosen by measurement, see the module tests):
 #: multiphase 6 intervals of Radau degree 6 per arc on a graded mesh (worst relative
 #: arrival-time error 3e-11 over the test cases, 60 rad moves included); collocation 50
-#: uniform intervals of Radau degree 3. ``defect_tol``: largest re-integration defect
-#: (rad, rad/s) for ``success``.
+#: uniform intervals of Radau degree 3. ``defect_tol``: the relative tolerance of the
+#: re-integration defect for ``success`` (``docs/numeric.md``): multiphase results measure
+#: below 5e-10, a coarse collocation mesh is legitimately less exact (2e-4 for REMUS 100
+#: (Prestero) on a 2.8 rad move with N = 25).
 DEFAULTS: dict[str, dict[str, Any]] = {
-    "multiphase": {"intervals": 6, "degree": 6, "defect_tol": 1e-6},
+    "multiphase": {"intervals": 6, "degree": 6, "defect_tol": 1e-8},
     "collocation": {"intervals": 50, "degree": 3, "defect_tol": 1e-3},
 }
+
+#: A success is never shorter than ``(1 - BOUND_MARGIN) T*``, ``T*`` the exact minimum of
+#: :func:`tot_closedform.plan` (a lower bound of every admissible duration, with or without a
+#: slew limit). The margin covers plan()'s rounding (its iteration converges to double
+#: precision; it agrees with textbook limits to 1e-12) and the multiphase discretisation
+#: error (measured at most 4e-11) with a wide safety factor (``docs/numeric.md``).
+BOUND_MARGIN = 1e-10
+
+#: Ipopt statuses of a stalled step (the step fell below what double precision resolves).
+#: Such a point is a success (status ``"Solved_To_Double_Precision"``) only when it passes
+#: every verification and Ipopt's final dual infeasibility is at most this.
+_STALLED = ("Search_Direction_Becomes_Too_Small",)
+DOUBLE_PRECISION_DUAL_TOL = 1e-6
 
 _REST_STRUCTURES = (("max+", "min+"), ("min-", "max-"))
 #: Without the closed form each candidate is solved on a uniform mesh, then re-solved on
 #: meshes graded from its own solution (at most this many times).
-_SEARCH_REGRADES = 3
+_SEARCH_REGRADES = 6
+
+
+class _Request:
+    """One validated request, shifted so that it starts at heading 0 (the NLPs solve the move
+    ``psi3 - psi0`` as given, which keeps every digit of a small move far from 0), with the
+    exact bound from :func:`tot_closedform.plan`."""
+
+    __slots__ = ("model", "bc", "psi0", "psi3", "exact", "exact_note")
+
+    def __init__(self, model: YawModel, bc: BoundaryConditions) -> None:
+        self.model = model
+        self.psi0 = bc.psi0
+        self.psi3 = bc.psi3
+        self.bc = BoundaryConditions(0.0, bc.psi3 - bc.psi0, bc.r0, bc.r3, bc.r_max,
+                                     bc.u_rate_max)
+        self.exact: Any = None
+        plan = get_plan()
+        if plan is None:
+            self.exact_note = "tot_closedform.plan unavailable: no exact bound"
+            return
+        try:
+            tr = plan(model, 0.0, self.bc.psi3, bc.r0, bc.r3, bc.r_max)
+        except Exception as exc:  # noqa: BLE001 - no bound then, said so in the message
+            self.exact_note = f"plan() failed ({exc!r}): no exact bound"
+            return
+        if not (math.isfinite(tr.duration) and tr.duration > 0.0):
+            self.exact_note = f"plan() returned duration {tr.duration!r}: no exact bound"
+            return
+        self.exact = tr
+        self.exact_note = "plan()"
+
+    @property
+    def bound(self) -> float | None:
+        """``T*`` (s) of plan(), or None."""
+        return None if self.exact is None else float(self.exact.duration)
+
+
+class _ShiftedGuess:
+    """A caller's trajectory seen from heading 0 (its own start heading subtracted)."""
+
+    def __init__(self, traj: Any) -> None:
+        self._traj = traj
+        self._offset = float(np.asarray(traj.at(0.0).psi))
+        self.duration = float(traj.duration)
+        self.phases = traj.phases
+
+    def at(self, t: Any) -> TrajectoryState:
+        st = self._traj.at(t)
+        return TrajectoryState(np.asarray(st.psi) - self._offset, st.r, st.rdot, st.u)
 
 
 class MinTimeSolver:
@@ -49,8 +126,8 @@ class MinTimeSolver:
     method : {"multiphase", "collocation"}
         ``"multiphase"``: one phase per arc, torque fixed to its bang value, structure and
         initial guess from :func:`tot_closedform.plan` when available, else a search over
-        both torque orders (DESIGN.md section 5). ``"collocation"``: one phase, free final
-        time, bounded torque, optional rate and slew limits.
+        both torque orders (``docs/numeric.md``, "Multiphase"). ``"collocation"``: one phase,
+        free final time, bounded torque, optional rate and slew limits ("Collocation").
     intervals : int, optional
         Multiphase: intervals per arc (default 6); collocation: total intervals ``N``
         (default 50).
@@ -59,11 +136,11 @@ class MinTimeSolver:
     scheme : {"radau", "legendre"}
         Collocation points.
     ipopt_options : dict, optional
-        Overrides of the Ipopt options (:data:`tot_numeric._common.IPOPT_DEFAULTS`).
+        Overrides of the Ipopt options (:data:`tot_numeric._common.IPOPT_DEFAULTS`); checked
+        here, before anything is built.
     defect_tol : float, optional
-        Largest re-integration defect (rad, rad/s) for ``success`` (default 1e-6 for
-        multiphase, 1e-3 for collocation: a coarse uniform mesh is legitimately less exact, e.g.
-        6e-4 rad for REMUS 100 (Prestero) on a 2.8 rad move with N = 25).
+        Relative tolerance (dimensionless) of the re-integration defect for ``success``
+        (default 1e-8 for multiphase, 1e-3 for collocation; ``docs/numeric.md``).
     smooth_eps : float
         Collocation only: ``eps`` of the smoothed ``r|r|`` (rad/s), see
         :mod:`tot_numeric.collocation`.
@@ -71,12 +148,17 @@ class MinTimeSolver:
         Build the NLPs of the rest-to-rest structures (multiphase) or the unlimited
         collocation NLP now rather than at the first solve.
 
+    Raises
+    ------
+    InvalidParameterError
+        A bad setting, or an Ipopt option Ipopt refuses (named in the message).
+
     Notes
     -----
-    The model numbers (``a``, ``b``, ``u/alpha``) and the boundary conditions are NLP
-    parameters; torque bounds, ``r_max`` and ``u_rate_max`` enter as variable bounds. A
-    multiphase solver holds one NLP per phase structure (built on first use); a collocation
-    solver one NLP without and one with the slew limit.
+    The model numbers (``a``, ``b``, ``alpha``, torque bounds) and the boundary conditions are
+    NLP parameters; ``r_max`` and ``u_rate_max`` enter as variable bounds. A multiphase solver
+    holds one NLP per phase structure (built on first use); a collocation solver one NLP
+    without and one with the slew limit.
     """
 
     def __init__(self, method: str = "multiphase", intervals: int | None = None,
@@ -94,14 +176,17 @@ class MinTimeSolver:
             raise InvalidParameterError("intervals", intervals, "an integer >= 1")
         if int(degree) != degree or not 1 <= degree <= 9:
             raise InvalidParameterError("degree", degree, "an integer in 1..9")
-        if not (isinstance(defect_tol, float | int) and defect_tol > 0):
-            raise InvalidParameterError("defect_tol", defect_tol, "a number > 0")
+        if not (isinstance(defect_tol, float | int) and not isinstance(defect_tol, bool)
+                and math.isfinite(defect_tol) and defect_tol > 0):
+            raise InvalidParameterError("defect_tol", defect_tol,
+                                        "a finite number > 0 (relative, dimensionless)")
         if not (isinstance(smooth_eps, float | int) and smooth_eps > 0):
             raise InvalidParameterError("smooth_eps", smooth_eps, "a number > 0 rad/s")
         self.method = method
         self.intervals = int(intervals)
         self.degree = int(degree)
         self.scheme = scheme
+        ipopt_options = validate_ipopt_options(ipopt_options)
         self.ipopt_options = merge_ipopt_options(ipopt_options)
         self.defect_tol = float(defect_tol)
         self.smooth_eps = float(smooth_eps)
@@ -148,7 +233,7 @@ class MinTimeSolver:
         Parameters
         ----------
         model : YawModel
-            The vehicle (DESIGN.md section 1).
+            The vehicle (``docs/model.md``).
         psi0, psi3 : float
             Initial and final heading (rad); the move is ``psi3 - psi0`` as given (no
             wrapping).
@@ -163,15 +248,18 @@ class MinTimeSolver:
             structure (multiphase) and the guess, when it is available and succeeds;
             otherwise, and with ``"search"``, multiphase tries every candidate structure
             (both torque orders, cruise variants when ``r_max`` binds) and keeps the fastest
-            converged one, and collocation starts from that multiphase search's optimum (or,
+            verified one, and collocation starts from that multiphase search's optimum (or,
             if it fails, from a bang-bang heuristic). A
-            :class:`~tot_closedform.Trajectory` (or any object with ``phases`` and ``at``)
-            is used as the closed form.
+            :class:`~tot_closedform.Trajectory` (or any object with ``duration``, ``phases``
+            and ``at``) is used as the closed form. The exact bound of ``success`` comes from
+            plan() whatever the guess.
 
         Returns
         -------
         MinTimeResult
-            ``success`` is False (no exception) when Ipopt fails or the defect is too large.
+            ``success`` is False (no exception) when Ipopt fails, the re-integration defect
+            is too large, or the duration is shorter than the exact minimum allows; the
+            ``message`` says which.
 
         Raises
         ------
@@ -193,67 +281,198 @@ class MinTimeSolver:
         t0 = time.perf_counter()
         if bc.psi0 == bc.psi3 and bc.r0 == bc.r3:
             return self._trivial(model, bc, t0)
-        traj, plan_note = self._closed_form(model, bc, initial_guess)
+        req = _Request(model, bc)
+        traj, plan_note = self._closed_form(req, initial_guess)
         if self.method == "multiphase":
-            return self._solve_multiphase(model, bc, traj, plan_note, t0)
-        return self._solve_collocation(model, bc, traj, plan_note, t0)
+            return self._solve_multiphase(req, traj, plan_note, t0)
+        return self._solve_collocation(req, traj, plan_note, t0)
 
     # ------------------------------------------------------------------ internals
     @staticmethod
-    def _closed_form(model: YawModel, bc: BoundaryConditions, initial_guess: Any
-                     ) -> tuple[Any, str]:
+    def _closed_form(req: _Request, initial_guess: Any) -> tuple[Any, str]:
         if hasattr(initial_guess, "phases"):
-            return initial_guess, "given trajectory"
+            try:
+                return _ShiftedGuess(initial_guess), "given trajectory"
+            except Exception as exc:  # noqa: BLE001 - unusable: search instead
+                return None, f"given trajectory unusable ({exc!r})"
         if initial_guess == "search":
             return None, "search requested"
-        plan = get_plan()
-        if plan is None:
-            return None, "tot_closedform.plan unavailable"
-        try:
-            return plan(model, bc.psi0, bc.psi3, bc.r0, bc.r3, bc.r_max), "plan()"
-        except Exception as exc:  # noqa: BLE001 - any planner failure means: search
-            return None, f"plan() failed: {exc!r}"
+        if req.exact is None:
+            return None, req.exact_note
+        return req.exact, "plan()"
 
     def _trivial(self, model: YawModel, bc: BoundaryConditions, t0: float) -> MinTimeResult:
         u = float(model.holding_torque(bc.r0))
         return MinTimeResult(
             success=True, status="Trivial_Zero_Move",
             message="psi3 == psi0 and r3 == r0: zero duration, no NLP solved",
-            duration=0.0, switch_times=(), t=np.zeros(1), psi=np.array([bc.psi0]),
+            duration=0.0, switch_times=(), phases=(), t=np.zeros(1), psi=np.array([bc.psi0]),
             r=np.array([bc.r0]), u=np.array([u]), iterations=0, build_time_s=0.0,
             solve_time_s=time.perf_counter() - t0, method=self.method, defect=0.0,
-            defect_tol=self.defect_tol, structure=())
+            defect_tol=self.defect_tol, structure=(), model=model, psi0=bc.psi0,
+            psi3=bc.psi3, r0=bc.r0, r3=bc.r3,
+            control=ControlHistory(durations=np.zeros(0), u=np.zeros(0)),
+            _knots=np.array([[0.0, bc.r0]]))
 
-    def _finish(self, raw: dict[str, Any], build: float, t0: float, iterations: int,
-                info: dict[str, Any]) -> MinTimeResult:
-        ok_defect = bool(np.isfinite(raw["defect"]) and raw["defect"] <= self.defect_tol)
-        success = bool(raw["converged"] and ok_defect)
-        if success:
-            msg = (f"Ipopt: {raw['status']}; re-integration defect {raw['defect']:.2e} <= "
-                   f"{self.defect_tol:.1e}")
-        elif not raw["converged"]:
-            msg = f"Ipopt did not converge: {raw['status']}"
+    def _assess(self, raw: dict[str, Any], req: _Request) -> dict[str, Any]:
+        """The verdict on one raw solve (cached in ``raw``): re-integration at the problem's
+        scale, the exact bound, Ipopt's status; ``docs/numeric.md``, "What success means"."""
+        if "assessment" in raw:
+            return raw["assessment"]
+        bc = req.bc
+        ver: Verification = verify(req.model, bc.psi3, bc.r0, bc.r3, bc.r_max, raw["control"],
+                                   raw["psi"], raw["r"])
+        T = float(raw["duration"])
+        status = str(raw["status"])
+        tol = self.defect_tol
+        sc = ver.scale
+        comp = ver.components
+        defect_ok = bool(math.isfinite(ver.defect) and ver.defect <= tol)
+        defect_txt = (f"re-integration defect {ver.defect:.2e} (heading "
+                      f"{comp.get('heading', math.nan):.2e} rad of the span {sc.heading:.3g} "
+                      f"rad, rate {comp.get('rate', math.nan):.2e} rad/s of the scale "
+                      f"{sc.rate:.3g} rad/s")
+        defect_txt += (f", final torque {comp['torque']:.2e} N m" if "torque" in comp else "")
+        defect_txt += (f", rate limit exceeded by {comp['rate_limit']:.2e} rad/s"
+                       if comp.get("rate_limit") else "") + ")"
+        if ver.note:
+            defect_txt = f"re-integration failed: {ver.note}"
+        bound = req.bound
+        rel = math.nan if bound is None else T / bound - 1.0
+        bound_ok = bound is None or (math.isfinite(T) and rel >= -BOUND_MARGIN)
+        if bound is None:
+            bound_txt = req.exact_note
         else:
-            msg = (f"Ipopt: {raw['status']}, but the re-integration defect "
-                   f"{raw['defect']:.2e} exceeds {self.defect_tol:.1e}")
+            what = ("the exact minimum without the slew limit, a lower bound"
+                    if bc.u_rate_max is not None else "the exact minimum")
+            bound_txt = f"T = T* {rel:+.2e} (relative), T* = {bound:.12g} s {what} (plan())"
+        stalled = status in _STALLED
+        dual_ok = bool(raw.get("inf_du", math.inf) <= DOUBLE_PRECISION_DUAL_TOL)
+        converged = bool(raw["converged"]) or (stalled and dual_ok)
+        success = bool(converged and defect_ok and bound_ok and math.isfinite(T))
+        out_status = "Solved_To_Double_Precision" if success and stalled else status
+        if success and stalled:
+            msg = (f"Ipopt stopped with {status}: its step fell below what double precision "
+                   f"resolves at this scale (dual infeasibility {raw['inf_du']:.1e}); the point "
+                   f"is verified: {defect_txt} <= {tol:.1e}; {bound_txt}")
+        elif success:
+            msg = f"Ipopt: {status}; verified: {defect_txt} <= {tol:.1e}; {bound_txt}"
+        elif not converged:
+            msg = f"Ipopt did not converge: {status}"
+            if stalled:
+                msg += (f" (dual infeasibility {raw.get('inf_du', math.nan):.1e} > "
+                        f"{DOUBLE_PRECISION_DUAL_TOL:.0e}: not accepted as converged to double "
+                        "precision)")
+        elif not bound_ok:
+            msg = (f"Ipopt: {status}, but the duration {T:.12g} s is shorter than the exact "
+                   f"minimum T* = {bound:.12g} s by {-rel:.2e} (relative), beyond plan()'s "
+                   f"accuracy margin {BOUND_MARGIN:.0e}: the returned input cannot reach the "
+                   f"target in that time ({defect_txt}); a failure of the discretisation, refine "
+                   "it (more intervals)")
+        else:
+            msg = (f"Ipopt: {status}, but the {defect_txt} exceeds {tol:.1e}; {bound_txt}")
+        raw["assessment"] = {"success": success, "status": out_status, "message": msg,
+                             "verification": ver, "relative_to_plan": rel,
+                             "ipopt_status": status}
+        return raw["assessment"]
+
+    def _good(self, raw: dict[str, Any], req: _Request) -> bool:
+        return bool(self._assess(raw, req)["success"])
+
+    def _usable(self, raw: dict[str, Any]) -> bool:
+        """A converged (or stalled) point worth re-solving from."""
+        return bool(raw["converged"] or raw["status"] in _STALLED)
+
+    def _finish(self, raw: dict[str, Any], req: _Request, build: float, t0: float,
+                iterations: int, info: dict[str, Any]) -> MinTimeResult:
+        verdict = self._assess(raw, req)
+        ver: Verification = verdict["verification"]
+        model, bc = req.model, req.bc
+        control: ControlHistory = raw["control"]
+        ks = ver.knots
+        phases: tuple[Phase, ...] = ()
+        if ks is not None:
+            phases = (self._multiphase_phases(raw, ks, req) if self.method == "multiphase"
+                      else self._collocation_phases(raw, ks, ver, req))
         info = dict(info)
         info.update({k: raw[k] for k in ("durations", "torques", "interval_torque",
-                                         "resimulated_final_state", "ipopt_time_s", "meshes")
-                     if k in raw})
+                                         "ipopt_time_s", "meshes") if k in raw})
+        info.update(ipopt_status=verdict["ipopt_status"], scale=ver.scale,
+                    defect_components=ver.components, plan_duration=req.bound,
+                    relative_to_plan=verdict["relative_to_plan"],
+                    inf_du=raw.get("inf_du", math.nan))
+        if ks is not None:
+            info["resimulated_final_state"] = np.append(ks[-1, :1] + req.psi0, ks[-1, 1:])
         return MinTimeResult(
-            success=success, status=raw["status"], message=msg, duration=raw["duration"],
-            switch_times=tuple(float(s) for s in raw["switch_times"]), t=raw["t"],
-            psi=raw["psi"], r=raw["r"], u=raw["u"], iterations=iterations,
-            build_time_s=build, solve_time_s=time.perf_counter() - t0 - build,
-            method=self.method, defect=float(raw["defect"]), defect_tol=self.defect_tol,
-            structure=tuple(raw["structure"]), info=info)
+            success=verdict["success"], status=verdict["status"], message=verdict["message"],
+            duration=float(raw["duration"]),
+            switch_times=tuple(float(s) for s in raw["switch_times"]), phases=phases,
+            t=raw["t"], psi=raw["psi"] + req.psi0, r=raw["r"], u=raw["u"],
+            iterations=iterations, build_time_s=build,
+            solve_time_s=time.perf_counter() - t0 - build, method=self.method,
+            defect=float(ver.defect), defect_tol=self.defect_tol,
+            structure=tuple(raw["structure"]), info=info, model=model, psi0=req.psi0,
+            psi3=req.psi3, r0=bc.r0, r3=bc.r3, control=control, _knots=ks,
+            _scale=(ver.scale.heading, ver.scale.rate))
 
-    def _good(self, raw: dict[str, Any]) -> bool:
-        return bool(raw["converged"] and np.isfinite(raw["defect"])
-                    and raw["defect"] <= self.defect_tol)
+    @staticmethod
+    def _multiphase_phases(raw: dict[str, Any], ks: np.ndarray, req: _Request
+                           ) -> tuple[Phase, ...]:
+        """Phases of a multiphase solution: the solved arcs, a sign split at ``r = 0`` merged
+        back into its arc; durations are the solved duration variables (summed over a split)."""
+        durations = np.asarray(raw["durations"], dtype=float)
+        torques = np.asarray(raw["torques"], dtype=float)
+        starts = np.append(0.0, np.cumsum(durations))
+        out = []
+        for i, (kind, subs) in enumerate(raw["phase_groups"]):
+            if kind == "cru":
+                name = "cruise"
+            else:
+                name = "accelerate" if i == 0 else "brake"
+            j0, j1 = subs[0], subs[-1]
+            out.append(Phase(kind=name, t_start=float(starts[j0]),
+                             duration=float(np.sum(durations[j0:j1 + 1])),
+                             u=float(torques[j0]), r_start=float(ks[j0, 1]),
+                             r_end=float(ks[j1 + 1, 1]), psi_start=req.psi0 + float(ks[j0, 0]),
+                             psi_end=req.psi0 + float(ks[j1 + 1, 0])))
+        return tuple(out)
 
-    def _solve_multiphase(self, model: YawModel, bc: BoundaryConditions, traj: Any,
-                          plan_note: str, t0: float) -> MinTimeResult:
+    @staticmethod
+    def _collocation_phases(raw: dict[str, Any], ks: np.ndarray, ver: Verification,
+                            req: _Request) -> tuple[Phase, ...]:
+        """Estimated phases of a collocation solution, split at the estimated switch times:
+        first ``"accelerate"``, last ``"brake"``, any between ``"cruise"``; the torque of a
+        phase is the median of its intervals' torques."""
+        T = float(raw["duration"])
+        sw = [s for s in raw["switch_times"] if 0.0 < s < T]
+        edges = np.array([0.0, *sw, T])
+        control: ControlHistory = raw["control"]
+        inner = np.array(sw)
+        if inner.size:
+            dp, rr, _ = dense_states(req.model, control, ks, ver.scale, inner)
+        else:
+            dp = rr = np.zeros(0)
+        psi_b = np.concatenate([[ks[0, 0]], dp, [ks[-1, 0]]])
+        r_b = np.concatenate([[ks[0, 1]], rr, [ks[-1, 1]]])
+        u_iv = np.asarray(raw["interval_torque"], dtype=float)
+        mids = control.edges[:-1] + 0.5 * control.durations
+        n = len(edges) - 1
+        out = []
+        for j in range(n):
+            sel = (mids >= edges[j]) & (mids < edges[j + 1])
+            u = float(np.median(u_iv[sel])) if np.any(sel) else float(
+                u_iv[min(int(np.searchsorted(mids, edges[j])), u_iv.size - 1)])
+            kind = "accelerate" if j == 0 else ("brake" if j == n - 1 else "cruise")
+            out.append(Phase(kind=kind, t_start=float(edges[j]),
+                             duration=float(edges[j + 1] - edges[j]), u=u,
+                             r_start=float(r_b[j]), r_end=float(r_b[j + 1]),
+                             psi_start=req.psi0 + float(psi_b[j]),
+                             psi_end=req.psi0 + float(psi_b[j + 1])))
+        return tuple(out)
+
+    def _solve_multiphase(self, req: _Request, traj: Any, plan_note: str, t0: float
+                          ) -> MinTimeResult:
+        model, bc = req.model, req.bc
         build = 0.0
         iterations = 0
         tried: list[dict[str, Any]] = []
@@ -271,12 +490,13 @@ class MinTimeSolver:
                 build += b + raw["build_time_s"]
                 self.build_times[structure] = nlp.build_time_s
                 iterations += raw["iterations"]
-                tried.append(_summary(raw))
-                if self._good(raw):
-                    return self._finish(raw, build, t0, iterations,
+                tried.append(self._summary(raw, req))
+                if self._good(raw, req):
+                    return self._finish(raw, req, build, t0, iterations,
                                         {"guess": plan_note, "candidates": tried})
                 first = raw
         best: dict[str, Any] | None = None
+        searched: list[dict[str, Any]] = []
         for structure in candidate_structures(model, bc):
             nlp, b = self._nlp(structure)
             raw = nlp.solve(model, bc, heuristic_guess(model, bc, structure))
@@ -284,27 +504,32 @@ class MinTimeSolver:
             self.build_times[structure] = nlp.build_time_s
             iterations += raw["iterations"]
             for _ in range(_SEARCH_REGRADES):  # re-solve on meshes graded from the solution
-                if not raw["converged"]:
+                if not self._usable(raw):
                     break
                 raw2 = nlp.solve(model, bc, _guess_from_raw(raw))
                 iterations += raw2["iterations"]
-                if not raw2["converged"]:
+                if not self._usable(raw2):
                     break
                 change = abs(raw2["duration"] - raw["duration"])
                 raw = raw2
-                if change <= 1e-13 * raw["duration"]:
+                if change <= 1e-13 * raw["duration"] and self._good(raw, req):
                     break
-            tried.append(_summary(raw))
-            if self._good(raw) and (best is None or raw["duration"] < best["duration"]):
+            tried.append(self._summary(raw, req))
+            searched.append(raw)
+            if self._good(raw, req) and (best is None or raw["duration"] < best["duration"]):
                 best = raw
         info = {"guess": plan_note + ("; searched" if traj is not None else ""),
                 "candidates": tried}
-        if best is not None:
-            return self._finish(best, build, t0, iterations, info)
-        return self._finish(first if first is not None else raw, build, t0, iterations, info)
+        if best is None:  # report the failure closest to a success
+            pool = [first] if first is not None else []
+            pool += [r for r in searched if self._usable(r)] or searched
+            best = min(pool, key=lambda r: (not self._usable(r),
+                                            self._assess(r, req)["verification"].defect))
+        return self._finish(best, req, build, t0, iterations, info)
 
-    def _solve_collocation(self, model: YawModel, bc: BoundaryConditions, traj: Any,
-                           plan_note: str, t0: float) -> MinTimeResult:
+    def _solve_collocation(self, req: _Request, traj: Any, plan_note: str, t0: float
+                           ) -> MinTimeResult:
+        model, bc = req.model, req.bc
         nlp, build = self._nlp(bc.u_rate_max is not None)
         if traj is not None:
             T0 = float(traj.duration)
@@ -336,20 +561,27 @@ class MinTimeSolver:
         for T_guess, st in guesses:
             raw = nlp.solve(model, bc, T_guess, st)
             iterations += raw["iterations"]
-            tried.append(_summary(raw))
+            tried.append(self._summary(raw, req))
             if first is None:
                 first = raw
-            if self._good(raw):
+            if self._good(raw, req):
                 break
         else:
             raw = first
-        return self._finish(raw, build, t0, iterations, {"guess": plan_note, "candidates": tried})
+        return self._finish(raw, req, build, t0, iterations,
+                            {"guess": plan_note, "candidates": tried})
+
+    def _summary(self, raw: dict[str, Any], req: _Request) -> dict[str, Any]:
+        verdict = self._assess(raw, req)
+        return {"structure": raw["structure"], "status": raw["status"],
+                "duration": raw["duration"], "defect": verdict["verification"].defect,
+                "success": verdict["success"], "iterations": raw["iterations"]}
 
     def _guess_from_multiphase(self, model: YawModel, bc: BoundaryConditions
                                ) -> tuple[float | None, Any, float]:
         """Duration and ``state(t) -> (psi, r, u)`` of the multiphase optimum found without the
         closed form (``initial_guess="search"``), or ``(None, None)`` if that fails, and the
-        time spent building its NLPs."""
+        time spent building its NLPs. ``bc`` starts at heading 0."""
         if self._helper is None:
             self._helper = MinTimeSolver("multiphase", ipopt_options=self._user_ipopt,
                                          prebuild=False)
@@ -373,12 +605,6 @@ def _stretched(T: float, state: Any, factor: float) -> tuple[float, Any]:
         return state(np.asarray(t, dtype=float) / factor)
 
     return factor * T, st
-
-
-def _summary(raw: dict[str, Any]) -> dict[str, Any]:
-    return {"structure": raw["structure"], "status": raw["status"],
-            "duration": raw["duration"], "defect": raw["defect"],
-            "iterations": raw["iterations"]}
 
 
 def _guess_from_raw(raw: dict[str, Any]) -> Any:
@@ -455,7 +681,7 @@ def solve_min_time(model: YawModel, psi0: float, psi3: float, r0: float = 0.0,
                    u_rate_max: float | None = None, initial_guess: Any = None,
                    ipopt_options: dict[str, Any] | None = None,
                    defect_tol: float | None = None) -> MinTimeResult:
-    """Minimum-time heading manoeuvre by CasADi + Ipopt (DESIGN.md sections 2 and 5).
+    """Minimum-time heading manoeuvre by CasADi + Ipopt (``docs/numeric.md``).
 
     A cached :class:`MinTimeSolver` with these discretisation settings is reused (built on the
     first call). See :meth:`MinTimeSolver.solve` for the arguments and the result.

@@ -1,56 +1,122 @@
-"""Independent re-simulation of a numeric torque history (DESIGN.md section 5: collocation
-constraints hold only at the nodes, so every result is re-integrated and its defect reported).
+"""Independent re-simulation of a numeric input history, at the problem's own scale.
 
-The integrator is CasADi's CVODES (Adams method, restarted at every torque discontinuity,
-relative and absolute tolerance 1e-12) on the *exact* model ``r' = a r|r| + b r + u/alpha``
-(with ``|r|``, not the smoothed or sign-split forms the NLPs use).
+Collocation constraints hold only at the nodes, and the NLPs use the smoothed (collocation) or
+sign-split (multiphase) forms of ``|r|``; so every result is re-integrated here on the *exact*
+model :func:`tot_closedform.dynamics.yaw_acceleration` (with ``|r|``) and its defect reported
+(``docs/numeric.md``, "Re-simulation" and "What success means").
+
+The integrator is CasADi's CVODES (Adams; BDF if Adams gives up on a stiff model), restarted at
+every segment of the input (a torque step or a change of torque rate), with relative and
+absolute tolerance 1e-12 on the *scaled* state ``((psi - psi0)/L_psi, r/L_r[, u/L_u])``: the
+heading span, the rate scale and the torque range of the manoeuvre. An absolute tolerance in
+rad would be meaningless for a 1e-9 rad move and needlessly tight for a 1e6 rad one.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from tot_closedform.dynamics import holding_torque, yaw_acceleration
+from tot_closedform.errors import ConvergenceError
 from tot_closedform.model import YawModel
 
-__all__ = ["resimulate", "final_defect"]
+from .result import ControlHistory
+
+__all__ = ["Scale", "Verification", "dense_states", "problem_scale", "resimulate", "verify"]
 
 _RTOL = 1e-12
-_ATOL = 1e-12
+_ATOL = 1e-12  # on the scaled states
+_METHODS = ("adams", "bdf")  # Adams is 2.5x cheaper on these non-stiff arcs; BDF if stiff
+
+
+@dataclass(frozen=True)
+class Scale:
+    """The scales of one manoeuvre that tolerances are relative to (``docs/numeric.md``).
+
+    Attributes
+    ----------
+    heading : float
+        ``L_psi`` (rad): the larger of ``|psi3 - psi0|`` and the heading span of the solution.
+    rate : float
+        ``L_r`` (rad/s): the largest of ``|r0|``, ``|r3|``, the peak ``|r|`` of the solution and
+        the mean rate ``|psi3 - psi0| / T``.
+    torque : float
+        ``L_u`` (N m): the torque range ``u_max - u_min``.
+    """
+
+    heading: float
+    rate: float
+    torque: float
+
+
+def problem_scale(model: YawModel, dpsi: float, r0: float, r3: float, duration: float,
+                  psi_nodes: np.ndarray, r_nodes: np.ndarray) -> Scale:
+    """The :class:`Scale` of a manoeuvre from its move ``dpsi`` (rad), boundary rates (rad/s),
+    duration (s) and a solution's headings ``psi - psi0`` (rad) and rates (rad/s)."""
+    psi_nodes = np.asarray(psi_nodes, dtype=float)
+    r_nodes = np.asarray(r_nodes, dtype=float)
+    span = 0.0
+    peak = 0.0
+    if psi_nodes.size and np.all(np.isfinite(psi_nodes)):
+        span = float(max(np.max(psi_nodes), 0.0, dpsi) - min(np.min(psi_nodes), 0.0, dpsi))
+    if r_nodes.size and np.all(np.isfinite(r_nodes)):
+        peak = float(np.max(np.abs(r_nodes)))
+    mean_rate = abs(dpsi) / duration if duration > 0.0 and math.isfinite(duration) else 0.0
+    rate = max(abs(r0), abs(r3), peak, mean_rate)
+    heading = max(abs(dpsi), span)
+    if not heading > 0.0:  # a motion with no heading change at all: the rate over the time
+        heading = rate * duration if math.isfinite(duration) else 0.0
+    tiny = np.finfo(float).tiny
+    return Scale(heading=max(heading, tiny), rate=max(rate, tiny),
+                 torque=float(model.u_max - model.u_min))
+
+
+@lru_cache(maxsize=4)
+def _dae(slew: bool) -> dict[str, Any]:
+    """The scaled ODE in the unit time ``tau = t / h`` of one segment of duration ``h``.
+
+    States ``(p, q[, w])`` with ``psi = psi_start + L_psi p``, ``r = L_r q`` (``u = L_u w``);
+    controls ``(h, u)`` (torque, N m) or ``(h, du/dt)`` (N m/s); parameters
+    ``(a, b, alpha, L_psi, L_r, L_u)``."""
+    p = ca.SX.sym("p")
+    q = ca.SX.sym("q")
+    h = ca.SX.sym("h")
+    v = ca.SX.sym("v")
+    a, b, alpha, lp, lr, lu = (ca.SX.sym(n) for n in ("a", "b", "alpha", "lp", "lr", "lu"))
+    r = lr * q
+    if slew:
+        w = ca.SX.sym("w")
+        u = lu * w
+        x = ca.vertcat(p, q, w)
+        ode = h * ca.vertcat(r / lp, yaw_acceleration(r, u, a, b, alpha) / lr, v / lu)
+    else:
+        x = ca.vertcat(p, q)
+        ode = h * ca.vertcat(r / lp, yaw_acceleration(r, v, a, b, alpha) / lr)
+    return {"x": x, "u": ca.vertcat(h, v), "p": ca.vertcat(a, b, alpha, lp, lr, lu),
+            "ode": ode}
+
+
+def _options(method: str) -> dict[str, Any]:
+    return {"abstol": _ATOL, "reltol": _RTOL, "max_num_steps": 200000,
+            "linear_multistep_method": method, "disable_internal_warnings": True}
 
 
 @lru_cache(maxsize=64)
-def _integrator(n_segments: int, slew: bool) -> ca.Function:
-    """CVODES over ``n_segments`` unit segments of scaled time; per segment the controls are
-    ``(h, c)`` (duration in s, torque/alpha in rad/s^2, piecewise constant) or, with ``slew``,
-    ``(h, w)`` with ``c`` a state and ``dc/dt = w``."""
-    psi = ca.SX.sym("psi")
-    r = ca.SX.sym("r")
-    a = ca.SX.sym("a")
-    b = ca.SX.sym("b")
-    h = ca.SX.sym("h")
-    if slew:
-        c = ca.SX.sym("c")
-        w = ca.SX.sym("w")
-        x = ca.vertcat(psi, r, c)
-        ode = h * ca.vertcat(r, a * r * ca.fabs(r) + b * r + c, w)
-        u = ca.vertcat(h, w)
-    else:
-        c = ca.SX.sym("c")
-        x = ca.vertcat(psi, r)
-        ode = h * ca.vertcat(r, a * r * ca.fabs(r) + b * r + c)
-        u = ca.vertcat(h, c)
-    dae = {"x": x, "u": u, "p": ca.vertcat(a, b), "ode": ode}
-    # Adams (the problem is not stiff): 2.5x cheaper than BDF here, and as accurate
-    opts = {"abstol": _ATOL, "reltol": _RTOL, "max_num_steps": 100000,
-            "linear_multistep_method": "adams"}
-    step = ca.integrator("resim_step", "cvodes", dae, 0.0, 1.0, opts)
-    # one CVODES run per segment (restarted at each torque discontinuity), chained in C++
-    x0 = ca.MX.sym("x0", x.size1())
+def _chain(n_segments: int, slew: bool, method: str) -> ca.Function:
+    """CVODES over ``n_segments`` unit segments, restarted at each, chained in C++:
+    ``(x0, controls (2, n), params) -> states at the segment ends (nx, n)``."""
+    dae = _dae(slew)
+    step = ca.integrator("resim_step", "cvodes", dae, 0.0, 1.0, _options(method))
+    nx = dae["x"].size1()
+    x0 = ca.MX.sym("x0", nx)
     us = ca.MX.sym("u", 2, n_segments)
-    ps = ca.MX.sym("p", 2)
+    ps = ca.MX.sym("p", 6)
     xs = []
     xk = x0
     for k in range(n_segments):
@@ -59,8 +125,53 @@ def _integrator(n_segments: int, slew: bool) -> ca.Function:
     return ca.Function("resim", [x0, us, ps], [ca.horzcat(*xs)], ["x0", "u", "p"], ["xf"])
 
 
+def _params(model: YawModel, scale: Scale) -> list[float]:
+    return [model.a, model.b, model.alpha, scale.heading, scale.rate, scale.torque]
+
+
+def knots(model: YawModel, r0: float, control: ControlHistory, scale: Scale) -> np.ndarray:
+    """Re-integrated ``(psi - psi0, r[, u])`` at the ``M + 1`` segment boundaries.
+
+    Raises
+    ------
+    ConvergenceError
+        CVODES failed with both Adams and BDF.
+    """
+    h = np.asarray(control.durations, dtype=float)
+    m = h.size
+    if control.slew:
+        x0 = [0.0, r0 / scale.rate, float(control.u[0]) / scale.torque]
+        v = np.asarray(control.du_dt, dtype=float)
+    else:
+        x0 = [0.0, r0 / scale.rate]
+        v = np.asarray(control.u, dtype=float)
+    if m == 0:
+        xs = np.zeros((len(x0), 0))
+    else:
+        last: Exception | None = None
+        for method in _METHODS:
+            try:
+                out = _chain(m, control.slew, method)(x0=x0, u=np.vstack([h, v]),
+                                                      p=_params(model, scale))
+                xs = np.asarray(out["xf"])
+                if np.all(np.isfinite(xs)):
+                    break
+                last = FloatingPointError("non-finite state")
+            except RuntimeError as exc:  # CVODES gave up (e.g. a stiff arc under Adams)
+                last = exc
+        else:
+            raise ConvergenceError(f"the CVODES re-integration failed: {last}") from None
+    states = np.hstack([np.asarray(x0, dtype=float)[:, None], xs]).T
+    states[:, 0] *= scale.heading
+    states[:, 1] *= scale.rate
+    if control.slew:
+        states[:, 2] *= scale.torque
+    return states
+
+
 def resimulate(model: YawModel, psi0: float, r0: float, durations: np.ndarray,
-               torques: np.ndarray, *, slew_rates: np.ndarray | None = None) -> np.ndarray:
+               torques: np.ndarray, *, slew_rates: np.ndarray | None = None,
+               scale: Scale | None = None) -> np.ndarray:
     """Integrate the exact model under a piecewise torque history.
 
     Parameters
@@ -76,29 +187,134 @@ def resimulate(model: YawModel, psi0: float, r0: float, durations: np.ndarray,
         ``torques[0]`` is used, as the initial torque of a continuous, piecewise-linear torque.
     slew_rates : (M,) array, optional
         Torque rate ``du/dt`` (N m/s) on each segment.
+    scale : Scale, optional
+        The scales of the tolerances; default: the rate scale is the larger of ``|r0|`` and
+        the model's terminal rates (if finite, else the largest acceleration times the
+        duration), the heading scale that rate times the total duration.
 
     Returns
     -------
     (M, 2) or (M, 3) array
-        State ``(psi, r[, u])`` at the end of each segment.
+        State ``(psi, r[, u])`` at the end of each segment (rad, rad/s, N m).
     """
     h = np.asarray(durations, dtype=float).ravel()
-    m = h.size
-    alpha = model.alpha
+    u = np.asarray(torques, dtype=float).ravel()
     if slew_rates is None:
-        c = np.asarray(torques, dtype=float).ravel() / alpha
-        F = _integrator(m, False)
-        out = F(x0=[psi0, r0], u=np.vstack([h, c]), p=[model.a, model.b])
-        return np.asarray(out["xf"]).T
-    w = np.asarray(slew_rates, dtype=float).ravel() / alpha
-    c0 = float(np.asarray(torques, dtype=float).ravel()[0]) / alpha
-    F = _integrator(m, True)
-    out = F(x0=[psi0, r0, c0], u=np.vstack([h, w]), p=[model.a, model.b])
-    xf = np.asarray(out["xf"]).T
-    xf[:, 2] *= alpha
-    return xf
+        control = ControlHistory(durations=h, u=u)
+    else:
+        control = ControlHistory(durations=h, u=np.full(h.size, u[0]),
+                                 du_dt=np.asarray(slew_rates, dtype=float).ravel())
+    if scale is None:
+        top = max(model.terminal_rate_max, -model.terminal_rate_min)
+        total = float(np.sum(h))
+        if not math.isfinite(top):
+            top = max(model.c_max, -model.c_min) * total
+        rate = max(abs(r0), top, np.finfo(float).tiny)
+        scale = Scale(heading=max(rate * total, np.finfo(float).tiny), rate=rate,
+                      torque=model.u_max - model.u_min)
+    states = knots(model, r0, control, scale)[1:]
+    states[:, 0] += psi0
+    return states
 
 
-def final_defect(final_state: np.ndarray, psi3: float, r3: float) -> float:
-    """``max(|psi - psi3|, |r - r3|)`` of a re-integrated final state (rad, rad/s)."""
-    return float(max(abs(final_state[0] - psi3), abs(final_state[1] - r3)))
+def dense_states(model: YawModel, control: ControlHistory, knot_states: np.ndarray,
+                 scale: tuple[float, float] | Scale, t: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(psi - psi0, r, u)`` at times ``t`` inside ``[0, T)`` (s), by CVODES from the segment
+    starts ``knot_states`` (see :func:`knots`) with output at every requested time."""
+    sc = scale if isinstance(scale, Scale) else Scale(scale[0], scale[1],
+                                                      model.u_max - model.u_min)
+    t = np.asarray(t, dtype=float)
+    edges = control.edges
+    m = control.durations.size
+    k = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, m - 1)
+    local = t - edges[k]
+    psi = np.empty(t.size)
+    r = np.empty(t.size)
+    u0 = np.asarray(control.u, dtype=float)[k]
+    u = u0 + (np.asarray(control.du_dt, dtype=float)[k] * local if control.slew else 0.0)
+    dae = _dae(control.slew)
+    params = _params(model, sc)
+    for seg in np.unique(k):
+        sel = np.flatnonzero(k == seg)
+        h = float(control.durations[seg])
+        start = knot_states[seg]
+        x0 = [0.0, start[1] / sc.rate] + ([start[2] / sc.torque] if control.slew else [])
+        tau = np.clip(local[sel] / h, 0.0, 1.0) if h > 0.0 else np.zeros(sel.size)
+        grid, inverse = np.unique(tau, return_inverse=True)
+        vals = np.zeros((len(x0), grid.size))
+        vals[:, :] = np.asarray(x0)[:, None]
+        pos = grid > 0.0
+        if np.any(pos):
+            v = float(control.du_dt[seg]) if control.slew else float(control.u[seg])
+            vals[:, pos] = _integrate_grid(dae, x0, [h, v], params, grid[pos])
+        psi[sel] = start[0] + vals[0, inverse] * sc.heading
+        r[sel] = vals[1, inverse] * sc.rate
+    return psi, r, u
+
+
+def _integrate_grid(dae: dict[str, Any], x0: list[float], control: list[float],
+                    params: list[float], grid: np.ndarray) -> np.ndarray:
+    last: Exception | None = None
+    for method in _METHODS:
+        try:
+            F = ca.integrator("dense", "cvodes", dae, 0.0, grid.tolist(), _options(method))
+            xs = np.asarray(F(x0=x0, u=np.tile(np.asarray(control)[:, None], grid.size),
+                              p=params)["xf"])
+            if np.all(np.isfinite(xs)):
+                return xs
+        except RuntimeError as exc:
+            last = exc
+    raise ConvergenceError(f"the CVODES evaluation of the trajectory failed: {last}")
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Outcome of :func:`verify`.
+
+    Attributes
+    ----------
+    defect : float
+        Dimensionless: the largest of the components below, each divided by its scale
+        (``inf`` if the re-integration failed).
+    components : dict
+        Absolute errors: ``heading`` (rad) and ``rate`` (rad/s) at the end, ``torque`` (N m)
+        at the end (slew limit only), ``rate_limit`` (rad/s) by which the re-integrated rate
+        exceeds ``r_max`` at a segment boundary.
+    scale : Scale
+        The scales.
+    knots : ndarray or None
+        Re-integrated ``(psi - psi0, r[, u])`` at the segment boundaries.
+    note : str
+        Why the re-integration failed, if it did.
+    """
+
+    defect: float
+    components: dict[str, float]
+    scale: Scale
+    knots: np.ndarray | None
+    note: str = ""
+
+
+def verify(model: YawModel, dpsi: float, r0: float, r3: float, r_max: float | None,
+           control: ControlHistory, psi_nodes: np.ndarray, r_nodes: np.ndarray) -> Verification:
+    """Re-integrate ``control`` from ``(0, r0)`` and measure how far it lands from
+    ``(dpsi, r3)`` (and, with a slew limit, from the holding torque of ``r3``), relative to the
+    problem's :class:`Scale` (``docs/numeric.md``)."""
+    T = float(np.sum(control.durations))
+    scale = problem_scale(model, dpsi, r0, r3, T, psi_nodes, r_nodes)
+    try:
+        ks = knots(model, r0, control, scale)
+    except ConvergenceError as exc:
+        return Verification(math.inf, {}, scale, None, str(exc))
+    end = ks[-1]
+    comp = {"heading": abs(float(end[0]) - dpsi), "rate": abs(float(end[1]) - r3)}
+    rel = [comp["heading"] / scale.heading, comp["rate"] / scale.rate]
+    if control.slew:
+        comp["torque"] = abs(float(end[2]) - float(holding_torque(r3, model.a, model.b,
+                                                                   model.alpha)))
+        rel.append(comp["torque"] / scale.torque)
+    if r_max is not None:
+        comp["rate_limit"] = max(0.0, float(np.max(np.abs(ks[:, 1]))) - r_max)
+        rel.append(comp["rate_limit"] / scale.rate)
+    return Verification(float(max(rel)), comp, scale, ks)
