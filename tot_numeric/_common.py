@@ -27,6 +27,7 @@ __all__ = [
     "collocation_coefficients",
     "get_plan",
     "ipopt_converged",
+    "scaled_dual_infeasibility",
     "validate_ipopt_options",
     "validate_request",
 ]
@@ -50,6 +51,21 @@ _CONVERGED = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 def ipopt_converged(status: str) -> bool:
     """True for Ipopt's two converged return statuses."""
     return status in _CONVERGED
+
+
+def scaled_dual_infeasibility(stats: dict[str, Any], sol: dict[str, Any]) -> float:
+    """Ipopt's dual infeasibility at its last iterate, scaled as Ipopt scales it in its own
+    optimality error: divided by ``s_d = max(s_max, mean |multiplier|) / s_max`` with
+    ``s_max = 100`` (the multipliers of a slow vehicle's constraints are large, and with them
+    the unscaled value). ``inf`` when Ipopt did not report it."""
+    try:
+        inf_du = float(stats["iterations"]["inf_du"][-1])
+    except (KeyError, IndexError, TypeError):
+        return math.inf
+    lam = np.concatenate([np.abs(np.asarray(sol["lam_g"], dtype=float).ravel()),
+                          np.abs(np.asarray(sol["lam_x"], dtype=float).ravel())])
+    s_d = max(100.0, float(lam.sum()) / max(lam.size, 1)) / 100.0
+    return inf_du / s_d
 
 
 def get_plan() -> Callable[..., Any] | None:

@@ -1,15 +1,17 @@
 """Speed figures of the numeric solvers, for the ``tot-bench speed`` command (not a test).
 
-Targets of issue 3: multiphase re-solve median <= 5 ms, collocation (N = 100) re-solve
-median <= 60 ms, with the build times beside them (DESIGN.md section 5 measured 2 to 5 ms and
-9 to 250 ms on this kind of machine).
+Targets: multiphase re-solve median <= 5 ms, collocation (N = 100) re-solve median <= 60 ms,
+with the build times beside them (``docs/numeric.md``, "Measured accuracy and speed": about
+3 ms, 150 ms to build, and 25 ms on a 2-core machine). Every time is taken with
+:mod:`timeit` (one call per sample, so that each sample is one solve).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import platform
-import time
+import timeit
 from typing import Any
 
 import casadi as ca
@@ -31,14 +33,17 @@ def _moves(repeats: int) -> list[float]:
 
 def _time_solves(solver: MinTimeSolver, model: YawModel, moves: list[float]
                  ) -> tuple[np.ndarray, np.ndarray, int]:
-    wall, ipopt = [], []
-    failures = 0
-    for dpsi in moves:
-        t0 = time.perf_counter()
-        res = solver.solve(model, 0.0, dpsi)
-        wall.append(time.perf_counter() - t0)
-        ipopt.append(res.info.get("ipopt_time_s", math.nan))
-        failures += not res.success
+    """Wall time (s) of each re-solve (``timeit``, one solve per sample), Ipopt's own time
+    (s) of each, and the number of solves that were not a success."""
+    results: list[Any] = []
+    cycle = itertools.cycle(moves)
+
+    def one() -> None:
+        results.append(solver.solve(model, 0.0, next(cycle)))
+
+    wall = timeit.repeat(one, number=1, repeat=len(moves))
+    ipopt = [r.info.get("ipopt_time_s", math.nan) for r in results]
+    failures = sum(not r.success for r in results)
     return np.array(wall), np.array(ipopt), failures
 
 
@@ -72,12 +77,13 @@ def speed_figures(repeats: int = 50, model: YawModel | None = None,
     out: dict[str, Any] = {}
     for method, kwargs in (("multiphase", {}),
                            ("collocation", {"intervals": collocation_intervals})):
-        t0 = time.perf_counter()
-        solver = MinTimeSolver(method, **kwargs)
-        build = time.perf_counter() - t0
-        t1 = time.perf_counter()
-        first = solver.solve(model, 0.0, math.pi / 2)
-        first_ms = (time.perf_counter() - t1) * 1e3
+        built: list[Any] = []
+        build = timeit.timeit(lambda b=built, m=method, k=kwargs: b.append(MinTimeSolver(m, **k)),
+                              number=1)
+        solver = built[0]
+        first_ms = 1e3 * timeit.timeit(
+            lambda b=built, s=solver: b.append(s.solve(model, 0.0, math.pi / 2)), number=1)
+        first = built[1]
         wall, ipopt, failures = _time_solves(solver, model, moves)
         per_nlp = {"+".join(k) if isinstance(k, tuple) else ("slew" if k else "plain"): v * 1e3
                    for k, v in solver.build_times.items()}

@@ -30,8 +30,12 @@ import numpy as np
 from tot_closedform.dynamics import holding_torque, yaw_acceleration
 from tot_closedform.model import YawModel
 
-from ._common import BoundaryConditions, collocation_coefficients, ipopt_converged
-from .multiphase import final_dual_infeasibility
+from ._common import (
+    BoundaryConditions,
+    collocation_coefficients,
+    ipopt_converged,
+    scaled_dual_infeasibility,
+)
 from .result import ControlHistory
 
 __all__ = ["CollocationNLP"]
@@ -188,7 +192,7 @@ class CollocationNLP:
         out = self._extract(model, bc, x)
         out.update(status=status, converged=ipopt_converged(status) and bool(stats["success"]),
                    iterations=int(stats.get("iter_count", 0)),
-                   inf_du=final_dual_infeasibility(stats),
+                   inf_du=scaled_dual_infeasibility(stats, sol),
                    solve_time_s=time.perf_counter() - t0, ipopt_time_s=t_ip,
                    structure=("collocation",), x=x)
         return out

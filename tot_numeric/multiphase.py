@@ -30,7 +30,12 @@ import numpy as np
 from tot_closedform.dynamics import yaw_acceleration
 from tot_closedform.model import YawModel
 
-from ._common import BoundaryConditions, collocation_coefficients, ipopt_converged
+from ._common import (
+    BoundaryConditions,
+    collocation_coefficients,
+    ipopt_converged,
+    scaled_dual_infeasibility,
+)
 from .result import ControlHistory
 
 __all__ = [
@@ -251,10 +256,11 @@ class MultiphaseNLP:
         for j, sub in enumerate(self._subs):
             x0[sub.T_index] = Ts[j]
         if graded:
-            fine = _evaluate(state, [(j, np.linspace(0.0, Ts[j], _N_MONITOR + 1))
-                                     for j, _ in bang])
-            meshes = [graded_mesh(K, np.asarray(r, dtype=float)) if Ts[j] > 0.0
-                      else np.full(K, 1.0 / K) for (j, _), (_, r) in zip(bang, fine, strict=True)]
+            times = [monitor_times(Ts[j]) for j, _ in bang]
+            fine = _evaluate(state, [(j, tm) for (j, _), tm in zip(bang, times, strict=True)])
+            meshes = [graded_mesh(K, tm, np.asarray(r, dtype=float)) if Ts[j] > 0.0
+                      else np.full(K, 1.0 / K)
+                      for (j, _), tm, (_, r) in zip(bang, times, fine, strict=True)]
         else:
             meshes = [np.full(K, 1.0 / K) for _ in bang]
         requests = []
@@ -292,7 +298,7 @@ class MultiphaseNLP:
         out = self._extract(model, bc, x, meshes)
         out.update(status=status, converged=ipopt_converged(status) and bool(stats["success"]),
                    iterations=int(stats.get("iter_count", 0)),
-                   inf_du=final_dual_infeasibility(stats),
+                   inf_du=scaled_dual_infeasibility(stats, sol),
                    solve_time_s=time.perf_counter() - t0, structure=self.structure,
                    x=x, meshes=meshes, ipopt_time_s=t_ip, build_time_s=build)
         return out
@@ -368,39 +374,44 @@ class MultiphaseNLP:
         }
 
 
-def final_dual_infeasibility(stats: dict[str, Any]) -> float:
-    """Ipopt's unscaled dual infeasibility at its last iterate (``inf`` if not reported)."""
-    try:
-        return float(stats["iterations"]["inf_du"][-1])
-    except (KeyError, IndexError, TypeError):
-        return math.inf
-
-
 _N_MONITOR = 256
 
 
-def graded_mesh(K: int, r_samples: np.ndarray, q: float = 6.0, floor: float = 0.3
-                ) -> np.ndarray:
+def monitor_times(T: float, n: int = _N_MONITOR) -> np.ndarray:
+    """Sample times (s) of a subphase of duration ``T`` for :func:`graded_mesh`: ``n / 2``
+    uniform intervals, and ``n / 4`` geometrically spaced (from ``1e-9 T``) towards each end,
+    so that the fast start of a long arc (seconds at the start of a 1e4 s arc) is seen."""
+    if not T > 0.0:
+        return np.zeros(1)
+    g = T * np.geomspace(1e-9, 1.0, n // 4 + 1)
+    return np.unique(np.concatenate([np.linspace(0.0, T, n // 2 + 1), g, T - g]).clip(0.0, T))
+
+
+def graded_mesh(K: int, times: np.ndarray, r_samples: np.ndarray, q: float = 6.0,
+                floor: float = 0.3) -> np.ndarray:
     """Interval fractions (sum 1) of a mesh graded to the solution's rate of change.
 
-    Equidistributes ``floor`` (uniform in time) plus ``1 - floor`` times
-    ``|dr/dt|^(1/q)`` (normalised) of ``r`` sampled uniformly over the subphase. A bang arc
-    changes fast at its start and creeps exponentially towards a terminal rate at its end
-    (DESIGN.md section 2); the root ``1/q`` spreads the mesh geometrically along that tail.
-    Measured on the test cases (degree 6, 8 intervals per arc): worst relative arrival-time
-    error 8e-13, against 9e-9 for ``|dr|``-proportional grading and 2e-6 for a uniform mesh on
-    a 20 rad move.
+    Equidistributes the density ``floor / T`` (uniform in time) plus ``1 - floor`` times
+    ``|dr/dt|^(1/q)`` (normalised), with ``dr/dt`` from the samples ``r_samples`` (rad/s) at
+    ``times`` (s, increasing from 0 to ``T``). A bang arc changes fast at its start and creeps
+    exponentially towards a terminal rate at its end (``docs/arcs.md``); the root ``1/q``
+    spreads the mesh geometrically along that tail (``docs/numeric.md``, "Multiphase").
+    Measured (degree 6, 6 intervals per arc): worst relative arrival-time error 2.4e-11 on the
+    42 test cases, 1.4e-13 on a 1e4 rad move (where uniform monitor samples gave -1.4e-7).
     """
-    dr = np.abs(np.diff(r_samples))
-    n = dr.size
-    w = np.full(n, 1.0 / n)
-    top = dr.max() if n else 0.0
+    t = np.asarray(times, dtype=float)
+    r = np.asarray(r_samples, dtype=float)
+    T = float(t[-1]) if t.size else 0.0
+    dt = np.diff(t)
+    w = dt / T if T > 0.0 else np.full(dt.size, 1.0 / max(dt.size, 1))
+    rate = np.abs(np.diff(r)) / np.where(dt > 0.0, dt, 1.0)
+    top = rate.max() if rate.size else 0.0
     if top > 0.0 and np.isfinite(top):
-        m = (dr / top) ** (1.0 / q)
+        m = dt * (rate / top) ** (1.0 / q)
         w = floor * w + (1.0 - floor) * m / m.sum()
     cum = np.append(0.0, np.cumsum(w))
     cum /= cum[-1]
-    edges = np.interp(np.linspace(0.0, 1.0, K + 1), cum, np.linspace(0.0, 1.0, n + 1))
+    edges = np.interp(np.linspace(0.0, 1.0, K + 1), cum, t / T)
     edges[0], edges[-1] = 0.0, 1.0
     frac = np.maximum(np.diff(edges), 1e-3 / K)
     return frac / frac.sum()

@@ -353,16 +353,17 @@ class MinTimeSolver:
         out_status = "Solved_To_Double_Precision" if success and stalled else status
         if success and stalled:
             msg = (f"Ipopt stopped with {status}: its step fell below what double precision "
-                   f"resolves at this scale (dual infeasibility {raw['inf_du']:.1e}); the point "
-                   f"is verified: {defect_txt} <= {tol:.1e}; {bound_txt}")
+                   f"resolves at this scale (scaled dual infeasibility {raw['inf_du']:.1e}); "
+                   f"the point is verified: {defect_txt} <= {tol:.1e}; {bound_txt}")
         elif success:
             msg = f"Ipopt: {status}; verified: {defect_txt} <= {tol:.1e}; {bound_txt}"
         elif not converged:
             msg = f"Ipopt did not converge: {status}"
             if stalled:
-                msg += (f" (dual infeasibility {raw.get('inf_du', math.nan):.1e} > "
+                msg += (f" (scaled dual infeasibility {raw.get('inf_du', math.nan):.1e} > "
                         f"{DOUBLE_PRECISION_DUAL_TOL:.0e}: not accepted as converged to double "
                         "precision)")
+            msg += f"; its last point, not a result: {defect_txt}; {bound_txt}"
         elif not bound_ok:
             msg = (f"Ipopt: {status}, but the duration {T:.12g} s is shorter than the exact "
                    f"minimum T* = {bound:.12g} s by {-rel:.2e} (relative), beyond plan()'s "
