@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import io
 import math
 import os
 import re
-import sys
 import tempfile
 from collections.abc import Callable, Iterator
 from functools import lru_cache
@@ -179,27 +179,28 @@ _VALID_OPTION_SETS: set[tuple[tuple[str, str], ...]] = set()
 
 @contextlib.contextmanager
 def _captured_stdout() -> Iterator[dict[str, str]]:
-    """Redirect the process's file descriptor 1 (where Ipopt prints) into a temporary file
-    for the duration; the yielded dict gets what was printed as ``"text"`` at the exit."""
+    """Capture what is printed during the block, both at the file-descriptor level (Ipopt's
+    C++ output) and through Python's ``sys.stdout`` (where CasADi may route it); the yielded
+    dict gets the text as ``"text"`` at the exit."""
     out = {"text": ""}
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        with contextlib.suppress(AttributeError, ValueError):  # stdout closed or replaced
-            sys.stdout.flush()
+    py = io.StringIO()
+    with tempfile.TemporaryFile(mode="w+b") as tmp, contextlib.redirect_stdout(py):
         try:
             saved = os.dup(1)
         except OSError:  # pragma: no cover - no fd 1 (embedded interpreter)
-            yield out
-            return
-        os.dup2(tmp.fileno(), 1)
+            saved = None
+        if saved is not None:
+            os.dup2(tmp.fileno(), 1)
         try:
             yield out
         finally:
             with contextlib.suppress(Exception):  # flush C stdio before switching back
                 ctypes.CDLL(None).fflush(None)
-            os.dup2(saved, 1)
-            os.close(saved)
+            if saved is not None:
+                os.dup2(saved, 1)
+                os.close(saved)
             tmp.seek(0)
-            out["text"] = tmp.read().decode("utf-8", "replace")
+            out["text"] = tmp.read().decode("utf-8", "replace") + py.getvalue()
 
 
 def _probe(options: dict[str, Any]) -> tuple[str | None, str]:

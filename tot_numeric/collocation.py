@@ -218,18 +218,19 @@ class CollocationNLP:
             u_iv = 0.5 * (u_nodes[:-1] + u_nodes[1:])  # interval mean torque
             control = ControlHistory(durations=h, u=u_nodes[:-1],
                                      du_dt=np.diff(u_nodes) / max(T / N, 1e-300))
-            # ramping intervals: at the slew limit, or changing by a step's worth in one
-            changing = ((np.abs(control.du_dt) > 0.5 * (bc.u_rate_max or math.inf))
-                        | (np.abs(np.diff(u_nodes)) > 0.05 * (model.u_max - model.u_min)))
         else:
             u_iv = np.clip(U * model.alpha, model.u_min, model.u_max)
             u = np.append(np.repeat(u_iv, int(keep.sum())), u_iv[-1])
             control = ControlHistory(durations=h, u=u_iv)
-            changing = None
+        u_range = model.u_max - model.u_min
+        if self.slew:
+            switches = estimate_ramp_switch_times(u_nodes, T / N, bc.u_rate_max or math.inf,
+                                                  u_range)
+        else:
+            switches = estimate_switch_times(u_iv, T / N, u_range)
         return {
             "duration": T,
-            "switch_times": estimate_switch_times(u_iv, T / N, model.u_max - model.u_min,
-                                                  changing=changing),
+            "switch_times": switches,
             "t": t,
             "psi": psi,
             "r": r,
@@ -239,36 +240,60 @@ class CollocationNLP:
         }
 
 
-def estimate_switch_times(u: np.ndarray, h: float, u_range: float, jump: float = 0.05,
-                          changing: np.ndarray | None = None) -> tuple[float, ...]:
-    """Torque-change times (s) of a torque given per interval on a uniform mesh of step ``h``.
+def estimate_switch_times(u: np.ndarray, h: float, u_range: float, jump: float = 0.05
+                          ) -> tuple[float, ...]:
+    """Torque-change times (s) of a piecewise-constant torque ``u`` (N m per interval) on a
+    uniform mesh of step ``h`` (s).
 
-    Intervals in a change are grouped into runs: without ``changing``, the boundaries where the
-    torque ``u`` (N m, per interval) jumps by more than ``jump * u_range``; with it (the slew
-    limit, where the torque ramps over many intervals), the intervals flagged in ``changing``.
-    Each run between plateau levels ``u_before`` and ``u_after`` gives one switch time, placed
-    so that a single step at it has the same torque integral as the run's intermediate values.
-    A ramp that starts at ``t = 0`` or ends at ``t = T`` (from or to a holding torque) is not a
-    switch. These are estimates (``docs/numeric.md``): within about 0.06 ``h`` of the exact
-    switch measured on bang-bang manoeuvres."""
-    n = u.size
-    if changing is None:
-        big = np.flatnonzero(np.abs(np.diff(u)) > jump * u_range)  # jump between k and k+1
-        runs = _runs(big)
-        spans = [(first, last + 1) for first, last in runs]  # plateau intervals around it
-    else:
-        spans = [(first - 1, last + 1) for first, last in _runs(np.flatnonzero(changing))]
-    out: list[float] = []
-    for first, last in spans:
-        if first < 0 or last > n - 1:
-            continue  # a ramp from the initial or to the final holding torque
-        ub, ua = u[first], u[last]
-        t_sw = (first + 1) * h
-        if ub != ua:
-            for k in range(first + 1, last):
-                t_sw += h * float(np.clip((u[k] - ua) / (ub - ua), 0.0, 1.0))
-        out.append(t_sw)
+    Boundaries where the torque jumps by more than ``jump * u_range`` are grouped into runs;
+    each run between plateau levels ``u_before`` and ``u_after`` gives one switch time, placed
+    so that a single step at it has the same torque integral as the run's intermediate values
+    (:func:`_area_equivalent`). These are estimates (``docs/numeric.md``): within about 0.06
+    ``h`` of the exact switch, measured on bang-bang manoeuvres."""
+    big = np.flatnonzero(np.abs(np.diff(u)) > jump * u_range)  # jump between k and k+1
+    out = []
+    for first, last in _runs(big):  # plateau intervals first and last + 1 around the run
+        out.append(_area_equivalent(u, h, first + 1, last, u[first], u[last + 1]))
     return tuple(out)
+
+
+def estimate_ramp_switch_times(u_nodes: np.ndarray, h: float, rate_max: float,
+                               u_range: float, jump: float = 0.05) -> tuple[float, ...]:
+    """Switch times (s) of a continuous, piecewise-linear torque (slew limit): node values
+    ``u_nodes`` (N m, ``N + 1``) on a uniform mesh of step ``h`` (s).
+
+    A *ramp* is a run of intervals on which the torque changes (at more than half the slew
+    limit ``rate_max``, N m/s, or by more than ``jump * u_range`` in one interval), split where
+    the torque turns (its rate changes sign: a ramp up to ``u_max`` and straight back down has
+    no plateau between). Each ramp between two levels gives one switch at its area-equivalent
+    step; the first ramp from the initial holding torque at ``t = 0`` and the last one to the
+    final holding torque at ``t = T`` are not switches. In the limit of a fast slew this is the
+    switch of the bang-bang optimum."""
+    du = np.diff(u_nodes)
+    changing = (np.abs(du) > 0.5 * rate_max * h) | (np.abs(du) > jump * u_range)
+    n = du.size
+    u_iv = 0.5 * (u_nodes[:-1] + u_nodes[1:])
+    out = []
+    for first, last in _runs(np.flatnonzero(changing)):
+        # split the run where the torque turns
+        cuts = [k + 1 for k in range(first, last) if du[k] * du[k + 1] < 0.0]
+        bounds = [first, *cuts, last + 1]
+        for p, q in zip(bounds[:-1], bounds[1:], strict=True):  # ramp intervals p .. q-1
+            if p == 0 or q == n:
+                continue  # from the initial or to the final holding torque
+            out.append(_area_equivalent(u_iv, h, p, q - 1, u_nodes[p], u_nodes[q]))
+    return tuple(out)
+
+
+def _area_equivalent(u: np.ndarray, h: float, i: int, j: int, ub: float, ua: float) -> float:
+    """Switch time (s) from level ``ub`` to ``ua`` through the intervals ``i .. j`` (torques
+    ``u``, step ``h``): the step that has the same torque integral, ``i h`` plus the
+    intervals' fractions of the way still at ``ub``."""
+    t_sw = i * h
+    if ub != ua:
+        for k in range(i, j + 1):
+            t_sw += h * float(np.clip((u[k] - ua) / (ub - ua), 0.0, 1.0))
+    return t_sw
 
 
 def _runs(idx: np.ndarray) -> list[tuple[int, int]]:

@@ -139,8 +139,8 @@ class MinTimeSolver:
         Overrides of the Ipopt options (:data:`tot_numeric._common.IPOPT_DEFAULTS`); checked
         here, before anything is built.
     defect_tol : float, optional
-        Relative tolerance (dimensionless) of the re-integration defect for ``success``
-        (default 1e-8 for multiphase, 1e-3 for collocation; ``docs/numeric.md``).
+        Relative tolerance (dimensionless, in ``(0, 1)``) of the re-integration defect for
+        ``success`` (default 1e-8 for multiphase, 1e-3 for collocation; ``docs/numeric.md``).
     smooth_eps : float
         Collocation only: ``eps`` of the smoothed ``r|r|`` (rad/s), see
         :mod:`tot_numeric.collocation`.
@@ -177,9 +177,9 @@ class MinTimeSolver:
         if int(degree) != degree or not 1 <= degree <= 9:
             raise InvalidParameterError("degree", degree, "an integer in 1..9")
         if not (isinstance(defect_tol, float | int) and not isinstance(defect_tol, bool)
-                and math.isfinite(defect_tol) and defect_tol > 0):
+                and 0.0 < defect_tol < 1.0):
             raise InvalidParameterError("defect_tol", defect_tol,
-                                        "a finite number > 0 (relative, dimensionless)")
+                                        "a number in (0, 1) (relative, dimensionless)")
         if not (isinstance(smooth_eps, float | int) and smooth_eps > 0):
             raise InvalidParameterError("smooth_eps", smooth_eps, "a number > 0 rad/s")
         self.method = method
@@ -351,6 +351,7 @@ class MinTimeSolver:
         converged = bool(raw["converged"]) or (stalled and dual_ok)
         success = bool(converged and defect_ok and bound_ok and math.isfinite(T))
         out_status = "Solved_To_Double_Precision" if success and stalled else status
+        head = f"Ipopt stopped with {status}" if stalled else f"Ipopt: {status}"
         if success and stalled:
             msg = (f"Ipopt stopped with {status}: its step fell below what double precision "
                    f"resolves at this scale (scaled dual infeasibility {raw['inf_du']:.1e}); "
@@ -365,13 +366,13 @@ class MinTimeSolver:
                         "precision)")
             msg += f"; its last point, not a result: {defect_txt}; {bound_txt}"
         elif not bound_ok:
-            msg = (f"Ipopt: {status}, but the duration {T:.12g} s is shorter than the exact "
+            msg = (f"{head}, but the duration {T:.12g} s is shorter than the exact "
                    f"minimum T* = {bound:.12g} s by {-rel:.2e} (relative), beyond plan()'s "
                    f"accuracy margin {BOUND_MARGIN:.0e}: the returned input cannot reach the "
                    f"target in that time ({defect_txt}); a failure of the discretisation, refine "
                    "it (more intervals)")
         else:
-            msg = (f"Ipopt: {status}, but the {defect_txt} exceeds {tol:.1e}; {bound_txt}")
+            msg = f"{head}, but the {defect_txt} exceeds {tol:.1e}; {bound_txt}"
         raw["assessment"] = {"success": success, "status": out_status, "message": msg,
                              "verification": ver, "relative_to_plan": rel,
                              "ipopt_status": status}
