@@ -73,7 +73,7 @@ CASES = [
     ("ab0", AB0, 0.0, 2.0, 0.0, 0.0, None),
     ("ab0-rmax", AB0, 0.0, 3.0, 0.0, 0.0, 1.0),
     ("ab0-r0", AB0, 0.0, 1.0, -2.0, 1.0, None),
-    # two more vehicles (DESIGN.md section 7)
+    # two more vehicles (docs/model.md)
     ("prestero-pi/2", PRESTERO, 0.0, math.pi / 2, 0.0, 0.0, None),
     ("prestero-r0", PRESTERO, 0.0, -1.0, 0.1, 0.0, None),
     ("fossen-pi/2", FOSSEN, 0.0, math.pi / 2, 0.0, 0.0, None),
@@ -176,7 +176,7 @@ def test_collocation_error_falls_with_n(collocation_errors):
     assert np.all(np.diff(mean) < 0), mean
     rate = -np.polyfit(np.log(COLLOCATION_N), np.log(mean), 1)[0]
     # observed: mean error about 6e-3 at N = 12, 1.6e-5 at N = 200, rate about 2.2
-    # (DESIGN.md section 5: 0.5 to 1.5 / N^2, exact only when the switch lands on a node)
+    # (docs/numeric.md: 0.5 to 1.5 / N^2, exact only when the switch lands on a node)
     assert 1.5 <= rate <= 3.5, (rate, mean)
     assert mean[-1] < 1e-4
 

@@ -14,6 +14,7 @@ import math
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_numeric_success import assert_honest
 
 from tot_closedform import YawModel, load_vehicle, plan
 from tot_numeric import MinTimeSolver
@@ -79,3 +80,50 @@ def _switch_tol(ref, model) -> np.ndarray:
         slope = abs(float(model.f(st.r[0], st.u[0])))
         tol.append(1e-6 + (1e-10 * rate / slope if slope > 0 else np.inf))
     return np.array(tol)
+
+
+# ---------------------------------------------------------------------- no false success, ever
+_ANY_SOLVERS: dict[tuple, MinTimeSolver] = {}
+
+
+def _any_solver(method: str, n: int | None) -> MinTimeSolver:
+    if (method, n) not in _ANY_SOLVERS:
+        _ANY_SOLVERS[(method, n)] = MinTimeSolver(method, intervals=n, prebuild=False)
+    return _ANY_SOLVERS[(method, n)]
+
+
+@st.composite
+def any_requests(draw):
+    """Requests across every false-success class: moves from 1e-9 to 1e3 rad, inertia scaled
+    by 1e-6 to 1e6, boundary rates up to 0.999 of the terminal rates, rate limits from 1e-3
+    of the terminal rate, collocation down to 3 intervals, slew limits."""
+    base = MODELS[draw(st.integers(0, len(MODELS) - 1))]
+    k = 10.0 ** draw(st.sampled_from([0.0, 0.0, -6.0, 6.0]))
+    model = YawModel.from_coefficients(base.a, base.b, base.alpha * k, base.u_max, base.u_min)
+    hi, lo = model.terminal_rate_max, model.terminal_rate_min
+    if not math.isfinite(hi):
+        hi, lo = 2.0 / k, -2.0 / k
+    r_max = None
+    if draw(st.booleans()):
+        r_max = 10.0 ** draw(st.floats(-3.0, 0.0)) * min(hi, -lo)
+    top = min(hi, r_max) if r_max is not None else hi
+    bottom = max(lo, -r_max) if r_max is not None else lo
+    frac = st.floats(0.001, 0.999)
+    r0 = 0.0 if draw(st.booleans()) else bottom + (top - bottom) * draw(frac)
+    r3 = 0.0 if draw(st.booleans()) else bottom + (top - bottom) * draw(frac)
+    dpsi = draw(st.sampled_from([-1.0, 1.0])) * 10.0 ** draw(st.floats(-9.0, 3.0))
+    method = draw(st.sampled_from(["multiphase", "collocation"]))
+    n = None if method == "multiphase" else draw(st.sampled_from([3, 6, 12, 25]))
+    rate = None
+    if method == "collocation" and draw(st.booleans()):
+        rate = 10.0 ** draw(st.floats(0.0, 5.0)) * (model.u_max - model.u_min)
+    return model, dpsi, r0, r3, r_max, method, n, rate
+
+
+@settings(max_examples=30, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(any_requests())
+def test_no_request_gives_a_false_success(req):
+    model, dpsi, r0, r3, r_max, method, n, rate = req
+    res = _any_solver(method, n).solve(model, 0.0, dpsi, r0, r3, r_max, u_rate_max=rate)
+    assert_honest(res, r_max, rate)

@@ -35,7 +35,8 @@ def dop853_states(res: MinTimeResult, t: np.ndarray | None = None
     """Integrate ``psi' = r``, ``r' = a r|r| + b r + u/alpha`` (paper eq. 5, written here
     independently of the library) under ``res.control`` with scipy's DOP853 (rtol 1e-12),
     segment by segment in each segment's own time (no absolute-time rounding), restarting at
-    ``r = 0`` (the kink of ``|r|``).
+    ``r = 0`` (the kink of ``|r|``). A segment that is stiff for an explicit method (longer
+    than 1e4 time constants, e.g. a 3e8 s cruise) is integrated by scipy's Radau instead.
 
     Returns ``(psi - psi0 at the end, r at the end, psi - psi0 at t, r at t)``; ``t`` (s, inside
     ``[0, T)``) optional. Also the largest ``|r|`` seen is in ``dop853_states.peak``."""
@@ -64,9 +65,11 @@ def dop853_states(res: MinTimeResult, t: np.ndarray | None = None
             return [r, a * r * abs(r) + b * r + (u0 + w * s) / alpha]
 
         local = t[seg == k] - edges[k]
+        lam = abs(b) + 2.0 * abs(a) * scale_r  # the largest decay rate of the rate (1/s)
+        method = "DOP853" if h * lam < 1e4 else "Radau"
         s0 = 0.0
         while s0 < h:
-            sol = solve_ivp(rhs, (s0, h), y, method="DOP853", rtol=1e-12,
+            sol = solve_ivp(rhs, (s0, h), y, method=method, rtol=1e-12,
                             atol=[1e-14 * scale_psi, 1e-14 * scale_r],
                             events=cross if y[1] != 0.0 else None, dense_output=True)
             assert sol.status >= 0, sol.message
