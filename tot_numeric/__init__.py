@@ -13,6 +13,8 @@ tolerances and what ``success`` means are derived in ``docs/numeric.md``.
   ``phases``, vectorised ``at(t)``), so that it can be the reference of
   :func:`tot_control.simulate`; ``success`` only when verified at the problem's scale (the
   re-integration of :mod:`tot_numeric.verify`) and not shorter than plan()'s exact minimum.
+- :func:`solve_min_time_turn` (:mod:`tot_numeric.coupled`): the minimum-time turn of the
+  coupled surge-sway-yaw vehicle, a :class:`CoupledTurnResult` (``docs/vehicle.md``).
 - :func:`tot_numeric.bench.speed_figures`: re-solve and build times.
 
 The ``r|r|`` kink at ``r = 0``: multiphase splits every arc whose rate changes sign at
@@ -23,9 +25,11 @@ The ``r|r|`` kink at ``r = 0``: multiphase splits every arc whose rate changes s
 uses the exact ``|r|``.
 """
 
+from .coupled import CoupledTurnResult, TurnPhase, solve_min_time_turn
 from .result import ControlHistory, ManoeuvreResult, MinTimeResult
 from .solver import BOUND_MARGIN, DEFAULTS, MinTimeSolver, clear_cache, solve_min_time
 from .verify import resimulate
 
-__all__ = ["BOUND_MARGIN", "DEFAULTS", "ControlHistory", "ManoeuvreResult", "MinTimeResult",
-           "MinTimeSolver", "clear_cache", "resimulate", "solve_min_time"]
+__all__ = ["BOUND_MARGIN", "DEFAULTS", "ControlHistory", "CoupledTurnResult", "ManoeuvreResult",
+           "MinTimeResult", "MinTimeSolver", "TurnPhase", "clear_cache", "resimulate",
+           "solve_min_time", "solve_min_time_turn"]
