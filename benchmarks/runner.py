@@ -177,6 +177,7 @@ def _numeric(row: dict[str, Any], prefix: str, solver: Any, model: Any, case: Ca
     row[f"T_{prefix}"] = float(res.duration)
     row[f"{prefix}_success"] = bool(res.success)
     row[f"{prefix}_status"] = str(res.status)
+    row[f"{prefix}_message"] = str(res.message)[:300]
     row[f"{prefix}_iterations"] = int(res.iterations)
     row[f"{prefix}_solve_s"] = float(res.solve_time_s)
     row[f"{prefix}_build_s"] = float(res.build_time_s)
@@ -287,7 +288,8 @@ def evaluate(measured: dict[str, Any], tolerances: Tolerances | None = None,
         row["T_multiphase"] = _perturb(row["T_multiphase"], "multiphase", inject)
         row["rel_multiphase"] = _rel(row["T_multiphase"], Tref)
         if not row.get("multiphase_success"):
-            failures.append(f"multiphase did not converge ({row.get('multiphase_status')})")
+            failures.append("multiphase not verified: "
+                            + str(row.get("multiphase_message") or row.get("multiphase_status")))
         elif not abs(row["rel_multiphase"]) <= tol.multiphase:
             failures.append(f"multiphase |rel err| {abs(row['rel_multiphase']):.3g} > "
                             f"{tol.multiphase:g}")
