@@ -1,6 +1,11 @@
-"""Property test: the multiphase solver agrees with ``tot_closedform.plan`` on random requests
-(vehicles of DESIGN.md sections 1 and 7 and degenerate models; moves from 1e-3 to 20 rad scale;
-random boundary rates, with and without a rate limit)."""
+"""Property tests: the multiphase solver agrees with ``tot_closedform.plan`` on random requests
+(the vehicles of ``docs/model.md`` and degenerate models; moves from 1e-3 to 20 rad scale;
+random boundary rates, with and without a rate limit), and no numeric ``success`` is ever
+shorter than the exact minimum or lands off the target at the problem's scale.
+
+Note: recent Hypothesis versions seed generation with constants found in the code under test,
+so the examples drawn change when the library's constants do; the assertions hold for any.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ import math
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_numeric_success import assert_honest
 
 from tot_closedform import YawModel, load_vehicle, plan
 from tot_numeric import MinTimeSolver
@@ -56,4 +62,68 @@ def test_multiphase_agrees_with_plan(req):
     assert res.success, res.message
     assert abs(res.duration - ref.duration) <= 1e-8 * ref.duration
     assert len(res.switch_times) == len(ref.switch_times)
-    np.testing.assert_allclose(res.switch_times, ref.switch_times, rtol=0, atol=1e-6)
+    miss = np.abs(np.subtract(res.switch_times, ref.switch_times))
+    assert np.all(miss <= _switch_tol(ref, model)), (res.switch_times, ref.switch_times)
+
+
+def _switch_tol(ref, model) -> np.ndarray:
+    """1e-6 s, plus the switch time's conditioning: an arc's end is placed where its rate
+    reaches the switch rate, so a rate error ``dr`` moves it by ``dr / |r'|``. When the rate
+    creeps towards a limit just below the terminal rate (``r'`` -> 0 there), the switch time is
+    ill-conditioned, while the duration is not (measured: switch 2.7e-6 s off with ``r_max``
+    at 0.99999 of the terminal rate, duration 1.8e-12 relative). ``dr`` = 1e-10 of the rate
+    scale: the multiphase arcs' measured accuracy."""
+    rate = max(abs(p.r_start) for p in ref.phases) + max(abs(p.r_end) for p in ref.phases)
+    tol = []
+    for ts in ref.switch_times:
+        st = ref.at(np.array([ts * (1 - 1e-12) - 1e-300]))
+        slope = abs(float(model.f(st.r[0], st.u[0])))
+        tol.append(1e-6 + (1e-10 * rate / slope if slope > 0 else np.inf))
+    return np.array(tol)
+
+
+# ---------------------------------------------------------------------- no false success, ever
+_ANY_SOLVERS: dict[tuple, MinTimeSolver] = {}
+
+
+def _any_solver(method: str, n: int | None) -> MinTimeSolver:
+    if (method, n) not in _ANY_SOLVERS:
+        _ANY_SOLVERS[(method, n)] = MinTimeSolver(method, intervals=n, prebuild=False)
+    return _ANY_SOLVERS[(method, n)]
+
+
+@st.composite
+def any_requests(draw):
+    """Requests across every false-success class: moves from 1e-9 to 1e3 rad, inertia scaled
+    by 1e-6 to 1e6, boundary rates up to 0.999 of the terminal rates, rate limits from 1e-3
+    of the terminal rate, collocation down to 3 intervals, slew limits."""
+    base = MODELS[draw(st.integers(0, len(MODELS) - 1))]
+    k = 10.0 ** draw(st.sampled_from([0.0, 0.0, -6.0, 6.0]))
+    model = YawModel.from_coefficients(base.a, base.b, base.alpha * k, base.u_max, base.u_min)
+    hi, lo = model.terminal_rate_max, model.terminal_rate_min
+    if not math.isfinite(hi):
+        hi, lo = 2.0 / k, -2.0 / k
+    r_max = None
+    if draw(st.booleans()):
+        r_max = 10.0 ** draw(st.floats(-3.0, 0.0)) * min(hi, -lo)
+    top = min(hi, r_max) if r_max is not None else hi
+    bottom = max(lo, -r_max) if r_max is not None else lo
+    frac = st.floats(0.001, 0.999)
+    r0 = 0.0 if draw(st.booleans()) else bottom + (top - bottom) * draw(frac)
+    r3 = 0.0 if draw(st.booleans()) else bottom + (top - bottom) * draw(frac)
+    dpsi = draw(st.sampled_from([-1.0, 1.0])) * 10.0 ** draw(st.floats(-9.0, 3.0))
+    method = draw(st.sampled_from(["multiphase", "collocation"]))
+    n = None if method == "multiphase" else draw(st.sampled_from([3, 6, 12, 25]))
+    rate = None
+    if method == "collocation" and draw(st.booleans()):
+        rate = 10.0 ** draw(st.floats(0.0, 5.0)) * (model.u_max - model.u_min)
+    return model, dpsi, r0, r3, r_max, method, n, rate
+
+
+@settings(max_examples=30, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(any_requests())
+def test_no_request_gives_a_false_success(req):
+    model, dpsi, r0, r3, r_max, method, n, rate = req
+    res = _any_solver(method, n).solve(model, 0.0, dpsi, r0, r3, r_max, u_rate_max=rate)
+    assert_honest(res, r_max, rate)

@@ -1,18 +1,19 @@
 """Multi-phase direct collocation: one phase per arc, the torque fixed to its bang value.
 
-Each *subphase* is one arc with constant torque and a yaw rate of one sign, so the model is
-smooth on it: ``r' = s a r^2 + b r + c`` with ``s = sign(r)`` (the ``r|r|`` kink at ``r = 0`` is
-never inside a subphase; an arc that crosses ``r = 0`` is split there, with ``r = 0`` imposed at
-the split, DESIGN.md section 3). Every subphase has its own duration variable and a uniform mesh
-of ``intervals`` collocation intervals of the given degree in scaled time; a cruise at the rate
-limit ``s r_max`` (holding torque, DESIGN.md section 2) is a single duration variable. The
-minimum of the summed durations is found by Ipopt. With the torque fixed, the only error left is
-the collocation's (DESIGN.md section 5: Radau degree 3 with 10 intervals per arc gives 2e-8).
+Each *subphase* is one arc with constant torque and a yaw rate of one sign ``s``, so the model
+is smooth on it: :func:`tot_closedform.dynamics.yaw_acceleration` with ``absf = s r`` gives
+``r' = s a r^2 + b r + u/alpha`` (the ``r|r|`` kink at ``r = 0`` is never inside a subphase; an
+arc that crosses ``r = 0`` is split there, with ``r = 0`` imposed at the split). Every subphase
+has its own duration variable and a mesh of ``intervals`` collocation intervals of the given
+degree in scaled time, graded to the guess (:func:`graded_mesh`); a cruise at the rate limit
+``s r_max`` (holding torque) is a single duration variable. Ipopt minimises the summed
+durations. With the torque fixed, the only error left is the collocation's. See
+``docs/numeric.md``, "Multiphase".
 
 A *structure* is a tuple of subphase codes: ``"max+"``, ``"max-"``, ``"min+"``, ``"min-"``
 (torque ``u_max`` or ``u_min``, rate sign), ``"cruise+"``, ``"cruise-"``. It comes from
 :func:`tot_closedform.plan` when available (:func:`structure_from_plan`), else every candidate
-of :func:`candidate_structures` is solved and the fastest converged one kept.
+of :func:`candidate_structures` is solved and the fastest verified one kept.
 """
 
 from __future__ import annotations
@@ -26,10 +27,16 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from tot_closedform.dynamics import yaw_acceleration
 from tot_closedform.model import YawModel
 
-from ._common import BoundaryConditions, collocation_coefficients, ipopt_converged
-from .verify import final_defect, resimulate
+from ._common import (
+    BoundaryConditions,
+    collocation_coefficients,
+    ipopt_converged,
+    scaled_dual_infeasibility,
+)
+from .result import ControlHistory
 
 __all__ = [
     "MultiphaseNLP",
@@ -54,7 +61,7 @@ def _evaluate(state: Any, requests: list[tuple[int, np.ndarray]]
         return many(requests)
     return [state(j, tt) for j, tt in requests]
 
-_N_PARAMS = 9  # a, b, c_max, c_min, psi0, psi3, r0, r3, r_max
+_N_PARAMS = 10  # a, b, alpha, u_max, u_min, psi0, psi3, r0, r3, r_max
 
 #: Ipopt options for a start from the closed form (see :meth:`MultiphaseNLP.solver`).
 WARM_IPOPT: dict[str, Any] = {"mu_strategy": "monotone", "mu_init": 1e-9,
@@ -107,7 +114,7 @@ class MultiphaseNLP:
         self.tau = tau
         n_bang = sum(1 for code in self.structure if not _is_cruise(code))
         p = ca.SX.sym("p", _N_PARAMS + n_bang * K)
-        a, b, c_max, c_min, psi0, psi3, r0, r3, r_max = (p[i] for i in range(_N_PARAMS))
+        a, b, alpha, u_max, u_min, psi0, psi3, r0, r3, r_max = (p[i] for i in range(_N_PARAMS))
         i_mesh = _N_PARAMS  # mesh fractions of each bang subphase follow (sum 1 each)
         xs: list[ca.SX] = []
         g: list[ca.SX] = []
@@ -141,7 +148,11 @@ class MultiphaseNLP:
                 subs.append(_Sub(code, iT, None, None))
                 continue
             s = _sign(code)
-            c = c_max if code.startswith("max") else c_min
+            u = u_max if code.startswith("max") else u_min
+
+            def absf(r: ca.SX, s: int = s) -> ca.SX:  # |r| on an arc of rate sign s
+                return s * r
+
             idx = np.zeros((K, d + 1, 2), dtype=int)
             X = [[None] * (d + 1) for _ in range(K)]
             for k in range(K):
@@ -165,7 +176,7 @@ class MultiphaseNLP:
                     dr = sum(C[l, m] * X[k][l][1] for l in range(d + 1))
                     rk = X[k][m][1]
                     g.append(dpsi - h * T * rk)
-                    g.append(dr - h * T * (s * a * rk * rk + b * rk + c))
+                    g.append(dr - h * T * yaw_acceleration(rk, u, a, b, alpha, absf=absf))
                 nxt = X[k + 1][0] if k + 1 < K else (pe, re)
                 g.append(nxt[0] - sum(D[l] * X[k][l][0] for l in range(d + 1)))
                 g.append(nxt[1] - sum(D[l] * X[k][l][1] for l in range(d + 1)))
@@ -245,10 +256,11 @@ class MultiphaseNLP:
         for j, sub in enumerate(self._subs):
             x0[sub.T_index] = Ts[j]
         if graded:
-            fine = _evaluate(state, [(j, np.linspace(0.0, Ts[j], _N_MONITOR + 1))
-                                     for j, _ in bang])
-            meshes = [graded_mesh(K, np.asarray(r, dtype=float)) if Ts[j] > 0.0
-                      else np.full(K, 1.0 / K) for (j, _), (_, r) in zip(bang, fine, strict=True)]
+            times = [monitor_times(Ts[j]) for j, _ in bang]
+            fine = _evaluate(state, [(j, tm) for (j, _), tm in zip(bang, times, strict=True)])
+            meshes = [graded_mesh(K, tm, np.asarray(r, dtype=float)) if Ts[j] > 0.0
+                      else np.full(K, 1.0 / K)
+                      for (j, _), tm, (_, r) in zip(bang, times, fine, strict=True)]
         else:
             meshes = [np.full(K, 1.0 / K) for _ in bang]
         requests = []
@@ -275,8 +287,8 @@ class MultiphaseNLP:
         lbx, ubx = self.bounds(bc.r_max)
         x0, meshes = self.initial_vector(guess, graded)
         x0 = np.clip(x0, lbx, ubx)
-        p = np.concatenate([[model.a, model.b, model.c_max, model.c_min, bc.psi0, bc.psi3,
-                             bc.r0, bc.r3, rm if math.isfinite(rm) else 0.0], *meshes])
+        p = np.concatenate([[model.a, model.b, model.alpha, model.u_max, model.u_min, bc.psi0,
+                             bc.psi3, bc.r0, bc.r3, rm if math.isfinite(rm) else 0.0], *meshes])
         t_ip = time.perf_counter()
         sol = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         t_ip = time.perf_counter() - t_ip
@@ -286,6 +298,7 @@ class MultiphaseNLP:
         out = self._extract(model, bc, x, meshes)
         out.update(status=status, converged=ipopt_converged(status) and bool(stats["success"]),
                    iterations=int(stats.get("iter_count", 0)),
+                   inf_du=scaled_dual_infeasibility(stats, sol),
                    solve_time_s=time.perf_counter() - t0, structure=self.structure,
                    x=x, meshes=meshes, ipopt_time_s=t_ip, build_time_s=build)
         return out
@@ -328,17 +341,22 @@ class MultiphaseNLP:
             t_cur += T
         total = float(sum(durations))
         # torque changes: boundaries between different kinds, ignoring (near-)empty subphases
-        switch_times = []
+        # (a duration Ipopt drove to its zero bound)
         tiny = 1e-10 * max(total, 1e-300)
-        t_acc = 0.0
-        prev_kind = None
-        for T, kind in zip(durations, kinds, strict=True):
-            if T > tiny:
-                if prev_kind is not None and kind != prev_kind:
-                    switch_times.append(t_acc)
-                prev_kind = kind
-            t_acc += T
-        xf = resimulate(model, bc.psi0, bc.r0, np.array(durations), np.array(torques))[-1]
+        phase_kinds: list[str] = []
+        phase_subs: list[list[int]] = []
+        for j, (T, kind) in enumerate(zip(durations, kinds, strict=True)):
+            if T <= tiny:
+                continue
+            if phase_kinds and phase_kinds[-1] == kind and phase_subs[-1][-1] == j - 1:
+                phase_subs[-1].append(j)
+            elif phase_kinds and phase_kinds[-1] == kind:  # same kind across an empty one
+                phase_subs[-1].extend(range(phase_subs[-1][-1] + 1, j + 1))
+            else:
+                phase_kinds.append(kind)
+                phase_subs.append([j])
+        starts = np.append(0.0, np.cumsum(durations))
+        switch_times = tuple(float(starts[subs[0]]) for subs in phase_subs[1:])
         sizes = np.array([a.size for a in ts])
         ends = np.cumsum(sizes)
         return {
@@ -346,41 +364,54 @@ class MultiphaseNLP:
             "slices": [(int(e - n), int(e)) for e, n in zip(ends, sizes, strict=True)],
             "durations": np.array(durations),
             "torques": np.array(torques),
-            "switch_times": tuple(switch_times),
+            "control": ControlHistory(durations=np.array(durations), u=np.array(torques)),
+            "phase_groups": [(k, subs) for k, subs in zip(phase_kinds, phase_subs, strict=True)],
+            "switch_times": switch_times,
             "t": np.concatenate(ts),
             "psi": np.concatenate(psis),
             "r": np.concatenate(rs),
             "u": np.concatenate(us),
-            "defect": final_defect(xf, bc.psi3, bc.r3),
-            "resimulated_final_state": xf,
         }
 
 
 _N_MONITOR = 256
 
 
-def graded_mesh(K: int, r_samples: np.ndarray, q: float = 6.0, floor: float = 0.3
-                ) -> np.ndarray:
+def monitor_times(T: float, n: int = _N_MONITOR) -> np.ndarray:
+    """Sample times (s) of a subphase of duration ``T`` for :func:`graded_mesh`: ``n / 2``
+    uniform intervals, and ``n / 4`` geometrically spaced (from ``1e-9 T``) towards each end,
+    so that the fast start of a long arc (seconds at the start of a 1e4 s arc) is seen."""
+    if not T > 0.0:
+        return np.zeros(1)
+    g = T * np.geomspace(1e-9, 1.0, n // 4 + 1)
+    return np.unique(np.concatenate([np.linspace(0.0, T, n // 2 + 1), g, T - g]).clip(0.0, T))
+
+
+def graded_mesh(K: int, times: np.ndarray, r_samples: np.ndarray, q: float = 6.0,
+                floor: float = 0.3) -> np.ndarray:
     """Interval fractions (sum 1) of a mesh graded to the solution's rate of change.
 
-    Equidistributes ``floor`` (uniform in time) plus ``1 - floor`` times
-    ``|dr/dt|^(1/q)`` (normalised) of ``r`` sampled uniformly over the subphase. A bang arc
-    changes fast at its start and creeps exponentially towards a terminal rate at its end
-    (DESIGN.md section 2); the root ``1/q`` spreads the mesh geometrically along that tail.
-    Measured on the test cases (degree 6, 8 intervals per arc): worst relative arrival-time
-    error 8e-13, against 9e-9 for ``|dr|``-proportional grading and 2e-6 for a uniform mesh on
-    a 20 rad move.
+    Equidistributes the density ``floor / T`` (uniform in time) plus ``1 - floor`` times
+    ``|dr/dt|^(1/q)`` (normalised), with ``dr/dt`` from the samples ``r_samples`` (rad/s) at
+    ``times`` (s, increasing from 0 to ``T``). A bang arc changes fast at its start and creeps
+    exponentially towards a terminal rate at its end (``docs/arcs.md``); the root ``1/q``
+    spreads the mesh geometrically along that tail (``docs/numeric.md``, "Multiphase").
+    Measured (degree 6, 6 intervals per arc): worst relative arrival-time error 2.4e-11 on the
+    42 test cases, 1.4e-13 on a 1e4 rad move (where uniform monitor samples gave -1.4e-7).
     """
-    dr = np.abs(np.diff(r_samples))
-    n = dr.size
-    w = np.full(n, 1.0 / n)
-    top = dr.max() if n else 0.0
+    t = np.asarray(times, dtype=float)
+    r = np.asarray(r_samples, dtype=float)
+    T = float(t[-1]) if t.size else 0.0
+    dt = np.diff(t)
+    w = dt / T if T > 0.0 else np.full(dt.size, 1.0 / max(dt.size, 1))
+    rate = np.abs(np.diff(r)) / np.where(dt > 0.0, dt, 1.0)
+    top = rate.max() if rate.size else 0.0
     if top > 0.0 and np.isfinite(top):
-        m = (dr / top) ** (1.0 / q)
+        m = dt * (rate / top) ** (1.0 / q)
         w = floor * w + (1.0 - floor) * m / m.sum()
     cum = np.append(0.0, np.cumsum(w))
     cum /= cum[-1]
-    edges = np.interp(np.linspace(0.0, 1.0, K + 1), cum, np.linspace(0.0, 1.0, n + 1))
+    edges = np.interp(np.linspace(0.0, 1.0, K + 1), cum, t / T)
     edges[0], edges[-1] = 0.0, 1.0
     frac = np.maximum(np.diff(edges), 1e-3 / K)
     return frac / frac.sum()
@@ -556,10 +587,9 @@ def heuristic_guess(model: YawModel, bc: BoundaryConditions, structure: Structur
         if cd.startswith("cruise"):
             durations.append(0.0)
             continue
-        c = model.c_max if cd.startswith("max") else model.c_min
-        rmid = 0.5 * (ra + rb)
-        acc = abs(c + model.a * rmid * abs(rmid) + model.b * rmid)
-        durations.append(abs(rb - ra) / max(acc, 0.2 * abs(c)))
+        u = model.u_max if cd.startswith("max") else model.u_min
+        acc = abs(float(model.f(0.5 * (ra + rb), u)))
+        durations.append(abs(rb - ra) / max(acc, 0.2 * abs(u / model.alpha)))
     psis = [bc.psi0]
     for T, ra, rb in zip(durations, starts, ends, strict=True):
         psis.append(psis[-1] + 0.5 * (ra + rb) * T)
