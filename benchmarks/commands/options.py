@@ -84,20 +84,23 @@ def finite_float(text: str) -> float:
     return _float(text, "a finite number")
 
 
+def _checked(text: str, ok: Callable[[float], bool], what: str, why: str = "") -> float:
+    """A finite number for which ``ok`` holds; ``what`` it must be, ``why`` the message when it
+    does not hold (default: must be ``what``)."""
+    v = _float(text, what)
+    if not ok(v):
+        raise _T(f"{text!r} is not allowed: {why or 'must be ' + what}")
+    return v
+
+
 def positive_float(text: str) -> float:
     """A finite number > 0."""
-    v = _float(text, "a finite number > 0")
-    if not v > 0.0:
-        raise _T(f"{text!r} is not allowed: must be a finite number > 0")
-    return v
+    return _checked(text, lambda v: v > 0.0, "a finite number > 0")
 
 
 def nonnegative_float(text: str) -> float:
     """A finite number >= 0."""
-    v = _float(text, "a finite number >= 0")
-    if not v >= 0.0:
-        raise _T(f"{text!r} is not allowed: must be a finite number >= 0")
-    return v
+    return _checked(text, lambda v: v >= 0.0, "a finite number >= 0")
 
 
 def _int(text: str, lowest: int) -> int:
@@ -147,11 +150,8 @@ def number_list(item: Callable[[str], Any], what: str) -> Callable[[str], tuple[
 def _fraction_or_none(text: str) -> float | None:
     if text.lower() == "none":
         return None
-    v = _float(text, "a fraction > 0 of r_ref, or 'none'")
-    if not v > 0.0:
-        raise _T(f"{text!r} is not allowed: a rate limit is a fraction > 0 of r_ref "
-                 "('none' for no limit)")
-    return v
+    return _checked(text, lambda v: v > 0.0, "a fraction > 0 of r_ref, or 'none'",
+                    "a rate limit is a fraction > 0 of r_ref ('none' for no limit)")
 
 
 rmax_fraction_list = number_list(_fraction_or_none, "fractions > 0 of r_ref or 'none'")
@@ -162,18 +162,14 @@ def rate_limit(text: str) -> float | str | None:
     low = text.strip().lower()
     if low in ("none", "auto"):
         return None if low == "none" else "auto"
-    v = _float(text, "a rate limit > 0 rad/s, 'none' or 'auto'")
-    if not v > 0.0:
-        raise _T(f"{text!r} is not allowed: a rate limit is > 0 rad/s ('none' for no limit)")
-    return v
+    return _checked(text, lambda v: v > 0.0, "a rate limit > 0 rad/s, 'none' or 'auto'",
+                    "a rate limit is > 0 rad/s ('none' for no limit)")
 
 
 def turn_degrees(text: str) -> float:
     """A heading change in degrees, in ``(0, 360]``."""
-    v = _float(text, "a heading change in deg, in (0, 360]")
-    if not 0.0 < v <= 360.0:
-        raise _T(f"{text!r} is not allowed: a heading change is in (0, 360] deg")
-    return v
+    return _checked(text, lambda v: 0.0 < v <= 360.0, "a heading change in deg, in (0, 360]",
+                    "a heading change is in (0, 360] deg")
 
 
 #: ``--degrees`` (and the other lists of heading changes): deg, each in (0, 360].
