@@ -4,8 +4,9 @@
 decoupled yaw model ``psi' = r``, ``r' = a r|r| + b r + u/alpha``, ``u in [u_min, u_max]``:
 bang-bang with one switch and no cruise without a rate limit, bang-cruise-bang with one
 (``docs/structure.md``; the algorithm: ``docs/planner.md``). ``plan_many`` is the vectorised
-batch version. The paper's own equations, with their errata corrected, live in
-:mod:`tot_closedform.paper`.
+batch version. The paper's own equations, as printed and corrected, its three-period
+construction and its errata live in :mod:`tot_closedform.paper`
+(``import tot_closedform.paper as P``; not re-exported here).
 """
 
 from .errors import (
@@ -18,31 +19,15 @@ from .errors import (
     UnreachableStateError,
 )
 from .model import YawModel, load_vehicle, terminal_rate, vehicle_names
-from .paper import (
-    ERRATA,
-    Erratum,
-    ErratumCase,
-    PaperState,
-    PaperTrajectory,
-    Reference,
-    paper_trajectory,
-)
 from .planner import BatchPlan, plan, plan_many, shortest_turn
 from .trajectory import ManoeuvreTrajectory, Phase, Trajectory, TrajectoryState
 
 __all__ = [
-    "ERRATA",
     "BatchPlan",
     "ConvergenceError",
     "DivergenceError",
     "InvalidFileError",
-    "Erratum",
-    "ErratumCase",
-    "PaperState",
-    "PaperTrajectory",
-    "Reference",
     "ShortMoveError",
-    "paper_trajectory",
     "InvalidParameterError",
     "ManoeuvreTrajectory",
     "OutOfRangeError",

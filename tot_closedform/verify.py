@@ -33,7 +33,8 @@ def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
     psi0, r0 : float
         Initial heading (rad) and yaw rate (rad/s).
     phases : iterable
-        The torque schedule: ``u`` (N m) for ``duration`` (s) each, in order.
+        The torque schedule: ``u`` (N m) for ``duration`` (s) each, in order (records without
+        a ``duration``, only ``t_start`` and ``t_end``, last ``t_end - t_start``).
     rtol, atol : float or pair of float, optional
         Integrator tolerances (``atol`` for ``(psi, r)`` when a pair).
     t_eval : sequence of float, optional
@@ -67,7 +68,8 @@ def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
         def rhs(t, y, u=ph.u):
             return [y[1], model.f(y[1], u)]
 
-        dur = float(ph.duration)
+        dur = getattr(ph, "duration", None)  # (a record with only t_start, t_end: the difference)
+        dur = float(ph.t_end - ph.t_start if dur is None else dur)
         # the requested times inside this phase, as times since its start
         inside = times[(times >= ph.t_start) & (times <= ph.t_start + dur)]
         local = np.clip(inside - ph.t_start, 0.0, dur)
