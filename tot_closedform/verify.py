@@ -2,8 +2,10 @@
 
 scipy is not a runtime dependency of tot (it is in the ``test`` extra); this module imports it
 when called. The integration knows nothing of the closed form: it takes the torque of each
-phase and integrates ``psi' = r``, ``r' = a r|r| + b r + u/alpha`` (paper eq. 7), restarting at
-``r = 0`` where ``|r|`` has its kink so that the integrator's error control is not fooled.
+phase and integrates ``psi' = r``, ``r' = a r|r| + b r + u/alpha`` (paper eq. 7) for the phase's
+own duration, restarting at ``r = 0`` where ``|r|`` has its kink so that the integrator's error
+control is not fooled (from the state it located there: zeroing ``r`` would inject ``r'`` times
+the event's time error).
 """
 
 from __future__ import annotations
@@ -102,8 +104,8 @@ def final_miss(model: YawModel, psi0: float, r0: float, psi3: float, r3: float,
     1e-13/1e-15, the absolute ones times ``heading_scale`` for the heading and
     ``rate_scale`` for the rate), the smaller of the two.
 
-    A wrong schedule misses in both; DOP853's occasional glitch (seen on long, slow arcs that
-    end at ``r = 0``, where the kink event lands a hair early) shows in one only.
+    A wrong schedule misses in both; an integrator's unlucky step (at the kink of ``|r|``, or
+    over a long equilibrated arc) shows in one only.
 
     Parameters
     ----------
