@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
@@ -254,6 +254,11 @@ def test_every_plan_in_the_supported_box_is_finite(m):
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                  HealthCheck.filter_too_much])
 @given(box())
+# found by the dev profile: the kink crossing at r' = -1000 rad/s^2 before a 40 s cruise; the
+# reference integration restarted from solve_ivp's dense output (7e-9 rad/s off) and missed
+# by 2e-7 rad; it restarts from an error-controlled step end now
+@example((YawModel(Iz=1.0, N_rdot=0.0, N_r=0.0, N_rr=-1e-4, u_max=1.0, u_min=-1000.0),
+          1.0, 100.0, 0.0, 0.1))
 def test_plans_in_the_supported_box_land_on_target(m):
     """Integration of the returned phases (DOP853, or Radau for plans spanning many time
     constants) lands on the target to 1e-8 of the headings and rates involved, beyond what the

@@ -88,10 +88,20 @@ def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
             for x, loc in zip(inside, local, strict=True):
                 if tau <= loc <= tau_stop:
                     out.setdefault(float(x), sol.sol(loc))
-            # stopped at r = 0 (status 1): restart there, past the kink of |r|, with the state
-            # the integrator located (zeroing r would inject r' times the event's time error)
-            y = sol.y[:, -1].copy()
-            crossed = crossed or sol.status == 1
+            if sol.status == 1:
+                # stopped at r = 0: the state solve_ivp returns there is its dense output,
+                # whose error is not controlled (measured: 7e-9 rad/s at r' = -1000 rad/s^2,
+                # 1000 times the step's); integrate again to the event time so that the
+                # restart state is an error-controlled step end. Zeroing r instead would
+                # inject r' times the event's time error.
+                redo = solve_ivp(rhs, (tau, tau_stop), y, method=method, rtol=rtol,
+                                 atol=atol)
+                if redo.status < 0:
+                    raise RuntimeError(f"solve_ivp failed: {redo.message}")
+                y = redo.y[:, -1].copy()
+                crossed = True
+            else:
+                y = sol.y[:, -1].copy()
             tau = tau_stop
     return y, out
 
