@@ -23,6 +23,7 @@ __all__ = [
     "ShortMoveError",
     "UnreachableStateError",
     "check_finite",
+    "check_positive",
 ]
 
 
@@ -182,4 +183,15 @@ def check_finite(name: str, value: Any, source: str | None = None) -> float:
                                     source=source) from None
     if not math.isfinite(v):
         raise InvalidParameterError(name, value, "a finite real number", source=source)
+    return v
+
+
+def check_positive(name: str, value: Any, unit: str = "", *, strict: bool = True,
+                   source: str | None = None) -> float:
+    """:func:`check_finite`, and ``> 0`` (``strict``) or ``>= 0``; ``unit`` goes into the
+    message (e.g. ``"s"``)."""
+    v = check_finite(name, value, source=source)
+    if v < 0.0 or (strict and v == 0.0):
+        bound = "> 0" if strict else ">= 0"
+        raise InvalidParameterError(name, value, f"{bound} {unit}".rstrip(), source=source)
     return v

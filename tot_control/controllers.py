@@ -83,7 +83,7 @@ from tot_closedform.errors import (
     ActuatorLimitError,
     ActuatorLimitWarning,
     InvalidParameterError,
-    check_finite,
+    check_positive,
 )
 from tot_closedform.model import YawModel
 
@@ -108,10 +108,7 @@ __all__ = [
 
 
 def _pos(name: str, value: float, strict: bool = False) -> float:
-    v = check_finite(name, value)
-    if v < 0.0 or (strict and v == 0.0):
-        raise InvalidParameterError(name, value, "> 0" if strict else ">= 0")
-    return v
+    return check_positive(name, value, strict=strict)
 
 
 def _sign(x: float) -> float:

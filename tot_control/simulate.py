@@ -25,7 +25,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
+from tot_closedform.errors import (
+    DivergenceError,
+    InvalidParameterError,
+    check_finite,
+    check_positive,
+)
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import TrajectoryState
 
@@ -624,9 +629,7 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     """
     plant = _as_plant(plant)
     t_end = check_finite("t_end", t_end)
-    dt = check_finite("dt", dt)
-    if not dt > 0.0:
-        raise InvalidParameterError("dt", dt, "> 0 s")
+    dt = check_positive("dt", dt, "s")
     if not t_end > 0.0:
         raise InvalidParameterError("t_end", t_end, "> 0 s")
     cdt = dt if controller_dt is None else check_finite("controller_dt", controller_dt)
@@ -635,9 +638,7 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     if m < 1 or abs(ratio - m) > 1e-9 * max(1.0, ratio):
         raise InvalidParameterError("controller_dt", controller_dt,
                                     f"a positive integer multiple of dt = {dt}")
-    band = check_finite("band", band)
-    if not band > 0.0:
-        raise InvalidParameterError("band", band, "> 0 rad")
+    band = check_positive("band", band, "rad")
     if method not in ("rk", "cvodes"):
         raise InvalidParameterError("method", method, "'rk' or 'cvodes'")
     t_ref_start = check_finite("t_ref_start", t_ref_start)

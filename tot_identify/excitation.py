@@ -27,7 +27,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError, check_finite
+from tot_closedform.errors import InvalidParameterError, check_finite, check_positive
 from tot_closedform.model import YawModel
 from tot_control.plant import Plant
 from tot_control.plants import CallablePlant, VehiclePlant
@@ -40,10 +40,7 @@ __all__ = ["PRBS", "Excitation", "ExcitationState", "Schedule", "Turn", "ZigZag"
 
 
 def _positive(name: str, value: Any) -> float:
-    v = check_finite(name, value)
-    if not v > 0.0:
-        raise InvalidParameterError(name, v, "> 0")
-    return v
+    return check_positive(name, value)
 
 
 def _sign(name: str, value: Any) -> int:

@@ -295,20 +295,9 @@ def clear_coupled_cache() -> None:
 
 def _shoot_integrator() -> ca.Function:
     """CVODES over a phase in scaled time: ``z = (u, v, r, psi, delta)``, parameters
-    ``(coefficients, h, w, c, k)``, ``delta' = w + k (c - delta)``; exact ``|.|``."""
-    F = _CACHE.get("shoot")
-    if F is None:
-        z = ca.SX.sym("z", 5)
-        p = ca.SX.sym("p", _NC + 4)
-        cf = coefficients_from_vector(p)
-        h, w, c, k = p[_NC], p[_NC + 1], p[_NC + 2], p[_NC + 3]
-        ode = h * _rhs(z, z[4], w + k * (c - z[4]), cf, ca.fabs)
-        opts = {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 100000,
-                "linear_multistep_method": "adams", "disable_internal_warnings": True}
-        F = ca.integrator("tot_coupled_phase", "cvodes", {"x": z, "p": p, "ode": ode},
-                          0.0, 1.0, opts)
-        _CACHE["shoot"] = F
-    return F
+    ``(coefficients, h, w, c, k)``, ``delta' = w + k (c - delta)``; exact ``|.|``: the
+    :func:`_grid_integrator` with its one output at the phase's end."""
+    return _grid_integrator(1)
 
 
 def _variational(n_grid: int, tol: float = 1e-12) -> ca.Function:
@@ -335,7 +324,8 @@ def _variational(n_grid: int, tol: float = 1e-12) -> ca.Function:
 
 
 def _grid_integrator(n_grid: int) -> ca.Function:
-    """The shooting integrator with ``n_grid`` equally spaced outputs over the phase."""
+    """CVODES over a phase in scaled time (state and parameters as :func:`_shoot_integrator`)
+    with ``n_grid`` equally spaced outputs over the phase."""
     key = ("grid", n_grid)
     F = _CACHE.get(key)
     if F is None:
@@ -346,7 +336,8 @@ def _grid_integrator(n_grid: int) -> ca.Function:
         ode = h * _rhs(z, z[4], w + k * (c - z[4]), cf, ca.fabs)
         opts = {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 100000,
                 "linear_multistep_method": "adams", "disable_internal_warnings": True}
-        F = ca.integrator("tot_coupled_grid", "cvodes", {"x": z, "p": p, "ode": ode}, 0.0,
+        F = ca.integrator(f"tot_coupled_grid{n_grid}", "cvodes",
+                          {"x": z, "p": p, "ode": ode}, 0.0,
                           np.linspace(0.0, 1.0, n_grid + 1)[1:], opts)
         _CACHE[key] = F
     return F

@@ -31,7 +31,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
+from tot_closedform.errors import (
+    DivergenceError,
+    InvalidParameterError,
+    check_finite,
+    check_positive,
+)
 
 from .dynamics import PARAMETER_NAMES, coefficients_from_vector, derivatives
 from .model import Vehicle, VehicleState
@@ -358,9 +363,7 @@ def simulate(vehicle: Vehicle, command: Any, t_end: float, x0: Any = None, *,
     """
     if not isinstance(vehicle, Vehicle):
         raise InvalidParameterError("vehicle", vehicle, "a tot_vehicle.Vehicle")
-    t_end = check_finite("t_end", t_end)
-    if not t_end > 0.0:
-        raise InvalidParameterError("t_end", t_end, "> 0 s")
+    t_end = check_positive("t_end", t_end, "s")
     if schedule not in ("durations", "times"):
         raise InvalidParameterError("schedule", schedule, "'durations' or 'times'")
     rtol = check_finite("rtol", rtol)
@@ -371,17 +374,13 @@ def simulate(vehicle: Vehicle, command: Any, t_end: float, x0: Any = None, *,
     dmax = vehicle.delta_max
     feedback = callable(command)
     if feedback:
-        sample_time = check_finite("sample_time", sample_time)
-        if not sample_time > 0.0:
-            raise InvalidParameterError("sample_time", sample_time, "> 0 s")
+        sample_time = check_positive("sample_time", sample_time, "s")
     if output_dt is None:
         output_dt = t_end / 400.0
         if feedback:
             output_dt = min(output_dt, sample_time / _K)
     else:
-        output_dt = check_finite("output_dt", output_dt)
-        if not output_dt > 0.0:
-            raise InvalidParameterError("output_dt", output_dt, "> 0 s")
+        output_dt = check_positive("output_dt", output_dt, "s")
     max_chunk = output_dt * _K
     if not vehicle.has_rudder_state:
         z[6] = 0.0 if x0 is None else z[6]
