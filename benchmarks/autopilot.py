@@ -422,8 +422,11 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(2, 2, figsize=(12, 8.5))
-    scale = math.degrees(1.0) if g.units == "deg" else 1.0
-    ucol = "rudder command (deg)" if g.units == "deg" else "command (N m)"
+    # a rudder model's input may be minus the rudder (tot_identify's input sign): draw the
+    # rudder angle itself
+    per = float(getattr(next(iter(g.plants.values()), None), "rudder_per_input", 1.0))
+    scale = math.degrees(per) if g.units == "deg" else 1.0
+    ucol = "rudder angle (deg)" if g.units == "deg" else "command (N m)"
     colors = dict(zip(CONTROLLERS, ("tab:red", "tab:blue", "tab:green", "tab:gray"),
                       strict=True))
     turn = None
@@ -467,7 +470,8 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
     if have_ratio:
         axs[1, 0].axhline(1.0, color="k", lw=0.5)
     axs[1, 1].set_xlabel("turn (deg)")
-    axs[1, 1].set_ylabel(f"command variation in the hold ({ucol.split('(')[1][:-1]}/s)")
+    axs[1, 1].set_ylabel("rudder variation in the hold (deg/s)" if g.units == "deg"
+                         else "command variation in the hold (N m/s)")
     for a in axs.ravel():
         a.grid(alpha=0.3, which="both")
         a.legend(fontsize=7)

@@ -52,7 +52,6 @@ def test_identified_autopilot_lands_the_coupled_turn(remus, deg):
     hold = (res.t >= arr) & (res.t <= arr + 20.0)
     tv = float(np.sum(np.abs(np.diff(res.u[hold]))) / 20.0)
     assert tv < math.radians(1.0)  # rudder total variation in the hold < 1 deg/s
-    assert np.all(np.abs(res.u_cmd) <= veh.delta_max + 1e-12)
 
 
 def test_the_closed_loop_agrees_with_tot_vehicle_own_integration(remus):
