@@ -196,7 +196,7 @@ def test_valid_ipopt_option_reaches_the_solver(tmp_path):
 # --------------------------------------------------------------------------- markup
 def test_error_messages_are_printed_verbatim(capsys, tmp_path):
     # [u_min, u_max] was eaten by Rich markup
-    line = _usage_error(capsys, ["plot", "--psi3", "1", "--r0", "5", "--out", str(tmp_path)])
+    line = _usage_error(capsys, ["plot", "--psi3", "1", "--r3", "5", "--out", str(tmp_path)])
     assert "no torque in [u_min, u_max] can reach or hold it" in line
     # a path with markup is shown as typed
     assert "[red]nope.toml" in _usage_error(capsys, ["plot", "--vehicle", "[red]nope.toml"])

@@ -271,9 +271,14 @@ def validate_request(model: YawModel, psi0: float, psi3: float, r0: float, r3: f
         if not lo < r < hi:
             raise UnreachableStateError(
                 name, r, f"strictly between the terminal rates ({lo:.12g}, {hi:.12g}) rad/s",
-                "no torque in [u_min, u_max] can reach or hold it")
+                "no torque in [u_min, u_max] can reach or hold it" if name == "r3" else
+                "the numeric formulations start inside the terminal rates; "
+                "tot_closedform.plan() plans from any measured start rate")
         if r_max is not None and abs(r) > r_max:
-            raise UnreachableStateError(name, r, f"within +-r_max = {r_max!r} rad/s")
+            raise UnreachableStateError(
+                name, r, f"within +-r_max = {r_max!r} rad/s",
+                "" if name == "r3" else "the numeric formulations start within the rate "
+                "limit; tot_closedform.plan() plans from any measured start rate")
     return psi0, psi3, r0, r3, r_max
 
 
