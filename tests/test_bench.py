@@ -289,7 +289,8 @@ def test_sweep_process_pool_matches_sequential(tmp_path):
 
 @pytest.mark.parametrize("processes", [False, True], ids=["inprocess", "worker-process"])
 def test_sweep_on_dask_local_cluster(tmp_path, processes):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # (in the test extra: a missing install fails, never skips)
+
     out = tmp_path / "dask"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=processes,
                                   dashboard_address=None) as cluster:
@@ -310,7 +311,6 @@ def test_plot_command(tmp_path):
 
 
 def test_track_command(tmp_path):
-    pytest.importorskip("tot_control.figures")
     out = tmp_path / "trk"
     assert main(["track", "--no-sweep", "--out", str(out)]) == 0
     pngs = list((out / "track").glob("*.png"))
