@@ -259,6 +259,11 @@ def test_every_plan_in_the_supported_box_is_finite(m):
 # by 2e-7 rad; it restarts from an error-controlled step end now
 @example((YawModel(Iz=1.0, N_rdot=0.0, N_r=0.0, N_rr=-1e-4, u_max=1.0, u_min=-1000.0),
           1.0, 100.0, 0.0, 0.1))
+# found by the dev profile: a 3.2e29 s accelerate arc over 1.6e64 time constants, where Radau at
+# the tighter of final_miss's two tolerances asks for a step below the floats' spacing; the
+# pass that fails is left out (the other lands to 1e-16 rad)
+@example((YawModel(Iz=1.0, N_rdot=0.0, N_r=-4.949719165133846e+34, N_rr=0.0,
+                   u_max=10 ** 5.1875, u_min=-1.0), 1.0, 0.0, 0.0, None))
 def test_plans_in_the_supported_box_land_on_target(m):
     """Integration of the returned phases (DOP853, or Radau for plans spanning many time
     constants) lands on the target to 1e-8 of the headings and rates involved, beyond what the

@@ -115,7 +115,9 @@ def final_miss(model: YawModel, psi0: float, r0: float, psi3: float, r3: float,
     ``rate_scale`` for the rate), the smaller of the two.
 
     A wrong schedule misses in both; an integrator's unlucky step (at the kink of ``|r|``, or
-    over a long equilibrated arc) shows in one only.
+    over a long equilibrated arc) shows in one only. A pass whose integration fails (the
+    tighter tolerance can ask Radau for a step below the spacing of the floats over an arc
+    of 1e64 time constants) is left out; when both fail, the failure is raised.
 
     Parameters
     ----------
@@ -130,8 +132,16 @@ def final_miss(model: YawModel, psi0: float, r0: float, psi3: float, r3: float,
     """
     phases = list(phases)
     misses = []
+    failure: RuntimeError | None = None
     for rtol, atol in ((1e-12, 1e-14), (1e-13, 1e-15)):
-        y, _ = integrate_phases(model, psi0, r0, phases, rtol=rtol,
-                                atol=(atol * heading_scale, atol * rate_scale), method=method)
+        try:
+            y, _ = integrate_phases(model, psi0, r0, phases, rtol=rtol,
+                                    atol=(atol * heading_scale, atol * rate_scale),
+                                    method=method)
+        except RuntimeError as exc:  # this tolerance's step size fell below the spacing
+            failure = exc
+            continue
         misses.append((abs(y[0] - psi3), abs(y[1] - r3)))
+    if not misses:
+        raise failure  # type: ignore[misc]
     return min(misses)
