@@ -141,10 +141,10 @@ def coupled_rows(vehicles: dict[str, Any], degrees: Sequence[float],
             s, h = res["straight"], res["heading"]
             row: dict[str, Any] = {
                 "key": f"{name} {deg:g}", "vehicle": name, "dpsi_deg": float(deg),
-                "T_star_s": s.duration, "structure": "-".join(s.structure),
+                "T_star_s": s.duration, "structure": " ".join(s.structure),
                 "switch_times_s": list(s.switch_times), "success": bool(s.success),
                 "message": s.message, "defect": s.defect,
-                "T_star_heading_s": h.duration, "structure_heading": "-".join(h.structure),
+                "T_star_heading_s": h.duration, "structure_heading": " ".join(h.structure),
                 "success_heading": bool(h.success), "message_heading": h.message,
                 "collocation_T_s": s.collocation_duration,
                 "solve_time_s": s.build_time_s + s.solve_time_s,
@@ -201,7 +201,7 @@ def rate_rows(vehicles: dict[str, Any], degrees: Sequence[float],
                        "dpsi_deg": float(deg), "rate_limit_deg_s": R,
                        "T_star_s": r.duration, "T_star_unlimited_s": T0,
                        "growth": r.duration / T0 if r.success else math.nan,
-                       "structure": "-".join(r.structure), "success": bool(r.success),
+                       "structure": " ".join(r.structure), "success": bool(r.success),
                        "message": r.message, "defect": r.defect}
                 rows.append(row)
                 if on_row:

@@ -45,7 +45,7 @@ def test_outputs_and_numbers(tmp_path):
     r = rows[1]
     ref = solve_min_time_turn(veh, math.radians(60))
     assert float(r["T_star_s"]) == pytest.approx(ref.duration, rel=1e-8)
-    assert r["structure"] == "-".join(ref.structure)
+    assert r["structure"] == " ".join(ref.structure)
     assert json.loads(r["switch_times_s"]) == pytest.approx(list(ref.switch_times), rel=1e-6)
     tf = plan(veh.reduce("frozen-sway", input="rudder"), 0.0, math.radians(60)).duration
     assert float(r["T_frozen_sway_s"]) == pytest.approx(tf, rel=1e-12)
