@@ -81,8 +81,8 @@ def test_vehicle_log_is_exact_against_tot_vehicle_simulate(actuator):
                      float(log.t[-1]), schedule="times")
     st = sim.at(log.t)
     assert np.max(np.abs(st.psi - log.psi)) < 1e-9 and np.max(np.abs(st.r - log.r)) < 1e-9
-    assert np.max(np.abs(st.v - log.extra["v [m/s]"])) < 1e-9
-    assert np.max(np.abs(st.u - log.extra["surge [m/s]"])) < 1e-9
+    assert np.max(np.abs(st.v - log.v)) < 1e-9
+    assert np.max(np.abs(st.u - log.surge)) < 1e-9
     if actuator:  # the fin lags the command: the actual angle is logged too
         assert np.max(np.abs(st.delta - log.extra["delta_actual [rad]"])) < 1e-9
         assert np.max(np.abs(log.extra["delta_actual [rad]"] - log.u)) > D(5)

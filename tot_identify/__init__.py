@@ -9,6 +9,11 @@ and Ipopt. The result's ``model`` is a :class:`~tot_closedform.YawModel` ready f
 synthetic (:func:`synthesize_log` with a :class:`ZigZag`, :class:`Turn`, :class:`PRBS` or
 :class:`Schedule` on any plant of ``tot_control``'s plant protocol: the yaw model, the coupled
 vehicle of ``tot_vehicle``, a function of your own).
+
+:func:`fit_vehicle` fits the coupled model of ``tot_vehicle`` itself (a chosen subset of its
+sway and yaw coefficients, the rigid-body and added-mass terms held at a prior vehicle's) to
+logs that also carry the sway and surge velocities; its result's ``vehicle`` is ready for
+:func:`tot_numeric.solve_min_time_turn` (``docs/identification.md``, section 13).
 """
 
 from .excitation import (
@@ -31,26 +36,45 @@ from .fit import (
     fit_logs,
     fit_yaw_model,
 )
-from .log import MIN_SAMPLES, Log, load_log, write_log
+from .log import MIN_SAMPLES, VELOCITY_COLUMNS, Log, load_log, write_log
 from .trajectory import FittedTrajectory, unwrap_heading
+from .vehicle_fit import (
+    FITTABLE_COEFFICIENTS,
+    LINEAR_COEFFICIENTS,
+    OUTPUTS,
+    QUADRATIC_COEFFICIENTS,
+    FittedVehicleTrajectory,
+    VehicleIdentificationResult,
+    VehicleResiduals,
+    fit_vehicle,
+)
 
 __all__ = [
+    "FITTABLE_COEFFICIENTS",
+    "LINEAR_COEFFICIENTS",
     "MIN_SAMPLES",
+    "OUTPUTS",
+    "QUADRATIC_COEFFICIENTS",
+    "VELOCITY_COLUMNS",
     "PARAMETERS",
     "PRBS",
     "Coefficients",
     "Excitation",
     "ExcitationState",
     "FittedTrajectory",
+    "FittedVehicleTrajectory",
     "IdentificationResult",
     "Log",
     "LogResiduals",
     "Schedule",
     "Turn",
+    "VehicleIdentificationResult",
+    "VehicleResiduals",
     "ZigZag",
     "as_plant",
     "input_kind_of",
     "fit_logs",
+    "fit_vehicle",
     "fit_yaw_model",
     "load_log",
     "sample_times",

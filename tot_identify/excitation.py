@@ -343,7 +343,8 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
                    times: Any = None, jitter: float = 0.0, noise_psi: float = 0.0,
                    noise_r: float = 0.0, seed: int | None = None, wrap: bool = False,
                    name: str = "", input_kind: str | None = None, psi0: float = 0.0,
-                   r0: float = 0.0, x0: Any = None) -> Log:
+                   r0: float = 0.0, x0: Any = None, noise_v: float = 0.0,
+                   noise_surge: float = 0.0) -> Log:
     """Drive ``plant`` by ``excitation`` and log it.
 
     At each sample time the excitation sees the plant's (noise-free) heading and rate and
@@ -369,6 +370,8 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
     noise_psi, noise_r : float
         Standard deviations of white Gaussian noise added to the logged heading (rad) and rate
         (rad/s); the excitation acts on the noise-free state.
+    noise_v, noise_surge : float
+        The same for the sway and surge velocities (m/s) of a coupled vehicle's log.
     seed : int, optional
         Seed for the noise and the jitter.
     wrap : bool
@@ -385,8 +388,11 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
     Returns
     -------
     Log
-        ``source`` says how it was made; the plant's other state components (surge, sway,
-        position, actual rudder angle of a vehicle) are extra columns.
+        ``source`` says how it was made. For the coupled vehicle
+        (:class:`tot_control.VehiclePlant`) the sway and surge velocities are the log's ``v``
+        and ``surge`` (what :func:`tot_identify.fit_vehicle` fits); the plant's other state
+        components (position, the actual rudder angle of a vehicle with an actuator, a user
+        plant's states) are extra columns.
     """
     p = as_plant(plant)
     kind = input_kind or input_kind_of(p)
@@ -394,8 +400,10 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         raise InvalidParameterError("input_kind", kind, f"one of {sorted(INPUT_KINDS)}")
     noise_psi = check_finite("noise_psi", noise_psi)
     noise_r = check_finite("noise_r", noise_r)
-    if noise_psi < 0.0 or noise_r < 0.0:
-        raise InvalidParameterError("noise", (noise_psi, noise_r), ">= 0")
+    noise_v = check_finite("noise_v", noise_v)
+    noise_surge = check_finite("noise_surge", noise_surge)
+    if min(noise_psi, noise_r, noise_v, noise_surge) < 0.0:
+        raise InvalidParameterError("noise", (noise_psi, noise_r, noise_v, noise_surge), ">= 0")
     rng = np.random.default_rng(seed)
     if times is None:
         t = sample_times(t_end, rate, jitter, rng)
@@ -448,7 +456,19 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         r = r + noise_r * rng.standard_normal(n)
     if wrap:
         psi = psi - 2.0 * np.pi * np.round(psi / (2.0 * np.pi))
+    vel: dict[str, np.ndarray] = {}
+    if isinstance(p, VehiclePlant):
+        names = tuple(p.state_names)
+        for key, state, sd in (("v", "v", noise_v), ("surge", "u", noise_surge)):
+            col = X[:, names.index(state)].copy()
+            vel[key] = col + sd * rng.standard_normal(n) if sd > 0.0 else col
+        columns = [(i, c) for i, c in columns if names[i] not in ("u", "v")]
+        noise = (f"noise psi {noise_psi:g} rad, r {noise_r:g} rad/s, v {noise_v:g} m/s, "
+                 f"surge {noise_surge:g} m/s")
+    else:
+        noise = f"noise psi {noise_psi:g} rad, r {noise_r:g} rad/s"
     src = (f"synthetic: {type(p).__name__}, {excitation!r}, {n} samples over {t[-1]:.6g} s, "
-           f"noise psi {noise_psi:g} rad, r {noise_r:g} rad/s, seed {seed}")
+           f"{noise}, seed {seed}")
     extra = {col: X[:, i].copy() for i, col in columns}
-    return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=name, source=src, extra=extra)
+    return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=name, source=src, extra=extra,
+               **vel)

@@ -446,19 +446,24 @@ def _jacobian(grids: list[_Grid], nsub: int, theta: np.ndarray, x0s: list[np.nda
 
 def _covariance(Jp: np.ndarray, Jr: np.ndarray, ssr_psi: float, ssr_r: float, w: float
                 ) -> tuple[np.ndarray, float, bool]:
-    """Covariance of the weighted least-squares estimate: ``H^-1 M H^-1`` with
-    ``H = Jp^T Jp + w Jr^T Jr`` and ``M = s_psi^2 Jp^T Jp + w^2 s_r^2 Jr^T Jr``, each residual
-    group's variance ``s^2`` from its own residuals (with the ``n / (n - p)`` correction); this
-    is ``s^2 H^-1`` when ``w`` is the variance ratio and stays right when it is not. Computed
-    with column scaling and an SVD; returns it, the condition number of the scaled weighted
-    Jacobian and whether that is numerically rank deficient."""
-    n_p, n_r = Jp.shape[0], Jr.shape[0]
-    p = Jp.shape[1]
-    n = n_p + n_r
+    """:func:`covariance_of_groups` of the heading (weight 1) and rate (weight ``w``)
+    residuals."""
+    return covariance_of_groups([(Jp, ssr_psi, 1.0), (Jr, ssr_r, w)])
+
+
+def covariance_of_groups(groups: Sequence[tuple[np.ndarray, float, float]]
+                         ) -> tuple[np.ndarray, float, bool]:
+    """Covariance of a weighted least-squares estimate with several residual groups
+    ``(J_g, SSR_g, w_g)`` (``docs/identification.md``, section 5): ``H^-1 M H^-1`` with
+    ``H = sum w_g J_g^T J_g`` and ``M = sum w_g^2 s_g^2 J_g^T J_g``, each group's variance
+    ``s_g^2`` from its own residuals (with the ``n / (n - p)`` correction); this is ``s^2 H^-1``
+    when the weights are the inverse variances and stays right when they are not. Computed with
+    column scaling and an SVD; returns it, the condition number of the scaled weighted Jacobian
+    and whether that is numerically rank deficient."""
+    p = groups[0][0].shape[1]
+    n = sum(J.shape[0] for J, _, _ in groups)
     corr = n / max(n - p, 1)
-    s2p = ssr_psi / n_p * corr
-    s2r = ssr_r / n_r * corr
-    Jw = np.vstack([Jp, math.sqrt(w) * Jr])
+    Jw = np.vstack([math.sqrt(w) * J for J, _, w in groups])
     D = np.sqrt(np.sum(Jw * Jw, axis=0))
     D[D == 0.0] = 1.0
     _, sv, Vt = np.linalg.svd(Jw / D, full_matrices=False)
@@ -466,8 +471,10 @@ def _covariance(Jp: np.ndarray, Jr: np.ndarray, ssr_psi: float, ssr_r: float, w:
     keep = sv > sv[0] * 1e-10
     deficient = not bool(np.all(keep))
     Hinv = (Vt.T * np.where(keep, 1.0 / np.where(keep, sv, 1.0) ** 2, 0.0)) @ Vt
-    Jps, Jrs = Jp / D, Jr / D
-    M = s2p * (Jps.T @ Jps) + w * w * s2r * (Jrs.T @ Jrs)
+    M = np.zeros((p, p))
+    for J, ssr, w in groups:
+        Js = J / D
+        M += w * w * (ssr / J.shape[0] * corr) * (Js.T @ Js)
     return (Hinv @ M @ Hinv) / np.outer(D, D), cond, deficient
 
 

@@ -11,8 +11,10 @@ and its unit in brackets, then one row per sample::
 Required columns: ``t`` (s), ``psi`` (``rad`` or ``deg``), ``r`` (``rad/s`` or ``deg/s``) and
 exactly one input column: ``u`` (a torque, ``N m``) or ``delta`` (a rudder angle, ``rad`` or
 ``deg``). The input is the value applied from its sample until the next one (zero-order hold).
-Other columns (any name, any unit) are kept in :attr:`Log.extra` and written back. Values in
-degrees are converted to radians on reading; a :class:`Log` always holds SI units.
+Optional columns ``v`` (sway velocity, ``m/s``) and ``surge`` (surge velocity, ``m/s``; not
+``u``, which is the torque) are what :func:`tot_identify.fit_vehicle` needs. Other columns
+(any name, any unit) are kept in :attr:`Log.extra` and written back. Values in degrees are
+converted to radians on reading; a :class:`Log` always holds SI units.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import numpy as np
 
 from tot_closedform.errors import InvalidFileError, InvalidParameterError
 
-__all__ = ["INPUT_KINDS", "Log", "MIN_SAMPLES", "load_log", "write_log"]
+__all__ = ["INPUT_KINDS", "Log", "MIN_SAMPLES", "VELOCITY_COLUMNS", "load_log", "write_log"]
 
 MIN_SAMPLES = 10
 """The fewest samples a log may have (three parameters and an initial state are fitted)."""
@@ -45,8 +47,13 @@ _UNITS: dict[str, dict[str, float]] = {
     "r": {"rad/s": 1.0, "deg/s": math.pi / 180.0},
     "u": {"N m": 1.0, "Nm": 1.0, "N*m": 1.0},
     "delta": {"rad": 1.0, "deg": math.pi / 180.0},
+    "v": {"m/s": 1.0},
+    "surge": {"m/s": 1.0},
 }
-_SI_UNIT = {"t": "s", "psi": "rad", "r": "rad/s", "u": "N m", "delta": "rad"}
+_SI_UNIT = {"t": "s", "psi": "rad", "r": "rad/s", "u": "N m", "delta": "rad", "v": "m/s",
+            "surge": "m/s"}
+#: The optional velocity columns (sway ``v``, surge ``surge``, m/s), in the file's order.
+VELOCITY_COLUMNS = ("v", "surge")
 _HEADER_RE = re.compile(r"^\s*([^\[\]]*?)\s*\[\s*([^\[\]]*?)\s*\]\s*$")
 
 
@@ -73,6 +80,10 @@ class Log:
         Where it came from (the path of a loaded file, or how a synthetic log was made).
     extra : dict of str to ndarray
         Other columns of the file, by header text, unconverted.
+    v : (N,) ndarray or None
+        Sway velocity (m/s), when logged (column ``v [m/s]``).
+    surge : (N,) ndarray or None
+        Surge velocity (m/s), when logged (column ``surge [m/s]``).
 
     Logs compare by identity (``eq=False``): they hold numpy arrays.
     """
@@ -85,6 +96,8 @@ class Log:
     name: str = ""
     source: str = ""
     extra: Mapping[str, np.ndarray] = field(default_factory=dict)
+    v: np.ndarray | None = None
+    surge: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.input_kind not in INPUT_KINDS:
@@ -104,6 +117,18 @@ class Log:
             arr.setflags(write=False)
             extra[str(key)] = arr
         object.__setattr__(self, "extra", extra)
+        for key in VELOCITY_COLUMNS:
+            value = getattr(self, key)
+            if value is not None:
+                arr = validate_column(key, value, self.t.size,
+                                      source=self.source or self.name or None)
+                arr.setflags(write=False)
+                object.__setattr__(self, key, arr)
+
+    @property
+    def has_velocities(self) -> bool:
+        """True when the log has both the sway ``v`` and the surge ``surge`` columns."""
+        return self.v is not None and self.surge is not None
 
     @property
     def input_column(self) -> str:
@@ -177,6 +202,33 @@ def validate_arrays(t: Any, psi: Any, r: Any, u: Any, *, source: str | None = No
                   detail="a constant input does not excite the dynamics: the inertia cannot "
                   "be separated from the damping", source=source)
     return out[0], out[1], out[2], out[3]
+
+
+def validate_column(name: str, value: Any, n: int, *, source: str | None = None,
+                    rows: Sequence[int] | None = None, row_label: str = "sample") -> np.ndarray:
+    """Check an optional column (``v``, ``surge``): 1-D, ``n`` samples, every value finite.
+
+    Raises
+    ------
+    InvalidParameterError
+        (:class:`InvalidFileError` when ``source`` names a file) naming the sample or row.
+    """
+    err = InvalidFileError if source else InvalidParameterError
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise err(name, type(value).__name__, "a 1-D array of real numbers",
+                  source=source) from None
+    if arr.ndim != 1 or arr.size != n:
+        raise err(name, f"shape {arr.shape}", f"a 1-D array of {n} samples (as many as t)",
+                  source=source)
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        i = int(bad[0])
+        where = f"{row_label} {i if rows is None else rows[i]}"
+        raise err(f"{name} at {where}", float(arr[i]), "a finite number",
+                  detail=f"{bad.size} non-finite value(s) in column {name}", source=source)
+    return arr
 
 
 def _parse_header(cells: list[str], path: str, line: int) -> dict[str, tuple[int, float, str]]:
@@ -268,25 +320,32 @@ def load_log(path: str | Path) -> Log:
                                "'t [s],psi [rad],r [rad/s],u [N m]'", source=src)
     data = np.array(rows, dtype=float).reshape(len(rows), len(names))
     col = {}
-    for key in ("t", "psi", "r", "u", "delta"):
+    for key in ("t", "psi", "r", "u", "delta", *VELOCITY_COLUMNS):
         if key in header:
             j, factor, _ = header[key]
             col[key] = data[:, j] * factor
     kind = "torque" if "u" in col else "rudder"
     t, psi, r, u = validate_arrays(col["t"], col["psi"], col["r"], col[INPUT_KINDS[kind]],
                                    source=src, rows=lines, row_label="line")
-    known = {"t", "psi", "r", "u", "delta"}
+    vel = {key: validate_column(key, col[key], t.size, source=src, rows=lines,
+                                row_label="line") if key in col else None
+           for key in VELOCITY_COLUMNS}
+    known = {"t", "psi", "r", "u", "delta", *VELOCITY_COLUMNS}
     extra = {names[j]: data[:, j] for key, (j, _, _) in header.items() if key not in known}
-    return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=p.stem, source=src, extra=extra)
+    return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=p.stem, source=src, extra=extra,
+               **vel)
 
 
 def write_log(log: Log, path: str | Path) -> Path:
     """Write ``log`` in the CSV format of :func:`load_log` (SI units, full precision, the
-    ``extra`` columns after the required ones). Returns the path."""
+    ``v`` and ``surge`` columns when logged, then the ``extra`` columns). Returns the path."""
     p = Path(path)
     col = log.input_column
-    header = ["t [s]", "psi [rad]", "r [rad/s]", f"{col} [{_SI_UNIT[col]}]", *log.extra]
-    cols = [log.t, log.psi, log.r, log.u, *log.extra.values()]
+    vel = [k for k in VELOCITY_COLUMNS if getattr(log, k) is not None]
+    header = ["t [s]", "psi [rad]", "r [rad/s]", f"{col} [{_SI_UNIT[col]}]",
+              *(f"{k} [{_SI_UNIT[k]}]" for k in vel), *log.extra]
+    cols = [log.t, log.psi, log.r, log.u, *(getattr(log, k) for k in vel),
+            *log.extra.values()]
     p.parent.mkdir(parents=True, exist_ok=True)
     with open(p, "w", newline="", encoding="utf-8") as fh:
         if log.source:
