@@ -624,12 +624,13 @@ def _crossings(y: np.ndarray, band: np.ndarray) -> np.ndarray:
 
 
 def _polish(data: list[_Data], kinks: list[np.ndarray], F: ca.Function, Fk: ca.Function,
-            theta: np.ndarray, X: np.ndarray, w: np.ndarray, max_steps: int = 4
-            ) -> tuple[np.ndarray, np.ndarray, int]:
+            theta: np.ndarray, X: np.ndarray, w: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+            max_steps: int = 4) -> tuple[np.ndarray, np.ndarray, int]:
     """Gauss-Newton steps on the NLP's own RK4 residuals by single shooting from each log's
     initial state (after Ipopt stalled near the optimum of a nearly noise-free log): each step
-    is kept only if it lowers the weighted sum of squares. Returns ``theta``, the nodes (now
-    exactly continuous) and the number of steps kept."""
+    is kept only if it stays within the bounds ``lb <= theta <= ub`` and lowers the weighted
+    sum of squares. Returns ``theta``, the nodes (now exactly continuous) and the number of
+    steps kept."""
     nf = theta.size
     shoots = [_shooting(F, Fk, d, k, nf) for d, k in zip(data, kinks, strict=True)]
     offs = np.cumsum([0] + [d.t.size for d in data])
@@ -654,6 +655,8 @@ def _polish(data: list[_Data], kinks: list[np.ndarray], F: ca.Function, Fk: ca.F
     for _ in range(max_steps):
         step = np.linalg.lstsq(J, e, rcond=None)[0]
         th_new = theta + step[:nf]
+        if np.any(th_new < lb) or np.any(th_new > ub):
+            break
         x_new = [x0s[j] + step[nf + 4 * j:nf + 4 * j + 4] for j in range(len(data))]
         e_new, J_new, st_new = evaluate(th_new, x_new)
         if not (np.all(np.isfinite(e_new)) and e_new @ e_new < e @ e):
@@ -787,8 +790,11 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
             new = _NLP(data, F_of(nsub), F_of(_KINK * nsub), kinks, S, xs, ipopt)
             z = new.initial(data, theta0) if nlp is None else z
             nlp, nlp_key = new, key
-        # the objective scaled by its value at the start (Ipopt's tests are absolute)
-        f_scale = max(float(nlp.objective(z, np.append(wvec(w_state), 1.0))), 1e-12)
+        # the objective scaled by its expected value at the optimum (each output's mean
+        # squared residual over its noise variance is ~1), a re-solve by its value at the start
+        # (the previous optimum): Ipopt's tests are absolute
+        f_here = float(nlp.objective(z, np.append(wvec(w_state), 1.0)))
+        f_scale = max(4.0 if _round == 0 else f_here, 1e-12)
         z, status, its = nlp.solve(z, wvec(w_state), lb, ub, f_scale)
         iterations += its
         solves.append({"status": status, "iterations": its, "substeps": nsub,
@@ -827,7 +833,7 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
             and not ipopt_converged(status)):
         theta, X = nlp.unpack(z)
         theta_p, X_p, kept = _polish(data, kinks, F_of(nsub), F_of(_KINK * nsub), theta, X,
-                                     wvec(w_state))
+                                     wvec(w_state), lb, ub)
         if kept:
             z = np.concatenate([theta_p / S, (X_p / xs[:, None]).ravel(order="F")])
             nlp.violation = 0.0
