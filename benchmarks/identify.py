@@ -5,6 +5,9 @@ the planning model to logs, the excitation study, the fit's speed (``docs/identi
   coefficients), a table of the coefficients with their standard errors, a vehicle TOML that
   ``tot_closedform.load_vehicle`` reads (written only for a successful fit unless forced), one
   figure per log (measured vs fitted heading and rate, residuals, input);
+- :func:`vehicle_fit_part`: the output-error fit of the coupled vehicle's sway and yaw
+  coefficients (``tot_identify.fit_vehicle``) with a prior vehicle, its coefficients with their
+  standard errors, the fitted vehicle's TOML (``tot_vehicle.Vehicle.from_toml`` reads it);
 - :func:`study`: on coupled vehicles of ``tot_vehicle``, fits from zig-zags and from
   full-rudder turns, and compares each fitted model's planned turn time (``plan()``) with the
   coupled optimum ``T*`` (``tot_numeric.solve_min_time_turn``) on held-out turns of 10-180 deg;
@@ -30,7 +33,7 @@ from .engine import append_jsonl, progress_bar, start_jsonl, status_display
 from .report import SuitePart, markdown_table, text_table, write_csv, write_json
 
 __all__ = ["STUDY_TURNS_DEG", "fit_part", "main", "speed", "speed_part", "study",
-           "study_part", "write_vehicle_toml"]
+           "study_part", "vehicle_fit_part", "write_vehicle_toml"]
 
 STUDY_TURNS_DEG = (10.0, 20.0, 30.0, 45.0, 60.0, 90.0, 120.0, 150.0, 180.0)
 
@@ -177,6 +180,93 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
               *markdown_table(COEFFICIENT_COLUMNS, coefficient_cells(result)), "",
               f"Message: {result.message}", ""]
     return SuitePart("identify fit", checks=tuple(checks), failures=tuple(failures),
+                     tables=tuple(tables), figures=tuple(figs), summary=tuple(report))
+
+
+VEHICLE_COLUMNS = ("coefficient", ("prior", "right"), ("estimate", "right"),
+                   ("std. error", "right"), ("relative", "right"))
+
+
+def vehicle_coefficient_cells(result: Any) -> list[list[str]]:
+    """The rows of the coupled fit's coefficient table (:data:`VEHICLE_COLUMNS`)."""
+    out = []
+    for nm in result.free:
+        v, e = result.coefficients[nm], result.stderr[nm]
+        out.append([nm, f"{getattr(result.prior, nm):.6g}", f"{v:.6g}", f"{e:.3g}",
+                    f"{abs(e / v):.2%}" if v != 0.0 else "-"])
+    return out
+
+
+def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, toml: Path,
+                     name: str, free: tuple[str, ...] | None = None, force: bool = False,
+                     figures: bool = True, progress: bool = True) -> Any:
+    """Fit the coupled vehicle's ``free`` coefficients to ``logs`` with ``prior`` as the prior
+    (:func:`tot_identify.fit_vehicle`), print the coefficients with their standard errors,
+    write the fitted vehicle's TOML ``toml`` (a successful fit, or ``force``; it must read
+    back with ``tot_vehicle.Vehicle.from_toml``), ``identify_vehicle_fit.json`` and one figure
+    per log in ``out``.
+
+    Raises
+    ------
+    InvalidParameterError
+        A log without the sway or surge column, a torque log, an unknown name in ``free``.
+    """
+    import numpy as np
+
+    from tot_identify import LINEAR_COEFFICIENTS, fit_vehicle
+    from tot_identify.plots import vehicle_fit_figure
+    from tot_vehicle import Vehicle
+
+    from .plots import save_figure
+
+    free = tuple(free or LINEAR_COEFFICIENTS)
+    with status_display(console, f"identify: fitting the coupled vehicle to {len(logs)} "
+                                 "log(s)", progress):
+        result = fit_vehicle(logs, prior, free=free, name=name)
+    interrupt.checkpoint()  # Ipopt swallows Ctrl-C: never report that fit
+    title = (f"{name}: coupled output-error fit of {len(logs)} log(s), prior "
+             f"{prior.name or 'vehicle'}")
+    console.print(text_table(title, VEHICLE_COLUMNS, vehicle_coefficient_cells(result)))
+    say(console, result.message, None if result.success else "bold red")
+    figs: list[Path] = []
+    if figures and result.trajectories:
+        for i, tr in enumerate(result.trajectories):
+            figs.append(save_figure(vehicle_fit_figure(result, i),
+                                    out / f"{_slug(name)}_{_slug(tr.name or str(i))}.png"))
+    tables = [write_json(out / "identify_vehicle_fit.json", {
+        "name": name, "prior": prior.name, "logs": [lg.source for lg in logs],
+        "success": result.success, "message": result.message, "free": list(result.free),
+        "coefficients": dict(result.coefficients), "stderr": dict(result.stderr),
+        "correlation": np.asarray(result.correlation).tolist(), "rms": dict(result.rms),
+        "active_bounds": list(result.active_bounds), "samples": result.samples,
+        "iterations": result.iterations, "solve_time_s": result.solve_time_s})]
+    failures: list[str] = []
+    checks = ["the coupled fit is a success by tot_identify's criteria (docs/identification.md "
+              "section 13: Ipopt converged, CVODES confirms the NLP, no bound active, every "
+              "coefficient determined)"]
+    if not result.success:
+        failures.append(f"the coupled fit is not a success: {result.message}")
+    if result.success or force:
+        text = result.vehicle.to_toml([
+            "Fitted by tot-bench identify --coupled (tot_identify.fit_vehicle), "
+            "docs/identification.md section 13", f"success: {result.success}",
+            *_wrap(result.message, 96)])
+        interrupt.checkpoint()
+        toml.parent.mkdir(parents=True, exist_ok=True)
+        toml.write_text(text, encoding="utf-8")
+        back = Vehicle.from_toml(toml)  # the file must read back (a ValueError: a usage error)
+        if any(getattr(back, n) != getattr(result.vehicle, n) for n in free):
+            failures.append(f"{toml} does not read back to the fitted coefficients")
+        checks.append(f"the vehicle TOML {toml} reads back with tot_vehicle.Vehicle.from_toml "
+                      "to the fitted coefficients")
+        tables.append(toml)
+    else:
+        say(console, f"{toml} not written: the fit is not a success (--force writes it "
+                     "anyway)", "bold red")
+    report = ["## Coupled fit", "", f"{title}.", "",
+              *markdown_table(VEHICLE_COLUMNS, vehicle_coefficient_cells(result)), "",
+              f"Message: {result.message}", ""]
+    return SuitePart("identify coupled fit", checks=tuple(checks), failures=tuple(failures),
                      tables=tuple(tables), figures=tuple(figs), summary=tuple(report))
 
 

@@ -267,3 +267,60 @@ def test_bad_input(tmp_path):
         fit_vehicle(astern, REMUS)
     with pytest.raises(InvalidParameterError, match="logs"):
         fit_vehicle([], REMUS)
+
+
+# ------------------------------------------------------------------------- the command
+def test_cli_coupled_fit_writes_a_vehicle_that_reads_back(tmp_path, capsys):
+    import json
+
+    from benchmarks.cli import main
+
+    csvs = []
+    for lg, nm in ((synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 25.0, rate=10,
+                                   seed=1, name="zz", **NOISE), "zz.csv"),
+                   (synthesize_log(REMUS, Turn(D(90), REMUS.delta_max, direction=-1), 25.0,
+                                   rate=10, seed=2, name="turn", **NOISE), "turn.csv")):
+        csvs.append(str(write_log(lg, tmp_path / nm)))
+    prior = tmp_path / "prior.toml"
+    prior.write_text(prior_of(REMUS).to_toml())
+    toml = tmp_path / "fitted.toml"
+    rc = main(["identify", *csvs, "--coupled", str(prior), "--toml", str(toml),
+               "--no-progress", "--out", str(tmp_path / "out")])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    fitted = Vehicle.from_toml(toml)
+    d = tmp_path / "out" / "identify"
+    fit = json.loads((d / "identify_vehicle_fit.json").read_text())
+    assert fit["success"] is True and fit["free"] == list(LINEAR_COEFFICIENTS)
+    for n in LINEAR_COEFFICIENTS:
+        assert getattr(fitted, n) == fit["coefficients"][n]
+        # within 3 standard errors of the truth (the prior was 20-40 % off)
+        assert abs(fit["coefficients"][n] - getattr(REMUS, n)) < 3.0 * fit["stderr"][n]
+        assert n in text
+    for n in ("m", "Iz", "Y_vdot", "N_rdot", "U0", "delta_max"):
+        assert getattr(fitted, n) == getattr(REMUS, n)
+    assert fitted.name == "fitted" and "success" in text
+    assert (d / "fitted_zz.png").stat().st_size > 10_000
+    assert "reads back with tot_vehicle.Vehicle.from_toml" in (d / "report.md").read_text()
+
+
+def test_cli_coupled_usage_errors(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    log = synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 5.0, rate=10)
+    good = str(write_log(log, tmp_path / "g.csv"))
+    nosway = str(write_log(Log(t=log.t, psi=log.psi, r=log.r, u=log.u, input_kind="rudder"),
+                           tmp_path / "nosway.csv"))
+
+    def usage(argv):
+        assert main(["identify", *argv, "--out", str(tmp_path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("tot-bench identify: error:"), err
+        return err[0]
+
+    assert "nosway.csv" in usage([nosway, "--coupled", "remus100_prestero"])
+    assert "--coupled" in usage([good, "--coupled", "no_such_vehicle"])
+    assert "--free" in usage([good, "--coupled", "remus100_prestero", "--free", "m,Y_uv"])
+    assert "--free" in usage([good, "--free", "Y_uv"])
+    assert "--u-max" in usage([good, "--coupled", "remus100_prestero", "--u-max", "0.2"])
+    assert "--coupled" in usage(["--study", "--coupled", "remus100_prestero"])

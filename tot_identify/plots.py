@@ -1,4 +1,5 @@
-"""Figures of a fit: measured vs fitted heading and rate, the residuals, the input.
+"""Figures of a fit: measured vs fitted heading and rate (and sway, for the coupled vehicle),
+the residuals, the input.
 
 Library code: returns matplotlib figures and never selects a backend (the CLI does).
 """
@@ -8,9 +9,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from .fit import IdentificationResult
 
-__all__ = ["fit_figure"]
+__all__ = ["fit_figure", "vehicle_fit_figure"]
 
 
 def fit_figure(result: IdentificationResult, index: int = 0, input_label: str | None = None
@@ -73,6 +76,44 @@ def fit_figure(result: IdentificationResult, index: int = 0, input_label: str | 
     verdict = "success" if result.success else "NOT a success (see the message)"
     fig.suptitle(f"{tr.name or 'log'}: a = {c.a:.4g} +- {s.a:.2g} 1/rad, b = {c.b:.4g} +- "
                  f"{s.b:.2g} 1/s, alpha = {c.alpha:.4g} +- {s.alpha:.2g}  [{verdict}]",
+                 fontsize=9)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
+def vehicle_fit_figure(result: Any, index: int = 0) -> Any:
+    """Four panels over one log of a :func:`tot_identify.fit_vehicle` result: heading, yaw rate
+    and sway velocity (measured and fitted, the rms residual in each title) and the logged
+    rudder angle (degrees, m/s, times in s from the log's start).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.figure
+
+    tr = result.trajectories[index]
+    res = result.residuals[index]
+    t = tr.sample_times
+    deg = 180.0 / math.pi
+    fig = matplotlib.figure.Figure(figsize=(9.0, 8.5), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    panels = ((tr.psi, res.psi, deg, "heading psi [deg]", "deg", "C0"),
+              (tr.r, res.r, deg, "yaw rate r [deg/s]", "deg/s", "C1"),
+              (tr.v, res.v, 1.0, "sway v [m/s]", "m/s", "C3"))
+    for ax, (fit, e, k, label, unit, color) in zip(axes, panels, strict=False):
+        ax.plot(t, (fit + e) * k, ".", ms=2.5, color="0.45", label="measured")
+        ax.plot(t, fit * k, "-", lw=1.2, color=color, label="fitted vehicle")
+        ax.set_ylabel(label)
+        ax.set_title(f"rms residual {float(np.sqrt(np.mean(e**2))) * k:.3g} {unit}",
+                     fontsize=8, loc="right")
+        ax.legend(loc="best", fontsize=8)
+    axes[3].step(t, tr.delta * deg, where="post", color="C2")
+    axes[3].set_ylabel("rudder delta (logged) [deg]")
+    axes[3].set_xlabel("time from the log's start t [s]")
+    verdict = "success" if result.success else "NOT a success (see the message)"
+    fig.suptitle(f"{tr.name or 'log'}: coupled fit of {', '.join(result.free)}  [{verdict}]",
                  fontsize=9)
     for ax in axes:
         ax.grid(True, alpha=0.3)

@@ -6,7 +6,9 @@ written once in :mod:`tot_vehicle.dynamics`.
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -269,6 +271,28 @@ class Vehicle:
             prefix = "coefficients." if key in COEFFICIENT_NAMES else ""
             raise InvalidParameterError(prefix + key, exc.value, exc.allowed, detail=exc.detail,
                                         source=source) from None
+
+    def to_toml(self, comments: Sequence[str] = ()) -> str:
+        """The vehicle as the text of a vehicle file that :meth:`from_toml` reads back to the
+        same numbers (``repr`` of each float; the rudder limits in degrees as the format has
+        them, so those round-trip to the last bit or two), with ``comments`` as ``#`` lines
+        first."""
+        def q(text: str) -> str:  # a TOML basic string (JSON's escapes are valid TOML)
+            return json.dumps(str(text), ensure_ascii=False)
+
+        lines = [f"# {' '.join(str(c).split())}" for c in comments]
+        lines += [f"name = {q(self.name)}", f"description = {q(self.description)}",
+                  f"source = {q(self.source or 'tot_vehicle.Vehicle.to_toml')}", "",
+                  "[coefficients]"]
+        lines += [f"{n} = {float(getattr(self, n))!r}" for n in COEFFICIENT_NAMES]
+        lines += ["", "[operating]", f"U0 = {self.U0!r}",
+                  f"delta_max_deg = {math.degrees(self.delta_max)!r}",
+                  f"X_prop = {float(self.X_prop)!r}"]
+        if self.delta_rate_max is not None:
+            lines.append(f"delta_rate_max_deg_s = {math.degrees(self.delta_rate_max)!r}")
+        if self.T_delta is not None:
+            lines.append(f"T_delta = {self.T_delta!r}")
+        return "\n".join(lines) + "\n"
 
     # ------------------------------------------------------------------ derived numbers
     def replace(self, **changes: Any) -> Vehicle:

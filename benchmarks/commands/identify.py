@@ -11,6 +11,7 @@ from .options import (
     EXIT_DISAGREE,
     EXIT_OK,
     Parents,
+    coupled_vehicle_spec,
     coupled_vehicles_of,
     describe,
     finite_float,
@@ -31,6 +32,31 @@ def r_weight(text: str) -> float | str:
     return "auto" if text.strip().lower() == "auto" else positive_float(text)
 
 
+def coupled_prior(text: str) -> Any:
+    """A coupled vehicle: a ``tot_vehicle`` preset name, else a vehicle TOML file (loaded
+    now)."""
+    from tot_vehicle import Vehicle, preset_names
+
+    if text in preset_names():
+        return Vehicle.preset(text)
+    if not text.lower().endswith(".toml"):
+        raise argparse.ArgumentTypeError(f"{text!r} is neither a coupled preset "
+                                         f"({', '.join(preset_names())}) nor a .toml file")
+    return coupled_vehicle_spec(text).model
+
+
+def free_list(text: str) -> tuple[str, ...]:
+    """Comma-separated coefficient names among ``tot_identify.FITTABLE_COEFFICIENTS``."""
+    from tot_identify import FITTABLE_COEFFICIENTS
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in FITTABLE_COEFFICIENTS]
+    if bad or not names or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: give distinct names among {','.join(FITTABLE_COEFFICIENTS)}")
+    return names
+
+
 def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
     from ..identify import STUDY_TURNS_DEG
 
@@ -45,6 +71,11 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "errors, a vehicle TOML that tot-bench --vehicle and tot_closedform.load_vehicle "
             "read (--toml; written only for a successful fit unless --force), one figure per "
             "log (measured vs fitted heading and rate, residuals, input).",
+            "--coupled PRESET_OR_TOML: fit the coupled vehicle of tot_vehicle instead "
+            "(tot_identify.fit_vehicle: logs with v [m/s] and surge [m/s] columns and a delta "
+            "input; the given vehicle is the prior; --free chooses the coefficients): the "
+            "coefficients with their standard errors and the fitted vehicle's TOML (--toml) "
+            "that tot_vehicle.Vehicle.from_toml reads.",
             "--study: on the coupled vehicles (--coupled-presets, --coupled-vehicle), fits from "
             "zig-zags and full-rudder turns (logs at 20 Hz with --noise-deg noise), and each "
             "fitted model's planned time against the coupled optimum T* on held-out turns "
@@ -70,6 +101,13 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                    default="output-error", help="the fit (equation error: a fast start only)")
     p.add_argument("--input-sign", choices=("auto", "1", "-1"), default="auto",
                    help="sign of the model's input relative to the logged one")
+    p.add_argument("--coupled", type=coupled_prior, default=None, metavar="PRESET_OR_TOML",
+                   help="fit the coupled vehicle (tot_identify.fit_vehicle; logs with v [m/s] "
+                        "and surge [m/s] columns and a delta input) with this tot_vehicle "
+                        "preset or vehicle TOML as the prior; --toml writes the fitted vehicle")
+    p.add_argument("--free", type=free_list, default=None, metavar="LIST",
+                   help="--coupled: comma-separated coefficients to fit (default "
+                        "Y_uv,Y_ur,N_uv,N_ur,Y_uud,N_uud; also Y_vv,Y_rr,N_vv,N_rr)")
     p.add_argument("--force", action="store_true",
                    help="write the TOML even when the fit is not a success")
     p.add_argument("--study", action="store_true",
@@ -94,7 +132,7 @@ def interrupted(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace, console: Any) -> int:
     from tot_identify import load_log
 
-    from ..identify import STUDY_TURNS_DEG, fit_part, speed_part, study_part
+    from ..identify import STUDY_TURNS_DEG, fit_part, speed_part, study_part, vehicle_fit_part
     from ..report import environment, write_report
 
     if not (args.logs or args.study or args.speed):
@@ -102,9 +140,20 @@ def run(args: argparse.Namespace, console: Any) -> int:
     if not args.logs:
         for opt, given in (("--toml", args.toml), ("--force", args.force),
                            ("--model-name", args.model_name), ("--u-max", args.u_max),
-                           ("--u-min", args.u_min)):
+                           ("--u-min", args.u_min), ("--coupled", args.coupled),
+                           ("--free", args.free)):
             if given not in (None, False):
                 raise ValueError(f"{opt} applies to a fit: give the log files to fit")
+    if args.coupled is None and args.free is not None:
+        raise ValueError("--free applies to the coupled fit: give --coupled PRESET_OR_TOML")
+    if args.coupled is not None:
+        for opt, given in (("--u-max", args.u_max), ("--u-min", args.u_min),
+                           ("--r-weight", None if args.r_weight == "auto" else 1),
+                           ("--fit-method",
+                            None if args.fit_method == "output-error" else 1),
+                           ("--input-sign", None if args.input_sign == "auto" else 1)):
+            if given is not None:
+                raise ValueError(f"{opt} applies to the yaw-model fit, not to --coupled")
     t0 = time.perf_counter()
     d = args.out / NAME
     d.mkdir(parents=True, exist_ok=True)
@@ -112,6 +161,12 @@ def run(args: argparse.Namespace, console: Any) -> int:
     if args.logs:
         logs = [load_log(p) for p in args.logs]  # a malformed log: a usage error, now
         toml = args.toml or d / "vehicle.toml"
+    if args.logs and args.coupled is not None:
+        parts.append(vehicle_fit_part(logs, args.coupled, d, console, toml=toml,
+                                      name=args.model_name or toml.stem, free=args.free,
+                                      force=args.force, figures=not args.no_figures,
+                                      progress=not args.no_progress))
+    elif args.logs:
         sign: Any = args.input_sign if args.input_sign == "auto" else int(args.input_sign)
         parts.append(fit_part(logs, d, console, toml=toml, name=args.model_name or toml.stem,
                               u_max=args.u_max, u_min=args.u_min, r_weight=args.r_weight,
