@@ -66,6 +66,17 @@ def rel_err(res, truth: Vehicle) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------- logs
+@pytest.mark.parametrize("v", [REMUS, NPS.with_actuator(delta_rate_max=0.3, T_delta=0.2)],
+                         ids=["remus", "nps-actuator"])
+def test_vehicle_toml_round_trip(tmp_path, v):
+    p = tmp_path / "v.toml"
+    p.write_text(v.to_toml(["a comment", "another"]))
+    back = Vehicle.from_toml(p)
+    assert back == v
+    assert p.read_text().startswith("# a comment\n# another\n")
+
+
+
 def test_velocity_columns_round_trip_and_validation(tmp_path):
     log = synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 5.0, rate=10)
     assert log.v is not None and log.surge is not None and log.has_velocities
@@ -137,6 +148,10 @@ def test_noise_free_fit_recovers_the_free_coefficients(case, remus_logs):
     # agrees with DOP853 of the truth
     tr = res.trajectories[1]
     lg = logs[1]
+    assert tr.t_start == lg.t[0] and tr.duration == pytest.approx(lg.duration, rel=1e-15)
+    assert len(tr.phases) == len(tr.switch_times) + 1 and tr.phases[0].kind == "hold"
+    with pytest.raises(InvalidParameterError):
+        tr.at(tr.duration + 1.0)
     assert abs(tr.psi[0] - lg.psi[0]) < 1e-7 and abs(tr.v[0] - lg.v[0]) < 1e-8
     k = 7
     tm = 0.5 * (lg.t[k] + lg.t[k + 1])

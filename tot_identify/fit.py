@@ -280,6 +280,32 @@ class _Grid:
         self.split = split.copy()
 
 
+def rk4(f: Any, x: Any, h: Any, nsub: int) -> Any:
+    """``nsub`` equal steps of the classical Runge-Kutta method for ``x' = f(x)`` over ``h``
+    (symbolic: the NLP's discretisation, ``docs/identification.md`` section 2)."""
+    step = h / nsub
+    z = x
+    for _ in range(nsub):
+        k1 = f(z)
+        k2 = f(z + 0.5 * step * k1)
+        k3 = f(z + 0.5 * step * k2)
+        k4 = f(z + step * k3)
+        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return z
+
+
+def run_ipopt(solver: Any, **kwargs: Any) -> tuple[dict[str, Any], str, int]:
+    """Call a CasADi Ipopt ``solver``: its solution, return status and iteration count.
+    ``User_Requested_Stop`` is re-raised as ``KeyboardInterrupt``: no callback is installed, so
+    only Ctrl-C stops Ipopt this way (CasADi swallows it and returns as if the solve failed)."""
+    sol = solver(**kwargs)
+    st = solver.stats()
+    status = str(st["return_status"])
+    if status == "User_Requested_Stop":
+        raise KeyboardInterrupt
+    return sol, status, int(st["iter_count"])
+
+
 def _interval_function(nsub: int) -> ca.Function:
     """``x(h)`` of RK4 with ``nsub`` equal steps on ``[0, h]`` under a held input ``c``, for
     the parameters ``theta = (a, b, k)`` (``k = 1/alpha``), the dynamics of
@@ -292,15 +318,7 @@ def _interval_function(nsub: int) -> ca.Function:
     def f(z: ca.SX) -> ca.SX:
         return ca.vertcat(z[1], yaw_acceleration(z[1], th[2] * c, th[0], th[1], 1.0))
 
-    step = h / nsub
-    z = x
-    for _ in range(nsub):
-        k1 = f(z)
-        k2 = f(z + 0.5 * step * k1)
-        k3 = f(z + 0.5 * step * k2)
-        k4 = f(z + step * k3)
-        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return ca.Function("rk4_interval", [x, c, h, th], [z])
+    return ca.Function("rk4_interval", [x, c, h, th], [rk4(f, x, h, nsub)])
 
 
 class _NLP:
@@ -366,19 +384,13 @@ class _NLP:
         lbx = np.full(nx, -np.inf)
         ubx = np.full(nx, np.inf)
         lbx[:3], ubx[:3] = lb_theta, ub_theta
-        sol = self.solver(x0=z0, p=[w, 1.0 / f_scale], lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
-        st = self.solver.stats()
-        status = str(st["return_status"])
-        if status == "User_Requested_Stop":
-            # no callback is installed: only Ctrl-C stops Ipopt this way (CasADi swallows the
-            # KeyboardInterrupt and returns as if the solve had failed)
-            raise KeyboardInterrupt
+        sol, status, iters = run_ipopt(self.solver, x0=z0, p=[w, 1.0 / f_scale], lbx=lbx,
+                                       ubx=ubx, lbg=0.0, ubg=0.0)
         z = np.asarray(sol["x"]).ravel()
         if status == "Search_Direction_Becomes_Too_Small":
             viol = float(np.max(np.abs(np.asarray(sol["g"])))) if self.n_g else 0.0
             if viol <= 1e-10:
                 status = "Solve_Succeeded"
-        iters = int(st["iter_count"])
         return z, status, iters
 
     def initial(self, data: list[_Data], theta: np.ndarray) -> np.ndarray:

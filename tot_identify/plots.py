@@ -16,6 +16,15 @@ from .fit import IdentificationResult
 __all__ = ["fit_figure", "vehicle_fit_figure"]
 
 
+def _measured_and_fitted(ax: Any, t: Any, fitted: Any, residual: Any, scale: float,
+                         label: str, color: str, fit_label: str) -> None:
+    """One panel: the measured signal (fitted plus residual) as dots, the fit as a line."""
+    ax.plot(t, (fitted + residual) * scale, ".", ms=2.5, color="0.45", label="measured")
+    ax.plot(t, fitted * scale, "-", lw=1.2, color=color, label=fit_label)
+    ax.set_ylabel(label)
+    ax.legend(loc="best", fontsize=8)
+
+
 def fit_figure(result: IdentificationResult, index: int = 0, input_label: str | None = None
                ) -> Any:
     """Five panels over one log of ``result``: heading and yaw rate (measured and fitted), their
@@ -42,16 +51,10 @@ def fit_figure(result: IdentificationResult, index: int = 0, input_label: str | 
     deg = 180.0 / math.pi
     fig = matplotlib.figure.Figure(figsize=(9.0, 10.0), layout="constrained")
     axes = fig.subplots(5, 1, sharex=True)
-    psi_m = tr.psi + res.psi
-    r_m = tr.r + res.r
-    axes[0].plot(t, psi_m * deg, ".", ms=2.5, color="0.45", label="measured")
-    axes[0].plot(t, tr.psi * deg, "-", lw=1.2, color="C0", label="fitted model")
-    axes[0].set_ylabel("heading psi [deg]")
-    axes[0].legend(loc="best", fontsize=8)
-    axes[1].plot(t, r_m * deg, ".", ms=2.5, color="0.45", label="measured")
-    axes[1].plot(t, tr.r * deg, "-", lw=1.2, color="C1", label="fitted model")
-    axes[1].set_ylabel("yaw rate r [deg/s]")
-    axes[1].legend(loc="best", fontsize=8)
+    _measured_and_fitted(axes[0], t, tr.psi, res.psi, deg, "heading psi [deg]", "C0",
+                         "fitted model")
+    _measured_and_fitted(axes[1], t, tr.r, res.r, deg, "yaw rate r [deg/s]", "C1",
+                         "fitted model")
     axes[2].plot(t, res.psi * deg, ".", ms=2.0, color="C0")
     axes[2].axhline(0.0, color="0.6", lw=0.8)
     axes[2].set_ylabel("psi residual [deg]")
@@ -103,12 +106,9 @@ def vehicle_fit_figure(result: Any, index: int = 0) -> Any:
               (tr.r, res.r, deg, "yaw rate r [deg/s]", "deg/s", "C1"),
               (tr.v, res.v, 1.0, "sway v [m/s]", "m/s", "C3"))
     for ax, (fit, e, k, label, unit, color) in zip(axes, panels, strict=False):
-        ax.plot(t, (fit + e) * k, ".", ms=2.5, color="0.45", label="measured")
-        ax.plot(t, fit * k, "-", lw=1.2, color=color, label="fitted vehicle")
-        ax.set_ylabel(label)
+        _measured_and_fitted(ax, t, fit, e, k, label, color, "fitted vehicle")
         ax.set_title(f"rms residual {float(np.sqrt(np.mean(e**2))) * k:.3g} {unit}",
                      fontsize=8, loc="right")
-        ax.legend(loc="best", fontsize=8)
     axes[3].step(t, tr.delta * deg, where="post", color="C2")
     axes[3].set_ylabel("rudder delta (logged) [deg]")
     axes[3].set_xlabel("time from the log's start t [s]")

@@ -12,7 +12,45 @@ from tot_closedform.model import YawModel
 from tot_closedform.trajectory import Phase, TrajectoryState
 from tot_numeric.verify import resimulate
 
-__all__ = ["FittedTrajectory", "unwrap_heading"]
+__all__ = ["FittedTrajectory", "hold_phases", "hold_switch_times", "unwrap_heading",
+           "within_log"]
+
+
+def hold_switch_times(ts: np.ndarray, u: np.ndarray) -> tuple[float, ...]:
+    """Times (s, from the start) at which a logged zero-order-hold input ``u`` changes."""
+    k = np.flatnonzero(np.diff(u[:-1]) != 0.0) + 1
+    return tuple(float(ts[i]) for i in k)
+
+
+def hold_phases(ts: np.ndarray, u: np.ndarray, r: np.ndarray, psi: np.ndarray
+                ) -> tuple[Phase, ...]:
+    """One ``"hold"`` :class:`~tot_closedform.trajectory.Phase` per run of constant logged
+    input ``u`` over the samples ``ts`` (s), with the rate ``r`` and heading ``psi`` at its
+    ends."""
+    starts = [0, *(int(i) + 1 for i in np.flatnonzero(np.diff(u[:-1]) != 0.0))]
+    ends = [*starts[1:], ts.size - 1]
+    return tuple(
+        Phase("hold", float(ts[i]), float(ts[j] - ts[i]), float(u[i]), float(r[i]),
+              float(r[j]), float(psi[i]), float(psi[j]))
+        for i, j in zip(starts, ends, strict=True))
+
+
+def within_log(t: np.ndarray, ts: np.ndarray) -> np.ndarray:
+    """Query times ``t`` (s from the start) clipped to the log's span ``[0, ts[-1]]``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a time that is not finite or outside the span (beyond rounding): the input is
+        unknown there.
+    """
+    span = max(ts[-1], 1.0) * 1e-12
+    if t.size and not (np.all(np.isfinite(t)) and t.min() >= -span
+                       and t.max() <= ts[-1] + span):
+        raise InvalidParameterError("t", float(t[np.argmax(
+            ~np.isfinite(t) | (t < -span) | (t > ts[-1] + span))]),
+            f"in [0, {ts[-1]!r}] s (the log's span)")
+    return np.clip(t, 0.0, ts[-1])
 
 
 def unwrap_heading(t: np.ndarray, psi: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -94,19 +132,12 @@ class FittedTrajectory:
     @cached_property
     def switch_times(self) -> tuple[float, ...]:
         """Times (s, from the start) at which the logged input changes."""
-        k = np.flatnonzero(np.diff(self.u[:-1]) != 0.0) + 1
-        return tuple(float(self.sample_times[i]) for i in k)
+        return hold_switch_times(self.sample_times, self.u)
 
     @cached_property
     def phases(self) -> tuple[Phase, ...]:
         """One ``"hold"`` phase per run of constant logged input (``u`` in the log's units)."""
-        ts = self.sample_times
-        starts = [0, *(int(i) + 1 for i in np.flatnonzero(np.diff(self.u[:-1]) != 0.0))]
-        ends = [*starts[1:], ts.size - 1]
-        return tuple(
-            Phase("hold", float(ts[i]), float(ts[j] - ts[i]), float(self.u[i]),
-                  float(self.r[i]), float(self.r[j]), float(self.psi[i]), float(self.psi[j]))
-            for i, j in zip(starts, ends, strict=True))
+        return hold_phases(self.sample_times, self.u, self.r, self.psi)
 
     def at(self, t: float | np.ndarray) -> TrajectoryState:
         """State at time(s) ``t`` (s from the start, within ``[0, duration]``), vectorised.
@@ -120,15 +151,8 @@ class FittedTrajectory:
             For a time outside the log (the input is unknown there).
         """
         tq = np.asarray(t, dtype=float)
-        flat = tq.ravel()
         ts = self.sample_times
-        span = max(ts[-1], 1.0) * 1e-12
-        if flat.size and not (np.all(np.isfinite(flat)) and flat.min() >= -span
-                              and flat.max() <= ts[-1] + span):
-            raise InvalidParameterError("t", float(flat[np.argmax(
-                ~np.isfinite(flat) | (flat < -span) | (flat > ts[-1] + span))]),
-                f"in [0, {ts[-1]!r}] s (the log's span)")
-        flat = np.clip(flat, 0.0, ts[-1])
+        flat = within_log(tq.ravel(), ts)
         k = np.clip(np.searchsorted(ts, flat, side="right") - 1, 0, ts.size - 2)
         dt = flat - ts[k]
         psi = self.psi[k].copy()

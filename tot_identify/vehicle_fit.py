@@ -27,9 +27,9 @@ from tot_numeric._common import ipopt_converged
 from tot_vehicle import Vehicle, VehicleState
 from tot_vehicle.dynamics import PARAMETER_NAMES, body_accelerations, coefficients_from_vector
 
-from .fit import _IPOPT, _noise_level, covariance_of_groups
+from .fit import _IPOPT, _noise_level, covariance_of_groups, rk4, run_ipopt
 from .log import Log
-from .trajectory import unwrap_heading
+from .trajectory import hold_phases, hold_switch_times, unwrap_heading, within_log
 
 __all__ = ["FITTABLE_COEFFICIENTS", "LINEAR_COEFFICIENTS", "OUTPUTS",
            "QUADRATIC_COEFFICIENTS", "FittedVehicleTrajectory", "VehicleIdentificationResult",
@@ -129,19 +129,12 @@ class FittedVehicleTrajectory:
     @cached_property
     def switch_times(self) -> tuple[float, ...]:
         """Times (s, from the start) at which the logged rudder angle changes."""
-        k = np.flatnonzero(np.diff(self.delta[:-1]) != 0.0) + 1
-        return tuple(float(self.sample_times[i]) for i in k)
+        return hold_switch_times(self.sample_times, self.delta)
 
     @cached_property
     def phases(self) -> tuple[Phase, ...]:
         """One ``"hold"`` phase per run of constant logged rudder angle (``u`` in rad)."""
-        ts = self.sample_times
-        starts = [0, *(int(i) + 1 for i in np.flatnonzero(np.diff(self.delta[:-1]) != 0.0))]
-        ends = [*starts[1:], ts.size - 1]
-        return tuple(
-            Phase("hold", float(ts[i]), float(ts[j] - ts[i]), float(self.delta[i]),
-                  float(self.r[i]), float(self.r[j]), float(self.psi[i]), float(self.psi[j]))
-            for i, j in zip(starts, ends, strict=True))
+        return hold_phases(self.sample_times, self.delta, self.r, self.psi)
 
     def at(self, t: float | np.ndarray) -> VehicleState:
         """State at time(s) ``t`` (s from the start, within ``[0, duration]``), vectorised,
@@ -153,14 +146,7 @@ class FittedVehicleTrajectory:
             For a time outside the log (the input is unknown there).
         """
         tq = np.asarray(t, dtype=float)
-        flat = tq.ravel()
-        ts = self.sample_times
-        span = max(ts[-1], 1.0) * 1e-12
-        if flat.size and not (np.all(np.isfinite(flat)) and flat.min() >= -span
-                              and flat.max() <= ts[-1] + span):
-            raise InvalidParameterError("t", t, f"finite times in [0, {ts[-1]!r}] s (the "
-                                        "log's span)")
-        return self.simulation.at(np.clip(tq, 0.0, ts[-1]))
+        return self.simulation.at(within_log(tq.ravel(), self.sample_times).reshape(tq.shape))
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
@@ -278,6 +264,7 @@ class _Data:
     t: np.ndarray
     y: np.ndarray          # (4, N) measured (surge, v, r, psi continuous): the state order
     delta: np.ndarray
+    t0: float = 0.0        # the log's first sample time (its own clock)
 
 
 def _prepare(logs: Any) -> list[_Data]:
@@ -316,7 +303,7 @@ def _prepare(logs: Any) -> list[_Data]:
         t = lg.t - lg.t[0]
         psi = unwrap_heading(lg.t, lg.psi, lg.r)
         out.append(_Data(name=name, t=t, y=np.vstack([lg.surge, lg.v, lg.r, psi]),
-                         delta=np.asarray(lg.u, dtype=float)))
+                         delta=np.asarray(lg.u, dtype=float), t0=float(lg.t[0])))
     return out
 
 
@@ -395,15 +382,7 @@ def _interval_function(nsub: int, prior_vec: np.ndarray, idx: Sequence[int]) -> 
         ud, vd, rd = body_accelerations(z[0], z[1], z[2], d, c)
         return ca.vertcat(ud, vd, rd, z[2])
 
-    step = h / nsub
-    z = x
-    for _ in range(nsub):
-        k1 = f(z)
-        k2 = f(z + 0.5 * step * k1)
-        k3 = f(z + 0.5 * step * k2)
-        k4 = f(z + step * k3)
-        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return ca.Function("vehicle_rk4_interval", [x, d, h, th], [z])
+    return ca.Function("vehicle_rk4_interval", [x, d, h, th], [rk4(f, x, h, nsub)])
 
 
 class _NLP:
@@ -489,15 +468,11 @@ class _NLP:
         lbx = np.full(nx, -np.inf)
         ubx = np.full(nx, np.inf)
         lbx[:self.nf], ubx[:self.nf] = lb / self.S, ub / self.S
-        sol = self.solver(x0=z0, p=np.append(w, 1.0 / f_scale), lbx=lbx, ubx=ubx, lbg=0.0,
-                          ubg=0.0)
-        st = self.solver.stats()
-        status = str(st["return_status"])
-        if status == "User_Requested_Stop":
-            raise KeyboardInterrupt  # Ctrl-C inside Ipopt (no callback is installed)
+        sol, status, iters = run_ipopt(self.solver, x0=z0, p=np.append(w, 1.0 / f_scale),
+                                       lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
         z = np.asarray(sol["x"]).ravel()
         self.violation = float(np.max(np.abs(np.asarray(sol["g"])))) if self.n_g else 0.0
-        return z, status, int(st["iter_count"])
+        return z, status, iters
 
     def stalled(self, status: str) -> bool:
         """Ipopt stopped without its convergence test at a feasible point (defects <= 1e-10 of
@@ -543,7 +518,7 @@ def _simulate(vehicle: Vehicle, d: _Data, x0: np.ndarray) -> FittedVehicleTrajec
     arr = np.vstack([st.u, st.v, st.r, st.psi])
     if not np.all(np.isfinite(arr)):
         raise DivergenceError("the re-simulation of the fitted vehicle is not finite")
-    return FittedVehicleTrajectory(simulation=sim, t_start=0.0, sample_times=d.t,
+    return FittedVehicleTrajectory(simulation=sim, t_start=d.t0, sample_times=d.t,
                                    delta=d.delta, surge=arr[0], v=arr[1], r=arr[2],
                                    psi=arr[3], name=d.name)
 
