@@ -339,3 +339,14 @@ def test_cli_coupled_usage_errors(tmp_path, capsys):
     assert "--free" in usage([good, "--free", "Y_uv"])
     assert "--u-max" in usage([good, "--coupled", "remus100_prestero", "--u-max", "0.2"])
     assert "--coupled" in usage(["--study", "--coupled", "remus100_prestero"])
+
+
+def test_a_discretisation_cvodes_does_not_confirm_is_not_a_success():
+    """One RK4 step per 0.1 s sample on a noise-free log: the NLP's trajectory differs from
+    the CVODES re-simulation by more than its target, and the result says so."""
+    v = REMUS
+    logs = [exact_log(v, ZigZag(v.delta_max, D(20)), 15.0, 10, 4, "zigzag")]
+    res = fit_vehicle(logs, prior_of(v), max_substeps=1)
+    assert res.substeps == 1 and res.discretisation_error > 1.0
+    assert not res.success
+    assert "differs from the CVODES re-simulation" in res.message
