@@ -280,6 +280,32 @@ class _Grid:
         self.split = split.copy()
 
 
+def rk4(f: Any, x: Any, h: Any, nsub: int) -> Any:
+    """``nsub`` equal steps of the classical Runge-Kutta method for ``x' = f(x)`` over ``h``
+    (symbolic: the NLP's discretisation, ``docs/identification.md`` section 2)."""
+    step = h / nsub
+    z = x
+    for _ in range(nsub):
+        k1 = f(z)
+        k2 = f(z + 0.5 * step * k1)
+        k3 = f(z + 0.5 * step * k2)
+        k4 = f(z + step * k3)
+        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return z
+
+
+def run_ipopt(solver: Any, **kwargs: Any) -> tuple[dict[str, Any], str, int]:
+    """Call a CasADi Ipopt ``solver``: its solution, return status and iteration count.
+    ``User_Requested_Stop`` is re-raised as ``KeyboardInterrupt``: no callback is installed, so
+    only Ctrl-C stops Ipopt this way (CasADi swallows it and returns as if the solve failed)."""
+    sol = solver(**kwargs)
+    st = solver.stats()
+    status = str(st["return_status"])
+    if status == "User_Requested_Stop":
+        raise KeyboardInterrupt
+    return sol, status, int(st["iter_count"])
+
+
 def _interval_function(nsub: int) -> ca.Function:
     """``x(h)`` of RK4 with ``nsub`` equal steps on ``[0, h]`` under a held input ``c``, for
     the parameters ``theta = (a, b, k)`` (``k = 1/alpha``), the dynamics of
@@ -292,15 +318,7 @@ def _interval_function(nsub: int) -> ca.Function:
     def f(z: ca.SX) -> ca.SX:
         return ca.vertcat(z[1], yaw_acceleration(z[1], th[2] * c, th[0], th[1], 1.0))
 
-    step = h / nsub
-    z = x
-    for _ in range(nsub):
-        k1 = f(z)
-        k2 = f(z + 0.5 * step * k1)
-        k3 = f(z + 0.5 * step * k2)
-        k4 = f(z + step * k3)
-        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return ca.Function("rk4_interval", [x, c, h, th], [z])
+    return ca.Function("rk4_interval", [x, c, h, th], [rk4(f, x, h, nsub)])
 
 
 class _NLP:
@@ -366,19 +384,13 @@ class _NLP:
         lbx = np.full(nx, -np.inf)
         ubx = np.full(nx, np.inf)
         lbx[:3], ubx[:3] = lb_theta, ub_theta
-        sol = self.solver(x0=z0, p=[w, 1.0 / f_scale], lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
-        st = self.solver.stats()
-        status = str(st["return_status"])
-        if status == "User_Requested_Stop":
-            # no callback is installed: only Ctrl-C stops Ipopt this way (CasADi swallows the
-            # KeyboardInterrupt and returns as if the solve had failed)
-            raise KeyboardInterrupt
+        sol, status, iters = run_ipopt(self.solver, x0=z0, p=[w, 1.0 / f_scale], lbx=lbx,
+                                       ubx=ubx, lbg=0.0, ubg=0.0)
         z = np.asarray(sol["x"]).ravel()
         if status == "Search_Direction_Becomes_Too_Small":
             viol = float(np.max(np.abs(np.asarray(sol["g"])))) if self.n_g else 0.0
             if viol <= 1e-10:
                 status = "Solve_Succeeded"
-        iters = int(st["iter_count"])
         return z, status, iters
 
     def initial(self, data: list[_Data], theta: np.ndarray) -> np.ndarray:
@@ -446,19 +458,24 @@ def _jacobian(grids: list[_Grid], nsub: int, theta: np.ndarray, x0s: list[np.nda
 
 def _covariance(Jp: np.ndarray, Jr: np.ndarray, ssr_psi: float, ssr_r: float, w: float
                 ) -> tuple[np.ndarray, float, bool]:
-    """Covariance of the weighted least-squares estimate: ``H^-1 M H^-1`` with
-    ``H = Jp^T Jp + w Jr^T Jr`` and ``M = s_psi^2 Jp^T Jp + w^2 s_r^2 Jr^T Jr``, each residual
-    group's variance ``s^2`` from its own residuals (with the ``n / (n - p)`` correction); this
-    is ``s^2 H^-1`` when ``w`` is the variance ratio and stays right when it is not. Computed
-    with column scaling and an SVD; returns it, the condition number of the scaled weighted
-    Jacobian and whether that is numerically rank deficient."""
-    n_p, n_r = Jp.shape[0], Jr.shape[0]
-    p = Jp.shape[1]
-    n = n_p + n_r
+    """:func:`covariance_of_groups` of the heading (weight 1) and rate (weight ``w``)
+    residuals."""
+    return covariance_of_groups([(Jp, ssr_psi, 1.0), (Jr, ssr_r, w)])
+
+
+def covariance_of_groups(groups: Sequence[tuple[np.ndarray, float, float]]
+                         ) -> tuple[np.ndarray, float, bool]:
+    """Covariance of a weighted least-squares estimate with several residual groups
+    ``(J_g, SSR_g, w_g)`` (``docs/identification.md``, section 5): ``H^-1 M H^-1`` with
+    ``H = sum w_g J_g^T J_g`` and ``M = sum w_g^2 s_g^2 J_g^T J_g``, each group's variance
+    ``s_g^2`` from its own residuals (with the ``n / (n - p)`` correction); this is ``s^2 H^-1``
+    when the weights are the inverse variances and stays right when they are not. Computed with
+    column scaling and an SVD; returns it, the condition number of the scaled weighted Jacobian
+    and whether that is numerically rank deficient."""
+    p = groups[0][0].shape[1]
+    n = sum(J.shape[0] for J, _, _ in groups)
     corr = n / max(n - p, 1)
-    s2p = ssr_psi / n_p * corr
-    s2r = ssr_r / n_r * corr
-    Jw = np.vstack([Jp, math.sqrt(w) * Jr])
+    Jw = np.vstack([math.sqrt(w) * J for J, _, w in groups])
     D = np.sqrt(np.sum(Jw * Jw, axis=0))
     D[D == 0.0] = 1.0
     _, sv, Vt = np.linalg.svd(Jw / D, full_matrices=False)
@@ -466,8 +483,10 @@ def _covariance(Jp: np.ndarray, Jr: np.ndarray, ssr_psi: float, ssr_r: float, w:
     keep = sv > sv[0] * 1e-10
     deficient = not bool(np.all(keep))
     Hinv = (Vt.T * np.where(keep, 1.0 / np.where(keep, sv, 1.0) ** 2, 0.0)) @ Vt
-    Jps, Jrs = Jp / D, Jr / D
-    M = s2p * (Jps.T @ Jps) + w * w * s2r * (Jrs.T @ Jrs)
+    M = np.zeros((p, p))
+    for J, ssr, w in groups:
+        Js = J / D
+        M += w * w * (ssr / J.shape[0] * corr) * (Js.T @ Js)
     return (Hinv @ M @ Hinv) / np.outer(D, D), cond, deficient
 
 
