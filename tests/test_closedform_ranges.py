@@ -264,6 +264,9 @@ def test_every_plan_in_the_supported_box_is_finite(m):
 # pass that fails is left out (the other lands to 1e-16 rad)
 @example((YawModel(Iz=1.0, N_rdot=0.0, N_r=-4.949719165133846e+34, N_rr=0.0,
                    u_max=10 ** 5.1875, u_min=-1.0), 1.0, 0.0, 0.0, None))
+# and a 1e-294 rad move at rates of 1e-147 rad/s: DOP853's error norm overflows at atol 1e-309
+@example((YawModel(Iz=1.0, N_rdot=0.0, N_r=0.0, N_rr=0.0, u_max=1e8, u_min=-1.0),
+          1e-294, 0.0, 0.0, None))
 def test_plans_in_the_supported_box_land_on_target(m):
     """Integration of the returned phases (DOP853, or Radau for plans spanning many time
     constants) lands on the target to 1e-8 of the headings and rates involved, beyond what the
