@@ -86,7 +86,7 @@ def write_vehicle_toml(result: Any, path: Path, name: str, sources: list[str]) -
 
 
 COEFFICIENT_COLUMNS = ("coefficient", ("estimate", "right"), ("std. error", "right"),
-                       ("relative", "right"), "unit")
+                       ("std. error / |estimate|", "right"), "unit")
 
 
 def coefficient_cells(result: Any) -> list[list[str]]:
@@ -184,7 +184,7 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
 
 
 VEHICLE_COLUMNS = ("coefficient", ("prior", "right"), ("estimate", "right"),
-                   ("std. error", "right"), ("relative", "right"))
+                   ("std. error", "right"), ("std. error / |estimate|", "right"))
 
 
 def vehicle_coefficient_cells(result: Any) -> list[list[str]]:
