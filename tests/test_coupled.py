@@ -294,3 +294,21 @@ def test_ipopt_failure_is_reported_not_raised():
     assert not res.success
     assert "Maximum_Iterations_Exceeded" in res.message
     assert res.status == "Maximum_Iterations_Exceeded"
+
+
+def test_a_turn_below_the_tolerance_floor_is_an_honest_failure():
+    """A 1e-6 rad turn ending straight: the absolute CVODES tolerance (1e-12) and the
+    collocation's smoothing of |.| set a floor, so the re-integration defect stays above
+    1e-7 of the turn. Not a success, and the best candidate is returned with its trajectory
+    for inspection; its re-integration here (DOP853) misses as the message says."""
+    res = solve_min_time_turn(REMUS, 1e-6)
+    assert not res.success
+    assert "NOT verified" in res.message and "N = 40" in res.message
+    assert res.phases and math.isfinite(res.duration) and res.duration > 0.0
+    assert res.defect > res.defect_tol
+    err = _target_errors(res, _reference_final(res), rudder_state=False)
+    assert max(err.values()) > 1e-8  # the candidate really misses at the turn's scale
+    # a 1e-3 rad (0.06 deg) turn is above the floor and verified
+    ok = solve_min_time_turn(REMUS, 1e-3)
+    assert ok.success, ok.message
+    assert max(_target_errors(ok, _reference_final(ok), rudder_state=False).values()) < 1e-7

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
 
 import casadi as ca
@@ -222,14 +222,15 @@ def _validate(vehicle: Any, psi3: Any, x0: Any, terminal: Any, delta_rate_max: A
     z0 = np.array([z[0], z[1], z[2], z[3], z[6] if kind != "none" else 0.0])
     dpsi = psi3 - z0[3]
     if abs(dpsi) > 2.0 * math.pi:
-        raise InvalidParameterError("psi3", psi3, f"within 2 pi rad of psi0 = {z0[3]!r} "
+        raise InvalidParameterError("psi3", psi3, f"within 2 pi rad of psi0 = {float(z0[3])!r} "
                                     "(at most one full turn)")
     at_target = (abs(dpsi) <= 1e-12 and abs(z0[2]) <= 1e-12
                  and (terminal == "heading" or (abs(z0[1]) <= 1e-12
                                                 and (kind == "none" or abs(z0[4]) <= 1e-12))))
     if at_target:
         raise InvalidParameterError("psi3", psi3, "a target the vehicle is not already at "
-                                    f"(psi0 = {z0[3]!r}, r0 = {z0[2]!r}, v0 = {z0[1]!r})")
+                                    f"(psi0 = {float(z0[3])!r}, r0 = {float(z0[2])!r}, "
+                                    f"v0 = {float(z0[1])!r})")
     _check_reversible(vehicle)
     return _Request(vehicle, kind, terminal, z0, psi3, vehicle.delta_max, R, Td, simv)
 
@@ -1004,15 +1005,7 @@ def _reintegrate(req: _Request, structure: tuple[str, ...], durations: np.ndarra
     x0 = VehicleState(req.z0[0], req.z0[1], req.z0[2], req.z0[3], 0.0, 0.0,
                       req.z0[4] if req.kind != "none" else 0.0)
     sim = simulate(req.sim_vehicle, sched, total, x0=x0, output_dt=total / 96.0)
-    f = sim.final
-    scales = {"psi": max(abs(req.dpsi), 1e-6), "r": max(float(np.max(np.abs(sim.r))), 1e-9),
-              "v": max(float(np.max(np.abs(sim.v))), 1e-6 * req.vehicle.U0),
-              "delta": req.dmax}
-    errs = {"psi": abs(f.psi - req.psi3) / scales["psi"], "r": abs(f.r) / scales["r"]}
-    if req.terminal == "straight":
-        errs["v"] = abs(f.v) / scales["v"]
-        if req.kind != "none":
-            errs["delta"] = abs(f.delta) / scales["delta"]
+    errs = _defects(req, sim, sim.final)
     return sim, float(max(errs.values())), errs
 
 
@@ -1204,11 +1197,12 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
             if len(failures) > 1 and all("collocation did not converge" in f
                                          for f in failures):
                 break  # it failed twice: a finer mesh will not help
-            result = _result(req, (), np.zeros(0), success=False, status=csol["status"],
-                             message="; ".join(failures), iterations=iterations, build=build,
-                             solve=time.perf_counter() - t_start - build, method="collocation",
-                             defect=math.nan, defect_tol=0.0, sim=None, coll_T=csol["T"],
-                             info=info)
+            if result is None or not result.phases:  # (keep an unverified candidate's trajectory)
+                result = _result(req, (), np.zeros(0), success=False, status=csol["status"],
+                                 message="; ".join(failures), iterations=iterations,
+                                 build=build, solve=time.perf_counter() - t_start - build,
+                                 method="collocation", defect=math.nan, defect_tol=0.0,
+                                 sim=None, coll_T=csol["T"], info=info)
             continue
         phases, why = _classify(req, coll, csol)
         info["discovered"] = phases
@@ -1235,7 +1229,8 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
         failures.append(f"N = {N}: {result.message}")
     assert result is not None
     info["retries"] = failures
-    return result
+    # the last candidate with a trajectory (unverified), and every attempt's reason
+    return replace(result, message="; ".join(failures), info=info)
 
 
 def _collocation_result(req: _Request, coll: _Collocation, csol: dict[str, Any],
@@ -1247,7 +1242,7 @@ def _collocation_result(req: _Request, coll: _Collocation, csol: dict[str, Any],
     control re-integrated, verified at the looser collocation tolerance."""
     sim = _collocation_simulation(req, coll, csol)
     tol = defect_tol or _DEFECT_TOL_COLLOCATION
-    defect = _defect_of(req, sim, sim.final)
+    defect = max(_defects(req, sim, sim.final).values())
     ok = defect <= tol and not why
     msg = (why + "; " if why else "") + (
         f"collocation N = {coll.N} (not refined): re-integration defect {defect:.2e} "
@@ -1283,15 +1278,19 @@ def _warm_durations(req: _Request, guess: CoupledTurnResult) -> np.ndarray | Non
     return d
 
 
-def _defect_of(req: _Request, sim: Simulation, f: VehicleState) -> float:
-    scales = [max(abs(req.dpsi), 1e-6), max(float(np.max(np.abs(sim.r))), 1e-9),
-              max(float(np.max(np.abs(sim.v))), 1e-6 * req.vehicle.U0), req.dmax]
-    errs = [abs(f.psi - req.psi3) / scales[0], abs(f.r) / scales[1]]
+def _defects(req: _Request, sim: Simulation, f: VehicleState) -> dict[str, float]:
+    """The end state's misses of the target, each relative to the turn's own scale: the
+    heading change, the peak rate and sway of ``sim``, the rudder limit."""
+    scales = {"psi": max(abs(req.dpsi), 1e-6), "r": max(float(np.max(np.abs(sim.r))), 1e-9),
+              "v": max(float(np.max(np.abs(sim.v))), 1e-6 * req.vehicle.U0),
+              "delta": req.dmax}
+    errs = {"psi": abs(f.psi - req.psi3) / scales["psi"], "r": abs(f.r) / scales["r"]}
     if req.terminal == "straight":
-        errs.append(abs(f.v) / scales[2])
+        errs["v"] = abs(f.v) / scales["v"]
         if req.kind != "none":
-            errs.append(abs(f.delta) / scales[3])
-    return float(max(errs))
+            errs["delta"] = abs(f.delta) / scales["delta"]
+    return {k: float(e) for k, e in errs.items()}
+
 
 
 def _collocation_simulation(req: _Request, coll: _Collocation, csol: dict[str, Any]
@@ -1409,7 +1408,7 @@ def _refine_and_verify(req: _Request, structure: tuple[str, ...], durations: np.
         if "dropped" in acc:
             info["dropped"] = acc["dropped"]
         if not rsol["converged"]:
-            notes.append(f"{'-'.join(struct)} ({label}): the refinement did not converge "
+            notes.append(f"({' '.join(struct)}, {label}): the refinement did not converge "
                          f"({rsol['status']})")
             result = _result(req, st, rsol["durations"], success=False, status=rsol["status"],
                              message="; ".join(notes), iterations=acc["iterations"],
@@ -1423,7 +1422,7 @@ def _refine_and_verify(req: _Request, structure: tuple[str, ...], durations: np.
             if notes:
                 info["candidates_failed"] = notes
             return result
-        notes.append(f"{'-'.join(struct)} ({label}): {result.message}")
+        notes.append(f"({' '.join(struct)}, {label}): {result.message}")
     assert result is not None
     return result
 
@@ -1465,7 +1464,7 @@ def _verify(req: _Request, structure: tuple[str, ...], rsol: dict[str, Any], col
     if math.isfinite(coll_T):
         checked.append(f"collocation T = {coll_T:.10g} s (N = "
                        f"{info.get('collocation', {}).get('intervals')}) >= T*")
-    msg = (f"refined {'-'.join(structure)}: T* = {T:.12g} s; "
+    msg = (f"refined ({' '.join(structure)}): T* = {T:.12g} s; "
            + ("; ".join(checked) if ok else "NOT verified: " + "; ".join(problems)))
     timings["total_s"] = time.perf_counter() - t_start
     return _result(req, structure, D, success=ok, status=rsol["status"], message=msg,
