@@ -24,11 +24,12 @@ Plants:
 
 Measured: arrival time (the heading enters the band and stays until the end), its ratio to
 ``T*``, the overshoot, the command's total variation per second in the hold (from the arrival,
-and after the disturbance window, to the end: 20 s or more) and the peak command. The checks of
-issue 12 that apply to the plants run are evaluated with their numbers (one that cannot be
-evaluated, e.g. without a verified ``T*``, counts as failed). :func:`execute` writes
-``OUT/autopilot/``: ``autopilot.jsonl`` (each simulation as it finishes: what Ctrl-C keeps),
-``autopilot.csv``, ``autopilot.json``, one figure per plant group, ``report.md``.
+and after the disturbance window, to the end: 20 s or more) and the peak command. The
+acceptance checks (``docs/autopilot.md``) that apply to the plants run are evaluated with their
+numbers (one that cannot be evaluated, e.g. without a verified ``T*``, counts as failed).
+:func:`execute` writes ``OUT/autopilot/``: ``autopilot.jsonl`` (each simulation as it
+finishes: what Ctrl-C keeps), ``autopilot.csv``, ``autopilot.json``, one figure per plant
+group, ``report.md``.
 """
 
 from __future__ import annotations

@@ -286,9 +286,18 @@ def _excitations(vehicle: Any, t_zz: float) -> list[tuple[str, list[tuple[Any, f
             ("turn 180 deg", [turn[180]]), ("zig-zag 20/20 + turn 90", [zz20, turn[90]])]
 
 
+COUPLED_FIT_LABEL = "coupled fit: zig-zag 20/20 + turn 90"
+"""The study's row of :func:`tot_identify.fit_vehicle` (its T* by ``solve_min_time_turn``)."""
+PRIOR_FACTORS = (1.3, 0.7, 1.25, 0.65, 1.4, 0.8)
+"""The coupled fit's prior: each of ``tot_identify.LINEAR_COEFFICIENTS`` of the vehicle times
+these factors (20-40 % off)."""
+SWAY_NOISE = 0.002
+"""Noise on the logged sway and surge velocities in the study (m/s; half of it on surge)."""
+
+
 def study_steps(vehicles: dict[str, Any], turns_deg: tuple[float, ...]) -> int:
     """How many steps :func:`study` reports through ``on_row`` and ``on_step``."""
-    per = 2 * len(set(turns_deg) | {90.0}) + 2 + 6
+    per = 2 * len(set(turns_deg) | {90.0}) + 2 + 6 + 1
     return per * len(vehicles)
 
 
@@ -308,6 +317,10 @@ def study(vehicles: dict[str, Any], *, noise_deg: float = 0.1, seed: int = 0,
     Each row: a vehicle, an excitation (or a reduction of ``tot_vehicle`` as a baseline), the
     fitted coefficients, ``success`` and the active bounds, and for each held-out turn the
     ratio of ``plan()``'s time on the fitted model (input: rudder) to the coupled ``T*``.
+    The last row of each vehicle is the coupled fit (:data:`COUPLED_FIT_LABEL`,
+    :func:`_coupled_fit_row`): not a yaw model, so its ratio is the fitted vehicle's own ``T*``
+    (``solve_min_time_turn``) over the truth's, and it is not a candidate for ``best`` (the
+    best excitation for a yaw-model plan).
     ``on_row`` gets each row as it finishes, ``on_step`` a word on each other step (a
     ``T*``). A coupled optimum that is not verified is a failure; that vehicle is skipped."""
     from tot_closedform import plan
@@ -381,12 +394,55 @@ def study(vehicles: dict[str, Any], *, noise_deg: float = 0.1, seed: int = 0,
                     "unconstrained_b": fit.unconstrained.b if fit.unconstrained else None,
                     "message": fit.message, "ratios": ratios(fit.model),
                     "fit_time_s": fit.solve_time_s})
+        finish(_coupled_fit_row(v, vname, t_zz, tstar, turns_deg, rate=rate,
+                                noise_deg=noise_deg, seed=seed + 1000, failures=failures))
         fitted = [row for row in rows if row["vehicle"] == vname
-                  and not row["excitation"].startswith("reduction")]
+                  and not row["excitation"].startswith(("reduction", "coupled"))]
         best[vname] = min(fitted, key=lambda rw: rw["max_error"])["excitation"]
     return {"rows": rows, "optimum": optimum, "optimum_heading": optimum_heading,
             "best": best, "failures": failures, "turns_deg": list(turns_deg),
             "noise_deg": noise_deg, "rate_hz": rate, "seed": seed}
+
+
+def _coupled_fit_row(v: Any, vname: str, t_zz: float, tstar: dict[float, float],
+                     turns_deg: tuple[float, ...], *, rate: float, noise_deg: float, seed: int,
+                     failures: list[str]) -> dict[str, Any]:
+    """The study's coupled row: :func:`tot_identify.fit_vehicle` from the 20/20 zig-zag and
+    the 90 deg turn (heading, rate, sway and surge logged with noise), prior
+    :data:`PRIOR_FACTORS` off; the ratio of the fitted vehicle's own ``T*`` to the truth's. A
+    fitted ``T*`` that is not verified is a failure (ratio ``nan``)."""
+    from tot_identify import LINEAR_COEFFICIENTS, Turn, ZigZag, fit_vehicle, synthesize_log
+    from tot_numeric import solve_min_time_turn
+
+    d = math.radians
+    prior = v.replace(**{n: getattr(v, n) * f for n, f in zip(LINEAR_COEFFICIENTS,
+                                                                PRIOR_FACTORS, strict=True)})
+    parts = [(ZigZag(min(d(20), v.delta_max), d(20)), t_zz),
+             (Turn(d(90), v.delta_max), 10.0 * t_zz)]
+    logs = [synthesize_log(v, exc, t_end, rate=rate, noise_psi=d(noise_deg),
+                           noise_r=d(noise_deg) / 2.0, noise_v=SWAY_NOISE,
+                           noise_surge=SWAY_NOISE / 2.0, seed=seed + j,
+                           name=f"{COUPLED_FIT_LABEL} #{j + 1}")
+            for j, (exc, t_end) in enumerate(parts)]
+    fit = fit_vehicle(logs, prior)
+    interrupt.checkpoint()
+    ratios: dict[str, float] = {}
+    guess = None
+    for deg in turns_deg:
+        res = solve_min_time_turn(fit.vehicle, d(deg), guess=guess)
+        interrupt.checkpoint()
+        if res.success:
+            ratios[f"{deg:g}"] = res.duration / tstar[deg]
+            guess = res
+        else:
+            ratios[f"{deg:g}"] = math.nan
+            failures.append(f"{vname}: the fitted vehicle's T* for {deg:g} deg is not "
+                            f"verified: {res.message}")
+    return {"vehicle": vname, "excitation": COUPLED_FIT_LABEL, "samples": fit.samples,
+            "coefficients": dict(fit.coefficients), "stderr": dict(fit.stderr),
+            "prior_factors": list(PRIOR_FACTORS), "success": fit.success,
+            "active_bounds": ", ".join(fit.active_bounds), "message": fit.message,
+            "ratios": ratios, "fit_time_s": fit.solve_time_s}
 
 
 def _study_columns(turns: list[float]) -> list[Any]:
@@ -401,7 +457,7 @@ def _study_cells(data: dict[str, Any]) -> list[list[str]]:
                   ("ok" if row["success"] else f"bound {row['active_bounds'] or '?'}"))
         out.append([row["vehicle"], row["excitation"],
                     *(f"{row['ratios'][f'{g:g}']:.3f}" for g in data["turns_deg"]),
-                    f"{row['max_error']:.1%}", status])
+                    f"{row['max_error']:.2%}", status])
     return out
 
 

@@ -69,7 +69,7 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
     t_plan = float(np.median(per))
     entries.append({"name": "closed form plan() (scalar)", "median_s": t_plan, "ratio": 1.0,
                     "note": f"median over {len(man)} manoeuvres of the bench mix"})
-    # the figure: rest-to-rest turns of 0.05 to 3 rad (target <= 10 us on the paper
+    # the target figure: rest-to-rest turns of 0.05 to 3 rad (target <= 10 us on the paper
     # vehicle)
     turns = np.linspace(0.05, 3.0, 8 if quick else 25)
     per_r2r = [per_call(lambda d=float(d): plan(model, 0.0, d), reps, inner) for d in turns]
@@ -79,7 +79,7 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
                     "note": f"median over {turns.size} turns on {model.name or 'the vehicle'} "
                             "(target <= 10 us on the paper vehicle)"})
 
-    # --- closed form batch (the figure is per manoeuvre over 1e6; quick: 1e4)
+    # --- closed form batch (the target figure is per manoeuvre over 1e6; quick: 1e4)
     batch = min(batch, 10_000) if quick else batch
     reps_b = max(3, reps // 4) if batch > 100_000 else reps
     rng = np.random.default_rng(1)

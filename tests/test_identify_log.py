@@ -214,13 +214,19 @@ def test_cli_study_on_two_turns(tmp_path, capsys):
     d = tmp_path / "identify"
     data = json.loads((d / "identify_study.json").read_text())
     rows = data["rows"]
-    assert len(rows) == 8 and data["turns_deg"] == [45.0] and data["failures"] == []
-    assert len((d / "identify_study.jsonl").read_text().splitlines()) == 8
+    assert len(rows) == 9 and data["turns_deg"] == [45.0] and data["failures"] == []
+    assert len((d / "identify_study.jsonl").read_text().splitlines()) == 9
     v = Vehicle.preset("remus100_prestero")
     tstar = solve_min_time_turn(v, math.radians(45)).duration
     assert data["optimum"]["remus100_prestero"]["45.0"] == pytest.approx(tstar, rel=1e-8)
     red = next(r for r in rows if r["excitation"] == "reduction: steady-turn")
     T = plan(v.reduce("steady-turn", input="rudder"), 0.0, math.radians(45)).duration
     assert red["ratios"]["45"] == pytest.approx(T / tstar, rel=1e-8)
+    # the coupled fit's row: the fitted vehicle's own T* against the truth's, within 3 % (its
+    # propagated standard deviation at 45 deg is about 0.3 %, tests/test_identify_vehicle.py)
+    cf = rows[-1]
+    assert cf["excitation"].startswith("coupled fit") and cf["success"], cf["message"]
+    assert abs(cf["ratios"]["45"] - 1.0) < 0.03
+    assert data["best"]["remus100_prestero"] != cf["excitation"]
     assert (d / "identify_study.png").stat().st_size > 10_000
     assert "best excitation for planning" in capsys.readouterr().out

@@ -42,7 +42,7 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             f"part): --degrees {degs(QUICK_TURNS)} (unless given), the paper's time-varying "
             "plant and two corners, and of the coupled vehicles "
             f"{', '.join(QUICK_COUPLED)} (unless --coupled-presets is given).",
-            "Checks (exit status 1 when one fails or cannot be evaluated), those of issue 12 "
+            "Checks (exit status 1 when one fails or cannot be evaluated), those "
             "that apply to the plants run: on the paper's corners the autopilot arrives no "
             "later than SMC tracking the derated plan and holds without a limit cycle; on "
             "REMUS 100 (Prestero) at 45, 90, 180 deg it arrives within 1.10 T*, overshoots at "
