@@ -297,18 +297,73 @@ def test_ipopt_failure_is_reported_not_raised():
 
 
 def test_a_turn_below_the_tolerance_floor_is_an_honest_failure():
-    """A 1e-6 rad turn ending straight: the absolute CVODES tolerance (1e-12) and the
+    """A 1e-7 rad turn ending on the heading: the absolute CVODES tolerance (1e-12) and the
     collocation's smoothing of |.| set a floor, so the re-integration defect stays above
     1e-7 of the turn. Not a success, and the best candidate is returned with its trajectory
     for inspection; its re-integration here (DOP853) misses as the message says."""
-    res = solve_min_time_turn(REMUS, 1e-6)
+    res = solve_min_time_turn(REMUS, 1e-7, terminal="heading")
     assert not res.success
     assert "NOT verified" in res.message and "N = 40" in res.message
     assert res.phases and math.isfinite(res.duration) and res.duration > 0.0
     assert res.defect > res.defect_tol
     err = _target_errors(res, _reference_final(res), rudder_state=False)
-    assert max(err.values()) > 1e-8  # the candidate really misses at the turn's scale
+    assert max(err.values()) > 1e-7  # the candidate really misses at the turn's scale
     # a 1e-3 rad (0.06 deg) turn is above the floor and verified
     ok = solve_min_time_turn(REMUS, 1e-3)
     assert ok.success, ok.message
     assert max(_target_errors(ok, _reference_final(ok), rudder_state=False).values()) < 1e-7
+
+
+# ------------------------------------------------- found by trying the solver as a user would
+@pytest.mark.parametrize("R", [1e6, 10.0, 1.5], ids=["1e6rad/s", "10rad/s", "1.5rad/s"])
+def test_a_rudder_faster_than_the_mesh_is_refined(R):
+    """A rate limit whose ramps (2 delta_max/R) are shorter than a collocation interval: the
+    discovery sees holds meeting without ramps (or a ramp running past a bound); the ramps are
+    completed. T* lies between the unlimited optimum and it plus the ramp times, and the
+    rudder schedule lands in the reference integration."""
+    free = solve_min_time_turn(REMUS, 60 * DEG)
+    res = solve_min_time_turn(REMUS, 60 * DEG, delta_rate_max=R)
+    assert res.success, res.message
+    assert {k[:-1] for k in res.structure} == {"ramp", "hold"}
+    ramps = 4 * REMUS.delta_max / R  # first and last half-ramps, two full reversals
+    assert free.duration < res.duration <= free.duration + 2.0 * ramps
+    assert max(_target_errors(res, _reference_final(res), True).values()) < 1e-6
+    assert math.isclose(sum(p.duration for p in res.phases), res.duration, rel_tol=1e-12)
+
+
+@pytest.mark.parametrize("terminal", ["straight", "heading"])
+def test_return_to_the_start_heading_from_a_turning_start(terminal):
+    """psi3 = psi0 while turning at 0.1 rad/s: the heading change is 0, so the heading miss
+    is judged against the excursion; the reference integration lands on it to 1e-9 rad."""
+    res = solve_min_time_turn(REMUS, 0.0, x0=[REMUS.U0, 0.0, 0.1, 0.0], terminal=terminal)
+    assert res.success, res.message
+    veh = res.vehicle
+    y = np.array([veh.U0, 0.0, 0.1, 0.0, 0.0, 0.0])
+    for p in res.phases:
+        y = dop853(reference_rhs(veh, lambda t, p=p: phase_rudder(p, t, None, None)), y,
+                   p.t_start, p.t_end).y[:, -1]
+    assert abs(y[3]) < 1e-9 and abs(y[2]) < 1e-9
+    if terminal == "straight":
+        assert abs(y[1]) < 1e-9
+    assert float(np.max(np.abs(res.psi))) > 0.01  # it overshoots and comes back
+
+
+def test_failed_results_describe_nothing_they_do_not_have():
+    """An unread structure (a fin lag of 1 ms, stiffer than the mesh resolves) is a failure
+    with no trajectory, no phases and no duration (the collocation's T is kept apart);
+    a lag below T_DELTA_MIN is refused before any NLP; bad Ipopt options too."""
+    res = solve_min_time_turn(REMUS, 60 * DEG, T_delta=1e-3)
+    assert not res.success and res.status == "Structure_Not_Read"
+    assert res.phases == () and res.switch_times == () and res.structure == ()
+    assert math.isnan(res.duration) and res.simulation is None
+    assert "N = 40" in res.message and math.isfinite(res.collocation_duration)
+    with pytest.raises(InvalidParameterError, match="has none"):
+        res.at(1.0)
+    coupled.clear_coupled_cache()
+    with pytest.raises(InvalidParameterError, match="T_delta"):
+        solve_min_time_turn(REMUS, 1.0, T_delta=1e-6)
+    with pytest.raises(InvalidParameterError, match="nonsense_opt"):
+        solve_min_time_turn(REMUS, 1.0, ipopt_options={"nonsense_opt": 1})
+    with pytest.raises(InvalidParameterError, match="max_iter"):
+        solve_min_time_turn(REMUS, 1.0, ipopt_options={"max_iter": "x"})
+    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine") for k in coupled._CACHE)

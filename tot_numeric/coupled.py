@@ -53,10 +53,11 @@ from tot_vehicle.dynamics import PARAMETER_NAMES, body_accelerations, coefficien
 from tot_vehicle.model import Vehicle, VehicleState
 from tot_vehicle.simulate import Simulation, simulate, state_vector
 
-from ._common import collocation_coefficients, ipopt_converged
+from ._common import collocation_coefficients, ipopt_converged, validate_ipopt_options
 from .result import ManoeuvreResult
 
-__all__ = ["CoupledTurnResult", "TurnPhase", "clear_coupled_cache", "solve_min_time_turn"]
+__all__ = ["T_DELTA_MIN", "CoupledTurnResult", "TurnPhase", "clear_coupled_cache",
+           "solve_min_time_turn"]
 
 _NC = len(PARAMETER_NAMES)  # 22 coefficients
 # parameter vector: coefficients, z0 = (u, v, r, psi0, delta0), psi3, delta_max, R, T_delta, eps
@@ -154,7 +155,8 @@ class CoupledTurnResult(ManoeuvreResult):
         re-integration of the rudder schedule); held at the end state after ``duration`` and at
         the initial state before 0."""
         if self.simulation is None:
-            raise InvalidParameterError("result", self.status, "a result with a trajectory")
+            raise InvalidParameterError("result", self.status, "a result with a trajectory",
+                                        f"this one has none: {self.message[:300]}")
         tt = np.clip(np.asarray(t, dtype=float), 0.0, self.simulation.t_end)
         return self.simulation.at(tt)
 
@@ -166,6 +168,10 @@ class CoupledTurnResult(ManoeuvreResult):
 
 
 # ============================================================================== the request
+T_DELTA_MIN = 1e-3
+"""The shortest fin lag (s) :func:`solve_min_time_turn` accepts (``docs/vehicle.md``)."""
+
+
 class _Request(NamedTuple):
     vehicle: Vehicle
     kind: str  # "none", "rate", "lag", "ratelag"
@@ -214,8 +220,13 @@ def _validate(vehicle: Any, psi3: Any, x0: Any, terminal: Any, delta_rate_max: A
     Td = vehicle.T_delta if T_delta is None else T_delta
     if Td is not None:
         Td = check_finite("T_delta", Td)
-        if not Td > 0.0:
-            raise InvalidParameterError("T_delta", Td, "None or > 0 s")
+        if not Td >= T_DELTA_MIN:
+            raise InvalidParameterError(
+                "T_delta", Td, f"None or >= {T_DELTA_MIN:g} s",
+                "a shorter fin lag is stiffer than the discovery and the refinement resolve "
+                "(measured on REMUS: 0.01 s verifies, 0.003 s does not read, 1e-6 s does not "
+                "finish); the turn without a lag differs from it by about T_delta: solve "
+                "vehicle.replace(T_delta=None)")
     kind = _actuator_kind(R, Td)
     simv = vehicle.replace(delta_rate_max=R, T_delta=Td)
     z = state_vector(simv, x0)
@@ -1075,7 +1086,9 @@ def _result(req: _Request, structure: tuple[str, ...], durations: np.ndarray, *,
             arrays = dict(t=sim.t, u=sim.u, v=sim.v, r=sim.r, psi=sim.psi, x=sim.x, y=sim.y,
                           delta=sim.delta)
         phases: tuple[TurnPhase, ...] = ()
-        if duration is None:
+        if sim is None:  # no trajectory: nothing to describe (the message says what was tried)
+            duration, structure = float("nan"), ()
+        elif duration is None:
             duration = float(np.sum(durations)) if len(durations) else float("nan")
         sw: tuple[float, ...] = ()
     else:
@@ -1157,8 +1170,7 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
             raise InvalidParameterError("defect_tol", defect_tol, "> 0")
     if guess is not None and not isinstance(guess, CoupledTurnResult):
         raise InvalidParameterError("guess", guess, "None or a CoupledTurnResult")
-    if ipopt_options is not None and not isinstance(ipopt_options, dict):
-        raise InvalidParameterError("ipopt_options", ipopt_options, "None or a dict")
+    validate_ipopt_options(ipopt_options)  # (an unknown option or a bad value: before any build)
     user = _freeze({(k[6:] if k.startswith("ipopt.") else k): v
                     for k, v in (ipopt_options or {}).items()})
     info: dict[str, Any] = {"timings": {}, "actuator": req.kind, "ipopt_user": dict(user)}
@@ -1179,6 +1191,7 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
     T_guess, gsim = _initial_guess(req)
     timings["guess_s"] = time.perf_counter() - t0
     result: CoupledTurnResult | None = None
+    candidate: CoupledTurnResult | None = None  # the last refined one with a trajectory
     failures: list[str] = []
     for N in (int(intervals), 2 * int(intervals), 4 * int(intervals)):
         coll, b = _collocation(req.kind, req.terminal, N, int(degree), user)
@@ -1197,12 +1210,11 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
             if len(failures) > 1 and all("collocation did not converge" in f
                                          for f in failures):
                 break  # it failed twice: a finer mesh will not help
-            if result is None or not result.phases:  # (keep an unverified candidate's trajectory)
-                result = _result(req, (), np.zeros(0), success=False, status=csol["status"],
-                                 message="; ".join(failures), iterations=iterations,
-                                 build=build, solve=time.perf_counter() - t_start - build,
-                                 method="collocation", defect=math.nan, defect_tol=0.0,
-                                 sim=None, coll_T=csol["T"], info=info)
+            result = _result(req, (), np.zeros(0), success=False, status=csol["status"],
+                             message="; ".join(failures), iterations=iterations, build=build,
+                             solve=time.perf_counter() - t_start - build, method="collocation",
+                             defect=math.nan, defect_tol=0.0, sim=None, coll_T=csol["T"],
+                             info=info)
             continue
         phases, why = _classify(req, coll, csol)
         info["discovered"] = phases
@@ -1226,11 +1238,14 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
             if failures:
                 info["retries"] = failures
             return result
+        if result.phases:
+            candidate = result
         failures.append(f"N = {N}: {result.message}")
     assert result is not None
     info["retries"] = failures
-    # the last candidate with a trajectory (unverified), and every attempt's reason
-    return replace(result, message="; ".join(failures), info=info)
+    # the last refined candidate with a trajectory (unverified), and every attempt's reason
+    return replace(candidate if candidate is not None else result,
+                   message="; ".join(failures), info=info)
 
 
 def _collocation_result(req: _Request, coll: _Collocation, csol: dict[str, Any],
@@ -1245,15 +1260,19 @@ def _collocation_result(req: _Request, coll: _Collocation, csol: dict[str, Any],
     defect = max(_defects(req, sim, sim.final).values())
     ok = defect <= tol and not why
     msg = (why + "; " if why else "") + (
-        f"collocation N = {coll.N} (not refined): re-integration defect {defect:.2e} "
-        f"{'within' if defect <= tol else 'above'} {tol:.1e}")
+        f"collocation N = {coll.N} (not refined): T = {float(csol['T']):.10g} s, "
+        f"re-integration defect {defect:.2e} {'within' if defect <= tol else 'above'} "
+        f"{tol:.1e}")
     structure = tuple(n for n, _, _ in phases) if not why else ()
     durations = np.array([t for _, t, _ in phases]) if not why else np.zeros(0)
-    return _result(req, structure, durations, success=ok, status=csol["status"], message=msg,
+    # an unread structure has no phases to describe: no trajectory either (at() says why),
+    # the collocation's T is in the message and in collocation_duration
+    return _result(req, structure, durations, success=ok,
+                   status="Structure_Not_Read" if why else csol["status"], message=msg,
                    iterations=iterations, build=build,
                    solve=time.perf_counter() - t_start - build, method="collocation",
-                   defect=defect, defect_tol=tol, sim=sim, coll_T=csol["T"], info=info,
-                   duration=float(csol["T"]))
+                   defect=defect, defect_tol=tol, sim=None if why else sim, coll_T=csol["T"],
+                   info=info, duration=float(csol["T"]))
 
 
 def _warm_durations(req: _Request, guess: CoupledTurnResult) -> np.ndarray | None:
@@ -1280,8 +1299,11 @@ def _warm_durations(req: _Request, guess: CoupledTurnResult) -> np.ndarray | Non
 
 def _defects(req: _Request, sim: Simulation, f: VehicleState) -> dict[str, float]:
     """The end state's misses of the target, each relative to the turn's own scale: the
-    heading change, the peak rate and sway of ``sim``, the rudder limit."""
-    scales = {"psi": max(abs(req.dpsi), 1e-6), "r": max(float(np.max(np.abs(sim.r))), 1e-9),
+    heading change or the heading excursion of ``sim`` if larger (a return to the start
+    heading from a turning start), the peak rate and sway of ``sim``, the rudder limit."""
+    excursion = float(np.max(np.abs(sim.psi - req.z0[3]))) if sim.psi.size else 0.0
+    scales = {"psi": max(abs(req.dpsi), excursion, 1e-6),
+              "r": max(float(np.max(np.abs(sim.r))), 1e-9),
               "v": max(float(np.max(np.abs(sim.v))), 1e-6 * req.vehicle.U0),
               "delta": req.dmax}
     errs = {"psi": abs(f.psi - req.psi3) / scales["psi"], "r": abs(f.r) / scales["r"]}
@@ -1348,6 +1370,15 @@ def _refine_one(req: _Request, structure: tuple[str, ...], durations: np.ndarray
         acc["iterations"] += rsol["iterations"]
         D = rsol["durations"]
         tiny = D <= 1e-10 * max(float(np.sum(D)), 1e-300)
+        # two adjacent opposite ramps both shorter than 1e-5 T move the rudder by nothing
+        # and back: a no-op the refinement cannot shrink to zero (its Jacobian is singular
+        # there); drop the pair
+        short = D <= 1e-5 * float(np.sum(D))
+        for i in range(len(structure) - 1):
+            a_, b_ = structure[i], structure[i + 1]
+            if (a_.startswith("ramp") and b_.startswith("ramp") and a_ != b_
+                    and short[i] and short[i + 1]):
+                tiny[i] = tiny[i + 1] = True
         if not rsol["converged"] or not np.any(tiny) or len(structure) == 1:
             break
         acc.setdefault("dropped", []).append(
@@ -1356,8 +1387,56 @@ def _refine_one(req: _Request, structure: tuple[str, ...], durations: np.ndarray
     return structure, rsol
 
 
+def _mesh_interval(info: dict[str, Any], durations: np.ndarray) -> float | None:
+    """The discovery collocation's interval (s), or None when none ran (a warm start)."""
+    n = info.get("collocation", {}).get("intervals")
+    return float(np.sum(durations)) / n if n else None
+
+
+def _complete_ramps(req: _Request, structure: tuple[str, ...], durations: np.ndarray
+                    ) -> tuple[tuple[str, ...], np.ndarray]:
+    """A rate-limited sequence in which the rudder moves at ``+-R`` between the bounds: a
+    ramp is inserted before a hold whose bound the rudder is not at (its time taken from the
+    hold), a ramp that would run past a bound is split into the ramp to it and a hold for the
+    rest, and a turn that ends straight ends with the ramp back to 0."""
+    R, dmax = float(req.R), req.dmax
+    c = float(req.z0[4])  # the rudder angle (rad)
+    out: list[tuple[str, float]] = []
+    for name, T in zip(structure, durations, strict=True):
+        T = float(T)
+        sign = 1.0 if name.endswith("+") else -1.0
+        if name.startswith("hold"):
+            gap = abs(sign * dmax - c)
+            if gap > 1e-9 * dmax:
+                t_ramp = gap / R
+                out.append((f"ramp{'+' if sign * dmax > c else '-'}", t_ramp))
+                T = max(T - t_ramp, 0.5 * T)
+            out.append((name, T))
+            c = sign * dmax
+        elif name.startswith("ramp"):
+            t_bound = (dmax - sign * c) / R  # time to the bound it ramps towards
+            if T > t_bound:
+                out.append((name, t_bound))
+                out.append((f"hold{name[-1]}", T - t_bound))
+                c = sign * dmax
+            else:
+                out.append((name, T))
+                c += sign * R * T
+        else:
+            return structure, durations  # (not a rate-limited sequence)
+    if req.terminal == "straight" and abs(c) > 1e-9 * dmax:
+        t_back = abs(c) / R
+        last, T = out[-1]
+        if last.startswith("hold"):
+            out[-1] = (last, max(T - t_back, 0.5 * T))
+        out.append((f"ramp{'-' if c > 0 else '+'}", t_back))
+    keep = np.ones(len(out), dtype=bool)
+    return _merged(tuple(n for n, _ in out), np.array([t for _, t in out]), keep)
+
+
 def _candidates(req: _Request, structure: tuple[str, ...], durations: np.ndarray,
-                pulses: np.ndarray | None) -> list[tuple[tuple[str, ...], np.ndarray, str]]:
+                pulses: np.ndarray | None, info: dict[str, Any] | None = None
+                ) -> list[tuple[tuple[str, ...], np.ndarray, str]]:
     """Structures to refine, in order.
 
     Bang-bang kinds (no rudder state, fin lag alone), whose result Pontryagin's conditions
@@ -1366,6 +1445,7 @@ def _candidates(req: _Request, structure: tuple[str, ...], durations: np.ndarray
     solved by Newton), then as discovered (Ipopt). Rate-limited kinds, where only the
     collocation bound verifies the result: as discovered only (a square variant would be
     merely feasible, not optimal)."""
+    info = info or {}
     n_eq = _n_equalities(req.kind, req.terminal, structure)
     total = float(np.sum(durations))
     out: list[tuple[tuple[str, ...], np.ndarray, str]] = []
@@ -1379,6 +1459,25 @@ def _candidates(req: _Request, structure: tuple[str, ...], durations: np.ndarray
         out.append((s2, d2 * (total / max(float(np.sum(d2)), 1e-300)), label))
 
     P = len(structure)
+    if req.kind == "rate":
+        # a rudder faster than the mesh: ramps shorter than an interval are not seen (two
+        # holds of opposite sign meet), a short hold at a bound between two ramps is missed
+        # (a ramp runs past the bound). Complete the discovered sequence so that the rudder
+        # moves continuously at +-R between the bounds; then the same without the phases
+        # shorter than 1.5 mesh intervals (the mesh's chatter); then as discovered.
+        for drop in (False, True):
+            st, du = structure, durations
+            if drop:
+                h = _mesh_interval(info, durations)
+                if h is None:
+                    continue
+                st, du = _merged(structure, durations, durations >= 1.5 * h)
+            st, du = _complete_ramps(req, st, du)
+            if st != structure and st and len(st) >= _n_equalities(req.kind, req.terminal,
+                                                                   st):
+                if not any(c[0] == st for c in out):
+                    out.append((st, du, "ramps completed" + (" without the mesh's chatter"
+                                                               if drop else "")))
     if req.kind in ("none", "lag") and P > n_eq:
         if pulses is not None and pulses.any():
             add(~pulses, "without the discovery's inserted pulses")
@@ -1400,7 +1499,7 @@ def _refine_and_verify(req: _Request, structure: tuple[str, ...], durations: np.
            "ipopt_user": info.get("ipopt_user"), "warm": warm_start}
     result: CoupledTurnResult | None = None
     notes: list[str] = []
-    for struct, dur, label in _candidates(req, tuple(structure), durations, pulses):
+    for struct, dur, label in _candidates(req, tuple(structure), durations, pulses, info):
         st, rsol = _refine_one(req, struct, dur, acc)
         info["refine"] = {"status": rsol["status"], "iterations": rsol["iterations"],
                           "durations": rsol["durations"].tolist(), "warm_start": warm_start,
@@ -1423,7 +1522,21 @@ def _refine_and_verify(req: _Request, structure: tuple[str, ...], durations: np.
                 info["candidates_failed"] = notes
             return result
         notes.append(f"({' '.join(struct)}, {label}): {result.message}")
-    assert result is not None
+    if result is None:  # no candidate: fewer phases than the conditions they must meet
+        why = (f"the discovered structure ({' '.join(structure)}) has fewer phases than the "
+               f"{_n_equalities(req.kind, req.terminal, tuple(structure))} conditions a "
+               "refinement must meet")
+        h_mesh = _mesh_interval(info, durations)
+        if req.R is not None and h_mesh is not None:
+            why += (f" (a ramp between the rudder bounds takes 2 delta_max/R = "
+                    f"{2.0 * req.dmax / req.R:.3g} s, against a collocation interval of "
+                    f"{h_mesh:.3g} s)")
+        result = _result(req, tuple(structure), np.zeros(0), success=False,
+                         status="Structure_Not_Refinable", message=why,
+                         iterations=acc["iterations"], build=acc["build"],
+                         solve=time.perf_counter() - t_start - acc["build"],
+                         method="coupled-refined", defect=math.nan, defect_tol=defect_tol,
+                         sim=None, coll_T=coll_T, info=info)
     return result
 
 

@@ -24,11 +24,14 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as _toml  # type: ignore[no-redef]
 
-__all__ = ["PRESET_DIR", "Vehicle", "VehicleState", "preset_names"]
+__all__ = ["PRESET_DIR", "U0_MAX", "U0_MIN", "Vehicle", "VehicleState", "preset_names"]
 
 PRESET_DIR = Path(__file__).with_name("vehicles")
 
 # sign rules a physical vehicle obeys (docs/vehicle.md, "Validation"): name -> (test, allowed)
+U0_MIN, U0_MAX = 1e-3, 100.0
+"""The cruise speeds (m/s) a :class:`Vehicle` accepts."""
+
 _SIGN_RULES: dict[str, tuple[Any, str]] = {
     "m": (lambda x: x > 0.0, "> 0 kg"),
     "Iz": (lambda x: x > 0.0, "> 0 kg m^2"),
@@ -130,8 +133,9 @@ class Vehicle:
         for n, (ok, allowed) in _SIGN_RULES.items():
             if not ok(getattr(self, n)):
                 raise InvalidParameterError(n, getattr(self, n), allowed)
-        if not self.U0 > 0.0:
-            raise InvalidParameterError("U0", self.U0, "> 0 m/s")
+        if not U0_MIN <= self.U0 <= U0_MAX:
+            raise InvalidParameterError("U0", self.U0, f"in [{U0_MIN:g}, {U0_MAX:g}] m/s",
+                                        "a cruise speed of an underwater vehicle")
         if not 0.0 < self.delta_max < math.pi / 2:
             raise InvalidParameterError("delta_max", self.delta_max, "in (0, pi/2) rad")
         if not self.m - self.X_udot > 0.0:
@@ -152,7 +156,11 @@ class Vehicle:
                 detail=f"[[{m11:.6g}, {m12:.6g}], [{m21:.6g}, {m22:.6g}]]: "
                        f"(m11 m22 - ((m12 + m21)/2)^2 = {m11 * m22 - off * off:.6g} <= 0)")
         if self.X_prop is None:
-            object.__setattr__(self, "X_prop", -self.X_uu * self.U0 * abs(self.U0))
+            xp = -self.X_uu * self.U0 * abs(self.U0)
+            if not (math.isfinite(xp) and xp > 0.0):
+                raise InvalidParameterError("X_uu", self.X_uu, "< 0 kg/m with a finite, "
+                                            f"positive trim thrust -X_uu U0^2 (got {xp!r} N)")
+            object.__setattr__(self, "X_prop", xp)
         else:
             xp = check_finite("X_prop", self.X_prop)
             if not xp > 0.0:
