@@ -367,3 +367,20 @@ def test_failed_results_describe_nothing_they_do_not_have():
     with pytest.raises(InvalidParameterError, match="max_iter"):
         solve_min_time_turn(REMUS, 1.0, ipopt_options={"max_iter": "x"})
     assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine") for k in coupled._CACHE)
+
+
+def test_rate_limited_turn_keeps_the_shortest_verified_candidate():
+    """REMUS 180 deg at 30 deg/s: the structure as discovered refines to a verified but
+    longer turn (16.014 s) than the one with its ramps completed (15.901 s). Only the
+    collocation bound checks a rate-limited optimum, so every candidate is refined and the
+    shortest kept; a collocation at 160 intervals is not shorter and is within 0.5 %."""
+    R = 30 * DEG
+    res = solve_min_time_turn(REMUS, 180 * DEG, delta_rate_max=R)
+    assert res.success, res.message
+    times = [float(c.rsplit("T* = ", 1)[1].split()[0]) for c in res.info["candidates_verified"]]
+    assert res.duration == pytest.approx(min(times), rel=1e-12) and max(times) > res.duration
+    # (the collocation's own T, an independent number: its piecewise-linear rudder replayed
+    # through a mean per interval is not verified at 1e-2, and need not be for a bound)
+    fine = solve_min_time_turn(REMUS, 180 * DEG, delta_rate_max=R, intervals=160, refine=False)
+    assert res.duration <= fine.collocation_duration < 1.005 * res.duration
+    assert max(_target_errors(res, _reference_final(res), True).values()) < 1e-6

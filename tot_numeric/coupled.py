@@ -1442,9 +1442,11 @@ def _candidates(req: _Request, structure: tuple[str, ...], durations: np.ndarray
     Bang-bang kinds (no rudder state, fin lag alone), whose result Pontryagin's conditions
     verify: for a structure with more phases than conditions, first without the pulses the
     discovery inserted, then without each of its three shortest phases (square structures,
-    solved by Newton), then as discovered (Ipopt). Rate-limited kinds, where only the
-    collocation bound verifies the result: as discovered only (a square variant would be
-    merely feasible, not optimal)."""
+    solved by Newton), then as discovered (Ipopt). Rate-limited kinds (a rudder rate limit
+    alone), where only the collocation bound verifies the result: the discovered sequence with
+    its ramps completed (:func:`_complete_ramps`), the same without the mesh's chatter, then
+    as discovered; :func:`_refine_and_verify` refines them all and keeps the shortest
+    verified one (``docs/vehicle.md``)."""
     info = info or {}
     n_eq = _n_equalities(req.kind, req.terminal, structure)
     total = float(np.sum(durations))
@@ -1498,7 +1500,9 @@ def _refine_and_verify(req: _Request, structure: tuple[str, ...], durations: np.
     acc = {"timings": info["timings"], "build": build, "iterations": iterations,
            "ipopt_user": info.get("ipopt_user"), "warm": warm_start}
     result: CoupledTurnResult | None = None
+    best: CoupledTurnResult | None = None  # the shortest verified (rate-limited kinds)
     notes: list[str] = []
+    verified: list[str] = []
     for struct, dur, label in _candidates(req, tuple(structure), durations, pulses, info):
         st, rsol = _refine_one(req, struct, dur, acc)
         info["refine"] = {"status": rsol["status"], "iterations": rsol["iterations"],
@@ -1517,11 +1521,24 @@ def _refine_and_verify(req: _Request, structure: tuple[str, ...], durations: np.
                              sim=None, coll_T=coll_T, info=info)
             continue
         result = _verify(req, st, rsol, coll_T, info, defect_tol, t_start, acc)
-        if result.success:
+        if result.success and req.R is None:
             if notes:
                 info["candidates_failed"] = notes
             return result
+        if result.success:
+            # rate-limited: only the collocation bound checks optimality, so every
+            # candidate is refined and the shortest verified one is kept (measured: the first
+            # verified 180 deg turn at 30 deg/s was 0.71 % longer than the completed ramps)
+            if best is None or result.duration < best.duration:
+                best = result
+            verified.append(f"({' '.join(struct)}, {label}): T* = {result.duration:.12g} s")
+            continue
         notes.append(f"({' '.join(struct)}, {label}): {result.message}")
+    if best is not None:
+        if notes:
+            info["candidates_failed"] = notes
+        info["candidates_verified"] = verified
+        return best
     if result is None:  # no candidate: fewer phases than the conditions they must meet
         why = (f"the discovered structure ({' '.join(structure)}) has fewer phases than the "
                f"{_n_equalities(req.kind, req.terminal, tuple(structure))} conditions a "
