@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 __all__ = [
     "ActuatorLimitError",
     "ActuatorLimitWarning",
@@ -64,10 +66,19 @@ class InvalidParameterError(ValueError):
         super().__init__(msg)
 
 
+def _plain(value: Any) -> Any:
+    """A NumPy scalar as its Python number (``item()``), tuples and lists element-wise;
+    anything else unchanged."""
+    if isinstance(value, tuple | list):
+        return type(value)(_plain(v) for v in value)
+    return value.item() if isinstance(value, np.generic) else value
+
+
 def _short_repr(value: Any, limit: int = 80) -> str:
     """``repr(value)``, shortened in the middle beyond ``limit`` characters (a 400-digit
-    integer, a long array)."""
-    r = repr(value)
+    integer, a long array). A NumPy scalar is shown as the plain Python number it holds
+    (``-0.285``, not ``np.float64(-0.285)``), also inside a tuple or list."""
+    r = repr(_plain(value))
     return r if len(r) <= limit else f"{r[: limit // 2]}...{r[-limit // 4:]} ({len(r)} chars)"
 
 
