@@ -192,6 +192,10 @@ def vehicle_coefficient_cells(result: Any) -> list[list[str]]:
     out = []
     for nm in result.free:
         v, e = result.coefficients[nm], result.stderr[nm]
+        if not math.isfinite(e):     # a failed fit: the error is not determined
+            out.append([nm, f"{getattr(result.prior, nm):.6g}", f"{v:.6g}", "not determined",
+                        "-"])
+            continue
         out.append([nm, f"{getattr(result.prior, nm):.6g}", f"{v:.6g}", f"{e:.3g}",
                     f"{abs(e / v):.2%}" if v != 0.0 else "-"])
     return out

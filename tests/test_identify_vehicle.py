@@ -339,6 +339,15 @@ def test_cli_coupled_usage_errors(tmp_path, capsys):
     assert "--free" in usage([good, "--free", "Y_uv"])
     assert "--u-max" in usage([good, "--coupled", "remus100_prestero", "--u-max", "0.2"])
     assert "--coupled" in usage(["--study", "--coupled", "remus100_prestero"])
+    # --toml is checked before the fit (coupled and yaw-model paths): a folder that does not
+    # exist is not created, and /proc takes no files although os.access says it does
+    missing = tmp_path / "no" / "such" / "x.toml"
+    for argv in ([good, "--coupled", "remus100_prestero"], [good]):
+        err = usage([*argv, "--toml", str(missing)])
+        assert "--toml" in err and "does not exist" in err
+        assert not (tmp_path / "no").exists()
+        err = usage([*argv, "--toml", "/proc/x.toml"])
+        assert "--toml" in err and "cannot write '/proc/x.toml'" in err
 
 
 def test_a_discretisation_cvodes_does_not_confirm_is_not_a_success():
@@ -350,3 +359,154 @@ def test_a_discretisation_cvodes_does_not_confirm_is_not_a_success():
     assert res.substeps == 1 and res.discretisation_error > 1.0
     assert not res.success
     assert "differs from the CVODES re-simulation" in res.message
+
+
+# --------------------------------------------------------- run-away fits, bounds, messages
+def _with_column(text: str, col: int, values) -> str:
+    """``text`` (a log CSV) with cell ``col`` of every data row replaced by ``values``."""
+    out, k = [], 0
+    for ln in text.splitlines():
+        if ln.startswith("#") or ln.startswith("t [s]"):
+            out.append(ln)
+            continue
+        cells = ln.split(",")
+        cells[col] = repr(float(values[k]))
+        out.append(",".join(cells))
+        k += 1
+    return "\n".join(out) + "\n"
+
+
+def test_a_run_away_fit_is_an_honest_failure_not_a_linalg_error(tmp_path, capsys):
+    """A rudder column of zeros but one 1e-3 rad pulse (REMUS zig-zag states): the fit runs
+    away (its single-shooting Jacobian overflows). The command reports a failure (exit 1, not
+    a usage error), every standard error is undetermined (null in the JSON, 'not determined'
+    in the table: never 0), and the message says the rudder is 1/237 of delta_max."""
+    import json
+
+    from benchmarks.cli import main
+
+    lg = synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 25.0, rate=10, seed=0,
+                        **NOISE)
+    u = np.zeros(len(lg))
+    u[3] = 1e-3
+    p = write_log(Log(t=lg.t, psi=lg.psi, r=lg.r, u=u, input_kind="rudder", v=lg.v,
+                      surge=lg.surge, name="pulse"), tmp_path / "pulse.csv")
+    rc = main(["identify", str(p), "--coupled", "remus100_prestero", "--no-progress",
+               "--no-figures", "--out", str(tmp_path / "out")])
+    cap = capsys.readouterr()
+    assert rc == 1, cap.err
+    assert "SVD" not in cap.out + cap.err and "usage" not in cap.err.lower()
+    fit = json.loads((tmp_path / "out" / "identify" / "identify_vehicle_fit.json").read_text())
+    assert fit["success"] is False
+    assert all(fit["stderr"][n] is None for n in LINEAR_COEFFICIENTS), fit["stderr"]
+    assert "not determined" in fit["message"] and "not determined" in cap.out
+    ratio = REMUS.delta_max / 1e-3
+    assert f"never exceeds {math.degrees(1e-3):.3g} deg, 1/{ratio:.3g} of delta_max" \
+        in fit["message"]
+    assert "np.float64" not in fit["message"]
+    assert not (tmp_path / "out" / "identify" / "vehicle.toml").exists()
+
+
+def test_covariance_of_a_non_finite_or_huge_jacobian():
+    """A non-finite Jacobian is a DivergenceError (never numpy's LinAlgError); a finite one of
+    1e137 is scaled without overflow: the covariance of J*c is cov(J)/c^2."""
+    from tot_closedform.errors import DivergenceError
+    from tot_identify.fit import covariance_of_groups
+
+    rng = np.random.default_rng(0)
+    J = rng.normal(size=(40, 3))
+    cov, cond, deficient = covariance_of_groups([(J, 2.0, 1.0)])
+    c = 1e137
+    cov_big, cond_big, _ = covariance_of_groups([(J * c, 2.0, 1.0)])
+    assert not deficient and cond_big == pytest.approx(cond, rel=1e-9)
+    assert np.allclose(cov_big * c * c, cov, rtol=1e-9, atol=0.0)
+    for bad in (np.inf, np.nan):
+        Jb = J.copy()
+        Jb[5, 1] = bad
+        with pytest.raises(DivergenceError, match="not finite"):
+            covariance_of_groups([(Jb, 2.0, 1.0)])
+    with pytest.raises(DivergenceError):
+        covariance_of_groups([(J, math.inf, 1.0)])
+
+
+def test_ipopt_options_are_checked_before_any_nlp():
+    from tot_closedform import YawModel
+    from tot_identify import fit_logs, fit_yaw_model
+
+    log = synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 5.0, rate=10)
+    for bad, key in (({"nonsense_opt": 3}, "nonsense_opt"), ({"max_iter": "x"}, "max_iter")):
+        with pytest.raises(InvalidParameterError, match=f"ipopt_options\\['{key}'\\]"):
+            fit_vehicle(log, REMUS, ipopt_options=bad)
+        ym = YawModel.from_coefficients(-1.0, -0.5, 2.0, 1.0, -1.0)
+        plain = synthesize_log(ym, ZigZag(1.0, D(10)), 5.0, rate=10)
+        with pytest.raises(InvalidParameterError, match=key):
+            fit_yaw_model(plain.t, plain.psi, plain.r, plain.u, u_max=1.0, u_min=-1.0,
+                          ipopt_options=bad)
+        with pytest.raises(InvalidParameterError, match=key):   # also the equation error
+            fit_yaw_model(plain.t, plain.psi, plain.r, plain.u, u_max=1.0, u_min=-1.0,
+                          method="equation-error", ipopt_options=bad)
+        with pytest.raises(InvalidParameterError, match=key):
+            fit_logs([plain], u_max=1.0, u_min=-1.0, ipopt_options=bad)
+    with pytest.raises(InvalidParameterError, match="max_wall_time"):
+        fit_vehicle(log, REMUS, max_wall_time=0.0)
+
+
+def test_a_hopeless_log_ends_in_the_time_budget_or_max_iter():
+    """A very noisy zig-zag (heading noise 0.5 rad) that Ipopt would chew on for minutes:
+    with a 1 s budget the fit ends with success=False and says the budget ran out. And
+    max_iter = 2 from a prior 20-40 % off ends and says Ipopt did not converge."""
+    v = REMUS
+    lg = synthesize_log(v, ZigZag(v.delta_max, D(20)), 25.0, rate=10.0, noise_psi=0.5,
+                        noise_r=0.2, noise_v=0.5, noise_surge=0.3, seed=0)
+    res = fit_vehicle(lg, v, max_wall_time=1.0)
+    assert not res.success
+    assert "time budget (max_wall_time = 1 s) ran out" in res.message, res.message
+    short = synthesize_log(v, ZigZag(v.delta_max, D(20)), 8.0, rate=10.0, seed=1, **NOISE)
+    res = fit_vehicle(short, prior_of(v), ipopt_options={"max_iter": 2})
+    assert not res.success
+    assert "Maximum_Iterations_Exceeded" in res.message
+    assert res.iterations <= 2 * 6            # 2 per solve, at most 6 solves
+
+
+def test_file_errors_name_the_line_and_the_column_as_written(tmp_path):
+    lg = synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 5.0, rate=10, seed=0)
+    text = write_log(lg, tmp_path / "zz.csv").read_text()
+    lines = text.splitlines()
+    first = next(i for i, ln in enumerate(lines) if ln.startswith("t [s]")) + 2  # 1-based
+    surge = np.array(lg.surge)
+    surge[5] = -1.5
+    p = tmp_path / "astern.csv"
+    p.write_text(_with_column(text, 5, surge))
+    assert p.read_text().splitlines()[first + 5 - 1].split(",")[5] == "-1.5"
+    with pytest.raises(InvalidParameterError, match=rf"astern\.csv: surge at line "
+                                                    rf"{first + 5} = -1.5"):
+        fit_vehicle(load_log(p), REMUS)
+    # a constant rudder column in degrees: named as written, the value as written
+    q = tmp_path / "const.csv"
+    q.write_text(_with_column(text, 3, np.full(len(lg), 5.0)).replace("delta [rad]",
+                                                                      "delta [deg]"))
+    with pytest.raises(InvalidFileError, match=r"const\.csv: delta \[deg\] = 5\.0 is not"):
+        load_log(q)
+    with pytest.raises(InvalidParameterError, match=r"^delta = 0\.1 is not allowed"):
+        Log(t=lg.t, psi=lg.psi, r=lg.r, u=np.full(len(lg), 0.1), input_kind="rudder")
+
+
+def test_radians_under_a_degree_header_are_flagged(tmp_path):
+    """delta logged in rad but labelled [deg]: the fit reads 1/57.3 of the angle, so the rudder
+    terms come out ~57.3 x the truth's (Y_uud delta is what the data fix). The message says
+    both, and the fit with the correct header has neither warning."""
+    v = REMUS
+    lg = synthesize_log(v, ZigZag(v.delta_max, D(20)), 15.0, rate=10, seed=3, **NOISE)
+    p = write_log(lg, tmp_path / "zz.csv")
+    q = tmp_path / "deg.csv"
+    q.write_text(p.read_text().replace("delta [rad]", "delta [deg]"))
+    res = fit_vehicle(load_log(q), v)
+    ratio = 180.0 / math.pi
+    assert f"1/{ratio:.3g} of delta_max" in res.message, res.message
+    for n in ("Y_uud", "N_uud"):
+        f = res.coefficients[n] / getattr(v, n)
+        assert abs(f / ratio - 1.0) < 0.1, (n, f)
+        assert f"warning: {n} = " in res.message
+    ok = fit_vehicle(load_log(p), v)
+    assert ok.success, ok.message
+    assert "warning" not in ok.message

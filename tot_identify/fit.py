@@ -18,9 +18,9 @@ import casadi as ca
 import numpy as np
 
 from tot_closedform.dynamics import yaw_acceleration
-from tot_closedform.errors import InvalidParameterError, check_finite
+from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
 from tot_closedform.model import YawModel
-from tot_numeric._common import ipopt_converged
+from tot_numeric._common import ipopt_converged, validate_ipopt_options
 
 from .log import Log, validate_arrays
 from .trajectory import FittedTrajectory, unwrap_heading
@@ -306,6 +306,17 @@ def run_ipopt(solver: Any, **kwargs: Any) -> tuple[dict[str, Any], str, int]:
     return sol, status, int(st["iter_count"])
 
 
+def ipopt_settings(ipopt_options: dict[str, Any] | None) -> dict[str, Any]:
+    """The fits' Ipopt options: the defaults (``_IPOPT``: ``max_iter`` 300 per solve) updated
+    with the caller's, which :func:`tot_numeric._common.validate_ipopt_options` checks first
+    (an unknown option or a bad value is an :class:`InvalidParameterError` before any NLP is
+    built; an ``ipopt.`` prefix is accepted)."""
+    user = validate_ipopt_options(ipopt_options)
+    out = dict(_IPOPT)
+    out.update({(k[6:] if k.startswith("ipopt.") else k): v for k, v in user.items()})
+    return out
+
+
 def _interval_function(nsub: int) -> ca.Function:
     """``x(h)`` of RK4 with ``nsub`` equal steps on ``[0, h]`` under a held input ``c``, for
     the parameters ``theta = (a, b, k)`` (``k = 1/alpha``), the dynamics of
@@ -471,14 +482,31 @@ def covariance_of_groups(groups: Sequence[tuple[np.ndarray, float, float]]
     ``s_g^2`` from its own residuals (with the ``n / (n - p)`` correction); this is ``s^2 H^-1``
     when the weights are the inverse variances and stays right when they are not. Computed with
     column scaling and an SVD; returns it, the condition number of the scaled weighted Jacobian
-    and whether that is numerically rank deficient."""
+    and whether that is numerically rank deficient.
+
+    Raises
+    ------
+    DivergenceError
+        When a Jacobian or residual sum is not finite (a fit that ran away: the sensitivities
+        of a diverging simulation overflow), or the covariance is not finite: the standard
+        errors are then not determined.
+    """
     p = groups[0][0].shape[1]
     n = sum(J.shape[0] for J, _, _ in groups)
     corr = n / max(n - p, 1)
+    if not all(np.all(np.isfinite(J)) and math.isfinite(ssr) for J, ssr, _ in groups):
+        raise DivergenceError("the fit diverged: the Jacobian of the fitted trajectory is not "
+                              "finite (the standard errors are not determined)")
     Jw = np.vstack([math.sqrt(w) * J for J, _, w in groups])
-    D = np.sqrt(np.sum(Jw * Jw, axis=0))
+    big = np.max(np.abs(Jw), axis=0)          # column norms without overflow
+    big[big == 0.0] = 1.0
+    D = big * np.sqrt(np.sum((Jw / big) ** 2, axis=0))
     D[D == 0.0] = 1.0
-    _, sv, Vt = np.linalg.svd(Jw / D, full_matrices=False)
+    try:
+        _, sv, Vt = np.linalg.svd(Jw / D, full_matrices=False)
+    except np.linalg.LinAlgError as exc:
+        raise DivergenceError(f"the fit diverged: the SVD of the Jacobian failed ({exc}): the "
+                              "standard errors are not determined") from None
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0.0 else math.inf
     keep = sv > sv[0] * 1e-10
     deficient = not bool(np.all(keep))
@@ -487,7 +515,12 @@ def covariance_of_groups(groups: Sequence[tuple[np.ndarray, float, float]]
     for J, ssr, w in groups:
         Js = J / D
         M += w * w * (ssr / J.shape[0] * corr) * (Js.T @ Js)
-    return (Hinv @ M @ Hinv) / np.outer(D, D), cond, deficient
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        cov = (Hinv @ M @ Hinv) / np.outer(D, D)
+    if not np.all(np.isfinite(cov)):
+        raise DivergenceError("the fit diverged: the covariance of the estimate is not finite "
+                              "(the standard errors are not determined)")
+    return cov, cond, deficient
 
 
 def _choose_substeps(grids: list[_Grid], trajectories: list[FittedTrajectory], nsub: int,
@@ -630,6 +663,7 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float, u_min: floa
     max_relative_stderr = check_finite("max_relative_stderr", max_relative_stderr)
     if not max_relative_stderr > 0.0:
         raise InvalidParameterError("max_relative_stderr", max_relative_stderr, "> 0")
+    ipopt = ipopt_settings(ipopt_options)
 
     data = _prepare(t, psi, r, u, list(names))
     R = max(float(np.max(np.abs(d.r))) for d in data)
@@ -669,9 +703,6 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float, u_min: floa
     tau0 = 1.0 / (abs(th0[1]) + 2.0 * abs(th0[0]) * R)
     hmax = max(float(np.max(d.h)) for d in data)
     nsub = int(min(max_substeps, max(1, math.ceil(4.0 * hmax / tau0))))
-    ipopt = dict(_IPOPT)
-    ipopt.update({(k[6:] if k.startswith("ipopt.") else k): v
-                  for k, v in (ipopt_options or {}).items()})
     noise_psi = max(max(_noise_level(d.t, d.psi) for d in data), accuracy * Ps)
     noise_r = max(max(_noise_level(d.t, d.r) for d in data), accuracy * R)
     if r_weight == "auto":
@@ -801,27 +832,41 @@ def _assemble(data, nlp, z, status, verdict, sign, bm, name, info, w, nsub, iter
     converged = ipopt_converged(status)
     if not converged:
         reasons.append(f"Ipopt did not converge ({status})")
-    if verdict.get("error"):
-        reasons.append(verdict["error"])
-        a, b, k = float(min(theta[0], 0.0)), float(min(theta[1], 0.0)), float(max(theta[2],
-                                                                                    1e-300))
+
+    def failed(reason: str, start: np.ndarray) -> IdentificationResult:
+        """A fit whose standard errors are not determined: ``nan`` (never 0), the reason in
+        the message; the model from ``start`` (the estimate, or the start when that is not
+        finite) pushed inside the bounds."""
+        reasons.append(reason)
+        th = theta if np.all(np.isfinite(theta)) else start
+        a, b, k = float(min(th[0], 0.0)), float(min(th[1], 0.0)), float(max(th[2], 1e-300))
         model = YawModel.from_coefficients(a, b, 1.0 / k, bm[0], bm[1], name=name)
-        zero = Coefficients(0.0, 0.0, 0.0)
+        nan = Coefficients(math.nan, math.nan, math.nan)
         return IdentificationResult(
-            model=model, success=False, status=status, message="; ".join(reasons),
-            method="output-error", coefficients=Coefficients(a, b, 1.0 / k), stderr=zero,
-            covariance=np.zeros((3, 3)), correlation=np.eye(3), rms_psi=0.0, rms_r=0.0,
+            model=model, success=False, status=status,
+            message="NOT a success: " + "; ".join(reasons) + "; the standard errors are not "
+            "determined (nan)",
+            method="output-error", coefficients=Coefficients(a, b, 1.0 / k), stderr=nan,
+            covariance=np.full((3, 3), math.nan), correlation=np.full((3, 3), math.nan),
+            rms_psi=verdict.get("rms_psi", math.nan), rms_r=verdict.get("rms_r", math.nan),
             residuals=(), trajectories=(), input_sign=int(sign), input_kind=info["input_kind"],
             r_weight=w, substeps=nsub,
             iterations=iterations, solve_time_s=time.perf_counter() - t_begin,
             samples=sum(d.t.size for d in data), names=tuple(d.name for d in data), info=info)
+
+    if verdict.get("error"):
+        return failed(verdict["error"], nlp.S * np.array([-1.0, -1.0, 1.0]))
     model = verdict["model"]
     theta = np.array([model.a, model.b, 1.0 / model.alpha])
     x0s = [np.array([tr.psi[0], tr.r[0]]) for tr in verdict["trajectories"]]
     Jp, Jr = _jacobian(nlp.grids, nsub, theta, x0s, sign)
     ssr_psi = float(sum(np.sum(x.psi**2) for x in verdict["residuals"]))
     ssr_r = float(sum(np.sum(x.r**2) for x in verdict["residuals"]))
-    cov_full, cond, deficient = _covariance(Jp, Jr, ssr_psi, ssr_r, w)
+    try:
+        cov_full, cond, deficient = _covariance(Jp, Jr, ssr_psi, ssr_r, w)
+    except DivergenceError as exc:
+        theta = np.array([model.a, model.b, 1.0 / model.alpha])
+        return failed(str(exc), theta)
     coef, se, cov, corr = _to_alpha(theta, cov_full[:3, :3])
     info["jacobian_condition"] = cond
     if deficient:
@@ -850,10 +895,16 @@ def _assemble(data, nlp, z, status, verdict, sign, bm, name, info, w, nsub, iter
         if ipopt_converged(st2) and th2[2] > 0.0:
             x0u = [X2[:, off] for off in np.cumsum([0] + [g.nodes for g in nlp.grids[:-1]])]
             Jpu, Jru = _jacobian(nlp.grids, nsub, th2, x0u, sign)
-            covu, _, _ = _covariance(Jpu, Jru, ssr_psi, ssr_r, w)
-            seu = np.sqrt(np.maximum(np.diag(covu)[:3], 0.0))
+            try:
+                covu, _, _ = _covariance(Jpu, Jru, ssr_psi, ssr_r, w)
+                seu = np.sqrt(np.maximum(np.diag(covu)[:3], 0.0))
+            except DivergenceError:
+                seu = None
+                reasons.append(f"the bounds {', '.join(nm for _, nm in active)} are active "
+                               "and the fit with them released has no determined standard "
+                               "errors (its Jacobian is not finite)")
             unconstrained = Coefficients(float(th2[0]), float(th2[1]), float(1.0 / th2[2]))
-            for i, nm in active:
+            for i, nm in active if seu is not None else ():
                 sym = PARAMETERS[i]
                 val = float(th2[i])
                 if val > 2.0 * seu[i] and val > _AT_BOUND * nlp.S[i]:

@@ -84,6 +84,10 @@ class Log:
         Sway velocity (m/s), when logged (column ``v [m/s]``).
     surge : (N,) ndarray or None
         Surge velocity (m/s), when logged (column ``surge [m/s]``).
+    lines : tuple of int or None
+        The file line of each sample (a loaded log), so that later checks (the coupled fit's
+        surge > 0) name the line; None for a log made in memory (messages then give the
+        0-based sample index).
 
     Logs compare by identity (``eq=False``): they hold numpy arrays.
     """
@@ -98,13 +102,21 @@ class Log:
     extra: Mapping[str, np.ndarray] = field(default_factory=dict)
     v: np.ndarray | None = None
     surge: np.ndarray | None = None
+    lines: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.input_kind not in INPUT_KINDS:
             raise InvalidParameterError("input_kind", self.input_kind,
                                         f"one of {sorted(INPUT_KINDS)}")
+        rows = None if self.lines is None else tuple(int(k) for k in self.lines)
+        if rows is not None and len(rows) != np.size(self.t):
+            raise InvalidParameterError("lines", f"{len(rows)} lines",
+                                        f"one per sample ({np.size(self.t)})")
+        object.__setattr__(self, "lines", rows)
         arrays = validate_arrays(self.t, self.psi, self.r, self.u,
-                                 source=self.source or self.name or None)
+                                 source=self.source or self.name or None, rows=rows,
+                                 row_label="sample" if rows is None else "line",
+                                 input_name=INPUT_KINDS[self.input_kind])
         for key, value in zip(("t", "psi", "r", "u"), arrays, strict=True):
             value.setflags(write=False)
             object.__setattr__(self, key, value)
@@ -121,7 +133,8 @@ class Log:
             value = getattr(self, key)
             if value is not None:
                 arr = validate_column(key, value, self.t.size,
-                                      source=self.source or self.name or None)
+                                      source=self.source or self.name or None, rows=rows,
+                                      row_label="sample" if rows is None else "line")
                 arr.setflags(write=False)
                 object.__setattr__(self, key, arr)
 
@@ -149,13 +162,17 @@ class Log:
 
 
 def validate_arrays(t: Any, psi: Any, r: Any, u: Any, *, source: str | None = None,
-                    rows: Sequence[int] | None = None, row_label: str = "sample"
+                    rows: Sequence[int] | None = None, row_label: str = "sample",
+                    input_name: str = "u", input_unit: tuple[str, float] | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Check one log's arrays and return them as float arrays.
 
     The checks of :func:`load_log` and :func:`tot_identify.fit_yaw_model`: equal 1-D lengths,
     at least :data:`MIN_SAMPLES` samples, every value finite, ``t`` strictly increasing, and an
-    input that moves. ``rows`` gives the file line of each sample, for the messages.
+    input that moves. ``rows`` gives the file line of each sample, for the messages;
+    ``input_name`` the input's column (``"u"`` or ``"delta"``) and ``input_unit`` its unit as
+    written with the factor to SI (a file's), so that a message shows the column and the value
+    as the file has them.
 
     Raises
     ------
@@ -184,7 +201,7 @@ def validate_arrays(t: Any, psi: Any, r: Any, u: Any, *, source: str | None = No
     def where(i: int) -> str:
         return f"{row_label} {i if rows is None else rows[i]}"
 
-    for name, arr in zip(("t", "psi", "r", "u"), out, strict=True):
+    for name, arr in zip(("t", "psi", "r", input_name), out, strict=True):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             i = int(bad[0])
@@ -198,7 +215,10 @@ def validate_arrays(t: Any, psi: Any, r: Any, u: Any, *, source: str | None = No
                   f"> the previous time {float(out[0][i - 1])!r} s (strictly increasing)",
                   source=source)
     if np.all(out[3] == out[3][0]):
-        raise err("u", float(out[3][0]), "an input that changes at least once",
+        label, value = input_name, float(out[3][0])
+        if input_unit is not None:
+            label, value = f"{input_name} [{input_unit[0]}]", value / input_unit[1]
+        raise err(label, value, "an input that changes at least once",
                   detail="a constant input does not excite the dynamics: the inertia cannot "
                   "be separated from the damping", source=source)
     return out[0], out[1], out[2], out[3]
@@ -325,15 +345,17 @@ def load_log(path: str | Path) -> Log:
             j, factor, _ = header[key]
             col[key] = data[:, j] * factor
     kind = "torque" if "u" in col else "rudder"
-    t, psi, r, u = validate_arrays(col["t"], col["psi"], col["r"], col[INPUT_KINDS[kind]],
-                                   source=src, rows=lines, row_label="line")
+    key_u = INPUT_KINDS[kind]
+    t, psi, r, u = validate_arrays(col["t"], col["psi"], col["r"], col[key_u],
+                                   source=src, rows=lines, row_label="line", input_name=key_u,
+                                   input_unit=(header[key_u][2], header[key_u][1]))
     vel = {key: validate_column(key, col[key], t.size, source=src, rows=lines,
                                 row_label="line") if key in col else None
            for key in VELOCITY_COLUMNS}
     known = {"t", "psi", "r", "u", "delta", *VELOCITY_COLUMNS}
     extra = {names[j]: data[:, j] for key, (j, _, _) in header.items() if key not in known}
     return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=p.stem, source=src, extra=extra,
-               **vel)
+               lines=tuple(lines), **vel)
 
 
 def write_log(log: Log, path: str | Path) -> Path:

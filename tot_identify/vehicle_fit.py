@@ -27,7 +27,7 @@ from tot_numeric._common import ipopt_converged
 from tot_vehicle import Vehicle, VehicleState
 from tot_vehicle.dynamics import PARAMETER_NAMES, body_accelerations, coefficients_from_vector
 
-from .fit import _IPOPT, _noise_level, covariance_of_groups, rk4, run_ipopt
+from .fit import _noise_level, covariance_of_groups, ipopt_settings, rk4, run_ipopt
 from .log import Log
 from .trajectory import hold_phases, hold_switch_times, unwrap_heading, within_log
 
@@ -52,6 +52,7 @@ _AT_BOUND = 1e-7
 _KINK = 8             # the sub-step factor on an interval in which r or v changes sign
 _MAX_ROUNDS = 6
 _STALLED = ("Search_Direction_Becomes_Too_Small", "Restoration_Failed")
+_PRIOR_FACTOR = 10.0  # a fitted coefficient this far from the prior's is worth a warning
 _GN_STEP = 0.05       # a stalled solve is an optimum when its Gauss-Newton step is below this
                       # fraction of every standard error
 
@@ -298,7 +299,8 @@ def _prepare(logs: Any) -> list[_Data]:
         bad = np.flatnonzero(~(lg.surge > 0.0))
         if bad.size:
             k = int(bad[0])
-            raise InvalidParameterError(f"surge at sample {k}", float(lg.surge[k]),
+            where = f"sample {k}" if lg.lines is None else f"line {lg.lines[k]}"
+            raise InvalidParameterError(f"surge at {where}", float(lg.surge[k]),
                                         "> 0 m/s (the model needs way on)", source=src)
         t = lg.t - lg.t[0]
         psi = unwrap_heading(lg.t, lg.psi, lg.r)
@@ -449,7 +451,9 @@ class _NLP:
         opts = {"ipopt": ipopt, "print_time": False, "show_eval_warnings": False,
                 "hess_lag": ca.Function("gauss_newton", [zsym, pars, lam_f, lam_g], [hess],
                                         ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
-        self.solver = ca.nlpsol("vehicle_output_error", "ipopt", nlp, opts)
+        self._nlp, self._opts = nlp, opts
+        self._wall = math.inf
+        self.solver: Any = None          # created by solve() (with the remaining budget)
         self.n_g = 4 * n_int
 
     def initial(self, data: list[_Data], theta: np.ndarray) -> np.ndarray:
@@ -463,7 +467,16 @@ class _NLP:
         return z[:self.nf] * self.S, X
 
     def solve(self, z0: np.ndarray, w: np.ndarray, lb: np.ndarray, ub: np.ndarray,
-              f_scale: float) -> tuple[np.ndarray, str, int]:
+              f_scale: float, wall: float = math.inf) -> tuple[np.ndarray, str, int]:
+        """Solve from ``z0``; Ipopt stops after ``wall`` seconds (its ``max_wall_time``, the
+        fit's remaining budget; the solver is re-created when that shrinks by a fifth)."""
+        if self.solver is None or wall < 0.8 * self._wall:
+            ipopt = dict(self._opts["ipopt"])
+            if math.isfinite(wall):
+                ipopt["max_wall_time"] = max(float(wall), 1e-3)
+            self.solver = ca.nlpsol("vehicle_output_error", "ipopt", self._nlp,
+                                    {**self._opts, "ipopt": ipopt})
+            self._wall = wall
         nx = self.nf + 4 * self.N
         lbx = np.full(nx, -np.inf)
         ubx = np.full(nx, np.inf)
@@ -498,6 +511,30 @@ def _shooting(F: ca.Function, Fk: ca.Function, d: _Data, kink: np.ndarray, nf: i
     sel = ca.horzcat(*cols)
     outs = [sel, ca.jacobian(ca.vec(sel.T), ca.vertcat(th, x0))] if jacobian else [sel]
     return ca.Function("shoot", [x0, th], outs)
+
+
+def _warnings(data: list[_Data], prior: Vehicle, names: Sequence[str],
+              theta: np.ndarray, coefficients: bool = True) -> list[str]:
+    """Signs of a unit mistake that the fit itself cannot see (notes, not failures: a gentle
+    manoeuvre or a poor prior is legitimate): a logged rudder that never reaches a tenth of
+    the prior's ``delta_max`` (radians under a ``[deg]`` header are 1/57 of it), and a fitted
+    coefficient more than a factor :data:`_PRIOR_FACTOR` from the prior's (either way; only
+    with ``coefficients``: a failed fit's numbers mean nothing)."""
+    out = []
+    dmax = max(float(np.max(np.abs(d.delta))) for d in data)
+    if dmax < 0.1 * prior.delta_max:
+        ratio = (f"1/{prior.delta_max / dmax:.3g} of" if dmax > 0.0 else "none of")
+        out.append(f"warning: the logged rudder never exceeds {math.degrees(dmax):.3g} deg, "
+                   f"{ratio} delta_max = {math.degrees(prior.delta_max):.3g} deg: check the "
+                   "delta column's unit")
+    for n, val in (zip(names, theta, strict=True) if coefficients else ()):
+        ref = float(getattr(prior, n))
+        if ref != 0.0 and math.isfinite(val) and val != 0.0:
+            f = abs(float(val) / ref)
+            if not 1.0 / _PRIOR_FACTOR <= f <= _PRIOR_FACTOR:
+                out.append(f"warning: {n} = {float(val):.6g} is {f:.3g} x the prior's "
+                           f"{ref:.6g}: check the logs' units and the prior")
+    return out
 
 
 def _fitted_vehicle(prior: Vehicle, names: Sequence[str], theta: np.ndarray, name: str,
@@ -628,7 +665,12 @@ def _polish(data: list[_Data], kinks: list[np.ndarray], F: ca.Function, Fk: ca.F
     e, J, states = evaluate(theta, x0s)
     kept = 0
     for _ in range(max_steps):
-        step = np.linalg.lstsq(J, e, rcond=None)[0]
+        if not (np.all(np.isfinite(J)) and np.all(np.isfinite(e))):
+            break             # a run-away start: nothing to polish (the result says why)
+        try:
+            step = np.linalg.lstsq(J, e, rcond=None)[0]
+        except np.linalg.LinAlgError:
+            break
         th_new = theta + step[:nf]
         if np.any(th_new < lb) or np.any(th_new > ub):
             break
@@ -644,7 +686,7 @@ def _polish(data: list[_Data], kinks: list[np.ndarray], F: ca.Function, Fk: ca.F
 # ---------------------------------------------------------------------------------- the fit
 def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COEFFICIENTS,
                 name: str | None = None, accuracy: float = 1e-8, max_substeps: int = 64,
-                max_relative_stderr: float = 0.3,
+                max_relative_stderr: float = 0.3, max_wall_time: float = 120.0,
                 ipopt_options: dict[str, Any] | None = None) -> VehicleIdentificationResult:
     """Fit the coupled model's sway and yaw coefficients ``free`` to logs by output error.
 
@@ -677,8 +719,17 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
         Largest RK4 sub-step count per sample interval.
     max_relative_stderr : float
         ``success`` needs every free coefficient's relative standard error below this.
+    max_wall_time : float
+        The fit's time budget (s, > 0): each Ipopt solve is stopped when the budget is spent
+        (Ipopt's ``max_wall_time``) and no further solve (re-weighting, re-solve, sub-step
+        refinement) starts after it; the result is then ``success=False`` and says so. The
+        rounds are capped as well (at most 6 solves, 4 Gauss-Newton polish steps, sub-steps
+        doubled up to ``max_substeps``), and each solve at Ipopt's ``max_iter`` (300 unless
+        ``ipopt_options`` says otherwise): the fit ends within about the budget plus the
+        final covariance (``docs/identification.md``, section 13).
     ipopt_options : dict, optional
-        Ipopt options overriding the defaults.
+        Ipopt options overriding the defaults (checked by
+        :func:`tot_numeric._common.validate_ipopt_options` before any NLP is built).
 
     Returns
     -------
@@ -704,6 +755,10 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
     max_relative_stderr = check_finite("max_relative_stderr", max_relative_stderr)
     if not max_relative_stderr > 0.0:
         raise InvalidParameterError("max_relative_stderr", max_relative_stderr, "> 0")
+    max_wall_time = check_finite("max_wall_time", max_wall_time)
+    if not max_wall_time > 0.0:
+        raise InvalidParameterError("max_wall_time", max_wall_time, "> 0 s")
+    ipopt = ipopt_settings(ipopt_options)
     data = _prepare(logs)
     name = f"{vehicle.name or 'vehicle'}-identified" if name is None else str(name)
 
@@ -732,9 +787,6 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
                2.0 * abs(vehicle.X_uu) * mag[0] / (vehicle.m - vehicle.X_udot))
     hmax = max(float(np.max(np.diff(d.t))) for d in data)
     nsub = int(min(max_substeps, max(1, math.ceil(4.0 * hmax * rate))))
-    ipopt = dict(_IPOPT)
-    ipopt.update({(k[6:] if k.startswith("ipopt.") else k): v
-                  for k, v in (ipopt_options or {}).items()})
     info: dict[str, Any] = {"scales": dict(zip(names, S.tolist(), strict=True)),
                             "state_scales": dict(zip(_STATE, xs.tolist(), strict=True)),
                             "noise_estimates": dict(zip(_STATE, noise.tolist(), strict=True))}
@@ -759,7 +811,12 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
     verdict: dict[str, Any] = {}
     reweight = True
     retried = False
+    deadline = t_begin + max_wall_time
+    out_of_time = False
     for _round in range(_MAX_ROUNDS):
+        if time.perf_counter() >= deadline:
+            out_of_time = True    # a refinement was still due: the estimate is unfinished
+            break
         key = (nsub, tuple(k.tobytes() for k in kinks))
         if nlp is None or nlp_key != key:
             new = _NLP(data, F_of(nsub), F_of(_KINK * nsub), kinks, S, xs, ipopt)
@@ -770,7 +827,9 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
         # (the previous optimum): Ipopt's tests are absolute
         f_here = float(nlp.objective(z, np.append(wvec(w_state), 1.0)))
         f_scale = max(4.0 if _round == 0 else f_here, 1e-12)
-        z, status, its = nlp.solve(z, wvec(w_state), lb, ub, f_scale)
+        z, status, its = nlp.solve(z, wvec(w_state), lb, ub, f_scale,
+                                   wall=deadline - time.perf_counter())
+        out_of_time = status == "Maximum_WallTime_Exceeded"
         iterations += its
         solves.append({"status": status, "iterations": its, "substeps": nsub,
                        "weights": wvec(w_state).tolist()})
@@ -815,6 +874,8 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
             verdict = _verify(data, nlp, theta_p, X_p, vehicle, names, floor)
         info["gauss_newton_polish_steps"] = kept
     info["solves"] = solves
+    if out_of_time:
+        info["out_of_time"] = max_wall_time
     info["kink_intervals"] = int(sum(int(k.sum()) for k in kinks))
     return _assemble(data, nlp, z, status, verdict, vehicle, names, labels, S, F_of, kinks,
                      nsub, wvec(w_state), iterations, t_begin, name, max_relative_stderr, info)
@@ -830,6 +891,9 @@ def _assemble(data, nlp, z, status, verdict, prior, names, labels, S, F_of, kink
     stalled = not converged and nlp.stalled(status)
     if not (converged or stalled):
         reasons.append(f"Ipopt did not converge ({status})")
+    if "out_of_time" in info:
+        reasons.append(f"the fit's time budget (max_wall_time = {info['out_of_time']:g} s) "
+                       "ran out before it finished: the estimate is unfinished")
     src = (f"tot_identify.fit_vehicle: output-error fit of {', '.join(names)} to "
            f"{', '.join(d.name for d in data)}; every other coefficient from the prior "
            f"{prior.name or 'vehicle'} ({' '.join(prior.source.split())[:200]})")
@@ -837,15 +901,27 @@ def _assemble(data, nlp, z, status, verdict, prior, names, labels, S, F_of, kink
                   weights=dict(zip(OUTPUTS, w.tolist(), strict=True)), substeps=nsub,
                   samples=sum(d.t.size for d in data), names=tuple(d.name for d in data),
                   info=info)
-    if verdict.get("error"):
-        reasons.append(verdict["error"])
-        zero = dict.fromkeys(names, 0.0)
+
+    def failed(extra: str) -> VehicleIdentificationResult:
+        """A fit whose standard errors are not determined: ``nan`` (never 0), the reasons
+        in the message, the prior as the vehicle."""
+        reasons.append(extra)
+        undetermined = dict.fromkeys(names, math.nan)
         return VehicleIdentificationResult(
-            vehicle=prior, success=False, message="NOT a success: " + "; ".join(reasons),
-            coefficients=dict(zip(names, theta.tolist(), strict=True)), stderr=zero,
-            covariance=np.zeros((nf, nf)), correlation=np.eye(nf), rms={}, residuals=(),
-            trajectories=(), iterations=iterations,
+            vehicle=prior, success=False,
+            message=("NOT a success: " + "; ".join(reasons)
+                     + "; the standard errors are not determined (nan)"
+                     + "".join("; " + w for w in _warnings(data, prior, names, theta, False))),
+            coefficients=dict(zip(names, theta.tolist(), strict=True)), stderr=undetermined,
+            covariance=np.full((nf, nf), math.nan), correlation=np.full((nf, nf), math.nan),
+            rms=verdict.get("rms", {}), residuals=tuple(verdict.get("residuals", ())),
+            trajectories=tuple(verdict.get("trajectories", ())), iterations=iterations,
             solve_time_s=time.perf_counter() - t_begin, **common)
+
+    if verdict.get("error"):
+        return failed(verdict["error"])
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(X))):
+        return failed("the fit diverged: the NLP's estimate is not finite")
     scaled = theta / S
     lb, ub, _ = _bounds(names, prior)
     active = [labels[i] for i in range(nf)
@@ -876,7 +952,10 @@ def _assemble(data, nlp, z, status, verdict, prior, names, labels, S, F_of, kink
     res = verdict["residuals"]
     groups = [(np.vstack(blocks[o]), float(sum(np.sum(getattr(x, o) ** 2) for x in res)),
                float(w[k])) for k, o in enumerate(OUTPUTS)]
-    cov_full, cond, deficient = covariance_of_groups(groups)
+    try:
+        cov_full, cond, deficient = covariance_of_groups(groups)
+    except DivergenceError as exc:
+        return failed(str(exc))
     cov = cov_full[:nf, :nf]
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -891,10 +970,24 @@ def _assemble(data, nlp, z, status, verdict, prior, names, labels, S, F_of, kink
     Jw = np.vstack([math.sqrt(wg) * J for J, _, wg in groups])
     ew = np.concatenate([math.sqrt(float(w[k])) * np.concatenate(rk4_res[o])
                          for k, o in enumerate(OUTPUTS)])
-    step = np.linalg.lstsq(Jw, ew, rcond=None)[0][:nf]
-    gn = float(np.max(np.abs(step) / np.maximum(se, 1e-300)))
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            step = np.linalg.lstsq(Jw, ew, rcond=None)[0][:nf]
+    except np.linalg.LinAlgError as exc:
+        return failed(f"the fit diverged: the Gauss-Newton step failed ({exc})")
+    if deficient:
+        # the pseudo-inverse drops the undetermined directions: its numbers are no errors
+        se = np.full(nf, math.nan)
+        corr = np.full((nf, nf), math.nan)
+        reasons.append("the standard errors are not determined (nan)")
+    with np.errstate(invalid="ignore"):
+        gn = float(np.max(np.abs(step) / np.maximum(se, 1e-300)))
+    if not (math.isfinite(gn) or deficient):
+        return failed("the fit diverged: the Gauss-Newton step at the estimate is not finite")
     info["gauss_newton_step_over_stderr"] = gn
-    if stalled:
+    if deficient:
+        pass                  # no step test without standard errors (already a failure)
+    elif stalled:
         if gn <= _GN_STEP:
             kept = info.get("gauss_newton_polish_steps", 0)
             notes.append(f"Ipopt stopped with {status} at a feasible point"
@@ -909,7 +1002,7 @@ def _assemble(data, nlp, z, status, verdict, prior, names, labels, S, F_of, kink
                        "errors: not a stationary point of the CVODES residuals")
     rse = se / np.maximum(np.abs(theta), 1e-300)
     for i, n in enumerate(names):
-        if not rse[i] <= max_rse:
+        if not deficient and not rse[i] <= max_rse:
             reasons.append(f"{n} is poorly determined (relative standard error {rse[i]:.3g} "
                            f"> {max_rse:g})")
     disc = float(verdict["disc"])
@@ -932,6 +1025,7 @@ def _assemble(data, nlp, z, status, verdict, prior, names, labels, S, F_of, kink
            f"re-simulation confirms the NLP to {disc:.2g} x its target")
     if big:
         msg += "; strongly correlated: " + ", ".join(f"{a}/{b} {c:+.3f}" for a, b, c in big)
+    notes += _warnings(data, prior, names, theta)
     if notes:
         msg += "; " + "; ".join(notes)
     if prior.has_rudder_state:

@@ -4,7 +4,10 @@
 from __future__ import annotations
 
 import argparse
+import os
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 from .options import (
@@ -15,7 +18,6 @@ from .options import (
     coupled_vehicles_of,
     describe,
     finite_float,
-    new_file,
     nonnegative_float,
     nonnegative_int,
     positive_float,
@@ -30,6 +32,36 @@ NAME = "identify"
 def r_weight(text: str) -> float | str:
     """The weight of the rate residuals: a number > 0 (s^2) or ``'auto'``."""
     return "auto" if text.strip().lower() == "auto" else positive_float(text)
+
+
+def toml_file(text: str) -> Path:
+    """The fit's TOML (``--toml``), checked before the fit: not a directory, in a folder that
+    EXISTS (a file option creates no folders, unlike ``--out``) and in which a file can be
+    created (tried with a temporary file, removed at once: ``/proc`` passes ``os.access``)
+    or, when the file exists, one that opens for writing (nothing is written now)."""
+    p = Path(text)
+    if not text.lower().endswith(".toml"):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a .toml file name")
+    if p.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a directory, not a file")
+    folder = p.parent
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"cannot write {text!r}: the folder {str(folder)!r} does not exist (create it "
+            "first)")
+    try:
+        if p.exists():
+            with open(p, "ab"):
+                pass
+        else:
+            with tempfile.TemporaryFile(dir=folder):
+                pass
+    except OSError as exc:
+        raise argparse.ArgumentTypeError(
+            f"cannot write {text!r}: {exc.strerror or exc} in {str(folder)!r}") from None
+    if p.exists() and not os.access(p, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{text!r} is not writable")
+    return p
 
 
 def coupled_prior(text: str) -> Any:
@@ -87,7 +119,7 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "rows are in OUT/identify/identify_study.jsonl."))
     p.add_argument("logs", nargs="*", type=readable_file("log file"), metavar="LOG.csv",
                    help="logs to fit together (shared coefficients)")
-    p.add_argument("--toml", type=new_file, default=None, metavar="FILE",
+    p.add_argument("--toml", type=toml_file, default=None, metavar="FILE",
                    help="the vehicle TOML of the fit; without it OUT/identify/vehicle.toml")
     p.add_argument("--model-name", default=None, metavar="NAME",
                    help="the fitted model's name; without it the TOML's file stem")
