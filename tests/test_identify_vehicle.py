@@ -510,3 +510,12 @@ def test_radians_under_a_degree_header_are_flagged(tmp_path):
     ok = fit_vehicle(load_log(p), v)
     assert ok.success, ok.message
     assert "warning" not in ok.message
+
+
+def test_messages_print_plain_floats():
+    """A NumPy scalar in an error is printed as the number (the run-away fit's re-simulation
+    once said 'x0.u = np.float64(-0.285...)')."""
+    err = InvalidParameterError("x0.u", np.float64(-0.285), "> 0 m/s")
+    assert str(err).startswith("x0.u = -0.285 is not allowed")
+    err = InvalidParameterError("pair", (np.float64(1.5), np.int64(3)), "anything")
+    assert str(err).startswith("pair = (1.5, 3) is not")
