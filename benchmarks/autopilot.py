@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from tot_closedform.errors import DivergenceError
+
 from . import interrupt
 from .commands.options import say
 from .engine import append_jsonl, progress_bar, start_jsonl
@@ -297,8 +299,17 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
     t_end = max(ref.duration, T if math.isfinite(T) else 0.0, g.window_end) + HOLD
     c, notes = _controller(kind, g, ref, psi3, h)
     reference = ref if kind.endswith("plan") else psi3
-    res = simulate(plant, c, reference, t_end, dt=h / STEPS_PER_SAMPLE, controller_dt=h,
-                   band=band, metric_window=None)
+    try:
+        res = simulate(plant, c, reference, t_end, dt=h / STEPS_PER_SAMPLE, controller_dt=h,
+                       band=band, metric_window=None)
+    except DivergenceError as exc:  # (a closed loop that blows up is a result: it fails)
+        nan = math.nan
+        return Row(plant=pname, plant_group=g.name, turn_deg=deg, controller=kind,
+                   model=g.model_source, arrival_s=nan, t_star_s=T, t_star_source=src,
+                   ratio=nan, overshoot_deg=nan, hold_variation=nan, peak_command=nan,
+                   command_units="deg" if g.units == "deg" else "N m", sample_time_s=h,
+                   plan_derating=k if kind.endswith("plan") else nan,
+                   notes="; ".join(x for x in (notes, f"diverged: {exc}") if x)), None
     m = res.metrics
     arr = m.arrival_time
     start = max(arr if math.isfinite(arr) else ref.duration, g.window_end)
@@ -532,7 +543,7 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
             row, res = _run_case(g, pn, deg, kind, h, band)
             append_jsonl(jsonl, {"key": f"{pn} {deg:g} {kind}", **asdict(row)})
             rows.append(row)
-            if pn == next(iter(g.plants)) and deg == trace_turn:
+            if pn == next(iter(g.plants)) and deg == trace_turn and res is not None:
                 traces[g.name][kind] = res
             prog.update(task, advance=1, description=f"autopilot: {pn} {deg:g} deg {kind}")
     say(console, "arrival: the heading is within the band from then to the end; hold: from "

@@ -467,11 +467,16 @@ def plot_ratios(rows: list[dict[str, Any]], rrows: list[dict[str, Any]], path: P
 
 
 # =============================================================================== the run
-CHECKS = ("every coupled optimum (ending straight, and on the heading; with each rudder rate "
-          "limit) is verified by tot_numeric: its refined rudder schedule re-integrated "
-          "independently (CVODES) meets the target to 1e-7 of the turn's scale; for bang-bang "
-          "and fin-lag turns Pontryagin's switching function changes sign at each switch and "
-          "nowhere else (H = 0); where a discovery collocation ran, T* is not above its T",)
+def checks_of(rate_limits: bool) -> tuple[str, ...]:
+    """What :func:`execute` checks: the rate-limited optima only when some were solved."""
+    with_rates = "; with each rudder rate limit" if rate_limits else ""
+    return (f"every coupled optimum (ending straight, and on the heading{with_rates}) is "
+            "verified by tot_numeric: its refined rudder schedule re-integrated independently "
+            "(CVODES) meets the target to 1e-7 of the turn's scale; for bang-bang and fin-lag "
+            "turns Pontryagin's switching function changes sign at each switch and nowhere "
+            "else (H = 0); where a discovery collocation ran, T* is not above its T",)
+
+
 NOT_CHECKED = ("Measured, not checked: the closed form's T on each reduction "
                "(tot_closedform.plan) and its ratio to T*, the open-loop runs of its rudder plan "
                "on the coupled model (tot_vehicle.simulate), the growth of T* with a rudder rate "
@@ -545,12 +550,13 @@ def execute(cfg: CoupledRun, out: Path, console: Any, command: str) -> Any:
                                  f"({speed['psi3_deg']:g} deg, ending straight; medians)",
                                  SPEED_COLUMNS, speed_cells(speed)))
     env = environment()
-    meta = {"command": command, "environment": env, "checked": list(CHECKS),
+    checked = checks_of(bool(rrows))
+    meta = {"command": command, "environment": env, "checked": list(checked),
             "vehicles": {n: {"source": v.source, "U0": v.U0,
                              "delta_max_deg": math.degrees(v.delta_max)}
                          for n, v in vehicles.items()}}
     tables = [write_csv(d / "coupled.csv", table_rows),
-              write_csv(d / "coupled_rate.csv", rrows),
+              *([write_csv(d / "coupled_rate.csv", rrows)] if rrows else []),
               write_json(d / "coupled.json", {**meta, "rows": table_rows, "rate_rows": rrows}),
               jsonl]
     if speed:
@@ -580,14 +586,15 @@ def execute(cfg: CoupledRun, out: Path, console: Any, command: str) -> Any:
                   *markdown_table(SPEED_COLUMNS, speed_cells(speed)), ""]
     extra.append(NOT_CHECKED)
     wall = time.perf_counter() - t0
-    checks = list(CHECKS) + (["the timed solves are verified (and warm where warm)"]
+    checks = list(checked) + (["the timed solves are verified (and warm where warm)"]
                              if cfg.speed else [])
     rep = write_report(d, title="tot-bench coupled: the closed form against the coupled "
                        "minimum-time turn", env=env, command=command, wall_s=wall,
                        summary=None, figures=figures, tables=tables, failures=failures,
                        checks=checks, extra=extra)
-    say(console, f"wrote {d}/report.md, coupled.csv, coupled_rate.csv, coupled.json, "
-                 f"coupled.jsonl" + (", *.png" if figures else "") + f"  ({wall:.1f} s)")
+    say(console, f"wrote {d}/report.md, coupled.csv, "
+                 + ("coupled_rate.csv, " if rrows else "") + "coupled.json, "
+                 "coupled.jsonl" + (", *.png" if figures else "") + f"  ({wall:.1f} s)")
     return SuitePart(name="coupled", checks=tuple(checks), failures=tuple(failures),
                      tables=tuple(tables), figures=tuple(figures), report=rep,
                      summary=tuple(summary), wall_s=wall)

@@ -484,10 +484,11 @@ def _study_figure(data: dict[str, Any]) -> Any:
             if row["vehicle"] != vname:
                 continue
             red = row["excitation"].startswith("reduction")
-            ax.plot(turns, [row["ratios"][f"{g:g}"] for g in turns], "--" if red else "-o",
+            # (markers on every series: one held-out turn makes one point, not a line)
+            ax.plot(turns, [row["ratios"][f"{g:g}"] for g in turns], "--s" if red else "-o",
                     ms=3, lw=1.0 if red else 1.4, label=row["excitation"])
         ax.plot(turns, [data["optimum_heading"][vname][g] / data["optimum"][vname][g]
-                        for g in turns], ":", color="k", lw=1.2,
+                        for g in turns], ":x", color="k", lw=1.2, ms=4,
                 label="coupled optimum ending with r = 0 only")
         ax.axhline(1.0, color="k", lw=0.8)
         ax.axhspan(0.92, 1.08, color="0.9", zorder=0, label="+-8 %")

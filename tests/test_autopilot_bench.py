@@ -72,7 +72,9 @@ def test_ctrl_c_keeps_finished_rows_and_exits_130(tmp_path, monkeypatch, capsys)
     (["--degrees", "0"], "--degrees"), (["--degrees", "x"], "--degrees"),
     (["--degrees", "400"], "(0, 360]"), (["--sample-time", "-1"], "--sample-time"),
     (["--band", "nan"], "--band"), (["--coupled-presets", "nope"], "unknown coupled preset"),
-    (["--no-paper", "--coupled-presets", "none"], "nothing to simulate")])
+    (["--no-paper", "--coupled-presets", "none"], "nothing to simulate"),
+    (["--sample-time", "5"], "(0, 1] s"), (["--sample-time", "1e9"], "--sample-time"),
+    (["--band", "1e6"], "half the smallest turn"), (["--out", ""], "empty folder name")])
 def test_usage_errors_are_one_line_exit_2(argv, needle, tmp_path, capsys):
     assert main(["autopilot", *argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -110,3 +112,21 @@ def test_the_default_suite_counts_the_autopilot_part(tmp_path, monkeypatch, caps
     assert main(argv) == 1
     rep = (tmp_path / "report.md").read_text()
     assert "- autopilot: lands" in rep and "FAIL: autopilot: REMUS: late" in rep
+
+
+def test_a_diverging_closed_loop_is_a_failed_row_not_a_traceback(tmp_path, monkeypatch, capsys):
+    """A simulation that blows up (DivergenceError) is recorded with the reason and fails the
+    checks (exit 1); the run goes on and prints no traceback."""
+    import tot_control
+    from tot_closedform.errors import DivergenceError
+
+    def diverging(*args, **kwargs):
+        raise DivergenceError("the simulation diverged at t = 4 s (test)")
+
+    monkeypatch.setattr(tot_control, "simulate", diverging)
+    assert main(PAPER_ONLY + ["--no-figures", "--out", str(tmp_path)]) == 1
+    out = capsys.readouterr()
+    assert "Traceback" not in out.err + out.out
+    rows = [json.loads(x) for x in
+            (tmp_path / "autopilot" / "autopilot.jsonl").read_text().splitlines()]
+    assert rows and all("diverged: the simulation diverged" in r["notes"] for r in rows)

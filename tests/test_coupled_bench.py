@@ -34,11 +34,15 @@ def _jsonl(path: Path) -> list[dict]:
 def test_outputs_and_numbers(tmp_path):
     assert main(ARGS + ["--out", str(tmp_path)]) == 0
     d = tmp_path / "coupled"
-    for name in ("coupled.csv", "coupled_rate.csv", "coupled.json", "coupled.jsonl",
+    for name in ("coupled.csv", "coupled.json", "coupled.jsonl",
                  "coupled_ratio.png", "report.md",
                  "coupled_trajectory_remus100_prestero_60.png",
                  "coupled_path_remus100_prestero_60.png"):
         assert (d / name).stat().st_size > 0, name
+    # --rudder-rates none: no rate table, and the report claims no rate-limited check
+    assert not (d / "coupled_rate.csv").exists()
+    assert "rudder rate limit" not in (d / "report.md").read_text().split("## Checks")[1].split(
+        "##")[0]
     rows = _csv(d / "coupled.csv")
     assert [float(r["dpsi_deg"]) for r in rows] == [20.0, 60.0]
     veh = Vehicle.preset("remus100_prestero")

@@ -169,6 +169,11 @@ def test_cli_usage_errors_are_one_line(tmp_path, capsys):
     assert "--seed" in _usage(capsys, ["--study", "--seed", "-1"])
     assert "--noise-deg" in _usage(capsys, ["--speed", "--noise-deg", "nan"])
     assert "unknown coupled preset" in _usage(capsys, ["--study", "--coupled-presets", "x"])
+    # the study's options without --study
+    assert "--degrees applies to --study" in _usage(capsys, [str(good), "--degrees", "45",
+                                                             "--out", str(tmp_path)])
+    assert "--coupled-presets applies to --study" in _usage(
+        capsys, ["--speed", "--coupled-presets", "remus100_prestero", "--out", str(tmp_path)])
     rudder = Log(t=log_times(), psi=np.zeros(12), r=np.zeros(12),
                  u=np.where(np.arange(12) < 6, 0.1, -0.1), input_kind="rudder")
     mixed = [str(good), str(write_log(rudder, tmp_path / "rudder.csv"))]

@@ -10,6 +10,7 @@ from .options import (
     EXIT_DISAGREE,
     EXIT_OK,
     Parents,
+    _checked,
     coupled_vehicles_of,
     describe,
     positive_float,
@@ -48,12 +49,18 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "REMUS 100 (Prestero) at 45, 90, 180 deg it arrives within 1.10 T*, overshoots at "
             "most 1 deg and its rudder varies by less than 1 deg/s in the hold. Ctrl-C: exit "
             "130, the finished simulations are in OUT/autopilot/autopilot.jsonl."))
-    p.add_argument("--sample-time", type=positive_float, default=0.02, metavar="S",
-                   help="controller sample period (s)")
+    p.add_argument("--sample-time", type=sample_period, default=0.02, metavar="S",
+                   help="controller sample period (s), in (0, 1]")
     p.add_argument("--band", type=positive_float, default=0.5, metavar="DEG",
                    help="arrival band (deg)")
     p.add_argument("--no-paper", action="store_true", help="leave out the paper's vehicle")
     return p
+
+
+def sample_period(text: str) -> float:
+    """A controller sample period (s) in (0, 1]: a heading autopilot samples well inside the
+    vehicle's yaw time constants (a longer period diverges on REMUS at 5 s)."""
+    return _checked(text, lambda v: 0.0 < v <= 1.0, "a period in (0, 1] s")
 
 
 def interrupted(args: argparse.Namespace) -> str:
@@ -81,6 +88,10 @@ def run(args: argparse.Namespace, console: Any) -> int:
     cfg = settings_of(args)
     if not cfg.paper and not cfg.coupled:
         raise ValueError("nothing to simulate: --no-paper and --coupled-presets none")
+    if not cfg.band_deg < 0.5 * min(cfg.turns):
+        raise ValueError(f"--band {cfg.band_deg:g} deg is not allowed: must be below half the "
+                         f"smallest turn ({0.5 * min(cfg.turns):g} deg), or arrival means "
+                         "nothing")
     part = execute(cfg, args.out, console, args.command_line)
     if part.failures:
         print_failures(console, list(part.failures))

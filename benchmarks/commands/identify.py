@@ -176,6 +176,12 @@ def run(args: argparse.Namespace, console: Any) -> int:
                            ("--free", args.free)):
             if given not in (None, False):
                 raise ValueError(f"{opt} applies to a fit: give the log files to fit")
+    if not args.study:
+        for opt, given in (("--degrees", args.degrees),
+                           ("--coupled-presets", getattr(args, "coupled_presets", None)),
+                           ("--coupled-vehicle", getattr(args, "coupled_vehicle", None) or None)):
+            if given is not None:
+                raise ValueError(f"{opt} applies to --study")
     if args.coupled is None and args.free is not None:
         raise ValueError("--free applies to the coupled fit: give --coupled PRESET_OR_TOML")
     if args.coupled is not None:

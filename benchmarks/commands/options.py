@@ -302,7 +302,10 @@ def _nearest_existing(p: Path) -> Path:
 
 
 def output_dir(text: str) -> Path:
-    """A folder to write into: an existing writable directory, or one that can be created."""
+    """A folder to write into: an existing writable directory, or one that can be created
+    (it is created now: what the file system refuses, /proc or /sys, is a usage error)."""
+    if not text.strip():
+        raise _T("an empty folder name")
     p = Path(text)
     if p.exists():
         if not p.is_dir():
@@ -315,6 +318,10 @@ def output_dir(text: str) -> Path:
         raise _T(f"cannot create {text!r}: {str(q)!r} is not a directory")
     if not os.access(q, os.W_OK | os.X_OK):
         raise _T(f"cannot create {text!r}: {str(q)!r} is not writable")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _T(f"cannot create {text!r}: {exc.strerror or exc}") from None
     return p
 
 
