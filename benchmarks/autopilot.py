@@ -192,7 +192,7 @@ def _identified_model(vehicle: Any, notes: list[str]) -> tuple[Any, str, float]:
     res = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax,
                         name=f"{vehicle.name} identified")
     interrupt.checkpoint()  # Ipopt swallows Ctrl-C
-    src = (f"identified from one {math.degrees(amp):.3g}/20 zig-zag log (tot_identify, "
+    src = (f"a model identified from one {math.degrees(amp):.3g}/20 zig-zag log (tot_identify, "
            "60 s at 20 Hz)")
     if not res.success:
         notes.append(f"the fit is not a success by tot_identify's criteria, its model is "
