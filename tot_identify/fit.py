@@ -18,7 +18,12 @@ import casadi as ca
 import numpy as np
 
 from tot_closedform.dynamics import yaw_acceleration
-from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
+from tot_closedform.errors import (
+    DivergenceError,
+    InvalidParameterError,
+    check_finite,
+    check_positive,
+)
 from tot_closedform.model import YawModel
 from tot_numeric._common import ipopt_converged, validate_ipopt_options
 
@@ -560,6 +565,20 @@ def _to_alpha(theta: np.ndarray, cov_k: np.ndarray) -> tuple[Coefficients, Coeff
 
 
 # ---------------------------------------------------------------------------------- the fit
+def check_fit_options(accuracy: Any, max_substeps: Any, max_relative_stderr: Any
+                      ) -> tuple[float, float]:
+    """The options both output-error fits share, checked: ``accuracy`` in (0, 1e-2),
+    ``max_substeps`` an integer >= 1, ``max_relative_stderr`` > 0; returns ``(accuracy,
+    max_relative_stderr)`` as floats."""
+    accuracy = check_finite("accuracy", accuracy)
+    if not 0.0 < accuracy < 1e-2:
+        raise InvalidParameterError("accuracy", accuracy, "in (0, 1e-2)")
+    if isinstance(max_substeps, bool) or not isinstance(max_substeps, int | np.integer) \
+            or max_substeps < 1:
+        raise InvalidParameterError("max_substeps", max_substeps, "an integer >= 1")
+    return accuracy, check_positive("max_relative_stderr", max_relative_stderr)
+
+
 def fit_logs(logs: Sequence[Log], *, u_max: float, u_min: float, **options: Any
              ) -> IdentificationResult:
     """:func:`fit_yaw_model` on :class:`~tot_identify.log.Log` records (shared coefficients,
@@ -654,15 +673,8 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float, u_min: floa
         raise InvalidParameterError("input_sign", input_sign, "'auto', 1 or -1")
     if input_kind not in ("", "torque", "rudder"):
         raise InvalidParameterError("input_kind", input_kind, "'', 'torque' or 'rudder'")
-    accuracy = check_finite("accuracy", accuracy)
-    if not 0.0 < accuracy < 1e-2:
-        raise InvalidParameterError("accuracy", accuracy, "in (0, 1e-2)")
-    if isinstance(max_substeps, bool) or not isinstance(max_substeps, int | np.integer) \
-            or max_substeps < 1:
-        raise InvalidParameterError("max_substeps", max_substeps, "an integer >= 1")
-    max_relative_stderr = check_finite("max_relative_stderr", max_relative_stderr)
-    if not max_relative_stderr > 0.0:
-        raise InvalidParameterError("max_relative_stderr", max_relative_stderr, "> 0")
+    accuracy, max_relative_stderr = check_fit_options(accuracy, max_substeps,
+                                                      max_relative_stderr)
     ipopt = ipopt_settings(ipopt_options)
 
     data = _prepare(t, psi, r, u, list(names))

@@ -21,13 +21,20 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
+from tot_closedform.errors import DivergenceError, InvalidParameterError, check_positive
 from tot_closedform.trajectory import Phase
 from tot_numeric._common import ipopt_converged
 from tot_vehicle import Vehicle, VehicleState
 from tot_vehicle.dynamics import PARAMETER_NAMES, body_accelerations, coefficients_from_vector
 
-from .fit import _noise_level, covariance_of_groups, ipopt_settings, rk4, run_ipopt
+from .fit import (
+    _noise_level,
+    check_fit_options,
+    covariance_of_groups,
+    ipopt_settings,
+    rk4,
+    run_ipopt,
+)
 from .log import Log
 from .trajectory import hold_phases, hold_switch_times, unwrap_heading, within_log
 
@@ -746,18 +753,9 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
     if not isinstance(vehicle, Vehicle):
         raise InvalidParameterError("vehicle", type(vehicle).__name__, "a tot_vehicle.Vehicle")
     names = _check_free(free, vehicle)
-    accuracy = check_finite("accuracy", accuracy)
-    if not 0.0 < accuracy < 1e-2:
-        raise InvalidParameterError("accuracy", accuracy, "in (0, 1e-2)")
-    if isinstance(max_substeps, bool) or not isinstance(max_substeps, int | np.integer) \
-            or max_substeps < 1:
-        raise InvalidParameterError("max_substeps", max_substeps, "an integer >= 1")
-    max_relative_stderr = check_finite("max_relative_stderr", max_relative_stderr)
-    if not max_relative_stderr > 0.0:
-        raise InvalidParameterError("max_relative_stderr", max_relative_stderr, "> 0")
-    max_wall_time = check_finite("max_wall_time", max_wall_time)
-    if not max_wall_time > 0.0:
-        raise InvalidParameterError("max_wall_time", max_wall_time, "> 0 s")
+    accuracy, max_relative_stderr = check_fit_options(accuracy, max_substeps,
+                                                      max_relative_stderr)
+    max_wall_time = check_positive("max_wall_time", max_wall_time, "s")
     ipopt = ipopt_settings(ipopt_options)
     data = _prepare(logs)
     name = f"{vehicle.name or 'vehicle'}-identified" if name is None else str(name)
