@@ -9,8 +9,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
 from .fit import IdentificationResult
 
 __all__ = ["fit_figure", "vehicle_fit_figure"]
@@ -102,13 +100,12 @@ def vehicle_fit_figure(result: Any, index: int = 0) -> Any:
     deg = 180.0 / math.pi
     fig = matplotlib.figure.Figure(figsize=(9.0, 8.5), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
-    panels = ((tr.psi, res.psi, deg, "heading psi [deg]", "deg", "C0"),
-              (tr.r, res.r, deg, "yaw rate r [deg/s]", "deg/s", "C1"),
-              (tr.v, res.v, 1.0, "sway v [m/s]", "m/s", "C3"))
-    for ax, (fit, e, k, label, unit, color) in zip(axes, panels, strict=False):
+    panels = (("psi", tr.psi, res.psi, deg, "heading psi [deg]", "deg", "C0"),
+              ("r", tr.r, res.r, deg, "yaw rate r [deg/s]", "deg/s", "C1"),
+              ("v", tr.v, res.v, 1.0, "sway v [m/s]", "m/s", "C3"))
+    for ax, (key, fit, e, k, label, unit, color) in zip(axes, panels, strict=False):
         _measured_and_fitted(ax, t, fit, e, k, label, color, "fitted vehicle")
-        ax.set_title(f"rms residual {float(np.sqrt(np.mean(e**2))) * k:.3g} {unit}",
-                     fontsize=8, loc="right")
+        ax.set_title(f"rms residual {res.rms[key] * k:.3g} {unit}", fontsize=8, loc="right")
     axes[3].step(t, tr.delta * deg, where="post", color="C2")
     axes[3].set_ylabel("rudder delta (logged) [deg]")
     axes[3].set_xlabel("time from the log's start t [s]")

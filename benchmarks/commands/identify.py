@@ -178,8 +178,8 @@ def run(args: argparse.Namespace, console: Any) -> int:
                 raise ValueError(f"{opt} applies to a fit: give the log files to fit")
     if not args.study:
         for opt, given in (("--degrees", args.degrees),
-                           ("--coupled-presets", getattr(args, "coupled_presets", None)),
-                           ("--coupled-vehicle", getattr(args, "coupled_vehicle", None) or None)):
+                           ("--coupled-presets", args.coupled_presets),
+                           ("--coupled-vehicle", args.coupled_vehicle)):
             if given is not None:
                 raise ValueError(f"{opt} applies to --study")
     if args.coupled is None and args.free is not None:
