@@ -299,16 +299,18 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
     t_end = max(ref.duration, T if math.isfinite(T) else 0.0, g.window_end) + HOLD
     c, notes = _controller(kind, g, ref, psi3, h)
     reference = ref if kind.endswith("plan") else psi3
+    # the fields every row has, whatever the simulation gives
+    case = dict(plant=pname, plant_group=g.name, turn_deg=deg, controller=kind,
+                model=g.model_source, t_star_s=T, t_star_source=src,
+                command_units="deg" if g.units == "deg" else "N m", sample_time_s=h,
+                plan_derating=k if kind.endswith("plan") else math.nan)
     try:
         res = simulate(plant, c, reference, t_end, dt=h / STEPS_PER_SAMPLE, controller_dt=h,
                        band=band, metric_window=None)
     except DivergenceError as exc:  # (a closed loop that blows up is a result: it fails)
         nan = math.nan
-        return Row(plant=pname, plant_group=g.name, turn_deg=deg, controller=kind,
-                   model=g.model_source, arrival_s=nan, t_star_s=T, t_star_source=src,
-                   ratio=nan, overshoot_deg=nan, hold_variation=nan, peak_command=nan,
-                   command_units="deg" if g.units == "deg" else "N m", sample_time_s=h,
-                   plan_derating=k if kind.endswith("plan") else nan,
+        return Row(**case, arrival_s=nan, ratio=nan, overshoot_deg=nan, hold_variation=nan,
+                   peak_command=nan,
                    notes="; ".join(x for x in (notes, f"diverged: {exc}") if x)), None
     m = res.metrics
     arr = m.arrival_time
@@ -317,13 +319,9 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
     span = float(res.t[-1] - start)
     tv = float(np.sum(np.abs(np.diff(res.u[sel]))) / span) if span > 0 else math.nan
     scale = math.degrees(1.0) if g.units == "deg" else 1.0
-    row = Row(plant=pname, plant_group=g.name, turn_deg=deg, controller=kind,
-              model=g.model_source, arrival_s=arr, t_star_s=T, t_star_source=src,
-              ratio=arr / T if math.isfinite(T) and T > 0 else math.nan,
+    row = Row(**case, arrival_s=arr, ratio=arr / T if math.isfinite(T) and T > 0 else math.nan,
               overshoot_deg=math.degrees(m.overshoot), hold_variation=tv * scale,
-              peak_command=m.peak_abs_u_cmd * scale,
-              command_units="deg" if g.units == "deg" else "N m", sample_time_s=h,
-              plan_derating=k if kind.endswith("plan") else math.nan, notes=notes)
+              peak_command=m.peak_abs_u_cmd * scale, notes=notes)
     return row, res
 
 
