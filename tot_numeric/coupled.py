@@ -1399,6 +1399,8 @@ def _complete_ramps(req: _Request, structure: tuple[str, ...], durations: np.nda
     ramp is inserted before a hold whose bound the rudder is not at (its time taken from the
     hold), a ramp that would run past a bound is split into the ramp to it and a hold for the
     rest, and a turn that ends straight ends with the ramp back to 0."""
+    if not structure:  # (every phase dropped as chatter: nothing to complete)
+        return structure, durations
     R, dmax = float(req.R), req.dmax
     c = float(req.z0[4])  # the rudder angle (rad)
     out: list[tuple[str, float]] = []
