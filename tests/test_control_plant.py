@@ -363,8 +363,10 @@ def test_bad_simulate_arguments_raise(bad):
     lambda: CallablePlant(_yaw_f, state_names=("psi",)),
     lambda: CallablePlant(_yaw_f, r_index=0),
     lambda: CallablePlant(_yaw_f, u_min=1.0, u_max=-1.0),
-    lambda: Actuator(time_constant=0.0),
+    lambda: Actuator(time_constant=-0.1),
     lambda: Actuator(time_constant=0.1, rate_limit=0.0),
+    lambda: Actuator(sign=2),
+    lambda: Actuator(delay=float("nan")),
 ])
 def test_invalid_plants_raise(make):
     with pytest.raises(InvalidParameterError):

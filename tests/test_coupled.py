@@ -224,10 +224,10 @@ def test_T_star_reproducible_across_initial_guesses(terminal):
 
 
 def test_resolve_with_new_initial_state():
-    x0 = {"u": 1.4, "v": 0.02, "r": 0.05}
+    x0 = {"surge": 1.4, "v": 0.02, "r": 0.05}
     res = solve_min_time_turn(REMUS, 30 * DEG, x0=x0)
     assert res.success, res.message
-    assert res.at(0.0).u == pytest.approx(1.4) and res.at(0.0).r == pytest.approx(0.05)
+    assert res.at(0.0).surge == pytest.approx(1.4) and res.at(0.0).r == pytest.approx(0.05)
 
 
 # ----------------------------------------------------------------------------- actuator
@@ -272,7 +272,7 @@ def test_bad_input_raises_before_any_nlp():
         solve_min_time_turn(REMUS, 1.0, terminal="stop")
     with pytest.raises(InvalidParameterError, match="delta_rate_max"):
         solve_min_time_turn(REMUS, 1.0, delta_rate_max=0.0)
-    with pytest.raises(InvalidParameterError, match="x0.u"):
+    with pytest.raises(InvalidParameterError, match="x0.surge"):
         solve_min_time_turn(REMUS, 1.0, x0=(0.0, 0.0, 0.0, 0.0))
     with pytest.raises(InvalidParameterError, match="psi3"):
         solve_min_time_turn(REMUS, 10.0)  # more than a full turn

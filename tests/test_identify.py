@@ -82,7 +82,7 @@ def test_vehicle_log_is_exact_against_tot_vehicle_simulate(actuator):
     st = sim.at(log.t)
     assert np.max(np.abs(st.psi - log.psi)) < 1e-9 and np.max(np.abs(st.r - log.r)) < 1e-9
     assert np.max(np.abs(st.v - log.v)) < 1e-9
-    assert np.max(np.abs(st.u - log.surge)) < 1e-9
+    assert np.max(np.abs(st.surge - log.surge)) < 1e-9
     if actuator:  # the fin lags the command: the actual angle is logged too
         assert np.max(np.abs(st.delta - log.extra["delta_actual [rad]"])) < 1e-9
         assert np.max(np.abs(log.extra["delta_actual [rad]"] - log.u)) > D(5)

@@ -78,11 +78,11 @@ def test_schedule_matches_dop853(veh):
     ref_at[t_end] = y
     got = sim.at(np.array(sorted(ref_at)))
     ref = np.array([ref_at[t] for t in sorted(ref_at)])
-    for k, name in enumerate(("u", "v", "r", "psi", "x", "y")):
+    for k, name in enumerate(("surge", "v", "r", "psi", "x", "y")):
         np.testing.assert_allclose(getattr(got, name), ref[:, k], rtol=0,
                                    atol=state_scale(veh)[k], err_msg=name)
     f = sim.final
-    np.testing.assert_allclose([f.u, f.v, f.r, f.psi, f.x, f.y], y, rtol=0,
+    np.testing.assert_allclose([f.surge, f.v, f.r, f.psi, f.x, f.y], y, rtol=0,
                                atol=state_scale(veh).max())
     # recorded arrays agree with at() at the recorded times
     back = sim.at(sim.t[1::7])
@@ -128,7 +128,7 @@ def test_actuator_matches_dop853(R, T):
             sol = dop853(rhs, y, t0, edges[i + 1])
             y = sol.y[:, -1].copy()
     f = sim.final
-    got = np.array([f.u, f.v, f.r, f.psi, f.x, f.y, f.delta])
+    got = np.array([f.surge, f.v, f.r, f.psi, f.x, f.y, f.delta])
     np.testing.assert_allclose(got, y, rtol=0, atol=2e-8)
     # the rudder never exceeds its limits
     assert np.all(np.abs(sim.delta) <= dm * (1 + 1e-12))
@@ -155,14 +155,14 @@ def test_feedback_zero_order_hold_matches_dop853():
         sol = dop853(reference_rhs(veh, lambda t, d=d: d), y, k * ts, (k + 1) * ts)
         y = sol.y[:, -1]
     f = sim.final
-    np.testing.assert_allclose([f.u, f.v, f.r, f.psi, f.x, f.y], y, rtol=0, atol=1e-8)
+    np.testing.assert_allclose([f.surge, f.v, f.r, f.psi, f.x, f.y], y, rtol=0, atol=1e-8)
     assert sim.delta_command.max() <= veh.delta_max
 
 
 def test_simulate_errors():
     with pytest.raises(InvalidParameterError, match="t_end"):
         REMUS.simulate(0.0, -1.0)
-    with pytest.raises(InvalidParameterError, match="x0.u"):
+    with pytest.raises(InvalidParameterError, match="x0.surge"):
         REMUS.simulate(0.0, 1.0, x0=(0.0, 0.0, 0.0, 0.0))
     with pytest.raises(InvalidParameterError, match="x0.delta"):
         REMUS.with_actuator(T_delta=0.1).simulate(0.0, 1.0, x0=(1.5, 0, 0, 0, 0, 0, 1.0))
@@ -212,9 +212,9 @@ def test_prestero_full_rudder_facts():
     turn = veh.steady_turn(-veh.delta_max)
     assert abs(math.degrees(turn.r) - 12.19) < 0.005
     assert abs(turn.v - (-0.077)) < 0.0005
-    assert abs(turn.u - 1.284) < 0.0005
+    assert abs(turn.surge - 1.284) < 0.0005
     end = sol.y[:, -1]
-    np.testing.assert_allclose([turn.u, turn.v, turn.r], end[:3], atol=1e-10)
+    np.testing.assert_allclose([turn.surge, turn.v, turn.r], end[:3], atol=1e-10)
     assert turn.stable and turn.simulation_miss < 1e-9
     fs = veh.reduce("frozen-sway")
     assert abs(math.degrees(fs.terminal_rate_max) - 10.1) < 0.05
@@ -250,7 +250,7 @@ def test_unstable_vehicle_turns_with_rudder_zero():
     assert z is not None and z.delta == 0.0 and z.r > 0.0 and z.stable
     rhs = reference_rhs(REMUS, lambda t: 0.0)
     sol = dop853(rhs, [REMUS.U0, 0, 1e-3, 0, 0, 0], 0.0, 400.0)  # a small yaw rate grows
-    np.testing.assert_allclose(sol.y[:3, -1], [z.u, z.v, z.r], atol=1e-9)
+    np.testing.assert_allclose(sol.y[:3, -1], [z.surge, z.v, z.r], atol=1e-9)
     assert manoeuvring_card(NPS, check=False).zero_rudder_turn is None
 
 
@@ -260,9 +260,9 @@ def test_card_turns_checked_against_dop853(veh):
     for turn in card.turns:
         sol = dop853(reference_rhs(veh, lambda t, d=turn.delta: d),
                      [veh.U0, 0, 0, 0, 0, 0], 0.0, turn.simulation_time)
-        np.testing.assert_allclose([turn.u, turn.v, turn.r], sol.y[:3, -1], atol=1e-9)
+        np.testing.assert_allclose([turn.surge, turn.v, turn.r], sol.y[:3, -1], atol=1e-9)
         assert turn.simulation_miss < 1e-9
-        assert turn.radius == pytest.approx(math.hypot(turn.u, turn.v) / abs(turn.r))
+        assert turn.radius == pytest.approx(math.hypot(turn.surge, turn.v) / abs(turn.r))
         assert math.copysign(1, turn.r) == -math.copysign(1, turn.delta)  # N_uud < 0
 
 

@@ -9,6 +9,7 @@ construction and its errata live in :mod:`tot_closedform.paper`
 (``import tot_closedform.paper as P``; not re-exported here).
 """
 
+from .actuator import Actuator
 from .errors import (
     ConvergenceError,
     DivergenceError,
@@ -23,6 +24,7 @@ from .planner import BatchPlan, plan, plan_many, shortest_turn
 from .trajectory import ManoeuvreTrajectory, Phase, Trajectory, TrajectoryState
 
 __all__ = [
+    "Actuator",
     "BatchPlan",
     "ConvergenceError",
     "DivergenceError",

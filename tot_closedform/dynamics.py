@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["damping", "holding_torque", "yaw_acceleration"]
+__all__ = ["clip", "damping", "holding_torque", "yaw_acceleration"]
 
 
 def damping(r: Any, a: Any, b: Any, absf: Callable[[Any], Any] = abs) -> Any:
@@ -69,3 +69,18 @@ def holding_torque(r: Any, a: Any, b: Any, alpha: Any, absf: Callable[[Any], Any
     The torque of the cruise of a rate-limited time-optimal trajectory (``docs/structure.md``),
     neither a torque bound nor 0."""
     return -alpha * damping(r, a, b, absf)
+
+
+def clip(x: Any, lo: Any, hi: Any) -> Any:
+    """``x`` clipped to ``[lo, hi]`` for every backend: CasADi expressions (``fmin``/``fmax``,
+    chosen by the argument's type, so that this module does not import CasADi), numpy arrays
+    and floats (``numpy.clip``; a float stays a float)."""
+    if type(x).__module__.split(".")[0] == "casadi":
+        import casadi as ca
+
+        return ca.fmin(ca.fmax(x, lo), hi)
+    if isinstance(x, float | int):
+        return min(max(x, lo), hi)
+    import numpy as np
+
+    return np.clip(x, lo, hi)

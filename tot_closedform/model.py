@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from .actuator import Actuator
 from .dynamics import holding_torque, yaw_acceleration
 from .errors import InvalidFileError, InvalidParameterError, OutOfRangeError, check_finite
 
@@ -135,6 +136,15 @@ class YawModel:
         Torque bounds (N m), ``u_min < 0 < u_max``.
     name : str, optional
         A label (vehicle name); not used in any computation.
+    actuator : Actuator, optional
+        What stands between a controller's command and the input ``u``
+        (:class:`~tot_closedform.actuator.Actuator`: sign, command limits, lag, rate limit,
+        delay). ``None`` (default): an ideal actuator, the command is the input. The planner
+        (:func:`~tot_closedform.plan`) always plans for the ideal actuator; the controllers and
+        the numeric solvers use this one (``docs/model.md``, "The actuator").
+    speed : float, optional
+        The surge speed (m/s, ``> 0``) the model describes (a model identified from logs: the
+        logged speed); ``None`` if unknown.
 
     Attributes
     ----------
@@ -168,6 +178,8 @@ class YawModel:
     u_max: float
     u_min: float
     name: str = ""
+    actuator: Actuator | None = None
+    speed: float | None = None
     # derived numbers, computed once (the planner reads them on every plan)
     alpha: float = _derived_field()
     a: float = _derived_field()
@@ -194,6 +206,7 @@ class YawModel:
             raise InvalidParameterError("u_max", self.u_max, "> 0 N m")
         if not self.u_min < 0.0:
             raise InvalidParameterError("u_min", self.u_min, "< 0 N m")
+        self._check_actuator_and_speed()
         alpha = self.Iz - self.N_rdot
         a, b = self.N_rr / alpha, self.N_r / alpha
         c_max, c_min = self.u_max / alpha, self.u_min / alpha
@@ -229,10 +242,43 @@ class YawModel:
         object.__setattr__(self, "_order_min_first", TorqueOrder(
             -1.0, a, b, -c_min, -c_max, -r_lo, -r_hi, self.u_min, self.u_max))
 
+    def _check_actuator_and_speed(self) -> None:
+        act = self.actuator
+        if act is not None:
+            if not isinstance(act, Actuator):
+                raise InvalidParameterError("actuator", act, "a tot_closedform.Actuator or "
+                                            "None (ideal)")
+            ib = act.input_bounds()
+            tol = 1e-12 * max(abs(self.u_max), abs(self.u_min))
+            if ib is not None and not (ib[0] <= self.u_min + tol and self.u_max - tol <= ib[1]):
+                raise InvalidParameterError(
+                    "actuator", act.describe(), f"command limits whose inputs (sign x limits "
+                    f"= [{ib[0]:.6g}, {ib[1]:.6g}]) contain the model's bounds "
+                    f"[{self.u_min:.6g}, {self.u_max:.6g}]",
+                    detail="the model cannot plan with more input than the actuator gives")
+        if self.speed is not None:
+            v = check_finite("speed", self.speed)
+            if not v > 0.0:
+                raise InvalidParameterError("speed", v, "> 0 m/s, or None if unknown")
+            object.__setattr__(self, "speed", v)
+
+    @property
+    def command_bounds(self) -> tuple[float, float]:
+        """The command interval ``(c_min, c_max)`` (command units): the actuator's limits, or
+        the input bounds mapped through its sign (the input bounds for an ideal actuator)."""
+        if self.actuator is None:
+            return self.u_min, self.u_max
+        return self.actuator.command_bounds(self.u_min, self.u_max)
+
+    def with_actuator(self, actuator: Actuator | None) -> YawModel:
+        """The same model with ``actuator`` (``None``: ideal)."""
+        return replace(self, actuator=actuator)
+
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_coefficients(
-        cls, a: float, b: float, alpha: float, u_max: float, u_min: float, name: str = ""
+        cls, a: float, b: float, alpha: float, u_max: float, u_min: float, name: str = "",
+        *, actuator: Actuator | None = None, speed: float | None = None
     ) -> YawModel:
         """Build from the reduced coefficients of eq. 5-6.
 
@@ -248,6 +294,10 @@ class YawModel:
             Torque bounds (N m), ``u_min < 0 < u_max``.
         name : str, optional
             A label.
+        actuator : Actuator, optional
+            The actuator (``None``: ideal).
+        speed : float, optional
+            The surge speed the model describes (m/s).
         """
         a = check_finite("a", a)
         b = check_finite("b", b)
@@ -259,7 +309,7 @@ class YawModel:
         if not alpha > 0.0:
             raise InvalidParameterError("alpha", alpha, "> 0 kg m^2")
         return cls(Iz=alpha, N_rdot=0.0, N_r=b * alpha, N_rr=a * alpha,
-                   u_max=u_max, u_min=u_min, name=name)
+                   u_max=u_max, u_min=u_min, name=name, actuator=actuator, speed=speed)
 
     @classmethod
     def paper(cls) -> YawModel:
@@ -296,9 +346,10 @@ class YawModel:
         ----------
         data : mapping
             Top-level keys ``name``, ``description``, ``source``, ``commit`` (strings),
-            ``surge_speed`` (m/s) and the table ``model`` with exactly one parameter set:
-            hydrodynamic ``Iz, N_rdot, N_r, N_rr`` or reduced ``a, b, alpha``, plus
-            ``u_max, u_min`` (``docs/model.md``).
+            ``surge_speed`` (m/s, :attr:`speed`), the table ``model`` with exactly one
+            parameter set: hydrodynamic ``Iz, N_rdot, N_r, N_rr`` or reduced ``a, b, alpha``,
+            plus ``u_max, u_min``, and optionally the table ``actuator``
+            (:meth:`Actuator.from_mapping`; ``docs/model.md``).
         default_name : str, optional
             The name when ``data`` has none.
         source : str, optional
@@ -313,12 +364,25 @@ class YawModel:
         """
         if not isinstance(data, Mapping):
             raise InvalidFileError("file", data, "a table of keys", source=source)
+        coupled = sorted({"coefficients", "operating"} & set(data.keys()))
+        if coupled and "model" not in data:
+            raise InvalidFileError(
+                coupled[0], None, "", source=source,
+                message=f"this is a coupled-vehicle file (it has [{'], ['.join(coupled)}] and "
+                "no [model] table), not a yaw-model file: read it with "
+                "tot_vehicle.Vehicle.from_toml (the tot-bench options that take a coupled "
+                "vehicle); a yaw-model file has a [model] table with "
+                f"{_describe_sets()}")
         _check_keys(data.keys(), _TOP_KEYS, "the top level", source)
         for key in ("name", "description", "source", "commit"):
             if key in data and not isinstance(data[key], str):
                 raise InvalidFileError(key, data[key], "a string", source=source)
+        speed = None
         if "surge_speed" in data:
-            _number(data, "surge_speed", "m/s", source)
+            speed = _number(data, "surge_speed", "m/s", source)
+        actuator = None
+        if "actuator" in data:
+            actuator = Actuator.from_mapping(data["actuator"], source=source)
         if "model" not in data:
             raise InvalidFileError("model", None, "a [model] table", source=source,
                                    message="no [model] table: a vehicle file needs one, with "
@@ -350,14 +414,47 @@ class YawModel:
         try:
             if reduced:
                 return cls.from_coefficients(v["a"], v["b"], v["alpha"], v["u_max"],
-                                             v["u_min"], name=name)
+                                             v["u_min"], name=name, actuator=actuator,
+                                             speed=speed)
             return cls(Iz=v["Iz"], N_rdot=v["N_rdot"], N_r=v["N_r"], N_rr=v["N_rr"],
-                       u_max=v["u_max"], u_min=v["u_min"], name=name)
+                       u_max=v["u_max"], u_min=v["u_min"], name=name, actuator=actuator,
+                       speed=speed)
         except InvalidParameterError as exc:
             if source is None:
                 raise
             raise InvalidFileError(exc.name, exc.value, exc.allowed, exc.detail,
                                    source=source) from None
+
+    def to_toml(self, path: str | Path | None = None, *, comments: Any = (),
+                description: str = "", source: str = "") -> str:
+        """The model as a vehicle file that :meth:`from_toml` reads back to the same model
+        (the hydrodynamic set ``Iz, N_rdot, N_r, N_rr`` the model stores, ``repr`` of each
+        float: exact; the reduced ``a, b, alpha`` as a comment), with the actuator (an
+        ``[actuator]`` table) and the speed (``surge_speed``) when set; ``comments`` become
+        ``#`` lines first. Written to ``path`` when given; returns the text."""
+        def q(text: str) -> str:  # a TOML basic string (JSON's escapes are valid TOML)
+            import json
+
+            return json.dumps(str(text), ensure_ascii=False)
+
+        lines = [f"# {' '.join(str(c).split())}" for c in comments]
+        lines.append(f"name = {q(self.name)}")
+        if description:
+            lines.append(f"description = {q(description)}")
+        if source:
+            lines.append(f"source = {q(source)}")
+        if self.speed is not None:
+            lines.append(f"surge_speed = {self.speed!r}")
+        lines += ["", "[model]", f"# a = {self.a!r} 1/rad, b = {self.b!r} 1/s, "
+                  f"alpha = {self.alpha!r}"]
+        lines += [f"{k} = {float(getattr(self, k))!r}" for k in ("Iz", "N_rdot", "N_r", "N_rr",
+                                                                   "u_max", "u_min")]
+        if self.actuator is not None:
+            lines += ["", *self.actuator.toml_lines()]
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            Path(path).write_text(text, encoding="utf-8")
+        return text
 
     # ------------------------------------------------------------------ dynamics
     def f(self, r: Any, u: Any, d: Any = 0.0) -> Any:
@@ -391,12 +488,16 @@ class YawModel:
         return replace(self, u_max=self.u_max * k, u_min=self.u_min * k)
 
     def mirrored(self) -> YawModel:
-        """The model seen with ``r -> -r``, ``u -> -u``: torque bounds swapped and negated."""
-        return replace(self, u_max=-self.u_min, u_min=-self.u_max)
+        """The model seen with ``r -> -r``, ``u -> -u``: torque bounds swapped and negated (an
+        actuator's sign flipped too, so that a command means the same thing)."""
+        act = self.actuator
+        return replace(self, u_max=-self.u_min, u_min=-self.u_max,
+                       actuator=None if act is None else act.replace(sign=-act.sign))
 
 
 # ---------------------------------------------------------------------------- vehicle files
-_TOP_KEYS = frozenset({"name", "description", "source", "commit", "surge_speed", "model"})
+_TOP_KEYS = frozenset({"name", "description", "source", "commit", "surge_speed", "model",
+                       "actuator"})
 _HYDRO = frozenset({"Iz", "N_rdot", "N_r", "N_rr"})
 _REDUCED = frozenset({"a", "b", "alpha"})
 _BOUNDS = frozenset({"u_max", "u_min"})

@@ -9,7 +9,7 @@ The controller knows an estimated :class:`~tot_closedform.model.YawModel` (``alp
 estimates by a constant offset or a sinusoidal variation (:class:`ParameterVariation`), an
 external torque ``d(t)`` (:class:`Disturbance`, paper Section 5: ``4 sin(5 t)`` N m from 10 s
 to 15 s), the actuator saturation at the true torque bounds ``[u_min, u_max]`` and, optionally,
-actuator dynamics (:class:`~tot_control.plants.Actuator`). :class:`Plant` implements the plant
+actuator dynamics (:class:`tot_closedform.Actuator`). :class:`Plant` implements the plant
 protocol of :mod:`tot_control.plants` (``docs/control.md``). Measurement noise is added by the
 simulator.
 """
@@ -27,7 +27,7 @@ from tot_closedform.dynamics import holding_torque, yaw_acceleration
 from tot_closedform.errors import InvalidParameterError, check_finite
 from tot_closedform.model import YawModel
 
-from .plants import Actuator, is_symbolic
+from .plants import Actuator, _check_actuator, actuator_rhs, is_symbolic
 
 __all__ = ["ParameterVariation", "Disturbance", "Plant", "corner_plants"]
 
@@ -194,8 +194,7 @@ class Plant:
     def __post_init__(self) -> None:
         if not isinstance(self.nominal, YawModel):
             raise InvalidParameterError("nominal", self.nominal, "a YawModel")
-        if self.actuator is not None and not isinstance(self.actuator, Actuator):
-            raise InvalidParameterError("actuator", self.actuator, "an Actuator or None")
+        _check_actuator(self.actuator)
         if self.alpha.max_relative >= 1.0:
             raise InvalidParameterError("alpha", self.alpha, "a variation with |offset| + "
                                         "amplitude < 1 (alpha must stay positive)")
@@ -277,7 +276,8 @@ class Plant:
         if self.actuator is None:
             return [r, yaw_acceleration(r, u, a, b, al, d)]
         tq = x[2]
-        return [r, yaw_acceleration(r, tq, a, b, al, d), self.actuator.derivative(tq, u)]
+        return [r, yaw_acceleration(r, tq, a, b, al, d),
+                actuator_rhs(self.actuator, tq, self.actuator.to_input(u))]
 
     def bounds(self) -> tuple[float, float, float, float]:
         """The eq. 46 bounds this plant satisfies: ``(Omega, D, Delta_a, Delta_b)``.

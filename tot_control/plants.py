@@ -44,8 +44,8 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import casadi as ca
-import numpy as np
 
+from tot_closedform.actuator import Actuator
 from tot_closedform.errors import InvalidParameterError, check_finite
 
 __all__ = ["Actuator", "CallablePlant", "ControlledPlant", "VehiclePlant", "is_symbolic"]
@@ -54,11 +54,6 @@ __all__ = ["Actuator", "CallablePlant", "ControlledPlant", "VehiclePlant", "is_s
 def is_symbolic(x: Any) -> bool:
     """True for CasADi symbols and expressions (``SX``, ``MX``, ``DM`` scalars included)."""
     return isinstance(x, ca.SX | ca.MX | ca.DM)
-
-
-def _fn(x: Any, name: str) -> Callable[[Any], Any]:
-    """``casadi.<name>`` for symbolic ``x``, ``numpy.<name>`` otherwise."""
-    return getattr(ca, name) if is_symbolic(x) else getattr(np, name)
 
 
 @runtime_checkable
@@ -78,46 +73,35 @@ class ControlledPlant(Protocol):
         ...
 
 
-@dataclass(frozen=True)
-class Actuator:
-    """First-order actuator with a rate limit: ``y' = clip((u - y)/T, -R, R)``.
+RATE_LIMIT_LAG = 2e-3
+"""Time constant (s) that realises a pure rate limit (an actuator without a lag) as the limit of
+a short lag in the closed-loop simulator: it trails an exact ramp by at most ``rate * 2 ms``."""
 
-    ``y`` is the actuator's position (the fin angle, or the delivered torque), ``u`` the
-    (clipped) command, ``T`` the lag and ``R`` the rate limit, in the plant's input units. A
-    pure rate limiter is the limit of a short lag: give a ``T`` of a few integration steps
-    (the simulator refuses an integration step longer than ``T``: explicit RK4 would be
-    unstable).
 
-    Parameters
-    ----------
-    time_constant : float
-        Lag ``T`` (s), ``> 0``.
-    rate_limit : float
-        ``R`` (input units per s), ``> 0``; ``inf`` (default) for none.
-    """
+def _check_actuator(act: Any) -> Actuator | None:
+    if act is None:
+        return None
+    if not isinstance(act, Actuator):
+        raise InvalidParameterError("actuator", act, "a tot_closedform.Actuator or None")
+    if act.delay != 0.0:
+        raise InvalidParameterError(
+            "actuator.delay", act.delay, "0 s in tot_control's plants",
+            detail="the closed-loop simulator does not carry a dead time yet")
+    return act
 
-    time_constant: float
-    rate_limit: float = math.inf
 
-    def __post_init__(self) -> None:
-        T = check_finite("time_constant", self.time_constant)
-        if not T > 0.0:
-            raise InvalidParameterError("time_constant", self.time_constant, "> 0 s")
-        R = float(self.rate_limit)
-        if math.isnan(R) or not R > 0.0:
-            raise InvalidParameterError("rate_limit", self.rate_limit, "> 0 (inf for none)")
-        object.__setattr__(self, "time_constant", T)
-        object.__setattr__(self, "rate_limit", R)
+def actuator_rhs(act: Actuator, y: Any, target: Any) -> Any:
+    """``y'`` of a plant's actuator state ``y`` driven to ``target``, a pure rate limit
+    realised as a :data:`RATE_LIMIT_LAG` lag (``Actuator.derivative``)."""
+    return act.derivative(y, target, min_lag=RATE_LIMIT_LAG)
 
-    def derivative(self, y: Any, u: Any) -> Any:
-        """``y'`` (input units per s) for position ``y`` and command ``u``; any backend."""
-        v = (u - y) / self.time_constant
-        if math.isinf(self.rate_limit):
-            return v
-        R = self.rate_limit
-        if is_symbolic(v):
-            return ca.fmin(ca.fmax(v, -R), R)
-        return np.clip(v, -R, R)
+
+def actuator_lag(act: Actuator | None) -> float | None:
+    """The time constant (s) an explicit integrator must resolve for this actuator (its lag,
+    or :data:`RATE_LIMIT_LAG` for a pure rate limit); None without an actuator state."""
+    if act is None or not act.has_state:
+        return None
+    return max(act.time_constant, RATE_LIMIT_LAG)
 
 
 @dataclass(frozen=True)
@@ -147,8 +131,9 @@ class CallablePlant:
         Actuator limits (input units), ``u_min < u_max``.
     psi_index, r_index : int
         Indices of the heading (rad) and the yaw rate (rad/s) in the state.
-    actuator : Actuator, optional
-        Actuator dynamics; then the state gets one more component, ``"actuator"`` (last).
+    actuator : tot_closedform.Actuator, optional
+        Actuator dynamics (lag, rate limit, sign: the position follows ``sign x u``); then the
+        state gets one more component, ``"actuator"`` (last).
     initial : callable, optional
         ``initial(psi0, r0) -> x0`` (the plant's own state); default: zeros with ``psi0`` and
         ``r0`` at their indices.
@@ -182,8 +167,7 @@ class CallablePlant:
         hi = check_finite("u_max", self.u_max)
         if not lo < hi:
             raise InvalidParameterError("u_max", self.u_max, f"> u_min = {lo}")
-        if self.actuator is not None and not isinstance(self.actuator, Actuator):
-            raise InvalidParameterError("actuator", self.actuator, "an Actuator or None")
+        _check_actuator(self.actuator)
         object.__setattr__(self, "u_min", lo)
         object.__setattr__(self, "u_max", hi)
         object.__setattr__(self, "_n", n)
@@ -213,36 +197,38 @@ class CallablePlant:
         if self.actuator is None:
             return list(self.f(t, x, u))
         y = x[n]
-        return [*self.f(t, x[:n], y), self.actuator.derivative(y, u)]
-
-
-_RATE_LIMIT_LAG = 2e-3
-"""Time constant (s) that realises a pure rudder rate limit (no fin lag) as the limit of a short
-lag: it trails an exact ramp by at most ``rate * 2 ms`` in angle."""
+        return [*self.f(t, x[:n], y), actuator_rhs(self.actuator, y, self.actuator.to_input(u))]
 
 
 @dataclass(frozen=True)
 class VehiclePlant:
     """The coupled surge-sway-yaw vehicle of :mod:`tot_vehicle` as a plant (rudder in, heading
-    and rate out), with the vehicle's fin lag and rudder rate limit.
+    and rate out), behind the vehicle's actuator.
 
-    State ``(u, v, r, psi, x, y)`` and, when the vehicle has an actuator (``T_delta`` or
-    ``delta_rate_max``), the rudder angle ``delta`` (``docs/vehicle.md`` for the dynamics,
+    State ``(surge, v, r, psi, x, y)`` and, when the vehicle's actuator has a state (a lag or a
+    rate limit), the rudder angle ``delta`` (``docs/vehicle.md`` for the dynamics,
     :func:`tot_vehicle.dynamics.derivatives`). The rudder follows
-    ``delta' = clip((delta_c - delta)/T_delta, -delta_rate_max, delta_rate_max)``; a rate limit
-    without a lag is realised with a 2 ms lag (it trails the exact ramp by ``2 ms`` times the
-    rate).
+    ``delta' = clip((delta_c - delta)/T, -R, R)`` (:class:`tot_closedform.Actuator`); a rate
+    limit without a lag is realised with a :data:`RATE_LIMIT_LAG` lag (it trails the exact
+    ramp by ``2 ms`` times the rate).
 
-    The command is in the input units of the controller's model: ``input="rudder"`` (rad, in
-    the turning sense of :func:`tot_vehicle.reduce`: ``delta = sign(N_uud) u``) or
-    ``input="moment"`` (N m: ``delta = u / (N_uud U0^2)``); ``rudder_per_input`` overrides the
-    factor. :meth:`for_model` takes both from a :class:`tot_vehicle.ReducedYawModel`.
+    The command's meaning is set by ``input``:
+
+    - ``"command"``: the vehicle's own command (what its fin servo takes): the rudder goes to
+      ``sign x command`` (the actuator's sign), within the actuator's command limits (or
+      ``+-delta_max``);
+    - ``"rudder"``: a rudder angle in the turning sense of :func:`tot_vehicle.reduce`
+      (``delta = sign(N_uud) u``, rad);
+    - ``"moment"``: a yaw moment (N m: ``delta = u / (N_uud U0^2)``).
+
+    ``rudder_per_input`` overrides the factor of ``"rudder"`` and ``"moment"``.
+    :meth:`for_model` takes both from a :class:`tot_vehicle.ReducedYawModel`.
 
     Parameters
     ----------
     vehicle : tot_vehicle.Vehicle
         The coupled vehicle.
-    input : {"rudder", "moment"}
+    input : {"rudder", "moment", "command"}
         What the command is.
     rudder_per_input : float, optional
         ``delta_c = rudder_per_input * u``; default from ``input`` as above.
@@ -259,9 +245,15 @@ class VehiclePlant:
         v = self.vehicle
         if not isinstance(v, Vehicle):
             raise InvalidParameterError("vehicle", v, "a tot_vehicle.Vehicle")
-        if self.input not in ("rudder", "moment"):
-            raise InvalidParameterError("input", self.input, "'rudder' or 'moment'")
-        if self.rudder_per_input is None:
+        if self.input not in ("rudder", "moment", "command"):
+            raise InvalidParameterError("input", self.input, "'rudder', 'moment' or 'command'")
+        if self.input == "command":
+            if self.rudder_per_input is not None:
+                raise InvalidParameterError("rudder_per_input", self.rudder_per_input,
+                                            "None with input='command' (the vehicle's "
+                                            "actuator sign maps the command)")
+            per = float(v.rudder_sign)
+        elif self.rudder_per_input is None:
             per = (math.copysign(1.0, v.N_uud) if self.input == "rudder"
                    else 1.0 / (v.N_uud * v.U0 * v.U0))
         else:
@@ -269,10 +261,9 @@ class VehiclePlant:
             if per == 0.0:
                 raise InvalidParameterError("rudder_per_input", per, "!= 0")
         object.__setattr__(self, "rudder_per_input", per)
-        act = None
-        if v.has_rudder_state:
-            T = v.T_delta if v.T_delta is not None else _RATE_LIMIT_LAG
-            act = Actuator(T, math.inf if v.delta_rate_max is None else v.delta_rate_max)
+        act = v.actuator if v.has_rudder_state else None
+        if v.actuator is not None and v.actuator.delay != 0.0:
+            _check_actuator(v.actuator)
         object.__setattr__(self, "actuator", act)
 
     @classmethod
@@ -288,17 +279,26 @@ class VehiclePlant:
 
     @property
     def state_names(self) -> tuple[str, ...]:
-        base = ("u", "v", "r", "psi", "x", "y")
+        base = ("surge", "v", "r", "psi", "x", "y")
         return base + ("delta",) if self.actuator is not None else base
 
     @property
     def u_max(self) -> float:
-        """Largest command (input units): the rudder limit in the model's input."""
-        return self.vehicle.delta_max / abs(self.rudder_per_input)
+        """Largest command (input units): the rudder limit in the model's input (the
+        actuator's command limit for ``input="command"``)."""
+        return self._bounds()[1]
 
     @property
     def u_min(self) -> float:
-        return -self.u_max
+        """Smallest command (input units)."""
+        return self._bounds()[0]
+
+    def _bounds(self) -> tuple[float, float]:
+        v = self.vehicle
+        if self.input == "command" and v.actuator is not None:
+            return v.actuator.command_bounds(-v.delta_max, v.delta_max)
+        m = v.delta_max / abs(self.rudder_per_input)
+        return -m, m
 
     def initial_state(self, psi0: float, r0: float) -> list[float]:
         """Straight running at ``U0`` on heading ``psi0`` (rad) with yaw rate ``r0`` (rad/s),
@@ -322,5 +322,5 @@ class VehiclePlant:
         d = self.rudder(x, u)
         out = list(derivatives(x[0], x[1], x[2], x[3], d, self.vehicle))
         if self.actuator is not None:
-            out.append(self.actuator.derivative(d, self.rudder_per_input * u))
+            out.append(actuator_rhs(self.actuator, d, self.rudder_per_input * u))
         return out

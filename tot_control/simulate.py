@@ -794,6 +794,9 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
 
 def _fastest_lag(plant: Any) -> float | None:
     """The shortest actuator time constant (s) the plant declares, if any."""
+    from tot_closedform.actuator import Actuator
+
+    from .plants import actuator_lag
+
     act = getattr(plant, "actuator", None)
-    T = getattr(act, "time_constant", None)
-    return float(T) if T is not None else None
+    return actuator_lag(act) if isinstance(act, Actuator) else None

@@ -298,13 +298,13 @@ def input_kind_of(plant: Any) -> str:
     """What a plant's input is for a log: ``"rudder"`` for a vehicle driven by its rudder, else
     the plant's ``input_kind`` attribute, else ``"torque"``."""
     if isinstance(plant, VehiclePlant):
-        return "rudder" if plant.input == "rudder" else "torque"
+        return "torque" if plant.input == "moment" else "rudder"
     return str(getattr(plant, "input_kind", "torque"))
 
 
 #: Extra log columns of state components (name -> column header) where the state name would
 #: read as another column (``u``, ``delta``) or needs a unit; other names get ``[-]``.
-_STATE_COLUMNS = {"u": "surge [m/s]", "v": "v [m/s]", "x": "x [m]", "y": "y [m]",
+_STATE_COLUMNS = {"surge": "surge [m/s]", "v": "v [m/s]", "x": "x [m]", "y": "y [m]",
                   "delta": "delta_actual [rad]", "torque": "torque_actual [N m]"}
 
 
@@ -459,10 +459,10 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
     vel: dict[str, np.ndarray] = {}
     if isinstance(p, VehiclePlant):
         names = tuple(p.state_names)
-        for key, state, sd in (("v", "v", noise_v), ("surge", "u", noise_surge)):
+        for key, state, sd in (("v", "v", noise_v), ("surge", "surge", noise_surge)):
             col = X[:, names.index(state)].copy()
             vel[key] = col + sd * rng.standard_normal(n) if sd > 0.0 else col
-        columns = [(i, c) for i, c in columns if names[i] not in ("u", "v")]
+        columns = [(i, c) for i, c in columns if names[i] not in ("surge", "v")]
         noise = (f"noise psi {noise_psi:g} rad, r {noise_r:g} rad/s, v {noise_v:g} m/s, "
                  f"surge {noise_surge:g} m/s")
     else:

@@ -559,7 +559,7 @@ def _simulate(vehicle: Vehicle, d: _Data, x0: np.ndarray) -> FittedVehicleTrajec
     sched = [(float(d.t[k]), float(d.delta[k])) for k in keep]
     sim = plain.simulate(sched, float(d.t[-1]), x0=[float(q) for q in x0], schedule="times")
     st = sim.at(d.t)
-    arr = np.vstack([st.u, st.v, st.r, st.psi])
+    arr = np.vstack([st.surge, st.v, st.r, st.psi])
     if not np.all(np.isfinite(arr)):
         raise DivergenceError("the re-simulation of the fitted vehicle is not finite")
     return FittedVehicleTrajectory(simulation=sim, t_start=d.t0, sample_times=d.t,

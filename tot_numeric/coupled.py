@@ -126,7 +126,7 @@ class CoupledTurnResult(ManoeuvreResult):
     psi0, psi3 : float
         Start and target heading (rad).
     terminal : {"straight", "heading"}
-    t, u, v, r, psi, x, y, delta : ndarray
+    t, surge, v, r, psi, x, y, delta : ndarray
         The independent re-integration of the returned rudder schedule on its recording grid
         (s, m/s, m/s, rad/s, rad, m, m, rad).
     collocation_duration : float
@@ -140,7 +140,7 @@ class CoupledTurnResult(ManoeuvreResult):
     psi3: float
     terminal: str
     t: np.ndarray
-    u: np.ndarray
+    surge: np.ndarray
     v: np.ndarray
     r: np.ndarray
     psi: np.ndarray
@@ -268,7 +268,7 @@ def _check_reversible(vehicle: Vehicle) -> None:
                                  output_dt=t_long / 8).final
             if own.r > 1e-6:
                 back = -math.copysign(plain.delta_max, plain.N_uud)  # the rudder towards -r
-                f = plain.simulate(back, t_long, x0=(own.u, own.v, own.r, 0.0),
+                f = plain.simulate(back, t_long, x0=(own.surge, own.v, own.r, 0.0),
                                    output_dt=t_long / 8).final
                 rates = (own.r, f.r)
         _REVERSIBLE[key] = rates
@@ -483,7 +483,7 @@ class _Collocation:
         N, d, nz = self.N, self.d, self.nz
         tn = self.node_times(T_guess)
         st = sim.at(np.clip(np.append(tn, T_guess), 0.0, sim.t_end))
-        Z = np.vstack([st.u, st.v, st.r, st.psi, st.delta])[:nz]
+        Z = np.vstack([st.surge, st.v, st.r, st.psi, st.delta])[:nz]
         x0 = np.zeros(self.n_x)
         x0[0] = T_guess
         x0[self._iX:self._iXN] = Z[:, :-1].T.ravel()
@@ -1069,7 +1069,7 @@ def _recorded(sim: Simulation, times: np.ndarray, right: bool) -> VehicleState:
             return sim.at(times)
         idx.append(k)
     ii = np.array(idx)
-    return VehicleState(sim.u[ii], sim.v[ii], sim.r[ii], sim.psi[ii], sim.x[ii], sim.y[ii],
+    return VehicleState(sim.surge[ii], sim.v[ii], sim.r[ii], sim.psi[ii], sim.x[ii], sim.y[ii],
                         sim.delta[ii])
 
 
@@ -1080,10 +1080,10 @@ def _result(req: _Request, structure: tuple[str, ...], durations: np.ndarray, *,
             ) -> CoupledTurnResult:
     if sim is None or not len(durations):
         empty = np.zeros(0)
-        arrays = dict(t=empty, u=empty, v=empty, r=empty, psi=empty, x=empty, y=empty,
+        arrays = dict(t=empty, surge=empty, v=empty, r=empty, psi=empty, x=empty, y=empty,
                       delta=empty)
         if sim is not None:
-            arrays = dict(t=sim.t, u=sim.u, v=sim.v, r=sim.r, psi=sim.psi, x=sim.x, y=sim.y,
+            arrays = dict(t=sim.t, surge=sim.surge, v=sim.v, r=sim.r, psi=sim.psi, x=sim.x, y=sim.y,
                           delta=sim.delta)
         phases: tuple[TurnPhase, ...] = ()
         if sim is None:  # no trajectory: nothing to describe (the message says what was tried)
@@ -1092,7 +1092,7 @@ def _result(req: _Request, structure: tuple[str, ...], durations: np.ndarray, *,
             duration = float(np.sum(durations)) if len(durations) else float("nan")
         sw: tuple[float, ...] = ()
     else:
-        arrays = dict(t=sim.t, u=sim.u, v=sim.v, r=sim.r, psi=sim.psi, x=sim.x, y=sim.y,
+        arrays = dict(t=sim.t, surge=sim.surge, v=sim.v, r=sim.r, psi=sim.psi, x=sim.x, y=sim.y,
                       delta=sim.delta)
         phases = _phases(req, structure, durations, sim)
         duration = float(np.sum(durations))

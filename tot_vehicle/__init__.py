@@ -15,6 +15,8 @@ See ``docs/vehicle.md``.
 The minimum-time turn on this model is :func:`tot_numeric.solve_min_time_turn`.
 """
 
+from tot_closedform.actuator import Actuator
+
 from .card import ManoeuvringCard, SteadyTurn, manoeuvring_card, steady_turn
 from .dynamics import COEFFICIENT_NAMES, PARAMETER_NAMES, body_accelerations, derivatives
 from .model import PRESET_DIR, Vehicle, VehicleState, preset_names
@@ -22,6 +24,7 @@ from .reduce import METHODS, ReducedYawModel, reduce
 from .simulate import DEFAULT_SAMPLE_TIME, Simulation, simulate
 
 __all__ = [
+    "Actuator",
     "COEFFICIENT_NAMES",
     "DEFAULT_SAMPLE_TIME",
     "METHODS",

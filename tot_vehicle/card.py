@@ -40,10 +40,10 @@ class SteadyTurn:
     ----------
     delta : float
         Rudder angle (rad).
-    u, v, r : float
+    surge, v, r : float
         Surge (m/s), sway (m/s) and yaw rate (rad/s) of the turn.
     speed : float
-        ``sqrt(u^2 + v^2)`` (m/s).
+        ``sqrt(surge^2 + v^2)`` (m/s).
     radius : float
         Turning radius ``speed / |r|`` (m); ``inf`` for straight running.
     sideslip : float
@@ -63,7 +63,7 @@ class SteadyTurn:
     """
 
     delta: float
-    u: float
+    surge: float
     v: float
     r: float
     speed: float
@@ -111,7 +111,7 @@ class ManoeuvringCard:
         out = []
         for s in self.turns + ((self.zero_rudder_turn,) if self.zero_rudder_turn else ()):
             out.append({"delta_deg": math.degrees(s.delta), "r_deg_s": math.degrees(s.r),
-                        "v_m_s": s.v, "u_m_s": s.u, "speed_m_s": s.speed,
+                        "v_m_s": s.v, "u_m_s": s.surge, "speed_m_s": s.speed,
                         "radius_m": s.radius, "sideslip_deg": math.degrees(s.sideslip),
                         "stable": s.stable, "simulation_miss": s.simulation_miss})
         return out
@@ -155,7 +155,7 @@ def _solve(vehicle: Vehicle, delta: float, guess: np.ndarray) -> SteadyTurn:
     ev = ev[np.argsort(ev.real)]
     u, v, r = (float(q) for q in sol)
     speed = math.hypot(u, v)
-    return SteadyTurn(delta=float(delta), u=u, v=v, r=r, speed=speed,
+    return SteadyTurn(delta=float(delta), surge=u, v=v, r=r, speed=speed,
                       radius=math.inf if r == 0.0 else speed / abs(r),
                       sideslip=math.atan2(v, u), eigenvalues=ev,
                       stable=bool(np.all(ev.real < 0.0)), residual=res)
@@ -166,7 +166,7 @@ def _simulated(vehicle: Vehicle, delta: float, t_long: float) -> np.ndarray:
 
     plain = vehicle.replace(delta_rate_max=None, T_delta=None)
     f = simulate(plain, delta, t_long, output_dt=t_long / 16.0).final
-    return np.array([f.u, f.v, f.r])
+    return np.array([f.surge, f.v, f.r])
 
 
 def steady_turn(vehicle: Vehicle, delta: float, guess: Any = None, check: bool = True,
@@ -206,7 +206,7 @@ def steady_turn(vehicle: Vehicle, delta: float, guess: Any = None, check: bool =
         except ConvergenceError:
             turn = _solve(vehicle, delta, _simulated(vehicle, delta, 0.25 * t_long))
     if sim is not None:
-        miss = float(np.max(np.abs(sim - [turn.u, turn.v, turn.r])))
+        miss = float(np.max(np.abs(sim - [turn.surge, turn.v, turn.r])))
         turn = _with_check(turn, miss, t_long)
     return turn
 
@@ -267,15 +267,15 @@ def manoeuvring_card(vehicle: Vehicle, deltas: Any = None, check: bool = True) -
             turn = _solve(vehicle, d, g)
             if check:
                 sim = _simulated(vehicle, d, t_long)
-                turn = _with_check(turn, float(np.max(np.abs(sim - [turn.u, turn.v, turn.r]))),
+                turn = _with_check(turn, float(np.max(np.abs(sim - [turn.surge, turn.v, turn.r]))),
                                    t_long)
             found[i] = turn
-        prev[s] = np.array([found[i].u, found[i].v, found[i].r])
+        prev[s] = np.array([found[i].surge, found[i].v, found[i].r])
     zero = None
     if not stable and prev:
         smallest = min(found.values(), key=lambda t: abs(t.delta))
         try:
-            zero = _solve(vehicle, 0.0, np.array([smallest.u, smallest.v, smallest.r]))
+            zero = _solve(vehicle, 0.0, np.array([smallest.surge, smallest.v, smallest.r]))
         except ConvergenceError:
             zero = None
         if zero is not None and abs(zero.r) < 1e-9:

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from tot_closedform.actuator import Actuator
 from tot_closedform.errors import InvalidFileError, InvalidParameterError, check_finite
 
 from .dynamics import COEFFICIENT_NAMES, PARAMETER_NAMES, derivatives, mass_matrix
@@ -47,7 +48,7 @@ _SIGN_RULES: dict[str, tuple[Any, str]] = {
 class VehicleState(NamedTuple):
     """State of the coupled vehicle (floats, or arrays from a simulation's ``at``)."""
 
-    u: Any
+    surge: Any
     """Surge velocity (m/s)."""
     v: Any = 0.0
     """Sway velocity (m/s)."""
@@ -89,10 +90,11 @@ class Vehicle:
     X_prop : float or None
         Constant trim thrust (N); ``None`` (default) gives ``-X_uu U0|U0|``, straight running
         at ``U0``. The speed falls in a turn.
-    delta_rate_max : float or None
-        Rudder rate limit (rad/s), ``None`` for none.
-    T_delta : float or None
-        First-order fin lag (s), ``None`` for none (the rudder follows its command at once).
+    actuator : tot_closedform.Actuator or None
+        The fin between the rudder command and the rudder angle ``delta``: its sign (the angle
+        is ``sign`` x the command), lag, rate limit (rad/s) and delay; command limits, when
+        given, must not exceed ``delta_max``. ``None`` (default): the rudder follows its
+        command at once (``docs/vehicle.md``, "The actuator").
     name, source, description : str
         Label, provenance of the numbers (publication, repository and commit) and a summary.
     """
@@ -121,8 +123,7 @@ class Vehicle:
     U0: float
     delta_max: float
     X_prop: float | None = None
-    delta_rate_max: float | None = None
-    T_delta: float | None = None
+    actuator: Actuator | None = None
     name: str = ""
     source: str = field(default="", repr=False)
     description: str = field(default="", repr=False)
@@ -166,13 +167,16 @@ class Vehicle:
             if not xp > 0.0:
                 raise InvalidParameterError("X_prop", xp, "> 0 N (trim thrust)")
             object.__setattr__(self, "X_prop", xp)
-        for n, unit in (("delta_rate_max", "rad/s"), ("T_delta", "s")):
-            val = getattr(self, n)
-            if val is not None:
-                val = check_finite(n, val)
-                if not val > 0.0:
-                    raise InvalidParameterError(n, val, f"None or > 0 {unit}")
-                object.__setattr__(self, n, val)
+        act = self.actuator
+        if act is not None:
+            if not isinstance(act, Actuator):
+                raise InvalidParameterError("actuator", act, "a tot_closedform.Actuator or None")
+            ib = act.input_bounds()
+            if ib is not None and (ib[0] < -self.delta_max * (1 + 1e-12)
+                                   or ib[1] > self.delta_max * (1 + 1e-12)):
+                raise InvalidParameterError(
+                    "actuator", act.describe(), f"command limits within delta_max = "
+                    f"{self.delta_max!r} rad (the rudder's travel)")
         object.__setattr__(self, "name", str(self.name))
 
     # ------------------------------------------------------------------ constructors
@@ -209,14 +213,24 @@ class Vehicle:
         """Build from the mapping of a vehicle file: top-level ``name``, ``description``,
         ``source`` (strings), a ``[coefficients]`` table with every one of
         :data:`~tot_vehicle.dynamics.COEFFICIENT_NAMES` and an ``[operating]`` table with
-        ``U0`` (m/s), ``delta_max_deg`` (deg) and optionally ``X_prop`` (N),
-        ``delta_rate_max_deg_s`` (deg/s), ``T_delta`` (s)."""
+        ``U0`` (m/s), ``delta_max_deg`` (deg) and optionally ``X_prop`` (N), and optionally an
+        ``[actuator]`` table (:meth:`tot_closedform.Actuator.from_mapping`, SI units: ``sign``,
+        ``time_constant`` (s), ``rate_limit`` (rad/s), ``delay`` (s), ``command_min``,
+        ``command_max`` (rad)). Files of the earlier format, with ``delta_rate_max_deg_s``
+        (deg/s) and ``T_delta`` (s) in ``[operating]``, still load (as that actuator)."""
         def bad(key: str, value: Any, allowed: str) -> InvalidFileError:
             return InvalidFileError(key, value, allowed, source=source)
 
         if not isinstance(data, dict):
             raise bad("file", type(data).__name__, "a TOML table")
-        top = {"name", "description", "source", "coefficients", "operating"}
+        if "model" in data and "coefficients" not in data:
+            raise InvalidFileError(
+                "model", None, "", source=source,
+                message="this is a yaw-model file (it has a [model] table), not a coupled-"
+                "vehicle file: read it with tot_closedform.load_vehicle or "
+                "YawModel.from_toml (the tot-bench option --vehicle); a coupled-vehicle file "
+                "has [coefficients] and [operating] tables")
+        top = {"name", "description", "source", "coefficients", "operating", "actuator"}
         for k in data:
             if k not in top:
                 raise bad(k, data[k], f"a key among {sorted(top)} (unknown key)")
@@ -266,6 +280,23 @@ class Vehicle:
         for k, scale in {**required, **optional}.items():
             if k in oper:
                 kw[names[k]] = number(oper, "operating", k) * scale
+        legacy = {k: kw.pop(k) for k in ("delta_rate_max", "T_delta") if k in kw}
+        if "actuator" in data:
+            if legacy:
+                raise bad("actuator", "[actuator] with " + ", ".join(
+                    f"operating.{file_key[k]}" for k in legacy),
+                    "either an [actuator] table or the earlier operating keys, not both")
+            kw["actuator"] = Actuator.from_mapping(data["actuator"], source=source)
+        elif legacy:
+            for k, val in legacy.items():
+                if not val > 0.0:
+                    fk = file_key[k]
+                    raise InvalidParameterError(
+                        f"operating.{fk}", val / {**required, **optional}[fk],
+                        _file_units(fk, f"> 0 {'s' if k == 'T_delta' else 'rad/s'}"),
+                        source=source)
+            kw["actuator"] = Actuator(time_constant=legacy.get("T_delta", 0.0),
+                                      rate_limit=legacy.get("delta_rate_max"))
         try:
             return cls(**kw, **strings)
         except InvalidParameterError as exc:
@@ -296,18 +327,23 @@ class Vehicle:
         lines += ["", "[operating]", f"U0 = {self.U0!r}",
                   f"delta_max_deg = {math.degrees(self.delta_max)!r}",
                   f"X_prop = {float(self.X_prop)!r}"]
-        if self.delta_rate_max is not None:
-            lines.append(f"delta_rate_max_deg_s = {math.degrees(self.delta_rate_max)!r}")
-        if self.T_delta is not None:
-            lines.append(f"T_delta = {self.T_delta!r}")
+        if self.actuator is not None:
+            lines += ["", *self.actuator.toml_lines()]
         return "\n".join(lines) + "\n"
 
     # ------------------------------------------------------------------ derived numbers
     def replace(self, **changes: Any) -> Vehicle:
         """A copy with some fields changed (validated again). ``X_prop`` is recomputed from the
-        new ``U0``/``X_uu`` unless given."""
+        new ``U0``/``X_uu`` unless given. ``T_delta`` (s) and ``delta_rate_max`` (rad/s) are
+        accepted as shorthands for the actuator's ``time_constant`` and ``rate_limit``
+        (``None``: none), the rest of the actuator kept."""
         if "X_prop" not in changes and ({"U0", "X_uu"} & changes.keys()):
             changes["X_prop"] = None
+        short = {k: changes.pop(k) for k in ("T_delta", "delta_rate_max") if k in changes}
+        if short:
+            base = changes.get("actuator", self.actuator) or Actuator()
+            act = _actuator_with(base, **short)
+            changes["actuator"] = None if act == Actuator() else act
         return replace(self, **changes)
 
     def parameter_vector(self) -> np.ndarray:
@@ -324,7 +360,23 @@ class Vehicle:
     @property
     def has_rudder_state(self) -> bool:
         """True when the rudder is a state (a rate limit or a fin lag is set)."""
-        return self.delta_rate_max is not None or self.T_delta is not None
+        return self.actuator is not None and self.actuator.has_state
+
+    @property
+    def T_delta(self) -> float | None:
+        """The fin lag (s): the actuator's ``time_constant``, ``None`` for none."""
+        act = self.actuator
+        return None if act is None or act.time_constant == 0.0 else act.time_constant
+
+    @property
+    def delta_rate_max(self) -> float | None:
+        """The rudder rate limit (rad/s): the actuator's ``rate_limit``, ``None`` for none."""
+        return None if self.actuator is None else self.actuator.rate_limit
+
+    @property
+    def rudder_sign(self) -> int:
+        """The actuator's sign (the rudder angle is ``sign`` x the command); +1 without one."""
+        return 1 if self.actuator is None else self.actuator.sign
 
     @property
     def trim_speed(self) -> float:
@@ -391,13 +443,44 @@ class Vehicle:
         return manoeuvring_card(self, deltas, **kwargs)
 
     def with_actuator(self, delta_rate_max: float | None = None,
-                      T_delta: float | None = None) -> Vehicle:
-        """The same vehicle with the given rudder rate limit (rad/s) and fin lag (s)."""
+                      T_delta: float | None = None, *,
+                      actuator: Actuator | None = None) -> Vehicle:
+        """The same vehicle with the given rudder rate limit (rad/s) and fin lag (s) (the rest
+        of the actuator kept), or with ``actuator`` as a whole (then the other two must be
+        ``None``)."""
+        if actuator is not None:
+            if delta_rate_max is not None or T_delta is not None:
+                raise InvalidParameterError("actuator", actuator.describe(), "alone (or "
+                                            "delta_rate_max and T_delta without it)")
+            return self.replace(actuator=actuator)
         return self.replace(delta_rate_max=delta_rate_max, T_delta=T_delta)
 
     def describe(self) -> dict[str, Any]:
         """All fields as a plain dict (for JSON reports)."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["actuator"] = None if self.actuator is None else self.actuator.to_mapping()
+        return out
+
+
+def _actuator_with(base: Actuator, **short: Any) -> Actuator:
+    """``base`` with the shorthands ``T_delta`` (s, None: 0) and ``delta_rate_max`` (rad/s)
+    applied, each validated under its own name."""
+    kw: dict[str, Any] = {}
+    if "T_delta" in short:
+        T = short["T_delta"]
+        if T is not None:
+            T = check_finite("T_delta", T)
+            if not T > 0.0:
+                raise InvalidParameterError("T_delta", T, "None or > 0 s")
+        kw["time_constant"] = 0.0 if T is None else T
+    if "delta_rate_max" in short:
+        R = short["delta_rate_max"]
+        if R is not None:
+            R = check_finite("delta_rate_max", R)
+            if not R > 0.0:
+                raise InvalidParameterError("delta_rate_max", R, "None or > 0 rad/s")
+        kw["rate_limit"] = R
+    return base.replace(**kw)
 
 
 def _file_units(file_key: str, allowed: str) -> str:

@@ -13,9 +13,13 @@ hands over to the fin lag. Those instants are known in closed form for a constan
 - both: ``delta' = sat((sat(command) - delta) / T, R)``: a ramp at ``+-R`` while
   ``|command - delta| > T R``, then the lag.
 
+The vehicle's actuator (:class:`tot_closedform.Actuator`) maps a command ``c`` to the rudder's
+target ``sign x sat(c)`` (``sat``: its command limits, or ``+-delta_max``), applied ``delay``
+seconds later; every instant a delayed command takes effect is a restart too.
+
 A feedback law ``command(t, state)`` is sampled with a zero-order hold every ``sample_time``
 seconds (default :data:`DEFAULT_SAMPLE_TIME`). A finite state never raises inside the loop: the
-command is saturated at ``+-delta_max``; only a non-finite command (a bug in the law) is an
+command is saturated; only a non-finite command (a bug in the law) is an
 :class:`~tot_closedform.errors.InvalidParameterError`, and a state that stops being finite (or
 an integrator failure) a :class:`~tot_closedform.errors.DivergenceError`.
 """
@@ -23,6 +27,7 @@ an integrator failure) a :class:`~tot_closedform.errors.DivergenceError`.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -83,12 +88,12 @@ def state_vector(vehicle: Vehicle, x0: Any) -> np.ndarray:
 
     ``x0``: ``None`` (straight running at ``U0``), a :class:`~tot_vehicle.VehicleState`, a
     mapping with some of its field names (the others from straight running), or a sequence of
-    4, 6 or 7 numbers ``u, v, r, psi[, x, y[, delta]]``.
+    4, 6 or 7 numbers ``surge, v, r, psi[, x, y[, delta]]``.
 
     Raises
     ------
     InvalidParameterError
-        A value is not finite, ``u <= 0``, or ``|delta| > delta_max``.
+        A value is not finite, ``surge <= 0``, or ``|delta| > delta_max``.
     """
     base = list(vehicle.straight_running())
     if x0 is None:
@@ -107,12 +112,12 @@ def state_vector(vehicle: Vehicle, x0: Any) -> np.ndarray:
                                         "sequence of 4, 6 or 7 numbers") from None
         if len(seq) not in (4, 6, 7):
             raise InvalidParameterError("x0", x0, "a sequence of 4, 6 or 7 numbers "
-                                        "(u, v, r, psi[, x, y[, delta]])")
+                                        "(surge, v, r, psi[, x, y[, delta]])")
         vals = seq + base[len(seq):]
     out = np.array([check_finite(f"x0.{n}", v) for n, v in
                     zip(VehicleState._fields, vals, strict=True)])
     if not out[0] > 0.0:
-        raise InvalidParameterError("x0.u", out[0], "> 0 m/s (the rudder needs way on)")
+        raise InvalidParameterError("x0.surge", out[0], "> 0 m/s (the rudder needs way on)")
     if abs(out[6]) > vehicle.delta_max * (1.0 + 1e-12):
         raise InvalidParameterError("x0.delta", out[6],
                                     f"within +-delta_max = {vehicle.delta_max!r} rad")
@@ -129,11 +134,12 @@ class Simulation:
         The vehicle simulated (with its actuator).
     t : ndarray
         Recorded times (s), non-decreasing; a time is repeated where the rudder jumps.
-    u, v, r, psi, x, y, delta : ndarray
+    surge, v, r, psi, x, y, delta : ndarray
         The state at ``t`` (m/s, m/s, rad/s, rad, m, m, rad): ``delta`` is the rudder angle
         actually applied (saturated, rate-limited and lagged).
     delta_command : ndarray
-        The (saturated) rudder command in force at ``t`` (rad).
+        The rudder angle the actuator drives to at ``t`` (rad): ``sign x sat(command)`` of the
+        command in force (after the actuator's delay).
     t_end : float
         Final time (s).
     command_times : tuple of float
@@ -144,7 +150,7 @@ class Simulation:
 
     vehicle: Vehicle
     t: np.ndarray
-    u: np.ndarray
+    surge: np.ndarray
     v: np.ndarray
     r: np.ndarray
     psi: np.ndarray
@@ -166,7 +172,7 @@ class Simulation:
     @property
     def final(self) -> VehicleState:
         """The state at ``t_end``."""
-        return VehicleState(*(float(a[-1]) for a in (self.u, self.v, self.r, self.psi,
+        return VehicleState(*(float(a[-1]) for a in (self.surge, self.v, self.r, self.psi,
                                                      self.x, self.y, self.delta)))
 
     def at(self, t: Any) -> VehicleState:
@@ -372,6 +378,10 @@ def simulate(vehicle: Vehicle, command: Any, t_end: float, x0: Any = None, *,
         raise InvalidParameterError("rtol, atol", (rtol, atol), "0 < rtol < 1, atol > 0")
     z = state_vector(vehicle, x0)
     dmax = vehicle.delta_max
+    act = vehicle.actuator
+    sign = 1 if act is None else act.sign
+    delay = 0.0 if act is None else act.delay
+    c_lo, c_hi = (-dmax, dmax) if act is None else act.command_bounds(-dmax, dmax)
     feedback = callable(command)
     if feedback:
         sample_time = check_positive("sample_time", sample_time, "s")
@@ -387,19 +397,23 @@ def simulate(vehicle: Vehicle, command: Any, t_end: float, x0: Any = None, *,
     rec = _Recorder(vehicle, z, rtol, atol)
     times: list[float] = []
 
-    def sat(d: float) -> float:
-        return min(dmax, max(-dmax, d))
+    def target(c: float) -> float:
+        """The rudder angle a command drives to: ``sign x sat(c)`` within the travel."""
+        return min(dmax, max(-dmax, sign * min(c_hi, max(c_lo, c))))
 
+    # commands take effect `delay` s after they are given: a queue of (time, target)
+    pending: deque[tuple[float, float]] = deque()
     if feedback:
         law: Callable[[float, VehicleState], Any] = command
         n = max(1, math.ceil(t_end / sample_time - 1e-9))
-        for i in range(n):
+        lag_steps = delay / sample_time
+        whole = round(lag_steps)
+        aligned = abs(lag_steps - whole) <= 1e-9 * max(1.0, lag_steps)
+
+        def given(i: int, state: np.ndarray) -> None:
             t0 = i * sample_time
-            dur = min(sample_time, t_end - t0)
-            if dur <= 0.0:
-                break
             try:
-                raw = float(law(t0, VehicleState(*(float(q) for q in z))))
+                raw = float(law(t0, VehicleState(*(float(q) for q in state))))
             except (TypeError, ValueError):
                 raise InvalidParameterError("command(t, state)", "not a number",
                                             f"a finite rudder angle (rad) at t = {t0!r} s"
@@ -407,23 +421,33 @@ def simulate(vehicle: Vehicle, command: Any, t_end: float, x0: Any = None, *,
             if not math.isfinite(raw):
                 raise InvalidParameterError("command(t, state)", raw,
                                             f"a finite rudder angle (rad) at t = {t0!r} s")
-            cmd = sat(raw)
-            if not times or rec.cmd[-1] != cmd:
-                times.append(t0)
-            z = _segment(rec, vehicle, t0, dur, z, cmd, max_chunk)
+            pending.append(((i + whole) * sample_time if aligned else t0 + delay, target(raw)))
+
+        samples = [i * sample_time for i in range(n)]
     else:
-        pairs = _schedule(command, schedule, t_end)
-        for i, (ts, d) in enumerate(pairs):
-            if ts >= t_end:
-                break
-            te = pairs[i + 1][0] if i + 1 < len(pairs) else t_end
-            te = min(te, t_end)
-            if te <= ts:
-                continue
-            times.append(ts)
-            z = _segment(rec, vehicle, ts, te - ts, z, sat(d), max_chunk)
+        for ts, d in _schedule(command, schedule, t_end):
+            if pending and pending[-1][0] == ts + delay:
+                pending.pop()            # a zero-length entry: the later one is in force
+            pending.append((ts + delay, target(d)))
+        samples = []
+    held = z[6]                          # the target before the first command takes effect
+    t = 0.0
+    k = 0                                # next sample
+    while t < t_end:
+        if k < len(samples) and samples[k] <= t:
+            given(k, z)
+            k += 1
+        while pending and pending[0][0] <= t:
+            new = pending.popleft()[1]
+            if not times or new != held:
+                times.append(t)
+            held = new
+        t_next = min(samples[k] if k < len(samples) else math.inf,
+                     pending[0][0] if pending else math.inf, t_end)
+        z = _segment(rec, vehicle, t, t_next - t, z, held, max_chunk)
+        t = t_next
     Z = np.array(rec.z).T
     chunks = (np.array(rec.starts), np.array(rec.zs).T, np.array(rec.ps).T)
-    return Simulation(vehicle=vehicle, t=np.array(rec.t), u=Z[0], v=Z[1], r=Z[2], psi=Z[3],
+    return Simulation(vehicle=vehicle, t=np.array(rec.t), surge=Z[0], v=Z[1], r=Z[2], psi=Z[3],
                       x=Z[4], y=Z[5], delta=Z[6], delta_command=np.array(rec.cmd), t_end=t_end,
                       command_times=tuple(times), rtol=rtol, atol=atol, _chunks=chunks)
