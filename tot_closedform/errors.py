@@ -17,6 +17,7 @@ import numpy as np
 __all__ = [
     "ActuatorLimitError",
     "ActuatorLimitWarning",
+    "ActuatorModelWarning",
     "ConvergenceError",
     "DivergenceError",
     "InvalidFileError",
@@ -171,6 +172,11 @@ class DivergenceError(FloatingPointError):
 class ActuatorLimitWarning(UserWarning):
     """A controller gain asks for more input than the actuator can give (``tot_control``'s
     gain helpers; the reaching condition then holds only where the command is not clipped)."""
+
+
+class ActuatorModelWarning(UserWarning):
+    """A controller's model of the actuator is missing (an ideal actuator is assumed) or
+    faster than the plant's actuator (its lag, rate limit or dead time): ``tot_control``."""
 
 
 class ActuatorLimitError(InvalidParameterError):

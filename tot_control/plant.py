@@ -253,6 +253,13 @@ class Plant:
         """Heading (rad) and yaw rate (rad/s): the first two state components."""
         return x[0], x[1]
 
+    def initial_command(self, x: Any) -> float:
+        """The command that holds the actuator's torque where it is in ``x`` (what acts before
+        the first command of a dead-time actuator arrives); 0 without an actuator."""
+        if self.actuator is None:
+            return 0.0
+        return float(self.actuator.to_command(x[2]))
+
     def exogenous(self, t_mid: np.ndarray) -> np.ndarray:
         """The disturbance window as a per-step switch (1 on, 0 off) at the steps' midpoints
         ``t_mid`` (s), shape ``(1, len(t_mid))``: a window edge on a grid point acts on whole

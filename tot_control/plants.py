@@ -48,7 +48,8 @@ import casadi as ca
 from tot_closedform.actuator import Actuator
 from tot_closedform.errors import InvalidParameterError, check_finite
 
-__all__ = ["Actuator", "CallablePlant", "ControlledPlant", "VehiclePlant", "is_symbolic"]
+__all__ = ["Actuator", "CallablePlant", "ControlledPlant", "VehiclePlant", "actuator_slower",
+           "is_symbolic"]
 
 
 def is_symbolic(x: Any) -> bool:
@@ -83,11 +84,32 @@ def _check_actuator(act: Any) -> Actuator | None:
         return None
     if not isinstance(act, Actuator):
         raise InvalidParameterError("actuator", act, "a tot_closedform.Actuator or None")
-    if act.delay != 0.0:
-        raise InvalidParameterError(
-            "actuator.delay", act.delay, "0 s in tot_control's plants",
-            detail="the closed-loop simulator does not carry a dead time yet")
     return act
+
+
+def actuator_slower(plant: Actuator | None, model: Actuator | None,
+                    scale: float = 1.0) -> str:
+    """Why the plant's actuator is slower than a controller's model of it ("" if it is not):
+    a longer lag, a lower rate limit (the plant's in its input units divided by ``|scale|``,
+    the plant's input per command, to compare in command units) or a longer dead time, by more
+    than 1e-9 relative. ``None`` is an ideal actuator."""
+    def parts(a: Actuator | None, k: float) -> tuple[float, float, float]:
+        if a is None:
+            return 0.0, math.inf, 0.0
+        R = math.inf if a.rate_limit is None else a.rate_limit / k
+        return a.time_constant, R, a.delay
+
+    Tp, Rp, Dp = parts(plant, abs(scale) or 1.0)
+    Tm, Rm, Dm = parts(model, 1.0)
+    out = []
+    tol = 1e-9
+    if Tp > Tm * (1.0 + tol) + 1e-12:
+        out.append(f"lag {Tp:.6g} s > {Tm:.6g} s")
+    if Rp < Rm * (1.0 - tol):
+        out.append(f"rate limit {Rp:.6g} /s < {'none' if math.isinf(Rm) else f'{Rm:.6g} /s'}")
+    if Dp > Dm * (1.0 + tol) + 1e-12:
+        out.append(f"dead time {Dp:.6g} s > {Dm:.6g} s")
+    return ", ".join(out)
 
 
 def actuator_rhs(act: Actuator, y: Any, target: Any) -> Any:
@@ -191,6 +213,13 @@ class CallablePlant:
     def outputs(self, x: Any) -> tuple[Any, Any]:
         return x[self.psi_index], x[self.r_index]
 
+    def initial_command(self, x: Any) -> float:
+        """The command that holds the actuator where it is in ``x`` (what acts before the
+        first command of a dead-time actuator arrives); 0 without an actuator."""
+        if self.actuator is None:
+            return 0.0
+        return float(self.actuator.to_command(x[self._n]))
+
     def derivative(self, t: Any, x: Any, u: Any) -> list[Any]:
         """``dx/dt``; with an actuator the plant sees its position (the last state)."""
         n = self._n
@@ -210,32 +239,35 @@ class VehiclePlant:
     :func:`tot_vehicle.dynamics.derivatives`). The rudder follows
     ``delta' = clip((delta_c - delta)/T, -R, R)`` (:class:`tot_closedform.Actuator`); a rate
     limit without a lag is realised with a :data:`RATE_LIMIT_LAG` lag (it trails the exact
-    ramp by ``2 ms`` times the rate).
+    ramp by ``2 ms`` times the rate). A dead time (``actuator.delay``) is carried by the
+    simulator: a command acts ``delay`` s after it is given (:func:`tot_control.simulate`).
 
     The command's meaning is set by ``input``:
 
-    - ``"command"``: the vehicle's own command (what its fin servo takes): the rudder goes to
-      ``sign x command`` (the actuator's sign), within the actuator's command limits (or
-      ``+-delta_max``);
+    - ``"command"`` (default): the vehicle's own command (what its fin servo takes, what a
+      log records): the rudder goes to ``sign x command`` (the actuator's sign), within the
+      actuator's command limits (or ``+-delta_max``). A controller whose model carries the
+      actuator (a model fitted from such a log, its input sign included) commands exactly
+      this;
     - ``"rudder"``: a rudder angle in the turning sense of :func:`tot_vehicle.reduce`
       (``delta = sign(N_uud) u``, rad);
     - ``"moment"``: a yaw moment (N m: ``delta = u / (N_uud U0^2)``).
 
     ``rudder_per_input`` overrides the factor of ``"rudder"`` and ``"moment"``.
-    :meth:`for_model` takes both from a :class:`tot_vehicle.ReducedYawModel`.
+    :meth:`for_model` chooses from a model.
 
     Parameters
     ----------
     vehicle : tot_vehicle.Vehicle
         The coupled vehicle.
-    input : {"rudder", "moment", "command"}
+    input : {"command", "rudder", "moment"}
         What the command is.
     rudder_per_input : float, optional
         ``delta_c = rudder_per_input * u``; default from ``input`` as above.
     """
 
     vehicle: Any
-    input: str = "rudder"
+    input: str = "command"
     rudder_per_input: float | None = None
     actuator: Actuator | None = field(init=False, repr=False)
 
@@ -246,7 +278,7 @@ class VehiclePlant:
         if not isinstance(v, Vehicle):
             raise InvalidParameterError("vehicle", v, "a tot_vehicle.Vehicle")
         if self.input not in ("rudder", "moment", "command"):
-            raise InvalidParameterError("input", self.input, "'rudder', 'moment' or 'command'")
+            raise InvalidParameterError("input", self.input, "'command', 'rudder' or 'moment'")
         if self.input == "command":
             if self.rudder_per_input is not None:
                 raise InvalidParameterError("rudder_per_input", self.rudder_per_input,
@@ -261,17 +293,39 @@ class VehiclePlant:
             if per == 0.0:
                 raise InvalidParameterError("rudder_per_input", per, "!= 0")
         object.__setattr__(self, "rudder_per_input", per)
-        act = v.actuator if v.has_rudder_state else None
-        if v.actuator is not None and v.actuator.delay != 0.0:
-            _check_actuator(v.actuator)
-        object.__setattr__(self, "actuator", act)
+        object.__setattr__(self, "actuator", _check_actuator(v.actuator))
+
+    @property
+    def _stateful(self) -> bool:
+        return self.actuator is not None and self.actuator.has_state
 
     @classmethod
     def for_model(cls, vehicle: Any, model: Any) -> VehiclePlant:
-        """The plant whose command is ``model``'s input (a ``ReducedYawModel`` records its
-        ``input`` and ``rudder_per_input``; any other model is taken as a rudder model)."""
-        return cls(vehicle, input=getattr(model, "input", "rudder"),
-                   rudder_per_input=getattr(model, "rudder_per_input", None))
+        """The plant a controller of ``model`` commands: the vehicle's own command when the
+        model carries an actuator (its output is then that command), else the model's input
+        (a ``ReducedYawModel`` records its ``input`` and ``rudder_per_input``; any other model
+        is taken as a rudder model).
+
+        Warns
+        -----
+        ActuatorModelWarning
+            When the vehicle's actuator is slower than the model's (a longer lag or dead
+            time, a lower rate limit: :func:`actuator_slower`)."""
+        act = getattr(model, "actuator", None)
+        if act is not None:
+            plant = cls(vehicle, input="command")
+        else:
+            plant = cls(vehicle, input=getattr(model, "input", "rudder"),
+                        rudder_per_input=getattr(model, "rudder_per_input", None))
+        why = actuator_slower(plant.actuator, act, plant.rudder_per_input)
+        if why:
+            import warnings
+
+            from tot_closedform.errors import ActuatorModelWarning
+
+            warnings.warn(f"the vehicle's actuator is slower than the model's: {why}",
+                          ActuatorModelWarning, stacklevel=2)
+        return plant
 
     @property
     def name(self) -> str:
@@ -280,7 +334,7 @@ class VehiclePlant:
     @property
     def state_names(self) -> tuple[str, ...]:
         base = ("surge", "v", "r", "psi", "x", "y")
-        return base + ("delta",) if self.actuator is not None else base
+        return base + ("delta",) if self._stateful else base
 
     @property
     def u_max(self) -> float:
@@ -304,7 +358,12 @@ class VehiclePlant:
         """Straight running at ``U0`` on heading ``psi0`` (rad) with yaw rate ``r0`` (rad/s),
         at the origin, no sway, rudder 0."""
         x = [self.vehicle.U0, 0.0, float(r0), float(psi0), 0.0, 0.0]
-        return x + [0.0] if self.actuator is not None else x
+        return x + [0.0] if self._stateful else x
+
+    def initial_command(self, x: Any) -> float:
+        """The command that holds the rudder where it is in ``x`` (what acts before the first
+        command of a dead-time actuator arrives); 0 without a rudder state."""
+        return float(x[6]) / self.rudder_per_input if self._stateful else 0.0
 
     def outputs(self, x: Any) -> tuple[Any, Any]:
         """Heading (rad) and yaw rate (rad/s)."""
@@ -312,7 +371,7 @@ class VehiclePlant:
 
     def rudder(self, x: Any, u: Any) -> Any:
         """The rudder angle (rad) acting: the state's, or the clipped command's."""
-        return x[6] if self.actuator is not None else self.rudder_per_input * u
+        return x[6] if self._stateful else self.rudder_per_input * u
 
     def derivative(self, t: Any, x: Any, u: Any) -> list[Any]:
         """``dx/dt`` of the coupled model (:func:`tot_vehicle.dynamics.derivatives`), any
@@ -321,6 +380,6 @@ class VehiclePlant:
 
         d = self.rudder(x, u)
         out = list(derivatives(x[0], x[1], x[2], x[3], d, self.vehicle))
-        if self.actuator is not None:
+        if self._stateful:
             out.append(actuator_rhs(self.actuator, d, self.rudder_per_input * u))
         return out

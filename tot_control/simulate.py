@@ -22,19 +22,18 @@ import warnings
 from dataclasses import asdict, dataclass
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from tot_closedform.errors import (
+    ActuatorModelWarning,
     DivergenceError,
     InvalidParameterError,
     check_finite,
     check_positive,
 )
-from tot_closedform.model import YawModel
 from tot_closedform.trajectory import TrajectoryState
 
-from .plant import Plant
+from .integrate import PlantIntegrator, _as_plant, _Stepper, delay_of, initial_command
 
 __all__ = ["HeadingCommand", "MeasurementNoise", "Metrics", "PlantIntegrator", "SimulationResult",
            "simulate", "compute_metrics", "arrival_time", "chattering_index", "wrap_angle"]
@@ -305,259 +304,6 @@ def compute_metrics(t: np.ndarray, psi: np.ndarray, psi_d: np.ndarray, s: np.nda
     )
 
 
-# ---------------------------------------------------------------------------- the plant
-class _Stepper:
-    """A plant compiled for the simulator: one call advances it over one sample interval.
-
-    For a plant with ``derivative``, the right-hand side is traced with CasADi symbols (and
-    checked against a numeric call); a CasADi integrator over the ``m`` steps of a sample
-    (``rk``: RK4 at ``dt``; ``cvodes``: adaptive) is called through CasADi's low-overhead
-    buffer interface. A plant with only ``step`` is called once per integration step.
-    """
-
-    def __init__(self, plant: Any, dt: float, method: str) -> None:
-        self.plant = plant
-        self.dt = dt
-        self.method = method
-        self.nx = len(plant.state_names)
-        self.has_w = hasattr(plant, "exogenous")
-        self.nw = int(np.shape(plant.exogenous(np.zeros(1)))[0]) if self.has_w else 0
-        self._cache: dict[int, tuple[Any, ...]] = {}
-        self._scaled: Any = None
-        self.use_step = not hasattr(plant, "derivative")
-        if self.use_step:
-            if not hasattr(plant, "step"):
-                raise InvalidParameterError("plant", plant, "an object with derivative(t, x, u)"
-                                            " or step(t, x, u, h) (see tot_control.plants)")
-            self.rhs = None
-            self.kind = "step"
-            return
-        self.x = ca.SX.sym("x", self.nx)
-        self.u = ca.SX.sym("u")
-        self.t = ca.SX.sym("t")
-        self.t0 = ca.SX.sym("t0")
-        self.w = ca.SX.sym("w", self.nw)
-        self.traced = self._trace()
-        self.kind = "callback" if self.traced is None else "traced"
-        if self.traced is None:  # not traceable: the numeric function through a callback
-            self._cb = _NumericRhs(plant, self.nx, self.nw)
-            xm, um, tm, t0m = (ca.MX.sym("x", self.nx), ca.MX.sym("u"), ca.MX.sym("t"),
-                               ca.MX.sym("t0"))
-            wm = ca.MX.sym("w", self.nw)
-            ode = self._cb(tm + t0m, xm, um, wm)
-            self.dae = {"x": xm, "p": ca.vertcat(um, t0m), "t": tm, "ode": ode}
-            if self.nw:
-                self.dae["u"] = wm
-            self.rhs = ca.Function("rhs", [tm, xm, um, wm], [self._cb(tm, xm, um, wm)])
-        else:
-            ode = self.traced
-            self.dae = {"x": self.x, "p": ca.vertcat(self.u, self.t0), "t": self.t,
-                        "ode": ca.substitute(ode, self.t, self.t + self.t0)}
-            if self.nw:
-                self.dae["u"] = self.w
-            self.rhs = ca.Function("rhs", [self.t, self.x, self.u, self.w], [ode])
-
-    def _call_rhs(self, t: Any, x: Any, u: Any, w: Any) -> Any:
-        if self.has_w:
-            return self.plant.derivative(t, x, u, w)
-        return self.plant.derivative(t, x, u)
-
-    def _trace(self) -> Any:
-        """The symbolic right-hand side, or None if tracing fails or disagrees numerically."""
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                out = self._call_rhs(self.t, self.x, self.u, self.w)
-                expr = ca.vertcat(*[ca.SX(e) if not isinstance(e, ca.SX) else e for e in out])
-        except Exception:  # noqa: BLE001 - anything a user's function raises on symbols
-            return None
-        if expr.shape != (self.nx, 1):
-            raise InvalidParameterError("plant.derivative", f"{expr.shape[0]} components",
-                                        f"{self.nx} (one per state name)")
-        f = ca.Function("rhs_check", [self.t, self.x, self.u, self.w], [expr])
-        rng = np.random.default_rng(12345)
-        x0 = np.asarray(self.plant.initial_state(0.3, 0.1), dtype=float)
-        lo, hi = float(self.plant.u_min), float(self.plant.u_max)
-        for k in range(3):
-            t = 0.37 + 1.9 * k
-            x = x0 + 0.05 * rng.standard_normal(self.nx)
-            u = lo + (hi - lo) * (0.2 + 0.3 * k)
-            w = (np.asarray(self.plant.exogenous(np.array([t])), dtype=float).reshape(-1)
-                 if self.has_w else np.zeros(0))
-            try:
-                num = np.asarray(self._call_rhs(t, x, u, w), dtype=float).reshape(-1)
-            except Exception:  # noqa: BLE001
-                return None
-            sym = np.asarray(f(t, x, u, w), dtype=float).reshape(-1)
-            if num.shape != sym.shape or not np.allclose(sym, num, rtol=1e-9, atol=1e-12):
-                return None
-        return expr
-
-    def bind(self, m: int) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The integrator over ``m`` steps through CasADi's buffer interface (cached):
-        ``(evaluate, x_in, p_in, w_in, x_out)``; ``p_in = (u, t0)``, ``w_in`` the exogenous
-        inputs step by step, ``x_out`` the states at ``t0 + dt, ..., t0 + m dt`` (step-major)."""
-        got = self._cache.get(m)
-        if got is not None:
-            return got[1:]
-        xin = np.zeros(self.nx)
-        pin = np.zeros(2)
-        win = np.zeros(max(self.nw * m, 1))
-        xout = np.zeros(self.nx * m)
-        if self.method == "rk":
-            # one RK4 step of dt as a function, chained over the m steps of a sample by
-            # mapaccum (linear in m; an integrator with an output grid and "simplify" rebuilds
-            # every output from the start), as one SX function when the plant was traced
-            F1 = ca.integrator("plant_step", "rk", self.dae, 0.0, [self.dt],
-                               {"number_of_finite_elements": 1, "simplify": True})
-            sym = ca.SX if self.traced is not None else ca.MX
-            if self.traced is not None:
-                F1 = F1.expand()
-            x = sym.sym("x", self.nx)
-            p = sym.sym("p", 2)
-            w = sym.sym("w", self.nw)
-            args = {"x0": x, "p": p}
-            if self.nw:
-                args["u"] = w
-            step = ca.Function("plant_step", [x, p, w], [F1(**args)["xf"]])
-            X0 = sym.sym("x0", self.nx)
-            q = sym.sym("q", 2)
-            W = sym.sym("W", self.nw, m)
-            P = ca.vertcat(ca.repmat(q[0], 1, m), q[1] + self.dt * ca.DM(np.arange(m)).T)
-            F = ca.Function("plant_chunk", [X0, q, W], [step.mapaccum("acc", m)(X0, P, W)])
-            buf, ev = F.buffer()
-            buf.set_arg(0, memoryview(xin))
-            buf.set_arg(1, memoryview(pin))
-            if self.nw:
-                buf.set_arg(2, memoryview(win))
-        else:
-            grid = self.dt * np.arange(1, m + 1)
-            F = ca.integrator("plant", "cvodes", self.dae, 0.0, grid,
-                              {"abstol": 1e-12, "reltol": 1e-10, "max_num_steps": 100000})
-            buf, ev = F.buffer()
-            buf.set_arg(0, memoryview(xin))
-            buf.set_arg(2, memoryview(pin))
-            if self.nw:
-                buf.set_arg(3, memoryview(win))
-        buf.set_res(0, memoryview(xout))
-        self._cache[m] = (buf, ev, xin, pin, win, xout)  # buf keeps the memory bound
-        return ev, xin, pin, win, xout
-
-    def advance(self, t0: float, x: np.ndarray, u: float, h: float) -> np.ndarray:
-        """The state ``h`` seconds (any length > 0) after ``x`` at time ``t0`` under the held
-        input ``u``: one CVODES run on the interval's time scaled to ``[0, 1]`` (tolerances
-        1e-12, Adams; one integrator serves every ``h``), the exogenous inputs evaluated at the
-        interval's middle; a step-only plant: one ``plant.step(t0, x, u, h)``."""
-        x = np.asarray(x, dtype=float).reshape(-1)
-        if self.use_step:
-            return np.asarray(self.plant.step(t0, x, u, h), dtype=float).reshape(-1)
-        if self._scaled is None:
-            self._scaled = self._scaled_integrator()
-        w = (np.asarray(self.plant.exogenous(np.array([t0 + 0.5 * h])), dtype=float).reshape(-1)
-             if self.nw else np.zeros(0))
-        out = self._scaled(x0=x, p=np.concatenate([[u, t0, h], w]))
-        return np.asarray(out["xf"], dtype=float).reshape(-1)
-
-    def _scaled_integrator(self) -> Any:
-        """CVODES on ``tau in [0, 1]``: ``dx/dtau = h f(t0 + h tau, x, u, w)``, parameters
-        ``(u, t0, h, w)``."""
-        sym = ca.SX if self.traced is not None else ca.MX
-        x = sym.sym("x", self.nx)
-        tau = sym.sym("tau")
-        q = sym.sym("q", 3 + self.nw)
-        u, t0, h, w = q[0], q[1], q[2], q[3:]
-        dae = {"x": x, "p": q, "t": tau, "ode": h * self.rhs(t0 + h * tau, x, u, w)}
-        return ca.integrator("plant_interval", "cvodes", dae, 0.0, [1.0],
-                             {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 200000,
-                              "linear_multistep_method": "adams"})
-
-    def step_chunk(self, t0: float, x: np.ndarray, u: float, m: int) -> np.ndarray:
-        """A step-only plant: ``m`` calls of ``plant.step``, states shape ``(m, nx)``."""
-        out = np.empty((m, self.nx))
-        xx = x
-        for j in range(m):
-            xx = np.asarray(self.plant.step(t0 + j * self.dt, xx, u, self.dt),
-                            dtype=float).reshape(-1)
-            out[j] = xx
-        return out
-
-    def derivatives(self, t: np.ndarray, X: np.ndarray, U: np.ndarray, W: np.ndarray
-                    ) -> np.ndarray | None:
-        """``dx/dt`` at every grid point, shape ``(N, nx)``; None for a step-only plant."""
-        if self.rhs is None:
-            return None
-        n = t.size
-        out = self.rhs.map(n)(t[None, :], X.T, U[None, :],
-                              W if self.nw else np.zeros((0, n)))
-        return np.asarray(out, dtype=float).T
-
-
-class _NumericRhs(ca.Callback):
-    """A plant's numeric ``derivative`` as a CasADi function (for untraceable functions)."""
-
-    def __init__(self, plant: Any, nx: int, nw: int) -> None:
-        ca.Callback.__init__(self)
-        self.plant, self.nx, self.nw = plant, nx, nw
-        # finite differences where an integrator asks for a Jacobian (CVODES' Newton
-        # iteration: PlantIntegrator); the fixed-step path never does
-        self.construct("plant_rhs", {"enable_fd": True})
-
-    def get_n_in(self) -> int:
-        return 4
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_sparsity_in(self, i: int) -> Any:
-        return ca.Sparsity.dense((1, self.nx, 1, self.nw)[i], 1)
-
-    def get_sparsity_out(self, i: int) -> Any:
-        return ca.Sparsity.dense(self.nx, 1)
-
-    def eval(self, arg: Any) -> list[Any]:
-        t = float(arg[0])
-        x = np.asarray(arg[1], dtype=float).reshape(-1)
-        u = float(arg[2])
-        if self.nw:
-            w = np.asarray(arg[3], dtype=float).reshape(-1)
-            out = self.plant.derivative(t, x, u, w)
-        else:
-            out = self.plant.derivative(t, x, u)
-        return [ca.DM(np.asarray(out, dtype=float).reshape(-1))]
-
-
-class PlantIntegrator:
-    """A plant (the protocol of :mod:`tot_control.plants`, or a ``YawModel``: its exact plant)
-    compiled once for exact steps of any length under a held input: the sampling loop of a
-    caller whose samples are not on one grid (``tot_identify.synthesize_log``: uneven
-    sampling, a log that ends when its excitation says so).
-
-    :meth:`advance` integrates the plant's ``derivative`` by CVODES (tolerances 1e-12) on the
-    interval's time scaled to ``[0, 1]``, so one integrator serves every interval length (a
-    step-only plant: one ``step(t0, x, u, h)`` call). The input is applied as given: clip it to
-    ``[plant.u_min, plant.u_max]`` first, as :func:`simulate` does.
-    """
-
-    def __init__(self, plant: Any) -> None:
-        self.plant = _as_plant(plant)
-        self._stepper = _Stepper(self.plant, 1.0, "cvodes")
-
-    def advance(self, t0: float, x: Any, u: float, h: float) -> np.ndarray:
-        """The state after ``h`` seconds (``> 0``) from ``x`` at time ``t0`` (s) under the held
-        input ``u`` (the plant's input units)."""
-        return self._stepper.advance(float(t0), x, float(u), float(h))
-
-
-def _as_plant(plant: Any) -> Any:
-    if isinstance(plant, YawModel):
-        return Plant.exact(plant)
-    for attr in ("state_names", "u_min", "u_max", "initial_state", "outputs"):
-        if not hasattr(plant, attr):
-            raise InvalidParameterError("plant", plant, "a plant (the protocol of "
-                                        f"tot_control.plants; missing {attr!r}) or a YawModel")
-    return plant
-
-
 def _as_reference(reference: Any, psi0: float | None) -> Any:
     if isinstance(reference, int | float | np.floating | np.integer) and not isinstance(
             reference, bool):
@@ -628,6 +374,7 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
         The plant's state became non-finite.
     """
     plant = _as_plant(plant)
+    _warn_if_slower(plant, controller)
     t_end = check_finite("t_end", t_end)
     dt = check_positive("dt", dt, "s")
     if not t_end > 0.0:
@@ -673,7 +420,15 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
         v0 = (0.0 if isinstance(reference, HeadingCommand) else float(
             reference.at(np.asarray([0.0])).r[0])) if r0 is None else check_finite("r0", r0)
         x = np.asarray(plant.initial_state(p0, v0), dtype=float).reshape(-1)
-    stepper = _Stepper(plant, dt, method)
+    # a dead time: the command given at grid step g acts from g dt + delay = (g + q) dt + rho
+    delay = delay_of(plant)
+    q_steps = int(math.floor(delay / dt + 1e-9))
+    rho = delay - q_steps * dt
+    if rho <= 1e-9 * dt:
+        rho = 0.0
+    elif dt - rho <= 1e-9 * dt:
+        q_steps, rho = q_steps + 1, 0.0
+    stepper = _Stepper(plant, dt, method, split=rho)
     nx = stepper.nx
     W = (np.asarray(plant.exogenous(t[:-1] + 0.5 * dt), dtype=float).reshape(stepper.nw, n)
          if stepper.nw else None)
@@ -696,11 +451,14 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     Wf = None if W is None else W.T.reshape(-1)  # step-major: the w of step i at i*nw
     Xf = np.empty((n + 1) * nx)  # the states, time-major
     Xf[:nx] = x
-    Us: list[float] = []
+    # the input acting on every step: Ub on [s dt + rho, (s + 1) dt), Ua before the split
+    held0 = initial_command(plant, x) if delay > 0.0 else 0.0
+    Ub = np.full(n + 1, held0)
+    Ua = np.full(n + 1, held0)
     UCs: list[float] = []
     step_only = stepper.use_step
     if not step_only:
-        ev, xin, pin, win, xout = stepper.bind(m)
+        ev, xin, uin, tin, win, xout = stepper.bind(m)
         xin[:] = x
         cur = xin
     else:
@@ -719,7 +477,7 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
         mm = m if i + m <= n else n - i
         if not step_only and mm != m:  # the last, shorter sample interval
             x_last = xin.copy()
-            ev, xin, pin, win, xout = stepper.bind(mm)
+            ev, xin, uin, tin, win, xout = stepper.bind(mm)
             xin[:] = x_last
             cur = xin
         ps, rs = outputs(cur)
@@ -729,15 +487,22 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
         u = umax if uc > umax else (umin if uc < umin else uc)
         if u != u:  # a NaN command: nothing to apply (recorded as NaN in u_cmd)
             u = 0.0
-        Us.append(u)
         UCs.append(uc)
+        s0 = i + q_steps  # the steps this command acts on (until the next one acts)
+        last = k == nk - 1
+        Ub[s0:None if last else s0 + m] = u
+        if rho > 0.0:
+            Ua[s0 + 1:None if last else s0 + 1 + m] = u
+        if not rho > 0.0:
+            Ua[i:i + mm] = Ub[i:i + mm]
         if step_only:
-            chunk = stepper.step_chunk(t_l[i], cur, u, mm)
+            chunk = stepper.step_chunk(t_l[i], cur, Ua[i:i + mm], Ub[i:i + mm], mm)
             Xf[(i + 1) * nx:(i + 1 + mm) * nx] = chunk.reshape(-1)
             cur = chunk[-1]
         else:
-            pin[0] = u
-            pin[1] = t_l[i]
+            uin[0::2] = Ua[i:i + mm]
+            uin[1::2] = Ub[i:i + mm]
+            tin[0] = t_l[i]
             if nw:
                 win[:] = Wf[i * nw:(i + mm) * nw]
             ev()
@@ -749,11 +514,13 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     X = Xf.reshape(n + 1, nx)
     reps = np.full(nk, m)
     reps[-1] = n - (nk - 1) * m
-    U = np.append(np.repeat(Us, reps), Us[-1])
+    U = Ub.copy()  # the command acting on each step (after the dead time)
+    U[-1] = U[-2]
     UC = np.append(np.repeat(UCs, reps), UCs[-1])
+    U_first = Ua if rho > 0.0 else U  # acting just after each grid point
 
     psi_a, r_a = (np.asarray(v, dtype=float) for v in outputs(X.T))
-    D = stepper.derivatives(t, X, U, W if W is None else np.hstack([W, W[:, -1:]]))
+    D = stepper.derivatives(t, X, U_first, W if W is None else np.hstack([W, W[:, -1:]]))
     if D is None:
         rdot_a = np.gradient(r_a, t)
     else:
@@ -790,6 +557,38 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
                             r_d=r_d, rdot_d=rdot_d, u_ref=u_ref, s=s, d=d_a, x=X,
                             state_names=tuple(plant.state_names), target=target,
                             metrics=metrics, label=label, info=info)
+
+
+def controller_actuator(controller: Any) -> tuple[bool, Any]:
+    """``(known, actuator)``: the actuator a controller accounts for (a
+    ``TimeOptimalAutopilot``'s resolved one, else its model's ``actuator``; None: ideal);
+    ``known`` is False for a controller that exposes no model."""
+    design = getattr(controller, "design", None)
+    if design is not None and hasattr(design, "actuator"):
+        return True, design.actuator
+    model = getattr(controller, "model_hat", None)
+    if model is None:
+        return False, None
+    return True, getattr(model, "actuator", None)
+
+
+def _warn_if_slower(plant: Any, controller: Any) -> None:
+    """Warn (``ActuatorModelWarning``) when the plant's actuator is slower than the
+    controller's model of it (``tot_control.plants.actuator_slower``)."""
+    from tot_closedform.actuator import Actuator
+
+    from .plants import actuator_slower
+
+    act = getattr(plant, "actuator", None)
+    if not isinstance(act, Actuator):
+        return
+    known, model_act = controller_actuator(controller)
+    if not known:
+        return
+    why = actuator_slower(act, model_act, float(getattr(plant, "rudder_per_input", 1.0)))
+    if why:
+        warnings.warn(f"the plant's actuator is slower than the controller's model of it: "
+                      f"{why}", ActuatorModelWarning, stacklevel=3)
 
 
 def _fastest_lag(plant: Any) -> float | None:
