@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 
-from tot_closedform import plan
+from tot_closedform import Actuator, plan
 from tot_closedform.errors import InvalidParameterError
 from tot_closedform.model import YawModel, load_vehicle
 from tot_control import (
@@ -30,6 +30,9 @@ from tot_control.scenarios import paper_bounds
 
 M = YawModel.paper()
 PRESTERO = load_vehicle("remus100_prestero")
+# these tests are about the ideal actuator: a model without one warns (tested separately)
+pytestmark = pytest.mark.filterwarnings("ignore::tot_closedform.errors.ActuatorModelWarning")
+_LAGGED = PRESTERO.with_actuator(Actuator(sign=-1, time_constant=0.3, rate_limit=3.0))
 TS = 0.02  # the 20 ms sample period of issue 12
 BAND = math.radians(0.5)
 
@@ -70,21 +73,22 @@ def test_full_brake_from_the_curve_stops_on_the_target(model):
 
 
 def test_rate_reference_is_continuous_in_value_and_slope_at_the_hand_over():
-    ap = TimeOptimalAutopilot(M, sample_time=TS)
-    for cur, sgn in zip(ap.curves, (1.0, -1.0), strict=True):
+    ap = TimeOptimalAutopilot(M, sample_time=TS, actuator=None)
+    w = ap.design.heading_bandwidth
+    for cur, sgn in zip(ap.design.curves, (1.0, -1.0), strict=True):
         dl = cur.d_l
-        assert cur.g(cur.r_l) == pytest.approx(ap.heading_bandwidth * cur.r_l, rel=1e-12)
+        assert cur.g(cur.r_l) == pytest.approx(w * cur.r_l, rel=1e-12)
         for eps in (1e-7, 1e-9):
             lo = ap.rate_reference(sgn * (dl - eps))
             hi = ap.rate_reference(sgn * (dl + eps))
-            assert abs(hi[0] - lo[0]) < 10 * eps * ap.heading_bandwidth
+            assert abs(hi[0] - lo[0]) < 10 * eps * w
             assert hi[1] == pytest.approx(lo[1], rel=1e-5)
         # the command too, at a state on the reference
         r = sgn * cur.r_l
         ua = ap.law(sgn * (dl - 1e-9), r)[0]
         ub = ap.law(sgn * (dl + 1e-9), r)[0]
         assert abs(ua - ub) < 1e-6 * M.u_max
-    assert ap.rate_reference(0.0) == (0.0, ap.heading_bandwidth)
+    assert ap.rate_reference(0.0) == (0.0, w)
 
 
 # ------------------------------------------------------------------ on the exact model
@@ -92,12 +96,14 @@ def test_rate_reference_is_continuous_in_value_and_slope_at_the_hand_over():
 @pytest.mark.parametrize("deg,slack", [(10, 1.22), (90, 1.08), (180, 1.05)])
 def test_arrives_near_the_minimum_time_without_overshoot_on_the_exact_model(model, deg, slack):
     """At 1 kHz with the whole braking authority the law is the time-optimal feedback up to
-    the rate loop (k = 30/s) and the linear zone (omega = 15/s): they cost about 0.1 s, so the
-    band of 1 mrad is reached within 22 % of plan()'s T* for 10 deg, 8 % for 90 deg, 5 % for
-    180 deg (characterisation, docs/autopilot.md)."""
+    the rate loop (k = 30/s, asked for: the default is at most ten times the model's own
+    bandwidth) and the linear zone (omega = 15/s): they cost about 0.1 s, so the band of 1 mrad
+    is reached within 22 % of plan()'s T* for 10 deg, 8 % for 90 deg, 5 % for 180 deg
+    (characterisation, docs/autopilot.md)."""
     psi3 = math.radians(deg)
     T = plan(model, 0.0, psi3).duration
-    ap = TimeOptimalAutopilot(model, sample_time=1e-3, braking_fraction=1.0)
+    ap = TimeOptimalAutopilot(model, sample_time=1e-3, braking_fraction=1.0, actuator=None,
+                              rate_bandwidth=30.0)
     res = simulate(Plant.exact(model), ap, psi3, T + 3.0, band=1e-3)
     m = res.metrics
     assert 0.95 * T < m.arrival_time < slack * T
@@ -155,18 +161,20 @@ def test_arrives_before_smc_tracking_the_derated_plan_on_every_sim2_corner(corne
        psi2=st.floats(allow_nan=True, allow_infinity=True),
        r2=st.floats(allow_nan=True, allow_infinity=True))
 def test_command_never_raises_and_stays_in_bounds(t, psi, r, target, t2, psi2, r2):
-    ap = TimeOptimalAutopilot(PRESTERO, sample_time=TS)
-    for args in ((t, psi, r, target), (t2, psi2, r2, target), (t2, psi, r2, target + 1.0)):
-        u = ap.command(*args)
-        assert isinstance(u, float) and math.isfinite(u)
-        assert PRESTERO.u_min <= u <= PRESTERO.u_max
-    ap.reset()
-    assert not ap.state.started
+    for model in (PRESTERO, _LAGGED):
+        ap = TimeOptimalAutopilot(model, sample_time=TS).session()
+        lo, hi = model.command_bounds
+        for args in ((t, psi, r, target), (t2, psi2, r2, target), (t2, psi, r2, target + 1.0)):
+            u = ap.command(*args)
+            assert isinstance(u, float) and math.isfinite(u)
+            assert lo <= u <= hi
+        ap.reset()
+        assert not ap.state.started
 
 
 def test_targets_are_taken_modulo_two_pi_and_by_the_shortest_turn():
-    a = TimeOptimalAutopilot(M, sample_time=TS)
-    b = TimeOptimalAutopilot(M, sample_time=TS)
+    a = TimeOptimalAutopilot(M, sample_time=TS).session()
+    b = TimeOptimalAutopilot(M, sample_time=TS).session()
     for k, (p, r) in enumerate([(0.0, 0.0), (0.01, 0.3), (0.03, 0.5)]):
         assert a.command(k * TS, p, r, -0.4) == b.command(k * TS, p + 4 * math.pi, r,
                                                           -0.4 + 6 * math.pi)
@@ -241,7 +249,7 @@ def test_hostile_plant_missed_samples_noise_fast_rate_and_a_target_step():
 
 
 def test_irregular_and_repeated_time_stamps_are_handled():
-    ap = TimeOptimalAutopilot(M, sample_time=TS)
+    ap = TimeOptimalAutopilot(M, sample_time=TS).session()
     us = [ap.command(t, 0.0, 0.0, 1.0) for t in (0.0, 0.0, -1.0, 0.5, float("nan"), 0.52)]
     assert all(math.isfinite(u) for u in us)
     assert ap.state.t > 0.5
@@ -269,26 +277,32 @@ def test_invalid_settings_raise(kw):
         TimeOptimalAutopilot("paper", sample_time=TS)
 
 
-def test_a_declared_actuator_keeps_the_coupled_loop_free_of_limit_cycles():
-    """The coupled REMUS 100 with a 0.1 s fin lag and a 30 deg/s rudder rate limit: told
-    nothing, the 15/s rate loop drives the rudder into a full-range limit cycle; told the lag
-    and the rate limit, the slower loop lands the turn and holds it (the model is the
-    vehicle's steady-turn reduction)."""
+def test_the_model_actuator_keeps_the_coupled_loop_free_of_limit_cycles():
+    """The coupled REMUS 100 with a 0.1 s fin lag and a 30 deg/s rudder rate limit: with an
+    ideal actuator assumed, the 15/s rate loop drives the rudder into a full-range limit cycle
+    (and simulate warns of the slower plant); with the fin in the model, the law lands the turn
+    and holds it (the model is the vehicle's steady-turn reduction; its actuator maps the
+    vehicle's own command to the reduced input, sign(N_uud) x rudder)."""
+    from tot_closedform.errors import ActuatorModelWarning
     from tot_control import VehiclePlant
     from tot_vehicle import Vehicle
 
     base = Vehicle.preset("remus100_prestero")
     model = base.reduce("steady-turn", input="rudder")
-    veh = base.with_actuator(delta_rate_max=math.radians(30.0), T_delta=0.1)
-    plant = VehiclePlant.for_model(veh, model)
-    naive = TimeOptimalAutopilot(model, sample_time=TS)
-    told = TimeOptimalAutopilot(model, sample_time=TS, actuator_lag=0.1,
-                                actuator_rate_limit=math.radians(30.0))
-    assert told.rate_bandwidth < naive.rate_bandwidth
-    runs = [simulate(plant, ap, math.pi / 2, 25.0, dt=2e-3, controller_dt=TS, band=BAND)
-            for ap in (naive, told)]
-    late = runs[0].t > 18.0
-    assert np.ptp(runs[0].u[late]) > 0.9 * (model.u_max - model.u_min)  # the limit cycle
-    assert np.ptp(runs[1].u[late]) < 1e-3 * model.u_max
-    assert runs[1].metrics.arrival_time < 15.0
-    assert runs[1].metrics.overshoot < math.radians(1.0)
+    fin = {"time_constant": 0.1, "rate_limit": math.radians(30.0)}
+    veh = base.replace(actuator=Actuator(**fin))
+    told = model.with_actuator(Actuator(sign=int(model.rudder_per_input), **fin))
+    naive = TimeOptimalAutopilot(model, sample_time=TS, actuator=None)
+    with pytest.warns(ActuatorModelWarning, match="slower"):
+        bad = simulate(VehiclePlant.for_model(veh, model), naive, math.pi / 2, 25.0, dt=2e-3,
+                       controller_dt=TS, band=BAND)
+    good = simulate(VehiclePlant.for_model(veh, told), TimeOptimalAutopilot(told,
+                    sample_time=TS), math.pi / 2, 25.0, dt=2e-3, controller_dt=TS, band=BAND)
+    late = bad.t > 18.0
+    assert np.ptp(bad.u[late]) > 0.9 * (model.u_max - model.u_min)  # the limit cycle
+    late = good.t > 18.0
+    assert np.ptp(good.u[late]) < 1e-3 * model.u_max
+    assert good.metrics.arrival_time < 11.0  # measured 9.6 s
+    # the steady-turn reduction over-estimates the coupled vehicle's braking (docs/vehicle.md):
+    # the switch comes late for the true vehicle, 2.0 deg beyond (an identified model: 0.005)
+    assert good.metrics.overshoot < math.radians(2.5)

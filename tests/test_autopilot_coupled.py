@@ -2,7 +2,14 @@
 identified from one zig-zag log, against the coupled minimum-time turn T* (tot_numeric,
 verified by its own re-integration), on the coupled plant (tot_vehicle's dynamics), at a 20 ms
 sample period. The closed loop is also run through tot_vehicle's own CVODES simulator (an
-independent integration of the same loop) to confirm the trajectory."""
+independent integration of the same loop) to confirm the trajectory.
+
+Issue 17's acceptance on a representative subset of the actuator matrix (the whole matrix is
+``tot-bench autopilot --matrix``): behind a lagged, rate-limited fin with either command sign,
+a model fitted from a command-only log flown with its actuator (benchmarks.autopilot_matrix:
+the truth's lag and rate limit put in by hand until the fit identifies them) settles in the
+tight band within 1.15 x the coupled actuator-aware T*, overshoot <= 1 deg, the rudder varies
+< 1 deg/s over the 20 s hold, and it stays within 0.5 deg."""
 
 from __future__ import annotations
 
@@ -30,7 +37,8 @@ def remus():
     # the fit is usable (tot_identify flags the binding b <= 0 bound: coupled dynamics)
     assert fit.model.a < 0.0 and fit.model.alpha > 0.0 and fit.input_sign == -1
     plant = VehiclePlant(veh, input="rudder", rudder_per_input=float(fit.input_sign))
-    return veh, fit.model, plant
+    # the fitted model has no actuator (the vehicle's fin is ideal): declared as such
+    return veh, fit.model.with_actuator(None), plant
 
 
 @pytest.mark.parametrize("deg", [45, 90, 180])
@@ -40,7 +48,7 @@ def test_identified_autopilot_lands_the_coupled_turn(remus, deg):
     opt = solve_min_time_turn(veh, psi3, terminal="straight")
     assert opt.success
     T = opt.duration
-    ap = TimeOptimalAutopilot(model, sample_time=TS)
+    ap = TimeOptimalAutopilot(model, sample_time=TS, actuator=None)
     res = simulate(plant, ap, psi3, T + 25.0, dt=TS / 10, controller_dt=TS, band=BAND)
     m = res.metrics
     arr = m.arrival_time
@@ -59,9 +67,9 @@ def test_the_closed_loop_agrees_with_tot_vehicle_own_integration(remus):
     at each sample): the heading and rate at the samples agree with tot_control's RK4."""
     veh, model, plant = remus
     psi3 = math.pi / 2
-    ap = TimeOptimalAutopilot(model, sample_time=TS)
+    ap = TimeOptimalAutopilot(model, sample_time=TS, actuator=None)
     res = simulate(plant, ap, psi3, 12.0, dt=TS / 10, controller_dt=TS)
-    ap2 = TimeOptimalAutopilot(model, sample_time=TS)
+    ap2 = ap.session()
     per = plant.rudder_per_input
     sim = veh.simulate(lambda t, s: per * ap2.command(t, s.psi, s.r, psi3), 12.0,
                        sample_time=TS)
@@ -70,3 +78,34 @@ def test_the_closed_loop_agrees_with_tot_vehicle_own_integration(remus):
     idx = np.round(t / (TS / 10)).astype(int)
     assert np.max(np.abs(res.psi[idx] - st.psi)) < 1e-9  # measured 4e-11 rad
     assert np.max(np.abs(res.r[idx] - st.r)) < 1e-9  # measured 2e-10 rad/s
+
+
+# ------------------------------------------------------------------ issue 17, a subset
+SUBSET = [("remus100_prestero", 0.3, 10.0, -1, 45.0),   # the slowest fin: the tightest ratio
+          ("npsauv_healey", 0.1, 30.0, 1, 180.0)]       # the long turn of the large vehicle
+
+
+@pytest.mark.parametrize("preset,lag,rate,sign,deg", SUBSET,
+                         ids=[f"{p[:5]}-{lag}s-{rate}-{s:+d}-{d:g}" for p, lag, rate, s, d in
+                              SUBSET])
+def test_behind_a_slow_fin_the_autopilot_settles_near_the_actuator_aware_optimum(
+        preset, lag, rate, sign, deg):
+    from benchmarks.autopilot_matrix import (
+        MatrixCase,
+        case_row,
+        identified_model,
+        optimum,
+        truth_vehicle,
+    )
+
+    case = MatrixCase(preset, lag, rate, sign)
+    model, fit, source = identified_model(truth_vehicle(case))
+    assert fit.input_sign == -sign  # both presets: N_uud < 0, a negative rudder turns right
+    assert model.actuator.sign == fit.input_sign
+    T, why = optimum(case, deg)
+    assert math.isfinite(T), why
+    row, res = case_row(case, model, source, deg, T)
+    assert row["stays"]
+    assert row["settling_ratio"] <= 1.15, row
+    assert row["overshoot_deg"] <= 1.0, row
+    assert row["hold_rudder_deg_s"] < 1.0, row

@@ -1,0 +1,171 @@
+"""The actuator matrix of ``tot-bench autopilot --matrix`` (issue 17's acceptance): each coupled
+preset behind a fin of lag {0, 0.1, 0.3 s} x rate limit {none, 30, 10 deg/s} x command sign
+{+1, -1}, one command-only zig-zag log each, a yaw model fitted from it, the autopilot flown
+with the model's actuator, turns of 45/90/180 deg, against the coupled actuator-aware
+minimum time (``tot_numeric.solve_min_time_turn`` with the same lag and rate limit, ending
+straight: at rest).
+
+The seam (:func:`identified_model`): ``tot_identify.fit_yaw_model`` fits ``(a, b, alpha)`` from
+the log of the vehicle's own command; when the fit carries an actuator (the lead's actuator
+fit: its lag and rate limit identified) that one is used; until then the truth's lag, rate
+limit and dead time are put into the fitted model by hand, with the fitted input sign, and the
+row says so (``actuator_source``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["LAGS", "MatrixCase", "RATES_DEG", "SIGNS", "TURNS_DEG", "case_row", "cases",
+           "identified_model", "settling_time", "truth_vehicle"]
+
+LAGS = (0.0, 0.1, 0.3)
+RATES_DEG: tuple[float | None, ...] = (None, 30.0, 10.0)
+SIGNS = (1, -1)
+TURNS_DEG = (45.0, 90.0, 180.0)
+SAMPLE_TIME = 0.02
+SETTLE_BAND_DEG = 0.05  # heading (deg) and rate (deg/s) of the tight band
+ARRIVAL_BAND_DEG = 0.5
+HOLD = 25.0  # s simulated after T*
+LOG = {"duration": 60.0, "rate": 50.0, "noise_psi_deg": 0.05, "noise_r_deg": 0.1, "seed": 1}
+
+
+@dataclass(frozen=True)
+class MatrixCase:
+    """One plant of the matrix: a preset, a fin (lag s, rate limit deg/s or None), a sign."""
+
+    preset: str
+    lag: float
+    rate_deg: float | None
+    sign: int
+
+    @property
+    def label(self) -> str:
+        rate = "no rate limit" if self.rate_deg is None else f"{self.rate_deg:g} deg/s"
+        return f"{self.preset}, lag {self.lag:g} s, {rate}, sign {self.sign:+d}"
+
+
+def cases(presets: tuple[str, ...] = ("remus100_prestero", "npsauv_healey")
+          ) -> list[MatrixCase]:
+    """Every plant of the matrix, presets first."""
+    return [MatrixCase(p, lag, rate, s) for p in presets for lag in LAGS for rate in RATES_DEG
+            for s in SIGNS]
+
+
+def truth_vehicle(case: MatrixCase) -> Any:
+    """The coupled preset behind the case's fin (its actuator replaced)."""
+    from tot_closedform import Actuator
+    from tot_vehicle import Vehicle
+
+    v = Vehicle.preset(case.preset)
+    rate = None if case.rate_deg is None else math.radians(case.rate_deg)
+    return v.replace(actuator=Actuator(sign=case.sign, time_constant=case.lag, rate_limit=rate))
+
+
+def identified_model(vehicle: Any) -> tuple[Any, Any, str]:
+    """``(model, fit, actuator_source)``: the yaw model fitted by ``tot_identify`` from one
+    command-only 20/20 zig-zag log of ``vehicle`` (the fin limit if smaller; 60 s at 50 Hz,
+    0.05 deg and 0.1 deg/s noise) and its actuator: the fit's own when it has one, else the
+    vehicle's lag, rate limit and dead time with the fitted input sign (module docstring)."""
+    from tot_closedform import Actuator
+    from tot_control import VehiclePlant
+    from tot_identify import ZigZag, fit_yaw_model, synthesize_log
+
+    dmax = vehicle.delta_max
+    amp = min(math.radians(20.0), dmax)
+    log = synthesize_log(VehiclePlant(vehicle, input="command"),
+                         ZigZag(amp, math.radians(20.0)), LOG["duration"], rate=LOG["rate"],
+                         noise_psi=math.radians(LOG["noise_psi_deg"]),
+                         noise_r=math.radians(LOG["noise_r_deg"]), seed=LOG["seed"],
+                         name=f"{vehicle.name} command zig-zag")
+    fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax,
+                        name=f"{vehicle.name} identified")
+    model = fit.model
+    if model.actuator is not None and model.actuator.has_state:
+        return model, fit, "fitted"
+    truth = vehicle.actuator
+    act = Actuator(sign=int(fit.input_sign), time_constant=truth.time_constant,
+                   rate_limit=truth.rate_limit, delay=truth.delay, command_min=-dmax,
+                   command_max=dmax)
+    return model.with_actuator(act), fit, "truth's lag and rate limit, by hand"
+
+
+def settling_time(t: np.ndarray, psi: np.ndarray, r: np.ndarray, target: float,
+                  band_deg: float = SETTLE_BAND_DEG) -> float:
+    """First time (s) after which ``|psi - target| <= band`` and ``|r| <= band/s`` hold to the
+    end (``band`` in deg and deg/s); ``nan`` if the end is outside."""
+    b = math.radians(band_deg)
+    out = (np.abs(psi - target) > b) | (np.abs(r) > b)
+    if out[-1]:
+        return math.nan
+    idx = np.nonzero(out)[0]
+    return float(t[0] if idx.size == 0 else t[idx[-1] + 1])
+
+
+def optimum(case: MatrixCase, turn_deg: float, cache: dict | None = None) -> tuple[float, str]:
+    """The coupled actuator-aware minimum time (s) to ``turn_deg`` ending straight, and a
+    note (the solver's message when not verified: then ``nan``). The command sign does not
+    change it (the optimal command is mirrored), and it is solved with the sign +1: with -1
+    ``solve_min_time_turn`` fails its own re-integration check (defect 1.97 on REMUS 0.3 s,
+    10 deg/s, 45 deg; a tot_numeric issue, reported)."""
+    from dataclasses import replace
+
+    from tot_numeric import solve_min_time_turn
+
+    key = (case.preset, case.lag, case.rate_deg, turn_deg)
+    if cache is not None and key in cache:
+        return cache[key]
+    res = solve_min_time_turn(truth_vehicle(replace(case, sign=1)), math.radians(turn_deg),
+                              terminal="straight")
+    out = (float(res.duration), "") if res.success else (math.nan, res.message)
+    if cache is not None:
+        cache[key] = out
+    return out
+
+
+def case_row(case: MatrixCase, model: Any, source: str, turn_deg: float, t_star: float
+             ) -> tuple[dict[str, Any], Any]:
+    """Fly the autopilot on the case's plant: the row (settling and arrival ratios, overshoot,
+    the hold's rudder and command variation, the checks) and the simulation."""
+    from tot_control import TimeOptimalAutopilot, VehiclePlant, simulate
+
+    veh = truth_vehicle(case)
+    plant = VehiclePlant(veh)
+    psi3 = math.radians(turn_deg)
+    t0 = time.perf_counter()
+    ap = TimeOptimalAutopilot(model, sample_time=SAMPLE_TIME)
+    t_end = (t_star if math.isfinite(t_star) else 60.0) + HOLD
+    res = simulate(plant, ap, psi3, t_end, dt=SAMPLE_TIME / 10, controller_dt=SAMPLE_TIME,
+                   band=math.radians(ARRIVAL_BAND_DEG), metric_window=None)
+    m = res.metrics
+    arr = m.arrival_time
+    settle = settling_time(res.t, res.psi, res.r, psi3)
+    rudder = res.x[:, res.state_names.index("delta")] if "delta" in res.state_names else res.u
+    if math.isfinite(arr):
+        sel = (res.t >= arr) & (res.t <= arr + 20.0)
+        span = min(20.0, float(res.t[-1] - arr))
+        hold_rudder = math.degrees(float(np.sum(np.abs(np.diff(rudder[sel])))) / span)
+        hold_cmd = math.degrees(float(np.sum(np.abs(np.diff(res.u[sel])))) / span)
+        stays = (res.t[-1] - arr >= 20.0 and float(np.max(np.abs(res.psi[res.t >= arr] - psi3)))
+                 <= math.radians(ARRIVAL_BAND_DEG))
+    else:
+        hold_rudder = hold_cmd = math.nan
+        stays = False
+    ratio = settle / t_star if math.isfinite(settle) and t_star > 0 else math.nan
+    over = math.degrees(m.overshoot)
+    ok = bool(stays and ratio <= 1.15 and over <= 1.0 and hold_rudder < 1.0)
+    row = {"plant": case.label, "preset": case.preset, "lag_s": case.lag,
+           "rate_limit_deg_s": case.rate_deg, "sign": case.sign, "turn_deg": turn_deg,
+           "t_star_s": t_star, "arrival_s": arr, "settling_s": settle,
+           "arrival_ratio": arr / t_star if math.isfinite(arr) else math.nan,
+           "settling_ratio": ratio, "overshoot_deg": over, "hold_rudder_deg_s": hold_rudder,
+           "hold_command_deg_s": hold_cmd, "stays": stays, "passed": ok,
+           "actuator_source": source, "rate_bandwidth": ap.design.rate_bandwidth,
+           "model": f"a = {model.a:.4g} 1/rad, b = {model.b:.4g} 1/s, alpha = {model.alpha:.4g}",
+           "wall_s": time.perf_counter() - t0}
+    return row, res
