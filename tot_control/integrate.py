@@ -155,8 +155,10 @@ class _Stepper:
                 F1 = ca.integrator("plant_step", "rk", self.dae, 0.0, [length],
                                    {"number_of_finite_elements": 1, "simplify": True})
                 return F1.expand() if self.traced is not None else F1
+            # restarted every step: tighter than one run over a sample (1e-10) to keep the
+            # same accuracy over the restarts
             return ca.integrator("plant_step", "cvodes", self.dae, 0.0, [length],
-                                 {"abstol": 1e-12, "reltol": 1e-10, "max_num_steps": 100000})
+                                 {"abstol": 1e-13, "reltol": 1e-12, "max_num_steps": 100000})
 
         x = sym.sym("x", self.nx)
         q = sym.sym("q", 3)  # (ua, ub, t_step)
