@@ -301,7 +301,7 @@ def _extremals(model, dpsi, r0, r3):
     brentq. Returns a list of (arrival time, first torque)."""
     from scipy.optimize import brentq
 
-    from tot_closedform.planner import _arc
+    from tot_closedform._plan_scalar import _arc
 
     out = []
     for u1, u2 in ((model.u_max, model.u_min), (model.u_min, model.u_max)):

@@ -1,4 +1,4 @@
-"""One test per formula: the scalar (``_arcs``, python floats) and batch (``_batch``, numpy)
+"""One test per formula: the scalar (``arcs``, python floats) and batch (``_batch``, numpy)
 paths held against each other directly on random arcs, the arc integrals against adaptive
 quadrature, and the planner's shared formulas (the slack and cruise tests, the double
 integrator's switch, the blend weight, the miss function and its slopes, the stopping rule,
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from tot_closedform import YawModel, _arcs, _batch, load_vehicle
+from tot_closedform import YawModel, _batch, _plan_batch, _plan_scalar, _switch, arcs, load_vehicle
 from tot_closedform import planner as P
 
 RNG_SEED = 20260814
@@ -61,11 +61,11 @@ def _random_arcs(n, seed=RNG_SEED):
         if rng.uniform() < 0.1 and math.isfinite(r_eq) and stop == r_eq:
             # a long arc into the terminal rate: the end within rounding of r_eq
             tau = 10.0 ** rng.uniform(1.5, 3.0) / max(abs(m.b) + abs(m.a) * hi, 1e-3)
-            x = _arcs.rate_change(rb, A, m.b, c, tau)
+            x = arcs.rate_change(rb, A, m.b, c, tau)
             out.append((rb, x, A, m.b, c, tau, r_eq, False))
             continue
         x = (stop - rb) * rng.uniform(0.01, 0.99)
-        tau = _arcs.seg_dx(rb, x, A, m.b, c)[0]
+        tau = arcs.seg_dx(rb, x, A, m.b, c)[0]
         r_eq = r_eq if stop == r_eq else math.inf
         out.append((rb, x, A, m.b, c, tau, r_eq, True))
     return out
@@ -84,7 +84,7 @@ def test_seg_dx_scalar_equals_batch():
     rb, x, A, b, c, _, _ = _cols(ARCS)
     t_b, p_b = _batch.seg_dx(rb, x, A, b, c)
     for i, arc in enumerate(ARCS):
-        t, p = _arcs.seg_dx(*arc[:5])
+        t, p = arcs.seg_dx(*arc[:5])
         assert t_b[i] == pytest.approx(t, rel=1e-13, abs=1e-300)
         assert p_b[i] == pytest.approx(p, rel=1e-12, abs=1e-15 * abs(arc[0] * t))
 
@@ -93,7 +93,7 @@ def test_seg_scalar_equals_batch():
     rb, x, A, b, c, _, _ = _cols(ARCS)
     t_b, p_b = _batch.seg(rb, rb + x, A, b, c)
     for i, arc in enumerate(ARCS):
-        t, p = _arcs.seg(arc[0], arc[0] + arc[1], *arc[2:5])
+        t, p = arcs.seg(arc[0], arc[0] + arc[1], *arc[2:5])
         assert t_b[i] == pytest.approx(t, rel=1e-13, abs=1e-300)
         assert p_b[i] == pytest.approx(p, rel=1e-12, abs=1e-15 * abs(arc[0] * t))
 
@@ -102,7 +102,7 @@ def test_rate_change_scalar_equals_batch_and_inverts_seg():
     rb, x, A, b, c, tau, _ = _cols(ARCS)
     xb = _batch.rate_change(rb, A, b, c, tau)
     for i, (rb_, x_, A_, b_, c_, tau_, _) in enumerate(ARCS):
-        xs = _arcs.rate_change(rb_, A_, b_, c_, tau_)
+        xs = arcs.rate_change(rb_, A_, b_, c_, tau_)
         assert xb[i] == pytest.approx(xs, rel=1e-13, abs=1e-300)
         # the rate after the arc's time (by seg) is its end rate: rate_change inverts seg, to
         # the resolution of the time near a root of q
@@ -116,7 +116,7 @@ def test_lag_scalar_equals_batch_and_quadrature():
     rb, x, A, b, c, _, r_eq = _cols(near)
     lb = _batch.lag(rb, x, A, b, c, r_eq)
     for i, (rb_, x_, A_, b_, c_, _, r_eq_) in enumerate(near):
-        ls = _arcs.lag(rb_, x_, A_, b_, c_, r_eq_)
+        ls = arcs.lag(rb_, x_, A_, b_, c_, r_eq_)
         assert lb[i] == pytest.approx(ls, rel=1e-13, abs=1e-300)
         def lag_integrand(r, A_=A_, b_=b_, c_=c_, r_eq_=r_eq_):
             return (r - r_eq_) / (c_ + r * (b_ + A_ * r))
@@ -130,8 +130,8 @@ def test_advance_scalar_equals_batch():
     rb, x, A, b, c, tau, r_eq = _cols(ADVANCE_ARCS)
     r_b, p_b = _batch.advance(rb, A, b, c, tau, r_eq)
     for i, (rb_, _, A_, b_, c_, tau_, r_eq_) in enumerate(ADVANCE_ARCS):
-        r_s, p_s = _arcs.advance(rb_, A_, b_, c_, tau_, r_eq_)
-        assert r_s == rb_ + _arcs.rate_change(rb_, A_, b_, c_, tau_)
+        r_s, p_s = arcs.advance(rb_, A_, b_, c_, tau_, r_eq_)
+        assert r_s == rb_ + arcs.rate_change(rb_, A_, b_, c_, tau_)
         assert r_b[i] == pytest.approx(r_s, rel=1e-14, abs=2e-15 * abs(rb_))
         assert p_b[i] == pytest.approx(p_s, rel=1e-12, abs=1e-14 * abs(r_eq_ * tau_)
                                        if math.isfinite(r_eq_) else 1e-300)
@@ -139,10 +139,10 @@ def test_advance_scalar_equals_batch():
 
 def test_near_terminal_floats_equal_arrays():
     rb, x, A, b, c, tau, r_eq = _cols(ARCS)
-    nb = _arcs.near_terminal(rb, rb + x, r_eq)
+    nb = arcs.near_terminal(rb, rb + x, r_eq)
     assert nb.dtype == bool
     for i, (rb_, x_, *_, r_eq_) in enumerate(ARCS):
-        ns = _arcs.near_terminal(rb_, rb_ + x_, r_eq_)
+        ns = arcs.near_terminal(rb_, rb_ + x_, r_eq_)
         assert ns is nb[i] or ns == bool(nb[i])
         if not math.isfinite(r_eq_):
             assert not ns
@@ -158,7 +158,7 @@ def test_seg_against_quadrature():
 
         if min(abs(q(rb)), abs(q(rb + x))) < 1e-3 * max(abs(q(rb)), abs(q(rb + x))):
             continue  # an end within 1e-3 of a root: quad's accuracy, not ours, is the limit
-        t, p = _arcs.seg_dx(rb, x, A, b, c)
+        t, p = arcs.seg_dx(rb, x, A, b, c)
         t_ref = quad(lambda r, q=q: 1.0 / q(r), rb, rb + x, epsabs=0.0, epsrel=1e-13,
                      limit=200)[0]
         p_ref = quad(lambda r, q=q: r / q(r), rb, rb + x, epsabs=0.0, epsrel=1e-13,
@@ -207,8 +207,8 @@ def test_limit_slack_is_a_lower_bound():
             need = rng.uniform(0, 3) * r_max * r_max / o.cu
             if P.limit_slack(o.a, o.b, o.cu, o.cd, rp, r_end, r_max, need):
                 hits += 1
-                p_acc = _arcs.seg(rp, r_max, o.a, o.b, o.cu)[1]
-                p_brk = _arcs.seg(r_max, r_end, o.a, o.b, o.cd)[1]
+                p_acc = arcs.seg(rp, r_max, o.a, o.b, o.cu)[1]
+                p_brk = arcs.seg(r_max, r_end, o.a, o.b, o.cd)[1]
                 assert need < p_acc + p_brk
     assert hits > 20
 
@@ -238,7 +238,7 @@ def test_di_switch_rate_and_blend_weight_floats_equal_arrays():
 
 
 def test_miss_floats_equal_arrays_and_slopes_are_derivatives():
-    """miss() through _arcs and through _batch, and F', F'' against central differences."""
+    """miss() through arcs and through _batch, and F', F'' against central differences."""
     rng = np.random.default_rng(4)
     for o in _orders():
         n = 40
@@ -251,12 +251,12 @@ def test_miss_floats_equal_arrays_and_slopes_are_derivatives():
         args = (o.a, o.b, o.cu, o.cd, o.r_up)
         fb = P.miss(_batch, *args, rp, r_end, miss0, s)
         for i in range(n):
-            fs = P.miss(_arcs, *args, float(rp[i]), float(r_end[i]), float(miss0[i]),
+            fs = P.miss(arcs, *args, float(rp[i]), float(r_end[i]), float(miss0[i]),
                         float(s[i]))
             for vb, vs in zip(fb, fs, strict=True):
                 assert vb[i] == pytest.approx(vs, rel=1e-11, abs=1e-13)
             h = 1e-4 * s[i]
-            fp, fm = (P.miss(_arcs, *args, float(rp[i]), float(r_end[i]), float(miss0[i]),
+            fp, fm = (P.miss(arcs, *args, float(rp[i]), float(r_end[i]), float(miss0[i]),
                              float(s[i] + k * h)) for k in (1.0, -1.0))
             # (central differences: error ~ h^2 times the third derivative; an error in the
             # formulas would be of order 1)
@@ -271,18 +271,18 @@ def test_converged_and_resolvable_floats_equal_arrays():
     s = 10.0 ** rng.uniform(-3, 3, n)
     step = s * 10.0 ** rng.uniform(-12, 0, n)
     prev = np.where(rng.uniform(size=n) < 0.2, np.inf, step * 10.0 ** rng.uniform(0, 6, n))
-    tol = np.where(rng.uniform(size=n) < 0.5, P._HALLEY_STOP, P._NEWTON_STOP)
+    tol = np.where(rng.uniform(size=n) < 0.5, _switch._HALLEY_STOP, _switch._NEWTON_STOP)
     cb = P.converged(step, s, prev, tol)
     for i in range(n):
         cs = P.converged(float(step[i]), float(s[i]), float(prev[i]), float(tol[i]))
         assert bool(cb[i]) == bool(cs)
     # the rule: a step below tol is converged; a big first step never
-    assert P.converged(1e-7, 1.0, math.inf, P._HALLEY_STOP)
-    assert not P.converged(0.5, 1.0, math.inf, P._HALLEY_STOP)
-    assert not P.converged(1e-4, 1.0, 1e-1, P._HALLEY_STOP)  # predicted 1e-4 (1e-3)^2
+    assert P.converged(1e-7, 1.0, math.inf, _switch._HALLEY_STOP)
+    assert not P.converged(0.5, 1.0, math.inf, _switch._HALLEY_STOP)
+    assert not P.converged(1e-4, 1.0, 1e-1, _switch._HALLEY_STOP)  # predicted 1e-4 (1e-3)^2
     # a Newton step above its tolerance, accepted by the predicted error 4e-8 (4e-5)^2
-    assert P.converged(4e-8, 1.0, 1e-3, P._NEWTON_STOP)
-    assert not P.converged(4e-8, 1.0, math.inf, P._NEWTON_STOP)
+    assert P.converged(4e-8, 1.0, 1e-3, _switch._NEWTON_STOP)
+    assert not P.converged(4e-8, 1.0, math.inf, _switch._NEWTON_STOP)
     df = 10.0 ** rng.uniform(-5, 5, n)
     scale = 10.0 ** rng.uniform(-5, 5, n)
     rb = P.resolvable(df, s, scale, np.spacing)
@@ -305,12 +305,13 @@ def test_initial_guess_floats_equal_arrays():
         target = 10.0 ** rng.uniform(-4, 3, n)
         s_lo = np.where(r3 > rp, 0.05, 0.0)
         s_hi = np.where(rng.uniform(size=n) < 0.2, 1e3, np.inf)
-        sb, hb = P._initial_sigma_many(o, r0, r3, 0.0 if not rp.any() else rp, target, s_lo,
-                                       s_hi, r_end, p_tail)
+        sb, hb = _plan_batch._initial_sigma_many(o, r0, r3, 0.0 if not rp.any() else rp, target,
+                                                 s_lo, s_hi, r_end, p_tail)
         for i in range(n):
-            ss, hs = P._initial_sigma(o, float(r0[i]), float(r3[i]), float(rp[i]),
-                                      float(target[i]), float(s_lo[i]), float(s_hi[i]),
-                                      float(r_end[i]), float(p_tail[i]))
+            ss, hs = _plan_scalar._initial_sigma(o, float(r0[i]), float(r3[i]),
+                                                 float(rp[i]), float(target[i]),
+                                                 float(s_lo[i]), float(s_hi[i]),
+                                                 float(r_end[i]), float(p_tail[i]))
             assert sb[i] == pytest.approx(ss, rel=1e-13)
             assert hb[i] == pytest.approx(hs, rel=1e-14)
             assert s_lo[i] < ss < s_hi[i]
@@ -319,8 +320,8 @@ def test_initial_guess_floats_equal_arrays():
 # ---------------------------------------------------------------------------- Taylor exit
 def _exact(o, rp, r_end, s):
     """First-arc rate and heading at s, the brake rs -> r_end (time, heading), exactly."""
-    rs, ps = _arcs.advance(rp, o.a, o.b, o.cu, s, o.r_up)
-    t_b, p_b = _arcs.seg(rs, r_end, o.a, o.b, o.cd)
+    rs, ps = arcs.advance(rp, o.a, o.b, o.cu, s, o.r_up)
+    t_b, p_b = arcs.seg(rs, r_end, o.a, o.b, o.cd)
     return rs, ps, t_b, p_b
 
 
@@ -338,7 +339,7 @@ def test_taylor_exit_against_exact_re_evaluation(model):
             rs, ps, t_b, p_b = _exact(o, rp, r_end, s)
             if rs <= r_end:
                 continue
-            *_, qu, qd, dq = P.miss(_arcs, o.a, o.b, o.cu, o.cd, o.r_up, rp, r_end, 0.0, s)
+            *_, qu, qd, dq = P.miss(arcs, o.a, o.b, o.cu, o.cd, o.r_up, rp, r_end, 0.0, s)
             for eps in (1e-5, 1e-6, -1e-5):
                 d = eps / abs(dq)
                 got = P.taylor_exit(d, rs, ps, t_b, p_b, o.a, qu, qd, dq)
@@ -353,3 +354,13 @@ def test_taylor_exit_against_exact_re_evaluation(model):
                                 - _exact(o, rp, r_end, s + d)[0]))
             if errs[1] > 1e-13 * rs:
                 assert 8.0 < errs[0] / errs[1] < 32.0
+
+
+def test_private_arcs_name_is_the_public_module():
+    """``tot_closedform._arcs`` (the name other packages imported) is an alias of the public
+    :mod:`tot_closedform.arcs`: the same functions, not copies."""
+    from tot_closedform import _arcs
+
+    for name in ("seg", "seg_dx", "lag", "advance", "rate_change", "near_terminal",
+                 "SERIES_RHO", "SERIES_TERMS"):
+        assert getattr(_arcs, name) is getattr(arcs, name)

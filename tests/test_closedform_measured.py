@@ -140,10 +140,10 @@ def test_recovery_from_beyond_the_limit(case):
     assert np.all(inside[k:])
     assert np.all(np.diff(np.abs(s.r[: k + 1])) < 0.0)  # the rate only falls until then
     # after the recovery: the usual plan from the limit (composition, same arrival)
-    from tot_closedform import _arcs
+    from tot_closedform import arcs
 
     A, c = (m.a, m.c_min) if case.r0 > 0 else (-m.a, m.c_max)
-    t_rec, p_rec = _arcs.seg(case.r0, math.copysign(case.r_max, case.r0), A, m.b, c)
+    t_rec, p_rec = arcs.seg(case.r0, math.copysign(case.r_max, case.r0), A, m.b, c)
     rest = plan(m, p_rec, case.dpsi, math.copysign(case.r_max, case.r0), case.r3, case.r_max)
     assert tr.duration == pytest.approx(t_rec + rest.duration, rel=1e-13)
     assert rec.duration != tr.duration

@@ -1,7 +1,7 @@
-"""Vectorised (numpy) twin of :mod:`tot_closedform._arcs`, and trajectory segment evaluation.
+"""Vectorised (numpy) twin of :mod:`tot_closedform.arcs`, and trajectory segment evaluation.
 
 Same formulas as the scalar module (``docs/arcs.md``), written over arrays with masks; each
-branch is evaluated only on the elements that take it. Units as in :mod:`_arcs`: rates rad/s,
+branch is evaluated only on the elements that take it. Units as in :mod:`arcs`: rates rad/s,
 ``A`` 1/rad, ``b`` 1/s, ``c`` rad/s^2, times s, headings rad. ``tests/test_closedform_formulas``
 holds every function here against its scalar twin.
 """
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._arcs import SERIES_RHO, SERIES_TERMS, near_terminal
+from .arcs import SERIES_RHO, SERIES_TERMS, near_terminal
 
 
 def log1p_ratio(w: np.ndarray) -> np.ndarray:
@@ -56,7 +56,7 @@ def _put(out: np.ndarray, k, val) -> None:
 
 def seg(rb, re, A, b, c) -> tuple[np.ndarray, np.ndarray]:
     """Time (s) and heading change (rad) from ``rb`` to ``re`` (rad/s) on
-    ``r' = A r^2 + b r + c``, elementwise (:func:`tot_closedform._arcs.seg`).
+    ``r' = A r^2 + b r + c``, elementwise (:func:`tot_closedform.arcs.seg`).
 
     ``rb`` and ``re`` broadcast to one shape; ``A``, ``b``, ``c`` are scalars or arrays of it."""
     rb, re = (np.asarray(v, dtype=float) for v in np.broadcast_arrays(rb, re))
@@ -69,7 +69,7 @@ def seg_dx(rb, x, A, b, c) -> tuple[np.ndarray, np.ndarray]:
     if np.ndim(rb) == 0:  # one start rate (an arc of a trajectory): stays a scalar
         rb = float(rb)
     re = rb + x
-    swap = x * (2.0 * rb + x) < 0.0  # |re| < |rb|: base at the smaller |r| (as _arcs.seg_dx)
+    swap = x * (2.0 * rb + x) < 0.0  # |re| < |rb|: base at the smaller |r| (as arcs.seg_dx)
     if not swap.any():  # one orientation for all (the usual case along one arc)
         base, dx, sgn = rb, x, 1.0
     elif swap.all():
@@ -263,7 +263,7 @@ def rate_change(rb, A, b, c, tau) -> np.ndarray:
 
 def lag(rb, x, A, b, c, r_eq) -> np.ndarray:
     """The lag ``int_rb^(rb+x) (r - r_eq)/q dr`` (rad), regular at the root ``r_eq``,
-    elementwise (:func:`tot_closedform._arcs.lag`)."""
+    elementwise (:func:`tot_closedform.arcs.lag`)."""
     q0 = c + rb * (b + A * rb)
     K = q0 / (rb - r_eq)
     return x / K * log1p_ratio(A * x / K)
