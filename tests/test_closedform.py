@@ -468,8 +468,8 @@ def test_bad_requests_raise(kwargs, err):
 
 
 @pytest.mark.parametrize("kwargs", [
-    {"N_r": 1.0}, {"N_rr": 0.5}, {"u_max": 0.0}, {"u_min": 1.0}, {"Iz": math.nan},
-    {"N_rdot": 10.0}, {"u_max": math.inf},
+    {"N_r": 200.0}, {"N_r": 1.0, "N_rr": 0.0}, {"N_rr": 0.5}, {"u_max": 0.0}, {"u_min": 1.0},
+    {"Iz": math.nan}, {"N_rdot": 10.0}, {"u_max": math.inf},
 ])
 def test_bad_models_raise(kwargs):
     base = {"Iz": 4.0, "N_rdot": -9.0, "N_r": -18.0, "N_rr": -3.5, "u_max": 30.0,

@@ -103,8 +103,12 @@ def test_model_that_is_not_a_table_is_a_clean_error(tmp_path, text):
 def test_invalid_toml_and_invalid_values_name_the_file(tmp_path):
     err = _error(tmp_path, "[model\nIz = 1")
     assert "valid TOML" in str(err)
-    err = _error(tmp_path, HYDRO.replace("N_r = -18.724551962305842", "N_r = 5.0"))
-    assert err.name == "N_r" and "linear damping" in str(err)
+    # anti-damping beyond the bound: b = 5/13.16, b^2/(4|a|) = 0.54 > c_max = 2.28 is fine,
+    # b = 50/13.16 gives 53.5 > 2.28: the brake cannot stop every rate
+    err = _error(tmp_path, HYDRO.replace("N_r = -18.724551962305842", "N_r = 50.0"))
+    assert err.name == "b = N_r/alpha" and "b^2/(4|a|)" in str(err)
+    YawModel.from_toml(_write(tmp_path, HYDRO.replace("N_r = -18.724551962305842",
+                                                      "N_r = 5.0")))
     err = _error(tmp_path, REDUCED.replace("alpha = 13.16", "alpha = 1e-160"))
     assert isinstance(err, InvalidFileError) and "c_max" in str(err)
 

@@ -1,8 +1,10 @@
 """The decoupled yaw model of an underwater vehicle (paper eq. 4-7), see ``docs/model.md``.
 
 ``psi' = r``, ``r' = a r|r| + b r + (u + d)/alpha`` with ``alpha = Iz - N_rdot > 0``,
-``a = N_|r|r / alpha <= 0`` (quadratic damping), ``b = N_r / alpha <= 0`` (linear damping) and the
-torque ``u`` in ``[u_min, u_max]``, ``u_min < 0 < u_max``. This module is the single definition
+``a = N_|r|r / alpha <= 0`` (quadratic damping), ``b = N_r / alpha`` (linear damping, ``<= 0``; or
+anti-damping ``b > 0`` of a vehicle unstable in straight running, when ``a < 0`` and full torque
+stops every rate: ``b^2/(4|a|) < min(c_max, -c_min)``) and the torque ``u`` in
+``[u_min, u_max]``, ``u_min < 0 < u_max``. This module is the single definition
 of the model: every package of the suite imports it from here (its right-hand side is
 :func:`tot_closedform.dynamics.yaw_acceleration`).
 """
@@ -26,10 +28,13 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as _toml  # type: ignore[no-redef]
 
-__all__ = ["COEFFICIENT_RANGE", "TORQUE_RATIO_MAX", "VEHICLE_DIR", "TorqueOrder", "YawModel",
-           "load_vehicle", "terminal_rate", "vehicle_names"]
+__all__ = ["BRAKE_MARGIN_MIN", "COEFFICIENT_RANGE", "TORQUE_RATIO_MAX", "VEHICLE_DIR",
+           "TorqueOrder", "YawModel", "check_anti_damping", "load_vehicle", "terminal_rate",
+           "vehicle_names"]
 
 VEHICLE_DIR = Path(__file__).with_name("vehicles")
+_OUT_OF_RANGE_MODEL = ("the range the closed-form planner supports in double precision "
+                       "(docs/planner.md)")
 
 COEFFICIENT_RANGE = (1e-50, 1e50)
 """Supported magnitudes of the model's derived numbers (``docs/planner.md``, "Supported
@@ -42,27 +47,71 @@ TORQUE_RATIO_MAX = 1e12
 it the weaker torque's rates (its terminal rate) drown in the rounding of the stronger one's
 (``docs/planner.md``, "Supported ranges")."""
 
+BRAKE_MARGIN_MIN = 1e-6
+"""With anti-damping ``b > 0``: smallest supported brake margin ``1 - b^2/(4|a| c_brake)``,
+``c_brake = min(c_max, -c_min)``. At the rate ``b/(2|a|)`` the weaker brake decelerates by only
+the margin times ``c_brake``, a difference of numbers of size ``c_brake`` that double precision
+holds to ``eps c_brake``: below this margin the arcs through that rate lose more than ~1e-10
+relative (``docs/planner.md``, "Supported ranges")."""
+
+
+def check_anti_damping(name: str, a: float, b: float, c_max: float, c_min: float) -> None:
+    """Check that anti-damping ``b > 0`` (1/s) leaves a model whose brake stops every rate.
+
+    With ``b > 0`` the braking torque ``c < 0`` (rad/s^2) on positive rates gives
+    ``r' = a r^2 + b r + c``, largest at ``r = b/(2|a|)`` where it is ``b^2/(4|a|) + c``: every
+    rate is stopped iff ``a < 0`` and ``b^2/(4|a|) < |c|``, for both braking directions
+    (``docs/model.md``, "Anti-damping"), i.e. ``b < 2 sqrt(|a| min(c_max, -c_min))``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Named ``name``, with ``b``, the bound ``b^2/(4|a|)`` it gives and the torque it must
+        stay below.
+    """
+    c_brake = min(c_max, -c_min)
+    if a < 0.0:
+        b_max = 2.0 * math.sqrt(-a) * math.sqrt(c_brake)
+        if b < b_max:
+            return
+        half = 0.5 * b
+        raise InvalidParameterError(
+            name, b, f"<= 0 1/s, or > 0 (anti-damping) with b^2/(4|a|) < min(c_max, -c_min), "
+            f"i.e. b < 2 sqrt(|a| min(c_max, -c_min)) = {b_max:.6g} 1/s",
+            f"here b^2/(4|a|) = {half * (half / -a):.6g} rad/s^2 is not below min(c_max, "
+            f"-c_min) = {c_brake:.6g} rad/s^2: near the rate b/(2|a|) = {half / -a:.6g} rad/s "
+            "the anti-damping outweighs the weaker brake, which then cannot stop the rate "
+            "(docs/model.md)")
+    raise InvalidParameterError(
+        name, b, "<= 0 1/s when a = 0", "with a = 0 (no quadratic damping) nothing bounds the "
+        "rate: the anti-damping b r outgrows any torque (docs/model.md)")
+
 
 def terminal_rate(a: float, b: float, c: float) -> float:
-    """Positive root of ``a r^2 + b r + c = 0`` for ``a, b <= 0 < c`` (rad/s).
+    """Positive root of ``a r^2 + b r + c = 0`` for ``a <= 0 < c`` (rad/s).
 
     Parameters
     ----------
     a : float
         Quadratic coefficient (1/rad), ``<= 0``.
     b : float
-        Linear coefficient (1/s), ``<= 0``.
+        Linear coefficient (1/s): ``<= 0`` (damping), or ``> 0`` (anti-damping) with ``a < 0``.
     c : float
         Torque per unit inertia (rad/s^2), ``> 0``.
 
     Returns
     -------
     float
-        ``2c / (-b + sqrt(b^2 - 4ac))`` (rad/s), written with ``hypot`` so that ``b^2`` and
-        ``4ac`` cannot overflow; exact in the limit ``a -> 0`` (``-c/b``), no cancellation;
-        ``inf`` when ``a = b = 0``.
+        ``2c / (-b + sqrt(b^2 - 4ac))`` for ``b <= 0``, ``(b + sqrt(b^2 - 4ac)) / (-2a)`` for
+        ``b > 0`` (rad/s): the same root, each form free of cancellation on its side, with
+        ``sqrt`` written as ``hypot`` so that ``b^2`` and ``4ac`` cannot overflow; exact in the
+        limit ``a -> 0`` (``-c/b``); ``inf`` when ``a = 0 <= b`` (no root: the rate grows
+        without bound).
     """
-    den = -b + math.hypot(b, 2.0 * math.sqrt(-a) * math.sqrt(c))
+    h = math.hypot(b, 2.0 * math.sqrt(-a) * math.sqrt(c))
+    if b > 0.0 and a < 0.0:
+        return (b + h) / (-2.0 * a)
+    den = h - b
     return math.inf if den == 0.0 else 2.0 * c / den
 
 
@@ -127,7 +176,8 @@ class YawModel:
     N_rdot : float
         Added-inertia derivative (kg m^2); ``alpha = Iz - N_rdot`` must be positive.
     N_r : float
-        Linear yaw damping (kg m^2/s), ``<= 0``.
+        Linear yaw damping (kg m^2/s), ``<= 0``; or ``> 0`` (anti-damping: unstable in straight
+        running) when ``N_rr < 0`` and ``b^2/(4|a|) < min(c_max, -c_min)`` (``docs/model.md``).
     N_rr : float
         Quadratic yaw damping ``N_|r|r`` (kg m^2), ``<= 0`` (erratum to eq. 6,
         ``docs/errata.md``).
@@ -143,7 +193,7 @@ class YawModel:
     a : float
         Quadratic coefficient ``N_|r|r / alpha`` (1/rad), eq. 6 (corrected).
     b : float
-        Linear coefficient ``N_r / alpha`` (1/s), eq. 6.
+        Linear coefficient ``N_r / alpha`` (1/s), eq. 6; ``> 0`` for an unstable vehicle.
     c_max, c_min : float
         ``u_max / alpha`` and ``u_min / alpha`` (rad/s^2); ``c_min < 0``.
     terminal_rate_max : float
@@ -154,11 +204,13 @@ class YawModel:
     Raises
     ------
     InvalidParameterError
-        A number that is not finite, of the wrong sign, or ``alpha <= 0``.
+        A number that is not finite, of the wrong sign, or ``alpha <= 0``; ``b > 0`` with
+        ``a = 0`` or ``b^2/(4|a|) >= min(c_max, -c_min)`` (a brake that cannot stop every rate).
     OutOfRangeError
         A derived number (``c_max``, ``-c_min``, non-zero ``|a|``, ``|b|``, a finite
-        terminal rate) outside :data:`COEFFICIENT_RANGE`, or torque bounds more than
-        :data:`TORQUE_RATIO_MAX` apart.
+        terminal rate) outside :data:`COEFFICIENT_RANGE`, torque bounds more than
+        :data:`TORQUE_RATIO_MAX` apart, or with ``b > 0`` a brake margin below
+        :data:`BRAKE_MARGIN_MIN`.
     """
 
     Iz: float
@@ -186,8 +238,6 @@ class YawModel:
             raise InvalidParameterError(
                 "alpha", self.Iz - self.N_rdot, "> 0 (alpha = Iz - N_rdot)"
             )
-        if self.N_r > 0.0:
-            raise InvalidParameterError("N_r", self.N_r, "<= 0 (linear damping)")
         if self.N_rr > 0.0:
             raise InvalidParameterError("N_rr", self.N_rr, "<= 0 (quadratic damping)")
         if not self.u_max > 0.0:
@@ -197,16 +247,25 @@ class YawModel:
         alpha = self.Iz - self.N_rdot
         a, b = self.N_rr / alpha, self.N_r / alpha
         c_max, c_min = self.u_max / alpha, self.u_min / alpha
+        if b > 0.0:
+            check_anti_damping("b = N_r/alpha", a, b, c_max, c_min)
         lo, hi = COEFFICIENT_RANGE
         for name, v, unit, zero_ok in (("c_max = u_max/alpha", c_max, "rad/s^2", False),
                                        ("-c_min = -u_min/alpha", -c_min, "rad/s^2", False),
                                        ("|a| = |N_rr|/alpha", -a, "1/rad", True),
-                                       ("|b| = |N_r|/alpha", -b, "1/s", True)):
+                                       ("|b| = |N_r|/alpha", abs(b), "1/s", True)):
             if not ((zero_ok and v == 0.0) or lo <= v <= hi):
                 raise OutOfRangeError(
                     name, v, f"{'0 or ' if zero_ok else ''}in [{lo:g}, {hi:g}] {unit}",
                     "the range the closed-form planner supports in double precision "
                     "(docs/planner.md)")
+        if b > 0.0:
+            margin = 1.0 - (0.5 * b / math.sqrt(-a) / math.sqrt(min(c_max, -c_min))) ** 2
+            if not margin >= BRAKE_MARGIN_MIN:
+                raise OutOfRangeError(
+                    "1 - b^2/(4|a| min(c_max, -c_min))", margin,
+                    f">= {BRAKE_MARGIN_MIN:g} (the brake margin of anti-damping b > 0)",
+                    _OUT_OF_RANGE_MODEL)
         ratio = max(c_max / -c_min, -c_min / c_max)
         if not ratio <= TORQUE_RATIO_MAX * (1.0 + 1e-12):  # (to rounding of the bounds)
             raise OutOfRangeError(
@@ -241,7 +300,8 @@ class YawModel:
         a : float
             Quadratic damping coefficient (1/rad), ``<= 0``.
         b : float
-            Linear damping coefficient (1/s), ``<= 0``.
+            Linear damping coefficient (1/s), ``<= 0``; or ``> 0`` (anti-damping) when
+            ``a < 0`` and ``b^2/(4|a|) < min(u_max, -u_min)/alpha`` (``docs/model.md``).
         alpha : float
             Total yaw inertia (kg m^2), ``> 0``.
         u_max, u_min : float
@@ -254,10 +314,13 @@ class YawModel:
         alpha = check_finite("alpha", alpha)
         if a > 0.0:
             raise InvalidParameterError("a", a, "<= 0 (quadratic damping coefficient)")
-        if b > 0.0:
-            raise InvalidParameterError("b", b, "<= 0 (linear damping coefficient)")
         if not alpha > 0.0:
             raise InvalidParameterError("alpha", alpha, "> 0 kg m^2")
+        if b > 0.0:
+            u_max = check_finite("u_max", u_max)
+            u_min = check_finite("u_min", u_min)
+            if u_max > 0.0 > u_min:  # (else the constructor names the bound)
+                check_anti_damping("b", a, b, u_max / alpha, u_min / alpha)
         return cls(Iz=alpha, N_rdot=0.0, N_r=b * alpha, N_rr=a * alpha,
                    u_max=u_max, u_min=u_min, name=name)
 
