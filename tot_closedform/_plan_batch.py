@@ -252,9 +252,16 @@ def _initial_sigma_many(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail):
         tgp = target - p_tail
     with np.errstate(divide="ignore", invalid="ignore"):
         rs2, gap = di_switch_rate_sq(cu, cd, rp, r_end, tgp)
+        ce = cu
+        if b > 0.0:  # again with the accelerations at the middle of each arc's rates
+            rm = np.minimum(np.sqrt(np.maximum(rs2, 0.0)), req)  # (as _initial_sigma)
+            r1 = 0.5 * (rp + rm)
+            r2 = 0.5 * (r_end + rm)
+            ce = cu + r1 * (b + a * r1)
+            rs2, gap = di_switch_rate_sq(ce, cd + r2 * (b + a * r2), rp, r_end, tgp)
         rs_di = np.sqrt(np.maximum(rs2, 0.0))
-        s = gap / ((rs_di + rp) * cu)  # (NaN for rs_di = rp = 0: the fallback below)
-        x = s * cu / (req - rp)
+        s = gap / ((rs_di + rp) * ce)  # (NaN for rs_di = rp = 0: the fallback below)
+        x = s * ce / (req - rp)
     above = None if isinstance(rp, float) else rp > req
     if above is not None and above.any():  # r0 beyond the terminal rate: the asymptote
         x[above] = 0.0
@@ -344,15 +351,16 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
         s, h = _initial_sigma_many(o, R0i, R3i, rpi, tg, lo, hi, rei, pti)
         act = None  # None: every element of idx is still iterating (no gathers)
         prev = math.inf  # (a scalar on the first pass: no previous step)
+        fprev = 0.0  # F at the previous iterate (0: none)
         missi = pti - tg
         rei = 0.0 if isinstance(rei, float) or not rei.any() else rei
         for _ in range(_MAX_ITER):
             if act is None:
-                sa, la, ha, hh, pa = s, lo, hi, h, prev
+                sa, la, ha, hh, pa, fpa = s, lo, hi, h, prev, fprev
                 f, df, d2f = miss(_batch, a, b, cu, cd, req, rpi, rei, missi, sa)[:3]
                 dfl = df  # F' at each element's last iterate (the resolution check)
             else:
-                sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
+                sa, la, ha, hh, pa, fpa = s[act], lo[act], hi[act], h[act], prev[act], fprev[act]
                 f, df, d2f = miss(_batch, a, b, cu, cd, req, _batch._sub(rpi, act),
                                   _batch._sub(rei, act), missi[act], sa)[:3]
                 dfl[act] = df
@@ -387,16 +395,20 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
                 newton = ~bad & ~grow
                 s_new = np.where(bad, np.where(open_, 2.0 * sa + hh, 0.5 * (la + ha)),
                                  np.where(grow, 2.0 * sa + hh, s_new))
+                # Newton zig-zagging across an inflection of F: bisect (as _solve_plus)
+                zig = newton & ~tiny & ~halley & (f * fpa < 0.0) & (f * f > 0.25 * (fpa * fpa))
+                bad |= zig
+                s_new = np.where(zig, 0.5 * (la + ha), s_new)
                 # a converged step that leaves the bracket by rounding ends at the bracket end
                 s_new = np.where(f == 0.0, sa, np.where(tiny, np.clip(s_new, la, ha), s_new))
                 conv = (f == 0.0) | (newton & tiny) | (
                     bad & ~open_ & ((ha - la) <= 4 * _RTOL * ha))
             if act is None:
-                lo, hi, prev, s = la, ha, step, s_new
+                lo, hi, prev, s, fprev = la, ha, step, s_new, f
                 if bool(conv.any()):
                     act = np.nonzero(~conv)[0]
             else:
-                lo[act], hi[act], prev[act] = la, ha, step
+                lo[act], hi[act], prev[act], fprev[act] = la, ha, step, f
                 s[act] = s_new
                 act = act[~conv]
             if act is not None and act.size == 0:

@@ -20,6 +20,7 @@ from ._switch import (
     _NEWTON_STOP,
     _RTOL,
     _TAYLOR_MAX,
+    _TAYLOR_MAX_SQ,
     blend_weight,
     converged,
     cruise_excess,
@@ -110,6 +111,7 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
     s, h = _initial_sigma(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail)
     lo, hi = s_lo, s_hi
     prev = math.inf
+    f_prev = 0.0
     miss0 = p_tail - target
     t_b = p_b = None  # the brake at the final s, when known
     for _ in range(_MAX_ITER):
@@ -144,7 +146,11 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
             s_new = min(max(s_new, lo), hi)
             step = abs(s_new - s)
             if step > 4e-16 * s:  # (else rs, ps of s are as good)
-                if step * abs(dq) <= _TAYLOR_MAX:
+                # the step in units of the first arc's time scale (1/max(mu, |q'|/2)) and the
+                # rate change in units of the distance to the brake's nearest root of q_d
+                # (docs/planner.md, "The Taylor exit")
+                if step * (o.mu + abs(dq)) <= _TAYLOR_MAX and (step * qu) ** 2 * (
+                        dq * dq + abs(a * qd)) <= _TAYLOR_MAX_SQ * (qd * qd):
                     rs, ps, t_b, p_b = taylor_exit(s_new - s, rs, ps, t_b, p_b, a, qu, qd, dq)
                 else:
                     rs, ps = _arcs.advance(rp, a, b, cu, s_new, req)
@@ -158,8 +164,14 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
         elif hi == math.inf and s_new > 2.0 * s + h:
             s_new = 2.0 * s + h
             done = False
+        elif f * f_prev < 0.0 and f * f > 0.25 * (f_prev * f_prev) and tol == _NEWTON_STOP:
+            # Newton zig-zagging across an inflection of F (a brake through the slow rates of
+            # anti-damping): F changed sign without halving; bisect (docs/planner.md)
+            s_new = 0.5 * (lo + hi)
+            done = hi - lo <= 4.0 * _RTOL * hi
         else:
             done = False
+        f_prev = f
         s = s_new
         if done:
             rs, ps = _arcs.advance(rp, a, b, cu, s, req)
@@ -192,11 +204,26 @@ def _initial_sigma(o, r0, r3, rp, target, s_lo, s_hi, r_end, p_tail):
         s = (target - _asymptote_offset(o, rp, r_end) - p_tail) / req
     else:  # (the cached rest-to-rest offset read directly: the common case)
         rs2, gap = di_switch_rate_sq(cu, o.cd, rp, r_end, target - p_tail)
+        ce = cu
+        b = o.b
+        if b > 0.0:
+            # anti-damping: again with each arc's acceleration at the middle of its rates
+            # (capped at req), where the damping term (b + a r) r is positive (docs/planner.md,
+            # "Initial guess")
+            a = o.a
+            rm = math.sqrt(max(rs2, 0.0))
+            if rm > req:
+                rm = req
+            r1 = 0.5 * (rp + rm)
+            r2 = 0.5 * (r_end + rm)
+            ce = cu + r1 * (b + a * r1)
+            rs2, gap = di_switch_rate_sq(ce, o.cd + r2 * (b + a * r2), rp, r_end,
+                                         target - p_tail)
         rs_di = math.sqrt(max(rs2, 0.0))
-        s = gap / ((rs_di + rp) * cu) if rs_di > 0.0 else 0.0
+        s = gap / ((rs_di + rp) * ce) if rs_di > 0.0 else 0.0
         # how far the double integrator's switch goes towards the terminal rate: (rs - rp) /
-        # (req - rp), rs - rp = s cu without cancellation; 0 for req = inf
-        x = s * cu / (req - rp)
+        # (req - rp), rs - rp = s ce without cancellation; 0 for req = inf
+        x = s * ce / (req - rp)
         if x > _BLEND_FROM:
             off = o.rest_offset
             if off is None or rp != 0.0 or r_end != 0.0:

@@ -44,8 +44,11 @@ _RESOLUTION = 1e-9
 """Largest heading change (relative) that one ulp of the switch time may cause
 (:func:`resolvable`); beyond it a plan would miss its target by more, so the planner raises."""
 _TAYLOR_MAX = 1e-5
-"""The converged step ``d`` is applied by Taylor expansion only where ``|d q'(r_s)|``, the step
-in units of the arc's time constant, is below this (the remainder is then ~1e-20 relative)."""
+"""The converged step ``d`` is applied by Taylor expansion only where ``d (mu + |q'(r_s)|)``,
+the step in units of the first arc's time scale, and ``|d q_u| sqrt(q'^2 + |a q_d|)/|q_d|``,
+the rate change in units of the distance from ``r_s`` to the nearest root of the brake's
+``q_d``, are below this (the remainder is then ~1e-20 relative; ``docs/planner.md``)."""
+_TAYLOR_MAX_SQ = _TAYLOR_MAX * _TAYLOR_MAX
 
 
 # Each works on python floats and on numpy arrays alike (scalar and batch paths).
@@ -53,12 +56,23 @@ def limit_slack(a, b, cu, cd, rp, r_end, r_max, need):
     """Whether the rate limit surely does not bind (``docs/planner.md``, "Cruise test").
 
     ``need`` (rad) is below a lower bound of the heading of accelerating from ``rp >= 0`` to
-    ``r_max`` under ``cu`` and braking to ``r_end`` under ``cd`` (rad/s, rad/s^2). On positive
-    rates ``q_up <= cu`` and ``|q_down| <= -cd - b r_max - a r_max^2``, so the double
-    integrator's distances with those accelerations bound it from below (no arc needed). Never
-    true for ``r_end < 0``."""
-    q_brake = -cd - r_max * (b + a * r_max)
-    bound = (r_max * r_max - rp * rp) / (2.0 * cu) + (r_max * r_max - r_end * r_end) / (
+    ``r_max`` under ``cu`` and braking to ``r_end`` under ``cd`` (rad/s, rad/s^2). On the rates
+    ``[0, r_max]`` the damping term ``d(r) = (b + a r) r`` gives ``q_up = cu + d <= cu + max d``
+    and ``|q_down| = -cd - d <= -cd - min d``, so the double integrator's distances with those
+    accelerations bound it from below (no arc needed). With ``b <= 0``, ``d`` falls from 0:
+    ``max d = 0``, ``min d = d(r_max)``; with anti-damping ``b > 0`` it is concave with its
+    peak ``b^2/(4|a|)`` at ``b/(2|a|)``: ``max d = d(min(r_max, b/(2|a|)))``,
+    ``min d = min(0, d(r_max))``. Never true for ``r_end < 0``."""
+    d = r_max * (b + a * r_max)  # the damping term at r_max (rad/s^2)
+    if b > 0.0:  # anti-damping (python float b: the model's)
+        rc = -0.5 * b / a  # the rate of the largest anti-damping
+        rt = r_max - (r_max - rc) * (r_max > rc)  # min(r_max, rc), floats and arrays alike
+        q_acc = cu + rt * (b + a * rt)
+        q_brake = -cd - 0.5 * (d - abs(d))  # -cd - min(0, d)
+    else:
+        q_acc = cu
+        q_brake = -cd - d
+    bound = (r_max * r_max - rp * rp) / (2.0 * q_acc) + (r_max * r_max - r_end * r_end) / (
         2.0 * q_brake)
     return (r_end >= 0.0) & (need < bound * (1.0 - _SLACK))
 
