@@ -5,7 +5,8 @@ when called. The integration knows nothing of the closed form: it takes the torq
 phase and integrates ``psi' = r``, ``r' = a r|r| + b r + u/alpha`` (paper eq. 7) for the phase's
 own duration, restarting at ``r = 0`` where ``|r|`` has its kink so that the integrator's error
 control is not fooled (from the state it located there: zeroing ``r`` would inject ``r'`` times
-the event's time error).
+the event's time error). A phase whose torque holds an unstable equilibrium rate (a cruise of a
+vehicle with anti-damping, :func:`holds_unstable_rate`) is advanced with the rate held.
 """
 
 from __future__ import annotations
@@ -16,7 +17,30 @@ import numpy as np
 
 from .model import YawModel
 
-__all__ = ["final_miss", "integrate_phases"]
+__all__ = ["HOLD_RTOL", "final_miss", "holds_unstable_rate", "integrate_phases"]
+
+HOLD_RTOL = 1e-10
+"""Relative size of ``r'`` (to the largest of its terms ``|a| r^2``, ``|b r|``, ``|u|/alpha``)
+below which a torque holds the rate (:func:`holds_unstable_rate`)."""
+
+
+def holds_unstable_rate(model: YawModel, r: float, u: float) -> bool:
+    """Whether the torque ``u`` (N m) holds the rate ``r`` (rad/s) at an unstable equilibrium.
+
+    True when ``r' = f(r, u)`` vanishes to :data:`HOLD_RTOL` of its terms and the equilibrium
+    repels, ``df/dr = 2 a |r| + b > 0``: on a vehicle with anti-damping ``b > 0`` a rate
+    ``0 < |r| < b/(2|a|)`` held by its holding torque, the cruise of a plan whose rate limit
+    is that low (``docs/structure.md``, "Anti-damping"). There a perturbation ``e`` grows as
+    ``e exp(f_r t)``: the rounding of the incoming state, ``~1e-16``, becomes ``1e-3`` after
+    ``f_r t = 30``. Such a phase is the boundary arc of the rate limit, on which the rate is
+    *held* (in practice by feedback), so :func:`integrate_phases` advances it as
+    ``psi' = r``, ``r' = 0`` after this check that the torque does hold the rate: a wrong torque
+    is integrated as any other phase and misses."""
+    fr = 2.0 * model.a * abs(r) + model.b
+    if not fr > 0.0:
+        return False
+    terms = abs(model.a) * r * r + abs(model.b * r) + abs(u) / model.alpha
+    return abs(model.f(r, u)) <= HOLD_RTOL * terms
 
 
 def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
@@ -75,6 +99,13 @@ def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
         # the requested times inside this phase, as times since its start
         inside = times[(times >= ph.t_start) & (times <= ph.t_start + dur)]
         local = np.clip(inside - ph.t_start, 0.0, dur)
+        if holds_unstable_rate(model, float(y[1]), float(ph.u)):
+            # a cruise on an unstable equilibrium (anti-damping, |r| < b/(2|a|)): the torque
+            # holds the rate, which an integrator would let drift away as exp(f_r t)
+            for x, loc in zip(inside, local, strict=True):
+                out.setdefault(float(x), np.array([y[0] + y[1] * loc, y[1]]))
+            y = np.array([y[0] + y[1] * dur, y[1]])
+            continue
         tau = 0.0
         crossed = False  # the rate is monotone on a phase: it crosses r = 0 at most once
         while tau < dur:
