@@ -25,6 +25,13 @@ TINY = YawModel.from_coefficients(-1e-12, -1e-12, 13.0, 30.0, -30.0, name="tiny"
 PRESTERO = tc.load_vehicle("remus100_prestero")
 FOSSEN = tc.load_vehicle("remus100_fossen")
 RI = PAPER.terminal_rate_max
+# anti-damping b > 0 (unstable in straight running; docs/model.md, "Anti-damping"): a REMUS-like
+# rudder model (0.26 rad rudder, b = +0.8 1/s: the slowest brake at b/(2|a|) = 0.089 rad/s), an
+# asymmetric one whose weak brake keeps 29 % of its torque there, and a thin brake margin (2 %)
+UNSTABLE = YawModel.from_coefficients(-4.5, 0.8, 1.0, 0.26, -0.26, name="unstable")
+UNSTABLE_ASYM = YawModel.from_coefficients(-4.5, 0.8, 1.0, 0.5, -0.05, name="unstable-asym")
+UNSTABLE_THIN = YawModel.from_coefficients(-1.0, 2.0, 1.0, 1.5, -1.02, name="unstable-thin")
+RU = UNSTABLE.terminal_rate_max
 
 # the fixed cases by name: (model, psi0, psi3, r0, r3, r_max)
 NAMED = {
@@ -79,6 +86,24 @@ NAMED = {
     "prestero-minus-pi-limit": (PRESTERO, 0.0, -math.pi, 0.2, 0.0, 0.4),
     "fossen-pi/2": (FOSSEN, 0.0, math.pi / 2, 0.0, 0.0, None),
     "fossen-10rad-moving": (FOSSEN, 0.0, 10.0, 0.1, -0.1, None),
+    "unstable-10deg": (UNSTABLE, 0.0, math.radians(10), 0.0, 0.0, None),
+    "unstable-90deg": (UNSTABLE, 0.0, math.pi / 2, 0.0, 0.0, None),
+    "unstable-minus-180deg": (UNSTABLE, 0.0, -math.pi, 0.0, 0.0, None),
+    "unstable-100rad": (UNSTABLE, 0.0, 100.0, 0.0, 0.0, None),
+    "unstable-1e-6rad": (UNSTABLE, 0.0, 1e-6, 0.0, 0.0, None),
+    "unstable-reversal": (UNSTABLE, 0.0, -0.5, 0.2, 0.0, None),
+    "unstable-overshoot-through-zero": (UNSTABLE, 0.0, 0.01, 0.3, 0.0, None),
+    "unstable-both-ends-moving": (UNSTABLE, 0.0, 0.3, 0.1, -0.05, None),
+    "unstable-from-beyond-terminal": (UNSTABLE, 0.0, 2.0, 1.5 * RU, 0.0, None),
+    "unstable-limit-below-peak": (UNSTABLE, 0.0, 1.0, 0.0, 0.0, 0.05),  # an unstable cruise
+    "unstable-limit-above-peak": (UNSTABLE, 0.0, -2.0, 0.0, 0.0, 0.2),
+    "unstable-limit-recover": (UNSTABLE, 0.0, 0.5, 0.3, 0.0, 0.05),
+    "unstable-limit-moving": (UNSTABLE, 0.0, 0.3, 0.01, -0.004, 0.06),
+    "unstable-asym-3rad": (UNSTABLE_ASYM, 0.0, 3.0, 0.0, 0.0, None),
+    "unstable-asym-minus-3rad": (UNSTABLE_ASYM, 0.0, -3.0, 0.0, 0.0, None),
+    "unstable-asym-limit-moving": (UNSTABLE_ASYM, 0.0, 0.3, 0.01, -0.004, 0.065),
+    "unstable-thin-pi": (UNSTABLE_THIN, 0.0, math.pi, 0.0, 0.0, None),
+    "unstable-thin-minus-pi-moving": (UNSTABLE_THIN, 0.0, -math.pi, 1.2, 0.5, None),
 }
 CASES = list(NAMED.values())
 IDS = list(NAMED)
@@ -116,7 +141,10 @@ def test_final_state_matches_integration(case):
             assert ph.u in (model.u_max, model.u_min)
     if r_max is not None:
         t = np.linspace(0.0, tr.duration, 2001)
-        assert np.all(np.abs(tr.at(t).r) <= r_max * (1 + 1e-12))
+        inside = np.abs(tr.at(t).r) <= r_max * (1 + 1e-12)
+        # (a start beyond the limit recovers first: back inside, it stays inside)
+        assert inside[0] or abs(r0) > r_max
+        assert np.all(inside[np.argmax(inside):])
 
 
 @pytest.mark.parametrize("case", **_pick(
@@ -136,7 +164,13 @@ def test_final_state_matches_integration(case):
     "a0-minus-4rad-moving",
     "di-4rad",
     "di-asym-2rad",
-    "prestero-minus-pi-limit"))
+    "prestero-minus-pi-limit",
+    "unstable-90deg",
+    "unstable-reversal",
+    "unstable-limit-below-peak",
+    "unstable-limit-recover",
+    "unstable-asym-minus-3rad",
+    "unstable-thin-minus-pi-moving"))
 def test_states_at_random_times_match_integration(case):
     model, psi0, psi3, r0, r3, r_max = case
     tr = plan(model, psi0, psi3, r0, r3, r_max)
@@ -232,7 +266,9 @@ def test_smooth_across_the_limit():
 
 # ---------------------------------------------------------------------------- optimality
 @pytest.mark.parametrize("case", **_pick("paper-half-turn-pi/2", "paper-2pi", "paper-to-moving",
-                                         "paper-reversal", "asym-short-moving"))
+                                         "paper-reversal", "asym-short-moving",
+                                         "unstable-90deg", "unstable-reversal",
+                                         "unstable-asym-3rad", "unstable-thin-pi"))
 def test_dT_ddpsi_is_inverse_switch_rate(case):
     model, psi0, psi3, r0, r3, _ = case
     h = 1e-6
@@ -243,7 +279,10 @@ def test_dT_ddpsi_is_inverse_switch_rate(case):
 
 
 @pytest.mark.parametrize("case", **_pick("paper-half-turn-pi/2", "paper-overshoot-through-zero",
-                                         "paper-reversal", "asym-short-moving", "a0-4rad"))
+                                         "paper-reversal", "asym-short-moving", "a0-4rad",
+                                         "unstable-90deg", "unstable-overshoot-through-zero",
+                                         "unstable-reversal", "unstable-asym-minus-3rad",
+                                         "unstable-thin-minus-pi-moving"))
 def test_costate_signs(case):
     """docs/structure.md: l1 = -1/r_s, l2(t1) = 0; l2' = -l1 - l2 (2a|r| + b) integrated
     along the plan must be < 0 under u_max and > 0 under u_min (H = 0 at the switch)."""
@@ -267,7 +306,9 @@ def test_costate_signs(case):
 
 
 @pytest.mark.parametrize("case", **_pick("paper-pi", "paper-overshoot-through-zero",
-                                         "paper-reversal-other-way", "asym-3rad", "b0-4rad"))
+                                         "paper-reversal-other-way", "asym-3rad", "b0-4rad",
+                                         "unstable-90deg", "unstable-reversal",
+                                         "unstable-asym-3rad"))
 def test_perturbed_switch_misses_target(case):
     """Switching earlier undershoots and later overshoots the heading when r reaches r3, so no
     schedule of this order reaches the target but the planned one; the other order is slower."""
@@ -327,16 +368,28 @@ def _extremals(model, dpsi, r0, r3):
 
 def _resolvable(c):
     """A switch rate within 1e-9 of a terminal rate cannot be bracketed on a rate grid (the
-    reason plan() iterates on a duration instead)."""
-    tr = plan(c[0], c[1], c[2], c[3], c[4])
-    end = c[0].terminal_rate_max if tr.switch_rate > 0 else c[0].terminal_rate_min
-    return not math.isfinite(end) or abs(end - tr.switch_rate) > 1e-9 * abs(end)
+    reason plan() iterates on a duration instead); nor can the brute force's arrival time be
+    compared at 1e-9 where a switch rate resolved to 1e-15 moves it by more than 1e-10:
+    ``dT/dr_s = 1/q_1(r_s) - 1/q_2(r_s)`` (the two arcs' ``r'`` at the switch), large next
+    to a terminal rate."""
+    m = c[0]
+    tr = plan(m, c[1], c[2], c[3], c[4])
+    end = m.terminal_rate_max if tr.switch_rate > 0 else m.terminal_rate_min
+    if math.isfinite(end) and not abs(end - tr.switch_rate) > 1e-9 * abs(end):
+        return False
+    if not tr.switch_times:
+        return True
+    rs, u1, u2 = tr.switch_rate, tr.phases[0].u, tr.phases[-1].u
+    return 1e-15 * abs(rs) * abs(1 / m.f(rs, u1) - 1 / m.f(rs, u2)) <= 1e-10 * tr.duration
 
 
 EXTREMAL_CASES = [c for c in CASES if c[5] is None and c[2] != c[1] and _resolvable(c)] + [
     (PAPER, 0.0, 0.05, 1.0, 1.0, None), (PAPER, 0.0, -0.05, -1.0, -1.0, None),
     (PAPER, 0.0, 0.3, 0.8, 0.8, None), (ASYM, 0.0, 0.1, 0.5, 0.4, None),
     (A0, 0.0, -0.1, -1.0, -0.8, None), (PRESTERO, 0.0, 0.02, 0.2, 0.2, None),
+    (UNSTABLE, 0.0, 0.02, 0.2, 0.2, None), (UNSTABLE, 0.0, -0.02, -0.05, -0.05, None),
+    (UNSTABLE, 0.0, 0.001, 0.0, 0.0, None), (UNSTABLE_ASYM, 0.0, 0.5, 0.3, -0.1, None),
+    (UNSTABLE_THIN, 0.0, 0.5, -1.0, 0.3, None),
 ]
 
 
@@ -367,7 +420,7 @@ def test_brute_force_sees_both_orders_somewhere():
 def test_plan_many_equals_plan():
     rng = np.random.default_rng(3)
     n = 400
-    for model in (PAPER, ASYM, A0, B0, DI, PRESTERO):
+    for model in (PAPER, ASYM, A0, B0, DI, PRESTERO, UNSTABLE, UNSTABLE_ASYM, UNSTABLE_THIN):
         lo, hi = model.terminal_rate_min, model.terminal_rate_max
         lo, hi = max(lo, -3.0), min(hi, 3.0)
         r0 = rng.uniform(lo, hi, n) * 0.98
@@ -394,11 +447,16 @@ def test_plan_many_equals_plan():
                 assert bp.t_switch[i] == pytest.approx(t_sw, rel=1e-12, abs=1e-15)
                 assert bp.t_brake[i] == pytest.approx(tr.switch_times[-1], rel=1e-12,
                                                       abs=1e-15)
-            # the phase skeleton: each non-empty phase of the batch is the scalar's
+            # the phase skeleton: each non-empty phase of the batch is the scalar's; a brake's
+            # duration comes from its end rates, to ~eps |r|/|r'| (docs/planner.md, "Accuracy":
+            # small |r'| where a thin brake margin slows it near b/(2|a|))
             durs = {"accelerate": bp.accelerate_duration[i], "cruise": bp.cruise_duration[i],
                     "brake": bp.brake_duration[i]}
             for ph in tr.phases:
-                assert durs[ph.kind] == pytest.approx(ph.duration, rel=1e-12, abs=1e-15)
+                t_res = 1e-15
+                if ph.kind == "brake":
+                    t_res += 8 * 2.2e-16 * abs(ph.r_start) / abs(model.f(ph.r_start, ph.u))
+                assert durs[ph.kind] == pytest.approx(ph.duration, rel=1e-12, abs=t_res)
             assert sum(v > 0.0 for v in durs.values()) == len(tr.phases)
 
 

@@ -22,7 +22,12 @@ MODELS = [YawModel.paper(), load_vehicle("remus100_prestero"), load_vehicle("rem
           YawModel.from_coefficients(0.0, -1.4, 13.0, 30.0, -30.0),
           YawModel.from_coefficients(-0.27, 0.0, 13.0, 30.0, -30.0),
           YawModel.from_coefficients(0.0, 0.0, 13.0, 30.0, -30.0),
-          YawModel.from_coefficients(-1e-9, -1e-9, 2.0, 3.0, -1.0)]
+          YawModel.from_coefficients(-1e-9, -1e-9, 2.0, 3.0, -1.0),
+          # anti-damping b > 0 (docs/model.md): REMUS-like, asymmetric, a thin brake margin
+          YawModel.from_coefficients(-4.5, 0.8, 1.0, 0.26, -0.26, name="unstable"),
+          YawModel.from_coefficients(-4.5, 0.8, 1.0, 0.5, -0.05, name="unstable-asym"),
+          YawModel.from_coefficients(-1.0, 2.0, 1.0, 1.5, -1.02, name="unstable-thin")]
+UNSTABLE = MODELS[-3:]
 
 
 def _random_arcs(n, seed=RNG_SEED):
@@ -325,11 +330,19 @@ def _exact(o, rp, r_end, s):
     return rs, ps, t_b, p_b
 
 
-@pytest.mark.parametrize("model", MODELS[:6], ids=lambda m: m.name or "model")
+def _taylor_scale(o, qu, qd, dq):
+    """The Taylor exit's expansion parameter per unit step (1/s): the larger of the first arc's
+    ``mu + |q'|`` and the brake's ``|q_u| sqrt(q'^2 + |a q_d|)/|q_d|`` (docs/planner.md)."""
+    return max(o.mu + abs(dq), abs(qu) * math.sqrt(dq * dq + abs(o.a * qd)) / abs(qd))
+
+
+@pytest.mark.parametrize("model", MODELS[:6] + UNSTABLE, ids=lambda m: m.name or "model")
 def test_taylor_exit_against_exact_re_evaluation(model):
-    """Within its guard |d q'| <= 1e-5 the expansion agrees with the exact arcs to rounding;
-    beyond it the error grows as d^4 (the rate to third order, the heading to fourth, the
-    brake to third in the rate change), the order derived in docs/planner.md."""
+    """Within its guard (the step times :func:`_taylor_scale` <= 1e-5) the expansion agrees
+    with the exact arcs to rounding; beyond it the error grows as d^4 (the rate to third
+    order, the heading to fourth, the brake to third in the rate change), the order derived
+    in docs/planner.md. Anti-damped models reach q' = 0 (at b/(2|a|)), where the old guard
+    |d q'| alone allowed any step."""
     rng = np.random.default_rng(7)
     for o in (model._order_max_first, model._order_min_first):
         for _ in range(12):
@@ -341,7 +354,7 @@ def test_taylor_exit_against_exact_re_evaluation(model):
                 continue
             *_, qu, qd, dq = P.miss(arcs, o.a, o.b, o.cu, o.cd, o.r_up, rp, r_end, 0.0, s)
             for eps in (1e-5, 1e-6, -1e-5):
-                d = eps / abs(dq)
+                d = eps / _taylor_scale(o, qu, qd, dq)
                 got = P.taylor_exit(d, rs, ps, t_b, p_b, o.a, qu, qd, dq)
                 ref = _exact(o, rp, r_end, s + d)
                 for g, r, scale in zip(got, ref, (rs, ps, t_b, p_b), strict=True):
@@ -349,7 +362,7 @@ def test_taylor_exit_against_exact_re_evaluation(model):
             # the order: the rate's error shrinks ~16x when the step halves
             errs = []
             for eps in (4e-2, 2e-2):
-                d = eps / abs(dq)
+                d = eps / _taylor_scale(o, qu, qd, dq)
                 errs.append(abs(P.taylor_exit(d, rs, ps, t_b, p_b, o.a, qu, qd, dq)[0]
                                 - _exact(o, rp, r_end, s + d)[0]))
             if errs[1] > 1e-13 * rs:

@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 
 import tot_closedform as tc
 from tot_closedform import OutOfRangeError, YawModel, plan, plan_many
-from tot_closedform.model import COEFFICIENT_RANGE, TORQUE_RATIO_MAX
+from tot_closedform.model import BRAKE_MARGIN_MIN, COEFFICIENT_RANGE, TORQUE_RATIO_MAX
 from tot_closedform.planner import HEADING_MAX, RATE_LIMIT_MIN, RATE_MAX
 from tot_closedform.verify import final_miss
 
@@ -45,12 +45,20 @@ def _rate_scale(tr):
     return max([abs(tr.r0), abs(tr.r3)] + [abs(p.r_end) for p in tr.phases])
 
 
+def _margin(model):
+    """The brake margin ``1 - b^2/(4|a| c_brake)`` of anti-damping (1 for ``b <= 0``)."""
+    if model.b <= 0.0:
+        return 1.0
+    return 1.0 - (0.5 * model.b / math.sqrt(-model.a)) ** 2 / min(model.c_max, -model.c_min)
+
+
 def _time_resolution(model, tr):
     """What the rounding of the rates allows (docs/planner.md, "Accuracy"): an arc whose time
     comes from its end rates has it to ~eps |r| / |r'| at those ends (the accelerate phase's
-    duration is the iteration variable itself, a cruise's comes from its heading)."""
+    duration is the iteration variable itself, a cruise's comes from its heading); with
+    anti-damping a brake through the slow rates near b/(2|a|) is conditioned as eps/margin."""
     eps = 2.2e-16
-    res = 0.0
+    res = 8 * eps / _margin(model) * tr.duration if model.b > 0.0 else 0.0
     for ph in tr.phases:
         if ph.kind == "cruise":
             continue
@@ -125,6 +133,10 @@ def test_extreme_models_raise_out_of_range(kwargs, name):
     (0.0, 0.0, 1e-50, -1e-50),         # a tiny double integrator
     (0.0, 0.0, 1e50, -1e50),           # a huge double integrator
     (-1e-40, -1e-40, 1e-40, -1e-40),   # every coefficient tiny
+    (-1e50, 1e50, 1e50, -1e50),        # anti-damping b > 0 (margin 0.75), huge
+    (-1e-40, 1e-40, 1e-40, -1e-40),    # anti-damping, tiny
+    (-1.0, 1e-3, 1e-6, -1e6),          # anti-damping at the torque ratio 1e12
+    (-1.0, 1e-3, 1e6, -1e-6),
 ])
 def test_extreme_models_inside_the_range_land(a, b, u_max, u_min):
     m = YawModel.from_coefficients(a, b, 1.0, u_max, u_min)
@@ -200,9 +212,13 @@ def box(draw):
     u_max = draw(coefficient)
     u_min = -draw(coefficient)
     assume(max(u_max / -u_min, -u_min / u_max) <= TORQUE_RATIO_MAX)
+    if a < 0.0 and draw(st.booleans()):
+        # anti-damping b > 0 with a brake margin from the supported 1e-6 to 1 (docs/model.md)
+        margin = 10.0 ** draw(st.floats(math.log10(1.01 * BRAKE_MARGIN_MIN), -1e-3))
+        b = 2.0 * math.sqrt(-a) * math.sqrt(min(u_max, -u_min) * (1.0 - margin))
     try:
         model = YawModel.from_coefficients(a, b, 1.0, u_max, u_min)
-    except OutOfRangeError:  # a terminal rate outside the range
+    except OutOfRangeError:  # a terminal rate (or |b|) outside the range
         assume(False)
     hi, lo = model.terminal_rate_max, model.terminal_rate_min
     scale = min(hi, -lo) if math.isfinite(hi) else 10.0 ** draw(st.floats(-20, 20))
@@ -241,6 +257,8 @@ def test_every_plan_in_the_supported_box_is_finite(m):
         # to ~eps r^2 / c (docs/planner.md, "Accuracy")
         r2 = max(r0 * r0, r3 * r3, tr.switch_rate ** 2)
         psi_res = 8 * 2.2e-16 * r2 / min(model.c_max, -model.c_min)
+        # (and with anti-damping, a brake through its slow rates to ~eps/margin)
+        psi_res += 8 * 2.2e-16 / _margin(model) * travelled if model.b > 0.0 else 0.0
         assert abs(end.psi_end - dpsi) <= 1e-9 * abs(dpsi) + 1e-12 * travelled + psi_res
         assert end.r_end == r3
     bp = plan_many(model, [dpsi], [r0], [r3], [math.inf if r_max is None else r_max])
@@ -267,6 +285,11 @@ def test_every_plan_in_the_supported_box_is_finite(m):
 # and a 1e-294 rad move at rates of 1e-147 rad/s: DOP853's error norm overflows at atol 1e-309
 @example((YawModel(Iz=1.0, N_rdot=0.0, N_r=0.0, N_rr=0.0, u_max=1e8, u_min=-1.0),
           1e-294, 0.0, 0.0, None))
+# found by the dev profile: anti-damping, a recovery from -12 rad/s through the slow braking
+# rates (margin 1.3e-3) into a 37000 s cruise at 0.0024 rad/s, an unstable equilibrium: the
+# reference integrated the cruise open loop (1e-10 rad/s off grew as exp(2 t)); it holds it now
+@example((YawModel(Iz=1.0, N_rdot=0.0, N_r=1.9987265658615871, N_rr=-1.0, u_max=1.0,
+                   u_min=-1.0), 1.0, -12.06563345018087, 0.0, 0.0024131266900361743))
 def test_plans_in_the_supported_box_land_on_target(m):
     """Integration of the returned phases (DOP853, or Radau for plans spanning many time
     constants) lands on the target to 1e-8 of the headings and rates involved, beyond what the
@@ -284,6 +307,8 @@ def test_plans_in_the_supported_box_land_on_target(m):
                             heading_scale=travelled, method=_method(model, tr))
     r2 = max(r0 * r0, r3 * r3, tr.switch_rate ** 2)
     psi_res = 8 * 2.2e-16 * r2 / min(model.c_max, -model.c_min)
+    if model.b > 0.0:  # the reference's own error through the slow braking rates: ~1/margin
+        assume(_margin(model) >= 1e-3)
     assert e_psi <= 1e-8 * travelled + psi_res
     assert e_r <= 1e-8 * scale
 

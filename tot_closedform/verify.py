@@ -19,23 +19,26 @@ from .model import YawModel
 
 __all__ = ["HOLD_RTOL", "final_miss", "holds_unstable_rate", "integrate_phases"]
 
-HOLD_RTOL = 1e-10
-"""Relative size of ``r'`` (to the largest of its terms ``|a| r^2``, ``|b r|``, ``|u|/alpha``)
-below which a torque holds the rate (:func:`holds_unstable_rate`)."""
+HOLD_RTOL = 1e-12
+"""A torque holds a rate when ``r'`` vanishes to this fraction of its terms (the rounding of
+a holding torque; :func:`holds_unstable_rate`)."""
 
 
 def holds_unstable_rate(model: YawModel, r: float, u: float) -> bool:
     """Whether the torque ``u`` (N m) holds the rate ``r`` (rad/s) at an unstable equilibrium.
 
-    True when ``r' = f(r, u)`` vanishes to :data:`HOLD_RTOL` of its terms and the equilibrium
-    repels, ``df/dr = 2 a |r| + b > 0``: on a vehicle with anti-damping ``b > 0`` a rate
-    ``0 < |r| < b/(2|a|)`` held by its holding torque, the cruise of a plan whose rate limit
-    is that low (``docs/structure.md``, "Anti-damping"). There a perturbation ``e`` grows as
-    ``e exp(f_r t)``: the rounding of the incoming state, ``~1e-16``, becomes ``1e-3`` after
-    ``f_r t = 30``. Such a phase is the boundary arc of the rate limit, on which the rate is
-    *held* (in practice by feedback), so :func:`integrate_phases` advances it as
-    ``psi' = r``, ``r' = 0`` after this check that the torque does hold the rate: a wrong torque
-    is integrated as any other phase and misses."""
+    True when the equilibrium repels, ``df/dr = 2 a |r| + b > 0``, and ``r' = f(r, u)``
+    vanishes to :data:`HOLD_RTOL` of its terms ``|a| r^2 + |b r| + |u|/alpha``: on a vehicle
+    with anti-damping ``b > 0`` a rate ``0 < |r| < b/(2|a|)`` held by its holding torque, the
+    cruise of a plan whose rate limit is that low (``docs/structure.md``, "Anti-damping").
+    There a perturbation ``e`` grows as ``e exp(f_r t)``: the rounding of the incoming state,
+    ``~1e-16``, becomes ``1e-3`` after ``f_r t = 30``. Such a phase is the boundary arc of the
+    rate limit, on which the rate is *held* (in practice by feedback), so
+    :func:`integrate_phases` advances it as ``psi' = r``, ``r' = 0`` at the phase's own rate
+    once this check says that the torque holds that rate and the integrated incoming rate is
+    within 1e-6 of it: what a stable cruise's dynamics do by themselves (a deviation decays
+    there as ``exp(f_r t)``, ``f_r < 0``). A wrong torque, or a rate that arrives farther off,
+    is integrated like any other phase and misses."""
     fr = 2.0 * model.a * abs(r) + model.b
     if not fr > 0.0:
         return False
@@ -99,12 +102,16 @@ def integrate_phases(model: YawModel, psi0: float, r0: float, phases: Iterable,
         # the requested times inside this phase, as times since its start
         inside = times[(times >= ph.t_start) & (times <= ph.t_start + dur)]
         local = np.clip(inside - ph.t_start, 0.0, dur)
-        if holds_unstable_rate(model, float(y[1]), float(ph.u)):
-            # a cruise on an unstable equilibrium (anti-damping, |r| < b/(2|a|)): the torque
-            # holds the rate, which an integrator would let drift away as exp(f_r t)
+        # a cruise on an unstable equilibrium (anti-damping, |r| < b/(2|a|)): the torque holds
+        # the phase's rate (its own r_start where the record has one), which an integrator
+        # would let drift away as exp(f_r t); see holds_unstable_rate
+        r_ph = getattr(ph, "r_start", None)
+        r_ph = float(y[1]) if r_ph is None else float(r_ph)
+        if holds_unstable_rate(model, r_ph, float(ph.u)) and abs(y[1] - r_ph) <= 1e-6 * abs(
+                r_ph):
             for x, loc in zip(inside, local, strict=True):
-                out.setdefault(float(x), np.array([y[0] + y[1] * loc, y[1]]))
-            y = np.array([y[0] + y[1] * dur, y[1]])
+                out.setdefault(float(x), np.array([y[0] + r_ph * loc, r_ph]))
+            y = np.array([y[0] + r_ph * dur, r_ph])
             continue
         tau = 0.0
         crossed = False  # the rate is monotone on a phase: it crosses r = 0 at most once
