@@ -1,6 +1,6 @@
 """Property tests: the multiphase solver agrees with ``tot_closedform.plan`` on random requests
-(the vehicles of ``docs/model.md`` and degenerate models; moves from 1e-3 to 20 rad scale;
-random boundary rates, with and without a rate limit), and no numeric ``success`` is ever
+(the vehicles of ``docs/model.md``, degenerate and anti-damped models; moves from 1e-3 to 20
+rad scale; random boundary rates, with and without a rate limit), and no numeric ``success`` is ever
 shorter than the exact minimum or lands off the target at the problem's scale.
 
 Note: recent Hypothesis versions seed generation with constants found in the code under test,
@@ -28,6 +28,9 @@ MODELS = [
     YawModel.from_coefficients(0.0, P.b, P.alpha, 30.0, -30.0),
     YawModel.from_coefficients(P.a, 0.0, P.alpha, 30.0, -30.0),
     YawModel.from_coefficients(0.0, 0.0, P.alpha, 30.0, -30.0),
+    # anti-damping b > 0 (docs/model.md): REMUS-like, and a weak brake (margin 0.29)
+    YawModel.from_coefficients(-4.5, 0.8, 1.0, 0.26, -0.26),
+    YawModel.from_coefficients(-4.5, 0.8, 1.0, 0.5, -0.05),
 ]
 _SOLVER = MinTimeSolver("multiphase")
 
@@ -99,7 +102,10 @@ def any_requests(draw):
     of the terminal rate, collocation down to 3 intervals, slew limits."""
     base = MODELS[draw(st.integers(0, len(MODELS) - 1))]
     k = 10.0 ** draw(st.sampled_from([0.0, 0.0, -6.0, 6.0]))
-    model = YawModel.from_coefficients(base.a, base.b, base.alpha * k, base.u_max, base.u_min)
+    # (an anti-damped model is scaled in time as a whole: b ~ 1/s ~ sqrt(u/alpha), which keeps
+    # its brake margin b^2/(4|a| c))
+    b = base.b / math.sqrt(k) if base.b > 0.0 else base.b
+    model = YawModel.from_coefficients(base.a, b, base.alpha * k, base.u_max, base.u_min)
     hi, lo = model.terminal_rate_max, model.terminal_rate_min
     if not math.isfinite(hi):
         hi, lo = 2.0 / k, -2.0 / k

@@ -288,7 +288,7 @@ CLASSES = [
     ("slew-1e5-coll20-rates", P, 0.0, 1.0, 0.5, -0.3, None, "collocation", 20, 1e5, None),
     # moving boundary rates, near the terminal rates
     ("rates-near-terminal-mp", P, 0.0, 0.0, 1.287, -1.287, None, "multiphase", None, None,
-     False),
+     True),
     ("rates-near-terminal-coll50", P, 0.0, 0.0, 1.287, -1.287, None, "collocation", 50, None,
      None),
     ("rates-tiny-move-coll50", P, 0.0, 1e-6, -1.28, 1.28, None, "collocation", 50, None, None),
@@ -312,9 +312,14 @@ def test_no_false_success(case):
     if expected is not None:
         assert res.success is expected, (name, res.message)
     if name == "rates-near-terminal-mp":
-        # the end rate is 7e-4 rad/s from the terminal rate, where the arc creeps: a rate
-        # error of 5e-12 (the discretisation's) moves the arrival 5.6e-10 earlier than T*
-        assert "shorter than the exact minimum" in res.message
+        # the end rate is 7e-4 rad/s from the terminal rate, where the arc creeps: on the
+        # default mesh a rate error of 5e-12 (the discretisation's) moves the arrival 5.6e-10
+        # earlier than T*, a failure; the same structure on the refined mesh (12 intervals per
+        # arc) is verified
+        first, *rest = res.info["candidates"]
+        assert not first["success"] and first["duration"] < (1 - 1e-10) * plan(
+            model, psi0, psi3, r0, r3).duration
+        assert res.info["intervals"] == 12 and rest[-1]["success"]
     if name.startswith("offset"):  # headings come back absolute, every digit of the move kept
         assert res.psi[0] == psi0 and res.at(0.0).psi == psi0
         assert res.phases[-1].psi_end == pytest.approx(psi3, rel=0, abs=1e-9 * abs(psi3))

@@ -168,7 +168,9 @@ class MinTimeResult(ManoeuvreResult):
     :meth:`at` is the motion of the exact model under :attr:`control`, integrated by CVODES
     from ``(psi0, r0)`` at the problem's scale (``docs/numeric.md``, "The trajectory of a
     result"): not an interpolation of the nodes. It arrives at ``(psi3, r3)`` up to the
-    :attr:`defect`. Phases of a multiphase result have the solved arc durations; those of a
+    :attr:`defect`. On a cruise at a rate limit that anti-damping makes an unstable
+    equilibrium the rate is held, as the re-integration holds it (``docs/numeric.md``,
+    "Anti-damping"). Phases of a multiphase result have the solved arc durations; those of a
     collocation result are estimates from its switch-time estimates.
     """
 
@@ -186,6 +188,8 @@ class MinTimeResult(ManoeuvreResult):
     _knots: np.ndarray | None = field(default=None, repr=False)
     #: heading and rate scales of the re-integration (rad, rad/s)
     _scale: tuple[float, float] = field(default=(1.0, 1.0), repr=False)
+    #: segments on which the re-integration held the rate at an unstable rate limit, or None
+    _held: np.ndarray | None = field(default=None, repr=False)
 
     def at(self, t: float | np.ndarray) -> TrajectoryState:
         """State at time(s) ``t`` (s from the start), vectorised over numpy arrays.
@@ -226,7 +230,8 @@ class MinTimeResult(ManoeuvreResult):
         psi[before], r[before], u[before] = self.psi0, self.r0, float(m.holding_torque(self.r0))
         psi[after], r[after], u[after] = self.psi3, self.r3, float(m.holding_torque(self.r3))
         if np.any(inside) and self.control is not None and self._knots is not None:
-            dp, rr, uu = dense_states(m, self.control, self._knots, self._scale, flat[inside])
+            dp, rr, uu = dense_states(m, self.control, self._knots, self._scale, flat[inside],
+                                      self._held)
             psi[inside] = self.psi0 + dp
             r[inside] = rr
             u[inside] = uu

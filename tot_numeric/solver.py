@@ -64,6 +64,9 @@ _STALLED = ("Search_Direction_Becomes_Too_Small",)
 DOUBLE_PRECISION_DUAL_TOL = 1e-6
 
 _REST_STRUCTURES = (("max+", "min+"), ("min-", "max-"))
+#: A plan-guided multiphase solve that converges but fails its verification is repeated on
+#: meshes with these multiples of the intervals per arc (``docs/numeric.md``, "Multiphase").
+_REFINE = (2, 4)
 #: Without the closed form each candidate is solved on a uniform mesh, then re-solved on
 #: meshes graded from its own solution (at most this many times).
 _SEARCH_REGRADES = 6
@@ -208,15 +211,20 @@ class MinTimeSolver:
                 f"degree={self.degree}, scheme={self.scheme!r}, built={len(self._nlps)})")
 
     # ------------------------------------------------------------------ NLP cache
-    def _nlp(self, key: Any) -> tuple[Any, float]:
+    def _nlp(self, key: Any, intervals: int | None = None) -> tuple[Any, float]:
         """The NLP for a structure (multiphase) or slew flag (collocation), and the build time
-        spent now (0 if cached)."""
+        spent now (0 if cached); multiphase ``intervals`` other than the solver's: a refined
+        mesh (:data:`_REFINE`)."""
+        if intervals is not None and intervals != self.intervals:
+            key = (key, intervals)
+        else:
+            intervals = self.intervals
         nlp = self._nlps.get(key)
         if nlp is not None:
             return nlp, 0.0
         if self.method == "multiphase":
-            nlp = MultiphaseNLP(key, self.intervals, self.degree, self.scheme,
-                                self.ipopt_options)
+            nlp = MultiphaseNLP(key if intervals == self.intervals else key[0], intervals,
+                                self.degree, self.scheme, self.ipopt_options)
         else:
             nlp = CollocationNLP(self.intervals, self.degree, self.scheme, bool(key),
                                  self.ipopt_options, self.smooth_eps)
@@ -321,7 +329,7 @@ class MinTimeSolver:
             return raw["assessment"]
         bc = req.bc
         ver: Verification = verify(req.model, bc.psi3, bc.r0, bc.r3, bc.r_max, raw["control"],
-                                   raw["psi"], raw["r"])
+                                   raw["psi"], raw["r"], hold_tol=self.defect_tol)
         T = float(raw["duration"])
         status = str(raw["status"])
         tol = self.defect_tol
@@ -334,7 +342,11 @@ class MinTimeSolver:
                       f"{sc.rate:.3g} rad/s")
         defect_txt += (f", final torque {comp['torque']:.2e} N m" if "torque" in comp else "")
         defect_txt += (f", rate limit exceeded by {comp['rate_limit']:.2e} rad/s"
-                       if comp.get("rate_limit") else "") + ")"
+                       if comp.get("rate_limit") else "")
+        if "hold" in comp:  # a cruise at an unstable rate limit, held (docs/numeric.md)
+            defect_txt += (f", the cruise at the rate limit held (an unstable equilibrium of "
+                           f"this vehicle) to {comp['hold']:.2e} of an exact hold")
+        defect_txt += ")"
         if ver.note:
             defect_txt = f"re-integration failed: {ver.note}"
         bound = req.bound
@@ -415,7 +427,7 @@ class MinTimeSolver:
             defect=float(ver.defect), defect_tol=self.defect_tol,
             structure=tuple(raw["structure"]), info=info, model=model, psi0=req.psi0,
             psi3=req.psi3, r0=bc.r0, r3=bc.r3, control=control, _knots=ks,
-            _scale=(ver.scale.heading, ver.scale.rate))
+            _scale=(ver.scale.heading, ver.scale.rate), _held=ver.held)
 
     @staticmethod
     def _multiphase_phases(raw: dict[str, Any], ks: np.ndarray, req: _Request
@@ -451,7 +463,7 @@ class MinTimeSolver:
         control: ControlHistory = raw["control"]
         inner = np.array(sw)
         if inner.size:
-            dp, rr, _ = dense_states(req.model, control, ks, ver.scale, inner)
+            dp, rr, _ = dense_states(req.model, control, ks, ver.scale, inner, ver.held)
         else:
             dp = rr = np.zeros(0)
         psi_b = np.concatenate([[ks[0, 0]], dp, [ks[-1, 0]]])
@@ -497,6 +509,20 @@ class MinTimeSolver:
                     return self._finish(raw, req, build, t0, iterations,
                                         {"guess": plan_note, "candidates": tried})
                 first = raw
+                # converged but not verified: the same structure and guess on finer meshes
+                # (arcs with two time scales, e.g. a brake through the slow rates of an
+                # anti-damped vehicle; docs/numeric.md, "Multiphase")
+                for factor in _REFINE if self._usable(raw) else ():
+                    K = factor * self.intervals
+                    nlp, b = self._nlp(structure, K)
+                    raw = nlp.solve(model, bc, guess, warm=True)
+                    build += b + raw["build_time_s"]
+                    iterations += raw["iterations"]
+                    tried.append(self._summary(raw, req) | {"intervals": K})
+                    if self._good(raw, req):
+                        return self._finish(raw, req, build, t0, iterations,
+                                            {"guess": plan_note, "candidates": tried,
+                                             "intervals": K})
         best: dict[str, Any] | None = None
         searched: list[dict[str, Any]] = []
         for structure in candidate_structures(model, bc):
@@ -522,6 +548,22 @@ class MinTimeSolver:
                 best = raw
         info = {"guess": plan_note + ("; searched" if traj is not None else ""),
                 "candidates": tried}
+        if best is None:  # the converged candidates, fastest first, on finer meshes
+            for raw0 in sorted((r for r in searched if self._usable(r)),
+                               key=lambda r: r["duration"]):
+                for factor in _REFINE:
+                    K = factor * self.intervals
+                    nlp, b = self._nlp(tuple(raw0["structure"]), K)
+                    raw = nlp.solve(model, bc, _guess_from_raw(raw0))
+                    build += b + raw["build_time_s"]
+                    iterations += raw["iterations"]
+                    tried.append(self._summary(raw, req) | {"intervals": K})
+                    if self._good(raw, req):
+                        return self._finish(raw, req, build, t0, iterations,
+                                            info | {"intervals": K})
+                    if not self._usable(raw):
+                        break
+                    raw0 = raw
         if best is None:  # report the failure closest to a success
             pool = [first] if first is not None else []
             pool += [r for r in searched if self._usable(r)] or searched

@@ -28,7 +28,8 @@ from tot_closedform.model import YawModel
 
 from .result import ControlHistory
 
-__all__ = ["Scale", "Verification", "dense_states", "problem_scale", "resimulate", "verify"]
+__all__ = ["Scale", "Verification", "dense_states", "held_candidates", "held_knots",
+           "problem_scale", "resimulate", "verify"]
 
 _RTOL = 1e-12
 _ATOL = 1e-12  # on the scaled states
@@ -129,8 +130,80 @@ def _params(model: YawModel, scale: Scale) -> list[float]:
     return [model.a, model.b, model.alpha, scale.heading, scale.rate, scale.torque]
 
 
+def _run(model: YawModel, x0: list[float], h: np.ndarray, v: np.ndarray, slew: bool,
+         scale: Scale) -> np.ndarray:
+    """CVODES over consecutive segments from the scaled state ``x0``: the scaled states at
+    their ends, ``(nx, len(h))``."""
+    last: Exception | None = None
+    for method in _METHODS:
+        try:
+            out = _chain(h.size, slew, method)(x0=x0, u=np.vstack([h, v]),
+                                               p=_params(model, scale))
+            xs = np.asarray(out["xf"])
+            if np.all(np.isfinite(xs)):
+                return xs
+            last = FloatingPointError("non-finite state")
+        except RuntimeError as exc:  # CVODES gave up (e.g. a stiff arc under Adams)
+            last = exc
+    raise ConvergenceError(f"the CVODES re-integration failed: {last}") from None
+
+
+def held_candidates(model: YawModel, control: ControlHistory, r_max: float | None,
+                    tol: float) -> np.ndarray:
+    """Segments whose torque holds the rate limit ``+-r_max`` (rad/s) at an *unstable*
+    equilibrium, to ``tol`` of the torque range: a boolean mask (all False unless anti-damping
+    ``b > 0`` makes ``df/dr = 2 a r_max + b > 0``; ``docs/numeric.md``, "Anti-damping").
+
+    There the rate limit's boundary arc is a repelling equilibrium: open-loop re-integration
+    amplifies any deviation (rounding, the NLP's tolerance) as ``exp(f_r t)``, so
+    :func:`knots` holds the rate on such a segment instead, when it arrives at the limit."""
+    m = control.durations.size
+    if r_max is None or not 2.0 * model.a * r_max + model.b > 0.0 or m == 0:
+        return np.zeros(m, dtype=bool)
+    u_hold = float(holding_torque(r_max, model.a, model.b, model.alpha))
+    u0 = np.asarray(control.u, dtype=float)
+    u1 = u0 + (np.asarray(control.du_dt, dtype=float) * control.durations if control.slew
+               else 0.0)
+    span = tol * (model.u_max - model.u_min)
+    out = np.zeros(m, dtype=bool)
+    for sgn in (1.0, -1.0):  # (the holding torque of -r_max is -u_hold)
+        out |= (np.abs(u0 - sgn * u_hold) <= span) & (np.abs(u1 - sgn * u_hold) <= span)
+    return out
+
+
 def knots(model: YawModel, r0: float, control: ControlHistory, scale: Scale) -> np.ndarray:
     """Re-integrated ``(psi - psi0, r[, u])`` at the ``M + 1`` segment boundaries.
+
+    Raises
+    ------
+    ConvergenceError
+        CVODES failed with both Adams and BDF.
+    """
+    return held_knots(model, r0, control, scale)[0]
+
+
+def held_knots(model: YawModel, r0: float, control: ControlHistory, scale: Scale,
+               r_max: float | None = None, hold_tol: float = 0.0
+               ) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`knots`, holding the rate on the boundary arcs of an unstable rate limit.
+
+    With ``r_max`` (rad/s) and anti-damping that makes ``+-r_max`` an unstable equilibrium, a
+    segment whose torque holds ``+-r_max`` (:func:`held_candidates`, to ``hold_tol`` of the
+    torque range) and that the re-integration enters within ``hold_tol`` of the rate scale
+    from ``+-r_max`` is the boundary arc of the limit: the rate is held there at ``+-r_max``
+    (``psi`` advances by ``+-r_max h``) instead of being integrated open loop
+    (``docs/numeric.md``, "Anti-damping").
+
+    Returns
+    -------
+    states : (M + 1, 2 or 3) ndarray
+        As :func:`knots`.
+    held : (M,) bool ndarray
+        The segments held.
+    deviation : float
+        How far the held segments are from an exact hold, dimensionless: the largest rate
+        jump on entering one (over the rate scale) and distance of its torque from the
+        holding torque (over the torque range); 0 without held segments.
 
     Raises
     ------
@@ -145,28 +218,49 @@ def knots(model: YawModel, r0: float, control: ControlHistory, scale: Scale) -> 
     else:
         x0 = [0.0, r0 / scale.rate]
         v = np.asarray(control.u, dtype=float)
+    cand = held_candidates(model, control, r_max, hold_tol) if hold_tol > 0.0 else None
+    held = np.zeros(m, dtype=bool)
+    deviation = 0.0
     if m == 0:
         xs = np.zeros((len(x0), 0))
-    else:
-        last: Exception | None = None
-        for method in _METHODS:
-            try:
-                out = _chain(m, control.slew, method)(x0=x0, u=np.vstack([h, v]),
-                                                      p=_params(model, scale))
-                xs = np.asarray(out["xf"])
-                if np.all(np.isfinite(xs)):
-                    break
-                last = FloatingPointError("non-finite state")
-            except RuntimeError as exc:  # CVODES gave up (e.g. a stiff arc under Adams)
-                last = exc
-        else:
-            raise ConvergenceError(f"the CVODES re-integration failed: {last}") from None
+    elif cand is None or not cand.any():
+        xs = _run(model, x0, h, v, control.slew, scale)
+    else:  # runs of ordinary segments between the candidates of a held cruise
+        u_hold = float(holding_torque(r_max, model.a, model.b, model.alpha))
+        u0 = np.asarray(control.u, dtype=float)
+        u1 = u0 + (np.asarray(control.du_dt, dtype=float) * h if control.slew else 0.0)
+        xs = np.zeros((len(x0), m))
+        x = np.asarray(x0, dtype=float)
+        k = 0
+        while k < m:
+            if cand[k]:
+                rc = math.copysign(float(r_max), x[1])  # (r_max is set where cand is)
+                jump = abs(x[1] * scale.rate - rc) / scale.rate
+                if jump <= hold_tol:
+                    x = x.copy()
+                    x[0] += rc * h[k] / scale.heading
+                    x[1] = rc / scale.rate
+                    xs[:, k] = x
+                    held[k] = True
+                    uh = u_hold if rc > 0.0 else -u_hold  # (odd in r)
+                    deviation = max(deviation, jump,
+                                    max(abs(u0[k] - uh), abs(u1[k] - uh)) / scale.torque)
+                    k += 1
+                    continue
+                j = k + 1  # not at the limit: integrated as any other segment
+            else:
+                j = k
+                while j < m and not cand[j]:
+                    j += 1
+            xs[:, k:j] = _run(model, x.tolist(), h[k:j], v[k:j], control.slew, scale)
+            x = xs[:, j - 1]
+            k = j
     states = np.hstack([np.asarray(x0, dtype=float)[:, None], xs]).T
     states[:, 0] *= scale.heading
     states[:, 1] *= scale.rate
     if control.slew:
         states[:, 2] *= scale.torque
-    return states
+    return states, held, deviation
 
 
 def resimulate(model: YawModel, psi0: float, r0: float, durations: np.ndarray,
@@ -218,10 +312,12 @@ def resimulate(model: YawModel, psi0: float, r0: float, durations: np.ndarray,
 
 
 def dense_states(model: YawModel, control: ControlHistory, knot_states: np.ndarray,
-                 scale: tuple[float, float] | Scale, t: np.ndarray
+                 scale: tuple[float, float] | Scale, t: np.ndarray,
+                 held: np.ndarray | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(psi - psi0, r, u)`` at times ``t`` inside ``[0, T)`` (s), by CVODES from the segment
-    starts ``knot_states`` (see :func:`knots`) with output at every requested time."""
+    starts ``knot_states`` (see :func:`knots`) with output at every requested time; on the
+    ``held`` segments (:func:`held_knots`) the rate held from their end knot."""
     sc = scale if isinstance(scale, Scale) else Scale(scale[0], scale[1],
                                                       model.u_max - model.u_min)
     t = np.asarray(t, dtype=float)
@@ -239,6 +335,11 @@ def dense_states(model: YawModel, control: ControlHistory, knot_states: np.ndarr
         sel = np.flatnonzero(k == seg)
         h = float(control.durations[seg])
         start = knot_states[seg]
+        if held is not None and held[seg]:
+            end = knot_states[seg + 1]
+            psi[sel] = end[0] - end[1] * (h - local[sel])
+            r[sel] = end[1]
+            continue
         x0 = [0.0, start[1] / sc.rate] + ([start[2] / sc.torque] if control.slew else [])
         tau = np.clip(local[sel] / h, 0.0, 1.0) if h > 0.0 else np.zeros(sel.size)
         grid, inverse = np.unique(tau, return_inverse=True)
@@ -287,6 +388,9 @@ class Verification:
         Re-integrated ``(psi - psi0, r[, u])`` at the segment boundaries.
     note : str
         Why the re-integration failed, if it did.
+    held : ndarray or None
+        The segments on which the rate was held at an unstable rate limit
+        (:func:`held_knots`), or None.
     """
 
     defect: float
@@ -294,22 +398,29 @@ class Verification:
     scale: Scale
     knots: np.ndarray | None
     note: str = ""
+    held: np.ndarray | None = None
 
 
 def verify(model: YawModel, dpsi: float, r0: float, r3: float, r_max: float | None,
-           control: ControlHistory, psi_nodes: np.ndarray, r_nodes: np.ndarray) -> Verification:
+           control: ControlHistory, psi_nodes: np.ndarray, r_nodes: np.ndarray,
+           hold_tol: float = 0.0) -> Verification:
     """Re-integrate ``control`` from ``(0, r0)`` and measure how far it lands from
     ``(dpsi, r3)`` (and, with a slew limit, from the holding torque of ``r3``), relative to the
-    problem's :class:`Scale` (``docs/numeric.md``)."""
+    problem's :class:`Scale` (``docs/numeric.md``). ``hold_tol`` > 0: hold the rate on the
+    boundary arcs of an unstable rate limit (:func:`held_knots`), their distance from an exact
+    hold a component of the defect (``hold``, dimensionless)."""
     T = float(np.sum(control.durations))
     scale = problem_scale(model, dpsi, r0, r3, T, psi_nodes, r_nodes)
     try:
-        ks = knots(model, r0, control, scale)
+        ks, held, deviation = held_knots(model, r0, control, scale, r_max, hold_tol)
     except ConvergenceError as exc:
         return Verification(math.inf, {}, scale, None, str(exc))
     end = ks[-1]
     comp = {"heading": abs(float(end[0]) - dpsi), "rate": abs(float(end[1]) - r3)}
     rel = [comp["heading"] / scale.heading, comp["rate"] / scale.rate]
+    if held.any():
+        comp["hold"] = deviation
+        rel.append(deviation)
     if control.slew:
         comp["torque"] = abs(float(end[2]) - float(holding_torque(r3, model.a, model.b,
                                                                    model.alpha)))
@@ -317,4 +428,4 @@ def verify(model: YawModel, dpsi: float, r0: float, r3: float, r_max: float | No
     if r_max is not None:
         comp["rate_limit"] = max(0.0, float(np.max(np.abs(ks[:, 1]))) - r_max)
         rel.append(comp["rate_limit"] / scale.rate)
-    return Verification(float(max(rel)), comp, scale, ks)
+    return Verification(float(max(rel)), comp, scale, ks, held=held if held.any() else None)
