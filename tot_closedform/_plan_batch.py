@@ -351,16 +351,18 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
         s, h = _initial_sigma_many(o, R0i, R3i, rpi, tg, lo, hi, rei, pti)
         act = None  # None: every element of idx is still iterating (no gathers)
         prev = math.inf  # (a scalar on the first pass: no previous step)
-        fprev = 0.0  # F at the previous iterate (0: none)
+        # F at the previous iterate, for the elements still iterating: f_last[keep_last]
+        # (gathered only where a Newton step needs it; None: no previous iterate)
+        f_last = keep_last = None
         missi = pti - tg
         rei = 0.0 if isinstance(rei, float) or not rei.any() else rei
         for _ in range(_MAX_ITER):
             if act is None:
-                sa, la, ha, hh, pa, fpa = s, lo, hi, h, prev, fprev
+                sa, la, ha, hh, pa = s, lo, hi, h, prev
                 f, df, d2f = miss(_batch, a, b, cu, cd, req, rpi, rei, missi, sa)[:3]
                 dfl = df  # F' at each element's last iterate (the resolution check)
             else:
-                sa, la, ha, hh, pa, fpa = s[act], lo[act], hi[act], h[act], prev[act], fprev[act]
+                sa, la, ha, hh, pa = s[act], lo[act], hi[act], h[act], prev[act]
                 f, df, d2f = miss(_batch, a, b, cu, cd, req, _batch._sub(rpi, act),
                                   _batch._sub(rei, act), missi[act], sa)[:3]
                 dfl[act] = df
@@ -396,21 +398,29 @@ def _solve_plus_many(o, R0, R3, D, rm, dpsi_in):
                 s_new = np.where(bad, np.where(open_, 2.0 * sa + hh, 0.5 * (la + ha)),
                                  np.where(grow, 2.0 * sa + hh, s_new))
                 # Newton zig-zagging across an inflection of F: bisect (as _solve_plus)
-                zig = newton & ~tiny & ~halley & (f * fpa < 0.0) & (f * f > 0.25 * (fpa * fpa))
-                bad |= zig
-                s_new = np.where(zig, 0.5 * (la + ha), s_new)
+                if f_last is not None and not all_halley:
+                    zig = newton & ~tiny & ~halley
+                    if bool(zig.any()):
+                        fpa = f_last if keep_last is None else f_last[keep_last]
+                        zig &= (f * fpa < 0.0) & (f * f > 0.25 * (fpa * fpa))
+                        bad |= zig
+                        s_new = np.where(zig, 0.5 * (la + ha), s_new)
                 # a converged step that leaves the bracket by rounding ends at the bracket end
                 s_new = np.where(f == 0.0, sa, np.where(tiny, np.clip(s_new, la, ha), s_new))
                 conv = (f == 0.0) | (newton & tiny) | (
                     bad & ~open_ & ((ha - la) <= 4 * _RTOL * ha))
+            f_last = f
             if act is None:
-                lo, hi, prev, s, fprev = la, ha, step, s_new, f
+                lo, hi, prev, s = la, ha, step, s_new
+                keep_last = None
                 if bool(conv.any()):
-                    act = np.nonzero(~conv)[0]
+                    keep_last = ~conv
+                    act = np.nonzero(keep_last)[0]
             else:
-                lo[act], hi[act], prev[act], fprev[act] = la, ha, step, f
+                lo[act], hi[act], prev[act] = la, ha, step
                 s[act] = s_new
-                act = act[~conv]
+                keep_last = ~conv
+                act = act[keep_last]
             if act is not None and act.size == 0:
                 break
         else:

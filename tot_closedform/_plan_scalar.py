@@ -147,10 +147,13 @@ def _solve_plus(o: TorqueOrder, r0: float, r3: float, dpsi: float, r_max: float 
             step = abs(s_new - s)
             if step > 4e-16 * s:  # (else rs, ps of s are as good)
                 # the step in units of the first arc's time scale (1/max(mu, |q'|/2)) and the
-                # rate change in units of the distance to the brake's nearest root of q_d
-                # (docs/planner.md, "The Taylor exit")
-                if step * (o.mu + abs(dq)) <= _TAYLOR_MAX and (step * qu) ** 2 * (
-                        dq * dq + abs(a * qd)) <= _TAYLOR_MAX_SQ * (qd * qd):
+                # rate change in units of the distance to the brake's nearest root of q_d, at
+                # most twice the former where |q_u| <= |q_d| (docs/planner.md, "The Taylor
+                # exit"; a qd >= 0: a <= 0 and the brake's qd < 0 on positive rates)
+                if step * (o.mu + abs(dq)) <= _TAYLOR_MAX and (
+                        abs(qu) <= -qd
+                        or (step * qu) * (step * qu) * (dq * dq + a * qd)
+                        <= _TAYLOR_MAX_SQ * (qd * qd)):
                     rs, ps, t_b, p_b = taylor_exit(s_new - s, rs, ps, t_b, p_b, a, qu, qd, dq)
                 else:
                     rs, ps = _arcs.advance(rp, a, b, cu, s_new, req)
