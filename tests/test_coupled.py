@@ -286,7 +286,8 @@ def test_bad_input_raises_before_any_nlp():
     weak = REMUS.replace(N_uud=-0.3, Y_uud=0.5)
     with pytest.raises(UnreachableStateError, match="cannot stop"):
         solve_min_time_turn(weak, 1.0)
-    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine") for k in coupled._CACHE)
+    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine")
+                   for k in coupled.dynamics.CACHE)
 
 
 def test_ipopt_failure_is_reported_not_raised():
@@ -366,7 +367,8 @@ def test_failed_results_describe_nothing_they_do_not_have():
         solve_min_time_turn(REMUS, 1.0, ipopt_options={"nonsense_opt": 1})
     with pytest.raises(InvalidParameterError, match="max_iter"):
         solve_min_time_turn(REMUS, 1.0, ipopt_options={"max_iter": "x"})
-    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine") for k in coupled._CACHE)
+    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine")
+                   for k in coupled.dynamics.CACHE)
 
 
 def test_rate_limited_turn_keeps_the_shortest_verified_candidate():

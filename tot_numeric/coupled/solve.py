@@ -1,0 +1,217 @@
+"""The driver of :func:`solve_min_time_turn`: discovery, refinement and verification, with
+the retries on a finer mesh and the warm re-solve (``docs/vehicle.md``, section 6)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from tot_closedform.errors import InvalidParameterError, check_finite
+from tot_vehicle.model import Vehicle
+
+from .._common import validate_ipopt_options
+from .classify import classify
+from .discovery import Collocation, collocation, collocation_simulation, freeze, initial_guess
+from .request import Request, validate
+from .result import CoupledTurnResult, make_result
+from .verify import DEFECT_TOL, DEFECT_TOL_COLLOCATION, defects, refine_and_verify
+
+__all__ = ["solve_min_time_turn"]
+
+
+def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
+                        terminal: str = "straight", delta_rate_max: float | None = None, *,
+                        T_delta: float | None = None, intervals: int = 40, degree: int = 3,
+                        refine: bool = True, guess: CoupledTurnResult | None = None,
+                        defect_tol: float | None = None,
+                        ipopt_options: dict[str, Any] | None = None) -> CoupledTurnResult:
+    """The minimum-time turn of the coupled vehicle to heading ``psi3`` (module docstring).
+
+    Parameters
+    ----------
+    vehicle : tot_vehicle.Vehicle
+        The vehicle; ``vehicle.U0`` and ``vehicle.delta_max`` are used, and its
+        ``delta_rate_max`` and ``T_delta`` unless overridden.
+    psi3 : float
+        Target heading (rad), within ``2 pi`` of the start heading.
+    x0 : optional
+        Initial state (:func:`tot_vehicle.simulate.state_vector`); default straight running at
+        ``U0``, heading 0.
+    terminal : {"straight", "heading"}
+        End at ``psi3`` with ``r = 0`` and ``v = 0`` (and ``delta = 0`` with a rudder state):
+        straight running; or with ``r = 0`` only.
+    delta_rate_max : float, optional
+        Rudder rate limit (rad/s), overriding the vehicle's; ``inf`` for none.
+    T_delta : float, optional
+        Fin lag (s), overriding the vehicle's.
+    intervals, degree : int
+        The discovery collocation's mesh.
+    refine : bool
+        Refine the discovered structure (default). ``False`` returns the collocation's result
+        (verified at its own, looser tolerance).
+    guess : CoupledTurnResult, optional
+        A previous result (same vehicle, actuator and terminal condition): its structure and
+        durations start the refinement and the discovery is skipped (a warm re-solve). If the
+        warm result fails verification, the discovery runs.
+    defect_tol : float, optional
+        Tolerance of the relative re-integration defect; default 1e-7 refined, 1e-2 for
+        collocation alone.
+    ipopt_options : dict, optional
+        Ipopt options overriding :data:`~.discovery.IPOPT_COUPLED` (discovery) and
+        :data:`~.refine.IPOPT_REFINE` (refinement of structures with more phases than
+        conditions).
+
+    Returns
+    -------
+    CoupledTurnResult
+        ``success`` only when verified (module docstring); otherwise ``message`` says why.
+
+    Raises
+    ------
+    InvalidParameterError
+        Bad arguments (checked before any NLP is built).
+    UnreachableStateError
+        The rudder cannot reverse the vehicle's own turn.
+    """
+    t_start = time.perf_counter()
+    req = validate(vehicle, psi3, x0, terminal, delta_rate_max, T_delta)
+    if int(intervals) != intervals or intervals < 8:
+        raise InvalidParameterError("intervals", intervals, "an integer >= 8")
+    if int(degree) != degree or not 1 <= degree <= 9:
+        raise InvalidParameterError("degree", degree, "an integer in 1..9")
+    if defect_tol is not None:
+        defect_tol = check_finite("defect_tol", defect_tol)
+        if not defect_tol > 0.0:
+            raise InvalidParameterError("defect_tol", defect_tol, "> 0")
+    if guess is not None and not isinstance(guess, CoupledTurnResult):
+        raise InvalidParameterError("guess", guess, "None or a CoupledTurnResult")
+    validate_ipopt_options(ipopt_options)  # (an unknown option or a bad value: before any build)
+    user = freeze({(k[6:] if k.startswith("ipopt.") else k): v
+                    for k, v in (ipopt_options or {}).items()})
+    info: dict[str, Any] = {"timings": {}, "actuator": req.kind, "ipopt_user": dict(user)}
+    timings = info["timings"]
+    build = 0.0
+    iterations = 0
+    if guess is not None and refine and guess.structure and guess.success:
+        warm = _warm_durations(req, guess)
+        if warm is not None:
+            res = refine_and_verify(req, guess.structure, warm, math.nan, info,
+                                     defect_tol or DEFECT_TOL, t_start, build, iterations,
+                                     warm_start=True)
+            if res.success:
+                return res
+            info["warm_failure"] = res.message
+    # ---- discovery, then refinement; on failure a finer discovery (2N, then 4N)
+    t0 = time.perf_counter()
+    T_guess, gsim = initial_guess(req)
+    timings["guess_s"] = time.perf_counter() - t0
+    result: CoupledTurnResult | None = None
+    candidate: CoupledTurnResult | None = None  # the last refined one with a trajectory
+    failures: list[str] = []
+    for N in (int(intervals), 2 * int(intervals), 4 * int(intervals)):
+        coll, b = collocation(req.kind, req.terminal, N, int(degree), user)
+        build += b
+        timings["collocation_build_s"] = timings.get("collocation_build_s", 0.0) + b
+        csol = coll.solve(req, T_guess, gsim)
+        timings["collocation_solve_s"] = (timings.get("collocation_solve_s", 0.0)
+                                          + csol["time_s"])
+        iterations += csol["iterations"]
+        info["collocation"] = {"T": csol["T"], "status": csol["status"], "intervals": coll.N,
+                               "degree": coll.d, "iterations": csol["iterations"],
+                               "controls": csol["U"]}
+        if not csol["converged"]:
+            failures.append(f"N = {N}: the discovery collocation did not converge "
+                            f"({csol['status']})")
+            if len(failures) > 1 and all("collocation did not converge" in f
+                                         for f in failures):
+                break  # it failed twice: a finer mesh will not help
+            result = make_result(req, (), np.zeros(0), success=False, status=csol["status"],
+                             message="; ".join(failures), iterations=iterations, build=build,
+                             solve=time.perf_counter() - t_start - build, method="collocation",
+                             defect=math.nan, defect_tol=0.0, sim=None, coll_T=csol["T"],
+                             info=info)
+            continue
+        phases, why = classify(req, coll, csol)
+        info["discovered"] = phases
+        if not refine:
+            return _collocation_result(req, coll, csol, phases, why, defect_tol, info,
+                                       iterations, build, t_start)
+        if why:
+            failures.append(f"N = {N}: {why}")
+            result = _collocation_result(req, coll, csol, phases, why, defect_tol, info,
+                                         iterations, build, t_start)
+            continue
+        structure = tuple(n for n, _, _ in phases)
+        durations = np.array([t for _, t, _ in phases])
+        pulses = np.array([ins for _, _, ins in phases], dtype=bool)
+        result = refine_and_verify(req, structure, durations, csol["T"], info,
+                                    defect_tol or DEFECT_TOL, t_start, build, iterations,
+                                    warm_start=False, pulses=pulses)
+        iterations = result.iterations
+        build = result.build_time_s
+        if result.success:
+            if failures:
+                info["retries"] = failures
+            return result
+        if result.phases:
+            candidate = result
+        failures.append(f"N = {N}: {result.message}")
+    assert result is not None
+    info["retries"] = failures
+    # the last refined candidate with a trajectory (unverified), and every attempt's reason
+    return replace(candidate if candidate is not None else result,
+                   message="; ".join(failures), info=info)
+
+
+def _collocation_result(req: Request, coll: Collocation, csol: dict[str, Any],
+                        phases: list[tuple[str, float, bool]], why: str,
+                        defect_tol: float | None,
+                        info: dict[str, Any], iterations: int, build: float,
+                        t_start: float) -> CoupledTurnResult:
+    """The collocation's own result (``refine=False``, or an unreadable structure): its
+    control re-integrated, verified at the looser collocation tolerance."""
+    sim = collocation_simulation(req, coll, csol)
+    tol = defect_tol or DEFECT_TOL_COLLOCATION
+    defect = max(defects(req, sim, sim.final).values())
+    ok = defect <= tol and not why
+    msg = (why + "; " if why else "") + (
+        f"collocation N = {coll.N} (not refined): T = {float(csol['T']):.10g} s, "
+        f"re-integration defect {defect:.2e} {'within' if defect <= tol else 'above'} "
+        f"{tol:.1e}")
+    structure = tuple(n for n, _, _ in phases) if not why else ()
+    durations = np.array([t for _, t, _ in phases]) if not why else np.zeros(0)
+    # an unread structure has no phases to describe: no trajectory either (at() says why),
+    # the collocation's T is in the message and in collocation_duration
+    return make_result(req, structure, durations, success=ok,
+                   status="Structure_Not_Read" if why else csol["status"], message=msg,
+                   iterations=iterations, build=build,
+                   solve=time.perf_counter() - t_start - build, method="collocation",
+                   defect=defect, defect_tol=tol, sim=None if why else sim, coll_T=csol["T"],
+                   info=info, duration=float(csol["T"]))
+
+
+def _warm_durations(req: Request, guess: CoupledTurnResult) -> np.ndarray | None:
+    """The guess's durations, its longest phase (where most of the turn happens) stretched by
+    the heading difference at that phase's mean yaw rate."""
+    if not guess.phases or guess.terminal != req.terminal:
+        return None
+    kinds = {p.kind[:-1] for p in guess.phases}
+    if ("bang" in kinds) != (req.kind == "none") or ("lag" in kinds) != (req.kind in (
+            "lag", "ratelag")) or (kinds & {"ramp", "hold"} and req.R is None):
+        return None
+    d = np.array([p.duration for p in guess.phases], dtype=float)
+    old = guess.psi3 - guess.psi0
+    if old * req.dpsi <= 0.0:
+        return None
+    i = int(np.argmax(d))
+    ph = guess.phases[i]
+    rate = abs(ph.psi_end - ph.psi_start) / ph.duration if ph.duration > 0 else 0.0
+    if not rate > 1e-9:
+        return None
+    d[i] = max(d[i] + (abs(req.dpsi) - abs(old)) / rate, 0.05 * d[i])
+    return d
+
