@@ -363,7 +363,7 @@ def plot_trajectory(entry: dict[str, Any], path: Path, title: str) -> Path:
     t = np.linspace(0.0, t_max, 1500)
     for label, res, ls, col, lw in series:
         tt = t[t <= res.duration]
-        st = res.at(tt)
+        st = res.state_at(tt)
         _four(axs, tt, st, label, ls, col, lw)
     for (m, o), col in zip(ol.items(), ("C3", "C1"), strict=False):
         sim = o["simulation"]
@@ -408,7 +408,7 @@ def plot_path(entry: dict[str, Any], path: Path, title: str) -> Path:
     for label, res, col in (("coupled optimum, ending straight", s, "C0"),
                             ("coupled optimum, ending on heading", h, "C2")):
         tt = np.linspace(0.0, res.duration, 600)
-        st = res.at(tt)
+        st = res.state_at(tt)
         ax.plot(st.y, st.x, "-", color=col, lw=2.0 if col == "C0" else 1.3, label=label)
         ax.plot(st.y[-1], st.x[-1], "o", color=col)
     for (m, o), col in zip(entry["open_loop"].items(), ("C3", "C1"), strict=False):

@@ -85,7 +85,7 @@ def test_refined_turn_meets_target_in_independent_integration(veh, deg, terminal
     rud = rudder_of_phases(res.phases)
     sol = dop853(reference_rhs(veh, lambda t: rud(t)), [veh.U0, 0, 0, 0, 0, 0], 0.0, mid)
     np.testing.assert_allclose(res.at(mid).r, sol.y[2, -1], atol=1e-9)
-    np.testing.assert_allclose(res.at(mid).y, sol.y[5, -1], atol=1e-7)
+    np.testing.assert_allclose(res.state_at(mid).y, sol.y[5, -1], atol=1e-7)
 
 
 def test_structure_is_not_the_one_switch_profile():
@@ -227,7 +227,8 @@ def test_resolve_with_new_initial_state():
     x0 = {"surge": 1.4, "v": 0.02, "r": 0.05}
     res = solve_min_time_turn(REMUS, 30 * DEG, x0=x0)
     assert res.success, res.message
-    assert res.at(0.0).surge == pytest.approx(1.4) and res.at(0.0).r == pytest.approx(0.05)
+    assert res.state_at(0.0).surge == pytest.approx(1.4)
+    assert res.at(0.0).r == pytest.approx(0.05)
 
 
 # ----------------------------------------------------------------------------- actuator
@@ -240,7 +241,7 @@ def test_rate_limit_makes_the_rudder_a_state_and_T_grow():
         if R is None:
             continue
         kinds = {k[:-1] for k in res.structure}
-        assert kinds <= {"ramp", "hold"} and "ramp" in kinds
+        assert kinds <= {"ramp", "bang"} and "ramp" in kinds
         assert np.all(np.abs(res.delta) <= REMUS.delta_max * (1 + 1e-9))
         dt = np.diff(res.t)
         rate = np.diff(res.delta)[dt > 1e-9] / dt[dt > 1e-9]
@@ -325,7 +326,7 @@ def test_a_rudder_faster_than_the_mesh_is_refined(R):
     free = solve_min_time_turn(REMUS, 60 * DEG)
     res = solve_min_time_turn(REMUS, 60 * DEG, delta_rate_max=R)
     assert res.success, res.message
-    assert {k[:-1] for k in res.structure} == {"ramp", "hold"}
+    assert {k[:-1] for k in res.structure} == {"ramp", "bang"}
     ramps = 4 * REMUS.delta_max / R  # first and last half-ramps, two full reversals
     assert free.duration < res.duration <= free.duration + 2.0 * ramps
     assert max(_target_errors(res, _reference_final(res), True).values()) < 1e-6

@@ -31,9 +31,10 @@ def merged(structure: tuple[str, ...], durations: np.ndarray, keep: np.ndarray
 
 
 def n_equalities(kind: str, terminal: str, structure: tuple[str, ...]) -> int:
-    """The equality conditions a structure must meet: the terminal ones and one per hold."""
+    """The equality conditions a structure must meet: the terminal ones, and with a rudder
+    state one per bang (the rudder must be at its bound when the bang starts)."""
     n = 2 + (terminal == "straight") + (terminal == "straight" and kind != "none")
-    return n + sum(1 for s in structure if s.startswith("hold"))
+    return n + (sum(1 for s in structure if s.startswith("bang")) if kind != "none" else 0)
 
 
 def mesh_interval(info: dict[str, Any], durations: np.ndarray) -> float | None:
@@ -42,10 +43,10 @@ def mesh_interval(info: dict[str, Any], durations: np.ndarray) -> float | None:
     return float(np.sum(durations)) / n if n else None
 
 
-def _complete_hold(req: Request, name: str, T: float, c: float,
+def _complete_bang(req: Request, name: str, T: float, c: float,
                    out: list[tuple[str, float]]) -> float:
-    """A hold, preceded by the ramp to its bound when the rudder ``c`` is not there; returns
-    the rudder at its end."""
+    """A bang (the rudder held at a bound), preceded by the ramp to its bound when the rudder
+    ``c`` is not there; returns the rudder at its end."""
     sign = 1.0 if name.endswith("+") else -1.0
     target = req.bound(sign)
     gap = abs(target - c)
@@ -59,13 +60,13 @@ def _complete_hold(req: Request, name: str, T: float, c: float,
 
 def _complete_ramp(req: Request, name: str, T: float, c: float,
                    out: list[tuple[str, float]]) -> float:
-    """A ramp, split into the ramp to its bound and a hold when it would run past it; returns
+    """A ramp, split into the ramp to its bound and a bang when it would run past it; returns
     the rudder at its end."""
     sign = 1.0 if name.endswith("+") else -1.0
     t_bound = sign * (req.bound(sign) - c) / req.R  # time to the bound it ramps towards
     if T > t_bound:
         out.append((name, t_bound))
-        out.append((f"hold{name[-1]}", T - t_bound))
+        out.append((f"bang{name[-1]}", T - t_bound))
         return req.bound(sign)
     out.append((name, T))
     return c + sign * req.R * T
@@ -74,20 +75,20 @@ def _complete_ramp(req: Request, name: str, T: float, c: float,
 def complete_ramps(req: Request, structure: tuple[str, ...], durations: np.ndarray
                    ) -> tuple[tuple[str, ...], np.ndarray]:
     """A rate-limited sequence in which the rudder moves at ``+-R`` between the bounds: a
-    ramp is inserted before a hold whose bound the rudder is not at (its time taken from the
-    hold), a ramp that would run past a bound is split into the ramp to it and a hold for the
+    ramp is inserted before a bang whose bound the rudder is not at (its time taken from the
+    bang), a ramp that would run past a bound is split into the ramp to it and a bang for the
     rest, and a turn that ends straight ends with the ramp back to 0."""
-    if not structure or any(not n.startswith(("hold", "ramp")) for n in structure):
+    if not structure or any(not n.startswith(("bang", "ramp")) for n in structure):
         return structure, durations  # (nothing to complete, or not a rate-limited sequence)
     c = float(req.z0[4])  # the rudder angle (rad)
     out: list[tuple[str, float]] = []
     for name, T in zip(structure, durations, strict=True):
-        step = _complete_hold if name.startswith("hold") else _complete_ramp
+        step = _complete_bang if name.startswith("bang") else _complete_ramp
         c = step(req, name, float(T), c, out)
     if req.terminal == "straight" and abs(c) > 1e-9 * req.dmax:
         t_back = abs(c) / req.R
         last, T = out[-1]
-        if last.startswith("hold"):
+        if last.startswith("bang"):
             out[-1] = (last, max(T - t_back, 0.5 * T))
         out.append((f"ramp{'-' if c > 0 else '+'}", t_back))
     keep = np.ones(len(out), dtype=bool)
@@ -96,8 +97,8 @@ def complete_ramps(req: Request, structure: tuple[str, ...], durations: np.ndarr
 
 def _completed(req: Request, structure: tuple[str, ...], durations: np.ndarray,
                info: dict[str, Any]) -> list[Candidate]:
-    """A rudder faster than the mesh: ramps shorter than an interval are not seen (two holds
-    of opposite sign meet), a short hold at a bound between two ramps is missed (a ramp runs
+    """A rudder faster than the mesh: ramps shorter than an interval are not seen (two bangs
+    of opposite sign meet), a short bang at a bound between two ramps is missed (a ramp runs
     past the bound). The discovered sequence completed so that the rudder moves continuously
     at +-R between the bounds; then the same without the phases shorter than 1.5 mesh
     intervals (the mesh's chatter)."""

@@ -53,7 +53,7 @@ def _rate_labels(req: Request, coll: Collocation, sol: dict[str, Any], tol: floa
     labels: list[str | None] = []
     nominal: list[dict[str, float]] = []
     for k, u in enumerate(sol["U"]):
-        nom = {"ramp+": req.R, "ramp-": -req.R, "hold+": 0.0, "hold-": 0.0}
+        nom = {"ramp+": req.R, "ramp-": -req.R, "bang+": 0.0, "bang-": 0.0}
         if req.kind == "ratelag":
             nom["lag+"] = (req.hi - dstart[k]) / req.Td
             nom["lag-"] = (req.lo - dstart[k]) / req.Td
@@ -77,9 +77,9 @@ def _rate_label(req: Request, u: float, d0: float, d1: float, tol: float) -> str
     if req.kind != "rate" or abs(u) >= tol * req.R:
         return None
     if d0 > req.hi * (1 - tol):
-        return "hold+"
+        return "bang+"
     if d0 < req.lo * (1 - tol):
-        return "hold-"
+        return "bang-"
     return None
 
 

@@ -62,12 +62,12 @@ def _symbolic_phase(kind: str, name: str, z: Any, T: Any, p: Any, F: ca.Function
     zero = ca.MX(0.0)
     w, c, k = zero, zero, zero
     cons: list[tuple[Any, float]] = []
-    if typ == "bang":
+    if typ == "bang" and kind == "none":  # the rudder jumps to the bound
         z = ca.vertcat(z[:4], bound)
+    if typ == "bang" and kind != "none":  # a rudder state must start at the bound
+        cons.append((z[4] - bound, 0.0))
     if typ == "ramp":
         w = s * R
-    if typ == "hold":  # a hold must start at the bound
-        cons.append((z[4] - bound, 0.0))
     if typ == "lag":
         c, k = bound, 1.0 / Td
         if kind == "ratelag":  # the lag's rate |c - delta|/T within R at its start
@@ -127,12 +127,13 @@ class Refine:
 
     def _before(self, req: Request, name: str, z: np.ndarray, D: np.ndarray,
                 g: list[float], J: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """A phase's start: the rudder a bang sets, and the conditions at the start."""
+        """A phase's start: the rudder a bang sets (no rudder state), and the conditions at
+        the start (a rudder state at the bound of its bang, a lag's rate within the limit)."""
         w, c, k, rudder = req.phase_controls(name)
         typ, s = name[:-1], (1.0 if name[-1] == "+" else -1.0)
-        if typ == "bang":
+        if typ == "bang" and self.kind == "none":
             return np.append(z[:4], rudder), _RESET @ D
-        if typ == "hold":
+        if typ == "bang":
             g.append(z[4] - req.bound(s))
             J.append(D[4].copy())
         if typ == "lag" and self.kind == "ratelag":

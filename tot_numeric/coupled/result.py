@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from tot_closedform.errors import InvalidParameterError
+from tot_closedform.trajectory import TrajectoryState
 from tot_vehicle.model import Vehicle, VehicleState
 from tot_vehicle.simulate import Simulation
 
@@ -21,10 +22,14 @@ __all__ = ["CoupledTurnResult", "TurnPhase", "make_result", "phases_of"]
 class TurnPhase(NamedTuple):
     """One phase of a coupled minimum-time turn, control fixed (``docs/vehicle.md``).
 
-    ``kind``: ``"bang+"``, ``"bang-"``, ``"ramp+"``, ``"ramp-"``, ``"hold+"``, ``"hold-"``,
-    ``"lag+"``, ``"lag-"``; ``command``: the rudder command in force (rad); ``delta_start``,
-    ``delta_end``: the rudder angle (rad); rates in rad/s, headings in rad, sway in m/s, times
-    in s from the start. ``duration`` is stored exactly; ``t_end`` is derived."""
+    ``kind`` (the phase vocabulary of ``docs/api.md``): ``"bang+"``/``"bang-"`` the rudder at
+    its upper/lower bound (set at once, or held there behind a rate limit); ``"ramp+"``/
+    ``"ramp-"`` the rudder slewing at its rate limit; ``"lag+"``/``"lag-"`` the fin lag
+    approaching the upper/lower bound. ``command``: the rudder angle the actuator drives to in
+    the phase (rad, the rudder's own sign; the commands themselves, in the actuator's command
+    units, are :attr:`CoupledTurnResult.rudder_schedule`); ``delta_start``, ``delta_end``: the
+    rudder angle (rad); rates in rad/s, headings in rad, sway in m/s, times in s from the
+    start. ``duration`` is stored exactly; ``t_end`` is derived."""
 
     kind: str
     t_start: float
@@ -50,7 +55,7 @@ class CoupledTurnResult(ManoeuvreResult):
     """A minimum-time turn of the coupled vehicle (:func:`solve_min_time_turn`).
 
     The fields of :class:`~tot_numeric.ManoeuvreResult` (``phases`` are :class:`TurnPhase`,
-    ``structure`` their kinds), plus:
+    ``structure == tuple(p.kind for p in phases)``), plus:
 
     Attributes
     ----------
@@ -65,7 +70,13 @@ class CoupledTurnResult(ManoeuvreResult):
     collocation_duration : float
         The discovery collocation's ``T`` (s), ``nan`` when it was not run (warm re-solve).
     simulation : Simulation
-        The re-integration; :meth:`at` evaluates it exactly.
+        The re-integration; :meth:`at` and :meth:`state_at` evaluate it exactly.
+
+    Notes
+    -----
+    A yaw reference (``docs/api.md``): :meth:`at` gives ``TrajectoryState(psi, r, rdot, u)``
+    with ``u`` the rudder angle applied (rad), so ``tot_control.simulate`` takes the result as
+    its reference; :meth:`state_at` gives the full :class:`~tot_vehicle.VehicleState`.
     """
 
     vehicle: Vehicle
@@ -83,22 +94,65 @@ class CoupledTurnResult(ManoeuvreResult):
     collocation_duration: float = float("nan")
     simulation: Simulation | None = field(default=None, repr=False)
 
-    def at(self, t: Any) -> VehicleState:
-        """State at time(s) ``t`` (s from the start), vectorised and exact (CVODES
-        re-integration of the rudder schedule); held at the end state after ``duration`` and at
-        the initial state before 0."""
+    def _query(self, t: Any) -> tuple[np.ndarray, Simulation]:
+        tt = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(tt)):
+            raise InvalidParameterError("t", t, "finite times (s)")
         if self.simulation is None:
             raise InvalidParameterError("result", self.status, "a result with a trajectory",
                                         f"this one has none: {self.message[:300]}")
-        tt = np.clip(np.asarray(t, dtype=float), 0.0, self.simulation.t_end)
-        return self.simulation.at(tt)
+        return tt, self.simulation
+
+    def state_at(self, t: Any) -> VehicleState:
+        """The vehicle's state at time(s) ``t`` (s from the start), vectorised and exact
+        (CVODES re-integration of the rudder schedule). Outside ``[0, duration]`` the boundary
+        state is held (``docs/api.md``): the initial state before 0, the final one after.
+
+        Raises
+        ------
+        InvalidParameterError
+            ``t`` is not finite, or the result has no trajectory (its message says why).
+        """
+        tt, sim = self._query(t)
+        return sim.at(np.clip(tt, 0.0, sim.t_end))
+
+    def at(self, t: Any) -> TrajectoryState:
+        """The yaw reference at time(s) ``t`` (s from the start), vectorised: heading (rad),
+        yaw rate (rad/s), yaw acceleration (rad/s^2) and the rudder angle applied (rad),
+        shaped like ``t``.
+
+        Inside ``[0, duration]`` the exact re-integration (:meth:`state_at`; ``rdot`` from the
+        coupled equations at that state). Outside it the boundary state is held with
+        ``rdot = 0`` (``docs/api.md``): before 0 the initial heading and rate with the rudder
+        of the initial state; after ``duration`` the final heading and rate with the rudder
+        that holds them: 0 ending straight (straight running is an equilibrium), and ending on
+        the heading the rudder at ``duration`` (no rudder holds ``r = 0`` while the vehicle
+        still sways).
+
+        Raises
+        ------
+        InvalidParameterError
+            ``t`` is not finite, or the result has no trajectory (its message says why).
+        """
+        tt, sim = self._query(t)
+        flat = tt.ravel()
+        st = sim.at(np.clip(flat, 0.0, sim.t_end))
+        u = np.array(st.delta, dtype=float)
+        rdot = np.asarray(self.vehicle.derivatives(st, u)[2], dtype=float)
+        before, after = flat < 0.0, flat > sim.t_end
+        u[before] = sim.delta[0]
+        u[after] = 0.0 if self.terminal == "straight" else sim.delta[-1]
+        rdot = np.where(before | after, 0.0, rdot)
+        shape = tt.shape
+        return TrajectoryState(np.asarray(st.psi, dtype=float).reshape(shape),
+                               np.asarray(st.r, dtype=float).reshape(shape),
+                               rdot.reshape(shape), u.reshape(shape))
 
     @property
     def rudder_schedule(self) -> list[tuple[float, float]]:
         """``[(duration, command), ...]`` of the phases: pass it to
         ``vehicle.simulate(schedule, ...)`` to replay the turn."""
         return [(p.duration, p.command) for p in self.phases]
-
 
 
 def phases_of(req: Request, structure: tuple[str, ...], durations: np.ndarray,
@@ -110,8 +164,9 @@ def phases_of(req: Request, structure: tuple[str, ...], durations: np.ndarray,
     out = []
     for i, name in enumerate(structure):
         cmd = req.phase_controls(name)[3]
-        d0 = cmd if name.startswith("bang") else float(a.delta[i])
-        d1 = cmd if name.startswith("bang") else float(b.delta[i])
+        jump = name.startswith("bang") and req.kind == "none"  # (the rudder is no state)
+        d0 = cmd if jump else float(a.delta[i])
+        d1 = cmd if jump else float(b.delta[i])
         out.append(TurnPhase(name, float(starts[i]), float(durations[i]), cmd, d0, d1,
                              float(a.r[i]), float(b.r[i]), float(a.psi[i]), float(b.psi[i]),
                              float(a.v[i]), float(b.v[i])))

@@ -199,9 +199,7 @@ def _warm_durations(req: Request, guess: CoupledTurnResult) -> np.ndarray | None
     the heading difference at that phase's mean yaw rate."""
     if not guess.phases or guess.terminal != req.terminal:
         return None
-    kinds = {p.kind[:-1] for p in guess.phases}
-    if ("bang" in kinds) != (req.kind == "none") or ("lag" in kinds) != (req.kind in (
-            "lag", "ratelag")) or (kinds & {"ramp", "hold"} and req.R is None):
+    if guess.info.get("actuator") != req.kind:  # (another actuator: other phase kinds)
         return None
     d = np.array([p.duration for p in guess.phases], dtype=float)
     old = guess.psi3 - guess.psi0
