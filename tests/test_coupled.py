@@ -20,7 +20,7 @@ import pytest
 from test_vehicle_reference import dop853, phase_rudder, reference_rhs, rudder_of_phases
 
 import tot_numeric.coupled as coupled
-from tot_closedform.errors import InvalidParameterError, UnreachableStateError
+from tot_closedform.errors import InvalidParameterError
 from tot_numeric import CoupledTurnResult, ManoeuvreResult, solve_min_time_turn
 from tot_vehicle import Vehicle
 from tot_vehicle.dynamics import coefficients_from_vector, derivatives
@@ -283,10 +283,12 @@ def test_bad_input_raises_before_any_nlp():
         REMUS.replace(delta_max=-0.1)
     with pytest.raises(InvalidParameterError, match="N_rr"):
         REMUS.replace(N_rr=10.0)
-    # a rudder too weak to stop the unstable vehicle's own turn: r = 0 is unreachable
+    # a rudder too weak to stop the unstable vehicle's own turn: r = 0 is unreachable; a
+    # valid vehicle, so a failed result (issue 18), decided before any NLP
     weak = REMUS.replace(N_uud=-0.3, Y_uud=0.5)
-    with pytest.raises(UnreachableStateError, match="cannot stop"):
-        solve_min_time_turn(weak, 1.0)
+    res = solve_min_time_turn(weak, 1.0)
+    assert not res.success and res.status == "Unreachable_Target", res.message
+    assert "cannot stop" in res.message and math.isnan(res.duration) and res.phases == ()
     assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine")
                    for k in coupled.dynamics.CACHE)
 

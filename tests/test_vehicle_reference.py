@@ -62,7 +62,7 @@ def phase_rudder(p, t, R=None, T=None):
     ``bang``/``hold`` constant, ``ramp`` linear at ``+-R``, ``lag`` the exponential approach
     to the command with time constant ``T``."""
     tau = min(max(t - p.t_start, 0.0), p.duration)
-    kind = p.kind[:-1]
+    kind = p.kind.rstrip("+-")  # ("hold": a rudder held inside its bounds)
     if kind in ("bang", "hold"):
         return p.command
     if kind == "ramp":

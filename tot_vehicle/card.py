@@ -27,7 +27,8 @@ from tot_closedform.errors import ConvergenceError, InvalidParameterError, check
 from .dynamics import PARAMETER_NAMES, body_accelerations, coefficients_from_vector
 from .model import Vehicle
 
-__all__ = ["ManoeuvringCard", "SteadyTurn", "manoeuvring_card", "settle_time", "steady_turn"]
+__all__ = ["SETTLE_FACTOR", "SETTLE_SPAN_MAX", "ManoeuvringCard", "SteadyTurn", "manoeuvring_card",
+           "response_times", "settle_time", "steady_turn"]
 
 _NP = len(PARAMETER_NAMES)
 
@@ -129,16 +130,31 @@ def _newton() -> tuple[ca.Function, ca.Function]:
     return rf, jac
 
 
+SETTLE_FACTOR = 40.0
+"""A response has settled after this many of its slowest time constants."""
+SETTLE_SPAN_MAX = 1e3
+"""The slowest time constant :func:`settle_time` waits for, in units of the fastest."""
+
+
+def response_times(vehicle: Vehicle) -> tuple[float, ...]:
+    """The time constants (s) of straight running at ``U0``, slowest first: ``1/|Re lambda|``
+    of the eigenvalues of the linearised sway-yaw matrix ``M^-1 D`` and the surge's
+    ``(m - X_udot) / (2 |X_uu| U0)`` (``inf`` for a marginal eigenvalue)."""
+    A = np.linalg.solve(vehicle.mass_matrix, vehicle.linear_sway_yaw())
+    rates = np.abs(np.linalg.eigvals(A).real)
+    taus = [(vehicle.m - vehicle.X_udot) / (2.0 * abs(vehicle.X_uu) * vehicle.U0)]
+    taus += [1.0 / q if q > 0.0 else math.inf for q in rates.tolist()]
+    return tuple(sorted(taus, reverse=True))
+
+
 def settle_time(vehicle: Vehicle) -> float:
-    """A time (s) after which a constant-rudder response has settled: 40 times the largest
-    of the surge, sway and yaw time constants at ``U0``."""
-    u = vehicle.U0
-    m11, _, _, m22 = vehicle.mass_matrix.ravel()
-    taus = [(vehicle.m - vehicle.X_udot) / (2.0 * abs(vehicle.X_uu) * u)]
-    D = vehicle.linear_sway_yaw()
-    taus.append(m11 / max(abs(D[0, 0]), 1e-300))
-    taus.append(m22 / max(abs(D[1, 1]), 1e-300))
-    return 40.0 * max(taus)
+    """A time (s) after which a constant-rudder response has settled: :data:`SETTLE_FACTOR`
+    times the slowest of :func:`response_times`, capped at :data:`SETTLE_SPAN_MAX` times the
+    fastest (a vehicle with a nearly marginal mode would otherwise ask for an unbounded
+    simulation; the eigenvalues, not the diagonal damping terms: with a sway damping near 0
+    those would give millions of seconds for a vehicle whose modes take a few)."""
+    taus = response_times(vehicle)
+    return SETTLE_FACTOR * min(taus[0], SETTLE_SPAN_MAX * taus[-1])
 
 
 def _solve(vehicle: Vehicle, delta: float, guess: np.ndarray) -> SteadyTurn:

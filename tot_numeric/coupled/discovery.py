@@ -208,7 +208,7 @@ def initial_guess(req: Request) -> tuple[float, Simulation]:
         turn = req.bound(math.copysign(1.0, req.vehicle.N_uud) * req.turn_sign)
         sched = [(0.85 * T, turn), (0.15 * T, req.bound(-turn))]
     x0 = VehicleState(req.z0[0], req.z0[1], req.z0[2], req.z0[3], 0.0, 0.0, req.z0[4])
-    sim = simulate(req.sim_vehicle, sched, T, x0=x0)
+    sim = simulate(req.core_vehicle or req.sim_vehicle, sched, T, x0=x0)
     return T, sim
 
 
@@ -218,14 +218,13 @@ def collocation_simulation(req: Request, coll: Collocation, csol: dict[str, Any]
     N = coll.N
     h = csol["T"] / N
     U = csol["U"]
-    x0 = VehicleState(req.z0[0], req.z0[1], req.z0[2], req.z0[3], 0.0, 0.0, req.z0[4])
     if req.kind in ("none", "lag"):
-        return simulate(req.sim_vehicle, [(h, float(u)) for u in U], csol["T"], x0=x0)
+        return req.replay([(h, float(u)) for u in U])
     # rate-limited: the rudder of the collocation is piecewise linear; replay it exactly with
     # a fast actuator-free vehicle driven at each interval's mean rudder (an approximation
     # whose error is the mesh's)
     d = csol["X"][4, ::coll.d + 1]
     dn = np.append(d[1:], csol["XN"][4])
     plain = req.sim_vehicle.replace(delta_rate_max=None, T_delta=None)
-    return simulate(plain, [(h, float(0.5 * (a + b))) for a, b in zip(d, dn, strict=True)],
-                    csol["T"], x0=x0)
+    return req.replay([(h, float(0.5 * (a + b))) for a, b in zip(d, dn, strict=True)],
+                      vehicle=plain)

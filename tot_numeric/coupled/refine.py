@@ -13,7 +13,6 @@ import numpy as np
 
 from .._common import ipopt_converged
 from .candidates import merged
-from .discovery import freeze
 from .dynamics import (
     CACHE,
     I_DHI,
@@ -29,6 +28,7 @@ from .dynamics import (
     variational,
 )
 from .request import Request
+from .result import Run
 
 __all__ = ["IPOPT_REFINE", "NEWTON_FLOOR", "Refine", "refine_nlp", "refine_one"]
 
@@ -327,23 +327,22 @@ def _collapsed(structure: tuple[str, ...], D: np.ndarray) -> np.ndarray:
     return tiny
 
 
-def refine_one(req: Request, structure: tuple[str, ...], durations: np.ndarray,
-               acc: dict[str, Any]) -> tuple[tuple[str, ...], dict[str, Any]]:
+def refine_one(req: Request, run: Run, structure: tuple[str, ...], durations: np.ndarray
+               ) -> tuple[tuple[str, ...], dict[str, Any]]:
     """Refine one structure; phases that collapse to zero are dropped and it is re-solved."""
-    timings = acc["timings"]
     rsol: dict[str, Any] = {}
     for _ in range(len(structure) + 1):
-        nlp, b = refine_nlp(req.kind, req.terminal, structure, freeze(acc.get("ipopt_user")))
-        rsol = nlp.solve(req, durations, newton_only=bool(acc.get("warm")))
-        acc["build"] += b + rsol["build_s"]
-        timings["refine_build_s"] = timings.get("refine_build_s", 0.0) + b + rsol["build_s"]
-        timings["refine_solve_s"] = timings.get("refine_solve_s", 0.0) + rsol["time_s"]
-        acc["iterations"] += rsol["iterations"]
+        nlp, b = refine_nlp(req.kind, req.terminal, structure, run.user)
+        rsol = nlp.solve(req, durations, newton_only=run.warm)
+        run.build += b + rsol["build_s"]
+        run.add_time("refine_build_s", b + rsol["build_s"])
+        run.add_time("refine_solve_s", rsol["time_s"])
+        run.iterations += rsol["iterations"]
         D = rsol["durations"]
         tiny = _collapsed(structure, D)
         if not rsol["converged"] or not np.any(tiny) or len(structure) == 1:
             break
-        acc.setdefault("dropped", []).append(
+        run.info.setdefault("dropped", []).append(
             [n for n, k in zip(structure, tiny, strict=True) if k])
         structure, durations = merged(structure, D, ~tiny)
     return structure, rsol

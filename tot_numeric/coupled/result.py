@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -16,7 +18,7 @@ from tot_vehicle.simulate import Simulation
 from ..result import ManoeuvreResult
 from .request import Request
 
-__all__ = ["CoupledTurnResult", "TurnPhase", "make_result", "phases_of"]
+__all__ = ["CoupledTurnResult", "Run", "TurnPhase", "make_result", "phases_of", "pieces"]
 
 
 class TurnPhase(NamedTuple):
@@ -68,9 +70,14 @@ class CoupledTurnResult(ManoeuvreResult):
         The independent re-integration of the returned rudder schedule on its recording grid
         (s, m/s, m/s, rad/s, rad, m, m, rad).
     collocation_duration : float
-        The discovery collocation's ``T`` (s), ``nan`` when it was not run (warm re-solve).
+        The discovery collocation's ``T`` (s), ``nan`` when it was not run (warm re-solve);
+        without the dead time.
     simulation : Simulation
         The re-integration; :meth:`at` and :meth:`state_at` evaluate it exactly.
+    dead_time : float
+        The actuator's delay (s): the first phase is then the drift under the rudder held
+        at the start (``"hold"``, or a ``"bang"`` at a bound), and ``duration`` is the delay
+        plus the turn.
 
     Notes
     -----
@@ -93,6 +100,7 @@ class CoupledTurnResult(ManoeuvreResult):
     delta: np.ndarray
     collocation_duration: float = float("nan")
     simulation: Simulation | None = field(default=None, repr=False)
+    dead_time: float = 0.0
 
     def _query(self, t: Any) -> tuple[np.ndarray, Simulation]:
         tt = np.asarray(t, dtype=float)
@@ -150,24 +158,54 @@ class CoupledTurnResult(ManoeuvreResult):
 
     @property
     def rudder_schedule(self) -> list[tuple[float, float]]:
-        """``[(duration, command), ...]`` of the phases: pass it to
-        ``vehicle.simulate(schedule, ...)`` to replay the turn."""
-        return [(p.duration, p.command) for p in self.phases]
+        """``[(duration, command), ...]``: the commands of the turn (s, the actuator's command
+        units: ``sign`` x the rudder angle each phase drives to), given from ``t = 0``. Pass it
+        to ``vehicle.simulate(schedule, duration, x0)`` to replay the turn; with a dead time
+        the commands act ``dead_time`` seconds later, and the first phase (the rudder held
+        during the dead time) is no command of its own."""
+        sign = self.vehicle.rudder_sign
+        turn = self.phases[1:] if self.dead_time > 0.0 else self.phases
+        return [(p.duration, sign * p.command) for p in turn]
 
 
-def phases_of(req: Request, structure: tuple[str, ...], durations: np.ndarray,
-            sim: Simulation) -> tuple[TurnPhase, ...]:
+def _drift_kind(req: Request, rudder: float) -> str:
+    """The kind of the phase in which the rudder is held during the dead time."""
+    if rudder >= req.hi:
+        return "bang+"
+    return "bang-" if rudder <= req.lo else "hold"
+
+
+def pieces(req: Request, structure: tuple[str, ...], durations: np.ndarray,
+           rudders: np.ndarray | None = None) -> list[tuple[str, float, float]]:
+    """``(kind, duration, rudder)`` of every phase of the turn from ``t = 0``: the drift during
+    the dead time (if any), then the turn's phases with the rudder angle each drives to (rad;
+    ``rudders``, or from the phase kinds)."""
+    out: list[tuple[str, float, float]] = []
+    if req.delay > 0.0 and req.x_start is not None:
+        held = float(req.x_start[6])
+        out.append((_drift_kind(req, held), req.delay, held))
+    if rudders is None:
+        rudders = np.array([req.phase_controls(n)[3] for n in structure])
+    out.extend((n, float(T), float(d)) for n, T, d in zip(structure, durations, rudders,
+                                                         strict=True))
+    return out
+
+
+def phases_of(req: Request, parts: list[tuple[str, float, float]], sim: Simulation
+              ) -> tuple[TurnPhase, ...]:
+    """The phases of ``parts`` (:func:`pieces`) with the states of the re-integration at
+    their ends."""
+    durations = np.array([T for _, T, _ in parts])
     starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
     ends = starts + durations
     a = _recorded(sim, starts, right=True)
     b = _recorded(sim, np.minimum(ends, sim.t_end), right=False)
     out = []
-    for i, name in enumerate(structure):
-        cmd = req.phase_controls(name)[3]
-        jump = name.startswith("bang") and req.kind == "none"  # (the rudder is no state)
+    for i, (name, T, cmd) in enumerate(parts):
+        jump = req.kind == "none"  # the rudder is no state: it is the command
         d0 = cmd if jump else float(a.delta[i])
         d1 = cmd if jump else float(b.delta[i])
-        out.append(TurnPhase(name, float(starts[i]), float(durations[i]), cmd, d0, d1,
+        out.append(TurnPhase(name, float(starts[i]), float(T), cmd, d0, d1,
                              float(a.r[i]), float(b.r[i]), float(a.psi[i]), float(b.psi[i]),
                              float(a.v[i]), float(b.v[i])))
     return tuple(out)
@@ -189,34 +227,76 @@ def _recorded(sim: Simulation, times: np.ndarray, right: bool) -> VehicleState:
                         sim.delta[ii])
 
 
-def make_result(req: Request, structure: tuple[str, ...], durations: np.ndarray, *,
-            success: bool, status: str, message: str, iterations: int, build: float,
-            solve: float, method: str, defect: float, defect_tol: float, sim: Simulation | None,
-            coll_T: float, info: dict[str, Any], duration: float | None = None
-            ) -> CoupledTurnResult:
-    if sim is None or not len(durations):
+def _arrays(sim: Simulation | None) -> dict[str, np.ndarray]:
+    if sim is None:
         empty = np.zeros(0)
-        arrays = dict(t=empty, surge=empty, v=empty, r=empty, psi=empty, x=empty, y=empty,
-                      delta=empty)
-        if sim is not None:
-            arrays = dict(t=sim.t, surge=sim.surge, v=sim.v, r=sim.r, psi=sim.psi, x=sim.x, y=sim.y,
-                          delta=sim.delta)
-        phases: tuple[TurnPhase, ...] = ()
-        if sim is None:  # no trajectory: nothing to describe (the message says what was tried)
-            duration, structure = float("nan"), ()
-        elif duration is None:
-            duration = float(np.sum(durations)) if len(durations) else float("nan")
-        sw: tuple[float, ...] = ()
+        return dict(t=empty, surge=empty, v=empty, r=empty, psi=empty, x=empty, y=empty,
+                    delta=empty)
+    return dict(t=sim.t, surge=sim.surge, v=sim.v, r=sim.r, psi=sim.psi, x=sim.x, y=sim.y,
+                delta=sim.delta)
+
+
+def make_result(req: Request, structure: tuple[str, ...], durations: np.ndarray, *,
+                success: bool, status: str, message: str, iterations: int, build: float,
+                solve: float, method: str, defect: float, defect_tol: float,
+                sim: Simulation | None, coll_T: float, info: dict[str, Any],
+                duration: float | None = None, rudders: np.ndarray | None = None
+                ) -> CoupledTurnResult:
+    """The result of a turn (``structure``, ``durations``: the turn after any dead time;
+    ``sim``: its re-integration from ``t = 0``). Without a trajectory or a structure, no phases:
+    the duration is ``nan`` without ``sim``, else ``duration`` (a collocation's own ``T``)."""
+    phases: tuple[TurnPhase, ...] = ()
+    sw: tuple[float, ...] = ()
+    if sim is None:  # no trajectory: nothing to describe (the message says what was tried)
+        duration, structure = float("nan"), ()
+    elif not len(durations):
+        duration = (req.delay + duration) if duration is not None else float("nan")
     else:
-        arrays = dict(t=sim.t, surge=sim.surge, v=sim.v, r=sim.r, psi=sim.psi, x=sim.x, y=sim.y,
-                      delta=sim.delta)
-        phases = phases_of(req, structure, durations, sim)
-        duration = float(np.sum(durations))
+        phases = phases_of(req, pieces(req, structure, durations, rudders), sim)
+        duration = req.delay + float(np.sum(durations))
         sw = tuple(p.t_start for p in phases[1:])
+        structure = tuple(p.kind for p in phases)
     return CoupledTurnResult(
         success=success, status=status, message=message, duration=duration, switch_times=sw,
         phases=phases, iterations=iterations, build_time_s=build, solve_time_s=solve,
         method=method, defect=defect, defect_tol=defect_tol, structure=tuple(structure),
-        info=info, vehicle=req.sim_vehicle, psi0=float(req.z0[3]), psi3=req.psi3,
-        terminal=req.terminal, collocation_duration=coll_T, simulation=sim, **arrays)
+        info=info, vehicle=req.sim_vehicle, psi0=req.psi_start, psi3=req.psi3,
+        terminal=req.terminal, collocation_duration=coll_T, simulation=sim,
+        dead_time=req.delay, **_arrays(sim))
 
+
+@dataclass
+class Run:
+    """The bookkeeping of one call of :func:`~tot_numeric.solve_min_time_turn`: the start
+    time, the ``info`` mapping of the result (its ``"timings"``), the time spent building NLPs
+    and the solver iterations so far, the defect tolerance and Ipopt options asked for, and
+    whether this is a warm re-solve (Newton only)."""
+
+    t_start: float
+    info: dict[str, Any]
+    defect_tol: float | None = None
+    user: tuple[tuple[str, Any], ...] = ()
+    build: float = 0.0
+    iterations: int = 0
+    warm: bool = False
+
+    def add_time(self, key: str, seconds: float) -> None:
+        """Add ``seconds`` to ``info["timings"][key]``."""
+        timings = self.info["timings"]
+        timings[key] = timings.get(key, 0.0) + seconds
+
+    def result(self, req: Request, structure: tuple[str, ...], durations: np.ndarray,
+               **kw: Any) -> CoupledTurnResult:
+        """:func:`make_result` with this run's iterations, build and solve times and info."""
+        return make_result(req, structure, durations, iterations=self.iterations,
+                           build=self.build,
+                           solve=time.perf_counter() - self.t_start - self.build,
+                           info=self.info, **kw)
+
+    def failure(self, req: Request, status: str, message: str, *, method: str = "coupled",
+                coll_T: float = math.nan, structure: tuple[str, ...] = ()
+                ) -> CoupledTurnResult:
+        """A result with no trajectory: ``success=False``, the status and the reason."""
+        return self.result(req, structure, np.zeros(0), success=False, status=status,
+                           message=message, method=method, defect=math.nan, defect_tol=0.0,
+                           sim=None, coll_T=coll_T)

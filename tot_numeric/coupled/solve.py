@@ -16,9 +16,9 @@ from tot_vehicle.model import Vehicle
 from .._common import validate_ipopt_options
 from .classify import classify
 from .discovery import Collocation, collocation, collocation_simulation, freeze, initial_guess
-from .request import Request, validate
-from .result import CoupledTurnResult, make_result
-from .verify import DEFECT_TOL, DEFECT_TOL_COLLOCATION, defects, refine_and_verify
+from .request import Request, after_dead_time, reachability, validate
+from .result import CoupledTurnResult, Run
+from .verify import DEFECT_TOL_COLLOCATION, defects, refine_and_verify
 
 __all__ = ["solve_min_time_turn"]
 
@@ -69,16 +69,42 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
     -------
     CoupledTurnResult
         ``success`` only when verified (module docstring); otherwise ``message`` says why.
+        Every failure on a valid request is such a result, never an exception: a vehicle
+        whose rudder cannot reverse its own turn (status ``"Unreachable_Target"``, before any
+        NLP is built), a collocation or refinement that does not converge, a simulation that
+        diverges (``"Solver_Error"``, with the exception's text).
 
     Raises
     ------
     InvalidParameterError
         Bad arguments (checked before any NLP is built).
-    UnreachableStateError
-        The rudder cannot reverse the vehicle's own turn.
     """
     t_start = time.perf_counter()
     req = validate(vehicle, psi3, x0, terminal, delta_rate_max, T_delta)
+    user = _check_options(intervals, degree, defect_tol, guess, ipopt_options)
+    info: dict[str, Any] = {"timings": {}, "actuator": req.kind, "ipopt_user": dict(user)}
+    if req.delay > 0.0:
+        info["dead_time"] = req.delay
+    run = Run(t_start, info, defect_tol, user)
+    try:
+        verdict = reachability(req)
+        info["reachability"] = verdict["message"]
+        if verdict["trap"]:  # before any NLP is built
+            return run.failure(req, "Unreachable_Target", verdict["message"])
+        req = after_dead_time(req)
+        res = _warm(req, run, guess) if guess is not None and refine else None
+        if res is None:
+            res = _discover(req, run, int(intervals), int(degree), refine)
+    except (ArithmeticError, ValueError, RuntimeError) as exc:  # a valid vehicle: no raise
+        text = " ".join(str(exc).split())[:400]
+        return run.failure(req, "Solver_Error", f"the solve stopped: {type(exc).__name__}: "
+                           f"{text}")
+    return res
+
+
+def _check_options(intervals: Any, degree: Any, defect_tol: Any, guess: Any,
+                   ipopt_options: Any) -> tuple[tuple[str, Any], ...]:
+    """Check the solver options (before any NLP is built); the Ipopt options as a key."""
     if int(intervals) != intervals or intervals < 8:
         raise InvalidParameterError("intervals", intervals, "an integer >= 8")
     if int(degree) != degree or not 1 <= degree <= 9:
@@ -90,36 +116,43 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
     if guess is not None and not isinstance(guess, CoupledTurnResult):
         raise InvalidParameterError("guess", guess, "None or a CoupledTurnResult")
     validate_ipopt_options(ipopt_options)  # (an unknown option or a bad value: before any build)
-    user = freeze({(k[6:] if k.startswith("ipopt.") else k): v
-                    for k, v in (ipopt_options or {}).items()})
-    info: dict[str, Any] = {"timings": {}, "actuator": req.kind, "ipopt_user": dict(user)}
-    timings = info["timings"]
-    build = 0.0
-    iterations = 0
-    if guess is not None and refine and guess.structure and guess.success:
-        warm = _warm_durations(req, guess)
-        if warm is not None:
-            res = refine_and_verify(req, guess.structure, warm, math.nan, info,
-                                     defect_tol or DEFECT_TOL, t_start, build, iterations,
-                                     warm_start=True)
-            if res.success:
-                return res
-            info["warm_failure"] = res.message
-    # ---- discovery, then refinement; on failure a finer discovery (2N, then 4N)
+    return freeze({(k[6:] if k.startswith("ipopt.") else k): v
+                   for k, v in (ipopt_options or {}).items()})
+
+
+def _warm(req: Request, run: Run, guess: CoupledTurnResult) -> CoupledTurnResult | None:
+    """The warm re-solve from a previous result (Newton only); None when it does not apply
+    or does not verify (the discovery then runs)."""
+    warm = _warm_durations(req, guess) if guess.success and guess.structure else None
+    if warm is None:
+        return None
+    structure, durations = warm
+    run.warm = True
+    res = refine_and_verify(req, run, structure, durations, math.nan)
+    run.warm = False
+    if res.success:
+        return res
+    run.info["warm_failure"] = res.message
+    return None
+
+
+def _discover(req: Request, run: Run, intervals: int, degree: int, refine: bool
+              ) -> CoupledTurnResult:
+    """Discovery, then refinement; on failure a finer discovery (2N, then 4N)."""
+    info = run.info
     t0 = time.perf_counter()
     T_guess, gsim = initial_guess(req)
-    timings["guess_s"] = time.perf_counter() - t0
+    info["timings"]["guess_s"] = time.perf_counter() - t0
     result: CoupledTurnResult | None = None
     candidate: CoupledTurnResult | None = None  # the last refined one with a trajectory
     failures: list[str] = []
-    for N in (int(intervals), 2 * int(intervals), 4 * int(intervals)):
-        coll, b = collocation(req.kind, req.terminal, N, int(degree), user)
-        build += b
-        timings["collocation_build_s"] = timings.get("collocation_build_s", 0.0) + b
+    for N in (intervals, 2 * intervals, 4 * intervals):
+        coll, b = collocation(req.kind, req.terminal, N, degree, run.user)
+        run.build += b
+        run.add_time("collocation_build_s", b)
         csol = coll.solve(req, T_guess, gsim)
-        timings["collocation_solve_s"] = (timings.get("collocation_solve_s", 0.0)
-                                          + csol["time_s"])
-        iterations += csol["iterations"]
+        run.add_time("collocation_solve_s", csol["time_s"])
+        run.iterations += csol["iterations"]
         info["collocation"] = {"T": csol["T"], "status": csol["status"], "intervals": coll.N,
                                "degree": coll.d, "iterations": csol["iterations"],
                                "controls": csol["U"]}
@@ -129,30 +162,20 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
             if len(failures) > 1 and all("collocation did not converge" in f
                                          for f in failures):
                 break  # it failed twice: a finer mesh will not help
-            result = make_result(req, (), np.zeros(0), success=False, status=csol["status"],
-                             message="; ".join(failures), iterations=iterations, build=build,
-                             solve=time.perf_counter() - t_start - build, method="collocation",
-                             defect=math.nan, defect_tol=0.0, sim=None, coll_T=csol["T"],
-                             info=info)
+            result = run.failure(req, csol["status"], "; ".join(failures),
+                                 method="collocation", coll_T=csol["T"])
             continue
         phases, why = classify(req, coll, csol)
         info["discovered"] = phases
-        if not refine:
-            return _collocation_result(req, coll, csol, phases, why, defect_tol, info,
-                                       iterations, build, t_start)
-        if why:
+        if not refine or why:
+            result = _collocation_result(req, run, coll, csol, phases, why)
+            if not refine:
+                return result
             failures.append(f"N = {N}: {why}")
-            result = _collocation_result(req, coll, csol, phases, why, defect_tol, info,
-                                         iterations, build, t_start)
             continue
-        structure = tuple(n for n, _, _ in phases)
-        durations = np.array([t for _, t, _ in phases])
-        pulses = np.array([ins for _, _, ins in phases], dtype=bool)
-        result = refine_and_verify(req, structure, durations, csol["T"], info,
-                                    defect_tol or DEFECT_TOL, t_start, build, iterations,
-                                    warm_start=False, pulses=pulses)
-        iterations = result.iterations
-        build = result.build_time_s
+        result = refine_and_verify(req, run, tuple(n for n, _, _ in phases),
+                                   np.array([t for _, t, _ in phases]), csol["T"],
+                                   pulses=np.array([ins for _, _, ins in phases], dtype=bool))
         if result.success:
             if failures:
                 info["retries"] = failures
@@ -167,15 +190,12 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
                    message="; ".join(failures), info=info)
 
 
-def _collocation_result(req: Request, coll: Collocation, csol: dict[str, Any],
-                        phases: list[tuple[str, float, bool]], why: str,
-                        defect_tol: float | None,
-                        info: dict[str, Any], iterations: int, build: float,
-                        t_start: float) -> CoupledTurnResult:
+def _collocation_result(req: Request, run: Run, coll: Collocation, csol: dict[str, Any],
+                        phases: list[tuple[str, float, bool]], why: str) -> CoupledTurnResult:
     """The collocation's own result (``refine=False``, or an unreadable structure): its
     control re-integrated, verified at the looser collocation tolerance."""
     sim = collocation_simulation(req, coll, csol)
-    tol = defect_tol or DEFECT_TOL_COLLOCATION
+    tol = run.defect_tol or DEFECT_TOL_COLLOCATION
     defect = max(defects(req, sim, sim.final).values())
     ok = defect <= tol and not why
     msg = (why + "; " if why else "") + (
@@ -186,30 +206,31 @@ def _collocation_result(req: Request, coll: Collocation, csol: dict[str, Any],
     durations = np.array([t for _, t, _ in phases]) if not why else np.zeros(0)
     # an unread structure has no phases to describe: no trajectory either (at() says why),
     # the collocation's T is in the message and in collocation_duration
-    return make_result(req, structure, durations, success=ok,
-                   status="Structure_Not_Read" if why else csol["status"], message=msg,
-                   iterations=iterations, build=build,
-                   solve=time.perf_counter() - t_start - build, method="collocation",
-                   defect=defect, defect_tol=tol, sim=None if why else sim, coll_T=csol["T"],
-                   info=info, duration=float(csol["T"]))
+    return run.result(req, structure, durations, success=ok,
+                      status="Structure_Not_Read" if why else csol["status"], message=msg,
+                      method="collocation", defect=defect, defect_tol=tol,
+                      sim=None if why else sim, coll_T=csol["T"], duration=float(csol["T"]))
 
 
-def _warm_durations(req: Request, guess: CoupledTurnResult) -> np.ndarray | None:
-    """The guess's durations, its longest phase (where most of the turn happens) stretched by
-    the heading difference at that phase's mean yaw rate."""
-    if not guess.phases or guess.terminal != req.terminal:
+def _warm_durations(req: Request, guess: CoupledTurnResult
+                    ) -> tuple[tuple[str, ...], np.ndarray] | None:
+    """The guess's turn (its phases after any dead time) with its longest phase (where most
+    of the turn happens) stretched by the heading difference at that phase's mean yaw rate."""
+    info = guess.info
+    if (guess.terminal != req.terminal or info.get("actuator") != req.kind
+            or info.get("dead_time", 0.0) != req.delay or "sample_time" in info):
+        return None  # (another problem: other phase kinds)
+    phases = guess.phases[1:] if guess.dead_time > 0.0 else guess.phases
+    if not phases:
         return None
-    if guess.info.get("actuator") != req.kind:  # (another actuator: other phase kinds)
-        return None
-    d = np.array([p.duration for p in guess.phases], dtype=float)
-    old = guess.psi3 - guess.psi0
+    d = np.array([p.duration for p in phases], dtype=float)
+    old = guess.psi3 - phases[0].psi_start
     if old * req.dpsi <= 0.0:
         return None
     i = int(np.argmax(d))
-    ph = guess.phases[i]
+    ph = phases[i]
     rate = abs(ph.psi_end - ph.psi_start) / ph.duration if ph.duration > 0 else 0.0
     if not rate > 1e-9:
         return None
     d[i] = max(d[i] + (abs(req.dpsi) - abs(old)) / rate, 0.05 * d[i])
-    return d
-
+    return tuple(p.kind for p in phases), d

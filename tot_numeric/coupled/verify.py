@@ -12,13 +12,13 @@ from typing import Any
 import numpy as np
 
 from tot_vehicle.model import VehicleState
-from tot_vehicle.simulate import Simulation, simulate
+from tot_vehicle.simulate import Simulation
 
 from .candidates import candidates, mesh_interval, n_equalities
 from .pmp import pmp_check
 from .refine import refine_one
 from .request import Request
-from .result import CoupledTurnResult, make_result
+from .result import CoupledTurnResult, Run
 
 __all__ = ["COLLOCATION_SLACK", "DEFECT_TOL", "DEFECT_TOL_COLLOCATION", "defects",
            "refine_and_verify", "reintegrate"]
@@ -32,25 +32,22 @@ COLLOCATION_SLACK = 1e-9
 
 
 def reintegrate(req: Request, structure: tuple[str, ...], durations: np.ndarray
-                 ) -> tuple[Simulation, float, dict[str, float]]:
+                ) -> tuple[Simulation, float, dict[str, float]]:
     """The independent re-integration and its defect relative to the turn's scale."""
     sched = [(float(T), req.phase_controls(n)[3]) for n, T in zip(structure, durations,
                                                                    strict=True)]
-    total = float(np.sum(durations))
-    x0 = VehicleState(req.z0[0], req.z0[1], req.z0[2], req.z0[3], 0.0, 0.0,
-                      req.z0[4] if req.kind != "none" else 0.0)
-    sim = simulate(req.sim_vehicle, sched, total, x0=x0, output_dt=total / 96.0)
+    total = req.delay + float(np.sum(durations))
+    sim = req.replay(sched, output_dt=total / 96.0)
     errs = defects(req, sim, sim.final)
     return sim, float(max(errs.values())), errs
-
 
 
 def defects(req: Request, sim: Simulation, f: VehicleState) -> dict[str, float]:
     """The end state's misses of the target, each relative to the turn's own scale: the
     heading change or the heading excursion of ``sim`` if larger (a return to the start
     heading from a turning start), the peak rate and sway of ``sim``, the rudder limit."""
-    excursion = float(np.max(np.abs(sim.psi - req.z0[3]))) if sim.psi.size else 0.0
-    scales = {"psi": max(abs(req.dpsi), excursion, 1e-6),
+    excursion = float(np.max(np.abs(sim.psi - req.psi_start))) if sim.psi.size else 0.0
+    scales = {"psi": max(abs(req.psi3 - req.psi_start), excursion, 1e-6),
               "r": max(float(np.max(np.abs(sim.r))), 1e-9),
               "v": max(float(np.max(np.abs(sim.v))), 1e-6 * req.vehicle.U0),
               "delta": req.dmax}
@@ -63,36 +60,29 @@ def defects(req: Request, sim: Simulation, f: VehicleState) -> dict[str, float]:
 
 
 
-def refine_and_verify(req: Request, structure: tuple[str, ...], durations: np.ndarray,
-                       coll_T: float, info: dict[str, Any], defect_tol: float, t_start: float,
-                       build: float, iterations: int, warm_start: bool,
-                       pulses: np.ndarray | None = None) -> CoupledTurnResult:
+def refine_and_verify(req: Request, run: Run, structure: tuple[str, ...],
+                      durations: np.ndarray, coll_T: float,
+                      pulses: np.ndarray | None = None) -> CoupledTurnResult:
     """Refine each candidate structure (:func:`~.candidates.candidates`) and return the first
-    verified result, or the last failure."""
-    acc = {"timings": info["timings"], "build": build, "iterations": iterations,
-           "ipopt_user": info.get("ipopt_user"), "warm": warm_start}
+    verified result (with a rate limit: the shortest verified one), or the last failure."""
+    info = run.info
+    tol = run.defect_tol or DEFECT_TOL
     result: CoupledTurnResult | None = None
     best: CoupledTurnResult | None = None  # the shortest verified (rate-limited kinds)
     notes: list[str] = []
     verified: list[str] = []
     for struct, dur, label in candidates(req, tuple(structure), durations, pulses, info):
-        st, rsol = refine_one(req, struct, dur, acc)
+        st, rsol = refine_one(req, run, struct, dur)
         info["refine"] = {"status": rsol["status"], "iterations": rsol["iterations"],
-                          "durations": rsol["durations"].tolist(), "warm_start": warm_start,
+                          "durations": rsol["durations"].tolist(), "warm_start": run.warm,
                           "method": rsol["method"], "candidate": label}
-        if "dropped" in acc:
-            info["dropped"] = acc["dropped"]
         if not rsol["converged"]:
             notes.append(f"({' '.join(struct)}, {label}): the refinement did not converge "
                          f"({rsol['status']})")
-            result = make_result(req, st, rsol["durations"], success=False, status=rsol["status"],
-                             message="; ".join(notes), iterations=acc["iterations"],
-                             build=acc["build"],
-                             solve=time.perf_counter() - t_start - acc["build"],
-                             method="coupled-refined", defect=math.nan, defect_tol=defect_tol,
-                             sim=None, coll_T=coll_T, info=info)
+            result = run.failure(req, rsol["status"], "; ".join(notes),
+                                 method="coupled-refined", coll_T=coll_T)
             continue
-        result = _verify(req, st, rsol, coll_T, info, defect_tol, t_start, acc)
+        result = _verify(req, run, st, rsol, coll_T, tol)
         if result.success and req.R is None:
             if notes:
                 info["candidates_failed"] = notes
@@ -112,37 +102,36 @@ def refine_and_verify(req: Request, structure: tuple[str, ...], durations: np.nd
         info["candidates_verified"] = verified
         return best
     if result is None:  # no candidate: fewer phases than the conditions they must meet
-        why = (f"the discovered structure ({' '.join(structure)}) has fewer phases than the "
-               f"{n_equalities(req.kind, req.terminal, tuple(structure))} conditions a "
-               "refinement must meet")
-        h_mesh = mesh_interval(info, durations)
-        if req.R is not None and h_mesh is not None:
-            why += (f" (a ramp between the rudder bounds takes 2 delta_max/R = "
-                    f"{2.0 * req.dmax / req.R:.3g} s, against a collocation interval of "
-                    f"{h_mesh:.3g} s)")
-        result = make_result(req, tuple(structure), np.zeros(0), success=False,
-                         status="Structure_Not_Refinable", message=why,
-                         iterations=acc["iterations"], build=acc["build"],
-                         solve=time.perf_counter() - t_start - acc["build"],
-                         method="coupled-refined", defect=math.nan, defect_tol=defect_tol,
-                         sim=None, coll_T=coll_T, info=info)
+        result = run.failure(req, "Structure_Not_Refinable",
+                             _not_refinable(req, structure, durations, info),
+                             method="coupled-refined", coll_T=coll_T)
     return result
 
 
-def _verify(req: Request, structure: tuple[str, ...], rsol: dict[str, Any], coll_T: float,
-            info: dict[str, Any], defect_tol: float, t_start: float, acc: dict[str, Any]
-            ) -> CoupledTurnResult:
+def _not_refinable(req: Request, structure: tuple[str, ...], durations: np.ndarray,
+                   info: dict[str, Any]) -> str:
+    why = (f"the discovered structure ({' '.join(structure)}) has fewer phases than the "
+           f"{n_equalities(req.kind, req.terminal, tuple(structure))} conditions a "
+           "refinement must meet")
+    h_mesh = mesh_interval(info, durations)
+    if req.R is not None and h_mesh is not None:
+        why += (f" (a ramp between the rudder bounds takes (hi - lo)/R = "
+                f"{(req.hi - req.lo) / req.R:.3g} s, against a collocation interval of "
+                f"{h_mesh:.3g} s)")
+    return why
+
+
+def _verify(req: Request, run: Run, structure: tuple[str, ...], rsol: dict[str, Any],
+            coll_T: float, defect_tol: float) -> CoupledTurnResult:
     """Re-integration defect, Pontryagin (where it applies) and the collocation bound."""
-    timings = info["timings"]
-    build, iterations = acc["build"], acc["iterations"]
+    info = run.info
     D = rsol["durations"]
-    method = "coupled-refined"
     t0 = time.perf_counter()
     sim, defect, errs = reintegrate(req, structure, D)
-    timings["reintegrate_s"] = time.perf_counter() - t0
+    info["timings"]["reintegrate_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     pmp = pmp_check(req, structure, D)
-    timings["pmp_s"] = time.perf_counter() - t0
+    info["timings"]["pmp_s"] = time.perf_counter() - t0
     info["pmp"] = pmp
     info["defect_parts"] = errs
     T = float(np.sum(D))
@@ -166,10 +155,11 @@ def _verify(req: Request, structure: tuple[str, ...], rsol: dict[str, Any], coll
     if math.isfinite(coll_T):
         checked.append(f"collocation T = {coll_T:.10g} s (N = "
                        f"{info.get('collocation', {}).get('intervals')}) >= T*")
-    msg = (f"refined ({' '.join(structure)}): T* = {T:.12g} s; "
+    total = (f"T* = {req.delay + T:.12g} s (the dead time {req.delay:.6g} s, then the turn "
+             f"{T:.12g} s)" if req.delay > 0.0 else f"T* = {T:.12g} s")
+    msg = (f"refined ({' '.join(structure)}): {total}; "
            + ("; ".join(checked) if ok else "NOT verified: " + "; ".join(problems)))
-    timings["total_s"] = time.perf_counter() - t_start
-    return make_result(req, structure, D, success=ok, status=rsol["status"], message=msg,
-                   iterations=iterations, build=build,
-                   solve=time.perf_counter() - t_start - build, method=method, defect=defect,
-                   defect_tol=defect_tol, sim=sim, coll_T=coll_T, info=info)
+    info["timings"]["total_s"] = time.perf_counter() - run.t_start
+    return run.result(req, structure, D, success=ok, status=rsol["status"], message=msg,
+                      method="coupled-refined", defect=defect, defect_tol=defect_tol, sim=sim,
+                      coll_T=coll_T)
