@@ -352,17 +352,23 @@ def test_return_to_the_start_heading_from_a_turning_start(terminal):
     assert float(np.max(np.abs(res.psi))) > 0.01  # it overshoots and comes back
 
 
-def test_failed_results_describe_nothing_they_do_not_have():
-    """An unread structure (a fin lag of 1 ms, stiffer than the mesh resolves) is a failure
-    with no trajectory, no phases and no duration (the collocation's T is kept apart);
-    a lag below T_DELTA_MIN is refused before any NLP; bad Ipopt options too."""
-    res = solve_min_time_turn(REMUS, 60 * DEG, T_delta=1e-3)
+def test_failed_results_describe_nothing_they_do_not_have(monkeypatch):
+    """An unread structure (interior controls on more than two intervals: forced here, the
+    discovery of a 1 ms fin lag now reads) is a failure with no trajectory, no phases and no
+    duration (the collocation's T is kept apart); a lag below T_DELTA_MIN is refused before
+    any NLP; bad Ipopt options too."""
+    import tot_numeric.coupled.solve as solve_module
+
+    monkeypatch.setattr(solve_module, "classify",
+                        lambda *a, **k: ([], "interior on 5 consecutive intervals (forced)"))
+    res = solve_min_time_turn(REMUS, 60 * DEG)
     assert not res.success and res.status == "Structure_Not_Read"
     assert res.phases == () and res.switch_times == () and res.structure == ()
     assert math.isnan(res.duration) and res.simulation is None
     assert "N = 40" in res.message and math.isfinite(res.collocation_duration)
     with pytest.raises(InvalidParameterError, match="has none"):
         res.at(1.0)
+    monkeypatch.undo()
     coupled.clear_coupled_cache()
     with pytest.raises(InvalidParameterError, match="T_delta"):
         solve_min_time_turn(REMUS, 1.0, T_delta=1e-6)
@@ -370,6 +376,8 @@ def test_failed_results_describe_nothing_they_do_not_have():
         solve_min_time_turn(REMUS, 1.0, ipopt_options={"nonsense_opt": 1})
     with pytest.raises(InvalidParameterError, match="max_iter"):
         solve_min_time_turn(REMUS, 1.0, ipopt_options={"max_iter": "x"})
+    with pytest.raises(InvalidParameterError, match="max_wall_time"):
+        solve_min_time_turn(REMUS, 1.0, max_wall_time=0.0)
     assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine")
                    for k in coupled.dynamics.CACHE)
 

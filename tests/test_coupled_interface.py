@@ -117,7 +117,8 @@ def test_tot_control_simulate_takes_the_turn_as_its_reference(turns):
 
 
 def test_a_result_without_trajectory_says_so():
-    res = solve_min_time_turn(REMUS, 60 * DEG, T_delta=1e-3)  # an unread structure
+    weak = REMUS.replace(N_uud=-0.3, Y_uud=0.5)  # r = 0 unreachable: no trajectory
+    res = solve_min_time_turn(weak, 60 * DEG)
     assert not res.success and res.simulation is None
     for f in (res.at, res.state_at):
         with pytest.raises(InvalidParameterError, match="has none"):

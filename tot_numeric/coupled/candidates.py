@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -95,6 +96,28 @@ def complete_ramps(req: Request, structure: tuple[str, ...], durations: np.ndarr
     return merged(tuple(n for n, _ in out), np.array([t for _, t in out]), keep)
 
 
+def lag_end(req: Request, structure: tuple[str, ...], durations: np.ndarray) -> np.ndarray:
+    """Ending straight under a fin lag alone, the last phase lasts until the rudder crosses 0:
+    its guess from the rudder's own history (``delta' = (c - delta)/T_delta`` depends on the
+    commands alone), ``T_delta ln((c - delta)/c)`` from the rudder ``delta`` the earlier
+    phases leave. (The discovery's guess of that phase is an interval's fraction: where the lag
+    is much shorter than an interval, ten or a hundred times too long, and the rudder's end
+    condition is then flat in it: ``exp(-T/T_delta)``.)"""
+    if (req.kind != "lag" or req.terminal != "straight" or not structure
+            or any(not n.startswith("lag") for n in structure)):
+        return durations
+    d = float(req.z0[4])
+    for name, T in zip(structure[:-1], durations[:-1], strict=True):
+        c = req.bound(1.0 if name.endswith("+") else -1.0)
+        d = c + (d - c) * math.exp(-float(T) / req.Td)
+    c = req.bound(1.0 if structure[-1].endswith("+") else -1.0)
+    if not (c - d) / c > 1.0:
+        return durations
+    out = np.array(durations, dtype=float)
+    out[-1] = req.Td * math.log((c - d) / c)
+    return out
+
+
 def _completed(req: Request, structure: tuple[str, ...], durations: np.ndarray,
                info: dict[str, Any]) -> list[Candidate]:
     """A rudder faster than the mesh: ramps shorter than an interval are not seen (two bangs
@@ -151,4 +174,4 @@ def candidates(req: Request, structure: tuple[str, ...], durations: np.ndarray,
             keep[i] = False
             add(keep, f"without phase {int(i)} ({structure[int(i)]})")
     add(np.ones(P, dtype=bool), "as discovered")
-    return out
+    return [(s, lag_end(req, s, d), label) for s, d, label in out]

@@ -16,7 +16,7 @@ from tot_vehicle.model import VehicleState
 from tot_vehicle.simulate import Simulation, simulate
 
 from .._common import collocation_coefficients, ipopt_converged
-from .dynamics import CACHE, I_EPS, I_PSI3, I_TD, I_Z0, NPAR, rhs
+from .dynamics import CACHE, I_EPS, I_PSI3, I_TD, I_Z0, NPAR, Deadline, rhs
 from .request import Request
 
 __all__ = ["IPOPT_COUPLED", "Collocation", "collocation", "collocation_simulation",
@@ -109,9 +109,12 @@ class Collocation:
         self._iX = 1
         self._iXN = 1 + nz * N * (d + 1)
         self._iU = self._iXN + nz
-        opts = {"expand": True, "print_time": False, "error_on_fail": False, "ipopt": ipopt}
+        gg = ca.vertcat(*g)
+        self._deadline = Deadline(self.n_x, gg.size1(), NPAR)
+        opts = {"expand": True, "print_time": False, "error_on_fail": False, "ipopt": ipopt,
+                "iteration_callback": self._deadline}
         self.solver = ca.nlpsol("tot_coupled_collocation", "ipopt",
-                                {"x": x, "p": p, "f": T, "g": ca.vertcat(*g)}, opts)
+                                {"x": x, "p": p, "f": T, "g": gg}, opts)
         self.build_time_s = time.perf_counter() - t0
 
     def node_times(self, T: float) -> np.ndarray:
@@ -143,11 +146,14 @@ class Collocation:
         lbx = np.full(self.n_x, -np.inf)
         ubx = np.full(self.n_x, np.inf)
         lbx[0], ubx[0] = 1e-3 * T_guess, 100.0 * T_guess
-        # surge speed stays positive; the rudder state within its limits
+        # surge speed stays positive; a rate-limited rudder state within its limits. (A
+        # lagged rudder stays within them by itself, its command being bounded; bounding its
+        # nodes too made the lag's command interior where an interval is much longer than
+        # the lag: the collocation polynomial of the fast exponential overshoots the bound.)
         iu = np.r_[self._iX:self._iU]
         comp = (iu - self._iX) % self.nz
         lbx[iu[comp == 0]] = 1e-3 * req.vehicle.U0
-        if self.nz == 5:
+        if self.kind in ("rate", "ratelag"):
             lbx[iu[comp == 4]] = min(req.lo, float(req.z0[4]))
             ubx[iu[comp == 4]] = max(req.hi, float(req.z0[4]))
         if self.kind in ("none", "lag"):
@@ -156,9 +162,12 @@ class Collocation:
             lbx[self._iU:], ubx[self._iU:] = -req.R, req.R
         return lbx, ubx
 
-    def solve(self, req: Request, T_guess: float, sim: Simulation) -> dict[str, Any]:
-        """Solve from the guessed trajectory ``sim`` of duration ``T_guess`` (s)."""
+    def solve(self, req: Request, T_guess: float, sim: Simulation,
+              deadline: float = math.inf) -> dict[str, Any]:
+        """Solve from the guessed trajectory ``sim`` of duration ``T_guess`` (s); Ipopt stops
+        at ``deadline`` (``time.perf_counter()`` s)."""
         t0 = time.perf_counter()
+        self._deadline.deadline = deadline
         N, d, nz = self.N, self.d, self.nz
         lbx, ubx = self._bounds(req, T_guess)
         x0 = np.clip(self._start(T_guess, sim), lbx, ubx)

@@ -8,6 +8,8 @@ once and kept in :data:`CACHE` (with the NLPs of the other stages), keyed by wha
 
 from __future__ import annotations
 
+import math
+import time
 from typing import Any
 
 import casadi as ca
@@ -16,7 +18,7 @@ import numpy as np
 from tot_vehicle.dynamics import PARAMETER_NAMES, body_accelerations, coefficients_from_vector
 
 __all__ = ["CACHE", "I_DHI", "I_DLO", "I_EPS", "I_PSI3", "I_R", "I_TD", "I_Z0", "NC", "NPAR",
-           "SMOOTH_EPS", "clear_coupled_cache", "grid_integrator", "phase_rhs",
+           "SMOOTH_EPS", "Deadline", "clear_coupled_cache", "grid_integrator", "phase_rhs",
            "pmp_functions", "rhs", "shoot_integrator", "variational"]
 
 NC = len(PARAMETER_NAMES)  # 22 coefficients
@@ -39,6 +41,41 @@ CACHE: dict[Any, Any] = {}
 
 _CVODES = {"max_num_steps": 100000, "linear_multistep_method": "adams",
            "disable_internal_warnings": True}
+
+
+class Deadline(ca.Callback):
+    """An Ipopt iteration callback that stops the solve (``User_Requested_Stop``) once
+    ``time.perf_counter()`` passes :attr:`deadline` (s; set before each solve): the time
+    budget of a solve, for NLPs that are built once and solved many times."""
+
+    def __init__(self, nx: int, ng: int, npar: int) -> None:
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.npar = nx, ng, npar
+        self.deadline = math.inf
+        self.construct("tot_coupled_deadline", {"enable_fd": False})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        n = ca.nlpsol_out(i)
+        sizes = {"x": self.nx, "lam_x": self.nx, "g": self.ng, "lam_g": self.ng,
+                 "lam_p": self.npar}
+        if n == "f":
+            return ca.Sparsity.scalar()
+        return ca.Sparsity.dense(sizes[n]) if n in sizes else ca.Sparsity(0, 0)
+
+    def eval(self, arg: Any) -> list[float]:
+        return [1.0 if time.perf_counter() > self.deadline else 0.0]
 
 
 def clear_coupled_cache() -> None:

@@ -23,6 +23,7 @@ from .dynamics import (
     I_Z0,
     NC,
     NPAR,
+    Deadline,
     phase_rhs,
     shoot_integrator,
     variational,
@@ -118,9 +119,11 @@ class Refine:
         if self._solver is not None:
             return self._solver, 0.0
         t0 = time.perf_counter()
+        self._deadline = Deadline(len(self.structure), self._ineq.size, NPAR)
         self._solver = ca.nlpsol("tot_coupled_refine", "ipopt", self._nlp,
                                  {"print_time": False, "error_on_fail": False,
-                                  "ipopt": self._ipopt_opts})
+                                  "ipopt": self._ipopt_opts,
+                                  "iteration_callback": self._deadline})
         spent = time.perf_counter() - t0
         self.build_time_s += spent
         return self._solver, spent
@@ -189,8 +192,8 @@ class Refine:
             J.append(D[r].copy())
         return np.array(g), (np.vstack(J) if jac else None)
 
-    def newton(self, req: Request, durations: np.ndarray, max_iter: int = 40
-               ) -> dict[str, Any]:
+    def newton(self, req: Request, durations: np.ndarray, max_iter: int = 40,
+               deadline: float = math.inf) -> dict[str, Any]:
         """Newton's method on the equality conditions (square structures): the Jacobian from
         the variational equations at the start and whenever the residual falls by less than a
         factor 4 in a step, Broyden's rank-one update otherwise; a backtracking line search on
@@ -208,6 +211,9 @@ class Refine:
         n_jac = 1
         status = "Newton: max_iter"
         for it in range(1, max_iter + 1):
+            if time.perf_counter() > deadline:
+                status = "Newton: out of time"
+                break
             step = np.linalg.lstsq(J[eq], -g[eq], rcond=None)[0]
             if not np.all(np.isfinite(step)):
                 status = "Newton: singular Jacobian"
@@ -242,13 +248,75 @@ class Refine:
                 "converged": feasible, "iterations": it, "residual": norm, "g": g,
                 "jacobians": n_jac}
 
+    def levenberg_marquardt(self, req: Request, durations: np.ndarray, max_iter: int = 60,
+                            deadline: float = math.inf) -> dict[str, Any]:
+        """Levenberg-Marquardt on the equality conditions, where Newton's method fails from a
+        poor start (a fin lag much shorter than a mesh interval: the discovery's guess of the
+        last, short lag phase is then ten times off and the Newton step, through the lag's
+        exponential, a hundred times too long); no trial duration below ``-1e-3`` of the
+        turn. Converged at the same residual floor as :meth:`newton`."""
+        eq = ~self._ineq
+        x = np.asarray(durations, dtype=float).copy()
+        g, J = self.residuals(req, x)
+        assert J is not None
+        if not np.all(np.isfinite(g)):
+            return {"durations": x, "status": "Levenberg-Marquardt: the start cannot be "
+                    "integrated", "converged": False, "iterations": 0, "g": g}
+        A = J[eq].T @ J[eq]
+        mu = 1e-3
+        status, it = "Levenberg-Marquardt: max_iter", 0
+        while it < max_iter and float(np.max(np.abs(g[eq]))) > NEWTON_FLOOR:
+            if time.perf_counter() > deadline:
+                status = "Levenberg-Marquardt: out of time"
+                break
+            it += 1
+            xn, _, mu = self._lm_step(req, x, g, J, A, mu)
+            if xn is None:
+                status = "Levenberg-Marquardt: no descent"
+                break
+            x = xn
+            g, J = self.residuals(req, x)
+            A = J[eq].T @ J[eq]
+        norm = float(np.max(np.abs(g[eq])))
+        if norm <= NEWTON_FLOOR:
+            status = "Levenberg-Marquardt: converged"
+        ok = norm <= NEWTON_FLOOR and bool(np.all(x >= -1e-12 * max(1.0, float(np.sum(x))))) \
+            and (not np.any(self._ineq) or bool(np.all(g[self._ineq] <= 1e-10)))
+        return {"durations": np.maximum(x, 0.0) if ok else x, "status": status,
+                "converged": ok, "iterations": it, "residual": norm, "g": g}
+
+    def _lm_step(self, req: Request, x: np.ndarray, g: np.ndarray, J: np.ndarray,
+                 A: np.ndarray, mu: float) -> tuple[np.ndarray | None, np.ndarray, float]:
+        """One accepted Levenberg-Marquardt step (the damping raised until the squared
+        residual falls), or ``None``."""
+        eq = ~self._ineq
+        f = float(g[eq] @ g[eq])
+        D = np.diag(np.maximum(np.diag(A), 1e-300))
+        floor = -1e-3 * max(float(np.sum(np.abs(x))), 1e-3)
+        while mu < 1e20:
+            step = np.linalg.solve(A + mu * D, -J[eq].T @ g[eq])
+            xn = x + step
+            if np.all(np.isfinite(xn)) and np.all(xn >= floor):
+                gn, _ = self.residuals(req, xn, jac=False)
+                if np.all(np.isfinite(gn)) and float(gn[eq] @ gn[eq]) < f:
+                    return xn, gn, max(mu / 3.0, 1e-12)
+            mu *= 4.0
+        return None, g, mu
+
     def _line_search(self, req: Request, x: np.ndarray, step: np.ndarray, norm: float
                      ) -> tuple[float, np.ndarray, np.ndarray, float]:
-        """Backtracking on the residual's norm from ``x`` along ``step`` (no wild steps)."""
+        """Backtracking on the residual's norm from ``x`` along ``step``: no wild steps (none
+        longer than half the turn), and no trial duration below ``-1e-3`` of the turn (a
+        phase integrated backwards in time grows like ``exp(t/T_delta)`` under a fin lag:
+        such a trial costs the integrator its whole step budget)."""
         eq = ~self._ineq
-        cap = 0.5 * max(float(np.sum(np.abs(x))), 1e-3)
+        total = max(float(np.sum(np.abs(x))), 1e-3)
         big = float(np.max(np.abs(step)))
-        alpha = 1.0 if big <= cap else cap / big
+        alpha = 1.0 if big <= 0.5 * total else 0.5 * total / big
+        shrink = step < 0.0
+        if np.any(shrink):
+            room = (x[shrink] + 1e-3 * total) / -step[shrink]
+            alpha = min(alpha, max(float(np.min(room)), 0.0))
         while True:
             xn = x + alpha * step
             gn, _ = self.residuals(req, xn, jac=False)
@@ -259,21 +327,27 @@ class Refine:
             if alpha < 0.01:
                 return alpha, xn, gn, nn
 
-    def solve(self, req: Request, durations: np.ndarray, newton_only: bool = False
-              ) -> dict[str, Any]:
-        """Newton for a square structure (or ``newton_only``), else Ipopt then a Newton
-        polish."""
+    def solve(self, req: Request, durations: np.ndarray, newton_only: bool = False,
+              deadline: float = math.inf) -> dict[str, Any]:
+        """Newton for a square structure (Levenberg-Marquardt where Newton fails), else (or
+        when neither converges, unless ``newton_only``) Ipopt then a Newton polish; each
+        stops at ``deadline`` (``time.perf_counter()`` s)."""
         t0 = time.perf_counter()
         if self.square or newton_only:
-            out = self.newton(req, durations) if self.square else {
+            out = self.newton(req, durations, deadline=deadline) if self.square else {
                 "durations": durations, "status": "not square", "converged": False,
                 "iterations": 0}
+            if self.square and not out["converged"]:
+                lm = self.levenberg_marquardt(req, durations, deadline=deadline)
+                lm["iterations"] += out["iterations"]
+                out = lm if lm["converged"] else out
             if out["converged"] or newton_only:
                 out["time_s"] = time.perf_counter() - t0
                 out["build_s"] = 0.0
                 out["method"] = "newton"
                 return out
         solver, build = self.ipopt()
+        self._deadline.deadline = deadline
         lbg = np.where(self._ineq, -np.inf, 0.0)
         ubg = np.zeros(self._ineq.size)
         x0 = np.maximum(np.asarray(durations, dtype=float), 0.0)
@@ -292,7 +366,7 @@ class Refine:
         conv = ipopt_converged(status) and bool(stats.get("success", False))
         it = int(stats.get("iter_count", 0))
         if conv and self.square:  # polish to the integrator's precision
-            pol = self.newton(req, x)
+            pol = self.newton(req, x, deadline=deadline)
             if pol["converged"]:
                 x = pol["durations"]
                 it += pol["iterations"]
@@ -333,7 +407,7 @@ def refine_one(req: Request, run: Run, structure: tuple[str, ...], durations: np
     rsol: dict[str, Any] = {}
     for _ in range(len(structure) + 1):
         nlp, b = refine_nlp(req.kind, req.terminal, structure, run.user)
-        rsol = nlp.solve(req, durations, newton_only=run.warm)
+        rsol = nlp.solve(req, durations, newton_only=run.warm, deadline=run.deadline)
         run.build += b + rsol["build_s"]
         run.add_time("refine_build_s", b + rsol["build_s"])
         run.add_time("refine_solve_s", rsol["time_s"])

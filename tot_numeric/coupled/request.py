@@ -138,9 +138,9 @@ def _fin_lag(vehicle: Vehicle, T_delta: Any) -> float | None:
     if not Td >= T_DELTA_MIN:
         raise InvalidParameterError(
             "T_delta", Td, f"None or >= {T_DELTA_MIN:g} s",
-            "a shorter fin lag is stiffer than the discovery and the refinement resolve "
-            "(measured on REMUS: 0.01 s verifies, 0.003 s does not read, 1e-6 s does not "
-            "finish); the turn without a lag differs from it by about T_delta: solve "
+            "a shorter fin lag is stiffer than the refinement's (Adams) integrators are "
+            "efficient at (measured on REMUS 60 deg: 1e-3 s verifies in 2 s, 1e-4 s in 4 s); "
+            "the turn without a lag differs from it by about T_delta: solve "
             "vehicle.replace(T_delta=None)")
     return Td
 

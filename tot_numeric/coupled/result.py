@@ -269,8 +269,8 @@ def make_result(req: Request, structure: tuple[str, ...], durations: np.ndarray,
 class Run:
     """The bookkeeping of one call of :func:`~tot_numeric.solve_min_time_turn`: the start
     time, the ``info`` mapping of the result (its ``"timings"``), the time spent building NLPs
-    and the solver iterations so far, the defect tolerance and Ipopt options asked for, and
-    whether this is a warm re-solve (Newton only)."""
+    and the solver iterations so far, the defect tolerance and Ipopt options asked for,
+    whether this is a warm re-solve (Newton only), and the time budget (s)."""
 
     t_start: float
     info: dict[str, Any]
@@ -279,6 +279,16 @@ class Run:
     build: float = 0.0
     iterations: int = 0
     warm: bool = False
+    max_wall_time: float = math.inf
+
+    @property
+    def deadline(self) -> float:
+        """When the time budget runs out (``time.perf_counter()`` s)."""
+        return self.t_start + self.max_wall_time
+
+    def out_of_time(self) -> bool:
+        """True once the time budget has run out."""
+        return time.perf_counter() > self.deadline
 
     def add_time(self, key: str, seconds: float) -> None:
         """Add ``seconds`` to ``info["timings"][key]``."""

@@ -28,7 +28,8 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
                         T_delta: float | None = None, intervals: int = 40, degree: int = 3,
                         refine: bool = True, guess: CoupledTurnResult | None = None,
                         defect_tol: float | None = None,
-                        ipopt_options: dict[str, Any] | None = None) -> CoupledTurnResult:
+                        ipopt_options: dict[str, Any] | None = None,
+                        max_wall_time: float = 60.0) -> CoupledTurnResult:
     """The minimum-time turn of the coupled vehicle to heading ``psi3`` (module docstring).
 
     Parameters
@@ -64,6 +65,11 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
         Ipopt options overriding :data:`~.discovery.IPOPT_COUPLED` (discovery) and
         :data:`~.refine.IPOPT_REFINE` (refinement of structures with more phases than
         conditions).
+    max_wall_time : float
+        Time budget of the whole call (s, ``> 0``, ``inf`` for none; default 60 s): Ipopt and
+        Newton stop when it runs out, no further attempt starts, and the result is the best
+        there is with the reason (a verified one stays a success). A turn of the presets takes
+        0.2 to 10 s.
 
     Returns
     -------
@@ -82,10 +88,11 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
     t_start = time.perf_counter()
     req = validate(vehicle, psi3, x0, terminal, delta_rate_max, T_delta)
     user = _check_options(intervals, degree, defect_tol, guess, ipopt_options)
+    max_wall_time = _positive("max_wall_time", max_wall_time, allow_inf=True)
     info: dict[str, Any] = {"timings": {}, "actuator": req.kind, "ipopt_user": dict(user)}
     if req.delay > 0.0:
         info["dead_time"] = req.delay
-    run = Run(t_start, info, defect_tol, user)
+    run = Run(t_start, info, defect_tol, user, max_wall_time=max_wall_time)
     try:
         verdict = reachability(req)
         info["reachability"] = verdict["message"]
@@ -100,6 +107,18 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
         return run.failure(req, "Solver_Error", f"the solve stopped: {type(exc).__name__}: "
                            f"{text}")
     return res
+
+
+def _positive(name: str, value: Any, allow_inf: bool = False) -> float:
+    """A number ``> 0`` (s), or ``inf`` when allowed."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InvalidParameterError(name, value, "a number > 0 (s)")
+    if allow_inf and value == math.inf:
+        return math.inf
+    value = check_finite(name, value)
+    if not value > 0.0:
+        raise InvalidParameterError(name, value, "> 0 s" + (" (or inf)" if allow_inf else ""))
+    return float(value)
 
 
 def _check_options(intervals: Any, degree: Any, defect_tol: Any, guess: Any,
@@ -147,10 +166,14 @@ def _discover(req: Request, run: Run, intervals: int, degree: int, refine: bool
     candidate: CoupledTurnResult | None = None  # the last refined one with a trajectory
     failures: list[str] = []
     for N in (intervals, 2 * intervals, 4 * intervals):
+        if run.out_of_time():
+            failures.append(f"N = {N} not tried: the time budget max_wall_time = "
+                            f"{run.max_wall_time:g} s ran out")
+            break
         coll, b = collocation(req.kind, req.terminal, N, degree, run.user)
         run.build += b
         run.add_time("collocation_build_s", b)
-        csol = coll.solve(req, T_guess, gsim)
+        csol = coll.solve(req, T_guess, gsim, deadline=run.deadline)
         run.add_time("collocation_solve_s", csol["time_s"])
         run.iterations += csol["iterations"]
         info["collocation"] = {"T": csol["T"], "status": csol["status"], "intervals": coll.N,
@@ -183,7 +206,8 @@ def _discover(req: Request, run: Run, intervals: int, degree: int, refine: bool
         if result.phases:
             candidate = result
         failures.append(f"N = {N}: {result.message}")
-    assert result is not None
+    if result is None:  # (out of time before any attempt)
+        result = run.failure(req, "Out_Of_Time", "; ".join(failures))
     info["retries"] = failures
     # the last refined candidate with a trajectory (unverified), and every attempt's reason
     return replace(candidate if candidate is not None else result,

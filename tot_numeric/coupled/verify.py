@@ -72,6 +72,10 @@ def refine_and_verify(req: Request, run: Run, structure: tuple[str, ...],
     notes: list[str] = []
     verified: list[str] = []
     for struct, dur, label in candidates(req, tuple(structure), durations, pulses, info):
+        if run.out_of_time():
+            notes.append(f"({' '.join(struct)}, {label}): not tried, the time budget "
+                         f"max_wall_time = {run.max_wall_time:g} s ran out")
+            break
         st, rsol = refine_one(req, run, struct, dur)
         info["refine"] = {"status": rsol["status"], "iterations": rsol["iterations"],
                           "durations": rsol["durations"].tolist(), "warm_start": run.warm,
