@@ -18,6 +18,7 @@ from .classify import classify
 from .discovery import Collocation, collocation, collocation_simulation, freeze, initial_guess
 from .request import Request, after_dead_time, reachability, validate
 from .result import CoupledTurnResult, Run
+from .sampled import RATE_LIMIT_UNSUPPORTED, sampled_turn
 from .verify import DEFECT_TOL_COLLOCATION, defects, refine_and_verify
 
 __all__ = ["solve_min_time_turn"]
@@ -25,7 +26,8 @@ __all__ = ["solve_min_time_turn"]
 
 def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
                         terminal: str = "straight", delta_rate_max: float | None = None, *,
-                        T_delta: float | None = None, intervals: int = 40, degree: int = 3,
+                        T_delta: float | None = None, sample_time: float | None = None,
+                        intervals: int = 40, degree: int = 3,
                         refine: bool = True, guess: CoupledTurnResult | None = None,
                         defect_tol: float | None = None,
                         ipopt_options: dict[str, Any] | None = None,
@@ -49,6 +51,14 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
         Rudder rate limit (rad/s), overriding the vehicle's; ``inf`` for none.
     T_delta : float, optional
         Fin lag (s), overriding the vehicle's.
+    sample_time : float, optional
+        A control period (s): the rudder command is then held over each period (a
+        zero-order hold on multiples of ``sample_time`` from ``t = 0``), so no command lasts
+        less than one. The turn lasts a whole number of periods after any dead time, the
+        smallest for which a schedule meets the target, from ``ceil(T*/h)`` on (``T*`` the
+        continuous optimum, solved and verified first: never shorter than it); the phases
+        are the runs of equal commands (``"hold"`` for one inside the bounds); verified by
+        the re-integration (``docs/vehicle.md``, "Sampled commands").
     intervals, degree : int
         The discovery collocation's mesh.
     refine : bool
@@ -89,6 +99,11 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
     req = validate(vehicle, psi3, x0, terminal, delta_rate_max, T_delta)
     user = _check_options(intervals, degree, defect_tol, guess, ipopt_options)
     max_wall_time = _positive("max_wall_time", max_wall_time, allow_inf=True)
+    if sample_time is not None:
+        sample_time = _positive("sample_time", sample_time)
+        if not refine:
+            raise InvalidParameterError("refine", refine, "True with sample_time (the "
+                                        "sampled turn starts from the refined optimum)")
     info: dict[str, Any] = {"timings": {}, "actuator": req.kind, "ipopt_user": dict(user)}
     if req.delay > 0.0:
         info["dead_time"] = req.delay
@@ -98,10 +113,14 @@ def solve_min_time_turn(vehicle: Vehicle, psi3: float, x0: Any = None,
         info["reachability"] = verdict["message"]
         if verdict["trap"]:  # before any NLP is built
             return run.failure(req, "Unreachable_Target", verdict["message"])
+        if sample_time is not None and req.R is not None:
+            return run.failure(req, "Not_Supported", RATE_LIMIT_UNSUPPORTED)
         req = after_dead_time(req)
         res = _warm(req, run, guess) if guess is not None and refine else None
         if res is None:
             res = _discover(req, run, int(intervals), int(degree), refine)
+        if sample_time is not None:
+            res = sampled_turn(req, run, res, sample_time)
     except (ArithmeticError, ValueError, RuntimeError) as exc:  # a valid vehicle: no raise
         text = " ".join(str(exc).split())[:400]
         return run.failure(req, "Solver_Error", f"the solve stopped: {type(exc).__name__}: "
