@@ -27,11 +27,14 @@ class TurnPhase(NamedTuple):
     ``kind`` (the phase vocabulary of ``docs/api.md``): ``"bang+"``/``"bang-"`` the rudder at
     its upper/lower bound (set at once, or held there behind a rate limit); ``"ramp+"``/
     ``"ramp-"`` the rudder slewing at its rate limit; ``"lag+"``/``"lag-"`` the fin lag
-    approaching the upper/lower bound. ``command``: the rudder angle the actuator drives to in
-    the phase (rad, the rudder's own sign; the commands themselves, in the actuator's command
-    units, are :attr:`CoupledTurnResult.rudder_schedule`); ``delta_start``, ``delta_end``: the
-    rudder angle (rad); rates in rad/s, headings in rad, sway in m/s, times in s from the
-    start. ``duration`` is stored exactly; ``t_end`` is derived."""
+    approaching the upper/lower bound; ``"hold"`` the rudder held inside its bounds (the drift
+    during a dead time; a sampled command between the bounds).
+
+    ``command``: the rudder angle the actuator drives to in the phase (rad, the rudder's own
+    sign; the commands themselves, in the actuator's command units, are
+    :attr:`CoupledTurnResult.rudder_schedule`); ``delta_start``, ``delta_end``: the rudder
+    angle (rad); rates in rad/s, headings in rad, sway in m/s, times in s from the start.
+    ``duration`` is stored exactly; ``t_end`` is derived."""
 
     kind: str
     t_start: float
