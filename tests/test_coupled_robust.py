@@ -89,12 +89,12 @@ def test_the_time_budget_bounds_the_call():
 
 
 def test_a_fin_lag_turn_costs_less_than_ten_turns_without():
-    """The NPS AUV 180 deg with a 0.1 s fin lag took 5 to 10 times the same turn without it
-    (cold, measured side by side): the collocation's rudder nodes were bounded (its polynomial
-    of a lag 13 times shorter than an interval overshoots the bound, so the command went
-    interior and the structure was read at 160 intervals only), and the last lag phase's guess
-    was ten times too long (Newton failed; Ipopt on the shooting NLP took 37 s). CPU time,
-    both cold, side by side."""
+    """The NPS AUV 180 deg with a 0.1 s fin lag took 7 times the same turn without it (CPU,
+    both cold, side by side): the collocation's rudder nodes were bounded (its polynomial of a
+    lag 13 times shorter than an interval overshoots the bound, so the command went interior
+    and the structure was read at 160 intervals only); with that fixed, the last lag phase's
+    guess was ten times too long (Newton failed, Ipopt on the shooting NLP took 37 s) until it
+    was computed from the rudder's own history. Now about 1.3 times."""
     def cold(**kw):
         coupled.clear_coupled_cache()
         t0 = time.process_time()
