@@ -321,8 +321,12 @@ def test_fitted_trajectory_interface_and_exactness():
         y, _ = integrate_phases(fitted, tr.psi[0], tr.r[0], segs)
         assert abs(p - y[0]) < 1e-9 and abs(r - y[1]) < 1e-9
     assert st.rdot.shape == tq.shape
+    # outside the log the boundary state is held with the boundary input (docs/api.md)
+    out = tr.at(np.array([-1.0, tr.duration + 1.0]))
+    assert list(out.psi) == [tr.psi[0], tr.psi[-1]] and list(out.r) == [tr.r[0], tr.r[-1]]
+    assert list(out.u) == [log.u[0], log.u[-1]] and list(out.rdot) == [0.0, 0.0]
     with pytest.raises(InvalidParameterError):
-        tr.at(tr.duration + 1.0)
+        tr.at(math.nan)
     # residuals are measured minus fitted
     assert np.allclose(res.residuals[0].psi, log.psi - tr.psi)
     assert 0.6 * D(0.2) < res.rms_psi < 1.1 * D(0.2)  # the noise, less the fitted part

@@ -26,6 +26,7 @@ __all__ = [
     "UnreachableStateError",
     "check_finite",
     "check_positive",
+    "check_times",
 ]
 
 
@@ -206,3 +207,17 @@ def check_positive(name: str, value: Any, unit: str = "", *, strict: bool = True
         bound = "> 0" if strict else ">= 0"
         raise InvalidParameterError(name, value, f"{bound} {unit}".rstrip(), source=source)
     return v
+
+
+def check_times(t: Any, name: str = "t") -> np.ndarray:
+    """Query time(s) of a trajectory's ``at(t)`` as a float array (the shape of ``t``), or
+    :class:`InvalidParameterError` for a NaN or infinite time (or one that is not a real
+    number): a reference is never evaluated to a silent number there (``docs/api.md``)."""
+    try:
+        tt = np.asarray(t, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(name, t, "finite real time(s) (s)") from None
+    if not np.isfinite(tt).all():
+        bad = tt if tt.ndim == 0 else tt.ravel()[np.argmin(np.isfinite(tt.ravel()))]
+        raise InvalidParameterError(name, float(bad), "finite time(s) (s)")
+    return tt

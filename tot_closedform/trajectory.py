@@ -9,6 +9,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from . import _batch
+from .errors import check_times
 from .model import YawModel
 
 __all__ = ["ManoeuvreTrajectory", "Phase", "Trajectory", "TrajectoryState"]
@@ -95,7 +96,10 @@ class ManoeuvreTrajectory(Protocol):
 
     def at(self, t: Any) -> Any:
         """State at time(s) ``t`` (s from the start), vectorised; for yaw trajectories a
-        :class:`TrajectoryState` (``psi, r, rdot, u``)."""
+        :class:`TrajectoryState` (``psi, r, rdot, u``). Outside ``[0, duration)`` the boundary
+        state is held (before the start the start state, from ``duration`` on the end state,
+        with ``rdot = 0`` and the input that holds that rate); a NaN or infinite time raises
+        :class:`~tot_closedform.errors.InvalidParameterError`."""
 
 
 @dataclass(frozen=True)
@@ -180,11 +184,18 @@ class Trajectory:
     def at(self, t: float | np.ndarray) -> TrajectoryState:
         """State at time(s) ``t`` (s from the start), vectorised over numpy arrays.
 
-        Outside ``[0, duration)`` the boundary state is held: before the start
-        ``(psi0, r0)``, after the end ``(psi3, r3)``, both with ``rdot = 0`` and the holding
-        torque of that rate (a reference for a tracking controller, not a trajectory of the
-        vehicle when the boundary rate is non-zero)."""
-        psi, r, rdot, u = self._segments.evaluate(np.asarray(t, dtype=float))
+        Outside ``[0, duration)`` the boundary state is held (``docs/api.md``, the same for
+        every manoeuvre result): before the start ``(psi0, r0)``, from the end on
+        ``(psi3, r3)``, both with ``rdot = 0`` and the holding torque of that rate (a
+        reference for a tracking controller, not a trajectory of the vehicle when the boundary
+        rate is non-zero).
+
+        Raises
+        ------
+        InvalidParameterError
+            A NaN or infinite time.
+        """
+        psi, r, rdot, u = self._segments.evaluate(check_times(t))
         return TrajectoryState(psi, r, rdot, u)
 
     def sample(self, n: int = 200) -> tuple[np.ndarray, TrajectoryState]:

@@ -30,6 +30,7 @@ from tot_closedform.errors import (
     InvalidParameterError,
     check_finite,
     check_positive,
+    check_times,
 )
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import TrajectoryState
@@ -103,8 +104,16 @@ class HeadingCommand:
     phases: tuple[Any, ...] = ()
 
     def at(self, t: Any) -> TrajectoryState:
-        """``(psi, r, rdot, u)`` at time(s) ``t`` (s from the command), vectorised."""
-        t = np.asarray(t, dtype=float)
+        """``(psi, r, rdot, u)`` at time(s) ``t`` (s from the command), vectorised: the
+        boundary states of a manoeuvre of zero duration, held as every manoeuvre result holds
+        them (``docs/api.md``).
+
+        Raises
+        ------
+        InvalidParameterError
+            A NaN or infinite time.
+        """
+        t = check_times(t)
         z = np.zeros_like(t)
         return TrajectoryState(np.where(t < 0.0, self.psi0, self.target), z, z, z)
 

@@ -7,7 +7,7 @@ from functools import cached_property
 
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError
+from tot_closedform.errors import DivergenceError, InvalidParameterError, check_times
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import Phase, TrajectoryState
 from tot_numeric.verify import resimulate
@@ -119,7 +119,7 @@ class FittedTrajectory:
         r = np.concatenate([[r0], xs[:, 1]])
         for arr in (psi, r):
             if not np.all(np.isfinite(arr)):
-                raise FloatingPointError("the re-simulation of the fitted model is not finite")
+                raise DivergenceError("the re-simulation of the fitted model is not finite")
         rel = t - t[0]
         return cls(model=model, input_sign=int(input_sign), t_start=float(t[0]),
                    sample_times=rel, u=u, psi=psi, r=r, name=name)
@@ -140,24 +140,30 @@ class FittedTrajectory:
         return hold_phases(self.sample_times, self.u, self.r, self.psi)
 
     def at(self, t: float | np.ndarray) -> TrajectoryState:
-        """State at time(s) ``t`` (s from the start, within ``[0, duration]``), vectorised.
+        """State at time(s) ``t`` (s from the start), vectorised.
 
-        Exact (CVODES from the preceding sample under its held input); ``u`` is the logged
-        input and ``rdot`` the model's acceleration under it.
+        Inside the log exact (CVODES from the preceding sample under its held input); ``u``
+        is the logged input and ``rdot`` the model's acceleration under it. Outside
+        ``[0, duration)`` the boundary state is held, as for every manoeuvre result
+        (``docs/api.md``): before the start the first sample's ``(psi, r)`` with the first
+        logged input, from the end on the last sample's with the last logged input, both with
+        ``rdot = 0``.
 
         Raises
         ------
         InvalidParameterError
-            For a time outside the log (the input is unknown there).
+            A NaN or infinite time.
         """
-        tq = np.asarray(t, dtype=float)
+        tq = check_times(t)
         ts = self.sample_times
-        flat = within_log(tq.ravel(), ts)
+        flat = tq.ravel()
         k = np.clip(np.searchsorted(ts, flat, side="right") - 1, 0, ts.size - 2)
         dt = flat - ts[k]
+        before = flat < 0.0
+        after = flat >= ts[-1]
         psi = self.psi[k].copy()
         r = self.r[k].copy()
-        todo = dt > 0.0
+        todo = (dt > 0.0) & ~(before | after)
         if np.any(todo):
             # one CVODES chain over the samples with the query times inserted
             grid = np.union1d(ts, flat[todo])
@@ -167,8 +173,11 @@ class FittedTrajectory:
             pos = np.searchsorted(grid, flat[todo]) - 1
             psi[todo] = xs[pos, 0]
             r[todo] = xs[pos, 1]
-        uq = self.u[np.clip(np.searchsorted(ts, flat, side="right") - 1, 0, ts.size - 1)]
+        uq = self.u[k]
+        psi[before], r[before], uq[before] = self.psi[0], self.r[0], self.u[0]
+        psi[after], r[after], uq[after] = self.psi[-1], self.r[-1], self.u[-1]
         rdot = np.asarray(self.model.f(r, self.input_sign * uq), dtype=float)
+        rdot[before | after] = 0.0
         shape = tq.shape
         return TrajectoryState(psi.reshape(shape), r.reshape(shape), rdot.reshape(shape),
                                uq.reshape(shape))

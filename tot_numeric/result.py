@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from tot_closedform.dynamics import yaw_acceleration
-from tot_closedform.errors import InvalidParameterError
+from tot_closedform.errors import InvalidParameterError, check_times
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import TrajectoryState
 
@@ -192,8 +192,9 @@ class MinTimeResult(ManoeuvreResult):
 
         The exact model integrated under the returned input (CVODES, relative tolerance 1e-12
         at the problem's scale). Outside ``[0, duration)`` the boundary state is held, as by
-        :meth:`tot_closedform.Trajectory.at`: before the start ``(psi0, r0)``, from the end on
-        ``(psi3, r3)``, both with ``rdot = 0`` and the holding torque of that rate.
+        :meth:`tot_closedform.Trajectory.at` (``docs/api.md``): before the start
+        ``(psi0, r0)``, from the end on ``(psi3, r3)``, both with ``rdot = 0`` and the holding
+        torque of that rate.
 
         Parameters
         ----------
@@ -212,9 +213,7 @@ class MinTimeResult(ManoeuvreResult):
         """
         from .verify import dense_states
 
-        tt = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(tt)):
-            raise InvalidParameterError("t", t, "finite times (s)")
+        tt = check_times(t)
         m = self.model
         flat = tt.ravel()
         psi = np.empty(flat.size)

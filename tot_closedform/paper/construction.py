@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidParameterError, ShortMoveError, check_finite
+from ..errors import InvalidParameterError, ShortMoveError, check_finite, check_times
 from ..model import YawModel
 from ..trajectory import Phase, TrajectoryState
 from .equations import (
@@ -130,16 +130,21 @@ class PaperTrajectory:
         evaluated on a clock that starts at the manoeuvre (no digits lost to a large ``t0``).
         As :meth:`tot_closedform.Trajectory.at` does, the boundary states are held outside
         ``[0, duration)``: ``(psi0, r0)`` before the start and ``(psi3, r3)`` from the end on,
-        with ``rdot = 0`` and the holding torque of that rate.
+        with ``rdot = 0`` and the holding torque of that rate (``docs/api.md``).
 
         Returns
         -------
         TrajectoryState
             ``psi`` (rad), ``r`` (rad/s), ``rdot`` (rad/s^2), ``u`` (N m), arrays shaped like
             ``t``.
+
+        Raises
+        ------
+        InvalidParameterError
+            A NaN or infinite time.
         """
         m, d = self.model, self.domain
-        tt = np.asarray(t, dtype=float)
+        tt = check_times(t)
         psi, r, rd, u = (np.empty_like(tt) for _ in range(4))
         cruise = next(p for p in self.phases if p.kind == "cruise")  # a long move has one
         t1, t2 = cruise.t_start, cruise.t_end  # relative start and end of the cruise (s)
