@@ -347,13 +347,20 @@ def test_zero_move_is_trivial():
     assert res.success and res.duration == 0.0 and res.iterations == 0
 
 
-def test_result_mapping_access():
+def test_result_is_read_by_attribute():
+    """No pretended dict (``'success' in res`` raised AttributeError): a frozen dataclass
+    read by attribute, like every result of the suite; ``dataclasses.asdict`` is the dict."""
+    import dataclasses
+    from collections.abc import Mapping
+
     res = solve_min_time(P, 0.0, math.pi / 2)
-    assert res["duration"] == res.duration
-    assert "defect" in res.keys()
+    assert not isinstance(res, Mapping)
+    assert not hasattr(res, "__getitem__") and not hasattr(res, "keys")
+    d = dataclasses.asdict(res)
+    assert d["duration"] == res.duration and d["success"] is res.success
     assert res.solve_time_s > 0.0
-    with pytest.raises(KeyError):
-        res["nope"]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        res.duration = 1.0
 
 
 # ---------------------------------------------------------------------- the re-integration

@@ -24,8 +24,10 @@ __all__ = ["ControlHistory", "ManoeuvreResult", "MinTimeResult"]
 @dataclass(frozen=True, eq=False, kw_only=True)
 class ManoeuvreResult:
     """Fields and behaviour shared by every numeric optimum of one manoeuvre, in the style of
-    scipy's ``OptimizeResult``; it implements the trajectory interface of ``docs/api.md``
-    (``duration``, ``switch_times``, ``phases``, ``at(t)``).
+    scipy's ``OptimizeResult`` (``success``, ``status``, ``message``, a short repr); it
+    implements the trajectory interface of ``docs/api.md`` (``duration``, ``switch_times``,
+    ``phases``, ``at(t)``). Like every result of the suite it is a frozen dataclass read by
+    attribute (no dictionary access: ``dataclasses.asdict`` gives a dict).
 
     Subclasses: :class:`MinTimeResult` (the decoupled yaw model) and the coupled-vehicle turn
     of :mod:`tot_numeric.coupled`. They add the solution arrays and implement :meth:`at`.
@@ -98,19 +100,6 @@ class ManoeuvreResult:
                 f"duration={self.duration!r}, switch_times={self.switch_times!r}, "
                 f"iterations={self.iterations}, defect={self.defect:.3g}, "
                 f"method={self.method!r}, structure={self.structure!r})")
-
-    def __getitem__(self, key: str) -> Any:
-        """Dictionary-style access, as for scipy's ``OptimizeResult``."""
-        if key.startswith("_"):
-            raise KeyError(key)
-        try:
-            return getattr(self, key)
-        except AttributeError:
-            raise KeyError(key) from None
-
-    def keys(self) -> list[str]:
-        """Names of the result fields."""
-        return [f for f in self.__dataclass_fields__ if f != "info" and not f.startswith("_")]
 
 
 @dataclass(frozen=True, eq=False)
