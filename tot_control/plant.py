@@ -228,13 +228,6 @@ class Plant:
         """Clip a commanded torque to ``[u_min, u_max]`` (N m)."""
         return min(max(u, self.u_min), self.u_max)
 
-    def rate_derivative(self, t: np.ndarray, r: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """``r'`` (rad/s^2) of eq. 5 with the true coefficients, ``d(t)`` and saturated ``u``."""
-        al, a, b = self.coefficients(t)
-        r = np.asarray(r, dtype=float)
-        us = np.clip(np.asarray(u, dtype=float), self.u_min, self.u_max)
-        return yaw_acceleration(r, us, a, b, al, self.disturbance(t))
-
     # ------------------------------------------------------------- the plant protocol
     @property
     def state_names(self) -> tuple[str, ...]:

@@ -553,8 +553,23 @@ class PlantIntegrator:
 
     def advance(self, t0: float, x: Any, u: float, h: float) -> np.ndarray:
         """The state after ``h`` seconds (``> 0``) from ``x`` at time ``t0`` (s) under the held
-        input ``u`` (the plant's input units)."""
-        return self._stepper.advance(float(t0), x, float(u), float(h))
+        input ``u`` (the plant's input units).
+
+        Raises
+        ------
+        DivergenceError
+            The state became non-finite, or CVODES gave up on the interval (a state that
+            diverges, as :func:`tot_vehicle.simulate` reports it).
+        """
+        try:
+            xn = self._stepper.advance(float(t0), x, float(u), float(h))
+        except RuntimeError as exc:
+            raise DivergenceError(f"the integration failed on [{t0:.6g}, {t0 + h:.6g}] s "
+                                  "(CVODES gave up: the plant's state diverges or is too "
+                                  f"stiff): {str(exc).strip().splitlines()[-1]}") from None
+        if not np.all(np.isfinite(xn)):
+            raise DivergenceError(f"the plant's state is not finite at t = {t0 + h:.6g} s")
+        return xn
 
 
 def _as_plant(plant: Any) -> Any:
@@ -634,7 +649,7 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
         Bad settings (non-positive ``dt``, a ``controller_dt`` that is not a multiple of it, a
         plant that does not implement the protocol, ...).
     DivergenceError
-        The plant's state became non-finite.
+        The plant's state became non-finite (or CVODES gave up on it).
     """
     plant = _as_plant(plant)
     t_end = check_finite("t_end", t_end)
@@ -749,7 +764,12 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
             pin[1] = t_l[i]
             if nw:
                 win[:] = Wf[i * nw:(i + mm) * nw]
-            ev()
+            try:
+                ev()
+            except RuntimeError as exc:  # CVODES gave up (a diverging state)
+                raise DivergenceError(f"the simulation diverged after t = {t_l[i]:.4g} s "
+                                      "(the integrator failed: "
+                                      f"{str(exc).strip().splitlines()[-1]})") from None
             Xf[(i + 1) * nx:(i + 1 + mm) * nx] = xout
             xin[:] = xout[-nx:]
         if k % 64 == 63:  # a non-finite state propagates: checking now and then suffices

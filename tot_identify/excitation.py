@@ -27,7 +27,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError, check_finite, check_positive
+from tot_closedform.errors import (
+    DivergenceError,
+    InvalidParameterError,
+    check_finite,
+    check_positive,
+)
 from tot_closedform.model import YawModel
 from tot_control.plant import Plant
 from tot_control.plants import CallablePlant, VehiclePlant
@@ -393,6 +398,13 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         and ``surge`` (what :func:`tot_identify.fit_vehicle` fits); the plant's other state
         components (position, the actual rudder angle of a vehicle with an actuator, a user
         plant's states) are extra columns.
+
+    Raises
+    ------
+    InvalidParameterError
+        Bad settings (negative noise, bad sample times, an input kind not known, ...).
+    DivergenceError
+        The plant's state became non-finite.
     """
     p = as_plant(plant)
     kind = input_kind or input_kind_of(p)
@@ -447,7 +459,7 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         if k < n - 1:
             x = integrator.advance(float(t[k]), x, u[k], float(t[k + 1] - t[k]))
             if not np.all(np.isfinite(x)):
-                raise FloatingPointError(f"the plant's state is not finite at t = "
+                raise DivergenceError(f"the plant's state is not finite at t = "
                                          f"{t[k + 1]:.6g} s")
     psi, r = (np.array(v, dtype=float) for v in p.outputs(X.T))
     if noise_psi > 0.0:

@@ -16,6 +16,8 @@ tolerances and what ``success`` means are derived in ``docs/numeric.md``.
 - :func:`solve_min_time_turn` (:mod:`tot_numeric.coupled`): the minimum-time turn of the
   coupled surge-sway-yaw vehicle, a :class:`CoupledTurnResult` (``docs/vehicle.md``).
 - :func:`tot_numeric.bench.speed_figures`: re-solve and build times.
+- :mod:`tot_numeric.ipopt`: the Ipopt helpers every CasADi + Ipopt problem of the suite shares
+  (default options, converged statuses, the check of a caller's ``ipopt_options``).
 
 The ``r|r|`` kink at ``r = 0``: multiphase splits every arc whose rate changes sign at
 ``r = 0`` (imposed as a constraint), so each subphase has the smooth dynamics

@@ -30,12 +30,8 @@ import numpy as np
 from tot_closedform.dynamics import holding_torque, yaw_acceleration
 from tot_closedform.model import YawModel
 
-from ._common import (
-    BoundaryConditions,
-    collocation_coefficients,
-    ipopt_converged,
-    scaled_dual_infeasibility,
-)
+from ._common import BoundaryConditions, collocation_coefficients
+from .ipopt import ipopt_converged, scaled_dual_infeasibility
 from .result import ControlHistory
 
 __all__ = ["CollocationNLP"]

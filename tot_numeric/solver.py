@@ -18,14 +18,9 @@ from tot_closedform.errors import InvalidParameterError
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import Phase, TrajectoryState
 
-from ._common import (
-    BoundaryConditions,
-    get_plan,
-    merge_ipopt_options,
-    validate_ipopt_options,
-    validate_request,
-)
+from ._common import BoundaryConditions, get_plan, validate_request
 from .collocation import CollocationNLP
+from .ipopt import merge_ipopt_options, validate_ipopt_options
 from .multiphase import (
     MultiphaseNLP,
     candidate_structures,
@@ -136,7 +131,7 @@ class MinTimeSolver:
     scheme : {"radau", "legendre"}
         Collocation points.
     ipopt_options : dict, optional
-        Overrides of the Ipopt options (:data:`tot_numeric._common.IPOPT_DEFAULTS`); checked
+        Overrides of the Ipopt options (:data:`tot_numeric.ipopt.IPOPT_DEFAULTS`); checked
         here, before anything is built.
     defect_tol : float, optional
         Relative tolerance (dimensionless, in ``(0, 1)``) of the re-integration defect for

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from tot_closedform.dynamics import holding_torque, yaw_acceleration
-from tot_closedform.errors import ConvergenceError
+from tot_closedform.errors import ConvergenceError, DivergenceError
 from tot_closedform.model import YawModel
 
 from .result import ControlHistory
@@ -156,7 +156,7 @@ def knots(model: YawModel, r0: float, control: ControlHistory, scale: Scale) -> 
                 xs = np.asarray(out["xf"])
                 if np.all(np.isfinite(xs)):
                     break
-                last = FloatingPointError("non-finite state")
+                last = DivergenceError("non-finite state")
             except RuntimeError as exc:  # CVODES gave up (e.g. a stiff arc under Adams)
                 last = exc
         else:
