@@ -107,7 +107,7 @@ def long_move_distance(model: Any, r1: float) -> float:
     for _ in range(60):
         tr = plan(model, 0.0, dpsi, r_max=r1)
         if tr.cruises:
-            return sum(p.psi_end - p.psi_start for p in tr.phases if p.kind != "cruise")
+            return sum(p.psi_end - p.psi_start for p in tr.phases if p.role != "cruise")
         dpsi *= 2.0
     raise RuntimeError(f"no cruise found for r1 = {r1} rad/s")  # pragma: no cover
 

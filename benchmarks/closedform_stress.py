@@ -71,9 +71,9 @@ def time_resolution(model: YawModel, tr) -> float:
     scale = max([abs(tr.r0), abs(tr.r3)] + [abs(p.r_end) for p in tr.phases])
     res = 0.0
     for ph in tr.phases:
-        if ph.kind == "cruise":
+        if ph.role == "cruise":
             continue
-        for r in ((ph.r_start,) if ph.kind == "accelerate" else (ph.r_start, ph.r_end)):
+        for r in ((ph.r_start,) if ph.role == "accelerate" else (ph.r_start, ph.r_end)):
             q = abs(float(model.f(r, ph.u)))
             if q > 0.0:
                 res = max(res, 16 * 2.2e-16 * scale / q)

@@ -19,8 +19,8 @@ tr = plan(model, psi0=0.0, psi3=math.pi / 2)
 print("\n90 deg turn, rest to rest, no rate limit")
 print(f"  T* = {tr.duration:.6f} s, switch at {tr.switch_times[0]:.6f} s, "
       f"switch rate {tr.switch_rate:.6f} rad/s")
-for ph in tr.phases:
-    print(f"  {ph.kind:6s} {ph.duration:9.6f} s  u = {ph.u:+8.3f} N m  "
+for ph in tr.phases:  # kind: where the input is (bang+, bang-, hold); role: its part in the plan
+    print(f"  {ph.kind:5s} ({ph.role:10s}) {ph.duration:9.6f} s  u = {ph.u:+8.3f} N m  "
           f"r {ph.r_start:+.4f} -> {ph.r_end:+.4f} rad/s")
 
 # the state at any times (vectorised), e.g. as a reference for a controller
@@ -37,4 +37,4 @@ print(f"\n360 deg turn with |r| <= {r_max:.4f} rad/s")
 print(f"  T* = {lim.duration:.6f} s, switches at "
       + ", ".join(f"{x:.6f}" for x in lim.switch_times) + " s")
 for ph in lim.phases:
-    print(f"  {ph.kind:6s} {ph.duration:9.6f} s  u = {ph.u:+8.3f} N m")
+    print(f"  {ph.kind:5s} ({ph.role:10s}) {ph.duration:9.6f} s  u = {ph.u:+8.3f} N m")

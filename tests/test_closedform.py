@@ -132,7 +132,8 @@ def test_final_state_matches_integration(case):
     assert all(0.0 < s < tr.duration for s in tr.switch_times)
     for ph in tr.phases:
         assert model.u_min <= ph.u <= model.u_max
-        if ph.kind == "cruise":
+        assert (ph.kind == "hold") == (ph.role == "cruise")  # the only input inside the bounds
+        if ph.kind == "hold":
             assert abs(ph.r_start) == pytest.approx(r_max, rel=1e-15)
             assert ph.u == pytest.approx(model.holding_torque(ph.r_start), rel=1e-12)
             assert ph.u not in (model.u_max, model.u_min)
@@ -454,9 +455,9 @@ def test_plan_many_equals_plan():
                     "brake": bp.brake_duration[i]}
             for ph in tr.phases:
                 t_res = 1e-15
-                if ph.kind == "brake":
+                if ph.role == "brake":
                     t_res += 8 * 2.2e-16 * abs(ph.r_start) / abs(model.f(ph.r_start, ph.u))
-                assert durs[ph.kind] == pytest.approx(ph.duration, rel=1e-12, abs=t_res)
+                assert durs[ph.role] == pytest.approx(ph.duration, rel=1e-12, abs=t_res)
             assert sum(v > 0.0 for v in durs.values()) == len(tr.phases)
 
 

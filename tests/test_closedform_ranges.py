@@ -32,7 +32,7 @@ def _assert_finite_plan(tr):
     assert math.isfinite(tr.duration) and tr.duration >= 0.0
     assert math.isfinite(tr.switch_rate)
     for ph in tr.phases:
-        assert all(math.isfinite(v) for v in ph[1:]), ph
+        assert all(math.isfinite(v) for v in ph[1:8]), ph  # the numbers (not kind, role)
         assert ph.duration > 0.0
     assert all(math.isfinite(s) for s in tr.switch_times)
     if tr.duration > 0.0:
@@ -60,9 +60,9 @@ def _time_resolution(model, tr):
     eps = 2.2e-16
     res = 8 * eps / _margin(model) * tr.duration if model.b > 0.0 else 0.0
     for ph in tr.phases:
-        if ph.kind == "cruise":
+        if ph.role == "cruise":
             continue
-        ends = (ph.r_start,) if ph.kind == "accelerate" else (ph.r_start, ph.r_end)
+        ends = (ph.r_start,) if ph.role == "accelerate" else (ph.r_start, ph.r_end)
         for r in ends:
             q = abs(float(model.f(r, ph.u)))
             if q > 0.0:
@@ -185,7 +185,8 @@ def test_tiny_rate_limits_cruise_exactly(r_max, dpsi):
     tr = plan(PAPER, 0.0, dpsi, r_max=r_max)
     _assert_finite_plan(tr)
     kinds = [p.kind for p in tr.phases]
-    assert kinds == ["accelerate", "cruise", "brake"]
+    assert kinds == ["bang+", "hold", "bang-"]
+    assert [p.role for p in tr.phases] == ["accelerate", "cruise", "brake"]
     # the textbook limit: T = dpsi / r_max + O(r_max / c)
     assert tr.duration == pytest.approx(dpsi / r_max, rel=1e-12)
     for ph in (tr.phases[0], tr.phases[-1]):  # the short bang phases keep their digits
@@ -331,7 +332,7 @@ def test_short_final_phases_land_on_target(model, dpsi, r_max):
     short ones."""
     tr = plan(model, 0.0, dpsi, 0.0, 0.0, r_max)
     assert all(p.duration > 0.0 for p in tr.phases)
-    assert tr.phases[-1].kind == "brake"
+    assert tr.phases[-1].kind == "bang-" and tr.phases[-1].role == "brake"
     scale = _rate_scale(tr)
     methods = ["Radau"] + (["DOP853"] if tr.duration < 1e3 else [])
     for method in methods:

@@ -156,7 +156,8 @@ def test_an_unstable_cruise_is_held_by_the_reference_and_a_wrong_torque_misses()
     exp(0.35 t). integrate_phases holds the rate after checking the torque holds it; a torque
     off by 1e-9 is integrated like any other phase and misses."""
     tr = plan(REMUS, 0.0, 3.0, r_max=0.05)
-    assert [p.kind for p in tr.phases] == ["accelerate", "cruise", "brake"]
+    assert [p.kind for p in tr.phases] == ["bang+", "hold", "bang-"]
+    assert [p.role for p in tr.phases] == ["accelerate", "cruise", "brake"]
     cruise = tr.phases[1]
     assert cruise.duration > 50.0
     assert holds_unstable_rate(REMUS, 0.05, cruise.u)
@@ -164,7 +165,7 @@ def test_an_unstable_cruise_is_held_by_the_reference_and_a_wrong_torque_misses()
     assert not holds_unstable_rate(REMUS, 0.2, REMUS.holding_torque(0.2))  # stable there
     e_psi, e_r = final_miss(REMUS, 0.0, 0.0, 3.0, 0.0, tr.phases)
     assert e_psi <= 1e-9 * 3.0 and e_r <= 1e-9
-    wrong = [p._replace(u=p.u * (1 + 1e-9)) if p.kind == "cruise" else p for p in tr.phases]
+    wrong = [p._replace(u=p.u * (1 + 1e-9)) if p.role == "cruise" else p for p in tr.phases]
     e_psi, e_r = final_miss(REMUS, 0.0, 0.0, 3.0, 0.0, wrong)
     assert e_psi > 1e-6 or e_r > 1e-6
     # the states inside the held cruise are the plan's
@@ -201,7 +202,8 @@ def test_remus_like_rate_limit_binds_where_the_slack_test_said_it_could_not():
     r0, r3, rm = 0.0109, -0.00437, 0.0655
     tr = plan(m, 0.0, 0.3, r0, r3, rm)
     assert max(abs(p.r_end) for p in tr.phases) <= rm * (1 + 1e-15)
-    assert [p.kind for p in tr.phases] == ["accelerate", "cruise", "brake"]
+    assert [p.kind for p in tr.phases] == ["bang+", "hold", "bang-"]
+    assert [p.role for p in tr.phases] == ["accelerate", "cruise", "brake"]
     bp = plan_many(m, [0.3], r0, r3, rm)
     assert bp.duration[0] == pytest.approx(tr.duration, rel=1e-12)
     e_psi, e_r = final_miss(m, 0.0, r0, 0.3, r3, tr.phases, rate_scale=rm)

@@ -63,6 +63,10 @@ def test_01_plan_a_turn(tmp_path):
                                           Seg(t2, T2 - t2, m.u_min)])
     assert abs(y[0] - 2 * math.pi) < 1e-5 and abs(y[1]) < 1e-5
     assert f"u = {hold:+8.3f} N m" in out
+    # the phases' kinds (where the input is) and roles (their part in the plan)
+    assert re.search(r"bang\+ \(accelerate\) +1\.549669 s", out)
+    assert re.search(r"bang- \(brake +\) +0\.387888 s", out)
+    assert re.search(r"hold +\(cruise +\) +4\.481", out)
 
 
 def test_02_check_with_ipopt(tmp_path):

@@ -118,7 +118,8 @@ def test_collocation_phases_are_estimates_around_the_switches():
     ref = plan(P, 0.0, 5.0, 0.0, 0.0, 1.0)
     res = MinTimeSolver("collocation", intervals=n).solve(P, 0.0, 5.0, r_max=1.0)
     assert res.success, res.message
-    assert [p.kind for p in res.phases] == ["accelerate", "cruise", "brake"]
+    assert [p.kind for p in res.phases] == ["bang+", "hold", "bang-"]
+    assert res.structure == ("bang+", "hold", "bang-")
     assert sum(p.duration for p in res.phases) == pytest.approx(res.duration, rel=1e-12)
     h = res.duration / n
     for mine, exact in zip(res.phases, ref.phases, strict=True):

@@ -201,7 +201,7 @@ def test_section3_cruise_torque_is_the_holding_torque():
     assert err(P.rdot_cruise(t), rd) < TOL  # eq. 15
     tr = P.paper_trajectory(PAPER, 0.0, 4.0, r1=r1)
     assert tr.u_cruise == u_hold
-    cruise = next(p for p in tr.phases if p.kind == "cruise")
+    cruise = next(p for p in tr.phases if p.kind == "hold")
     assert cruise.u == u_hold
     assert np.all(tr.at(np.linspace(cruise.t_start, cruise.t_end, 5)[1:-1]).u == u_hold)
     # what the printed torque 0 gives (the paper's own A16 with c = 0): r decays, integrated
@@ -463,7 +463,9 @@ def test_paper_trajectory_forward_integration(case):
     tr = _build(case)
     domain = 1 if psi3 >= psi0 else -1
     assert tr.domain == domain and tr.t0 < tr.t1 < tr.t2 < tr.t3
-    assert [p.kind for p in tr.phases] == ["accelerate", "cruise", "brake"]
+    bangs = ["bang+", "bang-"][::domain]
+    assert [p.kind for p in tr.phases] == [bangs[0], "hold", bangs[1]]
+    assert [p.role for p in tr.phases] == ["accelerate", "cruise", "brake"]
     assert [p.u for p in tr.phases] == [tr.u_accel, tr.u_cruise, tr.u_brake]
     t = _sample_times(tr)
     psi, r, y_end = integrate_pieces(model, psi0, r0, _pieces(tr), t)
@@ -542,6 +544,7 @@ def _assert_same_trajectory(tr, ref, tol=1e-12):
     assert len(tr.switch_times) == len(ref.switch_times)
     assert np.allclose(tr.switch_times, ref.switch_times, rtol=0.0, atol=tol)
     assert [p.kind for p in tr.phases] == [p.kind for p in ref.phases]
+    assert [p.role for p in tr.phases] == [p.role for p in ref.phases]
     for p, q in zip(tr.phases, ref.phases, strict=True):
         assert isinstance(p, Phase)
         for f in ("t_start", "duration", "r_start", "r_end", "psi_start", "psi_end"):
@@ -577,7 +580,8 @@ def test_agrees_with_plan(case):
     assert abs(tr.t2 - ref.switch_times[1]) < 1e-12
     assert abs(tr.t3 - ref.duration) < 1e-12
     assert abs(tr.r1 - ref.switch_rate) < 1e-12
-    assert [p.kind for p in ref.phases] == ["accelerate", "cruise", "brake"]
+    assert [p[:1] + p[-1:] for p in ref.phases] == [p[:1] + p[-1:] for p in tr.phases]
+    assert [p.role for p in ref.phases] == ["accelerate", "cruise", "brake"]
     assert [p.u for p in ref.phases] == pytest.approx([tr.u_accel, tr.u_cruise, tr.u_brake],
                                                       abs=1e-9)
     t = _sample_times(tr)

@@ -26,6 +26,7 @@ import pytest
 
 import tot_closedform.paper as P
 from tot_closedform import InvalidParameterError, YawModel, plan
+from tot_closedform.trajectory import PHASE_KINDS
 from tot_control import SMC, HeadingCommand, Plant, simulate
 from tot_identify import FittedTrajectory
 from tot_numeric import solve_min_time
@@ -113,6 +114,28 @@ def test_members_and_phases(name):
         assert all(p.duration > 0.0 for p in phases)
     else:
         assert st == ()
+
+
+@pytest.mark.parametrize("name", IDS)
+def test_one_phase_vocabulary(name):
+    """Every phase's kind is one of PHASE_KINDS and says where its input is; ``structure``
+    (where a result has one) is the tuple of the kinds."""
+    c = case(name)
+    res = c.result
+    for p in res.phases:
+        assert p.kind in PHASE_KINDS
+        assert p.role in ("recover", "accelerate", "cruise", "brake", "")
+        model = c.model or getattr(res, "model", None)
+        if model is not None and not isinstance(res, FittedTrajectory):
+            u = p.u
+            tol = 1e-6 * (model.u_max - model.u_min)
+            want = ("bang+" if u >= model.u_max - tol else "bang-" if u <= model.u_min + tol
+                    else "hold")
+            assert p.kind == want, (p, want)
+        if p.role == "cruise":
+            assert p.kind == "hold"
+    if hasattr(res, "structure"):
+        assert res.structure == tuple(p.kind for p in res.phases)
 
 
 @pytest.mark.parametrize("name", IDS)

@@ -268,7 +268,8 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
         state. At or beyond a terminal rate the rate decays towards it under either torque and
         the plan is still the minimum-time one with at most one switch; beyond ``r_max`` the
         plan first applies full torque against the rate until ``|r| = r_max`` (a
-        ``"recover"`` phase, or the start of the first phase when that has the same torque)
+        phase of role ``"recover"``, or the start of the first phase when that has the same
+        torque)
         and is the minimum-time plan from there (``docs/structure.md``).
     r3 : float
         Final yaw rate (rad/s), strictly between the terminal rates and within ``r_max``.
@@ -349,6 +350,8 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     # the phases in the original frame, one per constant torque, each duration computed
     # directly (the sum of its parts' durations, never a difference of absolute times)
     new = tuple.__new__
+    # the kinds of the phases at a torque bound (docs/api.md)
+    k_acc, k_brk = ("bang+", "bang-") if o.u_acc == model.u_max else ("bang-", "bang+")
     rs_o = sg * rs
     t = 0.0
     psi = psi0
@@ -356,20 +359,22 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
     sw = []  # the switch times: the start of every phase but the first
     if rec is not None:
         t_rec, rb, re, _, _, u_rec, dp = rec
-        phases.append(new(Phase, ("recover", 0.0, t_rec, u_rec, rb, re, psi0, psi0 + dp)))
+        k_rec = "bang+" if u_rec == model.u_max else "bang-"
+        phases.append(new(Phase, (k_rec, 0.0, t_rec, u_rec, rb, re, psi0, psi0 + dp,
+                                  "recover")))
         t = t_rec
         psi = psi0 + dp
     d = t_neg + sigma
     if d > 0.0:
         dp = sg * (p_neg + p_acc)
         if rec is not None and u_rec == o.u_acc:  # the recovery continues as this phase
-            phases[0] = new(Phase, ("accelerate", 0.0, t_rec + d, u_rec, r0_in, rs_o, psi0,
-                                    psi + dp))
+            phases[0] = new(Phase, (k_rec, 0.0, t_rec + d, u_rec, r0_in, rs_o, psi0,
+                                    psi + dp, "accelerate"))
         else:
             if phases:
                 sw.append(t)
-            phases.append(new(Phase, ("accelerate", t, d, o.u_acc, r0, rs_o, psi,
-                                      psi + dp)))
+            phases.append(new(Phase, (k_acc, t, d, o.u_acc, r0, rs_o, psi,
+                                      psi + dp, "accelerate")))
         t += d
         psi += dp
     if t_cr > 0.0:
@@ -377,19 +382,21 @@ def plan(model: YawModel, psi0: float, psi3: float, r0: float = 0.0, r3: float =
         u = holding_torque(rs_o, a, b, model.alpha)
         if phases:
             sw.append(t)
-        phases.append(new(Phase, ("cruise", t, t_cr, u, rs_o, rs_o, psi, psi + dp)))
+        phases.append(new(Phase, ("hold", t, t_cr, u, rs_o, rs_o, psi, psi + dp, "cruise")))
         t += t_cr
         psi += dp
     d = t_b + t_tail
     if d > 0.0:
         dp = sg * (p_b + p_tail)
-        if len(phases) == 1 and rec is not None and u_rec == o.u_brk and phases[0][0] \
+        if len(phases) == 1 and rec is not None and u_rec == o.u_brk and phases[0][8] \
                 == "recover":  # the recovery continues as the single brake arc
-            phases[0] = new(Phase, ("brake", 0.0, t_rec + d, u_rec, r0_in, r3, psi0, psi + dp))
+            phases[0] = new(Phase, (k_rec, 0.0, t_rec + d, u_rec, r0_in, r3, psi0,
+                                    psi + dp, "brake"))
         else:
             if phases:
                 sw.append(t)
-            phases.append(new(Phase, ("brake", t, d, o.u_brk, rs_o, r3, psi, psi + dp)))
+            phases.append(new(Phase, (k_brk, t, d, o.u_brk, rs_o, r3, psi, psi + dp,
+                                      "brake")))
         t += d
     return Trajectory._make(model, psi0, psi3, r0_in, r3, r_max, t, tuple(sw), rs_o,
                             tuple(phases), (_trajectory_arcs, (model, o, sg * r0, pieces, rec,

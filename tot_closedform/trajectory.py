@@ -12,7 +12,24 @@ from . import _batch
 from .errors import check_times
 from .model import YawModel
 
-__all__ = ["ManoeuvreTrajectory", "Phase", "Trajectory", "TrajectoryState"]
+__all__ = ["PHASE_KINDS", "ManoeuvreTrajectory", "Phase", "Trajectory", "TrajectoryState",
+           "phase_kind"]
+
+#: The phase kinds of every manoeuvre result (``docs/api.md``): the input at its upper / lower
+#: bound, a constant input strictly inside the bounds, the input slewing at its rate limit (up /
+#: down), the input's lag approaching the upper / lower bound.
+PHASE_KINDS = ("bang+", "bang-", "hold", "ramp+", "ramp-", "lag+", "lag-")
+
+
+def phase_kind(u: float, u_min: float, u_max: float, tol: float = 0.0) -> str:
+    """The kind of a phase of constant input ``u`` with the bounds ``[u_min, u_max]``:
+    ``"bang+"`` within ``tol`` of ``u_max``, ``"bang-"`` within ``tol`` of ``u_min``, else
+    ``"hold"`` (input units)."""
+    if u >= u_max - tol:
+        return "bang+"
+    if u <= u_min + tol:
+        return "bang-"
+    return "hold"
 
 
 class TrajectoryState(NamedTuple):
@@ -30,20 +47,23 @@ class TrajectoryState(NamedTuple):
 
 class Phase(NamedTuple):
     """One constant-input phase of a manoeuvre (an immutable record); the phase record of every
-    trajectory of the suite (closed form, the paper's construction, numeric optima).
+    yaw trajectory of the suite (closed form, the paper's construction, numeric optima, a
+    fitted log).
 
-    ``kind`` is ``"accelerate"`` for the bang phase before the switch (or the cruise),
-    ``"cruise"`` for the constant-rate phase of a rate-limited plan (holding torque),
-    ``"brake"`` for the bang phase after it, and ``"recover"`` for the full torque against the
-    rate of a start beyond the rate limit (``docs/structure.md``) when it is a phase of its own.
-    Each phase is a maximal interval of constant input: consecutive phases differ in torque.
-    Times in s from the start of the manoeuvre, headings in rad, rates in rad/s, torque in N m
-    (or the model's input units).
+    ``kind`` is one of :data:`PHASE_KINDS`, the one vocabulary of the suite (``docs/api.md``):
+    ``"bang+"`` / ``"bang-"`` for the input at its upper / lower bound, ``"hold"`` for a
+    constant input strictly inside the bounds (the cruise's holding torque, a logged input held
+    between samples). ``role`` is the phase's part in the closed form's skeleton
+    (``docs/structure.md``) where it is known: ``"recover"`` (full torque against a start rate
+    beyond the rate limit), ``"accelerate"``, ``"cruise"`` (at the rate limit) or ``"brake"``;
+    ``""`` otherwise (a collocation estimate, a log). Each phase is a maximal interval of
+    constant input: consecutive phases differ in input. Times in s from the start of the
+    manoeuvre, headings in rad, rates in rad/s, torque in N m (or the model's input units).
 
     Attributes
     ----------
     kind : str
-        ``"recover"``, ``"accelerate"``, ``"cruise"`` or ``"brake"``.
+        ``"bang+"``, ``"bang-"`` or ``"hold"`` (:data:`PHASE_KINDS`).
     t_start : float
         Start (s, from the start of the manoeuvre).
     duration : float
@@ -54,6 +74,8 @@ class Phase(NamedTuple):
         Yaw rate at the start and the end (rad/s).
     psi_start, psi_end : float
         Heading at the start and the end (rad).
+    role : str
+        ``"recover"``, ``"accelerate"``, ``"cruise"``, ``"brake"`` or ``""``.
 
     ``duration`` is stored exactly as computed, not as a difference of absolute times: a brake
     of 1e-13 s at the end of a 1e6 s move keeps all its digits (``t_end`` is derived).
@@ -67,6 +89,7 @@ class Phase(NamedTuple):
     r_end: float
     psi_start: float
     psi_end: float
+    role: str = ""
 
     @property
     def t_end(self) -> float:
@@ -179,7 +202,7 @@ class Trajectory:
     @property
     def cruises(self) -> bool:
         """True when the plan has a cruise phase at the rate limit."""
-        return any(p.kind == "cruise" for p in self.phases)
+        return any(p.role == "cruise" for p in self.phases)
 
     def at(self, t: float | np.ndarray) -> TrajectoryState:
         """State at time(s) ``t`` (s from the start), vectorised over numpy arrays.

@@ -10,8 +10,10 @@ degree in scaled time, graded to the guess (:func:`graded_mesh`); a cruise at th
 durations. With the torque fixed, the only error left is the collocation's. See
 ``docs/numeric.md``, "Multiphase".
 
-A *structure* is a tuple of subphase codes: ``"max+"``, ``"max-"``, ``"min+"``, ``"min-"``
-(torque ``u_max`` or ``u_min``, rate sign), ``"cruise+"``, ``"cruise-"``. It comes from
+A *structure* here is the NLP's arc sequence, a tuple of subphase codes: ``"max+"``,
+``"max-"``, ``"min+"``, ``"min-"`` (torque ``u_max`` or ``u_min``, rate sign), ``"cruise+"``,
+``"cruise-"`` (a result keeps it in ``info["subphases"]``; the result's ``structure`` is its
+phases' kinds, ``docs/api.md``). It comes from
 :func:`tot_closedform.plan` when available (:func:`structure_from_plan`), else every candidate
 of :func:`candidate_structures` is solved and the fastest verified one kept.
 """
@@ -419,7 +421,7 @@ def structure_from_plan(traj: Any, model: YawModel) -> Structure:
     with each bang arc whose rate changes sign split at ``r = 0``."""
     codes: list[str] = []
     for ph in traj.phases:
-        if ph.kind == "cruise":
+        if ph.kind == "hold":  # the cruise at the rate limit
             codes.append("cruise+" if ph.r_start > 0 else "cruise-")
             continue
         kind = "max" if abs(ph.u - model.u_max) <= abs(ph.u - model.u_min) else "min"

@@ -69,7 +69,8 @@ class ManoeuvreResult:
     defect_tol : float
         The relative tolerance :attr:`defect` was held to.
     structure : tuple of str
-        The phase sequence solved.
+        The kinds of the phases, ``tuple(p.kind for p in phases)`` (``docs/api.md``: the one
+        phase vocabulary; the multiphase NLP's own arc codes are in ``info["subphases"]``).
     info : dict
         Extra details (candidates tried, solver statistics, scales, the exact bound).
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from tot_closedform.errors import InvalidParameterError
 from tot_closedform.model import YawModel
-from tot_closedform.trajectory import Phase, TrajectoryState
+from tot_closedform.trajectory import Phase, TrajectoryState, phase_kind
 
 from ._common import BoundaryConditions, get_plan, validate_request
 from .collocation import CollocationNLP
@@ -406,6 +406,8 @@ class MinTimeSolver:
         info = dict(info)
         info.update({k: raw[k] for k in ("durations", "torques", "interval_torque",
                                          "ipopt_time_s", "meshes") if k in raw})
+        if self.method == "multiphase":  # the NLP's arcs, split at r = 0 (max+, cruise-, ...)
+            info["subphases"] = tuple(raw["structure"])
         info.update(ipopt_status=verdict["ipopt_status"], scale=ver.scale,
                     defect_components=ver.components, plan_duration=req.bound,
                     relative_to_plan=verdict["relative_to_plan"],
@@ -420,7 +422,7 @@ class MinTimeSolver:
             iterations=iterations, build_time_s=build,
             solve_time_s=time.perf_counter() - t0 - build, method=self.method,
             defect=float(ver.defect), defect_tol=self.defect_tol,
-            structure=tuple(raw["structure"]), info=info, model=model, psi0=req.psi0,
+            structure=tuple(p.kind for p in phases), info=info, model=model, psi0=req.psi0,
             psi3=req.psi3, r0=bc.r0, r3=bc.r3, control=control, _knots=ks,
             _scale=(ver.scale.heading, ver.scale.rate), _held=ver.held)
 
@@ -428,30 +430,32 @@ class MinTimeSolver:
     def _multiphase_phases(raw: dict[str, Any], ks: np.ndarray, req: _Request
                            ) -> tuple[Phase, ...]:
         """Phases of a multiphase solution: the solved arcs, a sign split at ``r = 0`` merged
-        back into its arc; durations are the solved duration variables (summed over a split)."""
+        back into its arc; durations are the solved duration variables (summed over a split).
+        The roles are plan()'s when the kinds are its kinds (the same arcs), else ``""``."""
         durations = np.asarray(raw["durations"], dtype=float)
         torques = np.asarray(raw["torques"], dtype=float)
         starts = np.append(0.0, np.cumsum(durations))
         out = []
-        for i, (kind, subs) in enumerate(raw["phase_groups"]):
-            if kind == "cru":
-                name = "cruise"
-            else:
-                name = "accelerate" if i == 0 else "brake"
+        m = req.model
+        for _, subs in raw["phase_groups"]:
             j0, j1 = subs[0], subs[-1]
-            out.append(Phase(kind=name, t_start=float(starts[j0]),
+            out.append(Phase(kind=phase_kind(float(torques[j0]), m.u_min, m.u_max),
+                             t_start=float(starts[j0]),
                              duration=float(np.sum(durations[j0:j1 + 1])),
                              u=float(torques[j0]), r_start=float(ks[j0, 1]),
                              r_end=float(ks[j1 + 1, 1]), psi_start=req.psi0 + float(ks[j0, 0]),
                              psi_end=req.psi0 + float(ks[j1 + 1, 0])))
+        exact = req.exact.phases if req.exact is not None else ()
+        if [p.kind for p in exact] == [p.kind for p in out]:
+            out = [p._replace(role=e.role) for p, e in zip(out, exact, strict=True)]
         return tuple(out)
 
     @staticmethod
     def _collocation_phases(raw: dict[str, Any], ks: np.ndarray, ver: Verification,
                             req: _Request) -> tuple[Phase, ...]:
-        """Estimated phases of a collocation solution, split at the estimated switch times:
-        first ``"accelerate"``, last ``"brake"``, any between ``"cruise"``; the torque of a
-        phase is the median of its intervals' torques."""
+        """Estimated phases of a collocation solution, split at the estimated switch times;
+        the torque of a phase is the median of its intervals' torques, its kind ``"bang+"`` /
+        ``"bang-"`` within 1e-6 of the torque range of a bound, else ``"hold"``."""
         T = float(raw["duration"])
         sw = [s for s in raw["switch_times"] if 0.0 < s < T]
         edges = np.array([0.0, *sw, T])
@@ -466,12 +470,13 @@ class MinTimeSolver:
         u_iv = np.asarray(raw["interval_torque"], dtype=float)
         mids = control.edges[:-1] + 0.5 * control.durations
         n = len(edges) - 1
+        m = req.model
         out = []
         for j in range(n):
             sel = (mids >= edges[j]) & (mids < edges[j + 1])
             u = float(np.median(u_iv[sel])) if np.any(sel) else float(
                 u_iv[min(int(np.searchsorted(mids, edges[j])), u_iv.size - 1)])
-            kind = "accelerate" if j == 0 else ("brake" if j == n - 1 else "cruise")
+            kind = phase_kind(u, m.u_min, m.u_max, tol=1e-6 * (m.u_max - m.u_min))
             out.append(Phase(kind=kind, t_start=float(edges[j]),
                              duration=float(edges[j + 1] - edges[j]), u=u,
                              r_start=float(r_b[j]), r_end=float(r_b[j + 1]),

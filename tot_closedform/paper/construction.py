@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InvalidParameterError, ShortMoveError, check_finite, check_times
 from ..model import YawModel
-from ..trajectory import Phase, TrajectoryState
+from ..trajectory import Phase, TrajectoryState, phase_kind
 from .equations import (
     Array,
     _need_a,
@@ -77,7 +77,9 @@ class PaperTrajectory:
         acceleration and the end of the cruise (one of them is absent when ``r0`` or ``r3``
         equals ``r1``, the acceleration or the braking then has zero duration).
     phases : tuple of Phase
-        ``accelerate``, ``cruise``, ``brake`` (the phases of non-zero duration), each with its
+        The acceleration, the cruise and the braking (the phases of non-zero duration; kinds
+        ``"bang+"``, ``"hold"``, ``"bang-"`` for a positive move, roles ``"accelerate"``,
+        ``"cruise"``, ``"brake"``; ``docs/api.md``), each with its
         duration stored exactly: the acceleration's from eq. 23-24 (``t1* - t0``), the
         cruise's from eq. 32 (``(psi3 - psi1* - dpsi3*)/r1*``), the braking's from eq. 33's
         last term (or its atan form).
@@ -146,7 +148,7 @@ class PaperTrajectory:
         m, d = self.model, self.domain
         tt = check_times(t)
         psi, r, rd, u = (np.empty_like(tt) for _ in range(4))
-        cruise = next(p for p in self.phases if p.kind == "cruise")  # a long move has one
+        cruise = next(p for p in self.phases if p.role == "cruise")  # a long move has one
         t1, t2 = cruise.t_start, cruise.t_end  # relative start and end of the cruise (s)
         pieces = (
             (tt < 0.0, None),
@@ -254,12 +256,13 @@ def paper_trajectory(model: YawModel, psi0: float, psi3: float, r0: float = 0.0,
     u_cru = u_cruise(model, r1s)
     phases = []
     t = 0.0
-    for kind, dur, u, rs, re, ps, pe in (
+    for role, dur, u, rs, re, ps, pe in (
             ("accelerate", dur_acc, u_acc, r0, r1s, psi0, p1),
             ("cruise", dur_cru, u_cru, r1s, r1s, p1, psi2),
             ("brake", dur_brk, u_brk, r1s, r3, psi2, psi2 + d3)):
         if dur > 0.0:
-            phases.append(Phase(kind, t, dur, u, rs, re, ps, pe))
+            phases.append(Phase(phase_kind(u, model.u_min, model.u_max), t, dur, u, rs, re, ps,
+                                pe, role))
             t += dur
     D = delta2(model) if domain == 1 else delta4(model)
     return PaperTrajectory(
