@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from tot_closedform.actuator import Actuator
-from tot_closedform.errors import InvalidParameterError
+from tot_closedform.errors import DivergenceError, InvalidParameterError
 from tot_closedform.model import YawModel
 
 from .plant import Plant
@@ -309,10 +309,17 @@ class PlantIntegrator:
 
     def advance(self, t0: float, x: Any, u: float, h: float) -> np.ndarray:
         """The state after ``h`` seconds (``> 0``) from ``x`` at time ``t0`` (s) under the
-        input ``u`` (the plant's input units) given at ``t0``."""
+        input ``u`` (the plant's input units) given at ``t0``.
+
+        Raises
+        ------
+        DivergenceError
+            The state became non-finite, or CVODES gave up on the interval (a state that
+            diverges, as :func:`tot_vehicle.simulate` reports it).
+        """
         t0, u, h = float(t0), float(u), float(h)
         if self.delay == 0.0:
-            return self._stepper.advance(t0, x, u, h)
+            return self._step(t0, x, u, h)
         if self._held is None:
             self._held = initial_command(self.plant, np.asarray(x, dtype=float))
         self._given.append((t0 + self.delay, u))
@@ -323,9 +330,20 @@ class PlantIntegrator:
                 self._held = self._given.pop(0)[1]
             t_next = min(t1, self._given[0][0]) if self._given else t1
             if t_next - t > 1e-12 * max(1.0, abs(t)):
-                xx = self._stepper.advance(t, xx, self._held, t_next - t)
+                xx = self._step(t, xx, self._held, t_next - t)
             t = t_next
         return xx
+
+    def _step(self, t0: float, x: Any, u: float, h: float) -> np.ndarray:
+        try:
+            xn = self._stepper.advance(t0, x, u, h)
+        except RuntimeError as exc:
+            raise DivergenceError(f"the integration failed on [{t0:.6g}, {t0 + h:.6g}] s "
+                                  "(CVODES gave up: the plant's state diverges or is too "
+                                  f"stiff): {str(exc).strip().splitlines()[-1]}") from None
+        if not np.all(np.isfinite(xn)):
+            raise DivergenceError(f"the plant's state is not finite at t = {t0 + h:.6g} s")
+        return xn
 
 
 def _as_plant(plant: Any) -> Any:

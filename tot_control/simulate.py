@@ -30,6 +30,7 @@ from tot_closedform.errors import (
     InvalidParameterError,
     check_finite,
     check_positive,
+    check_times,
 )
 from tot_closedform.trajectory import TrajectoryState
 
@@ -102,8 +103,16 @@ class HeadingCommand:
     phases: tuple[Any, ...] = ()
 
     def at(self, t: Any) -> TrajectoryState:
-        """``(psi, r, rdot, u)`` at time(s) ``t`` (s from the command), vectorised."""
-        t = np.asarray(t, dtype=float)
+        """``(psi, r, rdot, u)`` at time(s) ``t`` (s from the command), vectorised: the
+        boundary states of a manoeuvre of zero duration, held as every manoeuvre result holds
+        them (``docs/api.md``).
+
+        Raises
+        ------
+        InvalidParameterError
+            A NaN or infinite time.
+        """
+        t = check_times(t)
         z = np.zeros_like(t)
         return TrajectoryState(np.where(t < 0.0, self.psi0, self.target), z, z, z)
 
@@ -371,7 +380,7 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
         Bad settings (non-positive ``dt``, a ``controller_dt`` that is not a multiple of it, a
         plant that does not implement the protocol, ...).
     DivergenceError
-        The plant's state became non-finite.
+        The plant's state became non-finite (or CVODES gave up on it).
     """
     plant = _as_plant(plant)
     _warn_if_slower(plant, controller)
@@ -505,7 +514,12 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
             tin[0] = t_l[i]
             if nw:
                 win[:] = Wf[i * nw:(i + mm) * nw]
-            ev()
+            try:
+                ev()
+            except RuntimeError as exc:  # CVODES gave up (a diverging state)
+                raise DivergenceError(f"the simulation diverged after t = {t_l[i]:.4g} s "
+                                      "(the integrator failed: "
+                                      f"{str(exc).strip().splitlines()[-1]})") from None
             Xf[(i + 1) * nx:(i + 1 + mm) * nx] = xout
             xin[:] = xout[-nx:]
         if k % 64 == 63:  # a non-finite state propagates: checking now and then suffices

@@ -16,16 +16,11 @@ import numpy as np
 
 from tot_closedform.errors import InvalidParameterError
 from tot_closedform.model import YawModel
-from tot_closedform.trajectory import Phase, TrajectoryState
+from tot_closedform.trajectory import Phase, TrajectoryState, phase_kind
 
-from ._common import (
-    BoundaryConditions,
-    get_plan,
-    merge_ipopt_options,
-    validate_ipopt_options,
-    validate_request,
-)
+from ._common import BoundaryConditions, get_plan, validate_request
 from .collocation import CollocationNLP
+from .ipopt import merge_ipopt_options, validate_ipopt_options
 from .multiphase import (
     MultiphaseNLP,
     candidate_structures,
@@ -64,6 +59,9 @@ _STALLED = ("Search_Direction_Becomes_Too_Small",)
 DOUBLE_PRECISION_DUAL_TOL = 1e-6
 
 _REST_STRUCTURES = (("max+", "min+"), ("min-", "max-"))
+#: A plan-guided multiphase solve that converges but fails its verification is repeated on
+#: meshes with these multiples of the intervals per arc (``docs/numeric.md``, "Multiphase").
+_REFINE = (2, 4)
 #: Without the closed form each candidate is solved on a uniform mesh, then re-solved on
 #: meshes graded from its own solution (at most this many times).
 _SEARCH_REGRADES = 6
@@ -136,7 +134,7 @@ class MinTimeSolver:
     scheme : {"radau", "legendre"}
         Collocation points.
     ipopt_options : dict, optional
-        Overrides of the Ipopt options (:data:`tot_numeric._common.IPOPT_DEFAULTS`); checked
+        Overrides of the Ipopt options (:data:`tot_numeric.ipopt.IPOPT_DEFAULTS`); checked
         here, before anything is built.
     defect_tol : float, optional
         Relative tolerance (dimensionless, in ``(0, 1)``) of the re-integration defect for
@@ -208,15 +206,20 @@ class MinTimeSolver:
                 f"degree={self.degree}, scheme={self.scheme!r}, built={len(self._nlps)})")
 
     # ------------------------------------------------------------------ NLP cache
-    def _nlp(self, key: Any) -> tuple[Any, float]:
+    def _nlp(self, key: Any, intervals: int | None = None) -> tuple[Any, float]:
         """The NLP for a structure (multiphase) or slew flag (collocation), and the build time
-        spent now (0 if cached)."""
+        spent now (0 if cached); multiphase ``intervals`` other than the solver's: a refined
+        mesh (:data:`_REFINE`)."""
+        if intervals is not None and intervals != self.intervals:
+            key = (key, intervals)
+        else:
+            intervals = self.intervals
         nlp = self._nlps.get(key)
         if nlp is not None:
             return nlp, 0.0
         if self.method == "multiphase":
-            nlp = MultiphaseNLP(key, self.intervals, self.degree, self.scheme,
-                                self.ipopt_options)
+            nlp = MultiphaseNLP(key if intervals == self.intervals else key[0], intervals,
+                                self.degree, self.scheme, self.ipopt_options)
         else:
             nlp = CollocationNLP(self.intervals, self.degree, self.scheme, bool(key),
                                  self.ipopt_options, self.smooth_eps)
@@ -321,7 +324,7 @@ class MinTimeSolver:
             return raw["assessment"]
         bc = req.bc
         ver: Verification = verify(req.model, bc.psi3, bc.r0, bc.r3, bc.r_max, raw["control"],
-                                   raw["psi"], raw["r"])
+                                   raw["psi"], raw["r"], hold_tol=self.defect_tol)
         T = float(raw["duration"])
         status = str(raw["status"])
         tol = self.defect_tol
@@ -334,7 +337,11 @@ class MinTimeSolver:
                       f"{sc.rate:.3g} rad/s")
         defect_txt += (f", final torque {comp['torque']:.2e} N m" if "torque" in comp else "")
         defect_txt += (f", rate limit exceeded by {comp['rate_limit']:.2e} rad/s"
-                       if comp.get("rate_limit") else "") + ")"
+                       if comp.get("rate_limit") else "")
+        if "hold" in comp:  # a cruise at an unstable rate limit, held (docs/numeric.md)
+            defect_txt += (f", the cruise at the rate limit held (an unstable equilibrium of "
+                           f"this vehicle) to {comp['hold']:.2e} of an exact hold")
+        defect_txt += ")"
         if ver.note:
             defect_txt = f"re-integration failed: {ver.note}"
         bound = req.bound
@@ -399,6 +406,8 @@ class MinTimeSolver:
         info = dict(info)
         info.update({k: raw[k] for k in ("durations", "torques", "interval_torque",
                                          "ipopt_time_s", "meshes") if k in raw})
+        if self.method == "multiphase":  # the NLP's arcs, split at r = 0 (max+, cruise-, ...)
+            info["subphases"] = tuple(raw["structure"])
         info.update(ipopt_status=verdict["ipopt_status"], scale=ver.scale,
                     defect_components=ver.components, plan_duration=req.bound,
                     relative_to_plan=verdict["relative_to_plan"],
@@ -413,45 +422,47 @@ class MinTimeSolver:
             iterations=iterations, build_time_s=build,
             solve_time_s=time.perf_counter() - t0 - build, method=self.method,
             defect=float(ver.defect), defect_tol=self.defect_tol,
-            structure=tuple(raw["structure"]), info=info, model=model, psi0=req.psi0,
+            structure=tuple(p.kind for p in phases), info=info, model=model, psi0=req.psi0,
             psi3=req.psi3, r0=bc.r0, r3=bc.r3, control=control, _knots=ks,
-            _scale=(ver.scale.heading, ver.scale.rate))
+            _scale=(ver.scale.heading, ver.scale.rate), _held=ver.held)
 
     @staticmethod
     def _multiphase_phases(raw: dict[str, Any], ks: np.ndarray, req: _Request
                            ) -> tuple[Phase, ...]:
         """Phases of a multiphase solution: the solved arcs, a sign split at ``r = 0`` merged
-        back into its arc; durations are the solved duration variables (summed over a split)."""
+        back into its arc; durations are the solved duration variables (summed over a split).
+        The roles are plan()'s when the kinds are its kinds (the same arcs), else ``""``."""
         durations = np.asarray(raw["durations"], dtype=float)
         torques = np.asarray(raw["torques"], dtype=float)
         starts = np.append(0.0, np.cumsum(durations))
         out = []
-        for i, (kind, subs) in enumerate(raw["phase_groups"]):
-            if kind == "cru":
-                name = "cruise"
-            else:
-                name = "accelerate" if i == 0 else "brake"
+        m = req.model
+        for _, subs in raw["phase_groups"]:
             j0, j1 = subs[0], subs[-1]
-            out.append(Phase(kind=name, t_start=float(starts[j0]),
+            out.append(Phase(kind=phase_kind(float(torques[j0]), m.u_min, m.u_max),
+                             t_start=float(starts[j0]),
                              duration=float(np.sum(durations[j0:j1 + 1])),
                              u=float(torques[j0]), r_start=float(ks[j0, 1]),
                              r_end=float(ks[j1 + 1, 1]), psi_start=req.psi0 + float(ks[j0, 0]),
                              psi_end=req.psi0 + float(ks[j1 + 1, 0])))
+        exact = req.exact.phases if req.exact is not None else ()
+        if [p.kind for p in exact] == [p.kind for p in out]:
+            out = [p._replace(role=e.role) for p, e in zip(out, exact, strict=True)]
         return tuple(out)
 
     @staticmethod
     def _collocation_phases(raw: dict[str, Any], ks: np.ndarray, ver: Verification,
                             req: _Request) -> tuple[Phase, ...]:
-        """Estimated phases of a collocation solution, split at the estimated switch times:
-        first ``"accelerate"``, last ``"brake"``, any between ``"cruise"``; the torque of a
-        phase is the median of its intervals' torques."""
+        """Estimated phases of a collocation solution, split at the estimated switch times;
+        the torque of a phase is the median of its intervals' torques, its kind ``"bang+"`` /
+        ``"bang-"`` within 1e-6 of the torque range of a bound, else ``"hold"``."""
         T = float(raw["duration"])
         sw = [s for s in raw["switch_times"] if 0.0 < s < T]
         edges = np.array([0.0, *sw, T])
         control: ControlHistory = raw["control"]
         inner = np.array(sw)
         if inner.size:
-            dp, rr, _ = dense_states(req.model, control, ks, ver.scale, inner)
+            dp, rr, _ = dense_states(req.model, control, ks, ver.scale, inner, ver.held)
         else:
             dp = rr = np.zeros(0)
         psi_b = np.concatenate([[ks[0, 0]], dp, [ks[-1, 0]]])
@@ -459,12 +470,13 @@ class MinTimeSolver:
         u_iv = np.asarray(raw["interval_torque"], dtype=float)
         mids = control.edges[:-1] + 0.5 * control.durations
         n = len(edges) - 1
+        m = req.model
         out = []
         for j in range(n):
             sel = (mids >= edges[j]) & (mids < edges[j + 1])
             u = float(np.median(u_iv[sel])) if np.any(sel) else float(
                 u_iv[min(int(np.searchsorted(mids, edges[j])), u_iv.size - 1)])
-            kind = "accelerate" if j == 0 else ("brake" if j == n - 1 else "cruise")
+            kind = phase_kind(u, m.u_min, m.u_max, tol=1e-6 * (m.u_max - m.u_min))
             out.append(Phase(kind=kind, t_start=float(edges[j]),
                              duration=float(edges[j + 1] - edges[j]), u=u,
                              r_start=float(r_b[j]), r_end=float(r_b[j + 1]),
@@ -497,6 +509,20 @@ class MinTimeSolver:
                     return self._finish(raw, req, build, t0, iterations,
                                         {"guess": plan_note, "candidates": tried})
                 first = raw
+                # converged but not verified: the same structure and guess on finer meshes
+                # (arcs with two time scales, e.g. a brake through the slow rates of an
+                # anti-damped vehicle; docs/numeric.md, "Multiphase")
+                for factor in _REFINE if self._usable(raw) else ():
+                    K = factor * self.intervals
+                    nlp, b = self._nlp(structure, K)
+                    raw = nlp.solve(model, bc, guess, warm=True)
+                    build += b + raw["build_time_s"]
+                    iterations += raw["iterations"]
+                    tried.append(self._summary(raw, req) | {"intervals": K})
+                    if self._good(raw, req):
+                        return self._finish(raw, req, build, t0, iterations,
+                                            {"guess": plan_note, "candidates": tried,
+                                             "intervals": K})
         best: dict[str, Any] | None = None
         searched: list[dict[str, Any]] = []
         for structure in candidate_structures(model, bc):
@@ -522,6 +548,22 @@ class MinTimeSolver:
                 best = raw
         info = {"guess": plan_note + ("; searched" if traj is not None else ""),
                 "candidates": tried}
+        if best is None:  # the converged candidates, fastest first, on finer meshes
+            for raw0 in sorted((r for r in searched if self._usable(r)),
+                               key=lambda r: r["duration"]):
+                for factor in _REFINE:
+                    K = factor * self.intervals
+                    nlp, b = self._nlp(tuple(raw0["structure"]), K)
+                    raw = nlp.solve(model, bc, _guess_from_raw(raw0))
+                    build += b + raw["build_time_s"]
+                    iterations += raw["iterations"]
+                    tried.append(self._summary(raw, req) | {"intervals": K})
+                    if self._good(raw, req):
+                        return self._finish(raw, req, build, t0, iterations,
+                                            info | {"intervals": K})
+                    if not self._usable(raw):
+                        break
+                    raw0 = raw
         if best is None:  # report the failure closest to a success
             pool = [first] if first is not None else []
             pool += [r for r in searched if self._usable(r)] or searched
