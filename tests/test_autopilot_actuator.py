@@ -214,13 +214,14 @@ def test_braking_curve_of_an_anti_damped_model(A, B, C):
 
 
 # ------------------------------------------------------------------ the closed loop, exact
-def _optimum(T, R, psi3):
+def _optimum(T, R, psi3, model=None):
     """The minimum time of the exact model and its actuator at rest to rest (the input back to
     0), a reference written independently of the law: commands u_max for t1, then u_min until
     the state meets the release curve (from which u_max brings the input back to 0 exactly when
     the rate is: integrated backwards from rest by DOP853), then the release; t1 by brentq on
     the final heading."""
-    a, b, alpha = M1.a, M1.b, M1.alpha
+    mdl = M1 if model is None else model
+    a, b, alpha = mdl.a, mdl.b, mdl.alpha
 
     def fwd(y, w):
         return [a * w[0] * abs(w[0]) + b * w[0] + y / alpha, w[0]]
@@ -256,22 +257,32 @@ def _optimum(T, R, psi3):
     return end(t1)[1]
 
 
-@pytest.mark.parametrize("name", sorted(ACTUATORS))
+# the same vehicle anti-damped at small rates (b = +0.8 1/s, the released fit of REMUS)
+M1U = YawModel.from_coefficients(-4.5, 0.8, 0.95, 13.6 * DEG, -13.6 * DEG, name="anti-damped")
+
+
+@pytest.mark.parametrize("name,model", [(n, M1) for n in sorted(ACTUATORS)]
+                         + [("lag 0.3 s, 10 deg/s", M1U), ("lag 0.1 s, 30 deg/s", M1U)],
+                         ids=[*sorted(ACTUATORS), "anti-damped, lag 0.3 s, 10 deg/s",
+                              "anti-damped, lag 0.1 s, 30 deg/s"])
 @pytest.mark.parametrize("deg", [45, 90])
-def test_settles_near_the_actuator_aware_minimum_time_on_the_exact_model(name, deg):
+def test_settles_near_the_actuator_aware_minimum_time_on_the_exact_model(name, model, deg):
     T, R = ACTUATORS[name]
     act = Actuator(time_constant=T, rate_limit=None if math.isinf(R) else R)
     psi3 = deg * DEG
-    Tstar = _optimum(T, R, psi3)
-    ap = TimeOptimalAutopilot(M1.with_actuator(act), sample_time=TS)
-    res = simulate(Plant(M1, actuator=act), ap, psi3, Tstar + 10.0, dt=TS / 10,
+    Tstar = _optimum(T, R, psi3, model)
+    ap = TimeOptimalAutopilot(model.with_actuator(act), sample_time=TS)
+    res = simulate(Plant(model, actuator=act), ap, psi3, Tstar + 10.0, dt=TS / 10,
                    controller_dt=TS)
     ts = _settling(res.t, res.psi, res.r, psi3)
-    assert Tstar < ts < 1.10 * Tstar  # measured 1.016-1.064
+    assert Tstar < ts < 1.10 * Tstar  # measured 1.016-1.064 (anti-damped: see the output)
     assert res.metrics.overshoot < 0.01 * DEG
     hold = res.t > ts
     y = res.x[hold, 2]
-    assert np.sum(np.abs(np.diff(y))) <= 1.05 * abs(y[0]) + 1e-6  # it settles, no cycle
+    # it settles, no cycle (monotone for the damped model; the anti-damped one goes once past
+    # zero to stop the drift it starts: measured 1.4 x the input at settling)
+    assert np.sum(np.abs(np.diff(y))) <= (1.05 if model.b <= 0.0 else 2.0) * abs(y[0]) + 1e-6
+    assert abs(y[-1]) < 1e-6
 
 
 def test_a_declared_dead_time_is_bridged_by_prediction():

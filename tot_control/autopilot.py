@@ -332,8 +332,11 @@ class TimeOptimalAutopilot:
         if act.ideal:
             return u, u, err
         k = 0 if d >= 0.0 else 1
-        if abs(d) > des.curves[k].d_l:
-            m = self.model
+        m = self.model
+        outside = abs(d) > des.curves[k].d_l
+        # an anti-damped model is unstable near rest: there the switching input bounds the
+        # linear zone too (docs/autopilot.md, section 5)
+        if outside or m.b > 0.0:
             sg = 1.0 if d >= 0.0 else -1.0
             # the state one sample ahead under the input held: the decision acts for a sample
             acc = m.a * r * abs(r) + m.b * r + y / m.alpha
@@ -341,7 +344,7 @@ class TimeOptimalAutopilot:
             d1 = d - h * (r + 0.5 * h * acc)
             if sg * d1 > 0.0:
                 u_sw = self.switching_input(d1, r1)
-                u_rel = self.release_input(d1, r1)
+                u_rel = self.release_input(d1, r1) if outside else -sg * math.inf
                 if sg > 0.0:
                     u = max(u_rel, min(u, u_sw))
                 else:
@@ -363,23 +366,32 @@ class TimeOptimalAutopilot:
                  ) -> tuple[float, float, float, float, tuple[tuple[float, float], ...]]:
         """The model and its actuator from ``t0`` to ``t1`` (s): heading, rate, applied input,
         the actuator target in force and the commands still pending at ``t1``. RK4 steps of at
-        most a sample period (and a quarter of the lag), the input exact on each step."""
+        most a sample period (and a quarter of the lag), the input exact on each step; beyond
+        :data:`_PREDICTION_HORIZON` samples the heading and rate wait and the input settles on
+        the last target."""
+        span = t1 - t0
+        span_max = _PREDICTION_HORIZON * self.design.sample_time
+        # commands by their time from t0 (relative: a time stamp of any size keeps its steps)
+        rel = [(ta - t0, c) for ta, c in pending]
+        psi, r, y, u, left = self._integrate(psi, r, y, u, rel, min(span, span_max))
+        if span > span_max:
+            while left and left[0][0] <= span:
+                u = left.pop(0)[1]
+            y = self.design.input.response(y, u, span - span_max)
+        return psi, r, y, u, tuple((ta + t0, c) for ta, c in left)
+
+    def _integrate(self, psi: float, r: float, y: float, u: float,
+                   pend: list[tuple[float, float]], span: float
+                   ) -> tuple[float, float, float, float, list[tuple[float, float]]]:
+        """:meth:`_advance` over ``span`` s, the pending commands' times relative."""
         des = self.design
         m = self.model
         act = des.input
-        span_max = _PREDICTION_HORIZON * des.sample_time
-        if t1 - t0 > span_max:  # beyond the horizon the estimate waits; the input settles
-            psi, r, y, u, rest = self._advance(psi, r, y, u, pending, t0, t0 + span_max)
-            left = list(rest)
-            while left and left[0][0] <= t1:
-                u = left.pop(0)[1]
-            return psi, r, act.response(y, u, t1 - t0 - span_max), u, tuple(left)
         hmax = des.sample_time if act.T == 0.0 else min(des.sample_time, 0.25 * act.T)
-        t = t0
-        pend = list(pending)
-        while t < t1:
-            t_next = t1
-            if pend and pend[0][0] < t1:
+        t = 0.0
+        while t < span:
+            t_next = span
+            if pend and pend[0][0] < span:
                 t_next = max(pend[0][0], t)
             if t_next > t:
                 n = max(1, math.ceil((t_next - t) / hmax - 1e-9))
@@ -397,12 +409,12 @@ class TimeOptimalAutopilot:
                     pn = psi + h * (r + h * (k1 + k2 + k3) / 6.0)
                     rn = r + h * (k1 + 2.0 * (k2 + k3) + k4) / 6.0
                     if not (math.isfinite(rn) and math.isfinite(pn)):
-                        return psi, r, y, u, tuple(pend)
+                        return psi, r, y, u, pend
                     psi, r, y = pn, rn, y1
                 t = t_next
             while pend and pend[0][0] <= t:
                 u = pend.pop(0)[1]
-        return psi, r, y, u, tuple(pend)
+        return psi, r, y, u, pend
 
     # ------------------------------------------------------------------ the protocols
     def initial_state(self) -> AutopilotState:
@@ -561,12 +573,13 @@ def _resolve_actuator(ap: TimeOptimalAutopilot) -> Actuator | None:
 
 
 def _model_bandwidth(m: YawModel) -> float:
-    """``1/tau`` (1/s): the model's damping rate at its terminal rate, ``|b| + 2 |a| r_inf``
-    (the inverse time constant of its rate response, the largest terminal rate's)."""
+    """``1/tau`` (1/s): the model's damping rate at its larger terminal rate,
+    ``-(b + 2 a r_inf)`` (``|b| + 2 |a| r_inf`` for a damped model): the inverse time constant
+    of its rate response there."""
     r_inf = max(m.terminal_rate_max, -m.terminal_rate_min)
     if not math.isfinite(r_inf):
         return math.inf
-    return abs(m.b) + 2.0 * abs(m.a) * r_inf
+    return max(-(m.b + 2.0 * m.a * r_inf), 0.0)
 
 
 def _resolve(ap: TimeOptimalAutopilot) -> AutopilotDesign:

@@ -10,7 +10,7 @@
   back from the braking level to zero (derated) so that the rate reaches zero with it,
   tabulated once by integrating backwards from rest;
 * :class:`BrakingCurve`: one side of the PTOS rate reference: the braking arc (closed form,
-  :func:`tot_closedform._arcs.seg`), the release before rest, the linear zone near the target.
+  :func:`tot_closedform.arcs.seg`), the release before rest, the linear zone near the target.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import bisect
 import math
 from dataclasses import dataclass, field
 
-from tot_closedform._arcs import seg
+from tot_closedform.arcs import seg
 from tot_closedform.errors import InvalidParameterError
 
 __all__ = ["BrakingCurve", "InputDynamics", "Release", "transition_state"]
