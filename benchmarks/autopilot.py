@@ -20,13 +20,22 @@ Plants:
 - each coupled vehicle of :mod:`tot_vehicle` (rudder in; fin lag and rate limit if it has
   them), controlled with a yaw model fitted by ``tot_identify`` from one zig-zag log; ``T*``
   is the coupled minimum-time turn of ``tot_numeric.solve_min_time_turn`` (straight running at
-  the end).
+  the end);
+- each coupled vehicle behind a lagged, rate-limited fin with a flipped command sign
+  (:data:`FINS`; the autopilot only: the tracking controllers do not model an actuator), with
+  a model fitted from one command-only log and the actuator of
+  :func:`benchmarks.autopilot_matrix.identified_model` (the fit's own when it identifies one,
+  else the truth's lag and rate limit put in by hand: the row's model says which); ``T*`` the
+  actuator-aware coupled optimum.
 
-Measured: arrival time (the heading enters the band and stays until the end), its ratio to
-``T*``, the overshoot, the command's total variation per second in the hold (from the arrival,
-and after the disturbance window, to the end: 20 s or more) and the peak command. The
-acceptance checks (``docs/autopilot.md``) that apply to the plants run are evaluated with their
-numbers (one that cannot be evaluated, e.g. without a verified ``T*``, counts as failed).
+Measured: arrival time (the heading enters the band and stays until the end), the settling time
+(into 0.05 deg and 0.05 deg/s, both kept to the end), their ratios to ``T*`` (the optimum that
+ends exactly at rest), the overshoot, the total variation per second in the hold (from the
+arrival, and after the disturbance window, to the end: 20 s or more) of the command and of the
+rudder acting, and the peak command. The acceptance checks (``docs/autopilot.md``) that apply
+to the plants run are evaluated with their numbers (one that cannot be evaluated, e.g. without
+a verified ``T*``, counts as failed); the coupled checks use the settling ratio.
+``--matrix`` runs issue 17's actuator matrix instead (:func:`execute_matrix`).
 :func:`execute` writes ``OUT/autopilot/``: ``autopilot.jsonl`` (each simulation as it
 finishes: what Ctrl-C keeps), ``autopilot.csv``, ``autopilot.json``, one figure per plant
 group, ``report.md``.
@@ -47,6 +56,7 @@ import numpy as np
 from tot_closedform.errors import DivergenceError
 
 from . import interrupt
+from .autopilot_matrix import SETTLE_BAND_DEG, settling_time
 from .commands.options import say
 from .engine import append_jsonl, progress_bar, start_jsonl
 from .report import (
@@ -66,6 +76,10 @@ CONTROLLERS = ("autopilot", "SMC plan", "ST-SMC plan", "SMC step")
 DEFAULT_TURNS = (10.0, 45.0, 90.0, 180.0)
 QUICK_TURNS = (45.0, 90.0)
 QUICK_COUPLED = ("remus100_prestero",)
+FINS = ((0.1, 30.0, -1), (0.3, 10.0, -1))
+"""The fins of the actuator row set: (lag s, rate limit deg/s, command sign)."""
+QUICK_FINS = ((0.3, 10.0, -1),)
+SETTLE_RATIO = 1.15  # the coupled checks: settling within this many T*
 HOLD = 20.0  # s simulated after the later of the plan's end and T*
 STEPS_PER_SAMPLE = 10  # RK4 steps of the plant per controller sample
 
@@ -88,6 +102,9 @@ class AutopilotRun:
         Controller sample period (s).
     band_deg : float
         Arrival band (deg).
+    fins : tuple of (float, float or None, int)
+        The fins of the actuator row set, each behind every coupled vehicle (lag s, rate
+        limit deg/s, command sign); empty: none.
     figures, progress : bool
     """
 
@@ -99,6 +116,7 @@ class AutopilotRun:
     band_deg: float = 0.5
     figures: bool = True
     progress: bool = True
+    fins: tuple[tuple[float, float | None, int], ...] = FINS
 
 
 @dataclass(frozen=True)
@@ -117,6 +135,9 @@ class Row:
     overshoot_deg: float
     hold_variation: float
     peak_command: float
+    settling_s: float
+    settling_ratio: float
+    hold_rudder_variation: float
     command_units: str
     sample_time_s: float
     plan_derating: float
@@ -139,7 +160,7 @@ class _Group:
     units: str  # "N m" or "deg" (a rudder model, shown in degrees)
     window_end: float = 0.0
     notes: list[str] = field(default_factory=list)
-    actuator: dict[str, float] = field(default_factory=dict)  # what the autopilot is told
+    controllers: tuple[str, ...] = CONTROLLERS
 
 
 # ------------------------------------------------------------------ the groups
@@ -204,40 +225,99 @@ def _identified_model(vehicle: Any, notes: list[str]) -> tuple[Any, str, float]:
     return m, src, float(res.input_sign)
 
 
-def _coupled_groups(vehicles: dict[str, Any]) -> list[_Group]:
-    from tot_control import UncertaintyBounds, VehiclePlant
+def _t_star_of(veh: Any, notes: list[str]) -> Callable[[str, float], tuple[float, str]]:
+    """The coupled optimum ending straight (with the vehicle's actuator; solved with the command
+    sign +1, which does not change it: benchmarks.autopilot_matrix.optimum), cached."""
     from tot_numeric import solve_min_time_turn
+
+    cache: dict[float, tuple[float, str]] = {}
+    act = veh.actuator
+    solve_veh = veh if act is None or act.sign > 0 else veh.replace(actuator=act.replace(sign=1))
+
+    def t_star(pname: str, psi3: float) -> tuple[float, str]:
+        if psi3 not in cache:
+            res = solve_min_time_turn(solve_veh, psi3, terminal="straight")
+            interrupt.checkpoint()  # Ipopt ran: an interrupt it swallowed stops here
+            if res.success:
+                what = "coupled optimum (straight" + (", actuator-aware)" if act is not None
+                                                      and act.has_state else ")")
+                cache[psi3] = (float(res.duration), what)
+            else:
+                notes.append(f"coupled T* for {math.degrees(psi3):.0f} deg not verified: "
+                             f"{res.message}")
+                cache[psi3] = (math.nan, "coupled optimum failed")
+        return cache[psi3]
+
+    return t_star
+
+
+def _coupled_groups(vehicles: dict[str, Any]) -> list[_Group]:
+    """The coupled vehicles as given: with an ideal fin, the rudder zig-zag fit and all four
+    controllers (the autopilot told the actuator is ideal); with a fin that has dynamics or a
+    sign, a fin group (:func:`_fin_group`)."""
+    from tot_control import UncertaintyBounds, VehiclePlant
 
     out = []
     for name, veh in vehicles.items():
+        act = veh.actuator
+        if act is not None and (act.has_state or act.sign != 1 or act.delay):
+            out.append(_fin_group(name, veh))
+            continue
         notes: list[str] = []
         model, src, per = _identified_model(veh, notes)
         plant = VehiclePlant(veh, input="rudder", rudder_per_input=per)
-        cache: dict[float, tuple[float, str]] = {}
-
-        def t_star(pname: str, psi3: float, veh: Any = veh,
-                   cache: dict[float, tuple[float, str]] = cache,
-                   notes: list[str] = notes) -> tuple[float, str]:
-            if psi3 not in cache:
-                res = solve_min_time_turn(veh, psi3, terminal="straight")
-                interrupt.checkpoint()  # Ipopt ran: an interrupt it swallowed stops here
-                if res.success:
-                    cache[psi3] = (float(res.duration), "coupled optimum (straight)")
-                else:
-                    notes.append(f"coupled T* for {math.degrees(psi3):.0f} deg not verified: "
-                                 f"{res.message}")
-                    cache[psi3] = (math.nan, "coupled optimum failed")
-            return cache[psi3]
-
         bounds = UncertaintyBounds.relative(model, alpha=0.2, a=0.5, b=0.5)
         c = model.u_max / model.alpha
-        act: dict[str, float] = {}
-        if veh.T_delta is not None:
-            act["actuator_lag"] = veh.T_delta
-        if veh.delta_rate_max is not None:
-            act["actuator_rate_limit"] = veh.delta_rate_max / abs(plant.rudder_per_input)
-        out.append(_Group(name, model, src, {name: plant}, t_star, bounds, None, 1.0,
-                          (0.2 * c, 1.0 * c), "deg", notes=notes, actuator=act))
+        out.append(_Group(name, model, src, {name: plant}, _t_star_of(veh, notes), bounds,
+                          None, 1.0, (0.2 * c, 1.0 * c), "deg", notes=notes))
+    return out
+
+
+def _fin_label(name: str, veh: Any) -> str:
+    act = veh.actuator
+    rate = ("no rate limit" if act.rate_limit is None
+            else f"{math.degrees(act.rate_limit):g} deg/s")
+    return f"{name} behind a {act.time_constant:g} s, {rate} fin, sign {act.sign:+d}"
+
+
+def _fin_group(name: str, veh: Any) -> _Group:
+    """A coupled vehicle behind its fin: the model fitted from one command-only log with the
+    seam's actuator (benchmarks.autopilot_matrix.identified_model), the autopilot only, the
+    plant taking the vehicle's own command."""
+    from tot_control import UncertaintyBounds, VehiclePlant
+
+    from .autopilot_matrix import identified_model
+
+    notes: list[str] = []
+    model, fit, source = identified_model(veh)
+    interrupt.checkpoint()  # Ipopt swallows Ctrl-C
+    label = _fin_label(name, veh)
+    src = ("a model identified from one command-only zig-zag log (tot_identify, 60 s at 50 Hz, "
+           f"noisy), its actuator: {source}")
+    if not fit.success:
+        notes.append("the fit is not a success by tot_identify's criteria, its model is used "
+                     f"as fitted: {fit.message}")
+    notes.append(f"identified a = {model.a:.4g} 1/rad, b = {model.b:.4g} 1/s, alpha = "
+                 f"{model.alpha:.4g} s^2, input sign {fit.input_sign:+d}; the autopilot's "
+                 f"actuator: {model.actuator.describe()} ({source})")
+    bounds = UncertaintyBounds.relative(model, alpha=0.2, a=0.5, b=0.5)
+    c = model.u_max / model.alpha
+    return _Group(label, model, src, {label: VehiclePlant(veh)}, _t_star_of(veh, notes),
+                  bounds, None, 1.0, (0.2 * c, 1.0 * c), "deg", notes=notes,
+                  controllers=("autopilot",))
+
+
+def _fin_groups(vehicles: dict[str, Any], fins: tuple[tuple[float, float | None, int], ...]
+                ) -> list[_Group]:
+    """The actuator row set: each coupled vehicle (its own actuator replaced) behind each fin."""
+    from tot_closedform import Actuator
+
+    out = []
+    for name, veh in vehicles.items():
+        for lag, rate, sign in fins:
+            act = Actuator(sign=sign, time_constant=lag,
+                           rate_limit=None if rate is None else math.radians(rate))
+            out.append(_fin_group(name, veh.replace(actuator=act)))
     return out
 
 
@@ -269,9 +349,9 @@ def _controller(kind: str, g: _Group, ref: Any, psi3: float, h: float) -> tuple[
     notes = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if kind == "autopilot":
+        if kind == "autopilot":  # the model's actuator (None: ideal, declared as such)
             c: Any = TimeOptimalAutopilot(m, sample_time=h, uncertainty=(
-                g.bounds if g.name == "paper" else None), **g.actuator)
+                g.bounds if g.name == "paper" else None), actuator=m.actuator)
         elif kind == "ST-SMC plan":
             K1, K2 = stsmc_gains(m, g.bounds, g.eta[1], ref)
             c = STSMC(m, g.lam, K1, K2)
@@ -310,18 +390,29 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
     except DivergenceError as exc:  # (a closed loop that blows up is a result: it fails)
         nan = math.nan
         return Row(**case, arrival_s=nan, ratio=nan, overshoot_deg=nan, hold_variation=nan,
-                   peak_command=nan,
+                   peak_command=nan, settling_s=nan, settling_ratio=nan,
+                   hold_rudder_variation=nan,
                    notes="; ".join(x for x in (notes, f"diverged: {exc}") if x)), None
     m = res.metrics
     arr = m.arrival_time
     start = max(arr if math.isfinite(arr) else ref.duration, g.window_end)
     sel = res.t >= start
     span = float(res.t[-1] - start)
-    tv = float(np.sum(np.abs(np.diff(res.u[sel]))) / span) if span > 0 else math.nan
+    # the rudder acting (the plant's state behind a fin), else the command
+    acting = (res.x[:, res.state_names.index("delta")] if "delta" in res.state_names
+              else res.u)
+
+    def variation(x: np.ndarray) -> float:
+        return float(np.sum(np.abs(np.diff(x[sel]))) / span) if span > 0 else math.nan
+
     scale = math.degrees(1.0) if g.units == "deg" else 1.0
-    row = Row(**case, arrival_s=arr, ratio=arr / T if math.isfinite(T) and T > 0 else math.nan,
-              overshoot_deg=math.degrees(m.overshoot), hold_variation=tv * scale,
-              peak_command=m.peak_abs_u_cmd * scale, notes=notes)
+    settle = settling_time(res.t, res.psi, res.r, psi3)
+    ok_t = math.isfinite(T) and T > 0
+    row = Row(**case, arrival_s=arr, ratio=arr / T if ok_t else math.nan,
+              overshoot_deg=math.degrees(m.overshoot), hold_variation=variation(res.u) * scale,
+              peak_command=m.peak_abs_u_cmd * scale, settling_s=settle,
+              settling_ratio=settle / T if ok_t else math.nan,
+              hold_rudder_variation=variation(acting) * scale, notes=notes)
     return row, res
 
 
@@ -357,24 +448,26 @@ def _checks(rows: list[Row]) -> list[tuple[str, bool | None, str]]:
             out.append(("paper: autopilot has no limit cycle in the hold (command variation "
                         "after the disturbance window < 1 % of the 60 N m range per s)",
                         mx < 0.6, f"largest {mx:.3g} N m/s"))
-    rem = [r for r in rows if r.plant == "remus100_prestero" and r.controller == "autopilot"
-           and r.turn_deg in (45.0, 90.0, 180.0)]
-    if rem:
-        ident = "identified" in rem[0].model
+    for plant in dict.fromkeys(r.plant for r in rows if r.plant_group != "paper"):
+        mine = [r for r in rows if r.plant == plant and r.controller == "autopilot"
+                and r.turn_deg in (45.0, 90.0, 180.0)]
+        if not mine:
+            continue
+        ident = "identified" in mine[0].model
         lab = "" if ident else " (model: steady-turn reduction, not an identified one)"
-        ratios = [r.ratio for r in rem]
-        if all(math.isfinite(x) for x in ratios):
-            out.append(("REMUS 100 (Prestero): autopilot arrives within 1.10 T*" + lab,
-                        max(ratios) <= 1.10, ", ".join(f"{r.turn_deg:g} deg: {r.ratio:.3f}"
-                                                       for r in rem)))
+        ratios = [r.settling_ratio for r in mine]
+        what = (f"{plant}: autopilot settles ({SETTLE_BAND_DEG:g} deg, {SETTLE_BAND_DEG:g} "
+                f"deg/s) within {SETTLE_RATIO:g} T*")
+        if all(math.isfinite(r.t_star_s) for r in mine):
+            out.append((what + lab, all(math.isfinite(x) for x in ratios) and
+                        max(ratios) <= SETTLE_RATIO,
+                        ", ".join(f"{r.turn_deg:g} deg: {r.settling_ratio:.3f}" for r in mine)))
         else:
-            out.append(("REMUS 100 (Prestero): autopilot arrives within 1.10 T*", None,
-                        "T* unavailable"))
-        ov = max(r.overshoot_deg for r in rem)
-        out.append(("REMUS 100 (Prestero): overshoot <= 1 deg" + lab, ov <= 1.0,
-                    f"largest {ov:.3f} deg"))
-        tv = max(r.hold_variation for r in rem)
-        out.append(("REMUS 100 (Prestero): rudder variation in the hold < 1 deg/s" + lab,
+            out.append((what, None, "T* unavailable"))
+        ov = max(r.overshoot_deg for r in mine)
+        out.append((f"{plant}: overshoot <= 1 deg" + lab, ov <= 1.0, f"largest {ov:.3f} deg"))
+        tv = max(r.hold_rudder_variation for r in mine)
+        out.append((f"{plant}: rudder variation in the hold < 1 deg/s" + lab,
                     tv < 1.0, f"largest {tv:.3f} deg/s"))
     return out
 
@@ -403,14 +496,20 @@ def group_tables(rows: list[Row]) -> list[GroupTable]:
         mine = [r for r in rows if r.plant_group == grp]
         u = mine[0].command_units
         several = len({r.plant for r in mine}) > 1
+        behind_fin = any(r.hold_rudder_variation != r.hold_variation for r in mine
+                         if math.isfinite(r.hold_variation))
         cols = (("plant",) if several else ()) + (
-            ("turn deg", "right"), "controller", ("arrival s", "right"), ("T* s", "right"),
-            ("arrival/T*", "right"), ("overshoot deg", "right"), (f"hold var. {u}/s", "right"))
+            ("turn deg", "right"), "controller", ("T* s", "right"), ("arrival/T*", "right"),
+            ("settling/T*", "right"), ("overshoot deg", "right"),
+            (f"hold var. {u}/s", "right")) + (
+            (("rudder var. deg/s", "right"),) if behind_fin else ())
         cells = []
         notes: dict[str, list[str]] = {}
         for r in mine:
-            c = [f"{r.turn_deg:g}", r.controller, _fmt(r.arrival_s), _fmt(r.t_star_s),
-                 _fmt(r.ratio), _fmt(r.overshoot_deg, 2), _fmt(r.hold_variation, 3)]
+            c = [f"{r.turn_deg:g}", r.controller, _fmt(r.t_star_s), _fmt(r.ratio),
+                 _fmt(r.settling_ratio), _fmt(r.overshoot_deg, 2), _fmt(r.hold_variation, 3)]
+            if behind_fin:
+                c.append(_fmt(r.hold_rudder_variation, 3))
             cells.append(tuple(([r.plant[len(grp):].strip() or r.plant] if several else []) + c))
             if r.notes:
                 lst = notes.setdefault(r.notes, [])
@@ -444,8 +543,12 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
         turn = res.target
         axs[0, 0].plot(res.t, np.degrees(res.psi - res.target), color=colors[kind], lw=1.0,
                        label=kind)
-        axs[0, 1].step(res.t, res.u * scale, where="post", color=colors[kind], lw=0.8,
-                       label=kind)
+        if "delta" in res.state_names:  # behind a fin: the rudder acting
+            axs[0, 1].plot(res.t, np.degrees(res.x[:, res.state_names.index("delta")]),
+                           color=colors[kind], lw=0.8, label=kind)
+        else:
+            axs[0, 1].step(res.t, res.u * scale, where="post", color=colors[kind], lw=0.8,
+                           label=kind)
     axs[0, 0].set_ylim(-8.0, 4.0)
     axs[0, 0].axhline(0.0, color="k", lw=0.5)
     axs[0, 0].set_xlabel("t (s)")
@@ -499,6 +602,10 @@ def _groups(cfg: AutopilotRun, console: Any) -> list[_Group]:
     if cfg.coupled:
         say(console, "autopilot: preparing the coupled plants (a zig-zag log, its fit) ...")
         groups.extend(_coupled_groups(cfg.coupled))
+        if cfg.fins:
+            say(console, "autopilot: the coupled plants behind a lagged, rate-limited fin with "
+                         "a flipped sign (a command-only log each, its fit) ...")
+            groups.extend(_fin_groups(cfg.coupled, cfg.fins))
     return groups
 
 
@@ -528,7 +635,7 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
                  f"{h * 1e3:g} ms, arrival band {cfg.band_deg:g} deg")
     groups = _groups(cfg, console)
     cases = [(g, pn, deg, k) for g in groups for pn in g.plants for deg in turns
-             for k in CONTROLLERS]
+             for k in g.controllers]
     rows: list[Row] = []
     traces: dict[str, dict[str, Any]] = {g.name: {} for g in groups}
     trace_turn = min(turns, key=lambda x: abs(x - 90.0))
@@ -595,12 +702,13 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
 
 def default_suite_part(out: Path, console: Any, command: str, progress: bool = True) -> Any:
     """The quick autopilot part of the default ``tot-bench`` suite (``autopilot --quick``):
-    the paper's time-varying plant and two corners and REMUS 100 (Prestero), turns of 45 and
-    90 deg; a :class:`benchmarks.report.SuitePart`."""
+    the paper's time-varying plant and two corners, REMUS 100 (Prestero) and REMUS behind a
+    0.3 s, 10 deg/s fin of sign -1, turns of 45 and 90 deg; a
+    :class:`benchmarks.report.SuitePart`."""
     from tot_vehicle import Vehicle
 
     cfg = AutopilotRun(coupled={n: Vehicle.preset(n) for n in QUICK_COUPLED},
-                       turns=QUICK_TURNS, quick=True, progress=progress)
+                       turns=QUICK_TURNS, quick=True, progress=progress, fins=QUICK_FINS)
     return execute(cfg, out, console, command)
 
 

@@ -169,3 +169,114 @@ def case_row(case: MatrixCase, model: Any, source: str, turn_deg: float, t_star:
            "model": f"a = {model.a:.4g} 1/rad, b = {model.b:.4g} 1/s, alpha = {model.alpha:.4g}",
            "wall_s": time.perf_counter() - t0}
     return row, res
+
+
+# ------------------------------------------------------------------ tot-bench autopilot --matrix
+def _fmt(x: float, nd: int = 3) -> str:
+    return "-" if not (isinstance(x, float | int) and math.isfinite(x)) else f"{x:.{nd}f}"
+
+
+def execute_matrix(presets: tuple[str, ...], turns: tuple[float, ...], out: Any, console: Any,
+                   command: str, progress: bool = True) -> Any:
+    """``tot-bench autopilot --matrix``: every case of :func:`cases` for ``presets`` at
+    ``turns`` (deg). Rows go to ``OUT/autopilot/matrix.jsonl`` as they finish (what Ctrl-C
+    keeps), then ``matrix.csv``, ``matrix.json`` and ``matrix.md``; the check is issue 17's
+    acceptance on every case (stays within 0.5 deg for 20 s, settles within 1.15 T*, overshoot
+    at most 1 deg, rudder variation in the hold below 1 deg/s). Returns a
+    :class:`benchmarks.report.SuitePart`."""
+    from pathlib import Path
+
+    from . import interrupt
+    from .commands.options import say
+    from .engine import append_jsonl, progress_bar, start_jsonl
+    from .report import (
+        SuitePart,
+        environment,
+        markdown_table,
+        text_table,
+        write_csv,
+        write_json,
+        write_report,
+    )
+
+    t0 = time.perf_counter()
+    d = Path(out) / "autopilot"
+    jsonl = start_jsonl(d / "matrix.jsonl")
+    todo = cases(tuple(presets))
+    say(console, f"autopilot --matrix: {len(todo)} plants x {len(turns)} turns "
+                 f"({', '.join(f'{x:g}' for x in turns)} deg), {SAMPLE_TIME * 1e3:g} ms, "
+                 f"settling into {SETTLE_BAND_DEG:g} deg and {SETTLE_BAND_DEG:g} deg/s")
+    rows: list[dict[str, Any]] = []
+    t_cache: dict = {}
+    what = f"autopilot --matrix: {len(todo) * len(turns)} simulations"
+    with progress_bar(console, len(todo) * len(turns), what, progress) as prog:
+        task = prog.add_task(what, total=len(todo) * len(turns))
+        for case in todo:
+            model, fit, source = identified_model(truth_vehicle(case))
+            interrupt.checkpoint()  # Ipopt swallows Ctrl-C
+            for deg in turns:
+                T, why = optimum(case, deg, t_cache)
+                interrupt.checkpoint()
+                row, _ = case_row(case, model, source, deg, T)
+                row["fit_success"] = bool(fit.success)
+                row["input_sign"] = int(fit.input_sign)
+                if why:
+                    row["notes"] = f"T* not verified: {why}"
+                append_jsonl(jsonl, row)
+                rows.append(row)
+                prog.update(task, advance=1, description=f"{case.label}, {deg:g} deg")
+    cols = ("preset", ("lag s", "right"), ("rate deg/s", "right"), ("sign", "right"),
+            ("turn deg", "right"), ("T* s", "right"), ("settling/T*", "right"),
+            ("arrival/T*", "right"), ("overshoot deg", "right"), ("rudder var. deg/s", "right"),
+            ("command var. deg/s", "right"), "pass")
+    cells = tuple((r["preset"], f"{r['lag_s']:g}", "none" if r["rate_limit_deg_s"] is None
+                   else f"{r['rate_limit_deg_s']:g}", f"{r['sign']:+d}", f"{r['turn_deg']:g}",
+                   _fmt(r["t_star_s"]), _fmt(r["settling_ratio"]), _fmt(r["arrival_ratio"]),
+                   _fmt(r["overshoot_deg"]), _fmt(r["hold_rudder_deg_s"]),
+                   _fmt(r["hold_command_deg_s"]), "yes" if r["passed"] else "NO")
+                  for r in rows)
+    title = ("issue 17's actuator matrix: fitted from a command-only log, flown with the "
+             "model's actuator")
+    console.print(text_table(title, cols, cells))
+    sources = sorted({r["actuator_source"] for r in rows})
+    say(console, f"the autopilot's actuator: {'; '.join(sources)}")
+    checks, failures = [], []
+    for preset in presets:
+        mine = [r for r in rows if r["preset"] == preset]
+        if not mine:
+            continue
+        bad = [r for r in mine if not r["passed"]]
+        worst = max((r["settling_ratio"] for r in mine), default=math.nan)
+        c = (f"{preset}, every fin and sign: stays within {ARRIVAL_BAND_DEG:g} deg, settles "
+             "within 1.15 T*, overshoot <= 1 deg, rudder variation in the hold < 1 deg/s")
+        nums = (f"{len(mine) - len(bad)} of {len(mine)} pass; largest settling ratio "
+                f"{worst:.3f}, overshoot {max(r['overshoot_deg'] for r in mine):.3f} deg, "
+                f"rudder variation {max(r['hold_rudder_deg_s'] for r in mine):.3f} deg/s")
+        if bad:
+            nums += "; failing: " + ", ".join(f"{r['plant']} {r['turn_deg']:g} deg"
+                                              for r in bad)
+        tag = "PASS" if not bad else "FAIL"
+        say(console, f"check {tag}: {c}: {nums}", "green" if not bad else "red")
+        checks.append(c)
+        if bad:
+            failures.append(f"{c}: {nums}")
+    env = environment()
+    meta = {"command": command, "environment": env, "turns_deg": list(turns), "log": LOG,
+            "sample_time_s": SAMPLE_TIME, "settle_band_deg": SETTLE_BAND_DEG,
+            "actuator_sources": sources}
+    tables = [write_csv(d / "matrix.csv", rows), write_json(d / "matrix.json",
+                                                            {"meta": meta, "rows": rows}),
+              jsonl]
+    (d / "matrix.md").write_text("\n".join([f"# {title}", "", *markdown_table(cols, cells), "",
+                                            f"The autopilot's actuator: {'; '.join(sources)}.",
+                                            ""]), encoding="utf-8")
+    wall = time.perf_counter() - t0
+    rep = write_report(d, title="tot-bench autopilot --matrix: " + title, env=env,
+                       command=command, wall_s=wall, summary=None, figures=[],
+                       tables=[*tables, d / "matrix.md"], failures=failures, checks=checks,
+                       extra=[f"## {title}", "", *markdown_table(cols, cells), ""])
+    say(console, f"wrote {d}/matrix.md, matrix.csv, matrix.json, matrix.jsonl, report.md "
+                 f"({len(rows)} simulations, {wall:.1f} s)")
+    return SuitePart(name="autopilot matrix", checks=tuple(checks), failures=tuple(failures),
+                     tables=tuple(tables), figures=(), report=rep,
+                     summary=tuple(markdown_table(cols, cells)), wall_s=wall)

@@ -22,7 +22,7 @@ NAME = "autopilot"
 
 
 def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
-    from ..autopilot import DEFAULT_TURNS, QUICK_COUPLED, QUICK_TURNS
+    from ..autopilot import DEFAULT_TURNS, FINS, QUICK_COUPLED, QUICK_FINS, QUICK_TURNS
 
     def degs(xs: tuple[float, ...]) -> str:
         return ",".join(f"{x:g}" for x in xs)
@@ -36,9 +36,15 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "SMC and ST-SMC tracking a derated plan and SMC on a step command, all sampled at "
             "--sample-time, on the paper's vehicle under the Simulation 2-3 uncertainty (the "
             "time-varying plant and the eight corners) and on each coupled vehicle with a "
-            "model identified by tot_identify from one zig-zag log: arrival time and its ratio "
-            "to the plant's own optimum T*, overshoot, command variation in the hold. Tables, "
-            "CSV/JSON, one figure per plant group and report.md in OUT/autopilot.",
+            "model identified by tot_identify from one zig-zag log; then the autopilot alone on "
+            "each coupled vehicle behind a lagged, rate-limited fin of the flipped command sign "
+            f"({_fins(FINS)}; --quick: {_fins(QUICK_FINS)}), its model fitted from one "
+            "command-only log and flown with the model's actuator (the truth's lag and rate "
+            "limit put in by hand until the fit identifies them: the rows say so). Per turn: "
+            "the arrival (into --band) and the settling (0.05 deg and 0.05 deg/s) as ratios to "
+            "the plant's own optimum T* that ends exactly at rest (actuator-aware), overshoot, "
+            "command and rudder variation in the hold. Tables, CSV/JSON, one figure per plant "
+            "group and report.md in OUT/autopilot.",
             f"--degrees without it: {degs(DEFAULT_TURNS)}. --quick (the default suite's "
             f"part): --degrees {degs(QUICK_TURNS)} (unless given), the paper's time-varying "
             "plant and two corners, and of the coupled vehicles "
@@ -46,15 +52,27 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "Checks (exit status 1 when one fails or cannot be evaluated), those "
             "that apply to the plants run: on the paper's corners the autopilot arrives no "
             "later than SMC tracking the derated plan and holds without a limit cycle; on "
-            "REMUS 100 (Prestero) at 45, 90, 180 deg it arrives within 1.10 T*, overshoots at "
-            "most 1 deg and its rudder varies by less than 1 deg/s in the hold. Ctrl-C: exit "
-            "130, the finished simulations are in OUT/autopilot/autopilot.jsonl."))
+            "every coupled plant at 45, 90, 180 deg it settles within 1.15 T*, overshoots at "
+            "most 1 deg and its rudder varies by less than 1 deg/s in the hold. --matrix runs "
+            "issue 17's actuator matrix instead (each coupled preset, or those of "
+            "--coupled-presets, behind every fin of lag 0, 0.1, 0.3 s, rate limit none, 30, "
+            "10 deg/s and sign +1, -1; turns --degrees or 45, 90, 180): OUT/autopilot/matrix.*, "
+            "one check per preset (every case). Ctrl-C: exit 130, the finished simulations are "
+            "in OUT/autopilot/autopilot.jsonl (matrix.jsonl)."))
     p.add_argument("--sample-time", type=sample_period, default=0.02, metavar="S",
                    help="controller sample period (s), in (0, 1]")
     p.add_argument("--band", type=positive_float, default=0.5, metavar="DEG",
                    help="arrival band (deg)")
     p.add_argument("--no-paper", action="store_true", help="leave out the paper's vehicle")
+    p.add_argument("--no-fins", action="store_true",
+                   help="leave out the coupled plants behind a lagged, rate-limited fin")
+    p.add_argument("--matrix", action="store_true",
+                   help="issue 17's actuator matrix instead (see above)")
     return p
+
+
+def _fins(fins: tuple[tuple[float, float | None, int], ...]) -> str:
+    return "; ".join(f"{lag:g} s, {rate:g} deg/s, sign {sign:+d}" for lag, rate, sign in fins)
 
 
 def sample_period(text: str) -> float:
@@ -71,7 +89,14 @@ def interrupted(args: argparse.Namespace) -> str:
 
 def settings_of(args: argparse.Namespace) -> Any:
     """The :class:`benchmarks.autopilot.AutopilotRun` of the parsed options."""
-    from ..autopilot import DEFAULT_TURNS, QUICK_COUPLED, QUICK_TURNS, AutopilotRun
+    from ..autopilot import (
+        DEFAULT_TURNS,
+        FINS,
+        QUICK_COUPLED,
+        QUICK_FINS,
+        QUICK_TURNS,
+        AutopilotRun,
+    )
 
     default = list(QUICK_COUPLED) if args.quick else None
     return AutopilotRun(
@@ -79,12 +104,15 @@ def settings_of(args: argparse.Namespace) -> Any:
         args.coupled_vehicle else {},
         turns=tuple(args.degrees or (QUICK_TURNS if args.quick else DEFAULT_TURNS)),
         paper=not args.no_paper, quick=args.quick, sample_time=args.sample_time,
-        band_deg=args.band, figures=not args.no_figures, progress=not args.no_progress)
+        band_deg=args.band, figures=not args.no_figures, progress=not args.no_progress,
+        fins=() if args.no_fins else (QUICK_FINS if args.quick else FINS))
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
     from ..autopilot import execute
 
+    if args.matrix:
+        return _run_matrix(args, console)
     cfg = settings_of(args)
     if not cfg.paper and not cfg.coupled:
         raise ValueError("nothing to simulate: --no-paper and --coupled-presets none")
@@ -93,6 +121,29 @@ def run(args: argparse.Namespace, console: Any) -> int:
                          f"smallest turn ({0.5 * min(cfg.turns):g} deg), or arrival means "
                          "nothing")
     part = execute(cfg, args.out, console, args.command_line)
+    if part.failures:
+        print_failures(console, list(part.failures))
+        return EXIT_DISAGREE
+    say(console, "every check passed", "bold green")
+    return EXIT_OK
+
+
+def _run_matrix(args: argparse.Namespace, console: Any) -> int:
+    from ..autopilot_matrix import TURNS_DEG, execute_matrix
+
+    if args.coupled_vehicle:
+        raise ValueError("--coupled-vehicle is not allowed with --matrix: the matrix runs "
+                         "presets (--coupled-presets)")
+    if args.sample_time != 0.02 or args.band != 0.5:
+        raise ValueError("--sample-time and --band are not allowed with --matrix: it runs "
+                         "at 20 ms with the 0.5 deg band of issue 17")
+    presets = ("remus100_prestero", "npsauv_healey")
+    if args.coupled_presets:
+        presets = tuple(args.coupled_presets)
+    if not presets:
+        raise ValueError("nothing to simulate: --matrix with --coupled-presets none")
+    part = execute_matrix(presets, tuple(args.degrees or TURNS_DEG), args.out, console,
+                          args.command_line, progress=not args.no_progress)
     if part.failures:
         print_failures(console, list(part.failures))
         return EXIT_DISAGREE
