@@ -28,24 +28,17 @@ from .excitation import (
     sample_times,
     synthesize_log,
 )
-from .fit import (
-    PARAMETERS,
-    Coefficients,
-    IdentificationResult,
-    LogResiduals,
-    fit_logs,
-    fit_yaw_model,
-)
-from .log import MIN_SAMPLES, VELOCITY_COLUMNS, Log, load_log, write_log
+from .fit import PARAMETERS, fit_logs, fit_yaw_model
+from .log import MIN_SAMPLES, OPTIONAL_COLUMNS, VELOCITY_COLUMNS, Log, load_log, write_log
+from .result import IdentificationResult, LogResiduals
 from .trajectory import FittedTrajectory, unwrap_heading
 from .vehicle_fit import (
     FITTABLE_COEFFICIENTS,
     LINEAR_COEFFICIENTS,
     OUTPUTS,
     QUADRATIC_COEFFICIENTS,
+    SURGE_COEFFICIENTS,
     FittedVehicleTrajectory,
-    VehicleIdentificationResult,
-    VehicleResiduals,
     fit_vehicle,
 )
 
@@ -53,12 +46,13 @@ __all__ = [
     "FITTABLE_COEFFICIENTS",
     "LINEAR_COEFFICIENTS",
     "MIN_SAMPLES",
+    "OPTIONAL_COLUMNS",
     "OUTPUTS",
     "QUADRATIC_COEFFICIENTS",
+    "SURGE_COEFFICIENTS",
     "VELOCITY_COLUMNS",
     "PARAMETERS",
     "PRBS",
-    "Coefficients",
     "Excitation",
     "ExcitationState",
     "FittedTrajectory",
@@ -68,8 +62,6 @@ __all__ = [
     "LogResiduals",
     "Schedule",
     "Turn",
-    "VehicleIdentificationResult",
-    "VehicleResiduals",
     "ZigZag",
     "as_plant",
     "input_kind_of",

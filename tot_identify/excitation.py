@@ -270,9 +270,10 @@ def as_plant(obj: Any, **kwargs: Any) -> Any:
 
     - a :class:`~tot_closedform.YawModel`: its exact plant, :class:`tot_control.Plant`
       (``Plant.exact``; input a torque, N m);
-    - a :class:`tot_vehicle.Vehicle`: :class:`tot_control.VehiclePlant` with the rudder angle
-      itself as the input (``rudder_per_input=1``: the log's ``delta`` is the rudder command,
-      rad, whichever way it turns the vehicle), with the vehicle's fin lag and rate limit;
+    - a :class:`tot_vehicle.Vehicle`: :class:`tot_control.VehiclePlant` driven by the
+      vehicle's own command (``input="command"``: the log's ``delta`` is the rudder command,
+      rad, whichever way it turns the vehicle), behind the vehicle's actuator (its sign, lag
+      and rate limit);
     - a callable ``f(t, x, u) -> dx/dt``: :class:`tot_control.CallablePlant` (``kwargs``:
       ``state_names``, ``u_min``, ``u_max``, ...);
     - a plant (anything with ``state_names``, ``u_min``, ``u_max``, ``initial_state`` and
@@ -286,7 +287,7 @@ def as_plant(obj: Any, **kwargs: Any) -> Any:
     from tot_vehicle import Vehicle
 
     if isinstance(obj, Vehicle):
-        return VehiclePlant(obj, input="rudder", rudder_per_input=1.0, **kwargs)
+        return VehiclePlant(obj, input="command", **kwargs)
     if callable(obj):
         return CallablePlant(obj, **kwargs)
     raise InvalidParameterError("plant", type(obj).__name__,
@@ -344,7 +345,7 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
                    noise_r: float = 0.0, seed: int | None = None, wrap: bool = False,
                    name: str = "", input_kind: str | None = None, psi0: float = 0.0,
                    r0: float = 0.0, x0: Any = None, noise_v: float = 0.0,
-                   noise_surge: float = 0.0) -> Log:
+                   noise_surge: float = 0.0, actual_rudder: bool = False) -> Log:
     """Drive ``plant`` by ``excitation`` and log it.
 
     At each sample time the excitation sees the plant's (noise-free) heading and rate and
@@ -384,15 +385,18 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         Initial heading (rad) and yaw rate (rad/s): ``plant.initial_state(psi0, r0)``.
     x0 : sequence of float, optional
         The plant's full initial state instead (``plant.state_names``).
+    actual_rudder : bool
+        Log the actual rudder angle behind a vehicle's actuator (the ``delta_actual`` column);
+        default False: a command-only log, as most autopilots record.
 
     Returns
     -------
     Log
         ``source`` says how it was made. For the coupled vehicle
         (:class:`tot_control.VehiclePlant`) the sway and surge velocities are the log's ``v``
-        and ``surge`` (what :func:`tot_identify.fit_vehicle` fits); the plant's other state
-        components (position, the actual rudder angle of a vehicle with an actuator, a user
-        plant's states) are extra columns.
+        and ``surge`` (what :func:`tot_identify.fit_vehicle` fits) and, with
+        ``actual_rudder``, the actual rudder angle ``delta_actual``; the plant's other state
+        components (position, a user plant's states) are extra columns.
     """
     p = as_plant(plant)
     kind = input_kind or input_kind_of(p)
@@ -462,7 +466,12 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
         for key, state, sd in (("v", "v", noise_v), ("surge", "surge", noise_surge)):
             col = X[:, names.index(state)].copy()
             vel[key] = col + sd * rng.standard_normal(n) if sd > 0.0 else col
-        columns = [(i, c) for i, c in columns if names[i] not in ("surge", "v")]
+        if "delta" in names:
+            if actual_rudder:
+                vel["delta_actual"] = X[:, names.index("delta")].copy()
+        elif actual_rudder:
+            vel["delta_actual"] = p.rudder_per_input * u
+        columns = [(i, c) for i, c in columns if names[i] not in ("surge", "v", "delta")]
         noise = (f"noise psi {noise_psi:g} rad, r {noise_r:g} rad/s, v {noise_v:g} m/s, "
                  f"surge {noise_surge:g} m/s")
     else:

@@ -12,7 +12,9 @@ Required columns: ``t`` (s), ``psi`` (``rad`` or ``deg``), ``r`` (``rad/s`` or `
 exactly one input column: ``u`` (a torque, ``N m``) or ``delta`` (a rudder angle, ``rad`` or
 ``deg``). The input is the value applied from its sample until the next one (zero-order hold).
 Optional columns ``v`` (sway velocity, ``m/s``) and ``surge`` (surge velocity, ``m/s``; not
-``u``, which is the torque) are what :func:`tot_identify.fit_vehicle` needs. Other columns
+``u``, which is the torque) are what :func:`tot_identify.fit_vehicle` needs; an optional
+``delta_actual`` (``rad`` or ``deg``) is the actual rudder angle behind a lagged or
+rate-limited fin, from which the fits identify the actuator. Other columns
 (any name, any unit) are kept in :attr:`Log.extra` and written back. Values in degrees are
 converted to radians on reading; a :class:`Log` always holds SI units.
 """
@@ -31,7 +33,8 @@ import numpy as np
 
 from tot_closedform.errors import InvalidFileError, InvalidParameterError
 
-__all__ = ["INPUT_KINDS", "Log", "MIN_SAMPLES", "VELOCITY_COLUMNS", "load_log", "write_log"]
+__all__ = ["INPUT_KINDS", "Log", "MIN_SAMPLES", "OPTIONAL_COLUMNS", "VELOCITY_COLUMNS",
+           "load_log", "write_log"]
 
 MIN_SAMPLES = 10
 """The fewest samples a log may have (three parameters and an initial state are fitted)."""
@@ -49,11 +52,14 @@ _UNITS: dict[str, dict[str, float]] = {
     "delta": {"rad": 1.0, "deg": math.pi / 180.0},
     "v": {"m/s": 1.0},
     "surge": {"m/s": 1.0},
+    "delta_actual": {"rad": 1.0, "deg": math.pi / 180.0},
 }
 _SI_UNIT = {"t": "s", "psi": "rad", "r": "rad/s", "u": "N m", "delta": "rad", "v": "m/s",
-            "surge": "m/s"}
+            "surge": "m/s", "delta_actual": "rad"}
 #: The optional velocity columns (sway ``v``, surge ``surge``, m/s), in the file's order.
 VELOCITY_COLUMNS = ("v", "surge")
+#: Every optional column: the velocities and the actual rudder angle ``delta_actual`` (rad).
+OPTIONAL_COLUMNS = (*VELOCITY_COLUMNS, "delta_actual")
 _HEADER_RE = re.compile(r"^\s*([^\[\]]*?)\s*\[\s*([^\[\]]*?)\s*\]\s*$")
 
 
@@ -84,6 +90,9 @@ class Log:
         Sway velocity (m/s), when logged (column ``v [m/s]``).
     surge : (N,) ndarray or None
         Surge velocity (m/s), when logged (column ``surge [m/s]``).
+    delta_actual : (N,) ndarray or None
+        The actual rudder angle (rad) behind the fin's actuator, when logged (column
+        ``delta_actual [rad]``); ``u`` is then the command.
     lines : tuple of int or None
         The file line of each sample (a loaded log), so that later checks (the coupled fit's
         surge > 0) name the line; None for a log made in memory (messages then give the
@@ -102,6 +111,7 @@ class Log:
     extra: Mapping[str, np.ndarray] = field(default_factory=dict)
     v: np.ndarray | None = None
     surge: np.ndarray | None = None
+    delta_actual: np.ndarray | None = None
     lines: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
@@ -129,7 +139,10 @@ class Log:
             arr.setflags(write=False)
             extra[str(key)] = arr
         object.__setattr__(self, "extra", extra)
-        for key in VELOCITY_COLUMNS:
+        if self.delta_actual is not None and self.input_kind != "rudder":
+            raise InvalidParameterError("delta_actual", "given", "only with a rudder input "
+                                        "(delta)", source=self.source or self.name or None)
+        for key in OPTIONAL_COLUMNS:
             value = getattr(self, key)
             if value is not None:
                 arr = validate_column(key, value, self.t.size,
@@ -340,7 +353,7 @@ def load_log(path: str | Path) -> Log:
                                "'t [s],psi [rad],r [rad/s],u [N m]'", source=src)
     data = np.array(rows, dtype=float).reshape(len(rows), len(names))
     col = {}
-    for key in ("t", "psi", "r", "u", "delta", *VELOCITY_COLUMNS):
+    for key in ("t", "psi", "r", "u", "delta", *OPTIONAL_COLUMNS):
         if key in header:
             j, factor, _ = header[key]
             col[key] = data[:, j] * factor
@@ -351,8 +364,8 @@ def load_log(path: str | Path) -> Log:
                                    input_unit=(header[key_u][2], header[key_u][1]))
     vel = {key: validate_column(key, col[key], t.size, source=src, rows=lines,
                                 row_label="line") if key in col else None
-           for key in VELOCITY_COLUMNS}
-    known = {"t", "psi", "r", "u", "delta", *VELOCITY_COLUMNS}
+           for key in OPTIONAL_COLUMNS}
+    known = {"t", "psi", "r", "u", "delta", *OPTIONAL_COLUMNS}
     extra = {names[j]: data[:, j] for key, (j, _, _) in header.items() if key not in known}
     return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=p.stem, source=src, extra=extra,
                lines=tuple(lines), **vel)
@@ -363,7 +376,7 @@ def write_log(log: Log, path: str | Path) -> Path:
     ``v`` and ``surge`` columns when logged, then the ``extra`` columns). Returns the path."""
     p = Path(path)
     col = log.input_column
-    vel = [k for k in VELOCITY_COLUMNS if getattr(log, k) is not None]
+    vel = [k for k in OPTIONAL_COLUMNS if getattr(log, k) is not None]
     header = ["t [s]", "psi [rad]", "r [rad/s]", f"{col} [{_SI_UNIT[col]}]",
               *(f"{k} [{_SI_UNIT[k]}]" for k in vel), *log.extra]
     cols = [log.t, log.psi, log.r, log.u, *(getattr(log, k) for k in vel),

@@ -1,12 +1,14 @@
-"""Output-error identification of the coupled vehicle's sway and yaw coefficients from logs.
+"""Output-error identification of the coupled vehicle from logs: :func:`fit_vehicle`, a front
+end of the engine of :mod:`tot_identify.engine` (``docs/identification.md``, section 13).
 
-:func:`fit_vehicle` fits a chosen subset of the hydrodynamic coefficients of
-:class:`tot_vehicle.Vehicle` (the sway and yaw damping and rudder terms) to logs of heading,
-yaw rate, sway and surge velocity under a logged rudder angle, by multiple shooting with the
-ONE dynamics definition of :mod:`tot_vehicle.dynamics` (its parameter vector carries the free
-coefficients as NLP variables). See ``docs/identification.md``, section 13, for the NLP, what
-is identifiable and why (the rigid-body and added-mass terms are held at the prior's values),
-the bounds, the standard errors and what ``success`` means.
+The model is :mod:`tot_vehicle.dynamics` (the ONE dynamics definition) with a chosen subset of
+the hydrodynamic coefficients free and every other one held at a prior vehicle's; the rigid-body
+and added-mass terms are always the prior's (from ``v, r`` data only ``M^-1 D`` and ``M^-1 B``
+are identifiable). What the logs say directly is taken from them, not from the prior: the
+operating speed (the logged surge), the rudder limit (the logged rudder), the sign of the
+rudder (its effect on the yaw rate) and the fin's lag. Free coefficients the logs do not
+determine (small singular values of the scaled Jacobian) are held at the prior's values and
+named, or, with a declared prior uncertainty, estimated by maximum a posteriori.
 """
 
 from __future__ import annotations
@@ -14,120 +16,282 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from tot_closedform.errors import DivergenceError, InvalidParameterError, check_positive
-from tot_closedform.trajectory import Phase
-from tot_numeric._common import ipopt_converged
+from tot_closedform.actuator import Actuator
+from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
+from tot_closedform.trajectory import Phase, TrajectoryState
 from tot_vehicle import Vehicle, VehicleState
-from tot_vehicle.dynamics import PARAMETER_NAMES, body_accelerations, coefficients_from_vector
-
-from .fit import (
-    _noise_level,
-    check_fit_options,
-    covariance_of_groups,
-    ipopt_settings,
-    rk4,
-    run_ipopt,
+from tot_vehicle.dynamics import (
+    PARAMETER_NAMES,
+    body_accelerations,
+    coefficients_from_vector,
+    mass_matrix,
+    rudder_force_moment,
 )
+
+from . import engine
+from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, rk4t
 from .log import Log
+from .result import IdentificationResult, LogResiduals, frozen_mapping
 from .trajectory import hold_phases, hold_switch_times, unwrap_heading, within_log
 
 __all__ = ["FITTABLE_COEFFICIENTS", "LINEAR_COEFFICIENTS", "OUTPUTS",
-           "QUADRATIC_COEFFICIENTS", "FittedVehicleTrajectory", "VehicleIdentificationResult",
-           "VehicleResiduals", "fit_vehicle"]
+           "QUADRATIC_COEFFICIENTS", "SURGE_COEFFICIENTS", "FittedVehicleTrajectory",
+           "fit_vehicle"]
 
 LINEAR_COEFFICIENTS = ("Y_uv", "Y_ur", "N_uv", "N_ur", "Y_uud", "N_uud")
 """The default free set: the linear sway and yaw damping and the rudder terms."""
 QUADRATIC_COEFFICIENTS = ("Y_vv", "Y_rr", "N_vv", "N_rr")
 """The quadratic cross-flow terms, free on request."""
-FITTABLE_COEFFICIENTS = LINEAR_COEFFICIENTS + QUADRATIC_COEFFICIENTS
+SURGE_COEFFICIENTS = ("X_uu", "X_vr", "X_rr")
+"""The surge equation's terms, free on request (the trim thrust follows ``X_uu`` at the
+operating speed)."""
+FITTABLE_COEFFICIENTS = LINEAR_COEFFICIENTS + QUADRATIC_COEFFICIENTS + SURGE_COEFFICIENTS
 """Every coefficient :func:`fit_vehicle` can free (the others are held at the prior's)."""
 OUTPUTS = ("psi", "r", "v", "surge")
-"""The measured outputs, in the order of the residual groups."""
+"""The measured outputs (``surge`` only when its equation is fitted, ``surge="model"``)."""
+SURGE_MODES = ("model", "measured")
+ACTUATOR_CHOICES = ("auto", "ideal", "lag")
 
 # the sign rules of tot_vehicle.Vehicle's validation: name -> ("<= 0" | ">= 0")
-_NONPOSITIVE = ("Y_uv", "Y_vv", "N_rr", "N_ur")
-_STATE = ("u", "v", "r", "psi")           # the NLP's state order (tot_vehicle.dynamics)
-_OUT_ROW = {"psi": 3, "r": 2, "v": 1, "surge": 0}
-_AT_BOUND = 1e-7
-_KINK = 8             # the sub-step factor on an interval in which r or v changes sign
-_MAX_ROUNDS = 6
-_STALLED = ("Search_Direction_Becomes_Too_Small", "Restoration_Failed")
+_NONPOSITIVE = ("Y_uv", "Y_vv", "N_rr", "N_ur", "X_uu")
 _PRIOR_FACTOR = 10.0  # a fitted coefficient this far from the prior's is worth a warning
-_GN_STEP = 0.05       # a stalled solve is an optimum when its Gauss-Newton step is below this
-                      # fraction of every standard error
+_HOLD_TOL = 1e-6      # a direction whose singular value is below this fraction of the largest
+                      # is not determined by the logs
 
 
-@dataclass(frozen=True, eq=False)
-class VehicleResiduals:
-    """Measured minus fitted at one log's samples.
+# ---------------------------------------------------------------------------------- the model
+class _VehicleModel(OutputErrorModel):
+    """The coupled model's step with the free coefficients as ``theta`` (and the fin's lag
+    as its last entry when fitted). States ``(surge, v, r, psi)`` (the surge an output) or
+    ``(v, r, psi)`` with the logged surge as an input (linear between the samples); with a lag
+    the applied rudder ``delta`` is the last state."""
 
-    Attributes
-    ----------
-    name : str
-        The log's name.
-    t : (N,) ndarray
-        Sample times (s, from the log's start).
-    psi, r, v, surge : (N,) ndarray
-        Heading (rad, continuous), yaw rate (rad/s), sway and surge velocity (m/s) residuals.
-    rms : dict of str to float
-        Their root mean squares, by :data:`OUTPUTS` name.
-    """
+    def __init__(self, prior: Vehicle, free: tuple[str, ...], parameters: tuple[Parameter, ...],
+                 sign: float, lag: bool, surge_measured: bool, scales: np.ndarray,
+                 first: int) -> None:
+        self.prior = prior
+        self.free = free
+        self.parameters = parameters
+        self.sign = sign
+        self.lag = lag
+        self.measured = surge_measured
+        base = ("v", "r", "psi") if surge_measured else ("surge", "v", "r", "psi")
+        self.state_names = (*base, "delta") if lag else base
+        self.output_names = ("psi", "r", "v") if surge_measured else OUTPUTS
+        ix = {n: i for i, n in enumerate(self.state_names)}
+        self.output_states = tuple(ix[o] for o in self.output_names)
+        self._scales = scales
+        self._first = first
+        self._prior_vec = prior.parameter_vector()
+        self._sim_chain: CvodesChain | None = None
 
-    name: str
-    t: np.ndarray
-    psi: np.ndarray
-    r: np.ndarray
-    v: np.ndarray
-    surge: np.ndarray
-    rms: Mapping[str, float]
+    # the coefficients as symbols ------------------------------------------------------------
+    def _coefficients(self, th: Any) -> Any:
+        p: list[Any] = [float(q) for q in self._prior_vec]
+        for j, n in enumerate(self.free):
+            p[PARAMETER_NAMES.index(n)] = th[j]
+        names = [q.name for q in self.parameters]
+        if "X_uu" in self.free or "U0" in names:   # the trim thrust: straight running at U0
+            U0 = th[names.index("U0")] if "U0" in names else self.prior.U0
+            X_uu = th[self.free.index("X_uu")] if "X_uu" in self.free else self.prior.X_uu
+            p[PARAMETER_NAMES.index("X_prop")] = -X_uu * U0 * U0
+        return coefficients_from_vector(p)
+
+    def step(self, nsub: int) -> ca.Function:
+        nx = len(self.state_names)
+        x = ca.SX.sym("x", nx)
+        u = ca.SX.sym("u", 3)            # command (held); surge at both ends (measured)
+        h = ca.SX.sym("h")
+        th = ca.SX.sym("theta", len(self.parameters))
+        c = self._coefficients(th)
+        q = self.sign * u[0]             # the rudder the command drives to
+        meas = self.measured
+
+        def surge_at(tau: Any, z: Any) -> Any:
+            return u[1] + (u[2] - u[1]) * tau / h if meas else z[0]
+
+        if not self.lag:
+            def f(tau: Any, z: Any) -> Any:
+                us = surge_at(tau, z)
+                v, r = (z[0], z[1]) if meas else (z[1], z[2])
+                ud, vd, rd = body_accelerations(us, v, r, q, c)
+                return ca.vertcat(vd, rd, r) if meas else ca.vertcat(ud, vd, rd, r)
+
+            return ca.Function("vehicle_step", [x, u, h, th], [rk4t(f, x, h, nsub)])
+        # the fin's lag, exactly: delta(tau) = q + d0 E(tau); with the rudder's gain G(surge)
+        # on (v', r'), W = (v, r) + T G (delta - q) has the smooth derivative
+        # acc(surge, v, r; q) + T G'(surge) surge' d0 E (docs/identification.md, "The
+        # actuator's lag")
+        T = th[-1]
+        Tg = ca.fmax(T, 1e-12)
+        d0 = x[-1] - q
+        m11, m12, m21, m22 = mass_matrix(c)
+        det = m11 * m22 - m12 * m21
+        Yd, Nd = rudder_force_moment(1.0, 1.0, c)       # per unit u^2 and rudder
+        g1 = ca.vertcat((m22 * Yd - m12 * Nd) / det, (m11 * Nd - m21 * Yd) / det)
+
+        def G(us: Any) -> Any:          # the rudder's gain on (v', r'): u^2 M^-1 (Y, N)_delta
+            return us * us * g1
+
+        def dG(us: Any) -> Any:
+            return 2.0 * us * g1
+        off = 0 if meas else 1          # where (v, r) sit in the RK4 state
+
+        def fw(tau: Any, z: Any) -> Any:
+            us = surge_at(tau, z)
+            E = ca.exp(-tau / Tg)
+            vr = z[off:off + 2] - T * G(us) * d0 * E
+            ud, vd, rd = body_accelerations(us, vr[0], vr[1], q, c)
+            usd = (u[2] - u[1]) / h if meas else ud
+            Wd = ca.vertcat(vd, rd) + T * dG(us) * usd * d0 * E
+            head = [] if meas else [ud]
+            return ca.vertcat(*head, Wd, z[off + 1])
+
+        us0 = u[1] if meas else x[0]
+        vr0 = x[off:off + 2] + T * G(us0) * d0
+        z0 = ca.vertcat(*([] if meas else [x[0]]), vr0, x[off + 2])
+        zh = rk4t(fw, z0, h, nsub)
+        Eh = ca.exp(-h / Tg)
+        ush = u[2] if meas else zh[0]
+        vrh = zh[off:off + 2] - T * G(ush) * d0 * Eh
+        psih = zh[off + 2] - T * d0 * G(us0)[1] * T * (1.0 - Eh)
+        dh = q + d0 * Eh
+        out = ca.vertcat(*([] if meas else [zh[0]]), vrh, psih, dh)
+        return ca.Function("vehicle_lag_step", [x, u, h, th], [out])
+
+    # the independent re-simulation -----------------------------------------------------------
+    def vehicle(self, theta: np.ndarray) -> Vehicle:
+        """The prior with ``theta``'s coefficients (and actuator: sign, lag)."""
+        vals = {n: float(v) for n, v in zip(self.free, theta, strict=False)}
+        names = [q.name for q in self.parameters]
+        if "U0" in names:
+            vals["U0"] = float(theta[names.index("U0")])
+        T = float(theta[-1]) if self.lag else 0.0
+        act = Actuator(sign=int(self.sign), time_constant=max(T, 0.0))
+        return self.prior.replace(**vals, actuator=None if act == Actuator() else act)
+
+    def simulate(self, theta: np.ndarray, log: LogData, x0: np.ndarray) -> np.ndarray:
+        """:func:`tot_vehicle.simulate` (CVODES restarted at every command change and actuator
+        instant) of the fitted vehicle under the logged commands; with the surge measured, CVODES
+        of the sway-yaw equations under the logged surge (linear between the samples)."""
+        try:
+            veh = self.vehicle(theta)
+        except InvalidParameterError as exc:
+            raise DivergenceError(f"the fitted coefficients are not a vehicle: {exc}") from None
+        if self.measured:
+            return self._measured_chain(veh, log, x0)
+        keep = np.concatenate([[0], np.flatnonzero(np.diff(log.u[0, :-1]) != 0.0) + 1])
+        sched = [(float(log.t[k]), float(log.u[0, k])) for k in keep]
+        dmax = max(veh.delta_max, float(np.max(np.abs(log.u[0]))) * (1.0 + 1e-12))
+        plain = veh.replace(delta_max=dmax)
+        full = [float(x0[0]), float(x0[1]), float(x0[2]), float(x0[3]), 0.0, 0.0,
+                float(x0[4]) if self.lag else 0.0]
+        if plain.has_rudder_state:
+            full[6] = min(max(full[6], -dmax), dmax)
+        sim = plain.simulate(sched, float(log.t[-1]), x0=full, schedule="times")
+        st = sim.at(log.t)
+        rows = [st.surge, st.v, st.r, st.psi] + ([st.delta] if self.lag else [])
+        return np.vstack(rows)
+
+    def _measured_chain(self, veh: Vehicle, log: LogData, x0: np.ndarray) -> np.ndarray:
+        if self._sim_chain is None:
+            nx = len(self.state_names)
+            x = ca.SX.sym("x", nx)
+            u = ca.SX.sym("u", 3)
+            p = ca.SX.sym("p", len(PARAMETER_NAMES) + 2)     # coefficients, sign, 1/T
+            s = ca.SX.sym("s")
+            c = coefficients_from_vector(p)
+            us = u[1] + (u[2] - u[1]) * s
+            q = p[-2] * u[0]
+            d = x[3] if self.lag else q
+            _, vd, rd = body_accelerations(us, x[0], x[1], d, c)
+            rows = [vd, rd, x[1]] + ([p[-1] * (q - x[3])] if self.lag else [])
+            self._sim_chain = CvodesChain(ca.Function("sway_yaw", [x, u, p, s],
+                                                      [ca.vertcat(*rows)]))
+        T = veh.T_delta or 0.0
+        if self.lag and T < 1e-9:
+            raise DivergenceError("a lag below 1e-9 s with the surge measured: fit with "
+                                  "actuator='ideal'")
+        pv = np.concatenate([veh.parameter_vector(), [float(self.sign),
+                                                      1.0 / T if self.lag else 0.0]])
+        return self._sim_chain(log.t, log.u, pv, x0)
+
+    # the rest -------------------------------------------------------------------------------
+    def state_scales(self, logs: Sequence[LogData]) -> np.ndarray:
+        return self._scales
+
+    def initial_nodes(self, log: LogData, theta: np.ndarray) -> np.ndarray:
+        rows = {o: log.y[j] for j, o in enumerate(self.output_names)}
+        out = [rows[n] for n in self.state_names if n != "delta"]
+        if self.lag:
+            y = self.sign * log.u[0]
+            out.append(np.concatenate([[y[0]], y[:-1]]))
+        return np.vstack(out)
+
+    def state_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
+        n = len(self.state_names)
+        lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+        if self.lag:
+            q = np.concatenate([self.sign * lg.u[0] for lg in logs])
+            pad = 1e-9 * float(np.max(np.abs(q)))
+            lo[-1], hi[-1] = float(np.min(q)) - pad, float(np.max(q)) + pad
+        return lo, hi
+
+    def kinks(self, log: LogData, X: np.ndarray, band: np.ndarray) -> np.ndarray:
+        out = np.zeros(X.shape[1] - 1, dtype=bool)
+        for name in ("v", "r"):
+            i = self.state_names.index(name)
+            a, b = X[i, :-1], X[i, 1:]
+            out |= (a * b < 0.0) | (np.minimum(np.abs(a), np.abs(b)) < band[i])
+        return out
+
+    def first_substeps(self, theta: np.ndarray, logs: Sequence[LogData]) -> int:
+        return self._first
 
 
+# ---------------------------------------------------------------------------------- trajectory
 @dataclass(frozen=True, eq=False)
 class FittedVehicleTrajectory:
     """The fitted vehicle simulated over one log from its fitted initial state under the
-    logged rudder angle (zero-order hold): the trajectory interface of ``docs/api.md``, with
-    :class:`tot_vehicle.VehicleState` from :meth:`at` (as ``tot_numeric``'s coupled results).
-
-    The states come from :func:`tot_vehicle.simulate` (CVODES, tolerances 1e-12), independent
-    of the NLP's discretisation.
+    logged commands (zero-order hold): the trajectory interface of ``docs/api.md``. ``at(t)``
+    is the yaw reference (``psi, r, rdot`` and the rudder angle), :meth:`state_at` the vehicle's
+    full state; both from the re-simulation (CVODES), independent of the NLP's discretisation.
 
     Attributes
     ----------
-    simulation : tot_vehicle.Simulation
-        The CVODES simulation (exact ``at``).
+    vehicle : tot_vehicle.Vehicle
+        The fitted vehicle (with its actuator).
     t_start : float
         The log's first sample time (s, the log's clock).
     sample_times : (N,) ndarray
         Sample times (s, from the start).
-    delta : (N,) ndarray
-        The logged rudder angle (rad), held from each sample to the next.
+    command : (N,) ndarray
+        The logged rudder command (rad), held from each sample to the next.
     surge, v, r, psi : (N,) ndarray
         The fitted states at the samples (m/s, m/s, rad/s, rad continuous).
+    delta : (N,) ndarray
+        The applied rudder angle at the samples (rad).
     name : str
         The log's name.
     """
 
-    simulation: Any
+    vehicle: Vehicle
     t_start: float
     sample_times: np.ndarray
-    delta: np.ndarray
+    command: np.ndarray
     surge: np.ndarray
     v: np.ndarray
     r: np.ndarray
     psi: np.ndarray
+    delta: np.ndarray
     name: str = ""
-
-    @property
-    def vehicle(self) -> Vehicle:
-        """The vehicle simulated (the fit, without an actuator: the logged angle is applied)."""
-        return self.simulation.vehicle
 
     @property
     def duration(self) -> float:
@@ -136,146 +300,56 @@ class FittedVehicleTrajectory:
 
     @cached_property
     def switch_times(self) -> tuple[float, ...]:
-        """Times (s, from the start) at which the logged rudder angle changes."""
-        return hold_switch_times(self.sample_times, self.delta)
+        """Times (s, from the start) at which the logged command changes."""
+        return hold_switch_times(self.sample_times, self.command)
 
     @cached_property
     def phases(self) -> tuple[Phase, ...]:
-        """One ``"hold"`` phase per run of constant logged rudder angle (``u`` in rad)."""
-        return hold_phases(self.sample_times, self.delta, self.r, self.psi)
+        """One ``"hold"`` phase per run of constant logged command (``u`` in rad)."""
+        return hold_phases(self.sample_times, self.command, self.r, self.psi)
 
-    def at(self, t: float | np.ndarray) -> VehicleState:
-        """State at time(s) ``t`` (s from the start, within ``[0, duration]``), vectorised,
-        exact (CVODES); ``delta`` is the logged rudder angle in force.
+    @cached_property
+    def _simulation(self) -> Any:
+        ts = self.sample_times
+        keep = np.concatenate([[0], np.flatnonzero(np.diff(self.command[:-1]) != 0.0) + 1])
+        sched = [(float(ts[k]), float(self.command[k])) for k in keep]
+        dmax = max(self.vehicle.delta_max, float(np.max(np.abs(self.command))) * (1 + 1e-12))
+        veh = self.vehicle.replace(delta_max=dmax)
+        x0 = [float(self.surge[0]), float(self.v[0]), float(self.r[0]), float(self.psi[0]),
+              0.0, 0.0, float(self.delta[0]) if veh.has_rudder_state else 0.0]
+        return veh.simulate(sched, float(ts[-1]), x0=x0, schedule="times")
+
+    def state_at(self, t: float | np.ndarray) -> VehicleState:
+        """The vehicle's state at time(s) ``t`` (s from the start), vectorised and exact;
+        held at the boundary state outside the log.
 
         Raises
         ------
         InvalidParameterError
-            For a time outside the log (the input is unknown there).
-        """
+            For a time that is not finite."""
         tq = np.asarray(t, dtype=float)
-        return self.simulation.at(within_log(tq.ravel(), self.sample_times).reshape(tq.shape))
+        if tq.size and not np.all(np.isfinite(tq)):
+            raise InvalidParameterError("t", float(tq.ravel()[np.argmax(~np.isfinite(
+                tq.ravel()))]), "finite times (s)")
+        return self._simulation.at(np.clip(tq, 0.0, self.duration))
 
-
-@dataclass(frozen=True, eq=False, kw_only=True)
-class VehicleIdentificationResult:
-    """The fitted coupled vehicle and how well it is determined (``docs/identification.md``,
-    section 13).
-
-    Attributes
-    ----------
-    vehicle : tot_vehicle.Vehicle
-        The prior with the fitted coefficients (its actuator, speed and rudder limit kept):
-        ready for :func:`tot_numeric.solve_min_time_turn`. The prior itself when the fitted
-        numbers are not a valid vehicle (then ``success`` is False).
-    prior : tot_vehicle.Vehicle
-        The vehicle given (the start, and every coefficient not fitted).
-    success : bool
-        True only when Ipopt converged, the CVODES re-simulation of ``vehicle`` from each log's
-        input confirms the NLP's trajectory (relative to the residuals and the signals), no
-        bound is active, the Jacobian has full rank and every relative standard error is at
-        most ``max_relative_stderr``.
-    status : str
-        Ipopt's return status (of the last solve).
-    message : str
-        What was fitted and checked, and every reason for ``success=False``.
-    free : tuple of str
-        The fitted coefficients: the order of ``correlation`` and ``covariance``.
-    coefficients, stderr : dict of str to float
-        Estimates (SI units of :class:`tot_vehicle.Vehicle`) and their Gauss-Newton standard
-        errors, by name.
-    covariance, correlation : (n, n) ndarray
-        Of the free coefficients (``free`` order; the initial states are nuisance parameters).
-    rms : dict of str to float
-        Root-mean-square residuals over all logs by output: ``psi`` (rad), ``r`` (rad/s),
-        ``v``, ``surge`` (m/s).
-    rms_psi, rms_r, rms_v : float
-        The same, as attributes.
-    residuals : tuple of VehicleResiduals
-        Per log.
-    trajectories : tuple of FittedVehicleTrajectory
-        The fitted vehicle re-simulated over each log (``at(t)``).
-    active_bounds : tuple of str
-        The sign bounds the estimate sits on (each one a reason for ``success=False``).
-    weights : dict of str to float
-        The weight of each output's squared residuals (its inverse noise variance).
-    substeps : int
-        RK4 sub-steps per sample interval in the NLP.
-    discretisation_error : float
-        Largest NLP-vs-CVODES difference at the samples relative to its target (``<= 1``).
-    iterations : int
-        Ipopt iterations (summed over every solve).
-    solve_time_s : float
-        Wall time of the fit (s).
-    samples : int
-        Samples over all logs.
-    names : tuple of str
-        The logs' names.
-    info : dict
-        Details: every solve's status, the scales, the Jacobian's condition number.
-    """
-
-    vehicle: Vehicle
-    prior: Vehicle
-    success: bool
-    status: str
-    message: str
-    free: tuple[str, ...]
-    coefficients: Mapping[str, float]
-    stderr: Mapping[str, float]
-    covariance: np.ndarray
-    correlation: np.ndarray
-    rms: Mapping[str, float]
-    residuals: tuple[VehicleResiduals, ...]
-    trajectories: tuple[FittedVehicleTrajectory, ...]
-    active_bounds: tuple[str, ...] = ()
-    weights: Mapping[str, float] = field(default_factory=dict)
-    substeps: int = 0
-    discretisation_error: float = 0.0
-    iterations: int = 0
-    solve_time_s: float = 0.0
-    samples: int = 0
-    names: tuple[str, ...] = ()
-    info: dict[str, Any] = field(default_factory=dict, repr=False)
-
-    @property
-    def rms_psi(self) -> float:
-        """Heading rms residual (rad)."""
-        return self.rms.get("psi", 0.0)
-
-    @property
-    def rms_r(self) -> float:
-        """Yaw-rate rms residual (rad/s)."""
-        return self.rms.get("r", 0.0)
-
-    @property
-    def rms_v(self) -> float:
-        """Sway rms residual (m/s)."""
-        return self.rms.get("v", 0.0)
-
-    @property
-    def trajectory(self) -> FittedVehicleTrajectory:
-        """The first (or only) log's fitted trajectory."""
-        return self.trajectories[0]
-
-    def __repr__(self) -> str:
-        est = ", ".join(f"{n}={self.coefficients[n]:.6g}+-{self.stderr[n]:.2g}"
-                        for n in self.free)
-        return (f"VehicleIdentificationResult(success={self.success}, {est}, "
-                f"message={self.message!r})")
+    def at(self, t: float | np.ndarray) -> TrajectoryState:
+        """The yaw reference at time(s) ``t``: ``psi, r``, the yaw acceleration ``rdot``
+        (0 outside the log, where the boundary state is held) and the rudder angle ``u``."""
+        tq = np.asarray(t, dtype=float)
+        st = self.state_at(tq)
+        d = self.vehicle.derivatives(st, st.delta)
+        inside = (tq >= 0.0) & (tq <= self.duration)
+        rdot = np.where(inside, np.asarray(d[2], dtype=float), 0.0)
+        shape = tq.shape
+        return TrajectoryState(np.asarray(st.psi, dtype=float).reshape(shape),
+                               np.asarray(st.r, dtype=float).reshape(shape),
+                               np.asarray(rdot, dtype=float).reshape(shape),
+                               np.asarray(st.delta, dtype=float).reshape(shape))
 
 
 # ---------------------------------------------------------------------------------- helpers
-@dataclass(frozen=True, eq=False)
-class _Data:
-    name: str
-    t: np.ndarray
-    y: np.ndarray          # (4, N) measured (surge, v, r, psi continuous): the state order
-    delta: np.ndarray
-    t0: float = 0.0        # the log's first sample time (its own clock)
-
-
-def _prepare(logs: Any) -> list[_Data]:
+def _prepare(logs: Any, measured: bool) -> list[tuple[LogData, Log]]:
     if isinstance(logs, Log):
         logs = [logs]
     try:
@@ -295,7 +369,7 @@ def _prepare(logs: Any) -> list[_Data]:
         if lg.input_kind != "rudder":
             raise InvalidParameterError(
                 "input_kind", lg.input_kind, "'rudder' (a delta [rad] column: the coupled "
-                "model's input is the rudder angle)", source=src)
+                "model's input is the rudder command)", source=src)
         missing = [c for c in ("v", "surge") if getattr(lg, c) is None]
         if missing:
             raise InvalidParameterError(
@@ -311,12 +385,16 @@ def _prepare(logs: Any) -> list[_Data]:
                                         "> 0 m/s (the model needs way on)", source=src)
         t = lg.t - lg.t[0]
         psi = unwrap_heading(lg.t, lg.psi, lg.r)
-        out.append(_Data(name=name, t=t, y=np.vstack([lg.surge, lg.v, lg.r, psi]),
-                         delta=np.asarray(lg.u, dtype=float), t0=float(lg.t[0])))
+        c = np.asarray(lg.u, dtype=float)
+        s = np.asarray(lg.surge, dtype=float)
+        u = np.vstack([c, s, np.append(s[1:], s[-1])])
+        y = (np.vstack([psi, lg.r, lg.v]) if measured
+             else np.vstack([psi, lg.r, lg.v, lg.surge]))
+        out.append((LogData(name=name, t=t, y=y, u=u, t0=float(lg.t[0])), lg))
     return out
 
 
-def _check_free(free: Any, prior: Vehicle) -> tuple[str, ...]:
+def _check_free(free: Any) -> tuple[str, ...]:
     if isinstance(free, str):
         free = (free,)
     try:
@@ -336,205 +414,307 @@ def _check_free(free: Any, prior: Vehicle) -> tuple[str, ...]:
     return names
 
 
-def _bounds(names: Sequence[str], prior: Vehicle) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _bounds(n: str, prior: Vehicle) -> tuple[float, float, str]:
     """Physical bounds (``tot_vehicle.Vehicle``'s sign rules; ``N_uud`` keeps the prior's
-    sign) and their labels."""
-    lb = np.full(len(names), -np.inf)
-    ub = np.full(len(names), np.inf)
-    labels = [""] * len(names)
-    for i, n in enumerate(names):
-        if n in _NONPOSITIVE:
-            ub[i] = 0.0
-            labels[i] = f"{n} <= 0"
-        elif n == "N_uud":
-            if prior.N_uud < 0.0:
-                ub[i], labels[i] = 0.0, "N_uud < 0"
-            else:
-                lb[i], labels[i] = 0.0, "N_uud > 0"
-    return lb, ub, labels
+    sign: the actuator's sign says which way the rudder turns the vehicle)."""
+    if n in _NONPOSITIVE:
+        return -math.inf, 0.0, f"{n} <= 0"
+    if n == "N_uud":
+        return ((-math.inf, 0.0, "N_uud < 0") if prior.N_uud < 0.0
+                else (0.0, math.inf, "N_uud > 0"))
+    return -math.inf, math.inf, ""
 
 
-def _scales(names: Sequence[str], prior: Vehicle, data: list[_Data]) -> np.ndarray:
-    """The magnitude of each free coefficient: the prior's, or (a zero prior) the value whose
-    term balances the largest linear term of its equation at the logged extremes."""
-    U = max(float(np.max(d.y[0])) for d in data)
-    V = max(max(float(np.max(np.abs(d.y[1]))) for d in data), 1e-6 * U)
-    R = max(max(float(np.max(np.abs(d.y[2]))) for d in data), 1e-6)
-    D = max(float(np.max(np.abs(d.delta))) for d in data)
+def _scale(n: str, prior: Vehicle, U: float, V: float, R: float, D: float) -> float:
+    """The magnitude of a free coefficient: the prior's, or (a zero prior) the value whose term
+    balances the largest linear term of its equation at the logged extremes."""
+    val = abs(getattr(prior, n))
+    if val > 0.0:
+        return val
     regress = {"Y_uv": U * V, "Y_ur": U * R, "N_uv": U * V, "N_ur": U * R, "Y_uud": U * U * D,
-               "N_uud": U * U * D, "Y_vv": V * V, "Y_rr": R * R, "N_vv": V * V, "N_rr": R * R}
+               "N_uud": U * U * D, "Y_vv": V * V, "Y_rr": R * R, "N_vv": V * V, "N_rr": R * R,
+               "X_uu": U * U, "X_vr": V * R, "X_rr": R * R}
     force_y = max(abs(prior.Y_uv) * U * V, abs(prior.Y_ur - prior.m) * U * R,
                   abs(prior.Y_uud) * U * U * D)
     force_n = max(abs(prior.N_uv) * U * V, abs(prior.N_ur) * U * R,
                   abs(prior.N_uud) * U * U * D)
+    force_x = abs(prior.X_uu) * U * U
+    f = {"Y": force_y, "N": force_n, "X": force_x}[n[0]]
+    return f / max(regress[n], 1e-300)
+
+
+def _rudder_sign(datas: list[LogData], prior: Vehicle) -> float:
+    """The sign that maps the logged command onto the prior's rudder: +1 when the command
+    turns the vehicle the way the prior's rudder does, else -1 (from the equation-error gain of
+    the yaw rate on the command, against the sign of the prior's yaw acceleration per unit
+    rudder)."""
+    from .fit import _equation_error
+
+    yaw = [LogData(name=d.name, t=d.t, y=d.y[:2], u=d.u[:1]) for d in datas]
+    k = _equation_error(yaw)[0][2]
+    U = prior.U0
+    _, _, g1 = body_accelerations(U, 0.0, 0.0, 1.0, prior)
+    _, _, g0 = body_accelerations(U, 0.0, 0.0, 0.0, prior)
+    return 1.0 if (k >= 0.0) == (float(g1 - g0) >= 0.0) else -1.0
+
+
+# ---------------------------------------------------------------------------------- the fit
+def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COEFFICIENTS,
+                input_sign: int | str = "auto", speed: float | str = "auto",
+                delta_max: float | str = "auto", surge: str = "model",
+                actuator: str = "auto", prior_uncertainty: float | Mapping[str, float] | None
+                = None, hold: str = "auto", name: str | None = None, accuracy: float = 1e-8,
+                max_substeps: int = 64, max_relative_stderr: float = 0.3,
+                max_wall_time: float = 60.0,
+                ipopt_options: dict[str, Any] | None = None) -> IdentificationResult:
+    """Fit the coupled model's coefficients ``free`` (and the fin's lag) to logs by output
+    error (``docs/identification.md``, section 13).
+
+    Parameters
+    ----------
+    logs : Log or sequence of Log
+        Rudder-command logs (``delta`` column, rad) with the ``v [m/s]`` and ``surge [m/s]``
+        columns. Several logs share the coefficients, each has its own initial state.
+    vehicle : tot_vehicle.Vehicle
+        The prior: the start, and every coefficient not fitted (the rigid-body and added-mass
+        terms always).
+    free : sequence of str
+        The coefficients to fit, among :data:`FITTABLE_COEFFICIENTS`; default
+        :data:`LINEAR_COEFFICIENTS`.
+    input_sign : {"auto", 1, -1}
+        The sign between the logged command and the prior's rudder: ``"auto"`` reads it from
+        the logs (the yaw rate's response); it becomes the fitted vehicle's actuator sign.
+    speed : float or "auto"
+        The operating speed ``U0`` (m/s): ``"auto"`` takes the logged straight-running speed
+        (the 95th percentile of the logged surge).
+    delta_max : float or "auto"
+        The rudder limit (rad): ``"auto"`` takes the largest logged command (never below it).
+    surge : {"model", "measured"}
+        ``"model"``: the surge equation (the prior's, or its fitted ``X_`` terms) is simulated
+        and the logged surge is an output; ``"measured"``: the logged surge is an input of the
+        sway-yaw fit (its equation is not used; the fitted vehicle keeps the prior's).
+    actuator : {"auto", "ideal", "lag"}
+        ``"lag"`` (and ``"auto"``) fits the fin's lag (``time_constant >= 0``, 0 the answer
+        "no lag"); ``"ideal"`` takes the command as the rudder angle (after the sign). The
+        prior's actuator is replaced by the fitted one (its sign, the lag; a rate limit cannot
+        be told from command-only logs and is not kept).
+    prior_uncertainty : float or mapping, optional
+        The prior's relative standard deviation (one for all, or per coefficient): the fit is
+        then maximum a posteriori (the prior as extra residuals), and nothing is held.
+    hold : {"auto", "none"}
+        ``"auto"``: free coefficients in directions the logs do not determine (the scaled
+        Jacobian's singular values at the prior) are held at the prior's values and named.
+    name : str, optional
+        The fitted vehicle's name (default the prior's with ``"-identified"``).
+    accuracy, max_substeps, max_relative_stderr, max_wall_time, ipopt_options
+        As for :func:`tot_identify.fit_yaw_model` (``max_wall_time`` bounds the whole call).
+
+    Returns
+    -------
+    IdentificationResult
+        ``model`` the fitted :class:`tot_vehicle.Vehicle`: the prior with the fitted
+        coefficients, the logged speed and rudder limit, and the actuator (sign, lag).
+
+    Raises
+    ------
+    InvalidParameterError
+        Bad names in ``free``, a log without the columns, a surge ``<= 0``, bad options.
+    """
+    t_begin = time.perf_counter()
+    if not isinstance(vehicle, Vehicle):
+        raise InvalidParameterError("vehicle", type(vehicle).__name__, "a tot_vehicle.Vehicle")
+    names = _check_free(free)
+    if surge not in SURGE_MODES:
+        raise InvalidParameterError("surge", surge, f"one of {SURGE_MODES}")
+    if actuator not in ACTUATOR_CHOICES:
+        raise InvalidParameterError("actuator", actuator, f"one of {ACTUATOR_CHOICES}")
+    if hold not in ("auto", "none"):
+        raise InvalidParameterError("hold", hold, "'auto' or 'none'")
+    if not (input_sign == "auto" or (not isinstance(input_sign, bool)
+                                     and input_sign in (1, -1))):
+        raise InvalidParameterError("input_sign", input_sign, "'auto', 1 or -1")
+    if surge == "measured" and set(names) & set(SURGE_COEFFICIENTS):
+        raise InvalidParameterError("free", sorted(set(names) & set(SURGE_COEFFICIENTS)),
+                                    "no surge terms with surge='measured' (their equation is "
+                                    "not simulated)")
+    accuracy, max_substeps, max_rse, max_wall_time = engine.check_fit_options(
+        accuracy, max_substeps, max_relative_stderr, max_wall_time)
+    ipopt = engine.ipopt_settings(ipopt_options)
+    measured = surge == "measured"
+    pairs = _prepare(logs, measured)
+    datas = [d for d, _ in pairs]
+    notes: list[str] = []
+    # what the logs show: the speed, the rudder limit, the sign
+    logged_dmax = max(float(np.max(np.abs(d.u[0]))) for d in datas)
+    fit_speed = speed == "auto" and not measured
+    if speed == "auto":   # the straight-running speed: fitted (surge="model"), else the
+        U0 = float(np.max(np.concatenate([d.u[1] for d in datas])))   # largest logged
+    else:
+        U0 = check_finite("speed", speed)
+    if delta_max == "auto":
+        dmax = logged_dmax
+    else:
+        dmax = check_finite("delta_max", delta_max)
+        if dmax < logged_dmax * (1.0 - 1e-12):
+            raise InvalidParameterError("delta_max", dmax, f">= {logged_dmax!r} rad, the "
+                                        "largest logged command")
+    try:
+        prior = vehicle.replace(U0=U0, delta_max=dmax)
+    except InvalidParameterError as exc:
+        raise InvalidParameterError(f"the logs' {exc.name}", exc.value, exc.allowed,
+                                    detail="from the logs (pass speed= or delta_max=)"
+                                    ) from None
+    sign = (_rudder_sign(datas, prior) if input_sign == "auto" else float(input_sign))
+    lag = actuator in ("auto", "lag")
+    prior = prior.replace(actuator=None)
+    name = f"{vehicle.name or 'vehicle'}-identified" if name is None else str(name)
+    # scales of the signals and the coefficients
+    U = max(float(np.max(d.u[1])) for d in datas)
+    V = max(max(float(np.max(np.abs(d.y[2]))) for d in datas), 1e-6 * U)
+    R = max(max(float(np.max(np.abs(d.y[1]))) for d in datas), 1e-6)
+    Ps = max(max(float(np.ptp(d.y[0])) for d in datas), 1e-6)
+    S = np.array([_scale(n, prior, U, V, R, logged_dmax) for n in names])
+    pars = []
+    for n, sc in zip(names, S, strict=True):
+        lo, hi, lab = _bounds(n, prior)
+        pars.append(Parameter(n, float(getattr(prior, n)), float(sc), lo, hi, lab))
+    hmax = max(float(np.max(d.h)) for d in datas)
+    if fit_speed:
+        from tot_vehicle.model import U0_MAX, U0_MIN
+
+        pars.append(Parameter("U0", U0, U0, U0_MIN, U0_MAX, "U0 > 0"))
+    if lag:
+        pars.append(Parameter("time_constant", 2.0 * hmax, max(hmax, 1e-3), 0.0, math.inf,
+                              "time_constant >= 0"))
+    base_scales = [V, R, Ps] if measured else [U, V, R, Ps]
+    scales = np.array(base_scales + ([logged_dmax] if lag else []))
+    m11, _, _, m22 = prior.mass_matrix.ravel()
+    lam = np.abs(np.linalg.eigvals(np.linalg.solve(prior.mass_matrix,
+                                                   prior.linear_sway_yaw())))
+    rate = max(float(np.max(lam)) * U / prior.U0, 2.0 * abs(prior.Y_vv) * V / m11,
+               2.0 * abs(prior.N_rr) * R / m22, 2.0 * abs(prior.X_uu) * U / (prior.m
+                                                                              - prior.X_udot))
+    first = int(min(max_substeps, max(1, math.ceil(4.0 * hmax * rate))))
+    model = _VehicleModel(prior, names, tuple(pars), sign, lag, measured, scales, first)
+    held: tuple[str, ...] = ()
+    sigma = _prior_sigma(prior_uncertainty, names)
+    if hold == "auto" and sigma is None:
+        held = _undetermined(model, datas, max_rse)
+        if held:
+            keep = tuple(n for n in names if n not in held)
+            if not keep:
+                raise InvalidParameterError("free", names, "coefficients the logs determine",
+                                            detail=f"none of {', '.join(names)} is determined "
+                                            "by these logs at the prior (more excitation?)")
+            pars = [q for q in pars if q.name not in held]
+            names = keep
+            model = _VehicleModel(prior, names, tuple(pars), sign, lag, measured, scales, first)
+    if sigma is not None:
+        model.prior_residuals = (
+            np.array([float(getattr(prior, q.name, 0.0)) if q.name in sigma else 0.0
+                      for q in model.parameters]),
+            np.array([sigma[q.name] * max(abs(getattr(prior, q.name)), 1e-300)
+                      if q.name in sigma else math.inf for q in model.parameters]))
+    start = None
+    if lag and False:
+        # first without the lag (cheap), then the lag from there: the lag's fit converges in
+        # few iterations from the ideal fit's trajectory
+        plain = _VehicleModel(prior, names, tuple(pars[:-1]), sign, False, measured,
+                              scales[:-1], first)
+        plain.prior_residuals = (None if model.prior_residuals is None else
+                                 tuple(a[:-1] for a in model.prior_residuals))
+        first_est = engine.fit(plain, datas, accuracy=accuracy, max_substeps=max_substeps,
+                               max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin)
+        if first_est.trajectories and np.all(np.isfinite(first_est.theta)):
+            model.parameters = tuple(
+                Parameter(q.name, float(v), q.scale, q.lower, q.upper, q.label)
+                for q, v in zip(model.parameters, [*first_est.theta, pars[-1].start],
+                                strict=True))
+            start = [np.vstack([tr, model.initial_nodes(d, first_est.theta)[-1]])
+                     for d, tr in zip(datas, first_est.trajectories, strict=True)]
+    est = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
+                     max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin,
+                     nodes=start,
+                     weights=None if start is None else np.array(
+                         [first_est.weights[o] for o in model.output_names]))
+    return _assemble(model, est, datas, vehicle, prior, name, held, notes, max_rse, t_begin,
+                     logged_dmax)
+
+
+def _prior_sigma(unc: Any, names: Sequence[str]) -> dict[str, float] | None:
+    if unc is None:
+        return None
+    if isinstance(unc, Mapping):
+        out = {}
+        for n in names:
+            if n not in unc:
+                raise InvalidParameterError("prior_uncertainty", sorted(unc), f"a value for "
+                                            f"every free coefficient (missing {n})")
+            out[n] = check_finite(f"prior_uncertainty[{n!r}]", unc[n])
+    else:
+        v = check_finite("prior_uncertainty", unc)
+        out = dict.fromkeys(names, v)
+    for n, v in out.items():
+        if not v > 0.0:
+            raise InvalidParameterError(f"prior_uncertainty[{n!r}]", v, "> 0 (relative)")
+    return out
+
+
+def _undetermined(model: _VehicleModel, datas: list[LogData], max_rse: float
+                  ) -> tuple[str, ...]:
+    """The free coefficients the logs do not determine at the prior: a column-pivoted QR of
+    the scaled Jacobian (the initial states eliminated) ranks them; the trailing ones whose
+    singular direction is below :data:`_HOLD_TOL` of the largest are held."""
+    steps = engine.Steps(model)
+    theta = np.array([q.start for q in model.parameters], dtype=float)
+    S = np.array([q.scale for q in model.parameters], dtype=float)
+    x0s = [model.initial_nodes(d, theta)[:, 0] for d in datas]
+    kinks = [model.kinks(d, model.initial_nodes(d, theta), np.zeros(len(model.state_names)))
+             for d in datas]
+    try:
+        groups, _ = engine.jacobian(steps, datas, kinks, model.first_substeps(theta, datas),
+                                    theta, x0s)
+    except RuntimeError:
+        return ()
+    scales = model.state_scales(datas)
+    J = np.vstack([Jo / scales[row] for (Jo, _), row in zip(groups, model.output_states,
+                                                            strict=True)])
+    if not np.all(np.isfinite(J)):
+        return ()
+    p = theta.size
+    Jt = J[:, :p] * S
+    Q, _ = np.linalg.qr(J[:, p:])
+    Jt = Jt - Q @ (Q.T @ Jt)
+    norms = np.linalg.norm(Jt, axis=0)
+    if not norms.max() > 0.0:
+        return ()
+    order: list[int] = []
+    A = Jt.copy()
+    sv = np.linalg.svd(Jt, compute_uv=False)
+    rank = int(np.sum(sv > _HOLD_TOL * sv[0]))
+    for _ in range(rank):
+        k = int(np.argmax(np.linalg.norm(A, axis=0)))
+        order.append(k)
+        qk = A[:, k] / np.linalg.norm(A[:, k])
+        A = A - np.outer(qk, qk @ A)
+    return tuple(model.free[i] for i in range(len(model.free))
+                 if i not in order and i < len(model.free))
+
+
+def _warnings(datas: list[LogData], prior: Vehicle, names: Sequence[str],
+              theta: np.ndarray) -> list[str]:
+    """Signs of a unit mistake the fit cannot see (notes, not failures): a logged rudder
+    beyond 90 deg (degrees under a radian header) or below a tenth of the vehicle's limit, and
+    a coefficient more than a factor :data:`_PRIOR_FACTOR` from the prior's."""
     out = []
-    for n in names:
-        val = abs(getattr(prior, n))
-        out.append(val if val > 0.0 else (force_y if n[0] == "Y" else force_n) / regress[n])
-    return np.array(out)
-
-
-def _interval_function(nsub: int, prior_vec: np.ndarray, idx: Sequence[int]) -> ca.Function:
-    """``x(h)`` of RK4 with ``nsub`` equal steps under a held rudder ``d`` for the state
-    ``(u, v, r, psi)``, the dynamics of :func:`tot_vehicle.dynamics.body_accelerations` with
-    the parameter vector of the prior whose entries ``idx`` are the free ``theta``."""
-    x = ca.SX.sym("x", 4)
-    d = ca.SX.sym("d")
-    h = ca.SX.sym("h")
-    th = ca.SX.sym("theta", len(idx))
-    p: list[Any] = [float(q) for q in prior_vec]
-    for j, i in enumerate(idx):
-        p[i] = th[j]
-    c = coefficients_from_vector(p)
-
-    def f(z: ca.SX) -> ca.SX:
-        ud, vd, rd = body_accelerations(z[0], z[1], z[2], d, c)
-        return ca.vertcat(ud, vd, rd, z[2])
-
-    return ca.Function("vehicle_rk4_interval", [x, d, h, th], [rk4(f, x, h, nsub)])
-
-
-class _NLP:
-    """Multiple shooting: a node ``(u, v, r, psi)`` (scaled by ``xs``) at every sample of every
-    log, the free coefficients scaled by ``S``; continuity defects scaled like the nodes; the
-    objective ``fscale * sum_g w_g sum e_g^2 / n`` with the weights ``w_g`` (inverse noise
-    variances, NLP parameters)."""
-
-    def __init__(self, data: list[_Data], F: ca.Function, Fk: ca.Function,
-                 kinks: list[np.ndarray], S: np.ndarray, xs: np.ndarray,
-                 ipopt: dict[str, Any]) -> None:
-        self.S, self.xs = S, xs
-        nf = S.size
-        self.nf = nf
-        self.sizes = [d.t.size for d in data]
-        N = sum(self.sizes)
-        self.N = N
-        th_s = ca.MX.sym("theta_s", nf)
-        Xs = ca.MX.sym("X_s", 4, N)
-        w = ca.MX.sym("w", 4)
-        fscale = ca.MX.sym("fscale")
-        xscale = ca.DM(xs)
-        X = Xs * ca.repmat(xscale, 1, N)
-        frm, to, dd, hh = [], [], [], []
-        off = 0
-        for d in data:
-            n = d.t.size
-            frm.append(np.arange(off, off + n - 1))
-            to.append(np.arange(off + 1, off + n))
-            dd.append(d.delta[:-1])
-            hh.append(np.diff(d.t))
-            off += n
-        frm_a = np.concatenate(frm)
-        to_a = np.concatenate(to)
-        d_a = np.concatenate(dd)
-        h_a = np.concatenate(hh)
-        k_a = np.concatenate(kinks)
-        theta = th_s * ca.DM(S)
-        defects = []
-        for Fx, sel in ((F, ~k_a), (Fk, k_a)):
-            m = int(np.sum(sel))
-            if m == 0:
-                continue
-            xn = Fx.map(m, "serial")(X[:, frm_a[sel].tolist()], ca.DM(d_a[sel]).T,
-                                     ca.DM(h_a[sel]).T, ca.repmat(theta, 1, m))
-            defects.append((xn - X[:, to_a[sel].tolist()]) / ca.repmat(xscale, 1, m))
-        g_def = ca.horzcat(*defects)
-        n_int = frm_a.size
-        Y = np.hstack([d.y for d in data])
-        obj = 0
-        for j, out in enumerate(OUTPUTS):
-            row = _OUT_ROW[out]
-            obj = obj + w[j] * ca.sumsqr(X[row, :] - ca.DM(Y[row]).T)
-        obj = fscale * obj / N
-        zsym = ca.vertcat(th_s, ca.vec(Xs))
-        pars = ca.vertcat(w, fscale)
-        self.objective = ca.Function("objective", [zsym, pars], [obj])
-        nlp = {"x": zsym, "f": obj, "g": ca.vec(g_def), "p": pars}
-        # the constrained Gauss-Newton Hessian: the objective's own (constant, diagonal in the
-        # nodes), without the constraints' curvature (docs/identification.md, section 13)
-        lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", g_def.numel())
-        hess = ca.triu(ca.hessian(lam_f * obj, zsym)[0])
-        opts = {"ipopt": ipopt, "print_time": False, "show_eval_warnings": False,
-                "hess_lag": ca.Function("gauss_newton", [zsym, pars, lam_f, lam_g], [hess],
-                                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
-        self._nlp, self._opts = nlp, opts
-        self._wall = math.inf
-        self.solver: Any = None          # created by solve() (with the remaining budget)
-        self.n_g = 4 * n_int
-
-    def initial(self, data: list[_Data], theta: np.ndarray) -> np.ndarray:
-        """The parameters and the nodes at the measured states."""
-        Y = np.hstack([d.y for d in data]) / self.xs[:, None]
-        return np.concatenate([theta / self.S, Y.ravel(order="F")])
-
-    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Physical ``theta`` and the nodes ``(4, N)``."""
-        X = z[self.nf:].reshape(4, self.N, order="F") * self.xs[:, None]
-        return z[:self.nf] * self.S, X
-
-    def solve(self, z0: np.ndarray, w: np.ndarray, lb: np.ndarray, ub: np.ndarray,
-              f_scale: float, wall: float = math.inf) -> tuple[np.ndarray, str, int]:
-        """Solve from ``z0``; Ipopt stops after ``wall`` seconds (its ``max_wall_time``, the
-        fit's remaining budget; the solver is re-created when that shrinks by a fifth)."""
-        if self.solver is None or wall < 0.8 * self._wall:
-            ipopt = dict(self._opts["ipopt"])
-            if math.isfinite(wall):
-                ipopt["max_wall_time"] = max(float(wall), 1e-3)
-            self.solver = ca.nlpsol("vehicle_output_error", "ipopt", self._nlp,
-                                    {**self._opts, "ipopt": ipopt})
-            self._wall = wall
-        nx = self.nf + 4 * self.N
-        lbx = np.full(nx, -np.inf)
-        ubx = np.full(nx, np.inf)
-        lbx[:self.nf], ubx[:self.nf] = lb / self.S, ub / self.S
-        sol, status, iters = run_ipopt(self.solver, x0=z0, p=np.append(w, 1.0 / f_scale),
-                                       lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
-        z = np.asarray(sol["x"]).ravel()
-        self.violation = float(np.max(np.abs(np.asarray(sol["g"])))) if self.n_g else 0.0
-        return z, status, iters
-
-    def stalled(self, status: str) -> bool:
-        """Ipopt stopped without its convergence test at a feasible point (defects <= 1e-10 of
-        the signals): on a nearly noise-free log the step falls below the rounding of the
-        variables. Such a point is accepted only if the Gauss-Newton step there is negligible
-        against the standard errors (checked in the result)."""
-        return status in _STALLED and self.violation <= 1e-10
-
-
-def _shooting(F: ca.Function, Fk: ca.Function, d: _Data, kink: np.ndarray, nf: int,
-              jacobian: bool = True) -> ca.Function:
-    """Single shooting with the NLP's RK4 over one log (``Fk`` on the intervals ``kink``):
-    ``(x0, theta) -> (4, N)`` states at the samples (and their Jacobian with respect to
-    ``(theta, x0)``)."""
-    x0 = ca.MX.sym("x0", 4)
-    th = ca.MX.sym("theta", nf)
-    h = np.diff(d.t)
-    cols = [x0]
-    x = x0
-    for k in range(h.size):
-        x = (Fk if kink[k] else F)(x, float(d.delta[k]), float(h[k]), th)
-        cols.append(x)
-    sel = ca.horzcat(*cols)
-    outs = [sel, ca.jacobian(ca.vec(sel.T), ca.vertcat(th, x0))] if jacobian else [sel]
-    return ca.Function("shoot", [x0, th], outs)
-
-
-def _warnings(data: list[_Data], prior: Vehicle, names: Sequence[str],
-              theta: np.ndarray, coefficients: bool = True) -> list[str]:
-    """Signs of a unit mistake that the fit itself cannot see (notes, not failures: a gentle
-    manoeuvre or a poor prior is legitimate): a logged rudder that never reaches a tenth of
-    the prior's ``delta_max`` (radians under a ``[deg]`` header are 1/57 of it), and a fitted
-    coefficient more than a factor :data:`_PRIOR_FACTOR` from the prior's (either way; only
-    with ``coefficients``: a failed fit's numbers mean nothing)."""
-    out = []
-    dmax = max(float(np.max(np.abs(d.delta))) for d in data)
-    if dmax < 0.1 * prior.delta_max:
-        ratio = (f"1/{prior.delta_max / dmax:.3g} of" if dmax > 0.0 else "none of")
-        out.append(f"warning: the logged rudder never exceeds {math.degrees(dmax):.3g} deg, "
-                   f"{ratio} delta_max = {math.degrees(prior.delta_max):.3g} deg: check the "
-                   "delta column's unit")
-    for n, val in (zip(names, theta, strict=True) if coefficients else ()):
+    dmax = max(float(np.max(np.abs(d.u[0]))) for d in datas)
+    if dmax > math.pi / 2:
+        out.append(f"warning: the logged rudder reaches {dmax:.4g} rad ({math.degrees(dmax):.4g}"
+                   " deg), beyond 90 deg: it looks like degrees under a radian header (check "
+                   "the delta column's unit)")
+    for n, val in zip(names, theta, strict=False):
+        if n not in FITTABLE_COEFFICIENTS:
+            continue
         ref = float(getattr(prior, n))
         if ref != 0.0 and math.isfinite(val) and val != 0.0:
             f = abs(float(val) / ref)
@@ -544,496 +724,92 @@ def _warnings(data: list[_Data], prior: Vehicle, names: Sequence[str],
     return out
 
 
-def _fitted_vehicle(prior: Vehicle, names: Sequence[str], theta: np.ndarray, name: str,
-                    source: str) -> Vehicle:
-    return prior.replace(**{n: float(v) for n, v in zip(names, theta, strict=True)},
-                         name=name, source=source)
-
-
-def _simulate(vehicle: Vehicle, d: _Data, x0: np.ndarray) -> FittedVehicleTrajectory:
-    """CVODES (:func:`tot_vehicle.simulate`) over one log's samples under its rudder."""
-    plain = vehicle.replace(delta_rate_max=None, T_delta=None,
-                            delta_max=max(vehicle.delta_max,
-                                          float(np.max(np.abs(d.delta))) * (1.0 + 1e-12)))
-    keep = np.concatenate([[0], np.flatnonzero(np.diff(d.delta[:-1]) != 0.0) + 1])
-    sched = [(float(d.t[k]), float(d.delta[k])) for k in keep]
-    sim = plain.simulate(sched, float(d.t[-1]), x0=[float(q) for q in x0], schedule="times")
-    st = sim.at(d.t)
-    arr = np.vstack([st.surge, st.v, st.r, st.psi])
-    if not np.all(np.isfinite(arr)):
-        raise DivergenceError("the re-simulation of the fitted vehicle is not finite")
-    return FittedVehicleTrajectory(simulation=sim, t_start=d.t0, sample_times=d.t,
-                                   delta=d.delta, surge=arr[0], v=arr[1], r=arr[2],
-                                   psi=arr[3], name=d.name)
-
-
-def _residuals(d: _Data, tr: FittedVehicleTrajectory) -> VehicleResiduals:
-    e = {"psi": d.y[3] - tr.psi, "r": d.y[2] - tr.r, "v": d.y[1] - tr.v,
-         "surge": d.y[0] - tr.surge}
-    return VehicleResiduals(name=d.name, t=d.t, psi=e["psi"], r=e["r"], v=e["v"],
-                            surge=e["surge"],
-                            rms={k: float(np.sqrt(np.mean(x**2))) for k, x in e.items()})
-
-
-def _verify(data: list[_Data], nlp: _NLP, theta: np.ndarray, X: np.ndarray, prior: Vehicle,
-            names: Sequence[str], targets_floor: np.ndarray) -> dict[str, Any]:
-    """Re-simulate the fit by CVODES from each log's fitted initial state; residuals and the
-    NLP's discretisation error relative to its target (5 % of each output's rms residual,
-    floored at ``accuracy`` times the signal)."""
+def _assemble(model: _VehicleModel, est: engine.Estimate, datas: list[LogData],
+              given: Vehicle, prior: Vehicle, name: str, held: tuple[str, ...],
+              notes: list[str], max_rse: float, t_begin: float,
+              logged_dmax: float) -> IdentificationResult:
+    keys = [q.name for q in model.parameters]
+    theta = est.theta.copy()
+    reasons = list(est.reasons)
+    notes = list(notes) + list(est.notes)
+    labels = []
+    for i, side in est.active:
+        q = model.parameters[i]
+        if q.name == "time_constant" and side == "lower":
+            theta[i] = 0.0
+            notes.append("no lag: the fin's time constant is at 0 (the answer, not a binding "
+                         "bound)")
+            continue
+        theta[i] = q.upper if side == "upper" else q.lower
+        labels.append(q.label)
+        reasons.append(f"the bound {q.label} is active (the estimate is on it up to rounding): "
+                       "the data want the other sign or no such term, so the model with the "
+                       "prior's fixed terms does not fit the data (mass or added-mass terms, "
+                       "dynamics tot's model lacks, or too little excitation)")
+    se = est.stderr
+    if est.determined:
+        for i, n in enumerate(keys):
+            if n == "time_constant":
+                hmin = min(float(np.min(d.h)) for d in datas)
+                if not se[i] <= max_rse * max(theta[i], hmin):
+                    reasons.append(f"the lag is poorly determined (time_constant = "
+                                   f"{theta[i]:.4g} +- {se[i]:.2g} s)")
+                continue
+            rel = se[i] / max(abs(theta[i]), 1e-300)
+            if not rel <= max_rse:
+                reasons.append(f"{n} is poorly determined (relative standard error {rel:.3g} "
+                               f"> {max_rse:g})")
+    src = (f"tot_identify.fit_vehicle: output-error fit of {', '.join(keys)} to "
+           f"{', '.join(d.name for d in datas)}; every other coefficient from the prior "
+           f"{given.name or 'vehicle'} ({' '.join(given.source.split())[:200]})")
     try:
-        veh = _fitted_vehicle(prior, names, theta, prior.name, prior.source)
+        veh = model.vehicle(theta).replace(name=name, source=src)
     except InvalidParameterError as exc:
-        return {"error": f"the fitted coefficients are not a vehicle: {exc}"}
-    trs, res = [], []
-    off = 0
-    dev = np.zeros(4)
-    for d in data:
-        n = d.t.size
-        Xl = X[:, off:off + n]
-        off += n
-        try:
-            tr = _simulate(veh, d, Xl[:, 0])
-        except (DivergenceError, InvalidParameterError, RuntimeError) as exc:
-            return {"error": f"the CVODES re-simulation failed on {d.name}: {exc}"}
-        trs.append(tr)
-        sim = np.vstack([tr.surge, tr.v, tr.r, tr.psi])
-        dev = np.maximum(dev, np.max(np.abs(sim - Xl), axis=1))
-        res.append(_residuals(d, tr))
-    rms = _rms(res)
-    target = np.maximum(0.05 * np.array([rms["surge"], rms["v"], rms["r"], rms["psi"]]),
-                        targets_floor)
-    return {"vehicle": veh, "trajectories": trs, "residuals": res, "rms": rms,
-            "deviation": dev, "target": target, "disc": float(np.max(dev / target))}
-
-
-def _rms(res: Sequence[VehicleResiduals]) -> dict[str, float]:
-    return {k: float(np.sqrt(np.mean(np.concatenate([getattr(x, k) for x in res]) ** 2)))
-            for k in OUTPUTS}
-
-
-def _choose_substeps(F_of: Any, data: list[_Data], kinks: list[np.ndarray],
-                     trs: list[FittedVehicleTrajectory], nsub: int, max_substeps: int,
-                     theta: np.ndarray, target: np.ndarray) -> int:
-    """The fewest RK4 sub-steps (doubling from ``nsub``) whose single-shooting trajectory at
-    ``theta`` stays within ``target`` of the CVODES one over every log."""
-    n = nsub
-    while n < max_substeps:
-        n = min(max_substeps, 2 * n)
-        ok = True
-        for d, kink, tr in zip(data, kinks, trs, strict=True):
-            ref = np.vstack([tr.surge, tr.v, tr.r, tr.psi])
-            X = _shooting(F_of(n), F_of(_KINK * n), d, kink, theta.size,
-                          jacobian=False)(ref[:, 0], theta)
-            if np.any(np.max(np.abs(np.asarray(X) - ref), axis=1) > target):
-                ok = False
-                break
-        if ok:
-            return n
-    return n
-
-
-def _crossings(y: np.ndarray, band: np.ndarray) -> np.ndarray:
-    """Intervals in which the sway or the rate changes sign or is within ``band`` of 0
-    (``v|v|`` and ``r|r|`` have a kink there that costs RK4 its order)."""
-    out = np.zeros(y.shape[1] - 1, dtype=bool)
-    for i in (1, 2):
-        a, b = y[i, :-1], y[i, 1:]
-        out |= (a * b < 0.0) | (np.minimum(np.abs(a), np.abs(b)) < band[i])
-    return out
-
-
-def _polish(data: list[_Data], kinks: list[np.ndarray], F: ca.Function, Fk: ca.Function,
-            theta: np.ndarray, X: np.ndarray, w: np.ndarray, lb: np.ndarray, ub: np.ndarray,
-            max_steps: int = 4) -> tuple[np.ndarray, np.ndarray, int]:
-    """Gauss-Newton steps on the NLP's own RK4 residuals by single shooting from each log's
-    initial state (after Ipopt stalled near the optimum of a nearly noise-free log): each step
-    is kept only if it stays within the bounds ``lb <= theta <= ub`` and lowers the weighted
-    sum of squares. Returns ``theta``, the nodes (now exactly continuous) and the number of
-    steps kept."""
-    nf = theta.size
-    shoots = [_shooting(F, Fk, d, k, nf) for d, k in zip(data, kinks, strict=True)]
-    offs = np.cumsum([0] + [d.t.size for d in data])
-    x0s = [X[:, offs[j]].copy() for j in range(len(data))]
-    sw = np.sqrt(np.array([w[OUTPUTS.index(o)] for o in ("surge", "v", "r", "psi")]))
-
-    def evaluate(th, xs0):
-        rows, jac, states = [], [], []
-        for j, (d, sh) in enumerate(zip(data, shoots, strict=True)):
-            Xs, J = (np.asarray(a) for a in sh(xs0[j], th))
-            states.append(Xs)
-            n = d.t.size
-            rows.append(((d.y - Xs) * sw[:, None]).ravel())   # state-major, like vec(X^T)
-            full = np.zeros((4 * n, nf + 4 * len(data)))
-            full[:, :nf] = J[:, :nf]
-            full[:, nf + 4 * j:nf + 4 * j + 4] = J[:, nf:]
-            jac.append(full * np.repeat(sw, n)[:, None])
-        return np.concatenate(rows), np.vstack(jac), states
-
-    e, J, states = evaluate(theta, x0s)
-    kept = 0
-    for _ in range(max_steps):
-        if not (np.all(np.isfinite(J)) and np.all(np.isfinite(e))):
-            break             # a run-away start: nothing to polish (the result says why)
-        try:
-            step = np.linalg.lstsq(J, e, rcond=None)[0]
-        except np.linalg.LinAlgError:
-            break
-        th_new = theta + step[:nf]
-        if np.any(th_new < lb) or np.any(th_new > ub):
-            break
-        x_new = [x0s[j] + step[nf + 4 * j:nf + 4 * j + 4] for j in range(len(data))]
-        e_new, J_new, st_new = evaluate(th_new, x_new)
-        if not (np.all(np.isfinite(e_new)) and e_new @ e_new < e @ e):
-            break
-        theta, x0s, e, J, states = th_new, x_new, e_new, J_new, st_new
-        kept += 1
-    return theta, np.hstack(states), kept
-
-
-# ---------------------------------------------------------------------------------- the fit
-def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COEFFICIENTS,
-                name: str | None = None, accuracy: float = 1e-8, max_substeps: int = 64,
-                max_relative_stderr: float = 0.3, max_wall_time: float = 120.0,
-                ipopt_options: dict[str, Any] | None = None) -> VehicleIdentificationResult:
-    """Fit the coupled model's sway and yaw coefficients ``free`` to logs by output error.
-
-    The model is :mod:`tot_vehicle.dynamics` with every coefficient not in ``free`` held at
-    ``vehicle``'s value; the state ``(u, v, r, psi)`` is simulated from the logged rudder angle
-    (held between samples) and the weighted squared errors of the heading, yaw rate, sway and
-    surge velocity are minimised over the free coefficients and each log's initial state, by
-    multiple shooting (``docs/identification.md``, section 13).
-
-    Parameters
-    ----------
-    logs : Log or sequence of Log
-        Rudder-input logs (``delta`` column, rad) with the ``v [m/s]`` and ``surge [m/s]``
-        columns (:func:`load_log`, or :func:`synthesize_log` of a :class:`tot_vehicle.Vehicle`).
-        Several logs share the coefficients, each has its own initial state. The logged angle
-        is taken as the rudder angle applied (log the actual angle when the fin lags).
-    vehicle : tot_vehicle.Vehicle
-        The prior: the start of the fit, and the value of every coefficient not fitted (the
-        rigid-body and added-mass terms: from ``v, r`` data only ``M^-1 D`` and ``M^-1 B`` are
-        identifiable, so ``M`` must be known). Its speed, rudder limit and actuator are kept.
-    free : sequence of str
-        The coefficients to fit, among :data:`FITTABLE_COEFFICIENTS`; default
-        :data:`LINEAR_COEFFICIENTS` (``Y_uv, Y_ur, N_uv, N_ur, Y_uud, N_uud``).
-    name : str, optional
-        The fitted vehicle's name (default the prior's with ``"-identified"``).
-    accuracy : float
-        Floor of the NLP discretisation's error target relative to each logged signal's
-        magnitude (the target is otherwise 5 % of the rms residuals).
-    max_substeps : int
-        Largest RK4 sub-step count per sample interval.
-    max_relative_stderr : float
-        ``success`` needs every free coefficient's relative standard error below this.
-    max_wall_time : float
-        The fit's time budget (s, > 0): each Ipopt solve is stopped when the budget is spent
-        (Ipopt's ``max_wall_time``) and no further solve (re-weighting, re-solve, sub-step
-        refinement) starts after it; the result is then ``success=False`` and says so. The
-        rounds are capped as well (at most 6 solves, 4 Gauss-Newton polish steps, sub-steps
-        doubled up to ``max_substeps``), and each solve at Ipopt's ``max_iter`` (300 unless
-        ``ipopt_options`` says otherwise): the fit ends within about the budget plus the
-        final covariance (``docs/identification.md``, section 13).
-    ipopt_options : dict, optional
-        Ipopt options overriding the defaults (checked by
-        :func:`tot_numeric._common.validate_ipopt_options` before any NLP is built).
-
-    Returns
-    -------
-    VehicleIdentificationResult
-
-    Raises
-    ------
-    InvalidParameterError
-        An unknown or repeated name in ``free``; a log that is not a rudder log, lacks the
-        ``v``/``surge`` columns or has a surge speed ``<= 0`` (naming the log's file); bad
-        options.
-    """
-    t_begin = time.perf_counter()
-    if not isinstance(vehicle, Vehicle):
-        raise InvalidParameterError("vehicle", type(vehicle).__name__, "a tot_vehicle.Vehicle")
-    names = _check_free(free, vehicle)
-    accuracy, max_relative_stderr = check_fit_options(accuracy, max_substeps,
-                                                      max_relative_stderr)
-    max_wall_time = check_positive("max_wall_time", max_wall_time, "s")
-    ipopt = ipopt_settings(ipopt_options)
-    data = _prepare(logs)
-    name = f"{vehicle.name or 'vehicle'}-identified" if name is None else str(name)
-
-    idx = [PARAMETER_NAMES.index(n) for n in names]
-    prior_vec = vehicle.parameter_vector()
-    S = _scales(names, vehicle, data)
-    lb, ub, labels = _bounds(names, vehicle)
-    theta0 = np.array([getattr(vehicle, n) for n in names], dtype=float)
-    # a prior on a bound starts 1 % of the scale inside it
-    theta0 = np.minimum(np.maximum(theta0, lb + 0.01 * S * np.isfinite(lb)),
-                        ub - 0.01 * S * np.isfinite(ub))
-    # state scales: the largest surge, sway, rate, the heading range
-    mag = np.array([max(float(np.max(np.abs(d.y[i]))) for d in data) for i in range(3)])
-    Ps = max(max(float(np.ptp(d.y[3])) for d in data), 1e-6)
-    xs = np.array([mag[0], max(mag[1], 1e-6 * mag[0]), max(mag[2], 1e-6), Ps])
-    floor = accuracy * xs
-    noise = np.array([max(max(_noise_level(d.t, d.y[i]) for d in data), floor[i])
-                      for i in range(4)])      # state order
-    w_state = 1.0 / noise**2
-    # the fastest time constant of the prior at the logged extremes: the first sub-step
-    m11, m12, m21, m22 = vehicle.mass_matrix.ravel()
-    lam = np.abs(np.linalg.eigvals(np.linalg.solve(vehicle.mass_matrix,
-                                                   vehicle.linear_sway_yaw())))
-    rate = max(float(np.max(lam)) * mag[0] / vehicle.U0,
-               2.0 * abs(vehicle.Y_vv) * mag[1] / m11, 2.0 * abs(vehicle.N_rr) * mag[2] / m22,
-               2.0 * abs(vehicle.X_uu) * mag[0] / (vehicle.m - vehicle.X_udot))
-    hmax = max(float(np.max(np.diff(d.t))) for d in data)
-    nsub = int(min(max_substeps, max(1, math.ceil(4.0 * hmax * rate))))
-    info: dict[str, Any] = {"scales": dict(zip(names, S.tolist(), strict=True)),
-                            "state_scales": dict(zip(_STATE, xs.tolist(), strict=True)),
-                            "noise_estimates": dict(zip(_STATE, noise.tolist(), strict=True))}
-
-    functions: dict[int, ca.Function] = {}
-
-    def F_of(n: int) -> ca.Function:
-        if n not in functions:
-            functions[n] = _interval_function(n, prior_vec, idx)
-        return functions[n]
-
-    def wvec(ws: np.ndarray) -> np.ndarray:   # state-order weights -> OUTPUTS order
-        return np.array([ws[_OUT_ROW[o]] for o in OUTPUTS])
-
-    solves: list[dict[str, Any]] = []
-    iterations = 0
-    nlp: _NLP | None = None
-    nlp_key: tuple = ()
-    kinks = [_crossings(d.y, 2.0 * noise) for d in data]
-    z: np.ndarray | None = None
-    status = "not solved"
-    verdict: dict[str, Any] = {}
-    reweight = True
-    retried = False
-    deadline = t_begin + max_wall_time
-    out_of_time = False
-    for _round in range(_MAX_ROUNDS):
-        if time.perf_counter() >= deadline:
-            out_of_time = True    # a refinement was still due: the estimate is unfinished
-            break
-        key = (nsub, tuple(k.tobytes() for k in kinks))
-        if nlp is None or nlp_key != key:
-            new = _NLP(data, F_of(nsub), F_of(_KINK * nsub), kinks, S, xs, ipopt)
-            z = new.initial(data, theta0) if nlp is None else z
-            nlp, nlp_key = new, key
-        # the objective scaled by its expected value at the optimum (each output's mean
-        # squared residual over its noise variance is ~1), a re-solve by its value at the start
-        # (the previous optimum): Ipopt's tests are absolute
-        f_here = float(nlp.objective(z, np.append(wvec(w_state), 1.0)))
-        f_scale = max(4.0 if _round == 0 else f_here, 1e-12)
-        z, status, its = nlp.solve(z, wvec(w_state), lb, ub, f_scale,
-                                   wall=deadline - time.perf_counter())
-        out_of_time = status == "Maximum_WallTime_Exceeded"
-        iterations += its
-        solves.append({"status": status, "iterations": its, "substeps": nsub,
-                       "weights": wvec(w_state).tolist()})
-        theta, X = nlp.unpack(z)
-        verdict = _verify(data, nlp, theta, X, vehicle, names, floor)
-        if verdict.get("error"):
-            break
-        again = False
-        if not (ipopt_converged(status) or nlp.stalled(status)):
-            # once: re-solve from here, scaled by the objective here (a start far from the
-            # optimum of a nearly noise-free log leaves Ipopt badly scaled at its end)
-            if retried:
-                break
-            retried = again = True
-        if reweight:
-            reweight = False
-            rms = verdict["rms"]
-            sd = np.maximum(np.array([rms["surge"], rms["v"], rms["r"], rms["psi"]]), floor)
-            w_new = 1.0 / sd**2
-            if np.any(np.abs(np.log(w_new / w_state)) > math.log(1.5)):
-                w_state = w_new
-                again = True
-        new_kinks = [k | _crossings(np.vstack([tr.surge, tr.v, tr.r, tr.psi]), np.zeros(4))
-                     for k, tr in zip(kinks, verdict["trajectories"], strict=True)]
-        if any(np.any(a != b) for a, b in zip(new_kinks, kinks, strict=True)):
-            kinks = new_kinks
-            again = True
-        if verdict["disc"] > 1.0 and nsub < max_substeps:
-            nsub = _choose_substeps(F_of, data, kinks, verdict["trajectories"], nsub,
-                                    max_substeps, theta, verdict["target"])
-            again = True
-        if not again:
-            break
-    if (nlp is not None and not verdict.get("error") and nlp.stalled(status)
-            and not ipopt_converged(status)):
-        theta, X = nlp.unpack(z)
-        theta_p, X_p, kept = _polish(data, kinks, F_of(nsub), F_of(_KINK * nsub), theta, X,
-                                     wvec(w_state), lb, ub)
-        if kept:
-            z = np.concatenate([theta_p / S, (X_p / xs[:, None]).ravel(order="F")])
-            nlp.violation = 0.0
-            verdict = _verify(data, nlp, theta_p, X_p, vehicle, names, floor)
-        info["gauss_newton_polish_steps"] = kept
-    info["solves"] = solves
-    if out_of_time:
-        info["out_of_time"] = max_wall_time
-    info["kink_intervals"] = int(sum(int(k.sum()) for k in kinks))
-    return _assemble(data, nlp, z, status, verdict, vehicle, names, labels, S, F_of, kinks,
-                     nsub, wvec(w_state), iterations, t_begin, name, max_relative_stderr, info)
-
-
-def _assemble(data, nlp, z, status, verdict, prior, names, labels, S, F_of, kinks, nsub, w,
-              iterations, t_begin, name, max_rse, info) -> VehicleIdentificationResult:
-    theta, X = nlp.unpack(z)
-    nf = len(names)
-    reasons: list[str] = []
-    notes: list[str] = []
-    converged = ipopt_converged(status)
-    stalled = not converged and nlp.stalled(status)
-    if not (converged or stalled):
-        reasons.append(f"Ipopt did not converge ({status})")
-    if "out_of_time" in info:
-        reasons.append(f"the fit's time budget (max_wall_time = {info['out_of_time']:g} s) "
-                       "ran out before it finished: the estimate is unfinished")
-    src = (f"tot_identify.fit_vehicle: output-error fit of {', '.join(names)} to "
-           f"{', '.join(d.name for d in data)}; every other coefficient from the prior "
-           f"{prior.name or 'vehicle'} ({' '.join(prior.source.split())[:200]})")
-    common = dict(prior=prior, status=status, free=tuple(names),
-                  weights=dict(zip(OUTPUTS, w.tolist(), strict=True)), substeps=nsub,
-                  samples=sum(d.t.size for d in data), names=tuple(d.name for d in data),
-                  info=info)
-
-    def failed(extra: str) -> VehicleIdentificationResult:
-        """A fit whose standard errors are not determined: ``nan`` (never 0), the reasons
-        in the message, the prior as the vehicle."""
-        reasons.append(extra)
-        undetermined = dict.fromkeys(names, math.nan)
-        return VehicleIdentificationResult(
-            vehicle=prior, success=False,
-            message=("NOT a success: " + "; ".join(reasons)
-                     + "; the standard errors are not determined (nan)"
-                     + "".join("; " + w for w in _warnings(data, prior, names, theta, False))),
-            coefficients=dict(zip(names, theta.tolist(), strict=True)), stderr=undetermined,
-            covariance=np.full((nf, nf), math.nan), correlation=np.full((nf, nf), math.nan),
-            rms=verdict.get("rms", {}), residuals=tuple(verdict.get("residuals", ())),
-            trajectories=tuple(verdict.get("trajectories", ())), iterations=iterations,
-            solve_time_s=time.perf_counter() - t_begin, **common)
-
-    if verdict.get("error"):
-        return failed(verdict["error"])
-    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(X))):
-        return failed("the fit diverged: the NLP's estimate is not finite")
-    scaled = theta / S
-    lb, ub, _ = _bounds(names, prior)
-    active = [labels[i] for i in range(nf)
-              if (np.isfinite(ub[i]) and scaled[i] > ub[i] / S[i] - _AT_BOUND)
-              or (np.isfinite(lb[i]) and scaled[i] < lb[i] / S[i] + _AT_BOUND)]
-    for lab in active:
-        reasons.append(f"the bound {lab} is active: the data want the other sign (or no such "
-                       "term), so the model with the prior's fixed terms does not fit the "
-                       "data (wrong mass or added-mass terms, unmodelled dynamics such as fin "
-                       "lag, or too little excitation)")
-    # Gauss-Newton covariance from single shooting with the NLP's RK4 at the estimate
-    F, Fk = F_of(nsub), F_of(_KINK * nsub)
-    blocks = {o: [] for o in OUTPUTS}
-    rk4_res = {o: [] for o in OUTPUTS}
-    n_logs = len(data)
-    for j, (d, tr) in enumerate(zip(data, verdict["trajectories"], strict=True)):
-        x0 = np.array([tr.surge[0], tr.v[0], tr.r[0], tr.psi[0]])
-        Xr, Jv = _shooting(F, Fk, d, kinks[j], nf)(x0, theta)
-        Xr, Jv = np.asarray(Xr), np.asarray(Jv)
-        n = d.t.size
-        full = np.zeros((4 * n, nf + 4 * n_logs))
-        full[:, :nf] = Jv[:, :nf]
-        full[:, nf + 4 * j:nf + 4 * j + 4] = Jv[:, nf:]
-        for o in OUTPUTS:
-            r0 = _OUT_ROW[o] * n
-            blocks[o].append(full[r0:r0 + n])
-            rk4_res[o].append(d.y[_OUT_ROW[o]] - Xr[_OUT_ROW[o]])
-    res = verdict["residuals"]
-    groups = [(np.vstack(blocks[o]), float(sum(np.sum(getattr(x, o) ** 2) for x in res)),
-               float(w[k])) for k, o in enumerate(OUTPUTS)]
-    try:
-        cov_full, cond, deficient = covariance_of_groups(groups)
-    except DivergenceError as exc:
-        return failed(str(exc))
-    cov = cov_full[:nf, :nf]
-    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = np.where(np.outer(se, se) > 0.0, cov / np.outer(se, se), 0.0)
-    np.fill_diagonal(corr, 1.0)
-    info["jacobian_condition"] = cond
-    if deficient:
-        reasons.append(f"the coefficients are not identifiable from these logs (the scaled "
-                       f"Gauss-Newton Jacobian has condition number {cond:.3g})")
-    # the Gauss-Newton step at the estimate of the problem Ipopt solved (the NLP's RK4 by
-    # single shooting from the fitted initial states): ~0 at its optimum
-    Jw = np.vstack([math.sqrt(wg) * J for J, _, wg in groups])
-    ew = np.concatenate([math.sqrt(float(w[k])) * np.concatenate(rk4_res[o])
-                         for k, o in enumerate(OUTPUTS)])
-    try:
-        with np.errstate(over="ignore", invalid="ignore"):
-            step = np.linalg.lstsq(Jw, ew, rcond=None)[0][:nf]
-    except np.linalg.LinAlgError as exc:
-        return failed(f"the fit diverged: the Gauss-Newton step failed ({exc})")
-    if deficient:
-        # the pseudo-inverse drops the undetermined directions: its numbers are no errors
-        se = np.full(nf, math.nan)
-        corr = np.full((nf, nf), math.nan)
-        reasons.append("the standard errors are not determined (nan)")
-    with np.errstate(invalid="ignore"):
-        gn = float(np.max(np.abs(step) / np.maximum(se, 1e-300)))
-    if not (math.isfinite(gn) or deficient):
-        return failed("the fit diverged: the Gauss-Newton step at the estimate is not finite")
-    info["gauss_newton_step_over_stderr"] = gn
-    if deficient:
-        pass                  # no step test without standard errors (already a failure)
-    elif stalled:
-        if gn <= _GN_STEP:
-            kept = info.get("gauss_newton_polish_steps", 0)
-            notes.append(f"Ipopt stopped with {status} at a feasible point"
-                         + (f", polished by {kept} Gauss-Newton step(s)" if kept else "")
-                         + f"; the Gauss-Newton step there is {gn:.2g} x the standard errors: "
-                         "accepted as the optimum")
-        else:
-            reasons.append(f"Ipopt stopped with {status} and the Gauss-Newton step there is "
-                           f"{gn:.3g} x the standard errors (not an optimum)")
-    elif gn > _GN_STEP:
-        reasons.append(f"the Gauss-Newton step at the estimate is {gn:.3g} x the standard "
-                       "errors: not a stationary point of the CVODES residuals")
-    rse = se / np.maximum(np.abs(theta), 1e-300)
-    for i, n in enumerate(names):
-        if not deficient and not rse[i] <= max_rse:
-            reasons.append(f"{n} is poorly determined (relative standard error {rse[i]:.3g} "
-                           f"> {max_rse:g})")
-    disc = float(verdict["disc"])
-    if disc > 1.0:
-        dev = verdict["deviation"]
-        reasons.append(f"the NLP's RK4 discretisation ({nsub} sub-steps) differs from the "
-                       f"CVODES re-simulation by {disc:.3g} x its target (surge {dev[0]:.3g} "
-                       f"m/s, sway {dev[1]:.3g} m/s, rate {dev[2]:.3g} rad/s, heading "
-                       f"{dev[3]:.3g} rad)")
-    veh = _fitted_vehicle(prior, names, theta, name, src)
-    trs = verdict["trajectories"]
-    rms = verdict["rms"]
+        reasons.append(f"the fitted coefficients are not a vehicle: {exc}")
+        veh = prior.replace(name=name, source=src)
+    trs = []
+    for d, tr in zip(datas, est.trajectories, strict=False):
+        rows = dict(zip(model.state_names, tr, strict=True))
+        surge = rows["surge"] if "surge" in rows else d.u[1]
+        delta = rows["delta"] if "delta" in rows else model.sign * d.u[0]
+        trs.append(FittedVehicleTrajectory(vehicle=veh, t_start=d.t0, sample_times=d.t,
+                                           command=d.u[0], surge=surge, v=rows["v"],
+                                           r=rows["r"], psi=rows["psi"], delta=delta,
+                                           name=d.name))
+    residuals = tuple(LogResiduals.of(d.name, d.t, model.output_names, e)
+                      for d, e in zip(datas, est.residuals, strict=False))
+    corr = est.correlation
+    big = [(keys[i], keys[j], corr[i, j]) for i in range(len(keys))
+           for j in range(i + 1, len(keys)) if abs(corr[i, j]) > 0.95]
     success = not reasons
-    est = ", ".join(f"{n} = {theta[i]:.6g} +- {se[i]:.2g}" for i, n in enumerate(names))
-    big = [(names[i], names[j], corr[i, j]) for i in range(nf) for j in range(i + 1, nf)
-           if abs(corr[i, j]) > 0.95]
-    msg = (f"output-error fit of the coupled vehicle to {len(data)} log(s), "
-           f"{sum(d.t.size for d in data)} samples: {est}; rms residuals {rms['psi']:.3g} rad, "
-           f"{rms['r']:.3g} rad/s, v {rms['v']:.3g} m/s, surge {rms['surge']:.3g} m/s; CVODES "
-           f"re-simulation confirms the NLP to {disc:.2g} x its target")
+    est_txt = ", ".join(f"{n} = {theta[i]:.6g} +- {se[i]:.2g}" for i, n in enumerate(keys))
+    rms = est.rms
+    msg = (f"output-error fit of the coupled vehicle to {len(datas)} log(s), "
+           f"{sum(d.t.size for d in datas)} samples: {est_txt}; rms residuals "
+           + ", ".join(f"{o} {rms.get(o, math.nan):.3g}" for o in model.output_names)
+           + f"; re-simulation confirms the NLP to {est.discretisation_error:.2g} x its target"
+           f"; from the logs: U0 = {veh.U0:.4g} m/s, delta_max = "
+           f"{math.degrees(veh.delta_max):.4g} deg, rudder sign {int(model.sign):+d}")
+    if held:
+        msg += (f"; held at the prior's values (not determined by these logs): "
+                f"{', '.join(held)}")
     if big:
         msg += "; strongly correlated: " + ", ".join(f"{a}/{b} {c:+.3f}" for a, b, c in big)
-    notes += _warnings(data, prior, names, theta)
+    notes += _warnings(datas, given, keys, theta)
     if notes:
         msg += "; " + "; ".join(notes)
-    if prior.has_rudder_state:
-        msg += ("; the prior's actuator is kept in the fitted vehicle but not used in the fit "
-                "(the logged angle is taken as the applied one)")
-    msg += ("; success" if success else "; NOT a success: " + "; ".join(reasons))
-    return VehicleIdentificationResult(
-        vehicle=veh, success=success, message=msg,
-        coefficients=dict(zip(names, theta.tolist(), strict=True)),
-        stderr=dict(zip(names, se.tolist(), strict=True)), covariance=cov, correlation=corr,
-        rms=rms, residuals=tuple(res), trajectories=tuple(trs), active_bounds=tuple(active),
-        discretisation_error=disc, iterations=iterations,
-        solve_time_s=time.perf_counter() - t_begin, **common)
+    msg += "; success" if success else "; NOT a success: " + "; ".join(reasons)
+    info = dict(est.info)
+    info["singular_values"] = est.singular_values.tolist()
+    return IdentificationResult(
+        model=veh, success=success, status=est.status, message=msg, parameters=tuple(keys),
+        coefficients=frozen_mapping(keys, theta), stderr=frozen_mapping(keys, se),
+        covariance=est.covariance, correlation=corr,
+        rms=frozen_mapping(rms.keys(), rms.values()), residuals=residuals,
+        trajectories=tuple(trs), active_bounds=tuple(labels), held=held,
+        input_sign=int(model.sign), input_kind="rudder",
+        weights=frozen_mapping(est.weights.keys(), est.weights.values()),
+        substeps=est.substeps, discretisation_error=est.discretisation_error,
+        iterations=est.iterations, solve_time_s=time.perf_counter() - t_begin,
+        samples=sum(d.t.size for d in datas), names=tuple(d.name for d in datas),
+        prior=given, info=info)
