@@ -351,9 +351,11 @@ class OutputErrorModel(ABC):
         """The first sub-step count (before verification refines it). Default 1."""
         return 1
 
-    def state_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds ``(lower, upper)`` (``(nx,)`` each) on every node: a state that cannot leave
-        a range (an actuator's output stays within its commands). Default: none."""
+    def initial_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds ``(lower, upper)`` (``(nx,)`` each) on each log's initial state: a state no
+        output pins down at the start (an actuator's output, which stays within its
+        commands; free, it could trade a huge start against a vanishing lag). The later nodes
+        follow from the dynamics. Default: none."""
         n = len(self.state_names)
         return np.full(n, -np.inf), np.full(n, np.inf)
 
@@ -634,9 +636,14 @@ class _NLP:
         self.solver: Any = None
         self.n_g = int(g_def.numel())
         self.violation = math.inf
-        lo, hi = model.state_bounds(logs)
-        self._xlo = np.tile(np.asarray(lo, dtype=float) / xs, N)
-        self._xhi = np.tile(np.asarray(hi, dtype=float) / xs, N)
+        lo, hi = model.initial_bounds(logs)
+        self._xlo = np.full((nx, N), -np.inf)
+        self._xhi = np.full((nx, N), np.inf)
+        starts = np.cumsum([0] + [lg.t.size for lg in logs[:-1]])
+        self._xlo[:, starts] = (np.asarray(lo, dtype=float) / xs)[:, None]
+        self._xhi[:, starts] = (np.asarray(hi, dtype=float) / xs)[:, None]
+        self._xlo = self._xlo.ravel(order="F")
+        self._xhi = self._xhi.ravel(order="F")
 
     def initial(self, logs: Sequence[LogData], model: OutputErrorModel,
                 theta: np.ndarray) -> np.ndarray:
@@ -724,7 +731,6 @@ def fit(model: OutputErrorModel, logs: Sequence[LogData], *, accuracy: float,
     t_begin = time.perf_counter() if started is None else started
     budget = Budget(t_begin + max_wall_time)
     pars = model.parameters
-    p = len(pars)
     S = np.array([q.scale for q in pars], dtype=float)
     lb = np.array([q.lower for q in pars], dtype=float)
     ub = np.array([q.upper for q in pars], dtype=float)
@@ -1019,16 +1025,32 @@ def _estimate(model: OutputErrorModel, logs: Sequence[LogData], steps: Steps, nl
     # the Gauss-Newton step at the estimate (zero at a stationary point of the NLP's problem),
     # with the parameters on a bound held there
     free = np.array([not any(i == a for a, _ in active) for i in range(p)])
-    cols = np.concatenate([free, np.ones(gro[0][0].shape[1] - p, dtype=bool)])
-    Jw = np.vstack([math.sqrt(wg) * J[:, cols] for J, _, wg in gro])
+    # initial states on their bounds are held too
+    lo0, hi0 = (np.asarray(v, dtype=float) for v in model.initial_bounds(logs))
+    tol0 = 1e-7 * np.where(np.isfinite(lo0) & np.isfinite(hi0), hi0 - lo0, 0.0)
+    x_free = np.concatenate([~((x0 <= lo0 + tol0) | (x0 >= hi0 - tol0)) for x0 in x0_sim])
     ew = np.concatenate([math.sqrt(wg) * r for (_, r), (_, _, wg) in zip(groups, gro,
                                                                           strict=True)])
     step = np.zeros(p)
-    try:
-        with np.errstate(over="ignore", invalid="ignore"):
-            step[free] = np.linalg.lstsq(Jw, ew, rcond=None)[0][:int(free.sum())]
-    except np.linalg.LinAlgError as exc:
-        return early(f"the fit diverged: the Gauss-Newton step failed ({exc})", theta)
+    for _ in range(2):    # a step through a bound: hold that parameter on it, once more
+        cols = np.concatenate([free, x_free])
+        Jw = np.vstack([math.sqrt(wg) * J[:, cols] for J, _, wg in gro])
+        step = np.zeros(p)
+        try:
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                # column-scaled, directions below 1e-10 of the largest dropped (a nuisance
+                # state with almost no effect, an actuator's start behind a vanishing lag,
+                # must not turn the optimality tolerance into a step)
+                cn = np.linalg.norm(Jw, axis=0)
+                cn[cn == 0.0] = 1.0
+                sol = np.linalg.lstsq(Jw / cn, ew, rcond=1e-10)[0] / cn
+                step[free] = sol[:int(free.sum())]
+        except np.linalg.LinAlgError as exc:
+            return early(f"the fit diverged: the Gauss-Newton step failed ({exc})", theta)
+        through = free & ((theta + step < lb) | (theta + step > ub))
+        if not np.any(through):
+            break
+        free = free & ~through
     if deficient:
         se, cov, corr = _undetermined(p)
         reasons.append(f"the parameters are not identifiable from these logs (the scaled "

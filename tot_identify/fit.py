@@ -146,12 +146,12 @@ class _YawModel(OutputErrorModel):
             X = np.vstack([X, np.concatenate([[y[0]], y[:-1]])])
         return X
 
-    def state_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
+    def initial_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
         """The applied input of a lag stays between the smallest and the largest command."""
         lo, hi = np.full(len(self.state_names), -np.inf), np.full(len(self.state_names), np.inf)
         if self.lag:
             q = np.concatenate([self.sign * lg.u[0] for lg in logs])
-            pad = 1e-9 * float(np.max(np.abs(q)))
+            pad = 0.05 * float(np.ptp(q))
             lo[2], hi[2] = float(np.min(q)) - pad, float(np.max(q)) + pad
         return lo, hi
 

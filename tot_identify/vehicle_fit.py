@@ -39,7 +39,7 @@ from . import engine
 from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, rk4t
 from .log import Log
 from .result import IdentificationResult, LogResiduals, frozen_mapping
-from .trajectory import hold_phases, hold_switch_times, unwrap_heading, within_log
+from .trajectory import hold_phases, hold_switch_times, unwrap_heading
 
 __all__ = ["FITTABLE_COEFFICIENTS", "LINEAR_COEFFICIENTS", "OUTPUTS",
            "QUADRATIC_COEFFICIENTS", "SURGE_COEFFICIENTS", "FittedVehicleTrajectory",
@@ -235,12 +235,12 @@ class _VehicleModel(OutputErrorModel):
             out.append(np.concatenate([[y[0]], y[:-1]]))
         return np.vstack(out)
 
-    def state_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
+    def initial_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
         n = len(self.state_names)
         lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
         if self.lag:
             q = np.concatenate([self.sign * lg.u[0] for lg in logs])
-            pad = 1e-9 * float(np.max(np.abs(q)))
+            pad = 0.05 * float(np.ptp(q))
             lo[-1], hi[-1] = float(np.min(q)) - pad, float(np.max(q)) + pad
         return lo, hi
 
