@@ -51,37 +51,27 @@ def _wrap(text: str, width: int) -> list[str]:
 
 
 def write_vehicle_toml(result: Any, path: Path, name: str, sources: list[str]) -> Path:
-    """Write the fitted model as a vehicle TOML that :func:`tot_closedform.load_vehicle` reads:
-    ``name``, ``source`` (the logs and the fit) and a ``[model]`` table with ``a, b, alpha,
-    u_max, u_min``; the standard errors and the fit's message as comments. Nothing is written
-    after an interrupt."""
-    m = result.model
-    c, s = result.coefficients, result.stderr
+    """Write the fitted model as a vehicle TOML that :func:`tot_closedform.load_vehicle` reads
+    back to the same model (:meth:`tot_closedform.YawModel.to_toml`: the coefficients, the
+    input limits, the actuator with its sign and lag, the speed), with the standard errors and
+    the fit's message as comments. Nothing is written after an interrupt."""
+    from dataclasses import replace as dc_replace
+
+    m = dc_replace(result.model, name=name)
     kind = result.input_kind or "input"
     sign = ("" if result.input_sign > 0 else
-            f"; the model's input is MINUS the logged {kind} (u = -{kind})")
+            f"; the model's input is MINUS the logged {kind} (its actuator's sign is -1)")
+    rms = result.rms
     src = (f"tot-bench identify ({result.method}) from {', '.join(sources)}: "
-           f"{result.samples} samples, rms residuals {result.rms_psi:.3g} rad and "
-           f"{result.rms_r:.3g} rad/s; input: the logged {kind}{sign}")
-    lines = [
-        "# Fitted by tot-bench identify (tot_identify.fit_yaw_model), docs/identification.md",
-        f"# success: {result.success}",
-        *("# " + part for part in _wrap(result.message, 96)),
-        f"# standard errors: a {s.a:.6g} 1/rad, b {s.b:.6g} 1/s, alpha {s.alpha:.6g}",
-        f"name = {_toml_string(name)}",
-        f"source = {_toml_string(src)}",
-        "",
-        "[model]",
-        f"a = {float(c.a)!r}",
-        f"b = {float(c.b)!r}",
-        f"alpha = {float(c.alpha)!r}",
-        f"u_max = {float(m.u_max)!r}",
-        f"u_min = {float(m.u_min)!r}",
-        "",
-    ]
+           f"{result.samples} samples, rms residuals {rms.get('psi', math.nan):.3g} rad and "
+           f"{rms.get('r', math.nan):.3g} rad/s; input: the logged {kind}{sign}")
+    errs = ", ".join(f"{n} {result.stderr[n]:.6g}" for n in result.parameters)
+    comments = ["Fitted by tot-bench identify (tot_identify.fit_yaw_model), "
+                "docs/identification.md", f"success: {result.success}",
+                *_wrap(result.message, 96), f"standard errors: {errs}"]
     interrupt.checkpoint()
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines), encoding="utf-8")
+    m.to_toml(path, comments=comments, source=src)
     return path
 
 
@@ -93,11 +83,12 @@ def coefficient_cells(result: Any) -> list[list[str]]:
     """The rows of the coefficient table (:data:`COEFFICIENT_COLUMNS`)."""
     units = {"a": "1/rad", "b": "1/s",
              "alpha": "s^2" if result.input_kind == "rudder" else
-             ("kg m^2" if result.input_kind == "torque" else "input per rad/s^2")}
+             ("kg m^2" if result.input_kind == "torque" else "input per rad/s^2"),
+             "time_constant": "s"}
     out = []
-    for nm in ("a", "b", "alpha"):
-        v = getattr(result.coefficients, nm)
-        e = getattr(result.stderr, nm)
+    for nm in result.parameters:
+        v = result.coefficients[nm]
+        e = result.stderr[nm]
         out.append([nm, f"{v:.6g}", f"{e:.3g}", f"{abs(e / v):.2%}" if v != 0.0 else "-",
                     units[nm]])
     return out
@@ -108,7 +99,7 @@ def _slug(text: str) -> str:
 
 
 def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
-             u_max: float | None = None, u_min: float | None = None, r_weight: Any = "auto",
+             u_max: float | None = None, u_min: float | None = None,
              method: str = "output-error", input_sign: Any = "auto", force: bool = False,
              figures: bool = True, progress: bool = True) -> Any:
     """Fit ``logs`` (:class:`tot_identify.Log`), print the coefficients, write the vehicle TOML
@@ -133,15 +124,13 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
     if len(kinds) != 1:
         raise InvalidParameterError("logs", sorted(kinds), "logs of one input kind: fit torque "
                                     "and rudder logs separately")
-    umax_logged = max(float(np.max(np.abs(lg.u))) for lg in logs)
-    if u_max is None or u_min is None:
-        u_max = umax_logged if u_max is None else u_max
-        u_min = -umax_logged if u_min is None else u_min
-        say(console, f"input bounds not given: using +-max|u| of the logs (u_max = "
-                     f"{u_max:.6g}, u_min = {u_min:.6g}); set --u-max/--u-min")
     with status_display(console, f"identify: fitting {len(logs)} log(s)", progress):
-        result = fit_logs(logs, u_max=u_max, u_min=u_min, r_weight=r_weight, method=method,
+        result = fit_logs(logs, u_max=u_max, u_min=u_min, method=method,
                           input_sign=input_sign, name=name)
+    if u_max is None or u_min is None:
+        say(console, f"input limits not given: the logged extremes (u_max = "
+                     f"{result.model.command_bounds[1]:.6g}, u_min = "
+                     f"{result.model.command_bounds[0]:.6g}); set --u-max/--u-min")
     interrupt.checkpoint()  # Ipopt swallows Ctrl-C: never report that fit
     title = f"{name}: {result.method} fit of {len(logs)} log(s)"
     console.print(text_table(title, COEFFICIENT_COLUMNS, coefficient_cells(result)))
@@ -151,16 +140,16 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
         for i, tr in enumerate(result.trajectories):
             figs.append(save_figure(fit_figure(result, i),
                                     out / f"{_slug(name)}_{_slug(tr.name or str(i))}.png"))
-    c, e = result.coefficients, result.stderr
+    act = result.model.actuator
     tables = [write_json(out / "identify_fit.json", {
         "name": name, "logs": [lg.source for lg in logs], "success": result.success,
         "message": result.message, "method": result.method, "input_kind": result.input_kind,
         "input_sign": result.input_sign, "u_max": result.model.u_max,
         "u_min": result.model.u_min,
-        "coefficients": {k: getattr(c, k) for k in ("a", "b", "alpha")},
-        "stderr": {k: getattr(e, k) for k in ("a", "b", "alpha")},
-        "correlation": np.asarray(result.correlation).tolist(), "rms_psi": result.rms_psi,
-        "rms_r": result.rms_r, "active_bounds": list(result.active_bounds),
+        "actuator": None if act is None else act.to_mapping(), "speed": result.model.speed,
+        "coefficients": dict(result.coefficients), "stderr": dict(result.stderr),
+        "correlation": np.asarray(result.correlation).tolist(), "rms": dict(result.rms),
+        "active_bounds": list(result.active_bounds),
         "samples": result.samples, "iterations": result.iterations,
         "solve_time_s": result.solve_time_s})]
     failures: list[str] = []
@@ -190,13 +179,14 @@ VEHICLE_COLUMNS = ("coefficient", ("prior", "right"), ("estimate", "right"),
 def vehicle_coefficient_cells(result: Any) -> list[list[str]]:
     """The rows of the coupled fit's coefficient table (:data:`VEHICLE_COLUMNS`)."""
     out = []
-    for nm in result.free:
+    for nm in result.parameters:
         v, e = result.coefficients[nm], result.stderr[nm]
+        prior = (f"{getattr(result.prior, nm):.6g}" if hasattr(result.prior, nm) else
+                 (f"{result.prior.T_delta or 0.0:.6g}" if nm == "time_constant" else "-"))
         if not math.isfinite(e):     # a failed fit: the error is not determined
-            out.append([nm, f"{getattr(result.prior, nm):.6g}", f"{v:.6g}", "not determined",
-                        "-"])
+            out.append([nm, prior, f"{v:.6g}", "not determined", "-"])
             continue
-        out.append([nm, f"{getattr(result.prior, nm):.6g}", f"{v:.6g}", f"{e:.3g}",
+        out.append([nm, prior, f"{v:.6g}", f"{e:.3g}",
                     f"{abs(e / v):.2%}" if v != 0.0 else "-"])
     return out
 
@@ -239,7 +229,8 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
                                     out / f"{_slug(name)}_{_slug(tr.name or str(i))}.png"))
     tables = [write_json(out / "identify_vehicle_fit.json", {
         "name": name, "prior": prior.name, "logs": [lg.source for lg in logs],
-        "success": result.success, "message": result.message, "free": list(result.free),
+        "success": result.success, "message": result.message,
+        "parameters": list(result.parameters), "held": list(result.held),
         "coefficients": dict(result.coefficients), "stderr": dict(result.stderr),
         "correlation": np.asarray(result.correlation).tolist(), "rms": dict(result.rms),
         "active_bounds": list(result.active_bounds), "samples": result.samples,
@@ -251,7 +242,7 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
     if not result.success:
         failures.append(f"the coupled fit is not a success: {result.message}")
     if result.success or force:
-        text = result.vehicle.to_toml([
+        text = result.model.to_toml([
             "Fitted by tot-bench identify --coupled (tot_identify.fit_vehicle), "
             "docs/identification.md section 13", f"success: {result.success}",
             *_wrap(result.message, 96)])
@@ -259,7 +250,7 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
         toml.parent.mkdir(parents=True, exist_ok=True)
         toml.write_text(text, encoding="utf-8")
         back = Vehicle.from_toml(toml)  # the file must read back (a ValueError: a usage error)
-        if any(getattr(back, n) != getattr(result.vehicle, n) for n in free):
+        if back != result.model:
             failures.append(f"{toml} does not read back to the fitted coefficients")
         checks.append(f"the vehicle TOML {toml} reads back with tot_vehicle.Vehicle.from_toml "
                       "to the fitted coefficients")
@@ -390,12 +381,12 @@ def study(vehicles: dict[str, Any], *, noise_deg: float = 0.1, seed: int = 0,
                     for j, (exc, t_end) in enumerate(parts)]
             fit = fit_logs(logs, u_max=v.delta_max, u_min=-v.delta_max)
             interrupt.checkpoint()
-            c = fit.coefficients
+            c, e = fit.coefficients, fit.stderr
             finish({"vehicle": vname, "excitation": label, "samples": fit.samples,
-                    "a": c.a, "b": c.b, "alpha": c.alpha, "stderr_a": fit.stderr.a,
-                    "stderr_b": fit.stderr.b, "stderr_alpha": fit.stderr.alpha,
+                    "a": c["a"], "b": c["b"], "alpha": c["alpha"], "stderr_a": e["a"],
+                    "stderr_b": e["b"], "stderr_alpha": e["alpha"],
+                    "time_constant": c.get("time_constant"),
                     "success": fit.success, "active_bounds": ", ".join(fit.active_bounds),
-                    "unconstrained_b": fit.unconstrained.b if fit.unconstrained else None,
                     "message": fit.message, "ratios": ratios(fit.model),
                     "fit_time_s": fit.solve_time_s})
         finish(_coupled_fit_row(v, vname, t_zz, tstar, turns_deg, rate=rate,
@@ -433,7 +424,7 @@ def _coupled_fit_row(v: Any, vname: str, t_zz: float, tstar: dict[float, float],
     ratios: dict[str, float] = {}
     guess = None
     for deg in turns_deg:
-        res = solve_min_time_turn(fit.vehicle, d(deg), guess=guess)
+        res = solve_min_time_turn(fit.model, d(deg), guess=guess)
         interrupt.checkpoint()
         if res.success:
             ratios[f"{deg:g}"] = res.duration / tstar[deg]

@@ -351,13 +351,13 @@ class OutputErrorModel(ABC):
         """The first sub-step count (before verification refines it). Default 1."""
         return 1
 
-    def initial_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds ``(lower, upper)`` (``(nx,)`` each) on each log's initial state: a state no
-        output pins down at the start (an actuator's output, which stays within its
-        commands; free, it could trade a huge start against a vanishing lag). The later nodes
+    def initial_bounds(self, logs: Sequence[LogData]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Bounds ``(lower, upper)`` (``(nx,)`` each) on each log's initial state (one pair per
+        log; equal bounds fix it): a state no output pins down at the start (an actuator's
+        output: free, it would trade a huge start against a vanishing lag). The later nodes
         follow from the dynamics. Default: none."""
         n = len(self.state_names)
-        return np.full(n, -np.inf), np.full(n, np.inf)
+        return [(np.full(n, -np.inf), np.full(n, np.inf)) for _ in logs]
 
 
 # ---------------------------------------------------------------------------------- results
@@ -636,12 +636,12 @@ class _NLP:
         self.solver: Any = None
         self.n_g = int(g_def.numel())
         self.violation = math.inf
-        lo, hi = model.initial_bounds(logs)
         self._xlo = np.full((nx, N), -np.inf)
         self._xhi = np.full((nx, N), np.inf)
         starts = np.cumsum([0] + [lg.t.size for lg in logs[:-1]])
-        self._xlo[:, starts] = (np.asarray(lo, dtype=float) / xs)[:, None]
-        self._xhi[:, starts] = (np.asarray(hi, dtype=float) / xs)[:, None]
+        for k, (lo, hi) in zip(starts, model.initial_bounds(logs), strict=True):
+            self._xlo[:, k] = np.asarray(lo, dtype=float) / xs
+            self._xhi[:, k] = np.asarray(hi, dtype=float) / xs
         self._xlo = self._xlo.ravel(order="F")
         self._xhi = self._xhi.ravel(order="F")
 
@@ -1026,9 +1026,12 @@ def _estimate(model: OutputErrorModel, logs: Sequence[LogData], steps: Steps, nl
     # with the parameters on a bound held there
     free = np.array([not any(i == a for a, _ in active) for i in range(p)])
     # initial states on their bounds are held too
-    lo0, hi0 = (np.asarray(v, dtype=float) for v in model.initial_bounds(logs))
-    tol0 = 1e-7 * np.where(np.isfinite(lo0) & np.isfinite(hi0), hi0 - lo0, 0.0)
-    x_free = np.concatenate([~((x0 <= lo0 + tol0) | (x0 >= hi0 - tol0)) for x0 in x0_sim])
+    held0 = []
+    for x0, (lo0, hi0) in zip(x0_sim, model.initial_bounds(logs), strict=True):
+        lo0, hi0 = np.asarray(lo0, dtype=float), np.asarray(hi0, dtype=float)
+        tol0 = 1e-7 * np.where(np.isfinite(lo0) & np.isfinite(hi0), hi0 - lo0, 0.0)
+        held0.append(~((x0 <= lo0 + tol0) | (x0 >= hi0 - tol0)))
+    x_free = np.concatenate(held0)
     ew = np.concatenate([math.sqrt(wg) * r for (_, r), (_, _, wg) in zip(groups, gro,
                                                                           strict=True)])
     step = np.zeros(p)

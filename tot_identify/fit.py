@@ -146,14 +146,17 @@ class _YawModel(OutputErrorModel):
             X = np.vstack([X, np.concatenate([[y[0]], y[:-1]])])
         return X
 
-    def initial_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
-        """The applied input of a lag stays between the smallest and the largest command."""
-        lo, hi = np.full(len(self.state_names), -np.inf), np.full(len(self.state_names), np.inf)
-        if self.lag:
-            q = np.concatenate([self.sign * lg.u[0] for lg in logs])
-            pad = 0.05 * float(np.ptp(q))
-            lo[2], hi[2] = float(np.min(q)) - pad, float(np.max(q)) + pad
-        return lo, hi
+    def initial_bounds(self, logs: Sequence[LogData]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The actuator starts at rest on its first command (``y0 = sign c0``, fixed): free,
+        the start would trade against a vanishing lag (docs/identification.md)."""
+        out = []
+        for lg in logs:
+            lo = np.full(len(self.state_names), -np.inf)
+            hi = np.full(len(self.state_names), np.inf)
+            if self.lag:
+                lo[2] = hi[2] = self.sign * float(lg.u[0, 0])
+            out.append((lo, hi))
+        return out
 
     def kinks(self, log: LogData, X: np.ndarray, band: np.ndarray) -> np.ndarray:
         r = X[1]
@@ -495,9 +498,14 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
     T = th.get("time_constant", 0.0)
     if any(i == 0 for i, _ in est.active):
         a = 0.0
-    if any(i == 3 for i, _ in est.active):
+    hmin = min(float(np.min(d.h)) for d in ctx.data)
+    if oe.lag and 0.0 < T < 1e-3 * hmin:
+        T = 0.0              # a lag far below the sample interval is none the logs can show
+    if oe.lag and T > 0.0 and (any(i == 3 for i, _ in est.active)
+                   or (est.determined and T <= 2.0 * float(est.stderr[3]))):
+        notes.append(f"no lag: the time constant {T:.3g} s is consistent with 0 (+- "
+                     f"{float(est.stderr[3]):.2g} s; the answer, not a binding bound)")
         T = 0.0
-        notes.append("no lag: the time constant is at 0 (the answer, not a binding bound)")
     # the coefficients and their covariance in (a, b, alpha[, T])
     G = np.eye(len(names))
     if k > 0.0:

@@ -174,7 +174,8 @@ class _VehicleModel(OutputErrorModel):
         if "U0" in names:
             vals["U0"] = float(theta[names.index("U0")])
         T = float(theta[-1]) if self.lag else 0.0
-        act = Actuator(sign=int(self.sign), time_constant=max(T, 0.0))
+        T = T if T >= 1e-9 else 0.0      # below: no lag (the re-simulation's stiffness)
+        act = Actuator(sign=int(self.sign), time_constant=T)
         return self.prior.replace(**vals, actuator=None if act == Actuator() else act)
 
     def simulate(self, theta: np.ndarray, log: LogData, x0: np.ndarray) -> np.ndarray:
@@ -235,14 +236,17 @@ class _VehicleModel(OutputErrorModel):
             out.append(np.concatenate([[y[0]], y[:-1]]))
         return np.vstack(out)
 
-    def initial_bounds(self, logs: Sequence[LogData]) -> tuple[np.ndarray, np.ndarray]:
-        n = len(self.state_names)
-        lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
-        if self.lag:
-            q = np.concatenate([self.sign * lg.u[0] for lg in logs])
-            pad = 0.05 * float(np.ptp(q))
-            lo[-1], hi[-1] = float(np.min(q)) - pad, float(np.max(q)) + pad
-        return lo, hi
+    def initial_bounds(self, logs: Sequence[LogData]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The fin starts at rest on its first command (``delta0 = sign c0``, fixed): free,
+        the start would trade against a vanishing lag (docs/identification.md)."""
+        out = []
+        for lg in logs:
+            n = len(self.state_names)
+            lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+            if self.lag:
+                lo[-1] = hi[-1] = self.sign * float(lg.u[0, 0])
+            out.append((lo, hi))
+        return out
 
     def kinks(self, log: LogData, X: np.ndarray, band: np.ndarray) -> np.ndarray:
         out = np.zeros(X.shape[1] - 1, dtype=bool)
@@ -733,6 +737,14 @@ def _assemble(model: _VehicleModel, est: engine.Estimate, datas: list[LogData],
     reasons = list(est.reasons)
     notes = list(notes) + list(est.notes)
     labels = []
+    hmin = min(float(np.min(d.h)) for d in datas)
+    if model.lag and 0.0 < theta[-1] < 1e-3 * hmin:
+        theta[-1] = 0.0      # a lag far below the sample interval is none the logs can show
+    if model.lag and est.determined and 0.0 < theta[-1] <= 2.0 * float(est.stderr[-1]) \
+            and not any(i == len(keys) - 1 for i, _ in est.active):
+        notes.append(f"no lag: the fin's time constant {theta[-1]:.3g} s is consistent with 0 "
+                     f"(+- {float(est.stderr[-1]):.2g} s)")
+        theta[-1] = 0.0
     for i, side in est.active:
         q = model.parameters[i]
         if q.name == "time_constant" and side == "lower":

@@ -20,18 +20,12 @@ from .options import (
     finite_float,
     nonnegative_float,
     nonnegative_int,
-    positive_float,
     print_failures,
     readable_file,
     say,
 )
 
 NAME = "identify"
-
-
-def r_weight(text: str) -> float | str:
-    """The weight of the rate residuals: a number > 0 (s^2) or ``'auto'``."""
-    return "auto" if text.strip().lower() == "auto" else positive_float(text)
 
 
 def toml_file(text: str) -> Path:
@@ -127,8 +121,6 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                    help="upper input bound in the logs' units; without it max |u| logged")
     p.add_argument("--u-min", type=finite_float, default=None, metavar="U",
                    help="lower input bound in the logs' units; without it -max |u| logged")
-    p.add_argument("--r-weight", type=r_weight, default="auto", metavar="W",
-                   help="weight of the rate residuals (s^2, > 0) or 'auto'")
     p.add_argument("--fit-method", choices=("output-error", "equation-error"),
                    default="output-error", help="the fit (equation error: a fast start only)")
     p.add_argument("--input-sign", choices=("auto", "1", "-1"), default="auto",
@@ -186,7 +178,6 @@ def run(args: argparse.Namespace, console: Any) -> int:
         raise ValueError("--free applies to the coupled fit: give --coupled PRESET_OR_TOML")
     if args.coupled is not None:
         for opt, given in (("--u-max", args.u_max), ("--u-min", args.u_min),
-                           ("--r-weight", None if args.r_weight == "auto" else 1),
                            ("--fit-method",
                             None if args.fit_method == "output-error" else 1),
                            ("--input-sign", None if args.input_sign == "auto" else 1)):
@@ -207,7 +198,7 @@ def run(args: argparse.Namespace, console: Any) -> int:
     elif args.logs:
         sign: Any = args.input_sign if args.input_sign == "auto" else int(args.input_sign)
         parts.append(fit_part(logs, d, console, toml=toml, name=args.model_name or toml.stem,
-                              u_max=args.u_max, u_min=args.u_min, r_weight=args.r_weight,
+                              u_max=args.u_max, u_min=args.u_min,
                               method=args.fit_method, input_sign=sign, force=args.force,
                               figures=not args.no_figures, progress=not args.no_progress))
     if args.study:
