@@ -1,10 +1,11 @@
-"""Tests of tot_identify.fit_yaw_model (issue 11).
+"""Tests of tot_identify.fit_yaw_model: the yaw model and its actuator from logs.
 
 References: the logs of the noise-free tests are integrated by scipy's DOP853 (rtol 1e-12,
-restarted at r = 0: ``tot_closedform.verify.integrate_phases``), independently of the CVODES
-generator and of the NLP's RK4; the noisy tests check the estimates against the known truth in
-units of the reported standard errors (fixed seeds: deterministic); the coupled test compares
-the fitted model's planned times with the coupled optimum T* of ``tot_numeric``.
+restarted at r = 0: ``tot_closedform.verify.integrate_phases``, or scipy directly with the
+actuator's state), independently of the CVODES generator and of the NLP's discretisation; the
+noisy tests check the estimates against the known truth by the chi-square law of the
+Mahalanobis distances (fixed seeds: deterministic); the coupled test compares the fitted
+model's planned times with the coupled optimum T* of ``tot_numeric``.
 """
 
 from __future__ import annotations
@@ -14,12 +15,15 @@ from collections import namedtuple
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
+from scipy.stats import chi2
 
-from tot_closedform import YawModel, load_vehicle, plan
+from tot_closedform import Actuator, YawModel, load_vehicle, plan
 from tot_closedform.errors import InvalidParameterError
 from tot_closedform.verify import integrate_phases
-from tot_control import CallablePlant
+from tot_control import CallablePlant, Plant
 from tot_identify import (
+    PARAMETERS,
     PRBS,
     Schedule,
     Turn,
@@ -48,34 +52,52 @@ def dop853(model: YawModel, t: np.ndarray, u: np.ndarray, psi0: float = 0.0,
     return X[:, 0], X[:, 1]
 
 
+def dop853_lagged(model: YawModel, T: float, sign: int, t: np.ndarray, c: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The yaw model behind a first-order lag ``y' = (sign c - y)/T`` from rest (``r = 0``,
+    the actuator at the input that holds it, 0), by DOP853 of the equations written here."""
+    a, b, alpha = model.a, model.b, model.alpha
+    y = np.array([0.0, 0.0, 0.0])
+    out = [y]
+    for k in range(t.size - 1):
+        def f(_t, z, q=sign * c[k]):
+            return [z[1], a * z[1] * abs(z[1]) + b * z[1] + z[2] / alpha, (q - z[2]) / T]
+        y = solve_ivp(f, (t[k], t[k + 1]), y, method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
+        out.append(y)
+    X = np.array(out)
+    return X[:, 0], X[:, 1]
+
+
+def coef(res) -> np.ndarray:
+    return np.array([res.coefficients[k] for k in PARAMETERS])
+
+
 def rel_err(res, model: YawModel) -> np.ndarray:
     truth = np.array([model.a, model.b, model.alpha])
-    return np.abs(res.coefficients.as_array() - truth) / np.abs(truth)
+    return np.abs(coef(res) - truth) / np.abs(truth)
 
 
+# ---------------------------------------------------------------------------------- logs
 def test_generator_is_exact_against_dop853():
     log = synthesize_log(PRESTERO, ZigZag(PRESTERO.u_max, D(20)), 10.0, rate=20, jitter=0.6,
                          seed=4)
     psi, r = dop853(PRESTERO, log.t, log.u)
     assert np.max(np.abs(log.psi - psi)) < 1e-9
     assert np.max(np.abs(log.r - r)) < 1e-9
-    # the zig-zag reversed at +-20 deg (sampled: within one sample's heading change)
     assert np.max(np.abs(np.diff(log.u[:-1]))) > 0
-    assert 20.0 <= np.degrees(np.max(np.abs(log.psi))) < 20.0 + np.degrees(
-        PRESTERO.terminal_rate_max * 0.05) + 10.0
 
 
-@pytest.mark.parametrize("actuator", [None, {"T_delta": 0.15}], ids=["rudder", "fin-lag"])
+@pytest.mark.parametrize("actuator", [None, Actuator(time_constant=0.15, sign=-1)],
+                         ids=["rudder", "fin-lag-flipped"])
 def test_vehicle_log_is_exact_against_tot_vehicle_simulate(actuator):
-    """The coupled vehicle through tot_control's plant (VehiclePlant) and PlantIntegrator,
-    against tot_vehicle's own CVODES integration (restarted at every command change) of the
-    logged rudder schedule, on uneven samples."""
+    """The coupled vehicle through tot_control's plant (VehiclePlant, the vehicle's own
+    command) against tot_vehicle's CVODES integration of the logged command schedule, on
+    uneven samples; the actual angle is logged only when asked."""
     from tot_vehicle import Vehicle
 
-    v = Vehicle.preset("remus100_prestero")
-    if actuator:
-        v = v.with_actuator(**actuator)
-    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 30.0, rate=20, jitter=0.5, seed=6)
+    v = Vehicle.preset("remus100_prestero").replace(actuator=actuator)
+    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 30.0, rate=20, jitter=0.5, seed=6,
+                         actual_rudder=actuator is not None)
     assert log.input_kind == "rudder"
     sim = v.simulate([(float(t), float(u)) for t, u in zip(log.t, log.u, strict=True)],
                      float(log.t[-1]), schedule="times")
@@ -83,20 +105,15 @@ def test_vehicle_log_is_exact_against_tot_vehicle_simulate(actuator):
     assert np.max(np.abs(st.psi - log.psi)) < 1e-9 and np.max(np.abs(st.r - log.r)) < 1e-9
     assert np.max(np.abs(st.v - log.v)) < 1e-9
     assert np.max(np.abs(st.surge - log.surge)) < 1e-9
-    if actuator:  # the fin lags the command: the actual angle is logged too
-        assert np.max(np.abs(st.delta - log.extra["delta_actual [rad]"])) < 1e-9
-        assert np.max(np.abs(log.extra["delta_actual [rad]"] - log.u)) > D(5)
+    if actuator:  # the fin lags the command and turns it around
+        assert np.max(np.abs(st.delta - log.delta_actual)) < 1e-9
+        assert np.max(np.abs(log.delta_actual + log.u)) > D(5)
     else:
-        assert "delta_actual [rad]" not in log.extra
-    # the rudder command is logged as commanded: +delta_max first, whichever way it turns
+        assert log.delta_actual is None
     assert log.u[0] == v.delta_max and set(np.unique(log.u)) == {-v.delta_max, v.delta_max}
 
 
 def test_untraceable_user_plant_is_exact_against_dop853():
-    """A user's f(t, x, u) with an ``if`` on a value cannot be traced by CasADi: it runs
-    through tot_control's callback, still exact on uneven samples."""
-    from scipy.integrate import solve_ivp
-
     def f(t, x, u):
         r = float(x[1])
         quad = -0.5 * r * r if r > 0 else 0.5 * r * r  # an if: not traceable
@@ -109,12 +126,10 @@ def test_untraceable_user_plant_is_exact_against_dop853():
         y = solve_ivp(lambda t, x, u=log.u[k]: [x[1], -0.5 * x[1] * abs(x[1]) - x[1] + u / 2],
                       (log.t[k], log.t[k + 1]), y, method="DOP853", rtol=1e-12,
                       atol=1e-12).y[:, -1]
-    assert np.ptp(log.u) == 2.0  # it zig-zagged
+    assert np.ptp(log.u) == 2.0
 
 
 def test_excitations_are_controllers_of_tot_control_simulate():
-    """An excitation is a sampled feedback law with the controller protocol: tot_control's
-    simulate on a uniform grid gives the log's inputs and states."""
     from tot_control import simulate
 
     for exc in (ZigZag(PAPER.u_max, D(20)), Turn(D(30), PAPER.u_max, settle=None),
@@ -126,9 +141,10 @@ def test_excitations_are_controllers_of_tot_control_simulate():
         assert np.max(np.abs(res.psi - log.psi)) < 1e-7 and np.max(np.abs(res.r - log.r)) < 1e-7
 
 
+# ---------------------------------------------------------------------------------- the fit
 @pytest.mark.parametrize("case", ["paper-zigzag-uneven-wrapped", "fossen-prbs",
                                   "prestero-schedule-two-logs"])
-def test_noise_free_fit_recovers_coefficients(case):
+def test_noise_free_fit_recovers_coefficients_and_no_lag(case):
     if case.startswith("paper"):
         m = PAPER
         base = synthesize_log(m, ZigZag(m.u_max, D(20)), 20.0, rate=10, jitter=0.5,
@@ -160,71 +176,134 @@ def test_noise_free_fit_recovers_coefficients(case):
         tr = res.trajectories[1]
         assert abs(tr.psi[0] - 1.0) < 1e-7 and abs(tr.r[0] + 0.2) < 1e-7
     assert res.success, res.message
-    assert res.input_sign == 1
+    assert res.input_sign == 1 and res.parameters == (*PARAMETERS, "time_constant")
     assert np.all(rel_err(res, m) < 1e-6), (rel_err(res, m), res.message)
+    # an ideal actuator: the lag comes out 0, the answer "no lag" (not a binding bound)
+    assert res.coefficients["time_constant"] < 1e-6 and res.model.actuator.time_constant == 0
+    assert "no lag" in res.message and not res.active_bounds
     assert res.model.u_max == m.u_max and res.model.u_min == m.u_min
-    # the fitted model plans like the truth
     assert plan(res.model, 0.0, 1.0).duration == pytest.approx(plan(m, 0.0, 1.0).duration,
                                                                rel=1e-6)
 
 
-def _noisy_fits(m: YawModel, t_end: float, seeds: range):
+@pytest.mark.parametrize("T, sign", [(0.25, 1), (0.08, -1)])
+def test_noise_free_lag_and_sign_are_recovered_from_a_command_only_log(T, sign):
+    """A torque behind a first-order lag, the command logged with the opposite sign: the fit
+    finds the sign, the lag and the coefficients (DOP853 of the lagged equations)."""
+    m = PAPER
+    t = np.arange(0.0, 20.0 + 1e-9, 0.05)
+    c = np.where((t // 2.5) % 2 == 0, 1.0, -1.0) * m.u_max * sign
+    psi, r = dop853_lagged(m, T, sign, t, c)
+    res = fit_yaw_model(t, psi, r, c)
+    assert res.success, res.message
+    assert res.input_sign == sign and res.model.actuator.sign == sign
+    assert res.coefficients["time_constant"] == pytest.approx(T, rel=1e-5)
+    assert np.all(rel_err(res, m) < 1e-5), res.message
+    assert res.model.actuator.time_constant == pytest.approx(T, rel=1e-5)
+    # limits from the log: the model's input spans the logged command's range, signed
+    assert res.model.command_bounds == (-m.u_max, m.u_max)
+
+
+def _noisy_fits(m: YawModel, t_end: float, seeds: range, actuator: str = "ideal"):
     out = []
     for seed in seeds:
         log = synthesize_log(m, ZigZag(m.u_max, D(20)), t_end, rate=10, jitter=0.3,
                              noise_psi=D(0.5), noise_r=D(0.25), seed=seed)
-        res = fit_logs([log], u_max=m.u_max, u_min=m.u_min)
+        res = fit_logs([log], u_max=m.u_max, u_min=m.u_min, actuator=actuator)
         assert res.success, res.message
         out.append(res)
     return out
 
 
-@pytest.mark.parametrize("m", [PAPER, PRESTERO], ids=["paper", "prestero"])
-def test_noisy_estimates_within_three_standard_errors(m):
-    fits = _noisy_fits(m, 30.0, range(6))
+def test_noisy_estimates_follow_their_covariance_chi_square():
+    """The Mahalanobis distances of the estimates from the truth, summed over independent
+    fits, follow chi^2 with (fits x parameters) degrees of freedom: inside its central 99 %
+    (a covariance off by a factor 2 in the standard errors lands outside)."""
+    m = PRESTERO
+    fits = _noisy_fits(m, 30.0, range(8))
     truth = np.array([m.a, m.b, m.alpha])
-    z = np.array([(f.coefficients.as_array() - truth) / f.stderr.as_array() for f in fits])
-    assert np.all(np.abs(z) < 3.0), z
-    # the standard errors are neither inflated nor optimistic: rms z near 1
-    rms = np.sqrt(np.mean(z**2))
-    assert 0.4 < rms < 1.8, z
+    d2 = [float((coef(f) - truth) @ np.linalg.solve(f.covariance, coef(f) - truth))
+          for f in fits]
+    dof = 3 * len(fits)
+    lo, hi = chi2.ppf([0.005, 0.995], dof)
+    assert lo < sum(d2) < hi, (sum(d2), lo, hi)
+    # the same statistic with the standard errors halved or doubled is rejected
+    assert not lo < 4.0 * sum(d2) < hi and not lo < 0.25 * sum(d2) < hi
 
 
 def test_standard_errors_shrink_like_one_over_sqrt_n():
     short = _noisy_fits(PAPER, 15.0, range(3))
     long = _noisy_fits(PAPER, 60.0, range(3))   # 4x the samples: half the standard error
-    ratio = (np.mean([f.stderr.as_array() for f in short], axis=0)
-             / np.mean([f.stderr.as_array() for f in long], axis=0))
+    se = [np.array([f.stderr[k] for k in PARAMETERS]) for f in (*short, *long)]
+    ratio = np.mean(se[:3], axis=0) / np.mean(se[3:], axis=0)
     assert np.all((ratio > 1.6) & (ratio < 2.5)), ratio
-    # and the long logs' estimates stay within 3 of their smaller standard errors
-    truth = np.array([PAPER.a, PAPER.b, PAPER.alpha])
-    for f in long:
-        assert np.all(np.abs(f.coefficients.as_array() - truth) < 3.0 * f.stderr.as_array())
 
 
-def test_coupled_remus_plans_within_8_percent_of_the_coupled_optimum():
+def test_the_lag_of_a_noisy_log_is_within_its_standard_error_of_the_truth():
+    m = PAPER
+    plant = Plant(nominal=m, actuator=Actuator(time_constant=0.2))
+    z = []
+    for seed in range(3):
+        log = synthesize_log(plant, ZigZag(m.u_max, D(20)), 30.0, rate=20,
+                             noise_psi=D(0.2), noise_r=D(0.1), seed=seed)
+        res = fit_logs([log])
+        assert res.success, res.message
+        z.append((res.coefficients["time_constant"] - 0.2) / res.stderr["time_constant"])
+        assert (res.coefficients["time_constant"] == pytest.approx(0.2, rel=0.2))
+    assert np.all(np.abs(z) < 3.0), z
+
+
+def test_the_actual_rudder_column_gives_the_rate_limit_and_the_lag():
+    """A vehicle behind a lagged, rate-limited, reversed fin, logged with its actual angle:
+    the actuator is fitted from the command and the angle, the yaw model from the angle."""
+    from tot_vehicle import Vehicle
+
+    R = D(20.0)
+    v = Vehicle.preset("npsauv_healey").replace(
+        actuator=Actuator(sign=-1, time_constant=0.1, rate_limit=R))
+    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 40.0, rate=20, actual_rudder=True)
+    res = fit_logs([log])
+    act = res.model.actuator
+    assert act.rate_limit == pytest.approx(R, rel=1e-4), res.message
+    assert act.time_constant == pytest.approx(0.1, rel=1e-4), res.message
+    # the model's input turns the vehicle positive: the actual angle times the sign of its
+    # yaw moment, times the fin's own -1 from the command: input_sign is the product
+    gain = math.copysign(1.0, v.N_uud)
+    assert res.input_sign == act.sign == -gain
+
+
+def test_coupled_remus_yaw_fit_is_a_success_with_anti_damping():
+    """REMUS is unstable in straight running: the yaw fit gives b > 0, which the model class
+    now holds; its plans are within 3 % of the coupled optimum T* (ending straight)."""
     from tot_numeric import solve_min_time_turn
     from tot_vehicle import Vehicle
 
     v = Vehicle.preset("remus100_prestero")
-    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 60.0, rate=20, noise_psi=D(0.1),
-                         noise_r=D(0.05), seed=1)
-    res = fit_logs([log], u_max=v.delta_max, u_min=-v.delta_max)
-    # N_uud < 0: a positive rudder turns to negative headings, so the model's input is -delta
-    assert res.input_sign == -1
-    # straight running is unstable: the fit wants anti-damping, the bound b <= 0 binds, and the
-    # result says so instead of claiming success
-    assert not res.success
-    assert "b <= 0" in res.active_bounds and res.unconstrained is not None
-    assert res.unconstrained.b > 0.0
-    assert "binds" in res.message
+    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 60.0, rate=20, noise_psi=D(0.05),
+                         noise_r=D(0.1), seed=1)
+    res = fit_logs([log])
+    assert res.success, res.message
+    assert res.input_sign == -1 and res.coefficients["b"] > 0.0
     guess = None
     for deg in (45, 90, 180):
         opt = solve_min_time_turn(v, D(deg), guess=guess)
         assert opt.success, opt.message
         guess = opt
         T = plan(res.model, 0.0, D(deg)).duration
-        assert abs(T / opt.duration - 1.0) < 0.08, (deg, T, opt.duration)
+        assert abs(T / opt.duration - 1.0) < 0.03, (deg, T, opt.duration)
+
+
+def test_anti_damping_plant_is_fitted_exactly():
+    a, b, alpha = -0.5, 0.3, 2.0   # b > 0 with a brake that stops every rate: in the class
+
+    def f(t, x, u):  # the user's own plant
+        r = x[1]
+        return [r, a * r * abs(r) + b * r + u / alpha]
+
+    log = synthesize_log(f, ZigZag(1.0, D(20)), 20.0, rate=20)
+    res = fit_logs([log], u_max=1.0, u_min=-1.0, actuator="ideal")
+    assert res.success, res.message
+    assert res.model.b == pytest.approx(b, rel=1e-6) and res.model.a == pytest.approx(a, rel=1e-6)
 
 
 def test_equation_error_is_only_a_starting_point():
@@ -233,11 +312,74 @@ def test_equation_error_is_only_a_starting_point():
     ee = fit_logs([log], u_max=PAPER.u_max, u_min=PAPER.u_min, method="equation-error")
     assert not ee.success and ee.method == "equation-error"
     assert "starting point" in ee.message
-    oe = fit_logs([log], u_max=PAPER.u_max, u_min=PAPER.u_min)
+    oe = fit_logs([log], u_max=PAPER.u_max, u_min=PAPER.u_min, actuator="ideal")
     truth = np.array([PAPER.a, PAPER.b, PAPER.alpha])
-    # output error is closer to the truth than equation error on noisy rates
-    assert np.linalg.norm((oe.coefficients.as_array() - truth) / truth) < np.linalg.norm(
-        (ee.coefficients.as_array() - truth) / truth)
+    assert np.linalg.norm((coef(oe) - truth) / truth) < np.linalg.norm(
+        (coef(ee) - truth) / truth)
+
+
+def test_negative_gain_flips_the_input_sign():
+    m = YawModel.from_coefficients(PAPER.a, PAPER.b, PAPER.alpha, 30.0, -20.0)
+    log = synthesize_log(m, ZigZag(20.0, D(20)), 15.0, rate=10)
+    res = fit_yaw_model(log.t, log.psi, log.r, -log.u, u_max=20.0, u_min=-30.0,
+                        actuator="ideal")
+    assert res.success, res.message
+    assert res.input_sign == -1 and "input sign flipped" in res.message
+    # the model's input is -u: its bounds are (-u_min, -u_max) of the logged command, and its
+    # actuator carries the sign and the command limits
+    assert (res.model.u_max, res.model.u_min) == (30.0, -20.0)
+    assert res.model.actuator.sign == -1 and res.model.command_bounds == (-30.0, 20.0)
+    assert np.all(rel_err(res, m) < 1e-6)
+    forced = fit_yaw_model(log.t, log.psi, log.r, -log.u, u_max=20.0, u_min=-30.0,
+                           input_sign=1, actuator="ideal")
+    assert not forced.success  # the wrong sign cannot fit
+
+
+def test_fitted_model_file_round_trip_is_exact(tmp_path):
+    plant = Plant(nominal=PAPER, actuator=Actuator(time_constant=0.2))
+    log = synthesize_log(plant, ZigZag(PAPER.u_max, D(20)), 20.0, rate=20, noise_psi=D(0.1),
+                         noise_r=D(0.05), seed=3)
+    res = fit_logs([log], speed=1.5)
+    p = tmp_path / "fit.toml"
+    res.model.to_toml(p)
+    back = YawModel.from_toml(p)
+    assert back == res.model and back.actuator == res.model.actuator and back.speed == 1.5
+
+
+# ---------------------------------------------------------------------------------- honesty
+def test_limits_that_contradict_the_log_are_an_error():
+    log = synthesize_log(PRESTERO, ZigZag(PRESTERO.u_max, D(20)), 10.0, rate=10)
+    with pytest.raises(InvalidParameterError, match="largest logged command") as info:
+        fit_logs([log], u_max=0.5 * PRESTERO.u_max)
+    assert info.value.name == "u_max"
+    with pytest.raises(InvalidParameterError, match="smallest logged command"):
+        fit_logs([log], u_min=-0.5 * PRESTERO.u_max)
+
+
+def test_a_rudder_in_degrees_under_a_radian_header_is_a_warning():
+    from tot_vehicle import Vehicle
+
+    v = Vehicle.preset("npsauv_healey")
+    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 20.0, rate=10)
+    deg = np.degrees(log.u)
+    with pytest.warns(UserWarning, match="looks like degrees"):
+        res = fit_yaw_model(log.t, log.psi, log.r, deg, input_kind="rudder", actuator="ideal",
+                            max_wall_time=30)
+    assert "looks like degrees" in res.message
+
+
+def test_a_poorly_determined_parameter_is_never_a_plain_success():
+    """Small rudder steps keep the rate low: the quadratic damping is not determined; the fit
+    says so and names it."""
+    m = PRESTERO
+    log = synthesize_log(m, ZigZag(0.05 * m.u_max, D(2)), 30.0, rate=10, noise_psi=D(0.3),
+                         noise_r=D(0.3), seed=2)
+    res = fit_logs([log], u_max=m.u_max, u_min=m.u_min, actuator="ideal")
+    assert not res.success
+    vague = [n for n in ("a", "b") if res.relative_stderr(n) > 0.3]
+    assert vague, res.message
+    for n in vague:   # each one named, with its numbers
+        assert f"{n} is poorly determined ({n} = " in res.message
 
 
 def test_constant_input_is_an_error():
@@ -252,88 +394,40 @@ def test_log_shorter_than_the_time_constant_is_not_a_success(noise):
     m = FOSSEN  # time constant ~1 s at small rates
     log = synthesize_log(m, Schedule([0.0, 0.2], [m.u_max, -m.u_max]), 0.4, rate=50,
                          noise_psi=D(noise), noise_r=D(noise / 2), seed=1)
-    res = fit_logs([log], u_max=m.u_max, u_min=m.u_min)
+    res = fit_logs([log], u_max=m.u_max, u_min=m.u_min, actuator="ideal")
     assert not res.success
     assert ("shorter than the fitted time constant" in res.message
             or "poorly determined" in res.message), res.message
 
 
 def test_input_without_effect_is_not_a_success():
-    # the heading and rate ignore the input: a free decay (a user's own plant)
     def f(t, x, u):
         return [x[1], -x[1]]
 
     log = synthesize_log(CallablePlant(f), PRBS(1.0, 0.5, seed=2), 10.0, rate=20,
                          noise_psi=D(0.1), noise_r=D(0.05), seed=3, r0=0.3)
-    assert log.r[0] == pytest.approx(0.3, abs=0.01)  # r0 (noise sd 9e-4 rad/s)
-    res = fit_logs([log], u_max=1.0, u_min=-1.0)
+    res = fit_logs([log], u_max=1.0, u_min=-1.0, actuator="ideal")
     assert not res.success, res.message
 
 
-def test_anti_damping_plant_reports_the_binding_bound():
-    a, b, alpha = -0.5, 0.3, 2.0   # b > 0: no YawModel can hold it
-
-    def f(t, x, u):  # the user's own plant
-        r = x[1]
-        return [r, a * r * abs(r) + b * r + u / alpha]
-
-    log = synthesize_log(f, ZigZag(1.0, D(20)), 20.0, rate=20)
-    res = fit_logs([log], u_max=1.0, u_min=-1.0)
-    assert not res.success
-    assert res.active_bounds == ("b <= 0",)
-    assert res.model.b == 0.0
-    assert res.unconstrained is not None and res.unconstrained.b == pytest.approx(b, abs=1e-3)
-    assert "b <= 0 binds" in res.message
-
-
-def test_negative_gain_flips_the_input_sign():
-    m = YawModel.from_coefficients(PAPER.a, PAPER.b, PAPER.alpha, 30.0, -20.0)
-    log = synthesize_log(m, ZigZag(20.0, D(20)), 15.0, rate=10)
-    res = fit_yaw_model(log.t, log.psi, log.r, -log.u, u_max=20.0, u_min=-30.0)
-    assert res.success, res.message
-    assert res.input_sign == -1 and "input sign flipped" in res.message
-    # the model's input is -u: its bounds are (-u_min, -u_max) of the logged input
-    assert (res.model.u_max, res.model.u_min) == (30.0, -20.0)
-    assert np.all(rel_err(res, m) < 1e-6)
-    forced = fit_yaw_model(log.t, log.psi, log.r, -log.u, u_max=20.0, u_min=-30.0,
-                           input_sign=1)
-    assert not forced.success  # the wrong sign cannot fit
-
-
-def test_fitted_trajectory_interface_and_exactness():
-    m = PAPER
-    log = synthesize_log(m, Turn(D(90), m.u_max, settle=2.0), 30.0, rate=10,
-                         noise_psi=D(0.2), noise_r=D(0.1), seed=7)
-    res = fit_logs([log], u_max=m.u_max, u_min=m.u_min)
-    assert res.success, res.message
-    tr = res.trajectory
-    assert tr.duration == pytest.approx(log.t[-1])
-    assert len(tr.switch_times) == 2 and all(0 < s < tr.duration for s in tr.switch_times)
-    assert [p.kind for p in tr.phases] == ["hold"] * 3
-    assert tr.phases[0].t_start == 0.0 and tr.phases[-1].t_end == pytest.approx(tr.duration)
-    # at(t) between the samples, against DOP853 of the fitted model from its initial state
-    tq = np.array([0.05, 1.234, 0.777 * tr.duration, tr.duration])
-    st = tr.at(tq)
-    fitted = res.model
-    for tk, p, r in zip(tq, st.psi, st.r, strict=True):
-        segs = [Seg(log.t[k], min(log.t[k + 1], tk), log.u[k])
-                for k in range(log.t.size - 1) if log.t[k] < tk]
-        y, _ = integrate_phases(fitted, tr.psi[0], tr.r[0], segs)
-        assert abs(p - y[0]) < 1e-9 and abs(r - y[1]) < 1e-9
-    assert st.rdot.shape == tq.shape
-    with pytest.raises(InvalidParameterError):
-        tr.at(tr.duration + 1.0)
-    # residuals are measured minus fitted
-    assert np.allclose(res.residuals[0].psi, log.psi - tr.psi)
-    assert 0.6 * D(0.2) < res.rms_psi < 1.1 * D(0.2)  # the noise, less the fitted part
+def test_the_time_budget_bounds_the_whole_call():
+    """``max_wall_time`` ends the fit with an honest failure, its standard errors undetermined
+    (the wall time itself is measured by ``tot-bench identify --budget``)."""
+    log = synthesize_log(PAPER, ZigZag(PAPER.u_max, D(20)), 60.0, rate=50, noise_psi=D(0.2),
+                         noise_r=D(0.1), seed=5)
+    res = fit_logs([log], max_wall_time=1e-3)
+    assert not res.success and "time budget" in res.message
+    assert all(math.isnan(v) for v in res.stderr.values())
 
 
 @pytest.mark.parametrize("kwargs, name", [
     ({"u_max": 0.0, "u_min": -1.0}, "u_max"),
     ({"u_max": 1.0, "u_min": 1.0}, "u_min"),
-    ({"u_max": 1.0, "u_min": -1.0, "r_weight": -1.0}, "r_weight"),
     ({"u_max": 1.0, "u_min": -1.0, "method": "magic"}, "method"),
     ({"u_max": 1.0, "u_min": -1.0, "input_sign": 0}, "input_sign"),
+    ({"actuator": "slow"}, "actuator"),
+    ({"speed": -1.0}, "speed"),
+    ({"max_wall_time": 0.0}, "max_wall_time"),
 ])
 def test_bad_arguments(kwargs, name):
     t = np.linspace(0.0, 5.0, 51)

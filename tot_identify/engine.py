@@ -316,6 +316,15 @@ class OutputErrorModel(ABC):
     prior_residuals: tuple[np.ndarray, np.ndarray] | None = None
     """A declared prior ``(mean, sd)`` per parameter (physical units; ``sd = inf`` for none):
     the fit is then maximum a posteriori, the prior entering as residuals of known variance."""
+    dependent_initial: tuple[int, ...] = ()
+    """State indices of each log's initial state that follow from the others and the
+    parameters (:meth:`initial_relation`; an actuator at rest at the log's start): no free
+    nuisance parameters of their own."""
+
+    def initial_relation(self) -> ca.Function | None:
+        """``h(x0, u0, theta)``: the :attr:`dependent_initial` components of the initial state
+        from the rest of it, the first input and the parameters (SX). Default: none."""
+        return None
 
     @abstractmethod
     def step(self, nsub: int) -> ca.Function:
@@ -470,6 +479,34 @@ class Steps:
             self._F[n] = self.model.step(n)
         return self._F[n]
 
+    @property
+    def H(self) -> ca.Function | None:
+        """``(x0, u0, theta) -> (h, dh/dx0, dh/dtheta)`` of the model's initial relation."""
+        if not hasattr(self, "_H"):
+            rel = self.model.initial_relation()
+            if rel is None:
+                self._H = None
+            else:
+                x = ca.SX.sym("x0", rel.size1_in(0))
+                u = ca.SX.sym("u0", rel.size1_in(1))
+                th = ca.SX.sym("theta", rel.size1_in(2))
+                hv = rel(x, u, th)
+                self._H = ca.Function("initial_relation", [x, u, th],
+                                      [hv, ca.jacobian(hv, x), ca.jacobian(hv, th)])
+        return self._H
+
+    def complete(self, log: LogData, theta: np.ndarray, x0: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """``x0`` with its dependent components from the relation, and their derivatives with
+        respect to ``x0`` and ``theta`` (None without a relation)."""
+        dep = list(self.model.dependent_initial)
+        if not dep or self.H is None:
+            return x0, None, None
+        hv, dx, dth = (np.asarray(a, dtype=float) for a in self.H(x0, log.u[:, 0], theta))
+        x = np.asarray(x0, dtype=float).copy()
+        x[dep] = hv.ravel()
+        return x, dx.reshape(len(dep), x.size), dth.reshape(len(dep), theta.size)
+
     def J(self, n: int) -> ca.Function:
         """``(x, u, h, theta) -> (x_next, dx_next/dx, dx_next/dtheta)``."""
         if n not in self._J:
@@ -487,8 +524,10 @@ class Steps:
               x0: np.ndarray, sensitivities: bool = False
               ) -> tuple[np.ndarray, np.ndarray | None]:
         """Single shooting over one log with the NLP's step (``KINK x nsub`` sub-steps on the
-        kink intervals): the states ``(nx, N)`` and, with ``sensitivities``, their Jacobian
-        ``(N, nx, p + nx)`` with respect to ``(theta, x0)``."""
+        kink intervals) from ``x0`` (its dependent components recomputed): the states
+        ``(nx, N)`` and, with ``sensitivities``, their Jacobian ``(N, nx, p + nx)`` with
+        respect to ``(theta, x0)`` (zero columns for the dependent components)."""
+        x0, dhx, dht = self.complete(log, theta, np.asarray(x0, dtype=float))
         nx = x0.size
         N = log.t.size
         h = log.h
@@ -505,6 +544,12 @@ class Steps:
         p = theta.size
         S = np.zeros((N, nx, p + nx))
         S[0, :, p:] = np.eye(nx)
+        dep = list(self.model.dependent_initial)
+        if dep and dhx is not None:
+            S[0, dep, :] = 0.0
+            S[0, dep, :p] = dht
+            S[0, dep, p:] = dhx
+            S[0, :, [p + i for i in dep]] = 0.0
         A = np.empty((N - 1, nx, nx))
         B = np.empty((N - 1, nx, p))
         for flag in (False, True):
@@ -597,6 +642,30 @@ class _NLP:
             vals.append(ca.DM(-np.ones(m * nx)))
             j0 += m
         g_def = ca.vec(ca.horzcat(*defects)) if defects else ca.MX(0, 1)
+        # each log's dependent initial components: x0[dep] = h(x0, u0, theta), scaled rows
+        dep = list(model.dependent_initial)
+        rel = steps.H if dep else None
+        if rel is not None:
+            starts = np.cumsum([0] + [lg.t.size for lg in logs[:-1]])
+            g0, nrow0 = [], int(g_def.numel())
+            for k, lg in zip(starts, logs, strict=True):
+                x0 = X[:, int(k)]
+                hv, dx, dth = rel(x0, ca.DM(lg.u[:, 0]), theta)
+                g0.append((x0[dep] - hv) / ca.DM(xs[dep]))
+                # d/dX0s: (e_dep - dh/dx0) diag(xs) / xs_dep; d/dtheta_s: -dh/dth diag(S) / xs_dep
+                E = np.zeros((len(dep), nx))
+                E[np.arange(len(dep)), dep] = 1.0
+                dX = (ca.DM(E) - dx) * ca.DM(np.outer(1.0 / xs[dep], xs))
+                dT = -dth * ca.DM(np.outer(1.0 / xs[dep], S))
+                rr = nrow0 + np.arange(len(dep))
+                rows.append(np.repeat(rr[None, :], nx, axis=0).ravel())      # vec: col-major
+                cols.append(np.repeat(p + nx * int(k) + np.arange(nx), len(dep)))
+                vals.append(ca.vec(dX))
+                rows.append(np.repeat(rr[None, :], p, axis=0).ravel())
+                cols.append(np.repeat(np.arange(p), len(dep)))
+                vals.append(ca.vec(dT))
+                nrow0 += len(dep)
+            g_def = ca.vertcat(g_def, *g0)
         jac_g = None
         if defects:
             r_all, c_all = np.concatenate(rows), np.concatenate(cols)
@@ -869,20 +938,23 @@ def jacobian(steps: Steps, logs: Sequence[LogData], kinks: list[np.ndarray], nsu
              theta: np.ndarray, x0s: list[np.ndarray]
              ) -> tuple[list[tuple[np.ndarray, np.ndarray]], list[np.ndarray]]:
     """Per output: the Jacobian (rows: every sample of every log) with respect to
-    ``(theta, x0 of each log)`` and the single-shooting residuals, with the NLP's step."""
+    ``(theta, x0 of each log)`` (the free components of each initial state) and the
+    single-shooting residuals, with the NLP's step."""
     model = steps.model
     p = theta.size
     nx = x0s[0].size
     n_logs = len(logs)
     blocks: list[list[np.ndarray]] = [[] for _ in model.output_states]
     resid: list[list[np.ndarray]] = [[] for _ in model.output_states]
+    free = [i for i in range(nx) if i not in model.dependent_initial]
+    nf = len(free)
     for j, (lg, kink) in enumerate(zip(logs, kinks, strict=True)):
         X, Sens = steps.shoot(lg, kink, nsub, theta, x0s[j], sensitivities=True)
         n = lg.t.size
         for o, row in enumerate(model.output_states):
-            full = np.zeros((n, p + nx * n_logs))
+            full = np.zeros((n, p + nf * n_logs))
             full[:, :p] = Sens[:, row, :p]
-            full[:, p + nx * j:p + nx * (j + 1)] = Sens[:, row, p:]
+            full[:, p + nf * j:p + nf * (j + 1)] = Sens[:, row, [p + i for i in free]]
             blocks[o].append(full)
             resid[o].append(lg.y[o] - X[row])
     return ([(np.vstack(b), np.concatenate(r)) for b, r in zip(blocks, resid, strict=True)],
@@ -898,7 +970,8 @@ def _polish(steps: Steps, logs: Sequence[LogData], kinks: list[np.ndarray], nsub
     lowers the weighted sum of squares. Returns ``theta``, the initial states and the number
     of steps kept."""
     p = theta.size
-    nx = x0s[0].size
+    free = [i for i in range(x0s[0].size) if i not in steps.model.dependent_initial]
+    nf = len(free)
     sw = np.sqrt(w)
 
     def evaluate(th: np.ndarray, xs0: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -922,7 +995,11 @@ def _polish(steps: Steps, logs: Sequence[LogData], kinks: list[np.ndarray], nsub
         th_new = theta + step[:p]
         if np.any(th_new < lb) or np.any(th_new > ub):
             break
-        x_new = [x0s[j] + step[p + nx * j:p + nx * (j + 1)] for j in range(len(logs))]
+        x_new = []
+        for j in range(len(logs)):
+            xj = np.asarray(x0s[j], dtype=float).copy()
+            xj[free] += step[p + nf * j:p + nf * (j + 1)]
+            x_new.append(xj)
         e_new, J_new = evaluate(th_new, x_new)
         if not (np.all(np.isfinite(e_new)) and e_new @ e_new < e @ e):
             break
@@ -1027,10 +1104,11 @@ def _estimate(model: OutputErrorModel, logs: Sequence[LogData], steps: Steps, nl
     free = np.array([not any(i == a for a, _ in active) for i in range(p)])
     # initial states on their bounds are held too
     held0 = []
+    keep0 = [i for i in range(x0_sim[0].size) if i not in model.dependent_initial]
     for x0, (lo0, hi0) in zip(x0_sim, model.initial_bounds(logs), strict=True):
         lo0, hi0 = np.asarray(lo0, dtype=float), np.asarray(hi0, dtype=float)
         tol0 = 1e-7 * np.where(np.isfinite(lo0) & np.isfinite(hi0), hi0 - lo0, 0.0)
-        held0.append(~((x0 <= lo0 + tol0) | (x0 >= hi0 - tol0)))
+        held0.append((~((x0 <= lo0 + tol0) | (x0 >= hi0 - tol0)))[keep0])
     x_free = np.concatenate(held0)
     ew = np.concatenate([math.sqrt(wg) * r for (_, r), (_, _, wg) in zip(groups, gro,
                                                                           strict=True)])

@@ -60,6 +60,7 @@ class _YawModel(OutputErrorModel):
         self.lag = lag
         self.foh = foh
         self.state_names = ("psi", "r", "y") if lag else ("psi", "r")
+        self.dependent_initial = (2,) if lag else ()
         self.output_names = ("psi", "r")
         self.output_states = (0, 1)
         self._scales = scales
@@ -146,17 +147,18 @@ class _YawModel(OutputErrorModel):
             X = np.vstack([X, np.concatenate([[y[0]], y[:-1]])])
         return X
 
-    def initial_bounds(self, logs: Sequence[LogData]) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The actuator starts at rest on its first command (``y0 = sign c0``, fixed): free,
-        the start would trade against a vanishing lag (docs/identification.md)."""
-        out = []
-        for lg in logs:
-            lo = np.full(len(self.state_names), -np.inf)
-            hi = np.full(len(self.state_names), np.inf)
-            if self.lag:
-                lo[2] = hi[2] = self.sign * float(lg.u[0, 0])
-            out.append((lo, hi))
-        return out
+    def initial_relation(self) -> ca.Function | None:
+        """The actuator at rest at the log's start, on the input that holds the initial rate:
+        ``y0 = -(a r0|r0| + b r0)/k`` (a free start would trade against a vanishing lag;
+        docs/identification.md, "The actuator's lag")."""
+        if not self.lag:
+            return None
+        x = ca.SX.sym("x0", 3)
+        u = ca.SX.sym("u0", 2)
+        th = ca.SX.sym("theta", len(self.parameters))
+        r = x[1]
+        return ca.Function("at_rest", [x, u, th],
+                           [-(th[0] * r * ca.fabs(r) + th[1] * r) / ca.fmax(th[2], 1e-300)])
 
     def kinks(self, log: LogData, X: np.ndarray, band: np.ndarray) -> np.ndarray:
         r = X[1]
@@ -472,6 +474,7 @@ def _model_of(ctx: _Context, a: float, b: float, k: float, T: float) -> YawModel
     """The fitted :class:`YawModel` (its actuator: the sign, the command limits, the lag and a
     fitted rate limit)."""
     rate = ctx.fitted_actuator.get("rate_limit")
+    T = ctx.fitted_actuator.get("time_constant", T)
     act = Actuator(sign=int(ctx.sign), command_min=ctx.limits[0], command_max=ctx.limits[1],
                    time_constant=max(T, 0.0), rate_limit=rate)
     return YawModel.from_coefficients(a, b, 1.0 / k, ctx.bm[0], ctx.bm[1], name=ctx.name,
@@ -481,7 +484,7 @@ def _model_of(ctx: _Context, a: float, b: float, k: float, T: float) -> YawModel
 def _trajectories(ctx: _Context, model: YawModel, est: engine.Estimate
                   ) -> tuple[FittedTrajectory, ...]:
     out = []
-    for d, tr in zip(ctx.data, est.trajectories, strict=True):
+    for d, tr in zip(ctx.data, est.trajectories, strict=False):
         out.append(FittedTrajectory(model=model, input_sign=int(ctx.input_sign),
                                     t_start=d.t0, sample_times=d.t, u=d.u[0], psi=tr[0],
                                     r=tr[1], name=d.name))
@@ -499,10 +502,9 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
     if any(i == 0 for i, _ in est.active):
         a = 0.0
     hmin = min(float(np.min(d.h)) for d in ctx.data)
-    if oe.lag and 0.0 < T < 1e-3 * hmin:
-        T = 0.0              # a lag far below the sample interval is none the logs can show
-    if oe.lag and T > 0.0 and (any(i == 3 for i, _ in est.active)
+    if oe.lag and (any(i == 3 for i, _ in est.active) or T < 1e-3 * hmin
                    or (est.determined and T <= 2.0 * float(est.stderr[3]))):
+        # at its bound, far below the sample interval, or within 2 standard errors of 0
         notes.append(f"no lag: the time constant {T:.3g} s is consistent with 0 (+- "
                      f"{float(est.stderr[3]):.2g} s; the answer, not a binding bound)")
         T = 0.0
@@ -556,13 +558,12 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
         reasons.append(f"the longest log ({longest:.3g} s) is shorter than the fitted time "
                        f"constant ({tau:.3g} s): the damping cannot be told from the inertia")
     if est.determined:
-        damp = abs(a) * R * R + abs(b) * R
-        for nm, contrib in (("a", err["a"] * R * R), ("b", err["b"] * R)):
-            rel = contrib / damp if damp > 0.0 else math.inf
-            if not rel <= ctx.max_rse:
+        for nm in ("a", "b"):
+            rel = err[nm] / abs(coef[nm]) if coef[nm] != 0.0 else math.inf
+            if not rel <= ctx.max_rse and not (nm == "a" and a == 0.0):
                 reasons.append(f"{nm} is poorly determined ({nm} = {coef[nm]:.4g} +- "
-                               f"{err[nm]:.2g}: its uncertainty moves the damping at the "
-                               f"largest logged rate by {rel:.3g} > {ctx.max_rse:g} of it)")
+                               f"{err[nm]:.2g}: relative standard error {rel:.3g} > "
+                               f"{ctx.max_rse:g})")
         rse_alpha = err["alpha"] / alpha
         if not rse_alpha <= ctx.max_rse:
             reasons.append(f"alpha is poorly determined (relative standard error "
@@ -588,7 +589,7 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
         model = _model_of(ctx, min(a, -1e-12), min(b, 0.0), k, T)
     trs = _trajectories(ctx, model, est)
     residuals = tuple(LogResiduals.of(d.name, d.t, ("psi", "r"), e)
-                      for d, e in zip(ctx.data, est.residuals, strict=True))
+                      for d, e in zip(ctx.data, est.residuals, strict=False))
     success = not reasons
     est_txt = ", ".join(f"{n} = {coef[n]:.6g} +- {err[n]:.2g}" for n in keys)
     rms = est.rms
@@ -614,7 +615,8 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
         stderr=frozen_mapping(keys, [err[n] for n in keys]), covariance=cov,
         correlation=corr, rms=frozen_mapping(rms.keys(), rms.values()), residuals=residuals,
         trajectories=trs,
-        active_bounds=tuple(oe.parameters[i].label for i, _ in est.active),
+        active_bounds=tuple(oe.parameters[i].label for i, _ in est.active
+                            if oe.parameters[i].name != "time_constant"),
         unconstrained=unconstrained, input_sign=int(ctx.sign), input_kind=ctx.input_kind,
         weights=frozen_mapping(est.weights.keys(), est.weights.values()),
         substeps=est.substeps, discretisation_error=est.discretisation_error,

@@ -84,6 +84,7 @@ class _VehicleModel(OutputErrorModel):
         self.measured = surge_measured
         base = ("v", "r", "psi") if surge_measured else ("surge", "v", "r", "psi")
         self.state_names = (*base, "delta") if lag else base
+        self.dependent_initial = (len(self.state_names) - 1,) if lag else ()
         self.output_names = ("psi", "r", "v") if surge_measured else OUTPUTS
         ix = {n: i for i, n in enumerate(self.state_names)}
         self.output_states = tuple(ix[o] for o in self.output_names)
@@ -236,17 +237,22 @@ class _VehicleModel(OutputErrorModel):
             out.append(np.concatenate([[y[0]], y[:-1]]))
         return np.vstack(out)
 
-    def initial_bounds(self, logs: Sequence[LogData]) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The fin starts at rest on its first command (``delta0 = sign c0``, fixed): free,
-        the start would trade against a vanishing lag (docs/identification.md)."""
-        out = []
-        for lg in logs:
-            n = len(self.state_names)
-            lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
-            if self.lag:
-                lo[-1] = hi[-1] = self.sign * float(lg.u[0, 0])
-            out.append((lo, hi))
-        return out
+    def initial_relation(self) -> ca.Function | None:
+        """The fin at rest at the log's start, on the rudder that holds the initial yaw rate
+        (``r' = 0``; 0 in straight running): a free start would trade against a vanishing lag
+        (docs/identification.md, "The actuator's lag")."""
+        if not self.lag:
+            return None
+        nx = len(self.state_names)
+        x = ca.SX.sym("x0", nx)
+        u = ca.SX.sym("u0", 3)
+        th = ca.SX.sym("theta", len(self.parameters))
+        c = self._coefficients(th)
+        us = u[1] if self.measured else x[0]
+        v, r = (x[0], x[1]) if self.measured else (x[1], x[2])
+        _, _, r0 = body_accelerations(us, v, r, 0.0, c)
+        _, _, r1 = body_accelerations(us, v, r, 1.0, c)
+        return ca.Function("at_rest", [x, u, th], [-r0 / (r1 - r0)])
 
     def kinks(self, log: LogData, X: np.ndarray, band: np.ndarray) -> np.ndarray:
         out = np.zeros(X.shape[1] - 1, dtype=bool)
@@ -738,19 +744,16 @@ def _assemble(model: _VehicleModel, est: engine.Estimate, datas: list[LogData],
     notes = list(notes) + list(est.notes)
     labels = []
     hmin = min(float(np.min(d.h)) for d in datas)
-    if model.lag and 0.0 < theta[-1] < 1e-3 * hmin:
-        theta[-1] = 0.0      # a lag far below the sample interval is none the logs can show
-    if model.lag and est.determined and 0.0 < theta[-1] <= 2.0 * float(est.stderr[-1]) \
-            and not any(i == len(keys) - 1 for i, _ in est.active):
+    if model.lag and (any(i == len(keys) - 1 for i, _ in est.active)
+                      or theta[-1] < 1e-3 * hmin
+                      or (est.determined and theta[-1] <= 2.0 * float(est.stderr[-1]))):
+        # at its bound, far below the sample interval, or within 2 standard errors of 0
         notes.append(f"no lag: the fin's time constant {theta[-1]:.3g} s is consistent with 0 "
-                     f"(+- {float(est.stderr[-1]):.2g} s)")
+                     f"(+- {float(est.stderr[-1]):.2g} s; the answer, not a binding bound)")
         theta[-1] = 0.0
     for i, side in est.active:
         q = model.parameters[i]
-        if q.name == "time_constant" and side == "lower":
-            theta[i] = 0.0
-            notes.append("no lag: the fin's time constant is at 0 (the answer, not a binding "
-                         "bound)")
+        if q.name == "time_constant":
             continue
         theta[i] = q.upper if side == "upper" else q.lower
         labels.append(q.label)
