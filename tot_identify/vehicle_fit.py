@@ -62,8 +62,6 @@ ACTUATOR_CHOICES = ("auto", "ideal", "lag")
 # the sign rules of tot_vehicle.Vehicle's validation: name -> ("<= 0" | ">= 0")
 _NONPOSITIVE = ("Y_uv", "Y_vv", "N_rr", "N_ur", "X_uu")
 _PRIOR_FACTOR = 10.0  # a fitted coefficient this far from the prior's is worth a warning
-_HOLD_TOL = 1e-6      # a direction whose singular value is below this fraction of the largest
-                      # is not determined by the logs
 
 
 # ---------------------------------------------------------------------------------- the model
@@ -145,24 +143,29 @@ class _VehicleModel(OutputErrorModel):
             return 2.0 * us * g1
         off = 0 if meas else 1          # where (v, r) sit in the RK4 state
 
+        us0 = u[1] if meas else x[0]
+        g0r = G(us0)[1]
+
         def fw(tau: Any, z: Any) -> Any:
             us = surge_at(tau, z)
             E = ca.exp(-tau / Tg)
-            vr = z[off:off + 2] - T * G(us) * d0 * E
+            Gs = G(us)
+            vr = z[off:off + 2] - T * Gs * d0 * E
             ud, vd, rd = body_accelerations(us, vr[0], vr[1], q, c)
             usd = (u[2] - u[1]) / h if meas else ud
             Wd = ca.vertcat(vd, rd) + T * dG(us) * usd * d0 * E
             head = [] if meas else [ud]
-            return ca.vertcat(*head, Wd, z[off + 1])
+            # psi' = r: the part of the boundary layer with the gain at the interval's start is
+            # integrated exactly below, the rest (small where E is steep) by RK4
+            return ca.vertcat(*head, Wd, z[off + 1] - T * (Gs[1] - g0r) * d0 * E)
 
-        us0 = u[1] if meas else x[0]
         vr0 = x[off:off + 2] + T * G(us0) * d0
         z0 = ca.vertcat(*([] if meas else [x[0]]), vr0, x[off + 2])
         zh = rk4t(fw, z0, h, nsub)
         Eh = ca.exp(-h / Tg)
         ush = u[2] if meas else zh[0]
         vrh = zh[off:off + 2] - T * G(ush) * d0 * Eh
-        psih = zh[off + 2] - T * d0 * G(us0)[1] * T * (1.0 - Eh)
+        psih = zh[off + 2] - T * d0 * g0r * T * (1.0 - Eh)
         dh = q + d0 * Eh
         out = ca.vertcat(*([] if meas else [zh[0]]), vrh, psih, dh)
         return ca.Function("vehicle_lag_step", [x, u, h, th], [out])
@@ -609,7 +612,7 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
     held: tuple[str, ...] = ()
     sigma = _prior_sigma(prior_uncertainty, names)
     if hold == "auto" and sigma is None:
-        held = _undetermined(model, datas, max_rse)
+        held = _undetermined(model, datas, max_rse, accuracy)
         if held:
             keep = tuple(n for n in names if n not in held)
             if not keep:
@@ -670,11 +673,14 @@ def _prior_sigma(unc: Any, names: Sequence[str]) -> dict[str, float] | None:
     return out
 
 
-def _undetermined(model: _VehicleModel, datas: list[LogData], max_rse: float
-                  ) -> tuple[str, ...]:
-    """The free coefficients the logs do not determine at the prior: a column-pivoted QR of
-    the scaled Jacobian (the initial states eliminated) ranks them; the trailing ones whose
-    singular direction is below :data:`_HOLD_TOL` of the largest are held."""
+def _undetermined(model: _VehicleModel, datas: list[LogData], max_rse: float,
+                  accuracy: float) -> tuple[str, ...]:
+    """The free coefficients the logs do not determine at the prior (docs/identification.md,
+    section 13): the Jacobian of the outputs at the prior, each output weighted by its
+    estimated noise, the initial states eliminated, the coefficients scaled by their
+    magnitudes; a direction whose singular value ``s`` gives a relative standard error
+    ``1/s`` above ``max_rse`` is not determined. A column-pivoted Gram-Schmidt keeps the
+    coefficients that span the determined directions; the rest are held."""
     steps = engine.Steps(model)
     theta = np.array([q.start for q in model.parameters], dtype=float)
     S = np.array([q.scale for q in model.parameters], dtype=float)
@@ -684,40 +690,46 @@ def _undetermined(model: _VehicleModel, datas: list[LogData], max_rse: float
     try:
         groups, _ = engine.jacobian(steps, datas, kinks, model.first_substeps(theta, datas),
                                     theta, x0s)
-    except RuntimeError:
+    except (RuntimeError, DivergenceError):
         return ()
     scales = model.state_scales(datas)
-    J = np.vstack([Jo / scales[row] for (Jo, _), row in zip(groups, model.output_states,
-                                                            strict=True)])
+    rows = []
+    for j, ((Jo, _), row) in enumerate(zip(groups, model.output_states, strict=True)):
+        noise = max(max(engine.noise_level(d.t, d.y[j]) for d in datas),
+                    accuracy * scales[row])
+        rows.append(Jo / noise)
+    J = np.vstack(rows)
     if not np.all(np.isfinite(J)):
         return ()
     p = theta.size
     Jt = J[:, :p] * S
     Q, _ = np.linalg.qr(J[:, p:])
     Jt = Jt - Q @ (Q.T @ Jt)
-    norms = np.linalg.norm(Jt, axis=0)
-    if not norms.max() > 0.0:
-        return ()
+    sv = np.linalg.svd(Jt, compute_uv=False)
+    rank = int(np.sum(sv * max_rse >= 1.0))
     order: list[int] = []
     A = Jt.copy()
-    sv = np.linalg.svd(Jt, compute_uv=False)
-    rank = int(np.sum(sv > _HOLD_TOL * sv[0]))
     for _ in range(rank):
         k = int(np.argmax(np.linalg.norm(A, axis=0)))
         order.append(k)
         qk = A[:, k] / np.linalg.norm(A[:, k])
         A = A - np.outer(qk, qk @ A)
-    return tuple(model.free[i] for i in range(len(model.free))
-                 if i not in order and i < len(model.free))
+    return tuple(n for i, n in enumerate(model.free) if i not in order)
 
 
 def _warnings(datas: list[LogData], prior: Vehicle, names: Sequence[str],
               theta: np.ndarray) -> list[str]:
     """Signs of a unit mistake the fit cannot see (notes, not failures): a logged rudder
-    beyond 90 deg (degrees under a radian header) or below a tenth of the vehicle's limit, and
-    a coefficient more than a factor :data:`_PRIOR_FACTOR` from the prior's."""
+    beyond 90 deg (degrees under a radian header) or below a tenth of the prior's limit
+    (radians under a degree header), and a coefficient more than a factor
+    :data:`_PRIOR_FACTOR` from the prior's."""
     out = []
     dmax = max(float(np.max(np.abs(d.u[0]))) for d in datas)
+    if dmax < 0.1 * prior.delta_max:
+        ratio = (f"1/{prior.delta_max / dmax:.3g} of" if dmax > 0.0 else "none of")
+        out.append(f"warning: the logged rudder never exceeds {math.degrees(dmax):.3g} deg, "
+                   f"{ratio} the prior's delta_max = {math.degrees(prior.delta_max):.3g} deg: "
+                   "check the delta column's unit")
     if dmax > math.pi / 2:
         out.append(f"warning: the logged rudder reaches {dmax:.4g} rad ({math.degrees(dmax):.4g}"
                    " deg), beyond 90 deg: it looks like degrees under a radian header (check "
