@@ -20,7 +20,7 @@ import pytest
 from test_vehicle_reference import dop853, phase_rudder, reference_rhs, rudder_of_phases
 
 import tot_numeric.coupled as coupled
-from tot_closedform.errors import InvalidParameterError, UnreachableStateError
+from tot_closedform.errors import InvalidParameterError
 from tot_numeric import CoupledTurnResult, ManoeuvreResult, solve_min_time_turn
 from tot_vehicle import Vehicle
 from tot_vehicle.dynamics import coefficients_from_vector, derivatives
@@ -85,7 +85,7 @@ def test_refined_turn_meets_target_in_independent_integration(veh, deg, terminal
     rud = rudder_of_phases(res.phases)
     sol = dop853(reference_rhs(veh, lambda t: rud(t)), [veh.U0, 0, 0, 0, 0, 0], 0.0, mid)
     np.testing.assert_allclose(res.at(mid).r, sol.y[2, -1], atol=1e-9)
-    np.testing.assert_allclose(res.at(mid).y, sol.y[5, -1], atol=1e-7)
+    np.testing.assert_allclose(res.state_at(mid).y, sol.y[5, -1], atol=1e-7)
 
 
 def test_structure_is_not_the_one_switch_profile():
@@ -227,7 +227,8 @@ def test_resolve_with_new_initial_state():
     x0 = {"surge": 1.4, "v": 0.02, "r": 0.05}
     res = solve_min_time_turn(REMUS, 30 * DEG, x0=x0)
     assert res.success, res.message
-    assert res.at(0.0).surge == pytest.approx(1.4) and res.at(0.0).r == pytest.approx(0.05)
+    assert res.state_at(0.0).surge == pytest.approx(1.4)
+    assert res.at(0.0).r == pytest.approx(0.05)
 
 
 # ----------------------------------------------------------------------------- actuator
@@ -240,7 +241,7 @@ def test_rate_limit_makes_the_rudder_a_state_and_T_grow():
         if R is None:
             continue
         kinds = {k[:-1] for k in res.structure}
-        assert kinds <= {"ramp", "hold"} and "ramp" in kinds
+        assert kinds <= {"ramp", "bang"} and "ramp" in kinds
         assert np.all(np.abs(res.delta) <= REMUS.delta_max * (1 + 1e-9))
         dt = np.diff(res.t)
         rate = np.diff(res.delta)[dt > 1e-9] / dt[dt > 1e-9]
@@ -282,11 +283,14 @@ def test_bad_input_raises_before_any_nlp():
         REMUS.replace(delta_max=-0.1)
     with pytest.raises(InvalidParameterError, match="N_rr"):
         REMUS.replace(N_rr=10.0)
-    # a rudder too weak to stop the unstable vehicle's own turn: r = 0 is unreachable
+    # a rudder too weak to stop the unstable vehicle's own turn: r = 0 is unreachable; a
+    # valid vehicle, so a failed result (issue 18), decided before any NLP
     weak = REMUS.replace(N_uud=-0.3, Y_uud=0.5)
-    with pytest.raises(UnreachableStateError, match="cannot stop"):
-        solve_min_time_turn(weak, 1.0)
-    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine") for k in coupled._CACHE)
+    res = solve_min_time_turn(weak, 1.0)
+    assert not res.success and res.status == "Unreachable_Target", res.message
+    assert "cannot stop" in res.message and math.isnan(res.duration) and res.phases == ()
+    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine")
+                   for k in coupled.dynamics.CACHE)
 
 
 def test_ipopt_failure_is_reported_not_raised():
@@ -324,7 +328,7 @@ def test_a_rudder_faster_than_the_mesh_is_refined(R):
     free = solve_min_time_turn(REMUS, 60 * DEG)
     res = solve_min_time_turn(REMUS, 60 * DEG, delta_rate_max=R)
     assert res.success, res.message
-    assert {k[:-1] for k in res.structure} == {"ramp", "hold"}
+    assert {k[:-1] for k in res.structure} == {"ramp", "bang"}
     ramps = 4 * REMUS.delta_max / R  # first and last half-ramps, two full reversals
     assert free.duration < res.duration <= free.duration + 2.0 * ramps
     assert max(_target_errors(res, _reference_final(res), True).values()) < 1e-6
@@ -348,17 +352,23 @@ def test_return_to_the_start_heading_from_a_turning_start(terminal):
     assert float(np.max(np.abs(res.psi))) > 0.01  # it overshoots and comes back
 
 
-def test_failed_results_describe_nothing_they_do_not_have():
-    """An unread structure (a fin lag of 1 ms, stiffer than the mesh resolves) is a failure
-    with no trajectory, no phases and no duration (the collocation's T is kept apart);
-    a lag below T_DELTA_MIN is refused before any NLP; bad Ipopt options too."""
-    res = solve_min_time_turn(REMUS, 60 * DEG, T_delta=1e-3)
+def test_failed_results_describe_nothing_they_do_not_have(monkeypatch):
+    """An unread structure (interior controls on more than two intervals: forced here, the
+    discovery of a 1 ms fin lag now reads) is a failure with no trajectory, no phases and no
+    duration (the collocation's T is kept apart); a lag below T_DELTA_MIN is refused before
+    any NLP; bad Ipopt options too."""
+    import tot_numeric.coupled.solve as solve_module
+
+    monkeypatch.setattr(solve_module, "classify",
+                        lambda *a, **k: ([], "interior on 5 consecutive intervals (forced)"))
+    res = solve_min_time_turn(REMUS, 60 * DEG)
     assert not res.success and res.status == "Structure_Not_Read"
     assert res.phases == () and res.switch_times == () and res.structure == ()
     assert math.isnan(res.duration) and res.simulation is None
     assert "N = 40" in res.message and math.isfinite(res.collocation_duration)
     with pytest.raises(InvalidParameterError, match="has none"):
         res.at(1.0)
+    monkeypatch.undo()
     coupled.clear_coupled_cache()
     with pytest.raises(InvalidParameterError, match="T_delta"):
         solve_min_time_turn(REMUS, 1.0, T_delta=1e-6)
@@ -366,7 +376,10 @@ def test_failed_results_describe_nothing_they_do_not_have():
         solve_min_time_turn(REMUS, 1.0, ipopt_options={"nonsense_opt": 1})
     with pytest.raises(InvalidParameterError, match="max_iter"):
         solve_min_time_turn(REMUS, 1.0, ipopt_options={"max_iter": "x"})
-    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine") for k in coupled._CACHE)
+    with pytest.raises(InvalidParameterError, match="max_wall_time"):
+        solve_min_time_turn(REMUS, 1.0, max_wall_time=0.0)
+    assert not any(isinstance(k, tuple) and k[0] in ("coll", "refine")
+                   for k in coupled.dynamics.CACHE)
 
 
 def test_rate_limited_turn_keeps_the_shortest_verified_candidate():
