@@ -219,7 +219,7 @@ def test_noisy_estimates_follow_their_covariance_chi_square():
     """The Mahalanobis distances of the estimates from the truth, summed over independent
     fits, follow chi^2 with (fits x parameters) degrees of freedom: inside its central 99 %
     (a covariance off by a factor 2 in the standard errors lands outside)."""
-    m = PRESTERO
+    m = PAPER
     fits = _noisy_fits(m, 30.0, range(8))
     truth = np.array([m.a, m.b, m.alpha])
     d2 = [float((coef(f) - truth) @ np.linalg.solve(f.covariance, coef(f) - truth))

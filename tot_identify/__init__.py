@@ -32,7 +32,9 @@ from .fit import PARAMETERS, fit_logs, fit_yaw_model
 from .log import MIN_SAMPLES, OPTIONAL_COLUMNS, VELOCITY_COLUMNS, Log, load_log, write_log
 from .result import IdentificationResult, LogResiduals
 from .trajectory import FittedTrajectory, unwrap_heading
+from .uncertainty import TurnTimeUncertainty, turn_time_uncertainty
 from .vehicle_fit import (
+    DEFAULT_COEFFICIENTS,
     FITTABLE_COEFFICIENTS,
     LINEAR_COEFFICIENTS,
     OUTPUTS,
@@ -43,6 +45,9 @@ from .vehicle_fit import (
 )
 
 __all__ = [
+    "DEFAULT_COEFFICIENTS",
+    "TurnTimeUncertainty",
+    "turn_time_uncertainty",
     "FITTABLE_COEFFICIENTS",
     "LINEAR_COEFFICIENTS",
     "MIN_SAMPLES",

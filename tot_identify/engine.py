@@ -48,7 +48,8 @@ from tot_numeric._common import ipopt_converged, validate_ipopt_options
 
 __all__ = ["KINK", "Budget", "CvodesChain", "Estimate", "LogData", "OutputErrorModel",
            "Parameter", "Steps", "check_fit_options", "covariance_of_groups", "fit",
-           "ipopt_settings", "jacobian", "noise_level", "rk4", "rk4t", "run_ipopt"]
+           "ipopt_settings", "jacobian", "noise_level", "rk4", "rk4t", "run_ipopt",
+           "serial_meat"]
 
 KINK = 8
 """Sub-step factor on an interval that contains a kink of the right-hand side (``|r|``
@@ -130,14 +131,50 @@ def noise_level(t: np.ndarray, x: np.ndarray) -> float:
     return float(np.median(np.abs(e)) / 0.6745)
 
 
-def covariance_of_groups(groups: Sequence[tuple[np.ndarray, float | None, float]]
-                         ) -> tuple[np.ndarray, float, bool]:
+def serial_meat(Js: np.ndarray, e: np.ndarray, starts: Sequence[int]) -> np.ndarray:
+    """``sum_k e_k^2 J_k^T J_k`` plus the Bartlett-weighted lagged cross terms of the scores
+    ``e_k J_k`` within each log (Newey and West, 1987): the middle of a sandwich covariance
+    that stays right when the residuals are correlated in time (a model structure that does
+    not fit the vehicle exactly: ``docs/identification.md``, section 5). The bandwidth of each
+    log is the first lag at which the residuals' autocorrelation falls below 0.05 (0 for
+    white residuals: then this is White's heteroskedasticity-robust middle), at most a tenth
+    of the log."""
+    S = Js * e[:, None]
+    M = S.T @ S
+    bounds = [*starts, e.size]
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        seg = e[a:b]
+        n = seg.size
+        if n < 4:
+            continue
+        c0 = float(seg @ seg)
+        if not c0 > 0.0:
+            continue
+        cap = max(1, n // 10)
+        L = 0
+        for lag in range(1, cap + 1):
+            if float(seg[:-lag] @ seg[lag:]) / c0 < 0.05:
+                break
+            L = lag
+        Sg = S[a:b]
+        for lag in range(1, L + 1):
+            G = Sg[:-lag].T @ Sg[lag:]
+            M += (1.0 - lag / (L + 1.0)) * (G + G.T)
+    return M
+
+
+def covariance_of_groups(groups: Sequence[tuple[np.ndarray, float | None, float]],
+                         residuals: Sequence[np.ndarray | None] | None = None,
+                         starts: Sequence[int] = (0,)) -> tuple[np.ndarray, float, bool]:
     """Covariance of a weighted least-squares estimate with several residual groups
     ``(J_g, SSR_g, w_g)`` (``docs/identification.md``, section 5): ``H^-1 M H^-1`` with
     ``H = sum w_g J_g^T J_g`` and ``M = sum w_g^2 s_g^2 J_g^T J_g``, each group's variance
     ``s_g^2`` from its own residuals (with the ``n / (n - p)`` correction), or ``1/w_g`` for a
     group of known variance (``SSR_g = None``: a declared prior); this is ``s^2 H^-1``
-    when the weights are the inverse variances and stays right when they are not. Computed with
+    when the weights are the inverse variances and stays right when they are not. With
+    ``residuals`` (each group's residual per row, the logs starting at the rows ``starts``),
+    the middle ``M`` is :func:`serial_meat`'s (corrected by ``n / (n - p)``), robust to
+    residuals correlated in time. Computed with
     column scaling and an SVD; returns it, the condition number of the scaled weighted Jacobian
     and whether that is numerically rank deficient.
 
@@ -170,8 +207,12 @@ def covariance_of_groups(groups: Sequence[tuple[np.ndarray, float | None, float]
     deficient = not bool(np.all(keep))
     Hinv = (Vt.T * np.where(keep, 1.0 / np.where(keep, sv, 1.0) ** 2, 0.0)) @ Vt
     M = np.zeros((p, p))
-    for J, ssr, w in groups:
+    for g, (J, ssr, w) in enumerate(groups):
         Js = J / D
+        e = None if residuals is None or ssr is None else residuals[g]
+        if e is not None:
+            M += w * w * corr * serial_meat(Js, np.asarray(e, dtype=float), starts)
+            continue
         var = 1.0 / w if ssr is None else ssr / J.shape[0] * corr
         M += w * w * var * (Js.T @ Js)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
@@ -1088,8 +1129,13 @@ def _estimate(model: OutputErrorModel, logs: Sequence[LogData], steps: Steps, nl
     if pgroup is not None:
         gro.append((pgroup[0], None, 1.0))
         groups = [*groups, (pgroup[0], pgroup[1])]
+    resid_rows: list[np.ndarray | None] = [np.concatenate([r[o] for r in res])
+                                           for o in range(len(model.output_states))]
+    if pgroup is not None:
+        resid_rows.append(None)
+    starts = list(np.cumsum([0] + [lg.t.size for lg in logs[:-1]]))
     try:
-        cov_full, cond, deficient = covariance_of_groups(gro)
+        cov_full, cond, deficient = covariance_of_groups(gro, resid_rows, starts)
     except DivergenceError as exc:
         return early(str(exc), theta)
     info["jacobian_condition"] = cond

@@ -461,15 +461,15 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
     if wrap:
         psi = psi - 2.0 * np.pi * np.round(psi / (2.0 * np.pi))
     vel: dict[str, np.ndarray] = {}
-    if isinstance(p, VehiclePlant):
-        names = tuple(p.state_names)
+    names = tuple(p.state_names)
+    if {"v", "surge"} <= set(names):    # a coupled vehicle (VehiclePlant or a user's own)
         for key, state, sd in (("v", "v", noise_v), ("surge", "surge", noise_surge)):
             col = X[:, names.index(state)].copy()
             vel[key] = col + sd * rng.standard_normal(n) if sd > 0.0 else col
         if "delta" in names:
             if actual_rudder:
                 vel["delta_actual"] = X[:, names.index("delta")].copy()
-        elif actual_rudder:
+        elif actual_rudder and isinstance(p, VehiclePlant):
             vel["delta_actual"] = p.rudder_per_input * u
         columns = [(i, c) for i, c in columns if names[i] not in ("surge", "v", "delta")]
         noise = (f"noise psi {noise_psi:g} rad, r {noise_r:g} rad/s, v {noise_v:g} m/s, "

@@ -41,7 +41,7 @@ from .log import Log
 from .result import IdentificationResult, LogResiduals, frozen_mapping
 from .trajectory import hold_phases, hold_switch_times, unwrap_heading
 
-__all__ = ["FITTABLE_COEFFICIENTS", "LINEAR_COEFFICIENTS", "OUTPUTS",
+__all__ = ["DEFAULT_COEFFICIENTS", "FITTABLE_COEFFICIENTS", "LINEAR_COEFFICIENTS", "OUTPUTS",
            "QUADRATIC_COEFFICIENTS", "SURGE_COEFFICIENTS", "FittedVehicleTrajectory",
            "fit_vehicle"]
 
@@ -54,6 +54,10 @@ SURGE_COEFFICIENTS = ("X_uu", "X_vr", "X_rr")
 operating speed)."""
 FITTABLE_COEFFICIENTS = LINEAR_COEFFICIENTS + QUADRATIC_COEFFICIENTS + SURGE_COEFFICIENTS
 """Every coefficient :func:`fit_vehicle` can free (the others are held at the prior's)."""
+DEFAULT_COEFFICIENTS = LINEAR_COEFFICIENTS + ("Y_vv", "N_rr") + SURGE_COEFFICIENTS
+"""The default free set: the linear terms, the pure sway and yaw cross-flow terms and the surge
+equation (with the speed and the lag, what a vehicle whose equations differ from tot's needs
+for planning; what the logs do not determine is held, ``hold="auto"``)."""
 OUTPUTS = ("psi", "r", "v", "surge")
 """The measured outputs (``surge`` only when its equation is fitted, ``surge="model"``)."""
 SURGE_MODES = ("model", "measured")
@@ -472,7 +476,7 @@ def _rudder_sign(datas: list[LogData], prior: Vehicle) -> float:
 
 
 # ---------------------------------------------------------------------------------- the fit
-def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COEFFICIENTS,
+def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = DEFAULT_COEFFICIENTS,
                 input_sign: int | str = "auto", speed: float | str = "auto",
                 delta_max: float | str = "auto", surge: str = "model",
                 actuator: str = "auto", prior_uncertainty: float | Mapping[str, float] | None
@@ -493,7 +497,7 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
         terms always).
     free : sequence of str
         The coefficients to fit, among :data:`FITTABLE_COEFFICIENTS`; default
-        :data:`LINEAR_COEFFICIENTS`.
+        :data:`DEFAULT_COEFFICIENTS`.
     input_sign : {"auto", 1, -1}
         The sign between the logged command and the prior's rudder: ``"auto"`` reads it from
         the logs (the yaw rate's response); it becomes the fitted vehicle's actuator sign.
@@ -628,28 +632,31 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = LINEAR_COE
                       for q in model.parameters]),
             np.array([sigma[q.name] * max(abs(getattr(prior, q.name)), 1e-300)
                       if q.name in sigma else math.inf for q in model.parameters]))
-    start = None
-    if lag and False:
-        # first without the lag (cheap), then the lag from there: the lag's fit converges in
-        # few iterations from the ideal fit's trajectory
-        plain = _VehicleModel(prior, names, tuple(pars[:-1]), sign, False, measured,
-                              scales[:-1], first)
-        plain.prior_residuals = (None if model.prior_residuals is None else
-                                 tuple(a[:-1] for a in model.prior_residuals))
-        first_est = engine.fit(plain, datas, accuracy=accuracy, max_substeps=max_substeps,
-                               max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin)
-        if first_est.trajectories and np.all(np.isfinite(first_est.theta)):
-            model.parameters = tuple(
-                Parameter(q.name, float(v), q.scale, q.lower, q.upper, q.label)
-                for q, v in zip(model.parameters, [*first_est.theta, pars[-1].start],
-                                strict=True))
-            start = [np.vstack([tr, model.initial_nodes(d, first_est.theta)[-1]])
-                     for d, tr in zip(datas, first_est.trajectories, strict=True)]
     est = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
-                     max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin,
-                     nodes=start,
-                     weights=None if start is None else np.array(
-                         [first_est.weights[o] for o in model.output_names]))
+                     max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin)
+    # a coefficient the fit leaves poorly determined is held at the prior's value too, the
+    # worst first, and the rest re-fitted from the estimate (hold="auto", no declared prior)
+    while (hold == "auto" and sigma is None and est.determined and est.trajectories
+           and time.perf_counter() < t_begin + max_wall_time):
+        rse = {q.name: float(se) / max(abs(float(th)), 1e-300) for q, th, se in
+               zip(model.parameters, est.theta, est.stderr, strict=True)
+               if q.name in FITTABLE_COEFFICIENTS}
+        vague = [n for n, v in rse.items() if v > max_rse]
+        if not vague or len(names) <= 1:
+            break
+        worst = max(vague, key=lambda n: rse[n])
+        held = (*held, worst)
+        keep = [i for i, q in enumerate(model.parameters) if q.name != worst]
+        pars = [Parameter(model.parameters[i].name, float(est.theta[i]),
+                          model.parameters[i].scale, model.parameters[i].lower,
+                          model.parameters[i].upper, model.parameters[i].label) for i in keep]
+        names = tuple(n for n in names if n != worst)
+        nodes, weights = est.trajectories, np.array([est.weights[o]
+                                                      for o in model.output_names])
+        model = _VehicleModel(prior, names, tuple(pars), sign, lag, measured, scales, first)
+        est = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
+                         max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin,
+                         nodes=nodes, weights=weights)
     return _assemble(model, est, datas, vehicle, prior, name, held, notes, max_rse, t_begin,
                      logged_dmax)
 
