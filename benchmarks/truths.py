@@ -145,7 +145,7 @@ class ExternalVehicle:
     def derivative(self, t: Any, x: Any, u: Any) -> list[Any]:
         cos = ca.cos if _is_sym(x[3]) else np.cos
         sin = ca.sin if _is_sym(x[3]) else np.sin
-        sv, vv, rr, psi = x[0], x[1], x[2], x[3]
+        sv, vv, psi = x[0], x[1], x[3]
         d = self.rhs([x[0], x[1], x[2], x[3], x[6]], u)
         return [d[0], d[1], d[2], d[3], sv * cos(psi) - vv * sin(psi),
                 sv * sin(psi) + vv * cos(psi), d[4]]

@@ -38,7 +38,7 @@ def turns():
 def test_at_is_the_yaw_reference_of_the_turn(turns, terminal):
     res = turns[terminal]
     T = res.duration
-    t = np.linspace(0.0, T, 23)
+    t = np.linspace(0.0, T, 23)[:-1]    # inside [0, T): from T on the end state is held
     ref = res.at(t)
     assert isinstance(ref, TrajectoryState) and ref.psi.shape == t.shape
     st = res.state_at(t)

@@ -420,6 +420,38 @@ def test_the_time_budget_bounds_the_whole_call():
     assert all(math.isnan(v) for v in res.stderr.values())
 
 
+def test_fitted_trajectory_interface_and_exactness():
+    m = PAPER
+    log = synthesize_log(m, Turn(D(90), m.u_max, settle=2.0), 30.0, rate=10,
+                         noise_psi=D(0.2), noise_r=D(0.1), seed=7)
+    res = fit_logs([log], u_max=m.u_max, u_min=m.u_min, actuator="ideal")
+    assert res.success, res.message
+    tr = res.trajectory
+    assert tr.duration == pytest.approx(log.t[-1])
+    assert len(tr.switch_times) == 2 and all(0 < s < tr.duration for s in tr.switch_times)
+    assert [p.kind for p in tr.phases] == ["hold"] * 3
+    assert tr.phases[0].t_start == 0.0 and tr.phases[-1].t_end == pytest.approx(tr.duration)
+    # at(t) between the samples, against DOP853 of the fitted model from its initial state
+    tq = np.array([0.05, 1.234, 0.777 * tr.duration, tr.duration])
+    st = tr.at(tq)
+    fitted = res.model
+    for tk, p, r in zip(tq, st.psi, st.r, strict=True):
+        segs = [Seg(log.t[k], min(log.t[k + 1], tk), log.u[k])
+                for k in range(log.t.size - 1) if log.t[k] < tk]
+        y, _ = integrate_phases(fitted, tr.psi[0], tr.r[0], segs)
+        assert abs(p - y[0]) < 1e-9 and abs(r - y[1]) < 1e-9
+    assert st.rdot.shape == tq.shape
+    # outside the log the boundary state is held with the boundary input (docs/api.md)
+    out = tr.at(np.array([-1.0, tr.duration + 1.0]))
+    assert list(out.psi) == [tr.psi[0], tr.psi[-1]] and list(out.r) == [tr.r[0], tr.r[-1]]
+    assert list(out.u) == [log.u[0], log.u[-1]] and list(out.rdot) == [0.0, 0.0]
+    with pytest.raises(InvalidParameterError):
+        tr.at(math.nan)
+    # residuals are measured minus fitted
+    assert np.allclose(res.residuals[0].values["psi"], log.psi - tr.psi)
+    assert 0.6 * D(0.2) < res.rms["psi"] < 1.1 * D(0.2)  # the noise, less the fitted part
+
+
 @pytest.mark.parametrize("kwargs, name", [
     ({"u_max": 0.0, "u_min": -1.0}, "u_max"),
     ({"u_max": 1.0, "u_min": 1.0}, "u_min"),

@@ -44,7 +44,7 @@ import casadi as ca
 import numpy as np
 
 from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
-from tot_numeric._common import ipopt_converged, validate_ipopt_options
+from tot_numeric.ipopt import ipopt_converged, validate_ipopt_options
 
 __all__ = ["KINK", "Budget", "CvodesChain", "Estimate", "LogData", "OutputErrorModel",
            "Parameter", "Steps", "check_fit_options", "covariance_of_groups", "fit",
@@ -110,7 +110,7 @@ def run_ipopt(solver: Any, **kwargs: Any) -> tuple[dict[str, Any], str, int]:
 
 def ipopt_settings(ipopt_options: dict[str, Any] | None) -> dict[str, Any]:
     """The fits' Ipopt options: the defaults (``max_iter`` 300 per solve) updated with the
-    caller's, which :func:`tot_numeric._common.validate_ipopt_options` checks first (an
+    caller's, which :func:`tot_numeric.ipopt.validate_ipopt_options` checks first (an
     unknown option or a bad value is an :class:`InvalidParameterError` before any NLP is built;
     an ``ipopt.`` prefix is accepted)."""
     user = validate_ipopt_options(ipopt_options)

@@ -356,13 +356,15 @@ class FittedVehicleTrajectory:
         tq = np.asarray(t, dtype=float)
         st = self.state_at(tq)
         d = self.vehicle.derivatives(st, st.delta)
-        inside = (tq >= 0.0) & (tq <= self.duration)
+        inside = (tq >= 0.0) & (tq < self.duration)
         rdot = np.where(inside, np.asarray(d[2], dtype=float), 0.0)
+        u = np.where(tq < 0.0, self.delta[0], np.where(inside, np.asarray(st.delta, float),
+                                                        self.delta[-1]))
         shape = tq.shape
         return TrajectoryState(np.asarray(st.psi, dtype=float).reshape(shape),
                                np.asarray(st.r, dtype=float).reshape(shape),
                                np.asarray(rdot, dtype=float).reshape(shape),
-                               np.asarray(st.delta, dtype=float).reshape(shape))
+                               np.asarray(u, dtype=float).reshape(shape))
 
 
 # ---------------------------------------------------------------------------------- helpers

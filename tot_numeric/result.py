@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from tot_closedform.dynamics import yaw_acceleration
-from tot_closedform.errors import InvalidParameterError
+from tot_closedform.errors import InvalidParameterError, check_times
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import TrajectoryState
 
@@ -24,8 +24,10 @@ __all__ = ["ControlHistory", "ManoeuvreResult", "MinTimeResult"]
 @dataclass(frozen=True, eq=False, kw_only=True)
 class ManoeuvreResult:
     """Fields and behaviour shared by every numeric optimum of one manoeuvre, in the style of
-    scipy's ``OptimizeResult``; it implements the trajectory interface of ``docs/api.md``
-    (``duration``, ``switch_times``, ``phases``, ``at(t)``).
+    scipy's ``OptimizeResult`` (``success``, ``status``, ``message``, a short repr); it
+    implements the trajectory interface of ``docs/api.md`` (``duration``, ``switch_times``,
+    ``phases``, ``at(t)``). Like every result of the suite it is a frozen dataclass read by
+    attribute (no dictionary access: ``dataclasses.asdict`` gives a dict).
 
     Subclasses: :class:`MinTimeResult` (the decoupled yaw model) and the coupled-vehicle turn
     of :mod:`tot_numeric.coupled`. They add the solution arrays and implement :meth:`at`.
@@ -67,7 +69,8 @@ class ManoeuvreResult:
     defect_tol : float
         The relative tolerance :attr:`defect` was held to.
     structure : tuple of str
-        The phase sequence solved.
+        The kinds of the phases, ``tuple(p.kind for p in phases)`` (``docs/api.md``: the one
+        phase vocabulary; the multiphase NLP's own arc codes are in ``info["subphases"]``).
     info : dict
         Extra details (candidates tried, solver statistics, scales, the exact bound).
 
@@ -98,19 +101,6 @@ class ManoeuvreResult:
                 f"duration={self.duration!r}, switch_times={self.switch_times!r}, "
                 f"iterations={self.iterations}, defect={self.defect:.3g}, "
                 f"method={self.method!r}, structure={self.structure!r})")
-
-    def __getitem__(self, key: str) -> Any:
-        """Dictionary-style access, as for scipy's ``OptimizeResult``."""
-        if key.startswith("_"):
-            raise KeyError(key)
-        try:
-            return getattr(self, key)
-        except AttributeError:
-            raise KeyError(key) from None
-
-    def keys(self) -> list[str]:
-        """Names of the result fields."""
-        return [f for f in self.__dataclass_fields__ if f != "info" and not f.startswith("_")]
 
 
 @dataclass(frozen=True, eq=False)
@@ -196,8 +186,9 @@ class MinTimeResult(ManoeuvreResult):
 
         The exact model integrated under the returned input (CVODES, relative tolerance 1e-12
         at the problem's scale). Outside ``[0, duration)`` the boundary state is held, as by
-        :meth:`tot_closedform.Trajectory.at`: before the start ``(psi0, r0)``, from the end on
-        ``(psi3, r3)``, both with ``rdot = 0`` and the holding torque of that rate.
+        :meth:`tot_closedform.Trajectory.at` (``docs/api.md``): before the start
+        ``(psi0, r0)``, from the end on ``(psi3, r3)``, both with ``rdot = 0`` and the holding
+        torque of that rate.
 
         Parameters
         ----------
@@ -216,9 +207,7 @@ class MinTimeResult(ManoeuvreResult):
         """
         from .verify import dense_states
 
-        tt = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(tt)):
-            raise InvalidParameterError("t", t, "finite times (s)")
+        tt = check_times(t)
         m = self.model
         flat = tt.ravel()
         psi = np.empty(flat.size)

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from tot_closedform.dynamics import holding_torque, yaw_acceleration
-from tot_closedform.errors import ConvergenceError
+from tot_closedform.errors import ConvergenceError, DivergenceError
 from tot_closedform.model import YawModel
 
 from .result import ControlHistory
@@ -142,7 +142,7 @@ def _run(model: YawModel, x0: list[float], h: np.ndarray, v: np.ndarray, slew: b
             xs = np.asarray(out["xf"])
             if np.all(np.isfinite(xs)):
                 return xs
-            last = FloatingPointError("non-finite state")
+            last = DivergenceError("non-finite state")
         except RuntimeError as exc:  # CVODES gave up (e.g. a stiff arc under Adams)
             last = exc
     raise ConvergenceError(f"the CVODES re-integration failed: {last}") from None
