@@ -546,6 +546,119 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
                      wall_s=data["wall_time_s"])
 
 
+# ---------------------------------------------------------------------------------- truths
+TRUTH_LOG_S = {"stalling_remus": 80.0, "crossflow_nps": 100.0}
+"""Length of each truth's logs (s): the zig-zag, and the turn's limit (it ends 1 s after it has
+stopped)."""
+TRUTH_NOISE = {"noise_psi": math.radians(0.05), "noise_r": math.radians(0.1),
+               "noise_v": 0.002, "noise_surge": 0.001}
+"""The logs' noise: 0.05 deg heading, 0.1 deg/s rate, 2 mm/s sway, 1 mm/s surge."""
+TRUTH_TURNS_DEG = (45.0, 90.0, 180.0)
+
+
+def truths_study(names: tuple[str, ...], *, rate: float = 50.0, seed: int = 1,
+                 on_step: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """The coupled fit on each truth of :mod:`benchmarks.truths` (``docs/identification.md``,
+    section 14): one 20/20 zig-zag and one 90 deg turn at ``rate`` with noise, the shipped
+    preset as the prior; the fitted coefficients with their standard errors, what was held,
+    the singular values, the fit's wall time; each turn's ``T*`` of the fitted vehicle
+    (``turn_time_uncertainty``: with its standard deviation) against the truth's own
+    (``truths.min_time_turn``)."""
+    from tot_identify import Turn, ZigZag, fit_vehicle, synthesize_log, turn_time_uncertainty
+    from tot_vehicle import Vehicle
+
+    from . import truths as T
+
+    d = math.radians
+    out: dict[str, Any] = {"rows": [], "failures": [], "rate_hz": rate, "seed": seed,
+                           "turns_deg": list(TRUTH_TURNS_DEG)}
+    for name in names:
+        v = T.truth(name)
+        prior = Vehicle.preset(T.PRIORS[name])
+        t_log = TRUTH_LOG_S[name]
+        logs = [synthesize_log(v, ZigZag(v.delta_max, d(20)), t_log, rate=rate, seed=seed,
+                               name="zig-zag 20/20", **TRUTH_NOISE),
+                synthesize_log(v, Turn(d(90), v.delta_max), t_log, rate=rate, seed=seed + 1,
+                               name="turn 90", **TRUTH_NOISE)]
+        if on_step:
+            on_step(f"{name}: fitting {sum(len(lg) for lg in logs)} samples")
+        w0 = time.perf_counter()
+        fit = fit_vehicle(logs, prior)
+        wall = time.perf_counter() - w0
+        interrupt.checkpoint()
+        row: dict[str, Any] = {
+            "truth": name, "prior": prior.name, "samples": fit.samples, "fit_wall_s": wall,
+            "success": fit.success, "message": fit.message, "held": list(fit.held),
+            "coefficients": dict(fit.coefficients), "stderr": dict(fit.stderr),
+            "singular_values": fit.info.get("singular_values", []),
+            "input_sign": fit.input_sign, "U0": fit.model.U0, "speed": v.speed,
+            "delta_max_deg": math.degrees(fit.model.delta_max), "turns": {}}
+        truth_T = {}
+        for deg in TRUTH_TURNS_DEG:
+            opt = T.min_time_turn(v, d(deg))
+            interrupt.checkpoint()
+            truth_T[deg] = opt
+            if not opt.success:
+                out["failures"].append(f"{name}: the truth's T*({deg:g} deg) is not verified: "
+                                       f"{opt.message}")
+        if fit.success:
+            if on_step:
+                on_step(f"{name}: T* of the fitted vehicle and its uncertainty")
+            unc = turn_time_uncertainty(fit, [d(g) for g in TRUTH_TURNS_DEG])
+            interrupt.checkpoint()
+            inside = unc.contains([truth_T[g].duration for g in TRUTH_TURNS_DEG])
+            for k, deg in enumerate(TRUTH_TURNS_DEG):
+                row["turns"][f"{deg:g}"] = {
+                    "truth_s": truth_T[deg].duration, "fitted_s": unc.durations[k],
+                    "stderr_s": unc.stderr[k], "ratio": unc.durations[k] / truth_T[deg].duration,
+                    "inside_3_sigma": inside[k]}
+                if not (abs(unc.durations[k] / truth_T[deg].duration - 1.0) <= 0.05
+                        and inside[k]):
+                    out["failures"].append(
+                        f"{name}: T*({deg:g} deg) of the fitted vehicle {unc.durations[k]:.4g}"
+                        f" +- {unc.stderr[k]:.2g} s against the truth's "
+                        f"{truth_T[deg].duration:.4g} s")
+        else:
+            out["failures"].append(f"{name}: the fit is not a success: {fit.message}")
+        out["rows"].append(row)
+    return out
+
+
+def truths_part(out: Path, console: Any, command: str, *, names: tuple[str, ...],
+                progress: bool = True) -> Any:
+    """Run :func:`truths_study`, print a table per truth, write ``identify_truths.json``."""
+    with status_display(console, "identify --truths: the coupled fit on vehicles tot's model "
+                                 "cannot represent", progress):
+        data = truths_study(names, on_step=lambda m: None)
+    data["command"] = command
+    report = ["## Truths tot's model cannot represent", ""]
+    for row in data["rows"]:
+        cells = [[n, f"{row['coefficients'][n]:.6g}", f"{row['stderr'][n]:.3g}"]
+                 for n in row["coefficients"]]
+        title = (f"{row['truth']} (prior {row['prior']}): fit of {row['samples']} samples in "
+                 f"{row['fit_wall_s']:.1f} s, {'success' if row['success'] else 'NOT a success'}"
+                 f"; held: {', '.join(row['held']) or 'none'}")
+        cols = ("coefficient", ("estimate", "right"), ("std. error", "right"))
+        console.print(text_table(title, cols, cells))
+        tcells = [[f"{g} deg", f"{t['truth_s']:.4f}", f"{t['fitted_s']:.4f}",
+                   f"{t['stderr_s']:.3g}", f"{t['ratio']:.4f}",
+                   "yes" if t["inside_3_sigma"] else "no"] for g, t in row["turns"].items()]
+        tcols = ("turn", ("truth T* s", "right"), ("fitted T* s", "right"), ("sd s", "right"),
+                 ("ratio", "right"), "truth inside 3 sd")
+        if tcells:
+            console.print(text_table(f"{row['truth']}: minimum-time turns ending straight",
+                                     tcols, tcells))
+        report += [f"### {title}", "", *markdown_table(cols, cells), "",
+                   *(markdown_table(tcols, tcells) if tcells else []), ""]
+    tables = [write_json(out / "identify_truths.json", data)]
+    return SuitePart("identify truths",
+                     checks=("each truth's fit is a success; its vehicle's T* of 45/90/180 deg "
+                             "within 5 % of the truth's own (collocation on its equations, "
+                             "refined and verified by DOP853), the truth's inside +-3 sd",),
+                     failures=tuple(data["failures"]), tables=tuple(tables),
+                     summary=tuple(report))
+
+
 # ---------------------------------------------------------------------------------- speed
 def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[str, Any]]:
     """Fit time of 60 s logs at 20 Hz (1201 samples) on each yaw preset, zig-zag 20/20 at

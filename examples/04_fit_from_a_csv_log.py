@@ -26,14 +26,16 @@ with tempfile.TemporaryDirectory() as tmp:
     print(f"wrote {path.name}: {log.t.size} samples over {log.t[-1]:.1f} s, columns {header}")
     loaded = load_log(path)
 
-fit = fit_logs([loaded], u_max=truth.u_max, u_min=truth.u_min)
+# the command limits come from the log (its extremes), the actuator's lag is fitted with the
+# rest: this torque acts at once, so the lag comes out 0 ("no lag")
+fit = fit_logs([loaded])
 print(f"\nfit: success = {fit.success}, rms heading residual "
-      f"{math.degrees(fit.rms_psi):.3f} deg (the noise: 0.1 deg)")
+      f"{math.degrees(fit.rms['psi']):.3f} deg (the noise: 0.1 deg)")
 print("  coefficient     fitted        stderr      truth")
 for name in ("a", "b", "alpha"):
-    est = getattr(fit.coefficients, name)
-    err = getattr(fit.stderr, name)
+    est, err = fit.coefficients[name], fit.stderr[name]
     print(f"  {name:8s} {est:14.6g} {err:12.3g} {getattr(truth, name):12.6g}")
+print(f"  actuator: {fit.model.actuator.describe()}")
 
 psi3 = math.radians(90.0)
 t_fit = plan(fit.model, 0.0, psi3).duration

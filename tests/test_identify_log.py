@@ -185,12 +185,16 @@ def log_times() -> np.ndarray:
 
 
 def test_cli_a_fit_that_is_not_a_success(tmp_path, capsys):
-    """The anti-damping of an unstable vehicle: exit status 1, no TOML unless --force."""
+    """Rudder steps lost in the noise (1 % of the travel, 1 deg of heading noise): alpha and the
+    lag are not determined, exit status 1,
+    no TOML unless --force; the TOML then carries the sign in its actuator."""
+    from tot_identify import Schedule
     from tot_vehicle import Vehicle
 
     v = Vehicle.preset("remus100_prestero")
-    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 30.0, rate=10, noise_psi=D(0.1),
-                         noise_r=D(0.05), seed=1, name="remus")
+    dm = 0.01 * v.delta_max
+    log = synthesize_log(v, Schedule([0.0, 2.0, 4.0], [dm, -dm, dm]), 6.0, rate=20,
+                         noise_psi=D(1.0), noise_r=D(0.5), seed=1, name="remus")
     csv = write_log(log, tmp_path / "remus.csv")
     toml = tmp_path / "remus.toml"
     args = ["identify", str(csv), "--toml", str(toml), "--no-figures", "--no-progress",
@@ -201,8 +205,7 @@ def test_cli_a_fit_that_is_not_a_success(tmp_path, capsys):
     assert "FAIL: the fit is not a success" in (tmp_path / "identify" / "report.md").read_text()
     assert main(args + ["--force"]) == 1 and toml.exists()
     m = load_vehicle(toml)
-    assert m.b == 0.0  # on its bound
-    assert "MINUS" in toml.read_text()  # the input-sign flip is recorded
+    assert m.actuator is not None and m.actuator.sign == -1  # the input-sign flip is recorded
 
 
 def test_cli_study_on_two_turns(tmp_path, capsys):

@@ -20,6 +20,7 @@ from test_vehicle_reference import reference_rhs
 from tot_closedform import Actuator
 from tot_closedform.errors import InvalidFileError, InvalidParameterError
 from tot_identify import (
+    DEFAULT_COEFFICIENTS,
     LINEAR_COEFFICIENTS,
     Log,
     Turn,
@@ -115,13 +116,16 @@ def test_noise_free_fit_recovers_the_coefficients_and_the_speed(case, remus_logs
     prior = prior_of(v).replace(U0=1.1 * v.U0)   # the prior's speed is not the logs'
     res = fit_vehicle(logs, prior, actuator="ideal")
     assert res.success, res.message
-    assert res.parameters == (*LINEAR_COEFFICIENTS, "U0")
-    assert np.all(np.abs(rel_err(res, v)) < 1e-6), (rel_err(res, v), res.message)
+    fitted = tuple(n for n in DEFAULT_COEFFICIENTS if n not in res.held)
+    assert res.parameters == (*fitted, "U0")
+    assert set(LINEAR_COEFFICIENTS) <= set(fitted)
+    assert np.all(np.abs(rel_err(res, v, fitted)) < 1e-6), (rel_err(res, v, fitted),
+                                                            res.message)
     assert res.model.U0 == pytest.approx(v.U0, rel=1e-8)
     # the fitted vehicle: the fitted numbers, the logged limit, everything else the prior's
     for n in LINEAR_COEFFICIENTS:
         assert getattr(res.model, n) == res.coefficients[n]
-    for n in ("m", "Iz", "Y_vdot", "N_rdot", "X_uu", "Y_vv", "N_rr"):
+    for n in ("m", "Iz", "Y_vdot", "N_rdot", "Y_rr", "N_vv", *res.held):
         assert getattr(res.model, n) == getattr(prior, n)
     assert res.model.delta_max == pytest.approx(v.delta_max, rel=1e-12)
     assert res.discretisation_error <= 1.0
@@ -150,7 +154,7 @@ def test_a_flipped_lagged_fin_is_found_from_command_only_logs():
     truth = REMUS.replace(actuator=Actuator(sign=-1, time_constant=0.15))
     logs = [synthesize_log(truth, ZigZag(truth.delta_max, D(20)), 25.0, rate=10, seed=1),
             synthesize_log(truth, Turn(D(90), truth.delta_max), 25.0, rate=10, seed=2)]
-    res = fit_vehicle(logs, prior_of(REMUS))
+    res = fit_vehicle(logs, prior_of(REMUS), free=LINEAR_COEFFICIENTS, max_wall_time=600)
     assert res.success, res.message
     act = res.model.actuator
     assert act.sign == -1 and res.input_sign == -1
@@ -178,7 +182,8 @@ def noisy_fit(seed: int, v: Vehicle = REMUS):
                            name="zigzag", **NOISE),
             synthesize_log(v, Turn(D(90), v.delta_max, direction=-1), 25.0, rate=10,
                            jitter=0.3, seed=100 + seed, name="turn", **NOISE)]
-    return fit_vehicle(logs, prior_of(v), actuator="ideal", speed=v.U0)
+    return fit_vehicle(logs, prior_of(v), free=LINEAR_COEFFICIENTS, actuator="ideal",
+                       speed=v.U0, hold="none")
 
 
 @pytest.fixture(scope="module")
@@ -239,13 +244,14 @@ def test_what_the_logs_do_not_determine_is_held_and_named():
     maximum a posteriori estimate of all six instead."""
     v = REMUS
     lg = synthesize_log(v, Turn(D(30), 0.3 * v.delta_max), 12.0, rate=10, seed=3, **NOISE)
-    held = fit_vehicle(lg, prior_of(v), actuator="ideal", speed=v.U0)
+    held = fit_vehicle(lg, prior_of(v), free=LINEAR_COEFFICIENTS, actuator="ideal",
+                       speed=v.U0)
     assert held.held, held.message
     assert "held at the prior's values" in held.message
     for n in held.held:
         assert n not in held.parameters and getattr(held.model, n) == getattr(prior_of(v), n)
-    mapped = fit_vehicle(lg, prior_of(v), actuator="ideal", speed=v.U0,
-                         prior_uncertainty=0.5)
+    mapped = fit_vehicle(lg, prior_of(v), free=LINEAR_COEFFICIENTS, actuator="ideal",
+                         speed=v.U0, prior_uncertainty=0.5)
     assert not mapped.held and set(LINEAR_COEFFICIENTS) <= set(mapped.parameters)
     # the prior's information bounds every standard error by its own
     for n in LINEAR_COEFFICIENTS:
@@ -257,8 +263,10 @@ def test_the_measured_surge_can_be_an_input():
     logs = [synthesize_log(v, ZigZag(v.delta_max, D(20)), 25.0, rate=10, seed=4, **NOISE)]
     res = fit_vehicle(logs, prior_of(v), surge="measured", actuator="ideal", speed=v.U0)
     assert res.success, res.message
+    assert not set(res.parameters) & {"X_uu", "X_vr", "X_rr", "U0"}
     assert "surge" not in res.rms and set(res.rms) == {"psi", "r", "v"}
-    assert np.all(np.abs(rel_err(res, v)) < 0.15)
+    assert np.all(np.abs(rel_err(res, v, [n for n in LINEAR_COEFFICIENTS
+                                         if n in res.parameters])) < 0.15)
 
 
 def test_an_active_bound_is_not_a_success():

@@ -569,12 +569,11 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
             reasons.append(f"alpha is poorly determined (relative standard error "
                            f"{rse_alpha:.3g} > {ctx.max_rse:g})")
         if oe.lag:
-            hmin = min(float(np.min(d.h)) for d in ctx.data)
-            ref = max(T, hmin)
-            if not err["time_constant"] <= ctx.max_rse * ref:
+            ref = max(T, tau)     # a lag short against the vehicle's own time constant is
+            if not err["time_constant"] <= ctx.max_rse * ref:   # determined well enough
                 reasons.append(f"the lag is poorly determined (time_constant = {T:.4g} +- "
                                f"{err['time_constant']:.2g} s, more than {ctx.max_rse:g} x "
-                               f"max(T, the sample interval {hmin:.3g} s))")
+                               f"max(T, the fitted time constant {tau:.3g} s))")
         ctx.info.update(relative_stderr_alpha=rse_alpha)
     if ctx.actuator_fit is not None and not ctx.actuator_fit.success:
         reasons.append("the actuator fit from the actual angle is not a success: "

@@ -24,7 +24,12 @@ import casadi as ca
 import numpy as np
 
 from tot_closedform.actuator import Actuator
-from tot_closedform.errors import DivergenceError, InvalidParameterError, check_finite
+from tot_closedform.errors import (
+    DivergenceError,
+    InvalidParameterError,
+    check_finite,
+    check_times,
+)
 from tot_closedform.trajectory import Phase, TrajectoryState
 from tot_vehicle import Vehicle, VehicleState
 from tot_vehicle.dynamics import (
@@ -344,16 +349,14 @@ class FittedVehicleTrajectory:
         ------
         InvalidParameterError
             For a time that is not finite."""
-        tq = np.asarray(t, dtype=float)
-        if tq.size and not np.all(np.isfinite(tq)):
-            raise InvalidParameterError("t", float(tq.ravel()[np.argmax(~np.isfinite(
-                tq.ravel()))]), "finite times (s)")
+        tq = check_times(t)
         return self._simulation.at(np.clip(tq, 0.0, self.duration))
 
     def at(self, t: float | np.ndarray) -> TrajectoryState:
         """The yaw reference at time(s) ``t``: ``psi, r``, the yaw acceleration ``rdot``
-        (0 outside the log, where the boundary state is held) and the rudder angle ``u``."""
-        tq = np.asarray(t, dtype=float)
+        and the rudder angle applied ``u``; outside ``[0, duration)`` the boundary state is
+        held with ``rdot = 0`` and the boundary rudder (``docs/api.md``)."""
+        tq = check_times(t)
         st = self.state_at(tq)
         d = self.vehicle.derivatives(st, st.delta)
         inside = (tq >= 0.0) & (tq < self.duration)
@@ -478,7 +481,7 @@ def _rudder_sign(datas: list[LogData], prior: Vehicle) -> float:
 
 
 # ---------------------------------------------------------------------------------- the fit
-def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = DEFAULT_COEFFICIENTS,
+def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = None,
                 input_sign: int | str = "auto", speed: float | str = "auto",
                 delta_max: float | str = "auto", surge: str = "model",
                 actuator: str = "auto", prior_uncertainty: float | Mapping[str, float] | None
@@ -497,9 +500,9 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = DEFAULT_CO
     vehicle : tot_vehicle.Vehicle
         The prior: the start, and every coefficient not fitted (the rigid-body and added-mass
         terms always).
-    free : sequence of str
+    free : sequence of str, optional
         The coefficients to fit, among :data:`FITTABLE_COEFFICIENTS`; default
-        :data:`DEFAULT_COEFFICIENTS`.
+        :data:`DEFAULT_COEFFICIENTS` (without the surge terms when the surge is measured).
     input_sign : {"auto", 1, -1}
         The sign between the logged command and the prior's rudder: ``"auto"`` reads it from
         the logs (the yaw rate's response); it becomes the fitted vehicle's actuator sign.
@@ -542,9 +545,12 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] = DEFAULT_CO
     t_begin = time.perf_counter()
     if not isinstance(vehicle, Vehicle):
         raise InvalidParameterError("vehicle", type(vehicle).__name__, "a tot_vehicle.Vehicle")
-    names = _check_free(free)
     if surge not in SURGE_MODES:
         raise InvalidParameterError("surge", surge, f"one of {SURGE_MODES}")
+    if free is None:
+        free = tuple(n for n in DEFAULT_COEFFICIENTS
+                     if surge == "model" or n not in SURGE_COEFFICIENTS)
+    names = _check_free(free)
     if actuator not in ACTUATOR_CHOICES:
         raise InvalidParameterError("actuator", actuator, f"one of {ACTUATOR_CHOICES}")
     if hold not in ("auto", "none"):
