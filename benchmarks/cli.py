@@ -125,11 +125,39 @@ def _select_backend() -> None:
         matplotlib.use("Agg")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``tot-bench``; returns the exit status (usage errors too: 2)."""
+def main(argv: list[str] | None = None, *, deadline: bool | None = None) -> int:
+    """Entry point of ``tot-bench``; returns the exit status (usage errors too: 2).
+
+    ``deadline`` (default: ``argv is None``, i.e. the command line itself): a command still
+    running 1 s after Ctrl-C is ended at once with exit status 130
+    (:mod:`benchmarks.interrupt`); a test that calls ``main([...])`` in-process is never ended
+    that way."""
     from . import interrupt
 
+    hard = argv is None if deadline is None else deadline
     argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        interrupt.check_environment()
+    except ValueError as exc:
+        error_line("tot-bench", str(exc))
+        return EXIT_USAGE
+    with interrupt.guard(deadline=hard):  # first: Ctrl-C at any moment is exit 130
+        try:
+            rc = _main(argv, interrupt)
+        except KeyboardInterrupt:  # the options were being read: nothing has started
+            interrupt.report("tot-bench: interrupted")
+            rc = EXIT_INTERRUPTED
+        except Exception:  # after Ctrl-C, an error is its consequence (an import that turns
+            if not interrupt.interrupted():  # the KeyboardInterrupt into ImportError)
+                raise
+            interrupt.report("tot-bench: interrupted")
+            rc = EXIT_INTERRUPTED
+        if hard and rc == EXIT_INTERRUPTED:  # the line is printed, every result on disk: now
+            interrupt.exit_now(rc)  # (no teardown that could hang or end by SIGINT)
+    return rc
+
+
+def _main(argv: list[str], interrupt: Any) -> int:
     typed = "tot-bench " + shlex.join(argv)
     if not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help")):
         argv = DEFAULT_SUITE + argv
@@ -140,45 +168,52 @@ def main(argv: list[str] | None = None) -> int:
             sub = modules[args.command][1] if args.command in modules else parser
             sub.error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # --help (0) or a usage error (2): argparse printed it
+        interrupt.checkpoint()  # an interrupt while the options were checked wins
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
-    except KeyboardInterrupt:  # while the options were checked: nothing has started
-        sys.stderr.write("tot-bench: interrupted\n")
-        return EXIT_INTERRUPTED
+    interrupt.checkpoint()  # e.g. swallowed while an --ipopt option was tried
     if args.command is None:  # pragma: no cover - argv[0] is always a command here
         parser.print_help()
         return 0
     module = modules[args.command][0]
     command = "tot-bench " + shlex.join(argv)
     args.command_line = command if command == typed.rstrip() else f"{typed}  (= {command})"
+    prog = f"tot-bench {args.command}"
+
+    def message() -> str:
+        try:
+            msg = module.interrupted(args) if hasattr(module, "interrupted") else "interrupted"
+        except Exception:  # the deadline must print something
+            msg = "interrupted"
+        return f"{prog}: {msg}"
+
+    interrupt.set_message(message)
     _select_backend()
     console = _console()
-    prog = f"tot-bench {args.command}"
-    with interrupt.guard():
-        try:
-            rc = int(module.run(args, console))
-            interrupt.checkpoint()  # an interrupt swallowed at the very end still counts
-        except Exception as exc:
-            if not interrupt.interrupted():
-                if isinstance(exc, ValueError | OSError):  # bad input found late: usage
-                    error_line(prog, str(exc) or type(exc).__name__)
-                    return EXIT_USAGE
-                raise
-            # after Ctrl-C, an error is its consequence (e.g. CasADi's CVODES reports an
-            # interrupted right-hand side as CV_RHSFUNC_FAIL): the run was interrupted
-            rc = EXIT_INTERRUPTED
-        except KeyboardInterrupt:
-            rc = EXIT_INTERRUPTED
-        if rc == EXIT_INTERRUPTED:
-            interrupt.acknowledge()
-            msg = module.interrupted(args) if hasattr(module, "interrupted") else "interrupted"
-            sys.stderr.write(f"{prog}: {msg}\n")
+    try:
+        rc = int(module.run(args, console))
+        interrupt.finishing()  # the test hook (TOT_BENCH_SIGINT_AFTER) fires by now
+        interrupt.checkpoint()  # an interrupt swallowed at the very end still counts
+    except Exception as exc:
+        if not interrupt.interrupted():
+            if isinstance(exc, ValueError | OSError):  # bad input found late: usage
+                error_line(prog, str(exc) or type(exc).__name__)
+                return EXIT_USAGE
+            raise
+        # after Ctrl-C, an error is its consequence (e.g. CasADi's CVODES reports an
+        # interrupted right-hand side as CV_RHSFUNC_FAIL): the run was interrupted
+        rc = EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        rc = EXIT_INTERRUPTED
+    if rc == EXIT_INTERRUPTED:
+        interrupt.acknowledge()
+        interrupt.report(message())
     return rc
 
 
 def module_main(name: str, argv: list[str] | None = None) -> int:
     """``python -m benchmarks.<name> ARGS`` is ``tot-bench <name> ARGS`` (``argv`` default
     ``sys.argv[1:]``): the modules of the work call this, and have no parser of their own."""
-    return main([name, *(sys.argv[1:] if argv is None else argv)])
+    return main([name, *(sys.argv[1:] if argv is None else argv)], deadline=argv is None)
 
 
 if __name__ == "__main__":  # pragma: no cover

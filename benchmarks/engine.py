@@ -91,6 +91,7 @@ def append_jsonl(path: Path, row: dict[str, Any]) -> None:
         fh.write(data.encode("utf-8") + b"\n")
         fh.flush()
         os.fsync(fh.fileno())
+    interrupt.hold_point()  # the test hook TOT_BENCH_HOLD_AFTER
 
 
 def start_jsonl(path: Path) -> Path:
@@ -296,8 +297,14 @@ def _run_pool(todo: list[tuple[Case, Any]], jobs: int, finish: Callable[[dict], 
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")  # no fork of a process holding CasADi/Rich threads
-    pool = ctx.Pool(min(jobs, len(todo)), initializer=interrupt.ignore_sigint)
+    # Ctrl-C is held back while the workers start (none is left half-started, to die of the
+    # parent's exit with a traceback) and they are born with SIGINT blocked
+    pool, workers = None, []
     try:
+        with interrupt.critical(), interrupt.workers_ignore_sigint():
+            pool = ctx.Pool(min(jobs, len(todo)), initializer=interrupt.ignore_sigint)
+            workers = [p.pid for p in getattr(pool, "_pool", ())]
+            interrupt.register_children(workers)
         results = pool.imap_unordered(_pool_call, [(c.to_dict(), m) for c, m in todo])
         try:
             for row in results:
@@ -313,8 +320,10 @@ def _run_pool(todo: list[tuple[Case, Any]], jobs: int, finish: Callable[[dict], 
                 finish(row)
             raise
     finally:
-        pool.terminate()
-        pool.join()
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+            interrupt.forget_children(workers)
 
 
 def _run_dask(todo: list[tuple[Case, Any]], address: Any, finish: Callable[[dict], None],

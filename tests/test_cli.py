@@ -382,10 +382,13 @@ def test_swallowed_interrupt_is_never_recorded(tmp_path, monkeypatch, capsys, ho
 
 
 def _swallow_sigint() -> None:
-    """SIGINT arrives and its KeyboardInterrupt is swallowed, as CasADi does inside Ipopt."""
+    """SIGINT arrives and its KeyboardInterrupt is swallowed, as CasADi does inside Ipopt.
+
+    ``signal.raise_signal`` is synchronous: the Python handler runs before the next bytecode,
+    so the KeyboardInterrupt is raised right here (no waiting for the signal to arrive)."""
     try:
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(5.0)  # the handler raises KeyboardInterrupt here
+        signal.raise_signal(signal.SIGINT)
+        raise AssertionError("the SIGINT handler did not raise KeyboardInterrupt")
     except KeyboardInterrupt:
         pass
 
@@ -426,21 +429,20 @@ def test_error_after_an_interrupt_is_the_interrupt(tmp_path, monkeypatch, capsys
     assert not list(tmp_path.iterdir())
 
 
-def _interrupt_after(argv: list[str], jsonl: Path, n: int, delay: float = 0.0
-                     ) -> tuple[int, str]:
-    """Run ``tot-bench argv`` in a subprocess, send it SIGINT once ``jsonl`` holds ``n``
-    lines (and ``delay`` s more); return its exit status and stderr. The run must still be
-    going when its n-th line appears (the test chooses enough cases): it fails otherwise."""
+def _interrupt_after(argv: list[str], jsonl: Path, n: int) -> tuple[int, str]:
+    """Run ``tot-bench argv`` in a subprocess that holds after its ``n``-th recorded line (the
+    test hook ``TOT_BENCH_HOLD_AFTER``: it cannot end meanwhile, whatever the machine's
+    speed), send it a real SIGINT once ``jsonl`` holds ``n`` lines; return its exit status and
+    stderr. (Ctrl-C at every other moment: tests/test_interrupts.py.)"""
     proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *argv], cwd=ROOT,
-                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            text=True)
+                            env={**ENV, "TOT_BENCH_HOLD_AFTER": str(n)},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         while proc.poll() is None and not (
                 jsonl.exists() and sum(1 for x in jsonl.read_text().splitlines()
                                        if x.strip()) >= n):
-            time.sleep(0.002)
-        assert proc.poll() is None, f"the run ended before {n} cases were recorded"
-        time.sleep(delay)
+            time.sleep(0.02)
+        assert proc.poll() is None, f"the run ended before it held at {n} lines"
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
     finally:
@@ -471,13 +473,11 @@ def test_sigint_stops_compare_keeps_finished_cases_and_resumes(tmp_path):
     argv = ["compare", "--presets", "paper", "--direction", "pos", "--N", "400",
             "--no-figures", "--no-progress", "--out", str(out)]
     jl = out / "compare.jsonl"
-    # 10 cases (about 1 s of solving at least) are left after 2: it cannot have finished;
-    # 50 ms later the 3rd case's collocation solve runs, where CasADi swallows the interrupt
-    rc, err = _interrupt_after(argv, jl, 2, delay=0.05)
+    rc, err = _interrupt_after(argv, jl, 2)
     assert rc == 130, err
     assert "Traceback" not in err and "finished case(s) are kept" in err
     kept = _jsonl_lines(jl)  # every line parses: none was cut short
-    assert 2 <= len(kept) < 12
+    assert len(kept) == 2  # held after its 2nd line: nothing more was solved
     _check_kept_rows(kept, load_vehicle("paper"))
     assert not (out / "results.csv").exists()
     # the same command resumes: only the missing cases are solved, the kept lines stay
@@ -517,11 +517,11 @@ def test_sigint_stops_coupled_and_keeps_the_finished_rows(tmp_path):
             "10,20,30,45,60,90", "--rudder-rates", "none", "--no-figures", "--no-progress",
             "--out", str(out)]
     jl = out / "coupled" / "coupled.jsonl"
-    rc, err = _interrupt_after(argv, jl, 2, delay=0.05)
+    rc, err = _interrupt_after(argv, jl, 2)
     assert rc == 130, err
     assert "Traceback" not in err and "finished row(s) are kept in" in err
     kept = _jsonl_lines(jl)
-    assert 2 <= len(kept) < 6
+    assert len(kept) == 2
     veh = Vehicle.preset("remus100_prestero")
     for r in kept:
         ref = solve_min_time_turn(veh, math.radians(r["dpsi_deg"]))
@@ -545,7 +545,7 @@ def test_sigint_stops_autopilot_and_keeps_the_finished_simulations(tmp_path):
     assert rc == 130, err
     assert "Traceback" not in err and "finished simulation(s) are kept in" in err
     kept = _jsonl_lines(jl)
-    assert 5 <= len(kept) < 144
+    assert len(kept) == 5
     m = paper_model()
     for r in kept:
         assert set(Row.__dataclass_fields__) <= set(r)
@@ -571,7 +571,7 @@ def test_sigint_stops_the_identify_study_and_keeps_the_finished_rows(tmp_path):
     assert rc == 130, err
     assert "Traceback" not in err and "finished study row(s) are kept in" in err
     kept = _jsonl_lines(jl)
-    assert 3 <= len(kept) < 8
+    assert len(kept) == 3
     v = Vehicle.preset("remus100_prestero")
     for r in kept[:2]:  # the reductions: plan() on them over the coupled optimum
         m = v.reduce(r["excitation"].removeprefix("reduction: "), input="rudder")
