@@ -179,10 +179,10 @@ def test_double_integrator_against_formula(tmp_path):
     ("paper=1e-9", "paper eq. 23-33 |rel err|"),
     ("coll25=-0.01", "collocation N=25 shorter than T*"),
 ])
-def test_injected_disagreement_exit_status(tmp_path, spec, needle):
+def test_injected_disagreement_exit_status(tmp_path, monkeypatch, spec, needle):
     out = tmp_path / "inj"
-    rc = main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out),
-                                    "--inject", spec])
+    monkeypatch.setenv(runner.INJECT_ENV, spec)  # a test hook: the environment, no option
+    rc = main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out)])
     assert rc == 1
     data = json.loads((out / "results.json").read_text())
     assert data["failures"] and any(needle in f for f in data["failures"])
@@ -192,8 +192,8 @@ def test_injected_disagreement_exit_status(tmp_path, spec, needle):
 def test_injection_below_tolerance_passes_and_env(tmp_path, monkeypatch):
     out = tmp_path / "ok"
     # 1e-10 is within the multiphase tolerance 1e-8: still a pass
-    assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out),
-                                      "--inject", "multiphase=1e-10"]) == 0
+    monkeypatch.setenv(runner.INJECT_ENV, "multiphase=1e-10")
+    assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out)]) == 0
     monkeypatch.setenv(runner.INJECT_ENV, "multiphase=-1e-7")
     # the re-run resumes every case and evaluates the checks afresh: the injection counts
     assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out)]) == 1
@@ -339,7 +339,9 @@ def test_no_case_matches_is_usage_error(tmp_path):
 
 def test_sweep_survives_sigkill(tmp_path):
     """A real kill -9 of a running sweep, after exactly 3 finished cases are on disk, loses no
-    finished case; the re-run completes it."""
+    finished case; the re-run completes it. The sweep holds after its 3rd line (the test hook
+    ``TOT_BENCH_HOLD_AFTER``), so that it is still running when it is killed, whatever the
+    machine's speed."""
     import os
     import signal
     import subprocess
@@ -351,16 +353,15 @@ def test_sweep_survives_sigkill(tmp_path):
             "--rmax-fraction", "none,0.8", "--N", "200", "--no-progress", "--no-figures",
             "--out", str(out)]
     root = Path(__file__).resolve().parents[1]
-    env = {**os.environ, "PYTHONPATH": str(root)}
+    env = {**os.environ, "PYTHONPATH": str(root), "TOT_BENCH_HOLD_AFTER": "3"}
     proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=root,
                             env=env)
     jl = out / "sweep.jsonl"
     try:
         while proc.poll() is None and not (jl.exists() and len(_jsonl(jl)) >= 3):
-            time.sleep(0.002)
-        # 17 cases (about 1 s of solving at least) were left: the sweep cannot have finished
-        assert proc.poll() is None, "the sweep ended before 3 cases were recorded"
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep ended before it held at 3 cases"
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
     finally:
@@ -368,7 +369,7 @@ def test_sweep_survives_sigkill(tmp_path):
             proc.kill()
             proc.wait()
     before = _jsonl(jl)
-    assert 3 <= len(before) < 20
+    assert len(before) == 3
     assert main(args) == 0
     rows = _jsonl(jl)
     assert len({r["key"] for r in rows}) == 20 and len(rows) == 20

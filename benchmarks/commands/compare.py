@@ -97,7 +97,7 @@ def tolerances_of(args: argparse.Namespace) -> Any:
     from ..runner import Tolerances, env_inject
 
     tol = Tolerances(args.tol_multiphase, args.tol_paper, args.tol_collocation)
-    return tol, (args.inject if args.inject is not None else env_inject())
+    return tol, env_inject()  # the test hook TOT_BENCH_INJECT (environment, never an option)
 
 
 def run(args: argparse.Namespace, console: Any) -> int:

@@ -24,7 +24,7 @@ __all__ = [
     "finite_float", "positive_float", "nonnegative_float", "positive_int", "nonnegative_int",
     "number_list",
     "rmax_fraction_list", "rate_limit", "vehicle_spec", "preset_list", "output_dir",
-    "results_file", "ipopt_option", "inject_spec", "dask_address", "figure_name",
+    "results_file", "ipopt_option", "dask_address", "figure_name",
     "turn_degrees", "degree_list", "or_none", "coupled_preset_list", "coupled_vehicle_spec",
     "readable_file", "new_file",
     "say", "error_line", "models_of", "coupled_vehicles_of", "describe", "kept_message",
@@ -373,16 +373,6 @@ def ipopt_option(text: str) -> tuple[str, Any]:
     return name, val
 
 
-def inject_spec(text: str) -> dict[str, float]:
-    """``METHOD=REL,...`` (test drills: see :func:`benchmarks.runner.parse_inject`)."""
-    from ..runner import parse_inject
-
-    try:
-        return parse_inject(text)
-    except ValueError as exc:
-        raise _T(str(exc)) from None
-
-
 def dask_address(text: str) -> str:
     """A Dask scheduler address; needs the optional extra ``tot[dask]``."""
     try:
@@ -414,8 +404,7 @@ class Parents:
     vehicles : ``--presets LIST``, ``--vehicle NAME|FILE`` (repeatable): several vehicles
     vehicle : ``--vehicle NAME|FILE``: one vehicle (default ``paper``)
     progress : ``--no-progress``
-    tolerances : ``--tol-multiphase``, ``--tol-paper``, ``--tol-collocation`` (and the hidden
-        ``--inject``)
+    tolerances : ``--tol-multiphase``, ``--tol-paper``, ``--tol-collocation``
     numeric : ``--cold``, ``--ipopt NAME=VALUE`` (repeatable)
     batch : ``--N LIST``, ``--jobs``, ``--fresh``, ``--no-figures``: resumable runs of many
         cases (``compare``, ``sweep``)
@@ -480,8 +469,6 @@ def make_parents() -> Parents:
     tolerances.add_argument("--tol-collocation", type=nonnegative_float, default=2.0,
                             metavar="C", help="collocation may be shorter than T* by at most "
                                               "C/N^2 (relative)")
-    # hidden: perturb a method's result to test the exit status (also env TOT_BENCH_INJECT)
-    tolerances.add_argument("--inject", type=inject_spec, default=None, help=argparse.SUPPRESS)
 
     numeric = parent()
     numeric.add_argument("--cold", action="store_true",
