@@ -24,9 +24,18 @@ __all__ = [
     "OutOfRangeError",
     "ShortMoveError",
     "UnreachableStateError",
+    "POINTS_MAX",
+    "check_count",
     "check_finite",
     "check_positive",
+    "check_points",
+    "check_times",
 ]
+
+#: Most time points (samples, integration steps, recorded points) one call computes: 1e7, about
+#: 80 MB per recorded signal. Beyond it a call is refused (OutOfRangeError) before it allocates,
+#: instead of failing with MemoryError or swapping (a longer horizon needs a larger step).
+POINTS_MAX = 10_000_000
 
 
 class InvalidParameterError(ValueError):
@@ -180,9 +189,10 @@ class ActuatorLimitError(InvalidParameterError):
 
 def check_finite(name: str, value: Any, source: str | None = None) -> float:
     """Return ``float(value)`` or raise :class:`InvalidParameterError` if it is not a finite
-    real number (booleans and complex numbers are refused too), :class:`OutOfRangeError` if it
-    is too large for a float (an integer beyond 1.8e308)."""
-    if isinstance(value, bool) or isinstance(value, complex):
+    real number (booleans, complex numbers and text are refused too: ``"1.0"`` is a string,
+    not a number), :class:`OutOfRangeError` if it is too large for a float (an integer beyond
+    1.8e308)."""
+    if isinstance(value, bool | complex | str | bytes | bytearray):
         raise InvalidParameterError(name, value, "a finite real number", source=source)
     try:
         v = float(value)
@@ -195,6 +205,54 @@ def check_finite(name: str, value: Any, source: str | None = None) -> float:
     if not math.isfinite(v):
         raise InvalidParameterError(name, value, "a finite real number", source=source)
     return v
+
+
+def check_times(name: str, t: Any) -> Any:
+    """``t`` as a float array (any shape), or :class:`InvalidParameterError` if a time is not a
+    finite real number (NaN, inf, text): the evaluation times of a result's ``at(t)``, which
+    must never turn a NaN time into a state (docs/api.md)."""
+    import numpy as np
+
+    if isinstance(t, bool | complex | str | bytes | bytearray):
+        raise InvalidParameterError(name, t, "finite times (s)")
+    tt = np.asarray(t)
+    if tt.dtype.kind not in "iuf":  # text, booleans, objects: not times
+        raise InvalidParameterError(name, t, "finite times (s), real numbers")
+    tt = tt.astype(float, copy=False)
+    if not np.isfinite(tt).all():
+        bad = tt.ravel()[np.argmax(~np.isfinite(tt.ravel()))]
+        raise InvalidParameterError(name, float(bad), "finite times (s)")
+    return tt
+
+
+def check_count(name: str, value: Any, minimum: int = 1, maximum: int | None = None,
+                source: str | None = None) -> int:
+    """Return ``int(value)`` or raise :class:`InvalidParameterError` unless it is an integer
+    (an ``int`` or an integral float; booleans and text are refused) in
+    ``[minimum, maximum]``."""
+    v: int | None = None
+    if not isinstance(value, bool | str | bytes | bytearray | complex):
+        try:
+            v = int(value)
+        except (TypeError, ValueError, OverflowError):
+            v = None
+    what = (f"an integer >= {minimum}" if maximum is None
+            else f"an integer in [{minimum}, {maximum:g}]")
+    if v is None or v != value:
+        raise InvalidParameterError(name, value, what, source=source)
+    if v < minimum or (maximum is not None and v > maximum):
+        err = OutOfRangeError if v > minimum else InvalidParameterError
+        raise err(name, value, what, source=source)
+    return v
+
+
+def check_points(name: str, value: Any, points: float, what: str) -> None:
+    """Raise :class:`OutOfRangeError` naming ``name`` (its ``value``) when a call would compute
+    ``points`` time points, more than :data:`POINTS_MAX`; ``what`` says how they arise (e.g.
+    ``"t_end/dt steps"``)."""
+    if not points <= POINTS_MAX:
+        raise OutOfRangeError(name, value, f"at most {POINTS_MAX:g} {what} (here {points:.3g})",
+                              "a longer horizon needs a larger step, or pieces")
 
 
 def check_positive(name: str, value: Any, unit: str = "", *, strict: bool = True,

@@ -123,7 +123,7 @@ class YawModel:
     Parameters
     ----------
     Iz : float
-        Rigid-body yaw moment of inertia (kg m^2).
+        Rigid-body yaw moment of inertia (kg m^2), ``> 0``.
     N_rdot : float
         Added-inertia derivative (kg m^2); ``alpha = Iz - N_rdot`` must be positive.
     N_r : float
@@ -182,6 +182,10 @@ class YawModel:
     def __post_init__(self) -> None:
         for name in ("Iz", "N_rdot", "N_r", "N_rr", "u_max", "u_min"):
             object.__setattr__(self, name, check_finite(name, getattr(self, name)))
+        if not isinstance(self.name, str):
+            raise InvalidParameterError("name", self.name, "a string (a label)")
+        if not self.Iz > 0.0:  # a rigid body's inertia; N_rdot may take alpha anywhere > 0
+            raise InvalidParameterError("Iz", self.Iz, "> 0 kg m^2 (rigid-body inertia)")
         if not self.Iz - self.N_rdot > 0.0:
             raise InvalidParameterError(
                 "alpha", self.Iz - self.N_rdot, "> 0 (alpha = Iz - N_rdot)"

@@ -255,7 +255,7 @@ def validate_request(model: YawModel, psi0: float, psi3: float, r0: float, r3: f
         raise OutOfRangeError("r0", r0, f"|r0| <= {RATE_MAX:g} rad/s", _OUT_OF_RANGE)
     lo, hi = model.terminal_rate_min, model.terminal_rate_max
     if r_max is not None:
-        if isinstance(r_max, bool | complex):
+        if isinstance(r_max, bool | complex | str | bytes):
             raise InvalidParameterError("r_max", r_max, "None or a number > 0 rad/s")
         try:
             rm = float(r_max)

@@ -9,6 +9,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from . import _batch
+from .errors import POINTS_MAX, check_count, check_times
 from .model import YawModel
 
 __all__ = ["ManoeuvreTrajectory", "Phase", "Trajectory", "TrajectoryState"]
@@ -183,15 +184,14 @@ class Trajectory:
         Outside ``[0, duration)`` the boundary state is held: before the start
         ``(psi0, r0)``, after the end ``(psi3, r3)``, both with ``rdot = 0`` and the holding
         torque of that rate (a reference for a tracking controller, not a trajectory of the
-        vehicle when the boundary rate is non-zero)."""
-        psi, r, rdot, u = self._segments.evaluate(np.asarray(t, dtype=float))
+        vehicle when the boundary rate is non-zero). A time that is not a finite real number
+        (NaN, inf, text) raises :class:`~tot_closedform.errors.InvalidParameterError`."""
+        psi, r, rdot, u = self._segments.evaluate(check_times("t", t))
         return TrajectoryState(psi, r, rdot, u)
 
     def sample(self, n: int = 200) -> tuple[np.ndarray, TrajectoryState]:
-        """``n`` equally spaced times over ``[0, duration]`` and the state at them."""
-        if int(n) < 2:
-            from .errors import InvalidParameterError
-
-            raise InvalidParameterError("n", n, "an integer >= 2")
-        t = np.linspace(0.0, self.duration, int(n))
+        """``n`` equally spaced times over ``[0, duration]`` and the state at them (``n`` an
+        integer in ``[2, POINTS_MAX]``, :data:`tot_closedform.errors.POINTS_MAX`)."""
+        n = check_count("n", n, 2, POINTS_MAX)
+        t = np.linspace(0.0, self.duration, n)
         return t, self.at(t)

@@ -29,7 +29,9 @@ from tot_closedform.errors import (
     DivergenceError,
     InvalidParameterError,
     check_finite,
+    check_points,
     check_positive,
+    check_times,
 )
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import TrajectoryState
@@ -103,8 +105,9 @@ class HeadingCommand:
     phases: tuple[Any, ...] = ()
 
     def at(self, t: Any) -> TrajectoryState:
-        """``(psi, r, rdot, u)`` at time(s) ``t`` (s from the command), vectorised."""
-        t = np.asarray(t, dtype=float)
+        """``(psi, r, rdot, u)`` at time(s) ``t`` (s from the command), vectorised; a time
+        that is not a finite real number raises InvalidParameterError."""
+        t = check_times("t", t)
         z = np.zeros_like(t)
         return TrajectoryState(np.where(t < 0.0, self.psi0, self.target), z, z, z)
 
@@ -642,6 +645,7 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     if method not in ("rk", "cvodes"):
         raise InvalidParameterError("method", method, "'rk' or 'cvodes'")
     t_ref_start = check_finite("t_ref_start", t_ref_start)
+    check_points("t_end", t_end, t_end / dt, f"steps of dt = {dt:g} s")
     n = int(round(t_end / dt))
     if n < 1:
         raise InvalidParameterError("t_end", t_end, f">= dt = {dt}")

@@ -27,7 +27,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError, check_finite, check_positive
+from tot_closedform.errors import (
+    InvalidParameterError,
+    check_finite,
+    check_points,
+    check_positive,
+)
 from tot_closedform.model import YawModel
 from tot_control.plant import Plant
 from tot_control.plants import CallablePlant, VehiclePlant
@@ -327,6 +332,7 @@ def sample_times(t_end: float, rate: float, jitter: float = 0.0,
     jitter = check_finite("jitter", jitter)
     if not 0.0 <= jitter < 1.0:
         raise InvalidParameterError("jitter", jitter, "in [0, 1) sample periods")
+    check_points("t_end", t_end, t_end * rate, f"samples at rate = {rate:g} Hz")
     n = int(round(t_end * rate))
     if n < 1:
         raise InvalidParameterError("t_end", t_end, f">= one sample period (1/rate = "

@@ -7,7 +7,7 @@ from functools import cached_property
 
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError
+from tot_closedform.errors import InvalidParameterError, check_times
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import Phase, TrajectoryState
 from tot_numeric.verify import resimulate
@@ -150,7 +150,7 @@ class FittedTrajectory:
         InvalidParameterError
             For a time outside the log (the input is unknown there).
         """
-        tq = np.asarray(t, dtype=float)
+        tq = check_times("t", t)
         ts = self.sample_times
         flat = within_log(tq.ravel(), ts)
         k = np.clip(np.searchsorted(ts, flat, side="right") - 1, 0, ts.size - 2)

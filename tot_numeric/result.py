@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from tot_closedform.dynamics import yaw_acceleration
-from tot_closedform.errors import InvalidParameterError
+from tot_closedform.errors import POINTS_MAX, InvalidParameterError, check_count
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import TrajectoryState
 
@@ -239,7 +239,6 @@ class MinTimeResult(ManoeuvreResult):
 
     def sample(self, n: int = 200) -> tuple[np.ndarray, TrajectoryState]:
         """``n`` equally spaced times over ``[0, duration]`` (s) and the state at them."""
-        if isinstance(n, bool) or int(n) != n or int(n) < 2:
-            raise InvalidParameterError("n", n, "an integer >= 2")
-        t = np.linspace(0.0, self.duration, int(n))
+        n = check_count("n", n, 2, POINTS_MAX)  # tot_closedform.errors.POINTS_MAX
+        t = np.linspace(0.0, self.duration, n)
         return t, self.at(t)

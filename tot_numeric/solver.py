@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from tot_closedform.errors import InvalidParameterError
+from tot_closedform.errors import InvalidParameterError, check_count
 from tot_closedform.model import YawModel
 from tot_closedform.trajectory import Phase, TrajectoryState
 
@@ -36,7 +36,12 @@ from .multiphase import (
 from .result import ControlHistory, MinTimeResult
 from .verify import Verification, dense_states, verify
 
-__all__ = ["MinTimeSolver", "solve_min_time", "clear_cache", "DEFAULTS", "BOUND_MARGIN"]
+__all__ = ["MinTimeSolver", "solve_min_time", "clear_cache", "DEFAULTS", "BOUND_MARGIN",
+           "INTERVALS_MAX"]
+
+#: Most intervals of a discretisation: collocation's error is about 1/N^2 (1e-8 at N = 1e4, the
+#: multiphase method's accuracy), and beyond it the NLP outgrows memory (CasADi: bad_alloc).
+INTERVALS_MAX = 10_000
 
 #: Method defaults of the discretisation (chosen by measurement, see the module tests):
 #: multiphase 6 intervals of Radau degree 6 per arc on a graded mesh (worst relative
@@ -130,7 +135,7 @@ class MinTimeSolver:
         free final time, bounded torque, optional rate and slew limits ("Collocation").
     intervals : int, optional
         Multiphase: intervals per arc (default 6); collocation: total intervals ``N``
-        (default 50).
+        (default 50); at most :data:`INTERVALS_MAX`.
     degree : int, optional
         Collocation degree (default 6 for multiphase, 3 for collocation).
     scheme : {"radau", "legendre"}
@@ -172,8 +177,7 @@ class MinTimeSolver:
         intervals = DEFAULTS[method]["intervals"] if intervals is None else intervals
         degree = DEFAULTS[method]["degree"] if degree is None else degree
         defect_tol = DEFAULTS[method]["defect_tol"] if defect_tol is None else defect_tol
-        if int(intervals) != intervals or intervals < 1:
-            raise InvalidParameterError("intervals", intervals, "an integer >= 1")
+        intervals = check_count("intervals", intervals, 1, INTERVALS_MAX)
         if int(degree) != degree or not 1 <= degree <= 9:
             raise InvalidParameterError("degree", degree, "an integer in 1..9")
         if not (isinstance(defect_tol, float | int) and not isinstance(defect_tol, bool)

@@ -306,6 +306,16 @@ class Vehicle:
     def replace(self, **changes: Any) -> Vehicle:
         """A copy with some fields changed (validated again). ``X_prop`` is recomputed from the
         new ``U0``/``X_uu`` unless given."""
+        import difflib
+
+        known = [f.name for f in fields(self) if f.init]
+        for k in changes:
+            if k not in known:
+                near = difflib.get_close_matches(k, known, n=1, cutoff=0.5)
+                raise InvalidParameterError(
+                    k, changes[k], "a field of Vehicle" + (f" (did you mean {near[0]!r}?)"
+                                                          if near else ""),
+                    "the fields: " + ", ".join(known))
         if "X_prop" not in changes and ({"U0", "X_uu"} & changes.keys()):
             changes["X_prop"] = None
         return replace(self, **changes)

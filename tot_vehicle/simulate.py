@@ -35,6 +35,7 @@ from tot_closedform.errors import (
     DivergenceError,
     InvalidParameterError,
     check_finite,
+    check_points,
     check_positive,
 )
 
@@ -381,6 +382,11 @@ def simulate(vehicle: Vehicle, command: Any, t_end: float, x0: Any = None, *,
             output_dt = min(output_dt, sample_time / _K)
     else:
         output_dt = check_positive("output_dt", output_dt, "s")
+    check_points("t_end", t_end, t_end / output_dt, f"recorded points of output_dt = "
+                 f"{output_dt:g} s")
+    if feedback:
+        check_points("t_end", t_end, t_end / sample_time, f"samples of sample_time = "
+                     f"{sample_time:g} s")
     max_chunk = output_dt * _K
     if not vehicle.has_rudder_state:
         z[6] = 0.0 if x0 is None else z[6]

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidParameterError, ShortMoveError, check_finite
+from ..errors import InvalidParameterError, ShortMoveError, check_finite, check_times
 from ..model import YawModel
 from ..trajectory import Phase, TrajectoryState
 from .equations import (
@@ -139,7 +139,7 @@ class PaperTrajectory:
             ``t``.
         """
         m, d = self.model, self.domain
-        tt = np.asarray(t, dtype=float)
+        tt = check_times("t", t)  # NaN, inf, text: InvalidParameterError
         psi, r, rd, u = (np.empty_like(tt) for _ in range(4))
         cruise = next(p for p in self.phases if p.kind == "cruise")  # a long move has one
         t1, t2 = cruise.t_start, cruise.t_end  # relative start and end of the cruise (s)
