@@ -82,6 +82,61 @@ def test_malformed_logs_name_the_file_and_the_line(tmp_path, lines, needle):
     assert needle in msg, msg
 
 
+# Class: a finite value so large that the fit's products overflow (1e200: LAPACK printed
+# "DLASCL parameter number 4 had an illegal value" on stdout, then "SVD did not converge").
+SI_LOG = "t [s],psi [rad],r [rad/s],u [N m],v [m/s],surge [m/s]"
+
+
+def _si_row(k: int, **big: float) -> str:
+    vals = {"t": 0.1 * k, "psi": 0.01 * k, "r": 0.1, "u": 1.0 if k < 6 else -1.0, "v": 0.0,
+            "surge": 1.5}
+    return ",".join(repr(big.get(c, v)) for c, v in vals.items())
+
+
+@pytest.mark.parametrize("lines, needle", [
+    ([GOOD[0], *GOOD[1:4], "0.3,1e200,5,10,2", *GOOD[5:]],
+     "psi [deg] at line 5 = 1e+200 is not allowed: must be a magnitude at most 5.72958e+51"),
+    ([GOOD[0], *GOOD[1:4], "0.3,2,-1e60,10,2", *GOOD[5:]], "r [deg/s] at line 5 = -1e+60"),
+    ([GOOD[0], *GOOD[1:4], "0.3,2,5,1e300,2", *GOOD[5:]], "delta [deg] at line 5 = 1e+300"),
+    ([SI_LOG, *[_si_row(k, u=1e51) if k == 3 else _si_row(k) for k in range(12)]],
+     "u [N m] at line 5 = 1e+51"),
+    ([SI_LOG, *[_si_row(k, v=-1e80) if k == 7 else _si_row(k) for k in range(12)]],
+     "v [m/s] at line 9 = -1e+80"),
+    ([SI_LOG, *[_si_row(k, surge=1e99) if k == 2 else _si_row(k) for k in range(12)]],
+     "surge [m/s] at line 4"),
+])
+def test_absurd_values_name_the_file_column_and_line(tmp_path, lines, needle):
+    p = _write(tmp_path, lines)
+    with pytest.raises(InvalidFileError) as exc:
+        load_log(p)
+    msg = str(exc.value)
+    assert msg.startswith(f"{p}: ") and needle in msg, msg
+    assert "check the column's unit" in msg
+
+
+def test_absurd_arrays_are_refused_by_the_fit_before_it_runs():
+    from tot_identify import fit_yaw_model
+
+    t = np.arange(40) * 0.1
+    r = np.full(40, 0.1)
+    r[17] = 1e200
+    with pytest.raises(InvalidParameterError, match=r"r at sample .*17 = 1e\+200 is not allowed"):
+        fit_yaw_model(t, 0.1 * t, r, np.where(t < 2, 1.0, -1.0), u_max=1.0, u_min=-1.0)
+
+
+def test_cli_absurd_log_is_one_line_without_lapack_noise(tmp_path, capfd):
+    """The whole command: exit 2, one line naming the file and the column; nothing on stdout
+    from LAPACK (written at the C level, hence capfd)."""
+    p = _write(tmp_path, [GOOD[0], *[f"{0.1 * k:.1f},{1e200 * (k % 3)},5,"
+                                     f"{10.0 if k < 6 else -10.0},2" for k in range(12)]])
+    assert main(["identify", str(p), "--no-figures", "--no-progress",
+                 "--out", str(tmp_path / "o")]) == 2
+    out, err = capfd.readouterr()
+    assert "DLASCL" not in out + err and "SVD" not in out + err and "overflow" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and f"{p}: psi [deg] at line 3 = 1e+200" in lines[0], err
+
+
 def test_missing_file(tmp_path):
     with pytest.raises(InvalidFileError, match="an existing file"):
         load_log(tmp_path / "nope.csv")

@@ -31,7 +31,16 @@ import numpy as np
 
 from tot_closedform.errors import InvalidFileError, InvalidParameterError
 
-__all__ = ["INPUT_KINDS", "Log", "MIN_SAMPLES", "VELOCITY_COLUMNS", "load_log", "write_log"]
+__all__ = ["INPUT_KINDS", "Log", "MIN_SAMPLES", "VALUE_MAX", "VELOCITY_COLUMNS", "load_log",
+           "write_log"]
+
+VALUE_MAX = 1e50
+"""The largest magnitude of a logged value in SI units (s, rad, rad/s, N m, m/s): the range of
+headings and rates the planner supports (``tot_closedform.planner.HEADING_MAX``, ``RATE_MAX``).
+A fit squares and multiplies the logged values (``r |r|``, sums of squared residuals), so
+values near 1e200 would overflow inside the fit (LAPACK printed ``DLASCL parameter number 4
+had an illegal value``); such a value is refused when the log is read, naming the file, the
+column and the line."""
 
 MIN_SAMPLES = 10
 """The fewest samples a log may have (three parameters and an initial state are fitted)."""
@@ -163,16 +172,18 @@ class Log:
 
 def validate_arrays(t: Any, psi: Any, r: Any, u: Any, *, source: str | None = None,
                     rows: Sequence[int] | None = None, row_label: str = "sample",
-                    input_name: str = "u", input_unit: tuple[str, float] | None = None
+                    input_name: str = "u", input_unit: tuple[str, float] | None = None,
+                    units: Mapping[str, tuple[str, float]] | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Check one log's arrays and return them as float arrays.
 
     The checks of :func:`load_log` and :func:`tot_identify.fit_yaw_model`: equal 1-D lengths,
-    at least :data:`MIN_SAMPLES` samples, every value finite, ``t`` strictly increasing, and an
-    input that moves. ``rows`` gives the file line of each sample, for the messages;
-    ``input_name`` the input's column (``"u"`` or ``"delta"``) and ``input_unit`` its unit as
-    written with the factor to SI (a file's), so that a message shows the column and the value
-    as the file has them.
+    at least :data:`MIN_SAMPLES` samples, every value finite and of magnitude at most
+    :data:`VALUE_MAX` (SI), ``t`` strictly increasing, and an input that moves. ``rows`` gives
+    the file line of each sample, for the messages; ``input_name`` the input's column
+    (``"u"`` or ``"delta"``) and ``input_unit`` its unit as written with the factor to SI (a
+    file's), ``units`` the same for the other columns (``"t"``, ``"psi"``, ``"r"``), so that a
+    message shows the column and the value as the file has them.
 
     Raises
     ------
@@ -201,12 +212,16 @@ def validate_arrays(t: Any, psi: Any, r: Any, u: Any, *, source: str | None = No
     def where(i: int) -> str:
         return f"{row_label} {i if rows is None else rows[i]}"
 
+    unit_of = dict(units or {})
+    if input_unit is not None:
+        unit_of[input_name] = input_unit
     for name, arr in zip(("t", "psi", "r", input_name), out, strict=True):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             i = int(bad[0])
             raise err(f"{name} at {where(i)}", float(arr[i]), "a finite number",
                       detail=f"{bad.size} non-finite value(s) in column {name}", source=source)
+        _check_range(name, arr, unit_of.get(name), where, err, source)
     dt = np.diff(out[0])
     bad = np.flatnonzero(~(dt > 0.0))
     if bad.size:
@@ -224,9 +239,31 @@ def validate_arrays(t: Any, psi: Any, r: Any, u: Any, *, source: str | None = No
     return out[0], out[1], out[2], out[3]
 
 
+def _check_range(name: str, arr: np.ndarray, unit: tuple[str, float] | None, where: Any,
+                 err: Any, source: str | None) -> None:
+    """Raise ``err`` naming the column (with its unit as written) and the first sample whose
+    magnitude exceeds :data:`VALUE_MAX` (SI)."""
+    bad = np.flatnonzero(np.abs(arr) > VALUE_MAX)
+    if not bad.size:
+        return
+    i = int(bad[0])
+    label, factor, si = name, 1.0, ""
+    if unit is not None:
+        label, factor = f"{name} [{unit[0]}]", unit[1]
+    else:
+        si = " (SI units)"
+    raise err(f"{label} at {where(i)}", float(arr[i]) / factor,
+              f"a magnitude at most {VALUE_MAX / factor:.6g}{si}",
+              detail=f"{bad.size} value(s) out of range in column {name} (tot_identify.log."
+                     "VALUE_MAX): check the column's unit and scale", source=source)
+
+
 def validate_column(name: str, value: Any, n: int, *, source: str | None = None,
-                    rows: Sequence[int] | None = None, row_label: str = "sample") -> np.ndarray:
-    """Check an optional column (``v``, ``surge``): 1-D, ``n`` samples, every value finite.
+                    rows: Sequence[int] | None = None, row_label: str = "sample",
+                    unit: tuple[str, float] | None = None) -> np.ndarray:
+    """Check an optional column (``v``, ``surge``): 1-D, ``n`` samples, every value finite and
+    of magnitude at most :data:`VALUE_MAX` (``unit``: as written in the file, with the factor
+    to SI, for the message).
 
     Raises
     ------
@@ -248,6 +285,8 @@ def validate_column(name: str, value: Any, n: int, *, source: str | None = None,
         where = f"{row_label} {i if rows is None else rows[i]}"
         raise err(f"{name} at {where}", float(arr[i]), "a finite number",
                   detail=f"{bad.size} non-finite value(s) in column {name}", source=source)
+    _check_range(name, arr, unit, lambda k: f"{row_label} {k if rows is None else rows[k]}",
+                 err, source)
     return arr
 
 
@@ -348,10 +387,12 @@ def load_log(path: str | Path) -> Log:
     key_u = INPUT_KINDS[kind]
     t, psi, r, u = validate_arrays(col["t"], col["psi"], col["r"], col[key_u],
                                    source=src, rows=lines, row_label="line", input_name=key_u,
-                                   input_unit=(header[key_u][2], header[key_u][1]))
+                                   input_unit=(header[key_u][2], header[key_u][1]),
+                                   units={k: (header[k][2], header[k][1])
+                                          for k in ("t", "psi", "r")})
     vel = {key: validate_column(key, col[key], t.size, source=src, rows=lines,
-                                row_label="line") if key in col else None
-           for key in VELOCITY_COLUMNS}
+                                row_label="line", unit=(header[key][2], header[key][1]))
+           if key in col else None for key in VELOCITY_COLUMNS}
     known = {"t", "psi", "r", "u", "delta", *VELOCITY_COLUMNS}
     extra = {names[j]: data[:, j] for key, (j, _, _) in header.items() if key not in known}
     return Log(t=t, psi=psi, r=r, u=u, input_kind=kind, name=p.stem, source=src, extra=extra,
