@@ -66,7 +66,9 @@ from .commands.options import (
     EXIT_DISAGREE,
     EXIT_INTERRUPTED,
     EXIT_USAGE,
+    UNITS_TEXT,
     Parser,
+    describe,
     error_line,
     make_parents,
 )
@@ -85,7 +87,9 @@ the others). 'tot-bench COMMAND --help' lists each command's options and default
 Exit status: 0 every check passed; 1 a check failed (a closed-form/numeric disagreement beyond
 its tolerance); 2 usage error (a bad option value, vehicle file or manoeuvre: one line on
 stderr); 130 interrupted (compare and sweep keep every finished case: re-run the same command
-to resume; coupled, autopilot and identify --study keep their finished rows)."""
+to resume; coupled, autopilot and identify study keep their finished rows).
+
+""" + describe(UNITS_TEXT)
 
 
 def _build() -> tuple[argparse.ArgumentParser, dict[str, Any]]:
@@ -177,7 +181,8 @@ def _main(argv: list[str], interrupt: Any) -> int:
     module = modules[args.command][0]
     command = "tot-bench " + shlex.join(argv)
     args.command_line = command if command == typed.rstrip() else f"{typed}  (= {command})"
-    prog = f"tot-bench {args.command}"
+    prog = " ".join(["tot-bench", args.command, *([args.mode] if getattr(args, "mode", None)
+                                                  else [])])
 
     def message() -> str:
         try:

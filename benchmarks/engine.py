@@ -96,7 +96,7 @@ def append_jsonl(path: Path, row: dict[str, Any]) -> None:
 
 def start_jsonl(path: Path) -> Path:
     """An empty JSONL file for this run's rows (its folder created): the record of a run that
-    does not resume (``coupled``, ``autopilot``, ``identify --study``)."""
+    does not resume (``coupled``, ``autopilot``, ``identify study``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("", encoding="utf-8")

@@ -8,6 +8,7 @@ the paper's equations (or tot_numeric for short moves), multiphase and collocati
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -20,8 +21,9 @@ def grid_cases(models: dict[str, Any], dpsis: Sequence[float],
                rmax_fractions: Sequence[float | None], intervals: Sequence[int],
                guess: str = "plan", ipopt: tuple[tuple[str, Any], ...] = ()
                ) -> list[tuple[Case, Any]]:
-    """Every combination; ``dpsi`` in rad (signed), ``r_max = fraction * r_ref`` (rad/s,
-    ``None``: no limit), ``guess`` and ``ipopt`` as in :class:`~benchmarks.cases.Case`."""
+    """Every combination; ``dpsi`` in rad (signed; labelled in deg, as ``--dpsi`` gives it),
+    ``r_max = fraction * r_ref`` (rad/s, ``None``: no limit), ``guess`` and ``ipopt`` as in
+    :class:`~benchmarks.cases.Case`."""
     out = []
     for name, m in models.items():
         rr = reference_rate(m)
@@ -29,7 +31,8 @@ def grid_cases(models: dict[str, Any], dpsis: Sequence[float],
             for f in rmax_fractions:
                 rm = None if f is None else f * rr
                 for n in intervals:
-                    lab = f"dpsi={d:g} rmax={'none' if f is None else f'{f:g}r'} N={n}"
+                    lab = (f"dpsi={math.degrees(d):.6g}deg "
+                           f"rmax={'none' if f is None else f'{f:g}r'} N={n}")
                     out.append((Case(vehicle=name, dpsi=d, r_max=rm, label=lab,
                                      intervals=(int(n),), guess=guess, ipopt=tuple(ipopt)), m))
     return out

@@ -74,7 +74,8 @@ def test_ctrl_c_keeps_finished_rows_and_exits_130(tmp_path, monkeypatch, capsys)
     (["--band", "nan"], "--band"), (["--coupled-presets", "nope"], "unknown coupled preset"),
     (["--no-paper", "--coupled-presets", "none"], "nothing to simulate"),
     (["--sample-time", "5"], "(0, 1] s"), (["--sample-time", "1e9"], "--sample-time"),
-    (["--band", "1e6"], "half the smallest turn"), (["--out", ""], "empty folder name")])
+    (["--band", "100"], "half the smallest turn"), (["--band", "1e6"], "(0, 180)"),
+    (["--out", ""], "empty folder name")])
 def test_usage_errors_are_one_line_exit_2(argv, needle, tmp_path, capsys):
     assert main(["autopilot", *argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -205,8 +205,8 @@ def test_injection_below_tolerance_passes_and_env(tmp_path, monkeypatch):
         assert abs(r["T_multiphase"] - r["T_plan"]) / r["T_plan"] <= 1e-8
 
 
-SWEEP = ["sweep", "--presets", "paper", "--dpsi", "0.5,2", "--rmax-fraction", "none,0.8", "--N",
-         "25", "--no-progress", "--no-figures"]
+SWEEP = ["sweep", "--presets", "paper", "--dpsi", "30,120", "--rmax-fraction", "none,0.8",
+         "--N", "25", "--no-progress", "--no-figures"]  # --dpsi in deg
 
 
 def test_sweep_resumes_after_simulated_interrupt(tmp_path, monkeypatch):
@@ -254,7 +254,7 @@ def test_sweep_resolves_stale_lines(tmp_path, monkeypatch):
     """A line written by other software (another code digest) or for other vehicle numbers
     is never reused: its case is solved again."""
     out = tmp_path / "stale"
-    args = SWEEP + ["--dpsi", "0.5", "--rmax-fraction", "none", "--out", str(out)]
+    args = SWEEP + ["--dpsi", "30", "--rmax-fraction", "none", "--out", str(out)]
     assert main(args) == 0
     jl = out / "sweep.jsonl"
     (row,) = _jsonl(jl)
@@ -275,8 +275,8 @@ def test_sweep_resolves_stale_lines(tmp_path, monkeypatch):
 
 def test_sweep_process_pool_matches_sequential(tmp_path):
     seq, par = tmp_path / "seq", tmp_path / "par"
-    args = ["sweep", "--presets", "paper", "--dpsi", "1,-3", "--rmax-fraction", "0.8", "--N",
-            "25", "--no-progress", "--no-figures"]
+    args = ["sweep", "--presets", "paper", "--dpsi", "60,-170", "--rmax-fraction", "0.8",
+            "--N", "25", "--no-progress", "--no-figures"]
     assert main(args + ["--out", str(seq)]) == 0
     assert main(args + ["--out", str(par), "--jobs", "2"]) == 0
     a = {r["key"]: r for r in _jsonl(seq / "sweep.jsonl")}
@@ -349,7 +349,7 @@ def test_sweep_survives_sigkill(tmp_path):
     import time
 
     out = tmp_path / "kill"
-    args = ["sweep", "--presets", "paper", "--dpsi", "0.5,1,1.5,2,2.5,3,3.5,4,4.5,5",
+    args = ["sweep", "--presets", "paper", "--dpsi", "30,60,90,120,150,180,210,240,270,300",
             "--rmax-fraction", "none,0.8", "--N", "200", "--no-progress", "--no-figures",
             "--out", str(out)]
     root = Path(__file__).resolve().parents[1]

@@ -73,12 +73,29 @@ BAD_NUMBERS = [
     ("compare", "--tol-paper", "inf"),
     ("compare", "--tol-collocation", "-1"),
     ("speed", "--repeats", "0"),
-    ("speed", "--N", "0"),
+    ("speed", "--intervals", "0"),
     ("plot", "--psi3", "nan"),
     ("plot", "--r0", "inf"),
     ("plot", "--rmax", "0"),
     ("plot", "--rmax", "-1"),
-    ("plot", "--N", "0"),
+    ("plot", "--intervals", "0"),
+    # beyond the library's supported range (issue 20, defect 3): refused before any work
+    ("sweep", "--dpsi", "1e60"),  # was 36 failed checks, an empty summary and a warning
+    ("sweep", "--dpsi", "30,-6e51"),  # |psi| <= 1e50 rad is 5.7e51 deg
+    ("plot", "--psi3", "1e60"),
+    ("plot", "--psi0", "-1e55"),
+    ("plot", "--r0", "1e60"),
+    ("plot", "--rmax", "1e-60"),  # below RATE_LIMIT_MIN = 1e-50 rad/s
+    ("compare", "--N", "25,20000"),  # tot_numeric.INTERVALS_MAX = 1e4
+    ("speed", "--intervals", "100000"),
+    ("plot", "--intervals", "1e9"),
+    ("compare", "--jobs", "100000"),
+    ("speed", "--repeats", "1000000"),
+    ("compare", "--tol-multiphase", "1"),  # a relative tolerance of 100 % cannot fail
+    ("sweep", "--tol-paper", "5"),
+    ("coupled", "--rudder-rates", "1e300"),  # the coupled solver fails beyond ~1e4 deg/s
+    ("coupled", "--rudder-rates", "15,0.01"),
+    ("autopilot", "--band", "500"),
 ]
 
 
@@ -129,6 +146,55 @@ def test_bad_files_are_usage_errors(capsys, tmp_path):
         assert needle in line, (argv, line)
 
 
+# Class (issue 20, defect 5): an output option that cannot be written. Checked before any
+# work, the option named, and nothing created that was not asked for.
+def _output_cases(t: Path) -> list[tuple[list[str], str]]:
+    (t / "afile").write_text("x")
+    return [
+        (["sweep", "--jsonl", f"{t}/nonexistent/s.jsonl"], "argument --jsonl: cannot write"),
+        (["sweep", "--jsonl", "/proc/x.jsonl"], "argument --jsonl: cannot write"),
+        (["sweep", "--jsonl", f"{t}/s.csv"], "argument --jsonl"),
+        (["sweep", "--jsonl", "/dev/null"], "argument --jsonl"),  # not a regular file
+        (["compare", "--out", "/proc/newdir"], "argument --out: cannot create"),
+        (["compare", "--out", "/proc"], "argument --out: cannot write into"),
+        (["compare", "--out", f"{t}/afile/sub"], "argument --out: cannot create"),
+        (["identify", "fit", f"{t}/afile", "--toml", f"{t}/no/such/v.toml"],
+         "argument --toml: cannot write"),
+        (["identify", "fit", f"{t}/afile", "--toml", "/proc/v.toml"], "argument --toml"),
+        (["identify", "fit", f"{t}/afile", "--toml", f"{t}/v.txt"], "argument --toml"),
+        (["plot", "--name", "sub/p.png"], "argument --name"),
+        (["plot", "--name", "p.jpg"], "argument --name"),
+    ]
+
+
+def test_bad_output_options_are_usage_errors_that_create_nothing(capsys, tmp_path,
+                                                                 monkeypatch):
+    """``sweep --jsonl /nonexistent/s.jsonl`` created the folder /nonexistent, ``--jsonl
+    /proc/x`` started the work and failed with a bare "[Errno 2]"; and every usage error
+    created the default --out folder ./tot-bench-results."""
+    monkeypatch.chdir(tmp_path)
+    work = tmp_path / "w"
+    work.mkdir()
+    for argv, needle in _output_cases(work):
+        before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+        line = _usage_error(capsys, argv)
+        assert needle in line, (argv, line)
+        assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before, argv
+    assert not (tmp_path / "tot-bench-results").exists()
+    assert not Path("/proc/newdir").exists()
+
+
+def test_out_is_created_by_the_first_file_and_not_before(tmp_path, capsys):
+    """A run's --out (and its parents) exist once it writes; an option checked late (here: no
+    case matches the filters) leaves nothing behind."""
+    out = tmp_path / "a" / "b"
+    _usage_error(capsys, ["compare", "--presets", "paper", "--label", "nope", "--out",
+                          str(out)])
+    assert not (tmp_path / "a").exists()
+    assert main(["errata", "--out", str(out)]) == 0
+    assert (out / "errata.csv").exists()
+
+
 def test_unreadable_vehicle_file_is_usage_error(capsys, tmp_path, monkeypatch):
     """A file the user may not read: one line, exit 2. Root may read a file without read
     permission, so the permission check of the option (os.access) is made to answer as it does
@@ -156,7 +222,7 @@ def test_a_fifo_is_not_a_file_to_read(capsys, tmp_path):
     fifo = tmp_path / "pipe.toml"
     os.mkfifo(fifo)
     for argv in (["plot", "--vehicle", str(fifo)], ["coupled", "--coupled-vehicle", str(fifo)],
-                 ["identify", str(fifo)]):
+                 ["identify", "fit", str(fifo)]):
         assert "is not a regular file" in _usage_error(capsys, argv), argv
 
 
@@ -170,8 +236,20 @@ def test_late_input_errors_are_usage_errors(capsys, tmp_path):
     line = _usage_error(capsys, ["compare", "--presets", "paper", "--label", "nope", "--out",
                                  out])
     assert "no case matches" in line
-    line = _usage_error(capsys, ["plot", "--psi3", "1", "--r0", "5", "--out", out])
-    assert "r0 = 5.0" in line
+    line = _usage_error(capsys, ["plot", "--psi3", "60", "--r0", "300", "--out", out])
+    assert line.startswith("tot-bench plot: error: --r0 300 deg/s: r0 = 5.23598")
+    # beyond the supported range only in context (issue 20, defect 3): one line, no work
+    line = _usage_error(capsys, ["sweep", "--presets", "paper", "--rmax-fraction", "1e-52",
+                                 "--out", out])
+    assert "--rmax-fraction" in line and "r_max = 1.28" in line and ">= 1e-50 rad/s" in line
+    line = _usage_error(capsys, ["compare", "--presets", "paper", "--distances", "1e60",
+                                 "--out", out])
+    assert line.startswith("tot-bench compare: error: --distances: case 1e+60D+") and \
+        "1e+50 rad" in line
+    line = _usage_error(capsys, ["compare", "--N", "25", "--tol-collocation", "700", "--out",
+                                 out])
+    assert "--tol-collocation 700" in line and "C < 625" in line
+    assert not Path(out).exists()  # a usage error creates nothing, not even --out
 
 
 def test_invalid_ipopt_option_is_one_clean_line(capsys, tmp_path):
@@ -196,7 +274,8 @@ def test_valid_ipopt_option_reaches_the_solver(tmp_path):
 # --------------------------------------------------------------------------- markup
 def test_error_messages_are_printed_verbatim(capsys, tmp_path):
     # [u_min, u_max] was eaten by Rich markup
-    line = _usage_error(capsys, ["plot", "--psi3", "1", "--r3", "5", "--out", str(tmp_path)])
+    line = _usage_error(capsys, ["plot", "--psi3", "60", "--r3", "300", "--out",
+                                 str(tmp_path)])
     assert "no torque in [u_min, u_max] can reach or hold it" in line
     # a path with markup is shown as typed
     assert "[red]nope.toml" in _usage_error(capsys, ["plot", "--vehicle", "[red]nope.toml"])
@@ -265,9 +344,9 @@ def test_every_option_has_help_and_its_default(capsys):
     from benchmarks.cli import _build
 
     _, modules = _build()
-    for name, (_, sub) in modules.items():
+    for name, sub in _every_parser(modules):
         for a in sub._actions:
-            if a.help == "==SUPPRESS==" or a.dest == "help":
+            if a.help == "==SUPPRESS==" or a.dest == "help" or a.nargs == "A...":
                 continue
             assert a.help, (name, a.dest)
             h = sub.formatter_class(prog="x")._get_help_string(a)
@@ -275,7 +354,7 @@ def test_every_option_has_help_and_its_default(capsys):
                 assert "(default: %(default)s)" in h, (name, a.dest)
     assert main(["sweep", "--help"]) == 0
     h = capsys.readouterr().out
-    assert "(default: 0.25,0.5,1,2,4,8,-1,-4)" in h  # sweep --dpsi
+    assert "(default: 15,30,60,120,240,480,-60,-240)" in h  # sweep --dpsi (deg)
     assert main(["speed", "--help"]) == 0
     assert "(default: 7)" in capsys.readouterr().out  # speed --repeats
     assert main(["compare", "--help"]) == 0
@@ -284,22 +363,55 @@ def test_every_option_has_help_and_its_default(capsys):
     assert "resumes by default" in h and "--fresh" in h
 
 
+def _every_parser(modules):
+    """(name, parser) of every subcommand and of every mode of one (identify fit, ...)."""
+    out = []
+    for name, (_, sub) in modules.items():
+        out.append((name, sub))
+        for a in sub._actions:
+            if a.nargs == "A...":  # a subcommand's modes
+                out += [(f"{name} {m}", p) for m, p in a.choices.items()]
+    return out
+
+
 def test_shared_options_have_one_meaning():
-    """An option declared by several subcommands has the same type and help everywhere (one
-    definition: the parents); the only deliberate differences are listed here."""
+    """An option declared by several subcommands has the same type, help and default
+    everywhere (one definition: the parents), with no exception: --N is a list wherever it is
+    taken (plot and speed take one --intervals), --vehicle is declared once (issue 16)."""
     from benchmarks.cli import _build
 
     _, modules = _build()
     seen: dict[str, tuple] = {}
-    allowed = {"--vehicle", "--N"}  # several vehicles vs one; a list vs one N (same meaning)
-    for _, sub in modules.values():
+    for _, sub in _every_parser(modules):
         for a in sub._actions:
             for o in a.option_strings:
-                sig = (a.type, a.help)
-                if o in seen and o not in allowed:
+                sig = (a.type, a.help, a.default, a.nargs)
+                if o in seen:
                     assert seen[o] == sig, o
                 seen.setdefault(o, sig)
-    assert "--vehicle-name" not in seen and "--resume" not in seen
+    assert "--vehicle-name" not in seen and "--resume" not in seen and "--inject" not in seen
+    assert "--intervals" in seen and "--N" in seen
+
+
+def test_help_states_one_angle_unit_convention(capsys):
+    """Every command's --help states the convention (degrees on the command line), and every
+    angle option's help says deg (issue 16)."""
+    from benchmarks.cli import _build
+    from benchmarks.commands.options import UNITS_TEXT
+
+    _, modules = _build()
+    for name, sub in _every_parser(modules):
+        for a in sub._actions:
+            h = (a.help or "").lower()
+            if any(o in ("--dpsi", "--psi0", "--psi3", "--r0", "--r3", "--rmax", "--degrees",
+                         "--band", "--noise-deg", "--rudder-rates") for o in a.option_strings):
+                assert "deg" in h and "rad" not in h.replace("r_ref", ""), (name, h)
+    assert main(["--help"]) == 0
+    assert " ".join(UNITS_TEXT.split()[:8]) in " ".join(capsys.readouterr().out.split())
+    for cmd in ("sweep", "plot", "coupled", "autopilot"):
+        assert main([cmd, "--help"]) == 0
+        assert "every angle given on the command line is in degrees" in " ".join(
+            capsys.readouterr().out.split()), cmd
 
 
 # --------------------------------------------------------------------------- reports
@@ -492,7 +604,7 @@ def test_sigint_stops_a_pool_sweep(tmp_path):
     """The process-pool path: SIGINT to the parent after 2 finished cases; exit 130, the
     workers are stopped (they ignore SIGINT, so none returns an interrupted solve)."""
     out = tmp_path / "pool"
-    argv = ["sweep", "--presets", "paper", "--dpsi", "0.5,1,2,3,4,5", "--rmax-fraction",
+    argv = ["sweep", "--presets", "paper", "--dpsi", "30,60,120,180,240,300", "--rmax-fraction",
             "none,0.8", "--N", "400", "--jobs", "2", "--no-figures", "--no-progress",
             "--out", str(out)]
     jl = out / "sweep.jsonl"
@@ -556,7 +668,7 @@ def test_sigint_stops_autopilot_and_keeps_the_finished_simulations(tmp_path):
 
 
 def test_sigint_stops_the_identify_study_and_keeps_the_finished_rows(tmp_path):
-    """`tot-bench identify --study` gets SIGINT after its 2 baseline rows and the first fit (5
+    """`tot-bench identify study` gets SIGINT after its 2 baseline rows and the first fit (5
     fits to go): exit 130, the kept rows correct, nothing else written."""
     import math
 
@@ -564,7 +676,7 @@ def test_sigint_stops_the_identify_study_and_keeps_the_finished_rows(tmp_path):
     from tot_vehicle import Vehicle
 
     out = tmp_path / "i"
-    argv = ["identify", "--study", "--coupled-presets", "remus100_prestero", "--degrees",
+    argv = ["identify", "study", "--coupled-presets", "remus100_prestero", "--degrees",
             "45,90", "--no-figures", "--no-progress", "--out", str(out)]
     jl = out / "identify" / "identify_study.jsonl"
     rc, err = _interrupt_after(argv, jl, 3)

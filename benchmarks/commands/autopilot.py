@@ -9,11 +9,12 @@ from typing import Any
 from .options import (
     EXIT_DISAGREE,
     EXIT_OK,
+    UNITS_TEXT,
     Parents,
     _checked,
+    bounded_float,
     coupled_vehicles_of,
     describe,
-    positive_float,
     print_failures,
     say,
 )
@@ -48,11 +49,13 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "later than SMC tracking the derated plan and holds without a limit cycle; on "
             "REMUS 100 (Prestero) at 45, 90, 180 deg it arrives within 1.10 T*, overshoots at "
             "most 1 deg and its rudder varies by less than 1 deg/s in the hold. Ctrl-C: exit "
-            "130, the finished simulations are in OUT/autopilot/autopilot.jsonl."))
+            "130, the finished simulations are in OUT/autopilot/autopilot.jsonl.", UNITS_TEXT))
     p.add_argument("--sample-time", type=sample_period, default=0.02, metavar="S",
                    help="controller sample period (s), in (0, 1]")
-    p.add_argument("--band", type=positive_float, default=0.5, metavar="DEG",
-                   help="arrival band (deg)")
+    p.add_argument("--band", type=bounded_float(0.0, 180.0, "an arrival band in deg",
+                                                lo_open=True, hi_open=True),
+                   default=0.5, metavar="DEG",
+                   help="arrival band (deg; below half the smallest turn)")
     p.add_argument("--no-paper", action="store_true", help="leave out the paper's vehicle")
     return p
 

@@ -94,10 +94,30 @@ def interrupted(args: argparse.Namespace) -> str:
 
 
 def tolerances_of(args: argparse.Namespace) -> Any:
+    """The tolerances (and the test hook's injection) of the checks; a collocation tolerance
+    that no N could fail is a usage error."""
     from ..runner import Tolerances, env_inject
 
+    n = min(args.intervals)
+    if not args.tol_collocation < n * n:
+        raise ValueError(f"--tol-collocation {args.tol_collocation:g} is not allowed: C/N^2 "
+                         f"must be < 1 for every --N (N = {n}: C < {n * n}), or the check "
+                         "could not fail")
     tol = Tolerances(args.tol_multiphase, args.tol_paper, args.tol_collocation)
     return tol, env_inject()  # the test hook TOT_BENCH_INJECT (environment, never an option)
+
+
+def preflight(tasks: list[tuple[Any, Any]], what: Any) -> None:
+    """Every case planned by ``plan()`` before any solve (microseconds each): a manoeuvre the
+    planner refuses (beyond its supported range) is a usage error naming the option
+    (``what(case)``), not a row of failed checks."""
+    from tot_closedform import plan
+
+    for c, m in tasks:
+        try:
+            plan(m, 0.0, c.dpsi, c.r0, c.r3, c.r_max)
+        except ValueError as exc:
+            raise ValueError(f"{what(c)}: {exc}") from None
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
@@ -119,6 +139,7 @@ def run(args: argparse.Namespace, console: Any) -> int:
         raise ValueError("no case matches the filters (--direction, --limit, --move, --rates, "
                          "--label)")
     tol, inject = tolerances_of(args)
+    preflight(tasks, lambda c: f"--distances: case {c.label} on {c.vehicle}")
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     rec = execute(tasks, out / "compare.jsonl", jobs=args.jobs, resume=not args.fresh,

@@ -9,13 +9,15 @@ from typing import Any
 from .options import (
     EXIT_DISAGREE,
     EXIT_OK,
+    RUDDER_RATE_RANGE,
+    UNITS_TEXT,
     Parents,
+    bounded_float,
     coupled_vehicles_of,
     degree_list,
     describe,
     number_list,
     or_none,
-    positive_float,
 )
 
 NAME = "coupled"
@@ -49,12 +51,14 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "Check (exit status 1 when one fails): every coupled optimum is verified by "
             "tot_numeric (independent re-integration of its rudder schedule, Pontryagin's "
             "switching function, not above the discovery collocation). Ctrl-C: exit 130, "
-            "the finished rows are in OUT/coupled/coupled.jsonl."))
+            "the finished rows are in OUT/coupled/coupled.jsonl.", UNITS_TEXT))
+    lo, hi = RUDDER_RATE_RANGE
+    rate = bounded_float(lo, hi, "a rudder rate limit in deg/s")
     p.add_argument("--rudder-rates", dest="rates", default=None, metavar="LIST",
-                   type=or_none(number_list(positive_float, "numbers > 0")),
-                   help="rudder rate limits (deg/s) of the rudder-rate table, comma separated, "
-                        f"or 'none'; without it {_degrees(DEFAULT_RATES_DEG_S)} (--quick: "
-                        f"{_degrees(QUICK['rates'])})")
+                   type=or_none(number_list(rate, f"rudder rates in deg/s in [{lo:g}, {hi:g}]")),
+                   help=f"rudder rate limits (deg/s, each in [{lo:g}, {hi:g}]) of the "
+                        "rudder-rate table, comma separated, or 'none'; without it "
+                        f"{_degrees(DEFAULT_RATES_DEG_S)} (--quick: {_degrees(QUICK['rates'])})")
     p.add_argument("--rudder-rate-degrees", dest="rate_degrees", type=degree_list,
                    default=None, metavar="LIST",
                    help="heading changes (deg) of the rudder-rate table; without it "

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from .options import EXIT_DISAGREE, EXIT_OK, Parents, describe, vehicle_spec
+from .options import EXIT_DISAGREE, EXIT_OK, Parents, describe, one_vehicle
 
 NAME = "errata"
 
@@ -14,21 +14,20 @@ NAME = "errata"
 def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         NAME, help="each paper erratum: printed vs corrected vs integrated",
-        parents=[parents.out],
+        parents=[parents.out, parents.vehicle],
         description=describe(
             "Each erratum of the paper: the printed form, the corrected form and an "
             "independent integration of the model (CVODES), side by side (errata.csv, "
             "errata.json, errata.png, report.md; docs/errata.md explains every column). "
-            "Check: every corrected form agrees with the integration."))
-    p.add_argument("--vehicle", type=vehicle_spec, default=None, metavar="NAME|FILE",
-                   help="a bundled preset name or a vehicle TOML file to evaluate the errata "
-                        "on (default: each erratum's own vehicle)")
+            "Check: every corrected form agrees with the integration.",
+            "--vehicle: evaluate the errata on that vehicle; without it each erratum's own."))
     return p
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
     from ..errata import errata_command
 
-    model = None if args.vehicle is None else args.vehicle.model
+    veh = one_vehicle(args, default=None)
+    model = None if veh is None else veh.model
     bad = errata_command(args.out, model, console, args.command_line)
     return EXIT_DISAGREE if bad else EXIT_OK

@@ -2,9 +2,14 @@
 2), the help formatter (defaults shown), the validating ``type=`` functions, the parent parsers
 of the shared options, and verbatim printing.
 
-Each option has one name and one meaning in every subcommand that takes it. Values are checked
-where argparse parses them (``type=``), so that a bad value is a clean one-line usage error
-(exit status 2) before any work starts.
+Each option has one name and one meaning in every subcommand that takes it (it is declared
+once, in a parent parser, when several commands take it). Values are checked where argparse
+parses them (``type=``), against the range the library supports (:data:`UNITS_TEXT` says the
+units), so that a bad value is a clean one-line usage error (exit status 2) before any work
+starts; what depends on several options or a vehicle is checked by the command before its
+first solve (``ValueError``: also a usage error). Output options are checked the same way and
+create nothing: ``--out`` is created by the first file written into it, a file option
+(``--jsonl``, ``--toml``) needs an existing folder.
 """
 
 from __future__ import annotations
@@ -24,11 +29,12 @@ __all__ = [
     "finite_float", "positive_float", "nonnegative_float", "positive_int", "nonnegative_int",
     "number_list",
     "rmax_fraction_list", "rate_limit", "vehicle_spec", "preset_list", "output_dir",
-    "results_file", "ipopt_option", "dask_address", "figure_name",
+    "results_file", "output_file", "ipopt_option", "dask_address", "figure_name",
     "turn_degrees", "degree_list", "or_none", "coupled_preset_list", "coupled_vehicle_spec",
-    "readable_file", "new_file",
+    "readable_file", "bounded_float", "interval_count", "interval_list", "job_count",
+    "repeat_count", "heading_deg", "heading_list", "rate_deg", "UNITS_TEXT",
     "say", "error_line", "models_of", "coupled_vehicles_of", "describe", "kept_message",
-    "print_failures",
+    "print_failures", "one_vehicle", "relative_tolerance",
 ]
 
 EXIT_OK = 0
@@ -40,6 +46,25 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 _T = argparse.ArgumentTypeError
+
+#: The units convention of every command's options (said in ``tot-bench --help``).
+UNITS_TEXT = ("Units: every angle given on the command line is in degrees and every yaw or "
+              "rudder rate in deg/s (--dpsi, --psi0, --psi3, --r0, --r3, --rmax, --degrees, "
+              "--band, --noise-deg, --rudder-rates); times in s; distances in D and rate-limit "
+              "fractions (--distances, --rmax-fraction) have no unit. Tables, CSV and JSON "
+              "files are in SI units (rad, rad/s) unless a column's name says deg.")
+
+#: Most worker processes per CPU (``--jobs``): beyond it a pool only adds memory and start-up.
+JOBS_PER_CPU = 4
+#: Most timing repeats of ``speed`` (the median of 1000 is as good as it gets).
+REPEATS_MAX = 1000
+#: Rudder rate limits the coupled solver is run with (deg/s): fins move at 5-60 deg/s; beyond
+#: 1000 deg/s a limit no longer binds, below 1 deg/s the turn takes minutes and the solver's
+#: discovery collocation does not converge (measured on REMUS 100: fails at 0.1 deg/s).
+RUDDER_RATE_RANGE = (1.0, 1000.0)
+#: The synthetic logs' heading noise (deg, standard deviation): beyond 10 deg it is no heading
+#: sensor and every fit fails.
+NOISE_DEG_MAX = 10.0
 
 
 class Parser(argparse.ArgumentParser):
@@ -103,14 +128,37 @@ def nonnegative_float(text: str) -> float:
     return _checked(text, lambda v: v >= 0.0, "a finite number >= 0")
 
 
-def _int(text: str, lowest: int) -> int:
+def bounded_float(lo: float, hi: float, what: str, *, lo_open: bool = False,
+                  hi_open: bool = False) -> Callable[[str], float]:
+    """A finite number in ``[lo, hi]`` (``lo_open``/``hi_open``: that end excluded); ``what``
+    describes it (with its unit) in the message."""
+    lb, hb = "(" if lo_open else "[", ")" if hi_open else "]"
+    rng = f"{what} in {lb}{lo:g}, {hi:g}{hb}"
+
+    def parse(text: str) -> float:
+        return _checked(text, lambda v: (v > lo if lo_open else v >= lo)
+                        and (v < hi if hi_open else v <= hi), rng)
+
+    parse.__name__ = what
+    return parse
+
+
+def _int(text: str, lowest: int, highest: int | None = None) -> int:
+    what = (f"an integer >= {lowest}" if highest is None
+            else f"an integer in [{lowest}, {highest}]")
     try:
         v = int(text)
     except ValueError:
-        raise _T(f"{text!r} is not an integer (must be an integer >= {lowest})") from None
-    if v < lowest:
-        raise _T(f"{text!r} is not allowed: must be an integer >= {lowest}")
+        raise _T(f"{text!r} is not an integer (must be {what})") from None
+    if v < lowest or (highest is not None and v > highest):
+        raise _T(f"{text!r} is not allowed: must be {what}")
     return v
+
+
+def relative_tolerance(text: str) -> float:
+    """A relative tolerance in ``(0, 1)``: at 1 (100 %) or more a check can no longer fail."""
+    return _checked(text, lambda v: 0.0 < v < 1.0, "a relative tolerance in (0, 1) (at 1 or "
+                    "more the check could not fail)")
 
 
 def positive_int(text: str) -> int:
@@ -121,6 +169,23 @@ def positive_int(text: str) -> int:
 def nonnegative_int(text: str) -> int:
     """An integer >= 0 (e.g. a seed)."""
     return _int(text, 0)
+
+
+def interval_count(text: str) -> int:
+    """Collocation intervals ``N``: an integer in ``[1, tot_numeric.INTERVALS_MAX]``."""
+    from tot_numeric.solver import INTERVALS_MAX
+
+    return _int(text, 1, INTERVALS_MAX)
+
+
+def job_count(text: str) -> int:
+    """Worker processes: an integer in ``[1, JOBS_PER_CPU x the CPU count]``."""
+    return _int(text, 1, JOBS_PER_CPU * (os.cpu_count() or 1))
+
+
+def repeat_count(text: str) -> int:
+    """Timing repeats: an integer in ``[1, REPEATS_MAX]``."""
+    return _int(text, 1, REPEATS_MAX)
 
 
 def number_list(item: Callable[[str], Any], what: str) -> Callable[[str], tuple[Any, ...]]:
@@ -155,15 +220,50 @@ def _fraction_or_none(text: str) -> float | None:
 
 
 rmax_fraction_list = number_list(_fraction_or_none, "fractions > 0 of r_ref or 'none'")
+#: ``--N``: collocation intervals, a list (compare, sweep; one meaning everywhere).
+interval_list = number_list(interval_count, "integers in [1, 10000]")
+
+
+def _heading_deg(text: str) -> float:
+    from tot_closedform.planner import HEADING_MAX
+
+    lim = math.degrees(HEADING_MAX)
+    return _checked(text, lambda v: abs(v) <= lim, f"a heading in deg, |value| <= {lim:.3g} "
+                    "(the planner's range, 1e50 rad)")
+
+
+def heading_deg(text: str) -> float:
+    """A heading or heading change (deg), within the planner's range ``|psi| <= 1e50 rad``;
+    returned in rad."""
+    return math.radians(_heading_deg(text))
+
+
+#: ``sweep --dpsi``: heading changes in deg (returned in rad).
+heading_list = number_list(heading_deg, "heading changes in deg")
+
+
+def rate_deg(text: str) -> float:
+    """A yaw rate (deg/s), within the planner's range ``|r| <= 1e50 rad/s``; returned in
+    rad/s."""
+    from tot_closedform.planner import RATE_MAX
+
+    lim = math.degrees(RATE_MAX)
+    return math.radians(_checked(text, lambda v: abs(v) <= lim, f"a yaw rate in deg/s, "
+                                 f"|value| <= {lim:.3g} (the planner's range, 1e50 rad/s)"))
 
 
 def rate_limit(text: str) -> float | str | None:
-    """A yaw-rate limit in rad/s (> 0), ``'none'`` (no limit) or ``'auto'`` (0.8 r_ref)."""
+    """A yaw-rate limit in deg/s (within the planner's range ``[1e-50, 1e50]`` rad/s; returned
+    in rad/s), ``'none'`` (no limit) or ``'auto'`` (0.8 r_ref)."""
+    from tot_closedform.planner import RATE_LIMIT_MIN, RATE_MAX
+
     low = text.strip().lower()
     if low in ("none", "auto"):
         return None if low == "none" else "auto"
-    return _checked(text, lambda v: v > 0.0, "a rate limit > 0 rad/s, 'none' or 'auto'",
-                    "a rate limit is > 0 rad/s ('none' for no limit)")
+    lo, hi = math.degrees(RATE_LIMIT_MIN), math.degrees(RATE_MAX)
+    return math.radians(_checked(
+        text, lambda v: lo <= v <= hi, f"a rate limit in deg/s in [{lo:.3g}, {hi:.3g}] "
+        "(the planner's range), 'none' or 'auto'"))
 
 
 def turn_degrees(text: str) -> float:
@@ -218,19 +318,6 @@ def readable_file(what: str) -> Callable[[str], Path]:
 
     parse.__name__ = what
     return parse
-
-
-def new_file(text: str) -> Path:
-    """A file to write: not a directory, in a folder that exists or can be created."""
-    p = Path(text)
-    if p.is_dir():
-        raise _T(f"{text!r} is a directory, not a file")
-    if p.exists() and not os.access(p, os.W_OK):
-        raise _T(f"{text!r} is not writable")
-    q = _nearest_existing(p.parent)
-    if not q.is_dir() or not os.access(q, os.W_OK | os.X_OK):
-        raise _T(f"cannot create {text!r}: {str(q)!r} is not a writable directory")
-    return p
 
 
 def vehicle_spec(text: str) -> VehicleArg:
@@ -301,44 +388,89 @@ def _nearest_existing(p: Path) -> Path:
     return q
 
 
+def _can_create_in(folder: Path) -> str | None:
+    """Why nothing can be created in the existing directory ``folder`` (None: it can), found
+    by creating and removing a temporary file there: ``os.access`` says yes for /proc and
+    /sys, which take no new files."""
+    import tempfile
+
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return None
+
+
 def output_dir(text: str) -> Path:
-    """A folder to write into: an existing writable directory, or one that can be created
-    (it is created now: what the file system refuses, /proc or /sys, is a usage error)."""
+    """A folder to write into: an existing directory in which files can be created, or one
+    that can be created (checked by creating and removing a temporary folder next to where it
+    would be; the folder itself is created by the first file the command writes, so that a
+    usage error or an early Ctrl-C leaves nothing behind)."""
+    import tempfile
+
     if not text.strip():
         raise _T("an empty folder name")
     p = Path(text)
     if p.exists():
         if not p.is_dir():
             raise _T(f"{text!r} exists and is not a directory")
-        if not os.access(p, os.W_OK | os.X_OK):
-            raise _T(f"directory {text!r} is not writable")
+        why = _can_create_in(p)
+        if why is not None or not os.access(p, os.W_OK | os.X_OK):
+            raise _T(f"cannot write into {text!r}: {why or 'not writable'}")
         return p
     q = _nearest_existing(p)
     if not q.is_dir():
         raise _T(f"cannot create {text!r}: {str(q)!r} is not a directory")
-    if not os.access(q, os.W_OK | os.X_OK):
-        raise _T(f"cannot create {text!r}: {str(q)!r} is not writable")
     try:
-        p.mkdir(parents=True, exist_ok=True)
+        os.rmdir(tempfile.mkdtemp(dir=q, prefix=".tot-bench-"))
     except OSError as exc:
-        raise _T(f"cannot create {text!r}: {exc.strerror or exc}") from None
+        raise _T(f"cannot create {text!r}: {exc.strerror or exc} in {str(q)!r}") from None
     return p
 
 
-def results_file(text: str) -> Path:
-    """A results file to read and append to: a readable and writable regular file, or one that
-    can be created."""
-    p = Path(text)
-    if p.exists():
+def output_file(suffix: str | None = None, *, append: bool = False) -> Callable[[str], Path]:
+    """A file to write (``append``: to read and append to): not a directory, in a folder that
+    EXISTS (a file option creates no folders, unlike ``--out``) and in which a file can be
+    created (tried with a temporary file, removed at once), or, when the file exists, one that
+    opens for writing (nothing is written now); ``suffix`` its required ending (e.g.
+    ``.toml``)."""
+
+    def parse(text: str) -> Path:
+        p = Path(text)
+        if not text.strip():
+            raise _T("an empty file name")
         if p.is_dir():
             raise _T(f"{text!r} is a directory, not a file")
-        if not os.access(p, os.R_OK | os.W_OK):
-            raise _T(f"{text!r} is not readable and writable")
+        if suffix is not None and not text.lower().endswith(suffix):
+            raise _T(f"{text!r} is not a {suffix} file name")
+        folder = p.parent
+        if not folder.is_dir():
+            raise _T(f"cannot write {text!r}: the folder {str(folder)!r} does not exist "
+                     "(create it first)")
+        if p.exists():
+            if not p.is_file():  # a FIFO or a device: writing could block
+                raise _T(f"{text!r} is not a regular file")
+            mode = os.R_OK | os.W_OK if append else os.W_OK
+            if not os.access(p, mode):
+                raise _T(f"{text!r} is not {'readable and ' if append else ''}writable")
+            try:
+                with open(p, "ab"):
+                    pass
+            except OSError as exc:
+                raise _T(f"cannot write {text!r}: {exc.strerror or exc}") from None
+            return p
+        why = _can_create_in(folder)
+        if why is not None:
+            raise _T(f"cannot write {text!r}: {why} in {str(folder)!r}")
         return p
-    q = _nearest_existing(p)
-    if not q.is_dir() or not os.access(q, os.W_OK | os.X_OK):
-        raise _T(f"cannot create {text!r}: {str(q)!r} is not a writable directory")
-    return p
+
+    parse.__name__ = f"{suffix or ''} file to write".strip()
+    return parse
+
+
+#: ``sweep --jsonl``: a results file to read and append to.
+results_file = output_file(".jsonl", append=True)
 
 
 def _option_value(v: str) -> Any:
@@ -401,8 +533,9 @@ class Parents:
     Attributes
     ----------
     out : ``--out DIR``
-    vehicles : ``--presets LIST``, ``--vehicle NAME|FILE`` (repeatable): several vehicles
-    vehicle : ``--vehicle NAME|FILE``: one vehicle (default ``paper``)
+    vehicles : ``--presets LIST`` and ``vehicle``: several vehicles (:func:`models_of`)
+    vehicle : ``--vehicle NAME|FILE`` (repeatable), declared once for every command: the
+        commands of one vehicle take one (:func:`one_vehicle`)
     progress : ``--no-progress``
     tolerances : ``--tol-multiphase``, ``--tol-paper``, ``--tol-collocation``
     numeric : ``--cold``, ``--ipopt NAME=VALUE`` (repeatable)
@@ -414,6 +547,8 @@ class Parents:
     coupled : ``--coupled-presets LIST``, ``--coupled-vehicle FILE`` (repeatable): coupled
         vehicles of ``tot_vehicle`` (:func:`coupled_vehicles_of`)
     degrees : ``--degrees LIST``: heading changes (deg); without it the command's own set
+    intervals : ``--intervals N``: the intervals of one collocation solve (plot, speed; not
+        ``--N``, the list of ``compare`` and ``sweep``)
     """
 
     out: argparse.ArgumentParser
@@ -428,9 +563,11 @@ class Parents:
     speed: argparse.ArgumentParser
     coupled: argparse.ArgumentParser
     degrees: argparse.ArgumentParser
+    intervals: argparse.ArgumentParser
 
 
-VEHICLE_HELP = "a bundled preset name or a vehicle TOML file"
+VEHICLE_HELP = ("a bundled preset name or a vehicle TOML file (yaw model); compare and sweep "
+                "take several (repeat it; they add to --presets), plot, speed and errata one")
 
 
 def make_parents() -> Parents:
@@ -442,33 +579,31 @@ def make_parents() -> Parents:
 
     out = parent()
     out.add_argument("--out", type=output_dir, default="tot-bench-results", metavar="DIR",
-                     help="output folder (created if needed)")
+                     help="output folder (created by the first file written into it)")
 
-    vehicles = parent()
+    vehicle = parent()  # the one declaration of --vehicle
+    vehicle.add_argument("--vehicle", type=vehicle_spec, action="append", default=None,
+                         metavar="NAME|FILE", help=VEHICLE_HELP)
+
+    vehicles = parent(vehicle)
     vehicles.add_argument("--presets", type=preset_list, default="all", metavar="LIST",
                           help="bundled vehicles: comma-separated names, 'all' or 'none'")
-    vehicles.add_argument("--vehicle", type=vehicle_spec, action="append", default=None,
-                          metavar="NAME|FILE",
-                          help=f"{VEHICLE_HELP}, added to the presets (repeatable)")
-
-    vehicle = parent()
-    vehicle.add_argument("--vehicle", type=vehicle_spec, default="paper", metavar="NAME|FILE",
-                         help=VEHICLE_HELP)
 
     progress = parent()
     progress.add_argument("--no-progress", action="store_true", help="no progress display")
 
     tolerances = parent()
-    tolerances.add_argument("--tol-multiphase", type=positive_float, default=1e-8,
+    tolerances.add_argument("--tol-multiphase", type=relative_tolerance, default=1e-8,
                             metavar="REL",
                             help="max |T - T*|/T* of multiphase (and of the paper's short "
                                  "moves, which it solves) against plan()")
-    tolerances.add_argument("--tol-paper", type=positive_float, default=1e-12, metavar="REL",
+    tolerances.add_argument("--tol-paper", type=relative_tolerance, default=1e-12,
+                            metavar="REL",
                             help="max |T - T*|/T* of the paper's equations against "
                                  "plan(r_max = r1) (long moves)")
     tolerances.add_argument("--tol-collocation", type=nonnegative_float, default=2.0,
                             metavar="C", help="collocation may be shorter than T* by at most "
-                                              "C/N^2 (relative)")
+                                              "C/N^2 (relative; C/N^2 < 1 for every N)")
 
     numeric = parent()
     numeric.add_argument("--cold", action="store_true",
@@ -508,17 +643,22 @@ def make_parents() -> Parents:
                               "without it the command's own set (see the description)")
 
     batch = parent(figures)
-    batch.add_argument("--N", dest="intervals", type=number_list(positive_int, "integers >= 1"),
+    batch.add_argument("--N", dest="intervals", type=interval_list,
                        default="25,50,100,200", metavar="LIST",
-                       help="collocation intervals N, comma separated")
-    batch.add_argument("--jobs", type=positive_int, default=1, metavar="COUNT",
-                       help="worker processes")
+                       help="collocation intervals N, comma separated (each in [1, 10000])")
+    batch.add_argument("--jobs", type=job_count, default=1, metavar="COUNT",
+                       help=f"worker processes (at most {JOBS_PER_CPU} per CPU)")
     batch.add_argument("--fresh", action="store_true",
                        help="start the results file afresh (by default a run resumes: the "
                             "cases already in it, solved by the same software, are kept)")
+    intervals = parent()
+    intervals.add_argument("--intervals", type=interval_count, default=50, metavar="N",
+                           help="intervals N of the one collocation solve (plot: with --method "
+                                "collocation; not compare's --N, a list)")
     return Parents(out=out, vehicles=vehicles, vehicle=vehicle, progress=progress,
                    tolerances=tolerances, numeric=numeric, batch=batch, figures=figures,
-                   quick=quick, speed=speed, coupled=coupled, degrees=degrees)
+                   quick=quick, speed=speed, coupled=coupled, degrees=degrees,
+                   intervals=intervals)
 
 
 def describe(*paragraphs: str) -> str:
@@ -597,6 +737,27 @@ def error_line(prog: str, message: str) -> None:
     """One usage-error line on stderr, verbatim."""
     sys.stderr.write(f"{prog}: error: {message}\n")
     sys.stderr.flush()
+
+
+def one_vehicle(args: argparse.Namespace, default: str | None = "paper") -> Any:
+    """The one yaw model of ``--vehicle`` (a command of one vehicle); without it the preset
+    ``default`` (``None``: ``None``).
+
+    Raises
+    ------
+    InvalidParameterError
+        ``--vehicle`` given more than once.
+    """
+    from tot_closedform import load_vehicle
+    from tot_closedform.errors import InvalidParameterError
+
+    given = args.vehicle or []
+    if len(given) > 1:
+        raise InvalidParameterError("--vehicle", ", ".join(v.spec for v in given),
+                                    f"one vehicle: tot-bench {args.command} runs on one")
+    if given:
+        return given[0]
+    return None if default is None else VehicleArg(default, load_vehicle(default))
 
 
 def models_of(args: argparse.Namespace) -> dict[str, Any]:

@@ -7,7 +7,15 @@ import math
 import time
 from typing import Any
 
-from .options import EXIT_OK, Parents, describe, positive_int, say
+from .options import (
+    EXIT_OK,
+    REPEATS_MAX,
+    Parents,
+    describe,
+    one_vehicle,
+    repeat_count,
+    say,
+)
 
 NAME = "speed"
 
@@ -15,17 +23,15 @@ NAME = "speed"
 def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         NAME, help="closed form vs numeric re-solves vs Ruckig, as ratios",
-        parents=[parents.out, parents.vehicle, parents.quick],
+        parents=[parents.out, parents.vehicle, parents.quick, parents.intervals],
         description=describe(
             "Median time per call of the closed form (scalar and batch), trajectory "
                     "evaluation, the numeric re-solves and Ruckig on the double-integrator "
                     "limit, side by side in one run, as ratios to plan(). Measurements only: "
                     "no pass/fail check.",
             "--quick (the default suite's part): fewer manoeuvres and repeats."))
-    p.add_argument("--repeats", type=positive_int, default=7,
-                   help="timing repeats (the median is reported)")
-    p.add_argument("--N", dest="intervals", type=positive_int, default=50, metavar="N",
-                   help="collocation intervals N of the collocation re-solve")
+    p.add_argument("--repeats", type=repeat_count, default=7,
+                   help=f"timing repeats (the median is reported; at most {REPEATS_MAX})")
     return p
 
 
@@ -53,8 +59,9 @@ def run(args: argparse.Namespace, console: Any) -> int:
     from ..speed import run_speed
 
     t0 = time.perf_counter()
-    m = args.vehicle.model
-    say(console, f"speed: timing every method on {m.name or args.vehicle.spec} "
+    veh = one_vehicle(args)
+    m = veh.model
+    say(console, f"speed: timing every method on {m.name or veh.spec} "
                  f"({'quick' if args.quick else f'{args.repeats} repeats'}) ...")
     sp = run_speed(m, repeats=args.repeats, quick=args.quick, coll_n=args.intervals)
     interrupt.checkpoint()

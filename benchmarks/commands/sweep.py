@@ -10,13 +10,13 @@ from typing import Any
 from .options import (
     EXIT_DISAGREE,
     EXIT_OK,
+    UNITS_TEXT,
     Parents,
     dask_address,
     describe,
-    finite_float,
+    heading_list,
     kept_message,
     models_of,
-    number_list,
     results_file,
     rmax_fraction_list,
     say,
@@ -38,10 +38,10 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                     "resumes by default: the cases already in the file (solved by the same "
                     "software for the same vehicle numbers) are kept and only the others are "
                     "solved; the checks are evaluated afresh. --fresh starts over. After "
-                    "Ctrl-C (exit status 130) re-run the same command to resume."))
-    p.add_argument("--dpsi", type=number_list(finite_float, "finite numbers"),
-                   default="0.25,0.5,1,2,4,8,-1,-4", metavar="LIST",
-                   help="heading changes psi3 - psi0 (rad), comma separated")
+                    "Ctrl-C (exit status 130) re-run the same command to resume.", UNITS_TEXT))
+    p.add_argument("--dpsi", type=heading_list, default="15,30,60,120,240,480,-60,-240",
+                   metavar="LIST",
+                   help="heading changes psi3 - psi0 (deg), comma separated")
     p.add_argument("--rmax-fraction", type=rmax_fraction_list, default="none,0.8,0.95",
                    metavar="LIST",
                    help="rate limits r_max as fractions > 0 of each vehicle's reference rate "
@@ -51,7 +51,8 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                    help="run on a Dask scheduler (tcp://host:port; needs tot[dask]) instead "
                         "of --jobs")
     p.add_argument("--jsonl", type=results_file, default=None, metavar="FILE",
-                   help="results file (default: OUT/sweep.jsonl)")
+                   help="results file (.jsonl, in an existing folder); without it "
+                        "OUT/sweep.jsonl")
     return p
 
 
@@ -69,17 +70,17 @@ def run(args: argparse.Namespace, console: Any) -> int:
     from ..engine import execute
     from ..report import environment, summarize, write_csv, write_json, write_report
     from ..sweep import grid_cases
-    from .compare import tolerances_of
+    from .compare import preflight, tolerances_of
     from .options import print_failures
 
     t0 = time.perf_counter()
     models = models_of(args)
     tasks = grid_cases(models, args.dpsi, args.rmax_fraction, args.intervals,
                        guess="search" if args.cold else "plan", ipopt=tuple(args.ipopt or ()))
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    jsonl = _jsonl(args)
     tol, inject = tolerances_of(args)
+    preflight(tasks, lambda c: f"--dpsi, --rmax-fraction: case {c.label} on {c.vehicle}")
+    out: Path = args.out
+    jsonl = _jsonl(args)
     rec = execute(tasks, jsonl, jobs=args.jobs, dask=args.dask, resume=not args.fresh,
                   tolerances=tol, inject=inject, console=console,
                   description=f"sweep: {len(tasks)} cases on {len(models)} vehicle(s)",
