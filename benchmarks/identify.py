@@ -137,8 +137,11 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
     if u_max is None or u_min is None:
         u_max = umax_logged if u_max is None else u_max
         u_min = -umax_logged if u_min is None else u_min
+        deg = logs[0].input_kind == "rudder"  # the options take a rudder angle in deg
+        f = math.degrees if deg else float
         say(console, f"input bounds not given: using +-max|u| of the logs (u_max = "
-                     f"{u_max:.6g}, u_min = {u_min:.6g}); set --u-max/--u-min")
+                     f"{f(u_max):.6g}, u_min = {f(u_min):.6g} {'deg' if deg else 'N m'}); "
+                     "set --u-max/--u-min")
     with status_display(console, f"identify: fitting {len(logs)} log(s)", progress):
         result = fit_logs(logs, u_max=u_max, u_min=u_min, r_weight=r_weight, method=method,
                           input_sign=input_sign, name=name)
@@ -509,7 +512,7 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
 
     jsonl = start_jsonl(out / "identify_study.jsonl")
     total = study_steps(vehicles, turns_deg)
-    what = f"identify --study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
+    what = f"identify study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
     if not progress or not console.is_terminal:
         say(console, what + " ...")
     t0 = time.perf_counter()

@@ -129,7 +129,7 @@ def test_cli_absurd_log_is_one_line_without_lapack_noise(tmp_path, capfd):
     from LAPACK (written at the C level, hence capfd)."""
     p = _write(tmp_path, [GOOD[0], *[f"{0.1 * k:.1f},{1e200 * (k % 3)},5,"
                                      f"{10.0 if k < 6 else -10.0},2" for k in range(12)]])
-    assert main(["identify", str(p), "--no-figures", "--no-progress",
+    assert main(["identify", "fit", str(p), "--no-figures", "--no-progress",
                  "--out", str(tmp_path / "o")]) == 2
     out, err = capfd.readouterr()
     assert "DLASCL" not in out + err and "SVD" not in out + err and "overflow" not in err
@@ -179,7 +179,8 @@ def test_cli_fits_writes_a_loadable_vehicle_and_figures(tmp_path, capsys):
                          noise_r=D(0.1), seed=2, name="zz")
     csv = write_log(log, tmp_path / "zz.csv")
     toml = tmp_path / "fitted.toml"
-    rc = main(["identify", str(csv), "--toml", str(toml), "--u-max", "30", "--u-min", "-30",
+    rc = main(["identify", "fit", str(csv), "--toml", str(toml), "--u-max", "30", "--u-min",
+               "-30",
                "--no-progress", "--out", str(tmp_path / "out")])
     text = capsys.readouterr().out
     assert rc == 0, text
@@ -196,7 +197,7 @@ def test_cli_fits_writes_a_loadable_vehicle_and_figures(tmp_path, capsys):
     assert "the fit is a success" in rep and "Every check listed above passed." in rep
     assert "alpha" in text and "success" in text
     # without --toml: OUT/identify/vehicle.toml, named after its stem
-    assert main(["identify", str(csv), "--no-figures", "--no-progress", "--out",
+    assert main(["identify", "fit", str(csv), "--no-figures", "--no-progress", "--out",
                  str(tmp_path / "o2")]) == 0
     assert load_vehicle(tmp_path / "o2" / "identify" / "vehicle.toml").name == "vehicle"
 
@@ -204,35 +205,42 @@ def test_cli_fits_writes_a_loadable_vehicle_and_figures(tmp_path, capsys):
 def _usage(capsys, argv: list[str]) -> str:
     assert main(["identify", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("tot-bench identify: error:"), err
+    assert len(err) == 1 and err[0].startswith("tot-bench identify"), err
+    assert ": error: " in err[0], err
     return err[0]
 
 
 def test_cli_usage_errors_are_one_line(tmp_path, capsys):
-    assert "nothing to do" in _usage(capsys, ["--out", str(tmp_path)])
-    assert "missing.csv" in _usage(capsys, [str(tmp_path / "missing.csv")])
-    assert "is a directory" in _usage(capsys, [str(tmp_path)])
+    assert "required: MODE" in _usage(capsys, [])
+    assert "invalid choice: 'x.csv'" in _usage(capsys, ["x.csv"])  # the mode comes first
+    assert "required: LOG.csv" in _usage(capsys, ["fit", "--out", str(tmp_path)])
+    assert "missing.csv" in _usage(capsys, ["fit", str(tmp_path / "missing.csv")])
+    assert "is a directory" in _usage(capsys, ["fit", str(tmp_path)])
     bad = tmp_path / "bad.csv"
     bad.write_text("t [s],psi [rad]\n0,0\n")
-    assert "bad.csv" in _usage(capsys, [str(bad), "--out", str(tmp_path)])  # load_log's
+    assert "bad.csv" in _usage(capsys, ["fit", str(bad), "--out", str(tmp_path)])  # load_log
     good = write_log(synthesize_log(PAPER, ZigZag(PAPER.u_max, D(20)), 5.0, rate=10),
                      tmp_path / "g.csv")
-    assert "--r-weight" in _usage(capsys, [str(good), "--r-weight", "heavy"])
-    assert "--r-weight" in _usage(capsys, [str(good), "--r-weight", "-1"])
-    assert "--toml" in _usage(capsys, ["--study", "--toml", "x.toml"])
-    assert "--toml" in _usage(capsys, [str(good), "--toml", str(tmp_path)])
-    assert "--seed" in _usage(capsys, ["--study", "--seed", "-1"])
-    assert "--noise-deg" in _usage(capsys, ["--speed", "--noise-deg", "nan"])
-    assert "unknown coupled preset" in _usage(capsys, ["--study", "--coupled-presets", "x"])
-    # the study's options without --study
-    assert "--degrees applies to --study" in _usage(capsys, [str(good), "--degrees", "45",
-                                                             "--out", str(tmp_path)])
-    assert "--coupled-presets applies to --study" in _usage(
-        capsys, ["--speed", "--coupled-presets", "remus100_prestero", "--out", str(tmp_path)])
+    assert "--r-weight" in _usage(capsys, ["fit", str(good), "--r-weight", "heavy"])
+    assert "--r-weight" in _usage(capsys, ["fit", str(good), "--r-weight", "-1"])
+    assert "--r-weight" in _usage(capsys, ["fit", str(good), "--r-weight", "1e300"])
+    assert "--u-max" in _usage(capsys, ["fit", str(good), "--u-max", "-1"])
+    assert "--u-min" in _usage(capsys, ["fit", str(good), "--u-min", "1e60"])
+    assert "--toml" in _usage(capsys, ["fit", str(good), "--toml", str(tmp_path)])
+    assert "--seed" in _usage(capsys, ["study", "--seed", "-1"])
+    assert "--noise-deg" in _usage(capsys, ["speed", "--noise-deg", "nan"])
+    assert "--noise-deg" in _usage(capsys, ["study", "--noise-deg", "1e9"])
+    assert "unknown coupled preset" in _usage(capsys, ["study", "--coupled-presets", "x"])
+    # a mode's options are its own: no other mode takes them (no cross-checks to police)
+    for argv in (["study", "--toml", "x.toml"], ["fit", str(good), "--degrees", "45"],
+                 ["speed", "--coupled-presets", "remus100_prestero"],
+                 ["fit", str(good), "--prior", "remus100_prestero"],
+                 ["coupled", str(good), "--prior", "remus100_prestero", "--u-max", "0.2"]):
+        assert "unrecognized arguments" in _usage(capsys, [*argv, "--out", str(tmp_path)])
     rudder = Log(t=log_times(), psi=np.zeros(12), r=np.zeros(12),
                  u=np.where(np.arange(12) < 6, 0.1, -0.1), input_kind="rudder")
     mixed = [str(good), str(write_log(rudder, tmp_path / "rudder.csv"))]
-    assert "input kind" in _usage(capsys, [*mixed, "--out", str(tmp_path)])
+    assert "input kind" in _usage(capsys, ["fit", *mixed, "--out", str(tmp_path)])
 
 
 def log_times() -> np.ndarray:
@@ -248,20 +256,22 @@ def test_cli_a_fit_that_is_not_a_success(tmp_path, capsys):
                          noise_r=D(0.05), seed=1, name="remus")
     csv = write_log(log, tmp_path / "remus.csv")
     toml = tmp_path / "remus.toml"
-    args = ["identify", str(csv), "--toml", str(toml), "--no-figures", "--no-progress",
-            "--u-max", str(v.delta_max), "--u-min", str(-v.delta_max), "--out", str(tmp_path)]
+    args = ["identify", "fit", str(csv), "--toml", str(toml), "--no-figures", "--no-progress",
+            "--u-max", str(math.degrees(v.delta_max)), "--u-min",  # a rudder log: deg
+            str(-math.degrees(v.delta_max)), "--out", str(tmp_path)]
     assert main(args) == 1 and not toml.exists()
     out = capsys.readouterr().out
     assert "not written" in out and "1 check(s) failed" in out
     assert "FAIL: the fit is not a success" in (tmp_path / "identify" / "report.md").read_text()
     assert main(args + ["--force"]) == 1 and toml.exists()
     m = load_vehicle(toml)
+    assert m.u_max == pytest.approx(v.delta_max, rel=1e-12)  # given in deg, stored in rad
     assert m.b == 0.0  # on its bound
     assert "MINUS" in toml.read_text()  # the input-sign flip is recorded
 
 
 def test_cli_study_on_two_turns(tmp_path, capsys):
-    """--study with --degrees: T* of each held-out turn and of 90 deg (the zig-zag's length),
+    """identify study with --degrees: T* of each held-out turn and of 90 deg (the zig-zag's length),
     the ratios against plan() of each fitted model, rows recorded as they finish."""
     import math
 
@@ -269,7 +279,7 @@ def test_cli_study_on_two_turns(tmp_path, capsys):
     from tot_numeric import solve_min_time_turn
     from tot_vehicle import Vehicle
 
-    assert main(["identify", "--study", "--coupled-presets", "remus100_prestero", "--degrees",
+    assert main(["identify", "study", "--coupled-presets", "remus100_prestero", "--degrees",
                  "45", "--no-progress", "--out", str(tmp_path)]) == 0
     d = tmp_path / "identify"
     data = json.loads((d / "identify_study.json").read_text())

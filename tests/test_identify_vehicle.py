@@ -299,7 +299,7 @@ def test_cli_coupled_fit_writes_a_vehicle_that_reads_back(tmp_path, capsys):
     prior = tmp_path / "prior.toml"
     prior.write_text(prior_of(REMUS).to_toml())
     toml = tmp_path / "fitted.toml"
-    rc = main(["identify", *csvs, "--coupled", str(prior), "--toml", str(toml),
+    rc = main(["identify", "coupled", *csvs, "--prior", str(prior), "--toml", str(toml),
                "--no-progress", "--out", str(tmp_path / "out")])
     text = capsys.readouterr().out
     assert rc == 0, text
@@ -330,19 +330,23 @@ def test_cli_coupled_usage_errors(tmp_path, capsys):
     def usage(argv):
         assert main(["identify", *argv, "--out", str(tmp_path)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and err[0].startswith("tot-bench identify: error:"), err
+        assert len(err) == 1 and err[0].startswith("tot-bench identify"), err
+        assert ": error: " in err[0], err
         return err[0]
 
-    assert "nosway.csv" in usage([nosway, "--coupled", "remus100_prestero"])
-    assert "--coupled" in usage([good, "--coupled", "no_such_vehicle"])
-    assert "--free" in usage([good, "--coupled", "remus100_prestero", "--free", "m,Y_uv"])
-    assert "--free" in usage([good, "--free", "Y_uv"])
-    assert "--u-max" in usage([good, "--coupled", "remus100_prestero", "--u-max", "0.2"])
-    assert "--coupled" in usage(["--study", "--coupled", "remus100_prestero"])
+    prior = ["--prior", "remus100_prestero"]
+    assert "nosway.csv" in usage(["coupled", nosway, *prior])
+    assert "--prior" in usage(["coupled", good, "--prior", "no_such_vehicle"])
+    assert "--prior" in usage(["coupled", good])  # required
+    assert "--free" in usage(["coupled", good, *prior, "--free", "m,Y_uv"])
+    assert "unrecognized arguments: --free" in usage(["fit", good, "--free", "Y_uv"])
+    assert "unrecognized arguments: --u-max" in usage(["coupled", good, *prior, "--u-max",
+                                                       "0.2"])
+    assert "unrecognized arguments: --prior" in usage(["study", *prior])
     # --toml is checked before the fit (coupled and yaw-model paths): a folder that does not
     # exist is not created, and /proc takes no files although os.access says it does
     missing = tmp_path / "no" / "such" / "x.toml"
-    for argv in ([good, "--coupled", "remus100_prestero"], [good]):
+    for argv in (["coupled", good, *prior], ["fit", good]):
         err = usage([*argv, "--toml", str(missing)])
         assert "--toml" in err and "does not exist" in err
         assert not (tmp_path / "no").exists()
@@ -391,7 +395,7 @@ def test_a_run_away_fit_is_an_honest_failure_not_a_linalg_error(tmp_path, capsys
     u[3] = 1e-3
     p = write_log(Log(t=lg.t, psi=lg.psi, r=lg.r, u=u, input_kind="rudder", v=lg.v,
                       surge=lg.surge, name="pulse"), tmp_path / "pulse.csv")
-    rc = main(["identify", str(p), "--coupled", "remus100_prestero", "--no-progress",
+    rc = main(["identify", "coupled", str(p), "--prior", "remus100_prestero", "--no-progress",
                "--no-figures", "--out", str(tmp_path / "out")])
     cap = capsys.readouterr()
     assert rc == 1, cap.err
