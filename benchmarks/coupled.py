@@ -216,59 +216,52 @@ def speed_figures(vehicle: Any = None, repeats: int = 5, psi3_deg: float = 90.0
                   ) -> dict[str, Any]:
     """Wall and CPU time of a refined coupled solve (ending straight): from cold (every NLP and
     integrator built), with the NLPs built (discovery + refinement), and a warm re-solve with a
-    new ``psi3`` from the previous result; medians over ``repeats``, and where the time goes
-    (the solver's own stage timings, means)."""
+    new ``psi3`` from the previous result; medians over ``repeats`` (the one timing helper,
+    :func:`tot_closedform.timing.time_call`), and where the time goes (the solver's own stage
+    timings, medians too)."""
+    import itertools
+
     import tot_numeric.coupled as coupled
+    from tot_closedform.timing import time_call
     from tot_numeric import solve_min_time_turn
     from tot_vehicle import Vehicle
 
     veh = vehicle or Vehicle.preset("remus100_prestero")
     psi3 = math.radians(psi3_deg)
 
-    def timed(fn: Callable[[], Any]) -> tuple[float, float, Any]:
-        c0, t0 = time.process_time(), time.perf_counter()
-        out = fn()
-        return time.perf_counter() - t0, time.process_time() - c0, out
+    def verified(res: Any, warm: bool = False) -> None:
+        interrupt.checkpoint()
+        if not res.success:
+            raise RuntimeError(f"speed run not verified: {res.message}")
+        if warm and not res.info.get("refine", {}).get("warm_start"):
+            raise RuntimeError(f"warm speed run not warm: {res.message}")
 
     out: dict[str, Any] = {"vehicle": veh.name, "psi3_deg": psi3_deg, "repeats": repeats}
-    for label, prepare, call in (
-            ("cold", coupled.clear_coupled_cache, lambda k: solve_min_time_turn(veh, psi3)),
-            ("cached", None, lambda k: solve_min_time_turn(veh, psi3 + math.radians(k + 1)))):
-        walls, cpus, stages = [], [], []
-        for k in range(repeats):
-            if prepare:
-                prepare()
-            w, c, res = timed(lambda k=k, call=call: call(k))
-            interrupt.checkpoint()
-            if not res.success:
-                raise RuntimeError(f"speed run not verified: {res.message}")
-            walls.append(w)
-            cpus.append(c)
-            stages.append(res.info["timings"])
-        out[label] = _summary(walls, cpus, stages)
+    step = itertools.count(1)
+    out["cold"] = _summary(time_call(lambda: solve_min_time_turn(veh, psi3), repeats=repeats,
+                                     before=coupled.clear_coupled_cache, after=verified,
+                                     keep=True))
+    out["cached"] = _summary(time_call(
+        lambda: solve_min_time_turn(veh, psi3 + math.radians(next(step))), repeats=repeats,
+        after=verified, keep=True))
     base = solve_min_time_turn(veh, psi3)
     interrupt.checkpoint()
-    walls, cpus, stages = [], [], []
-    for k in range(max(repeats, 10)):
-        new = psi3 + math.radians(5.0 * ((k % 4) + 1))  # a new target, warm from the old one
-        w, c, res = timed(lambda new=new: solve_min_time_turn(veh, new, guess=base))
-        interrupt.checkpoint()
-        if not res.success or not res.info.get("refine", {}).get("warm_start"):
-            raise RuntimeError(f"warm speed run not verified or not warm: {res.message}")
-        walls.append(w)
-        cpus.append(c)
-        stages.append(res.info["timings"])
-    out["warm"] = _summary(walls, cpus, stages)
+    k = itertools.count()
+    out["warm"] = _summary(time_call(  # a new target each time, warm from the old one
+        lambda: solve_min_time_turn(veh, psi3 + math.radians(5.0 * (next(k) % 4 + 1)),
+                                    guess=base),
+        repeats=max(repeats, 10), after=lambda r: verified(r, warm=True), keep=True))
     out["targets_s"] = {"cold": 1.0, "warm": 0.05}
     return out
 
 
-def _summary(walls: list[float], cpus: list[float], stages: list[dict[str, float]]
-             ) -> dict[str, Any]:
+def _summary(tm: Any) -> dict[str, Any]:
+    """The medians of a :class:`tot_closedform.timing.Timing` of solves, with the medians of
+    the solver's stage timings."""
+    stages = [r.info["timings"] for r in tm.results]
     keys = sorted({k for s in stages for k in s if k != "total_s"})
-    return {"median_wall_s": statistics.median(walls), "median_cpu_s": statistics.median(cpus),
-            "min_wall_s": min(walls), "stages_mean_s": {
-                k: float(np.mean([s.get(k, 0.0) for s in stages])) for k in keys}}
+    return {"median_wall_s": tm.wall_s, "median_cpu_s": tm.cpu_s, "stages_median_s": {
+        k: statistics.median([s.get(k, 0.0) for s in stages]) for k in keys}}
 
 
 # =============================================================================== output
@@ -332,7 +325,7 @@ def speed_cells(sp: dict[str, Any]) -> list[list[str]]:
     for k in ("cold", "cached", "warm"):
         e = sp[k]
         where = ", ".join(f"{n.removesuffix('_s')} {v * 1e3:.0f} ms"
-                          for n, v in sorted(e["stages_mean_s"].items(), key=lambda kv: -kv[1])
+                          for n, v in sorted(e["stages_median_s"].items(), key=lambda kv: -kv[1])
                           if v >= 5e-4)
         tgt = sp["targets_s"].get(k)
         out.append([_SPEED_NAMES[k], f"{e['median_wall_s'] * 1e3:.1f} ms",

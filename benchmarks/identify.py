@@ -561,10 +561,10 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
 # ---------------------------------------------------------------------------------- speed
 def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[str, Any]]:
     """Fit time of 60 s logs at 20 Hz (1201 samples) on each yaw preset, zig-zag 20/20 at
-    full torque and a PRBS: median wall and CPU time over ``repeats`` fits."""
-    import statistics
-
+    full torque and a PRBS: median wall and CPU time over ``repeats`` fits
+    (:func:`tot_closedform.timing.time_call`)."""
     from tot_closedform import load_vehicle, vehicle_names
+    from tot_closedform.timing import time_call
     from tot_identify import PRBS, ZigZag, fit_logs, synthesize_log
 
     d = math.radians
@@ -575,15 +575,11 @@ def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[
                            ("PRBS 2 s", PRBS(m.u_max, 2.0, seed=seed))):
             log = synthesize_log(m, exc, 60.0, rate=20.0, noise_psi=d(noise_deg),
                                  noise_r=d(noise_deg) / 2.0, seed=seed)
-            walls, cpus = [], []
-            for _ in range(repeats):
-                w0, c0 = time.perf_counter(), time.process_time()
-                res = fit_logs([log], u_max=m.u_max, u_min=m.u_min)
-                walls.append(time.perf_counter() - w0)
-                cpus.append(time.process_time() - c0)
-                interrupt.checkpoint()
+            tm = time_call(lambda log=log, m=m: fit_logs([log], u_max=m.u_max, u_min=m.u_min),
+                           repeats=repeats, after=lambda _: interrupt.checkpoint(), keep=True)
+            res = tm.results[-1]
             rows.append({"vehicle": vname, "excitation": label, "samples": len(log),
-                         "wall_s": statistics.median(walls), "cpu_s": statistics.median(cpus),
+                         "wall_s": tm.wall_s, "cpu_s": tm.cpu_s,
                          "success": res.success, "iterations": res.iterations,
                          "substeps": res.substeps})
     return rows

@@ -39,11 +39,11 @@ from __future__ import annotations
 
 import math
 import os
-import statistics
 import time
-import timeit
 from dataclasses import asdict, dataclass
 from typing import Any
+
+from tot_closedform.timing import time_call
 
 from . import interrupt
 from .cases import Case
@@ -213,8 +213,8 @@ def measure_case(case: Case, model: Any) -> dict[str, Any]:
         row["T_plan"] = math.nan
         row["plan_error"] = f"plan() raised {type(exc).__name__}: {exc}"
         return row
-    row["plan_time_s"] = statistics.median(timeit.repeat(
-        lambda: plan(model, 0.0, case.dpsi, case.r0, case.r3, case.r_max), number=1, repeat=5))
+    row["plan_time_s"] = time_call(
+        lambda: plan(model, 0.0, case.dpsi, case.r0, case.r3, case.r_max), repeats=5).wall_s
     row["T_plan"] = float(tr.duration)
     row["plan_switch_times"] = ";".join(f"{s:.12g}" for s in tr.switch_times)
     row["plan_cruises"] = bool(tr.cruises)

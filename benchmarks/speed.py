@@ -1,9 +1,10 @@
 """Speed, side by side in one run: closed form scalar and batch, trajectory evaluation,
 multiphase and collocation re-solves, and Ruckig on the double-integrator limit.
 
-Every figure is the time of one call (for batches: of one element) by :func:`timeit.repeat`:
-the best of ``repeats`` runs of ``number`` calls each (the least disturbed run), and where a
-figure covers several manoeuvres, the median over them (the entries' ``median_s``). Ratios are
+Every figure is the time of one call (for batches: of one element) by
+:func:`tot_closedform.timing.time_call`, the suite's one timing helper: the median of
+``repeats`` samples of ``number`` calls each, and where a figure covers several manoeuvres, the
+median over them (the entries' ``median_s``). Ratios are
 to the closed-form scalar ``plan()`` on the bench's manoeuvre mix. Numeric solvers are built (and
 solved once) before timing: these are *re-solve* times (build once, solve many;
 ``docs/numeric.md``). The closed form's targets (``docs/planner.md``): ``plan()`` <= 10 us on
@@ -14,19 +15,20 @@ manoeuvre over 1e6.
 from __future__ import annotations
 
 import math
-import timeit
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from tot_closedform.timing import time_call
+
 __all__ = ["run_speed", "double_integrator", "per_call"]
 
 
 def per_call(fn: Callable[[], Any], repeats: int, number: int = 1) -> float:
-    """Seconds per call of ``fn``: the best of ``repeats`` :func:`timeit.repeat` runs of
-    ``number`` calls."""
-    return min(timeit.repeat(fn, number=number, repeat=repeats)) / number
+    """Seconds per call of ``fn``: :func:`~tot_closedform.timing.time_call`'s median wall time
+    (``repeats`` samples of ``number`` calls)."""
+    return time_call(fn, repeats=repeats, number=number).wall_s
 
 
 def double_integrator(model: Any) -> Any:
@@ -62,7 +64,7 @@ def run_speed(model: Any, *, repeats: int = 7, quick: bool = False,
     entries: list[dict[str, Any]] = []
     checks: dict[str, Any] = {}
 
-    # --- closed form scalar: per manoeuvre the best run, the median over manoeuvres
+    # --- closed form scalar: per manoeuvre the median sample, the median over manoeuvres
     inner = 200 if quick else 2000
     per = [per_call(lambda m=m: plan(model, 0.0, m[0], m[1], m[2], m[3]), reps, inner)
            for m in man]

@@ -3,7 +3,9 @@
 Targets: multiphase re-solve median <= 5 ms, collocation (N = 100) re-solve median <= 60 ms,
 with the build times beside them (``docs/numeric.md``, "Measured accuracy and speed": about
 3 ms, 150 ms to build, and 25 ms on a 2-core machine). Every time is taken with
-:mod:`timeit` (one call per sample, so that each sample is one solve).
+:func:`tot_closedform.timing.time_call`, the suite's one timing helper (one call per sample,
+so that each sample is one solve; the figures are medians, the 90th percentile of the samples
+shows their spread).
 """
 
 from __future__ import annotations
@@ -11,13 +13,13 @@ from __future__ import annotations
 import itertools
 import math
 import platform
-import timeit
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from tot_closedform.model import YawModel
+from tot_closedform.timing import time_call
 
 from .solver import MinTimeSolver
 
@@ -33,15 +35,12 @@ def _moves(repeats: int) -> list[float]:
 
 def _time_solves(solver: MinTimeSolver, model: YawModel, moves: list[float]
                  ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Wall time (s) of each re-solve (``timeit``, one solve per sample), Ipopt's own time
-    (s) of each, and the number of solves that were not a success."""
-    results: list[Any] = []
+    """Wall time (s) of each re-solve (one solve per sample), Ipopt's own time (s) of each,
+    and the number of solves that were not a success."""
     cycle = itertools.cycle(moves)
-
-    def one() -> None:
-        results.append(solver.solve(model, 0.0, next(cycle)))
-
-    wall = timeit.repeat(one, number=1, repeat=len(moves))
+    tm = time_call(lambda: solver.solve(model, 0.0, next(cycle)), repeats=len(moves),
+                   keep=True)
+    results, wall = tm.results, tm.samples
     ipopt = [r.info.get("ipopt_time_s", math.nan) for r in results]
     failures = sum(not r.success for r in results)
     return np.array(wall), np.array(ipopt), failures
@@ -77,13 +76,10 @@ def speed_figures(repeats: int = 50, model: YawModel | None = None,
     out: dict[str, Any] = {}
     for method, kwargs in (("multiphase", {}),
                            ("collocation", {"intervals": collocation_intervals})):
-        built: list[Any] = []
-        build = timeit.timeit(lambda b=built, m=method, k=kwargs: b.append(MinTimeSolver(m, **k)),
-                              number=1)
-        solver = built[0]
-        first_ms = 1e3 * timeit.timeit(
-            lambda b=built, s=solver: b.append(s.solve(model, 0.0, math.pi / 2)), number=1)
-        first = built[1]
+        tb = time_call(lambda m=method, k=kwargs: MinTimeSolver(m, **k), repeats=1, keep=True)
+        build, solver = tb.wall_s, tb.results[0]
+        tf = time_call(lambda s=solver: s.solve(model, 0.0, math.pi / 2), repeats=1, keep=True)
+        first_ms, first = 1e3 * tf.wall_s, tf.results[0]
         wall, ipopt, failures = _time_solves(solver, model, moves)
         per_nlp = {"+".join(k) if isinstance(k, tuple) else ("slew" if k else "plain"): v * 1e3
                    for k, v in solver.build_times.items()}
@@ -91,7 +87,7 @@ def speed_figures(repeats: int = 50, model: YawModel | None = None,
             "build_ms": build * 1e3,
             "build_per_nlp_ms": per_nlp,
             "first_solve_ms": first_ms,
-            "resolve_median_ms": float(np.median(wall) * 1e3),
+            "resolve_median_ms": float(np.median(wall) * 1e3),  # == time_call's wall_s
             "resolve_p90_ms": float(np.percentile(wall, 90) * 1e3),
             "ipopt_median_ms": float(np.nanmedian(ipopt) * 1e3),
             "iterations_first": first.iterations,
