@@ -257,50 +257,54 @@ def _model(alpha: float) -> YawModel:
     return YawModel.from_coefficients(P.a, P.b, alpha, 30.0, -30.0, name=f"alpha {alpha:g}")
 
 
-#: (id, model, psi0, psi3, r0, r3, r_max, method, N, u_rate_max, expected success or None)
-#: ``expected`` False marks a false success of the absolute tolerance (measured on the code
-#: before this change); True a case that must be verified; None: either, but honest.
+#: (id, model, psi0, psi3, r0, r3, r_max, method, N, u_rate_max, expected success)
+#: ``expected`` is each row's measured outcome, required: True a verified success, False an
+#: honest failure (some rows were false successes of the absolute tolerance before it became
+#: relative). 18 rows once said None ("either, but honest") and passed whether the solver
+#: succeeded or failed (issue 20, defect 14); their outcomes were measured (CasADi 3.8.2,
+#: Ipopt 3.14) and are required now: 15 succeed, 3 fail honestly (huge-1e6-mp,
+#: alpha-1e-8-coll50, coll2-pi). A change of outcome is a change of the solver to explain.
 CLASSES = [
     # tiny moves: an absolute tolerance in rad says nothing below 1e-6 rad
     ("tiny-1e-9-mp", P, 0.0, 1e-9, 0.0, 0.0, None, "multiphase", None, None, True),
     ("tiny-1e-12-mp", P, 0.0, 1e-12, 0.0, 0.0, None, "multiphase", None, None, True),
-    ("tiny-1e-9-coll12", P, 0.0, 1e-9, 0.0, 0.0, None, "collocation", 12, None, None),
-    ("tiny-1e-12-coll3", P, 0.0, -1e-12, 0.0, 0.0, None, "collocation", 3, None, None),
+    ("tiny-1e-9-coll12", P, 0.0, 1e-9, 0.0, 0.0, None, "collocation", 12, None, True),
+    ("tiny-1e-12-coll3", P, 0.0, -1e-12, 0.0, 0.0, None, "collocation", 3, None, True),
     # huge moves
-    ("huge-1e4-mp", P, 0.0, 1e4, 0.0, 0.0, None, "multiphase", None, None, None),
-    ("huge-1e6-mp", P, 0.0, 1e6, 0.0, 0.0, None, "multiphase", None, None, None),
-    ("huge-1e6-coll50", P, 0.0, -1e6, 0.0, 0.0, None, "collocation", 50, None, None),
+    ("huge-1e4-mp", P, 0.0, 1e4, 0.0, 0.0, None, "multiphase", None, None, True),
+    ("huge-1e6-mp", P, 0.0, 1e6, 0.0, 0.0, None, "multiphase", None, None, False),
+    ("huge-1e6-coll50", P, 0.0, -1e6, 0.0, 0.0, None, "collocation", 50, None, True),
     # tiny and huge inertia (time scales 1e-5 s and 1e6 s)
-    ("alpha-1e-8-mp", _model(1e-8), 0.0, 1.0, 0.0, 0.0, None, "multiphase", None, None, None),
+    ("alpha-1e-8-mp", _model(1e-8), 0.0, 1.0, 0.0, 0.0, None, "multiphase", None, None, True),
     ("alpha-1e-8-coll50", _model(1e-8), 0.0, 1.0, 0.0, 0.0, None, "collocation", 50, None,
-     None),
-    ("alpha-1e8-mp", _model(1e8), 0.0, 1.0, 0.0, 0.0, None, "multiphase", None, None, None),
+     False),
+    ("alpha-1e8-mp", _model(1e8), 0.0, 1.0, 0.0, 0.0, None, "multiphase", None, None, True),
     ("alpha-1e8-coll50", _model(1e8), 0.0, 1.0, 0.0, 0.0, None, "collocation", 50, None,
-     None),
+     True),
     # collocation at small N
-    ("coll2-pi", P, 0.0, math.pi, 0.0, 0.0, None, "collocation", 2, None, None),
-    ("coll3-overshoot", P, 0.0, 0.2, 1.0, 0.0, None, "collocation", 3, None, None),
-    ("coll5-pi", P, 0.0, math.pi, 0.0, 0.0, None, "collocation", 5, None, None),
+    ("coll2-pi", P, 0.0, math.pi, 0.0, 0.0, None, "collocation", 2, None, False),
+    ("coll3-overshoot", P, 0.0, 0.2, 1.0, 0.0, None, "collocation", 3, None, True),
+    ("coll5-pi", P, 0.0, math.pi, 0.0, 0.0, None, "collocation", 5, None, True),
     # slew-limited solves (no closed form; plan()'s T* is still a lower bound)
     ("slew-1-coll5", P, 0.0, 1.0, 0.0, 0.0, None, "collocation", 5, 1.0, False),
     ("slew-1-coll5-rates", P, 0.0, 1.0, 0.5, -0.3, None, "collocation", 5, 1.0, False),
-    ("slew-10-coll20", P, 0.0, 1.0, 0.0, 0.0, None, "collocation", 20, 10.0, None),
-    ("slew-1e5-coll20-rates", P, 0.0, 1.0, 0.5, -0.3, None, "collocation", 20, 1e5, None),
+    ("slew-10-coll20", P, 0.0, 1.0, 0.0, 0.0, None, "collocation", 20, 10.0, True),
+    ("slew-1e5-coll20-rates", P, 0.0, 1.0, 0.5, -0.3, None, "collocation", 20, 1e5, True),
     # moving boundary rates, near the terminal rates
     ("rates-near-terminal-mp", P, 0.0, 0.0, 1.287, -1.287, None, "multiphase", None, None,
      False),
     ("rates-near-terminal-coll50", P, 0.0, 0.0, 1.287, -1.287, None, "collocation", 50, None,
-     None),
-    ("rates-tiny-move-coll50", P, 0.0, 1e-6, -1.28, 1.28, None, "collocation", 50, None, None),
+     True),
+    ("rates-tiny-move-coll50", P, 0.0, 1e-6, -1.28, 1.28, None, "collocation", 50, None, True),
     # rate limits: small limits make every absolute tolerance loose
     ("rmax-1e-3-coll50", P, 0.0, 1.0, 0.0, 0.0, 1e-3, "collocation", 50, None, False),
     ("rmax-1e-3-mp", P, 0.0, 1.0, 0.0, 0.0, 1e-3, "multiphase", None, None, True),
-    ("rmax-1e-6-mp", P, 0.0, 1.0, 0.0, 0.0, 1e-6, "multiphase", None, None, None),
+    ("rmax-1e-6-mp", P, 0.0, 1.0, 0.0, 0.0, 1e-6, "multiphase", None, None, True),
     ("rmax-near-terminal-mp", P, 0.0, 20.0, 0.0, 0.0, 1.28783, "multiphase", None, None, True),
     # stiff model, large absolute heading offset
     ("stiff-coll50", STIFF, 0.0, 1e-3, 0.0, 0.0, None, "collocation", 50, None, False),
     ("offset-1e12-mp", P, 1e12, 1e12 + 1.0, 0.0, 0.0, None, "multiphase", None, None, True),
-    ("offset-1e8-coll12", P, 1e8, 1e8 + 1e-3, 0.0, 0.0, None, "collocation", 12, None, None),
+    ("offset-1e8-coll12", P, 1e8, 1e8 + 1e-3, 0.0, 0.0, None, "collocation", 12, None, True),
 ]
 
 
@@ -309,8 +313,7 @@ def test_no_false_success(case):
     name, model, psi0, psi3, r0, r3, r_max, method, n, rate, expected = case
     res = _solver(method, n).solve(model, psi0, psi3, r0, r3, r_max, u_rate_max=rate)
     assert_honest(res, r_max, rate)
-    if expected is not None:
-        assert res.success is expected, (name, res.message)
+    assert res.success is expected, (name, res.message)
     if name == "rates-near-terminal-mp":
         # the end rate is 7e-4 rad/s from the terminal rate, where the arc creeps: a rate
         # error of 5e-12 (the discretisation's) moves the arrival 5.6e-10 earlier than T*
@@ -318,6 +321,14 @@ def test_no_false_success(case):
     if name.startswith("offset"):  # headings come back absolute, every digit of the move kept
         assert res.psi[0] == psi0 and res.at(0.0).psi == psi0
         assert res.phases[-1].psi_end == pytest.approx(psi3, rel=0, abs=1e-9 * abs(psi3))
+
+
+def test_every_class_row_has_a_required_outcome():
+    """No row passes whatever the solver does: each states its outcome; 20 of the 28 succeed
+    (verified), 8 fail honestly."""
+    outcomes = [c[-1] for c in CLASSES]
+    assert all(isinstance(o, bool) for o in outcomes)
+    assert (len(outcomes), sum(outcomes)) == (28, 20)
 
 
 def test_defect_is_relative_to_the_problem_scale():
