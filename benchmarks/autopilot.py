@@ -326,56 +326,76 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
 
 
 # ------------------------------------------------------------------ checks
-def _checks(rows: list[Row]) -> list[tuple[str, bool | None, str]]:
-    """(what, passed or None when it could not be evaluated, the numbers)."""
-    out: list[tuple[str, bool | None, str]] = []
-    paper = [r for r in rows if r.plant_group == "paper"]
-    corner_rows = [r for r in paper if not r.plant.endswith("time-varying")]
-    if corner_rows:
-        worse = []
-        n = 0
-        for r in corner_rows:
-            if r.controller != "autopilot":
-                continue
-            smc = [s for s in corner_rows if s.plant == r.plant and s.turn_deg == r.turn_deg
-                   and s.controller == "SMC plan"]
-            if not smc:
-                continue
-            n += 1
-            ok = math.isfinite(r.arrival_s) and (not math.isfinite(smc[0].arrival_s)
-                                                 or r.arrival_s <= smc[0].arrival_s)
-            if not ok:
-                worse.append(f"{r.plant} {r.turn_deg:g} deg: {r.arrival_s:.3f} s vs "
-                             f"{smc[0].arrival_s:.3f} s")
-        out.append(("paper corners: autopilot arrives no later than SMC tracking the derated "
-                    "plan", not worse if n else None,
-                    f"{n} corner-turn pairs" + (f"; later: {', '.join(worse)}" if worse
-                                                else "")))
-        tvs = [r.hold_variation for r in paper if r.controller == "autopilot"]
-        if tvs:
-            mx = max(tvs)
-            out.append(("paper: autopilot has no limit cycle in the hold (command variation "
-                        "after the disturbance window < 1 % of the 60 N m range per s)",
-                        mx < 0.6, f"largest {mx:.3g} N m/s"))
-    rem = [r for r in rows if r.plant == "remus100_prestero" and r.controller == "autopilot"
-           and r.turn_deg in (45.0, 90.0, 180.0)]
-    if rem:
-        ident = "identified" in rem[0].model
-        lab = "" if ident else " (model: steady-turn reduction, not an identified one)"
-        ratios = [r.ratio for r in rem]
-        if all(math.isfinite(x) for x in ratios):
-            out.append(("REMUS 100 (Prestero): autopilot arrives within 1.10 T*" + lab,
-                        max(ratios) <= 1.10, ", ".join(f"{r.turn_deg:g} deg: {r.ratio:.3f}"
-                                                       for r in rem)))
+#: The stated criteria of each kind of plant (docs/autopilot.md), applied to EVERY plant run.
+PAPER_CRITERIA = (
+    "the autopilot arrives no later than SMC tracking the derated plan (every turn)",
+    "no limit cycle in the hold: command variation after the disturbance window < 0.6 N m/s "
+    "(1 % of the 60 N m range per s; every turn)",
+)
+COUPLED_CRITERIA = (
+    "the autopilot arrives within 1.10 T* (turns of 45 deg or more: on shorter ones the "
+    "band's linear tail dominates, docs/autopilot.md section 6)",
+    "overshoot <= 1 deg (every turn)",
+    "rudder variation in the hold < 1 deg/s (every turn)",
+)
+
+
+def criteria_of(group: str) -> tuple[str, ...]:
+    """The criteria of a plant group: the paper's plants, or a coupled vehicle (any: a preset
+    or a vehicle file)."""
+    return PAPER_CRITERIA if group == "paper" else COUPLED_CRITERIA
+
+
+def _checks(rows: list[Row]) -> list[tuple[str, str, bool | None, str]]:
+    """``(plant, criterion, passed or None when it could not be evaluated, the numbers)``: each
+    plant run against its group's criteria (:func:`criteria_of`), none left out."""
+    out: list[tuple[str, str, bool | None, str]] = []
+    for plant in dict.fromkeys(r.plant for r in rows):
+        mine = [r for r in rows if r.plant == plant]
+        ap = [r for r in mine if r.controller == "autopilot"]
+        group = mine[0].plant_group
+        crit = criteria_of(group)
+        if not ap:
+            out += [(plant, c, None, "no autopilot simulation") for c in crit]
+            continue
+        if group == "paper":
+            later, n = [], 0
+            for r in ap:
+                smc = [s for s in mine if s.turn_deg == r.turn_deg and s.controller == "SMC plan"]
+                if not smc:
+                    continue
+                n += 1
+                if not (math.isfinite(r.arrival_s) and (not math.isfinite(smc[0].arrival_s)
+                                                        or r.arrival_s <= smc[0].arrival_s)):
+                    later.append(f"{r.turn_deg:g} deg: {r.arrival_s:.3f} s vs "
+                                 f"{smc[0].arrival_s:.3f} s")
+            out.append((plant, crit[0], not later if n else None,
+                        f"{n} turn(s)" + (f"; later: {', '.join(later)}" if later else "")))
+            tv = [r.hold_variation for r in ap]
+            ok = all(math.isfinite(x) for x in tv)
+            out.append((plant, crit[1], (max(tv) < 0.6) if ok else None,
+                        f"largest {max(tv):.3g} N m/s" if ok else "not measured (diverged)"))
+            continue
+        lab = "" if "identified" in mine[0].model else " (model: not an identified one)"
+        long_ = [r for r in ap if r.turn_deg >= 45.0]
+        ratios = [r.ratio for r in long_]
+        if not long_:
+            out.append((plant, crit[0] + lab, True, "not applicable: no turn of 45 deg or more"))
+        elif all(math.isfinite(x) for x in ratios):
+            out.append((plant, crit[0] + lab, max(ratios) <= 1.10,
+                        ", ".join(f"{r.turn_deg:g} deg: {r.ratio:.3f}" for r in long_)))
         else:
-            out.append(("REMUS 100 (Prestero): autopilot arrives within 1.10 T*", None,
-                        "T* unavailable"))
-        ov = max(r.overshoot_deg for r in rem)
-        out.append(("REMUS 100 (Prestero): overshoot <= 1 deg" + lab, ov <= 1.0,
-                    f"largest {ov:.3f} deg"))
-        tv = max(r.hold_variation for r in rem)
-        out.append(("REMUS 100 (Prestero): rudder variation in the hold < 1 deg/s" + lab,
-                    tv < 1.0, f"largest {tv:.3f} deg/s"))
+            out.append((plant, crit[0] + lab, None, "T* unavailable or no arrival: "
+                        + ", ".join(f"{r.turn_deg:g} deg: {_fmt(r.ratio)}" for r in long_)))
+        for c, values, limit, unit in ((crit[1], [r.overshoot_deg for r in ap], 1.0, "deg"),
+                                       (crit[2], [r.hold_variation for r in ap], 1.0, "deg/s")):
+            if not all(math.isfinite(x) for x in values):
+                out.append((plant, c + lab, None, "not measured (diverged)"))
+                continue
+            worst = max(range(len(ap)), key=lambda i, v=values: v[i])
+            ok = values[worst] <= limit if unit == "deg" else values[worst] < limit
+            out.append((plant, c + lab, ok, f"largest {values[worst]:.3f} {unit} "
+                                            f"({ap[worst].turn_deg:g} deg turn)"))
     return out
 
 
@@ -561,13 +581,20 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
         report += [f"{g.name}: controllers designed on {g.model_source}.", "",
                    *(f"- {n}" for n in g.notes), ""]
     checks, failures = [], []
-    for what_, ok, numbers in _checks(rows):
+    report += ["## Checks, per plant", ""]
+    last = None
+    for plant, what_, ok, numbers in _checks(rows):
+        if plant != last:
+            say(console, f"checks of {plant}:")
+            report += ["", f"{plant}:", ""]
+            last = plant
         tag = "not evaluated" if ok is None else ("PASS" if ok else "FAIL")
-        say(console, f"check {tag}: {what_}: {numbers}",
+        say(console, f"  check {tag}: {what_}: {numbers}",
             "green" if ok else ("red" if ok is False else "yellow"))
-        checks.append(what_)
+        checks.append(f"{plant}: {what_}")
         if not ok:  # one that cannot be evaluated is not a pass
-            failures.append(f"{what_}: {numbers}" + (" (not evaluated)" if ok is None else ""))
+            failures.append(f"{plant}: {what_}: {numbers}"
+                            + (" (not evaluated)" if ok is None else ""))
         report.append(f"- check {tag}: {what_}: {numbers}")
     env = environment()
     meta = {"command": command, "environment": env, "turns_deg": list(turns),

@@ -32,20 +32,61 @@ def test_quick_paper_run_writes_rows_and_checks(tmp_path, capsys):
         assert float(r["arrival_s"]) <= smc[r["plant"]]
         assert float(r["t_star_s"]) > 0.0 and float(r["ratio"]) == pytest.approx(
             float(r["arrival_s"]) / float(r["t_star_s"]))
-    assert "check PASS: paper corners" in out
+    # every plant run has its criteria, listed per plant (issue 20, defect 10)
+    for plant in ("paper time-varying", "paper alpha+ a- b-", "paper alpha- a+ b+"):
+        assert f"checks of {plant}:" in out
+        for crit in bench.PAPER_CRITERIA:
+            assert f"check PASS: {crit}" in out
     rep = (d / "report.md").read_text()
-    assert "- paper corners: autopilot arrives no later" in rep
+    assert "## Checks, per plant" in rep and "- paper time-varying: the autopilot arrives" in rep
     assert "Every check listed above passed." in rep
     assert code == 0
 
 
 def test_a_check_that_cannot_be_evaluated_fails(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(bench, "_checks", lambda rows: [("the thing holds", None, "no T*")])
+    monkeypatch.setattr(bench, "_checks",
+                        lambda rows: [("plant x", "the thing holds", None, "no T*")])
     assert main(PAPER_ONLY + ["--no-figures", "--out", str(tmp_path)]) == 1
     out = capsys.readouterr().out
     assert "check not evaluated: the thing holds: no T*" in out
     rep = (tmp_path / "autopilot" / "report.md").read_text()
-    assert "FAIL: the thing holds: no T* (not evaluated)" in rep
+    assert "FAIL: plant x: the thing holds: no T* (not evaluated)" in rep
+
+
+def _row(plant, group, turn, controller, arrival, t_star, overshoot=0.0, hold=0.1,
+         model="a model identified from one zig-zag log"):
+    return bench.Row(plant=plant, plant_group=group, turn_deg=turn, controller=controller,
+                     model=model, t_star_s=t_star, t_star_source="", command_units="deg",
+                     sample_time_s=0.02, plan_derating=float("nan"), arrival_s=arrival,
+                     ratio=arrival / t_star, overshoot_deg=overshoot, hold_variation=hold,
+                     peak_command=1.0, notes="")
+
+
+def test_every_coupled_plant_has_the_criteria_not_remus_only():
+    """The checks covered REMUS only: the NPS AUV overshot 1.57 deg with a 1.04 deg/s hold
+    variation and the run said "every check passed". Any coupled plant (a preset or a file)
+    is held to the coupled criteria; each check names its plant."""
+    rows = [_row("npsauv_healey", "npsauv_healey", 90.0, "autopilot", 20.8, 28.9, 0.08, 1.04),
+            _row("npsauv_healey", "npsauv_healey", 180.0, "autopilot", 45.2, 51.1, 1.57, 0.9),
+            _row("my_auv", "my_auv", 10.0, "autopilot", 2.0, 1.0, 0.1, 0.2)]
+    checks = bench._checks(rows)
+    by = {(p, c.split(" (")[0]): (ok, n) for p, c, ok, n in checks}
+    assert {p for p, *_ in checks} == {"npsauv_healey", "my_auv"}
+    assert len(checks) == 2 * len(bench.COUPLED_CRITERIA)
+    assert by[("npsauv_healey", "overshoot <= 1 deg")] == (False, "largest 1.570 deg (180 deg "
+                                                                   "turn)")
+    assert by[("npsauv_healey", "rudder variation in the hold < 1 deg/s")][0] is False
+    assert by[("npsauv_healey", "the autopilot arrives within 1.10 T*")][0] is True
+    # a 10 deg turn only: the arrival criterion does not apply; the others do
+    assert by[("my_auv", "the autopilot arrives within 1.10 T*")] == (
+        True, "not applicable: no turn of 45 deg or more")
+    assert by[("my_auv", "overshoot <= 1 deg")][0] is True
+
+
+def test_a_plant_whose_numbers_are_missing_is_not_evaluated():
+    nan = float("nan")
+    rows = [_row("v", "v", 90.0, "autopilot", nan, 10.0, nan, nan)]
+    assert all(ok is None for _, _, ok, _ in bench._checks(rows))
 
 
 def test_ctrl_c_keeps_finished_rows_and_exits_130(tmp_path, monkeypatch, capsys):

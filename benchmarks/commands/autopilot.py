@@ -44,11 +44,12 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             f"part): --degrees {degs(QUICK_TURNS)} (unless given), the paper's time-varying "
             "plant and two corners, and of the coupled vehicles "
             f"{', '.join(QUICK_COUPLED)} (unless --coupled-presets is given).",
-            "Checks (exit status 1 when one fails or cannot be evaluated), those "
-            "that apply to the plants run: on the paper's corners the autopilot arrives no "
-            "later than SMC tracking the derated plan and holds without a limit cycle; on "
-            "REMUS 100 (Prestero) at 45, 90, 180 deg it arrives within 1.10 T*, overshoots at "
-            "most 1 deg and its rudder varies by less than 1 deg/s in the hold. Ctrl-C: exit "
+            "Checks (exit status 1 when one fails or cannot be evaluated), applied to every "
+            "plant run and listed per plant: on each of the paper's plants the autopilot "
+            "arrives no later than SMC tracking the derated plan and holds without a limit "
+            "cycle; on each coupled vehicle (a preset or a file) it arrives within 1.10 T* on "
+            "turns of 45 deg or more, overshoots at most 1 deg and its rudder varies by less "
+            "than 1 deg/s in the hold. Ctrl-C: exit "
             "130, the finished simulations are in OUT/autopilot/autopilot.jsonl.", UNITS_TEXT))
     p.add_argument("--sample-time", type=sample_period, default=0.02, metavar="S",
                    help="controller sample period (s), in (0, 1]")
