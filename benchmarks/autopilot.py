@@ -448,6 +448,20 @@ def group_tables(rows: list[Row]) -> list[GroupTable]:
     return out
 
 
+def trace_labels(traces: dict[str, Any]) -> dict[str, str]:
+    """The legend label of each controller's trace; one that lies on an earlier one (heading
+    and command equal to 1e-9 over the whole run: SMC and ST-SMC tracking the same plan, when
+    neither leaves its boundary layer) says so instead of hiding under it."""
+    out: dict[str, str] = {}
+    for kind, res in traces.items():
+        same = next((k for k, r in traces.items() if k in out and r.t.shape == res.t.shape
+                     and np.allclose(r.psi, res.psi, rtol=0, atol=1e-9)
+                     and np.allclose(r.u, res.u, rtol=0, atol=1e-9 * max(
+                         1.0, float(np.max(np.abs(r.u)))))), None)
+        out[kind] = kind if same is None else f"{kind} (on {same}'s line)"
+    return out
+
+
 def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Path:
     import matplotlib.pyplot as plt
 
@@ -459,15 +473,34 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
     ucol = "rudder angle (deg)" if g.units == "deg" else "command (N m)"
     colors = dict(zip(CONTROLLERS, ("tab:red", "tab:blue", "tab:green", "tab:gray"),
                       strict=True))
+    styles = dict(zip(CONTROLLERS, ("-", "-", (0, (4, 3)), ":"), strict=True))
+    markers = {k: {"marker": m, "ms": ms, "mfc": "none" if hollow else colors[k], "ls": "-"}
+               for k, m, ms, hollow in zip(CONTROLLERS, "osvD", (6, 11, 5, 8),
+                                           (False, True, False, True), strict=True)}
+    labels = trace_labels(traces)
     turn = None
+    zoom = axs[0, 0].inset_axes([0.45, 0.12, 0.52, 0.45])  # the arrival, at the band's scale
     for kind, res in traces.items():
         turn = res.target
-        axs[0, 0].plot(res.t, np.degrees(res.psi - res.target), color=colors[kind], lw=1.0,
-                       label=kind)
-        axs[0, 1].step(res.t, res.u * scale, where="post", color=colors[kind], lw=0.8,
-                       label=kind)
-    axs[0, 0].set_ylim(-8.0, 4.0)
-    axs[0, 0].axhline(0.0, color="k", lw=0.5)
+        err = np.degrees(res.psi - res.target)
+        for ax in (axs[0, 0], zoom):
+            ax.plot(res.t, err, color=colors[kind], ls=styles[kind], lw=1.2,
+                    label=labels[kind])
+        axs[0, 1].step(res.t, res.u * scale, where="post", color=colors[kind],
+                       ls=styles[kind], lw=0.9, label=labels[kind])
+    axs[0, 0].axhline(0.0, color="k", lw=0.5)  # the whole turn: no data clipped
+    if traces:
+        t_end = max(float(r.t[-1]) for r in traces.values())
+        arr = [r.arrival_s for r in rows if r.plant_group == g.name and
+               math.isfinite(r.arrival_s) and r.plant == list(g.plants)[0]
+               and turn is not None and abs(math.radians(r.turn_deg) - turn) < 1e-9]
+        t0 = 0.7 * min(arr) if arr else 0.5 * t_end
+        zoom.set_xlim(t0, t_end)
+        zoom.set_ylim(-2.0, 2.0)
+        zoom.axhline(0.0, color="k", lw=0.5)
+        zoom.set_title("zoom: +-2 deg", fontsize=8)
+        zoom.tick_params(labelsize=8)
+        zoom.grid(alpha=0.3)
     axs[0, 0].set_xlabel("t (s)")
     axs[0, 0].set_ylabel("heading - target (deg)")
     ttl = f"{math.degrees(turn):.0f} deg turn" if turn is not None else ""
@@ -490,10 +523,14 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
             best.append(min(xs))
             worst.append(max(xs))
             tvs.append(max(r.hold_variation for r in rr if r.turn_deg == d))
-        axs[1, 0].plot(turns, worst, "o-", color=colors[kind], label=kind + " (worst plant)")
+        # one marker per controller, hollow ones larger: equal values stay visible (SMC and
+        # ST-SMC on the same plan often coincide)
+        mk = markers[kind]
+        axs[1, 0].plot(turns, worst, color=colors[kind], label=kind + " (worst plant)", **mk)
         if len(g.plants) > 1:
-            axs[1, 0].plot(turns, best, "o:", color=colors[kind], lw=0.8)
-        axs[1, 1].semilogy(turns, np.maximum(tvs, 1e-6), "o-", color=colors[kind], label=kind)
+            axs[1, 0].plot(turns, best, color=colors[kind], lw=0.8,
+                           **{**mk, "ls": ":"})
+        axs[1, 1].semilogy(turns, np.maximum(tvs, 1e-6), color=colors[kind], label=kind, **mk)
     have_ratio = any(math.isfinite(r.ratio) for r in mine)
     axs[1, 0].set_xlabel("turn (deg)")
     axs[1, 0].set_ylabel("arrival / T* (-)" if have_ratio else "arrival (s)")
@@ -504,7 +541,10 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
                          else "command variation in the hold (N m/s)")
     for a in axs.ravel():
         a.grid(alpha=0.3, which="both")
-        a.legend(fontsize=7)
+        if a is axs[0, 0]:  # above the zoom, clear of the curves (they end at 0 on the top)
+            a.legend(fontsize=8, loc="center right", bbox_to_anchor=(1.0, 0.76))
+        else:
+            a.legend(fontsize=8)
     fig.suptitle(f"tot-bench autopilot, {g.name}: model = {g.model_source}", fontsize=10)
     fig.tight_layout()
     from .plots import save_figure

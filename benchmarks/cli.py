@@ -114,11 +114,17 @@ def build_parser() -> argparse.ArgumentParser:
 def _console() -> Any:
     """The Rich console of a command: markup and emoji codes off, so that every string is
     printed verbatim (vehicle names, paths, messages: ``[u_min, u_max]`` stays), whoever
-    prints it; styles go through ``rich.text.Text``."""
+    prints it; styles go through ``rich.text.Text``. On a terminal its tables fit the
+    terminal's width; otherwise (a pipe, a file) they are plain aligned text and nothing is
+    wrapped (:func:`benchmarks.report.plain_console`)."""
     from rich.console import Console
 
     kw: dict[str, Any] = {"markup": False, "emoji": False, "highlight": False}
-    return Console(width=200, **kw) if not sys.stdout.isatty() else Console(**kw)
+    if sys.stdout.isatty():  # tables fit the terminal (Rich wraps their cells)
+        return Console(**kw)
+    from .report import plain_console
+
+    return plain_console(**kw)  # a pipe or a file: plain tables, no wrapping
 
 
 def _select_backend() -> None:

@@ -370,7 +370,7 @@ def errata_figure(rows: list[ErratumRow]) -> Any:
     n = len(curves)
     cols = 4
     nr = max(1, math.ceil(n / cols))
-    fig = Figure(figsize=(4.2 * cols, 3.1 * nr))
+    fig = Figure(figsize=(5.0 * cols, 3.8 * nr))
     axs = fig.subplots(nr, cols, squeeze=False)
     for ax in axs.flat[n:]:
         ax.axis("off")
@@ -389,23 +389,28 @@ def errata_figure(rows: list[ErratumRow]) -> Any:
             ax.plot(c.x, ip, ":", color="C3", lw=1.2, label="integrated, printed claim")
         if not np.isfinite(pr).any():
             ax.text(0.5, 0.85, "printed form undefined (NaN)", transform=ax.transAxes,
-                    ha="center", color="C3", fontsize=8)
+                    ha="center", color="C3", fontsize=9)
         ax.set_title(f"{r.key}: {c.quantity}" + (f" ({c.model.name})" if c.model.name else ""),
-                     fontsize=8)
-        ax.set_xlabel(c.xlabel, fontsize=8)
+                     fontsize=10)
+        ax.set_xlabel(c.xlabel, fontsize=10)
         ax.set_ylabel("verdict (1 = long, 0 = short)" if step else f"{c.quantity} ({c.unit})",
-                      fontsize=8)
-        ax.tick_params(labelsize=7)
+                      fontsize=10)
+        ax.tick_params(labelsize=9)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6, loc="best")
-        if not step:  # keep a wild printed form from flattening the true curve
+        ax.legend(fontsize=8, loc="best")
+        if not step:  # keep a wild printed form from flattening the true curve, and say so
             lo, hi = np.nanmin(r.integrated_curve), np.nanmax(r.integrated_curve)
             span = max(hi - lo, 0.05 * max(abs(lo), abs(hi)), 1e-3)
             allv = np.concatenate([v[np.isfinite(v)] for v in (pr, np.asarray(
                 ip if ip is not None else [], float), np.array([lo, hi]))])
-            ax.set_ylim(max(allv.min(), lo - 20.0 * span) - 0.1 * span,
-                        min(allv.max(), hi + 20.0 * span) + 0.1 * span)
-    fig.suptitle("Paper errata: printed vs corrected vs integrated (CVODES)", fontsize=11)
+            y0 = max(allv.min(), lo - 20.0 * span) - 0.1 * span
+            y1 = min(allv.max(), hi + 20.0 * span) + 0.1 * span
+            ax.set_ylim(y0, y1)
+            if allv.min() < y0 or allv.max() > y1:
+                ax.text(0.5, 0.04, f"printed leaves the panel: {allv.min():.3g} to "
+                        f"{allv.max():.3g} {c.unit}", transform=ax.transAxes, ha="center",
+                        color="C3", fontsize=9)
+    fig.suptitle("Paper errata: printed vs corrected vs integrated (CVODES)", fontsize=13)
     fig.tight_layout()
     return fig
 

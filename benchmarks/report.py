@@ -298,6 +298,51 @@ def text_table(title: str, columns: Sequence[str | tuple[str, str]],
     return t
 
 
+def plain_table_lines(table: Any) -> list[str]:
+    """A Rich table as plain text lines: the title, the header, one line per row, the columns
+    aligned with two spaces between them (right-justified columns to the right), the caption;
+    no box drawing and no wrapping (the console of a command whose output is not a terminal:
+    a pipe or a file, read by a program or in an editor)."""
+
+    def text(x: Any) -> str:
+        s = x.plain if hasattr(x, "plain") else ("" if x is None else str(x))
+        return " ".join(s.split())
+
+    cols = list(table.columns)
+    grid = [[text(c.header) for c in cols]]
+    body = [list(map(text, c.cells)) for c in cols]
+    n = max((len(b) for b in body), default=0)
+    grid += [[b[i] if i < len(b) else "" for b in body] for i in range(n)]
+    widths = [max(len(r[j]) for r in grid) for j in range(len(cols))]
+    out = [text(table.title)] if table.title else []
+    for k, r in enumerate(grid):
+        cells = [v.rjust(w) if c.justify == "right" else v.ljust(w)
+                 for v, w, c in zip(r, widths, cols, strict=True)]
+        out.append("  ".join(cells).rstrip())
+        if k == 0:
+            out.append("  ".join("-" * w for w in widths))
+    if table.caption:
+        out.append(text(table.caption))
+    return out
+
+
+def plain_console(**kw: Any) -> Any:
+    """A Rich console for output that is not a terminal: no wrapping (``soft_wrap``) and every
+    table printed as :func:`plain_table_lines` (a table 200 columns wide, cut to the width of
+    a pipe, helped nobody)."""
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    class PlainConsole(Console):
+        def print(self, *objects: Any, **kwargs: Any) -> None:  # noqa: D102 - Console API
+            plain = [Text("\n".join(plain_table_lines(o))) if isinstance(o, Table) else o
+                     for o in objects]
+            super().print(*plain, **kwargs)
+
+    return PlainConsole(soft_wrap=True, **kw)
+
+
 def markdown_table(columns: Sequence[str | tuple[str, str]],
                    rows: Iterable[Sequence[Any]]) -> list[str]:
     """The same table as Markdown lines (for ``report.md``), ``|`` escaped in cells."""
