@@ -71,3 +71,43 @@ def test_every_speed_figure_goes_through_the_one_helper():
                          "benchmarks/identify.py", "tot_numeric/bench.py")
              if "time_call" not in (ROOT / f).read_text()]
     assert not users, users
+
+
+# --------------------------------------------------------------------------- README figures
+def test_readme_figures_states_every_figure_with_the_machine(tmp_path, monkeypatch):
+    """``python -m benchmarks.readme_figures`` (issue 20, defect 12): each figure with its
+    unit and how it was measured, the machine, its load before and after, the versions."""
+    import json
+
+    import benchmarks.readme_figures as rf
+
+    fig = rf._figure
+    monkeypatch.setattr(rf, "_suite", lambda: [fig("default_suite_wall_s", 44.5, "s",
+                                                    "the default suite's wall time", "x")])
+    monkeypatch.setattr(rf, "_speed", lambda quick: [fig("plan_many_us", 0.87, "us",
+                                                          "plan_many()", "y")])
+    monkeypatch.setattr(rf, "_coupled", lambda: [])
+    monkeypatch.setattr(rf, "_test_count", lambda: [fig("tests", 1000, "tests", "n", "z")])
+    monkeypatch.setattr(rf.os, "getloadavg", lambda: (3.5, 3.0, 2.5))
+    assert rf.main(["--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "readme_figures.json").read_text())
+    assert [f["key"] for f in data["figures"]] == ["default_suite_wall_s", "plan_many_us",
+                                                   "tests"]
+    md = (tmp_path / "readme_figures.md").read_text()
+    assert "| the default suite's wall time | 44.5 | s | x |" in md
+    mach = data["machine"]["machine"]
+    assert f"{mach['cpu_count']} CPUs" in md and "load average 3.50, 3.00, 2.50 before" in md
+    assert "CasADi" in md and data["machine"]["date"] in md
+    if (mach["cpu_count"] or 1) < 7:
+        assert "a shared machine" in md
+
+
+def test_readme_figures_finds_every_speed_figure():
+    """Each speed figure the script reads is an entry benchmarks.speed produces (a renamed
+    entry would silently drop a README figure); measured small, in its units."""
+    import benchmarks.readme_figures as rf
+
+    figs = rf._speed(True, n_at=1000, batch=1000)
+    assert sorted(f["key"] for f in figs) == sorted(k for k, _ in rf.SPEED_FIGURES.values())
+    for f in figs:
+        assert f["value"] > 0 and f["unit"] in ("us", "ns", "ms"), f
