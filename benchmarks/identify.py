@@ -255,7 +255,7 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
         failures.append(f"the coupled fit is not a success: {result.message}")
     if result.success or force:
         text = result.vehicle.to_toml([
-            "Fitted by tot-bench identify --coupled (tot_identify.fit_vehicle), "
+            "Fitted by tot-bench identify coupled (tot_identify.fit_vehicle), "
             "docs/identification.md section 13", f"success: {result.success}",
             *_wrap(result.message, 96)])
         interrupt.checkpoint()
@@ -594,7 +594,7 @@ def speed_part(out: Path, console: Any, command: str, *, noise_deg: float, seed:
                ) -> Any:
     """Run :func:`speed`, print its table, write ``identify_speed.csv``/``.json``."""
 
-    say(console, "identify --speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
+    say(console, "identify speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
     rows = speed(noise_deg=noise_deg, seed=seed)
     cells = [[r["vehicle"], r["excitation"], r["samples"], f"{r['wall_s']:.3f}",
               f"{r['cpu_s']:.3f}", r["iterations"], r["substeps"], r["success"]] for r in rows]
