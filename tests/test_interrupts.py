@@ -79,7 +79,7 @@ def _interrupted_run(argv: list[str], after: float, tmp_path: Path) -> tuple[int
 @pytest.mark.parametrize("name", list(LONG_COMMANDS))
 def test_ctrl_c_at_any_moment_ends_the_command_in_one_line(name, tmp_path):
     argv, duration = LONG_COMMANDS[name]
-    prog = "tot-bench " + argv[0]
+    prog = " ".join(["tot-bench", *argv[:2 if argv[0] == "identify" else 1]])  # with its mode
     for k, after in enumerate(_moments(name, duration)):
         rc, latency, out, err = _interrupted_run(argv, after, tmp_path / str(k))
         where = f"{name}, SIGINT at {after} s"
