@@ -143,7 +143,7 @@ def test_at_refuses_times_that_are_not_finite_numbers(name, t):
     behaviour is InvalidParameterError naming ``t``, as tot_numeric's results do."""
     ref = _references()[name]
     with pytest.raises(InvalidParameterError, match=r"^t = .* is not allowed: must be finite "
-                                                    r"times"):
+                                                    r"(real )?time\(s\)"):
         ref.at(t)
     st = ref.at(np.array([0.0, 0.5]))  # finite times still work, no NaN out
     assert all(np.all(np.isfinite(np.asarray(x))) for x in st)

@@ -82,7 +82,7 @@ def test_vehicle_log_is_exact_against_tot_vehicle_simulate(actuator):
     st = sim.at(log.t)
     assert np.max(np.abs(st.psi - log.psi)) < 1e-9 and np.max(np.abs(st.r - log.r)) < 1e-9
     assert np.max(np.abs(st.v - log.v)) < 1e-9
-    assert np.max(np.abs(st.u - log.surge)) < 1e-9
+    assert np.max(np.abs(st.surge - log.surge)) < 1e-9
     if actuator:  # the fin lags the command: the actual angle is logged too
         assert np.max(np.abs(st.delta - log.extra["delta_actual [rad]"])) < 1e-9
         assert np.max(np.abs(log.extra["delta_actual [rad]"] - log.u)) > D(5)
@@ -321,8 +321,12 @@ def test_fitted_trajectory_interface_and_exactness():
         y, _ = integrate_phases(fitted, tr.psi[0], tr.r[0], segs)
         assert abs(p - y[0]) < 1e-9 and abs(r - y[1]) < 1e-9
     assert st.rdot.shape == tq.shape
+    # outside the log the boundary state is held with the boundary input (docs/api.md)
+    out = tr.at(np.array([-1.0, tr.duration + 1.0]))
+    assert list(out.psi) == [tr.psi[0], tr.psi[-1]] and list(out.r) == [tr.r[0], tr.r[-1]]
+    assert list(out.u) == [log.u[0], log.u[-1]] and list(out.rdot) == [0.0, 0.0]
     with pytest.raises(InvalidParameterError):
-        tr.at(tr.duration + 1.0)
+        tr.at(math.nan)
     # residuals are measured minus fitted
     assert np.allclose(res.residuals[0].psi, log.psi - tr.psi)
     assert 0.6 * D(0.2) < res.rms_psi < 1.1 * D(0.2)  # the noise, less the fitted part

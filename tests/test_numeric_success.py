@@ -292,7 +292,7 @@ CLASSES = [
     ("slew-1e5-coll20-rates", P, 0.0, 1.0, 0.5, -0.3, None, "collocation", 20, 1e5, True),
     # moving boundary rates, near the terminal rates
     ("rates-near-terminal-mp", P, 0.0, 0.0, 1.287, -1.287, None, "multiphase", None, None,
-     False),
+     True),
     ("rates-near-terminal-coll50", P, 0.0, 0.0, 1.287, -1.287, None, "collocation", 50, None,
      True),
     ("rates-tiny-move-coll50", P, 0.0, 1e-6, -1.28, 1.28, None, "collocation", 50, None, True),
@@ -315,20 +315,25 @@ def test_no_false_success(case):
     assert_honest(res, r_max, rate)
     assert res.success is expected, (name, res.message)
     if name == "rates-near-terminal-mp":
-        # the end rate is 7e-4 rad/s from the terminal rate, where the arc creeps: a rate
-        # error of 5e-12 (the discretisation's) moves the arrival 5.6e-10 earlier than T*
-        assert "shorter than the exact minimum" in res.message
+        # the end rate is 7e-4 rad/s from the terminal rate, where the arc creeps: on the
+        # default mesh a rate error of 5e-12 (the discretisation's) moves the arrival 5.6e-10
+        # earlier than T*, a failure; the same structure on the refined mesh (12 intervals per
+        # arc) is verified
+        first, *rest = res.info["candidates"]
+        assert not first["success"] and first["duration"] < (1 - 1e-10) * plan(
+            model, psi0, psi3, r0, r3).duration
+        assert res.info["intervals"] == 12 and rest[-1]["success"]
     if name.startswith("offset"):  # headings come back absolute, every digit of the move kept
         assert res.psi[0] == psi0 and res.at(0.0).psi == psi0
         assert res.phases[-1].psi_end == pytest.approx(psi3, rel=0, abs=1e-9 * abs(psi3))
 
 
 def test_every_class_row_has_a_required_outcome():
-    """No row passes whatever the solver does: each states its outcome; 20 of the 28 succeed
-    (verified), 8 fail honestly."""
+    """No row passes whatever the solver does: each states its outcome; 21 of the 28 succeed
+    (verified), 7 fail honestly."""
     outcomes = [c[-1] for c in CLASSES]
     assert all(isinstance(o, bool) for o in outcomes)
-    assert (len(outcomes), sum(outcomes)) == (28, 20)
+    assert (len(outcomes), sum(outcomes)) == (28, 21)
 
 
 def test_defect_is_relative_to_the_problem_scale():

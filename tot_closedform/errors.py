@@ -207,24 +207,6 @@ def check_finite(name: str, value: Any, source: str | None = None) -> float:
     return v
 
 
-def check_times(name: str, t: Any) -> Any:
-    """``t`` as a float array (any shape), or :class:`InvalidParameterError` if a time is not a
-    finite real number (NaN, inf, text): the evaluation times of a result's ``at(t)``, which
-    must never turn a NaN time into a state (docs/api.md)."""
-    import numpy as np
-
-    if isinstance(t, bool | complex | str | bytes | bytearray):
-        raise InvalidParameterError(name, t, "finite times (s)")
-    tt = np.asarray(t)
-    if tt.dtype.kind not in "iuf":  # text, booleans, objects: not times
-        raise InvalidParameterError(name, t, "finite times (s), real numbers")
-    tt = tt.astype(float, copy=False)
-    if not np.isfinite(tt).all():
-        bad = tt.ravel()[np.argmax(~np.isfinite(tt.ravel()))]
-        raise InvalidParameterError(name, float(bad), "finite times (s)")
-    return tt
-
-
 def check_count(name: str, value: Any, minimum: int = 1, maximum: int | None = None,
                 source: str | None = None) -> int:
     """Return ``int(value)`` or raise :class:`InvalidParameterError` unless it is an integer
@@ -264,3 +246,19 @@ def check_positive(name: str, value: Any, unit: str = "", *, strict: bool = True
         bound = "> 0" if strict else ">= 0"
         raise InvalidParameterError(name, value, f"{bound} {unit}".rstrip(), source=source)
     return v
+
+
+def check_times(t: Any, name: str = "t") -> np.ndarray:
+    """Query time(s) of a trajectory's ``at(t)`` as a float array (the shape of ``t``), or
+    :class:`InvalidParameterError` for a NaN or infinite time (or one that is not a real
+    number): a reference is never evaluated to a silent number there (``docs/api.md``)."""
+    if isinstance(t, bool | complex | str | bytes | bytearray):  # "0.5" is text, not a time
+        raise InvalidParameterError(name, t, "finite real time(s) (s)")
+    tt = np.asarray(t)
+    if tt.dtype.kind not in "iuf":  # text, booleans, objects: not times
+        raise InvalidParameterError(name, t, "finite real time(s) (s)")
+    tt = tt.astype(float, copy=False)
+    if not np.isfinite(tt).all():
+        bad = tt if tt.ndim == 0 else tt.ravel()[np.argmin(np.isfinite(tt.ravel()))]
+        raise InvalidParameterError(name, float(bad), "finite time(s) (s)")
+    return tt

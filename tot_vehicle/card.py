@@ -27,7 +27,8 @@ from tot_closedform.errors import ConvergenceError, InvalidParameterError, check
 from .dynamics import PARAMETER_NAMES, body_accelerations, coefficients_from_vector
 from .model import Vehicle
 
-__all__ = ["ManoeuvringCard", "SteadyTurn", "manoeuvring_card", "settle_time", "steady_turn"]
+__all__ = ["SETTLE_FACTOR", "SETTLE_SPAN_MAX", "ManoeuvringCard", "SteadyTurn", "manoeuvring_card",
+           "response_times", "settle_time", "steady_turn"]
 
 _NP = len(PARAMETER_NAMES)
 
@@ -40,10 +41,10 @@ class SteadyTurn:
     ----------
     delta : float
         Rudder angle (rad).
-    u, v, r : float
+    surge, v, r : float
         Surge (m/s), sway (m/s) and yaw rate (rad/s) of the turn.
     speed : float
-        ``sqrt(u^2 + v^2)`` (m/s).
+        ``sqrt(surge^2 + v^2)`` (m/s).
     radius : float
         Turning radius ``speed / |r|`` (m); ``inf`` for straight running.
     sideslip : float
@@ -63,7 +64,7 @@ class SteadyTurn:
     """
 
     delta: float
-    u: float
+    surge: float
     v: float
     r: float
     speed: float
@@ -111,7 +112,7 @@ class ManoeuvringCard:
         out = []
         for s in self.turns + ((self.zero_rudder_turn,) if self.zero_rudder_turn else ()):
             out.append({"delta_deg": math.degrees(s.delta), "r_deg_s": math.degrees(s.r),
-                        "v_m_s": s.v, "u_m_s": s.u, "speed_m_s": s.speed,
+                        "v_m_s": s.v, "u_m_s": s.surge, "speed_m_s": s.speed,
                         "radius_m": s.radius, "sideslip_deg": math.degrees(s.sideslip),
                         "stable": s.stable, "simulation_miss": s.simulation_miss})
         return out
@@ -129,16 +130,31 @@ def _newton() -> tuple[ca.Function, ca.Function]:
     return rf, jac
 
 
+SETTLE_FACTOR = 40.0
+"""A response has settled after this many of its slowest time constants."""
+SETTLE_SPAN_MAX = 1e3
+"""The slowest time constant :func:`settle_time` waits for, in units of the fastest."""
+
+
+def response_times(vehicle: Vehicle) -> tuple[float, ...]:
+    """The time constants (s) of straight running at ``U0``, slowest first: ``1/|Re lambda|``
+    of the eigenvalues of the linearised sway-yaw matrix ``M^-1 D`` and the surge's
+    ``(m - X_udot) / (2 |X_uu| U0)`` (``inf`` for a marginal eigenvalue)."""
+    A = np.linalg.solve(vehicle.mass_matrix, vehicle.linear_sway_yaw())
+    rates = np.abs(np.linalg.eigvals(A).real)
+    taus = [(vehicle.m - vehicle.X_udot) / (2.0 * abs(vehicle.X_uu) * vehicle.U0)]
+    taus += [1.0 / q if q > 0.0 else math.inf for q in rates.tolist()]
+    return tuple(sorted(taus, reverse=True))
+
+
 def settle_time(vehicle: Vehicle) -> float:
-    """A time (s) after which a constant-rudder response has settled: 40 times the largest
-    of the surge, sway and yaw time constants at ``U0``."""
-    u = vehicle.U0
-    m11, _, _, m22 = vehicle.mass_matrix.ravel()
-    taus = [(vehicle.m - vehicle.X_udot) / (2.0 * abs(vehicle.X_uu) * u)]
-    D = vehicle.linear_sway_yaw()
-    taus.append(m11 / max(abs(D[0, 0]), 1e-300))
-    taus.append(m22 / max(abs(D[1, 1]), 1e-300))
-    return 40.0 * max(taus)
+    """A time (s) after which a constant-rudder response has settled: :data:`SETTLE_FACTOR`
+    times the slowest of :func:`response_times`, capped at :data:`SETTLE_SPAN_MAX` times the
+    fastest (a vehicle with a nearly marginal mode would otherwise ask for an unbounded
+    simulation; the eigenvalues, not the diagonal damping terms: with a sway damping near 0
+    those would give millions of seconds for a vehicle whose modes take a few)."""
+    taus = response_times(vehicle)
+    return SETTLE_FACTOR * min(taus[0], SETTLE_SPAN_MAX * taus[-1])
 
 
 def _solve(vehicle: Vehicle, delta: float, guess: np.ndarray) -> SteadyTurn:
@@ -155,7 +171,7 @@ def _solve(vehicle: Vehicle, delta: float, guess: np.ndarray) -> SteadyTurn:
     ev = ev[np.argsort(ev.real)]
     u, v, r = (float(q) for q in sol)
     speed = math.hypot(u, v)
-    return SteadyTurn(delta=float(delta), u=u, v=v, r=r, speed=speed,
+    return SteadyTurn(delta=float(delta), surge=u, v=v, r=r, speed=speed,
                       radius=math.inf if r == 0.0 else speed / abs(r),
                       sideslip=math.atan2(v, u), eigenvalues=ev,
                       stable=bool(np.all(ev.real < 0.0)), residual=res)
@@ -166,7 +182,7 @@ def _simulated(vehicle: Vehicle, delta: float, t_long: float) -> np.ndarray:
 
     plain = vehicle.replace(delta_rate_max=None, T_delta=None)
     f = simulate(plain, delta, t_long, output_dt=t_long / 16.0).final
-    return np.array([f.u, f.v, f.r])
+    return np.array([f.surge, f.v, f.r])
 
 
 def steady_turn(vehicle: Vehicle, delta: float, guess: Any = None, check: bool = True,
@@ -206,7 +222,7 @@ def steady_turn(vehicle: Vehicle, delta: float, guess: Any = None, check: bool =
         except ConvergenceError:
             turn = _solve(vehicle, delta, _simulated(vehicle, delta, 0.25 * t_long))
     if sim is not None:
-        miss = float(np.max(np.abs(sim - [turn.u, turn.v, turn.r])))
+        miss = float(np.max(np.abs(sim - [turn.surge, turn.v, turn.r])))
         turn = _with_check(turn, miss, t_long)
     return turn
 
@@ -267,15 +283,15 @@ def manoeuvring_card(vehicle: Vehicle, deltas: Any = None, check: bool = True) -
             turn = _solve(vehicle, d, g)
             if check:
                 sim = _simulated(vehicle, d, t_long)
-                turn = _with_check(turn, float(np.max(np.abs(sim - [turn.u, turn.v, turn.r]))),
+                turn = _with_check(turn, float(np.max(np.abs(sim - [turn.surge, turn.v, turn.r]))),
                                    t_long)
             found[i] = turn
-        prev[s] = np.array([found[i].u, found[i].v, found[i].r])
+        prev[s] = np.array([found[i].surge, found[i].v, found[i].r])
     zero = None
     if not stable and prev:
         smallest = min(found.values(), key=lambda t: abs(t.delta))
         try:
-            zero = _solve(vehicle, 0.0, np.array([smallest.u, smallest.v, smallest.r]))
+            zero = _solve(vehicle, 0.0, np.array([smallest.surge, smallest.v, smallest.r]))
         except ConvergenceError:
             zero = None
         if zero is not None and abs(zero.r) < 1e-9:
