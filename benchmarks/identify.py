@@ -100,10 +100,12 @@ def _slug(text: str) -> str:
 
 def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
              u_max: float | None = None, u_min: float | None = None,
-             method: str = "output-error", input_sign: Any = "auto", force: bool = False,
+             method: str = "output-error", input_sign: Any = "auto",
+             actuator: str = "auto", delay: float | str = 0.0, force: bool = False,
              figures: bool = True, progress: bool = True) -> Any:
-    """Fit ``logs`` (:class:`tot_identify.Log`), print the coefficients, write the vehicle TOML
-    ``toml`` (a successful fit, or ``force``), ``identify_fit.json`` and the figures in
+    """Fit ``logs`` (:class:`tot_identify.Log`; ``actuator``, ``delay`` as
+    :func:`tot_identify.fit_yaw_model` takes them), print the coefficients, write the vehicle
+    TOML ``toml`` (a successful fit, or ``force``), ``identify_fit.json`` and the figures in
     ``out``.
 
     Raises
@@ -126,7 +128,7 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
                                     "and rudder logs separately")
     with status_display(console, f"identify: fitting {len(logs)} log(s)", progress):
         result = fit_logs(logs, u_max=u_max, u_min=u_min, method=method,
-                          input_sign=input_sign, name=name)
+                          input_sign=input_sign, actuator=actuator, delay=delay, name=name)
     if u_max is None or u_min is None:
         say(console, f"input limits not given: the logged extremes (u_max = "
                      f"{result.model.command_bounds[1]:.6g}, u_min = "
@@ -192,8 +194,9 @@ def vehicle_coefficient_cells(result: Any) -> list[list[str]]:
 
 
 def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, toml: Path,
-                     name: str, free: tuple[str, ...] | None = None, force: bool = False,
-                     figures: bool = True, progress: bool = True) -> Any:
+                     name: str, free: tuple[str, ...] | None = None, surge: str = "model",
+                     actuator: str = "auto", force: bool = False, figures: bool = True,
+                     progress: bool = True) -> Any:
     """Fit the coupled vehicle's ``free`` coefficients to ``logs`` with ``prior`` as the prior
     (:func:`tot_identify.fit_vehicle`), print the coefficients with their standard errors,
     write the fitted vehicle's TOML ``toml`` (a successful fit, or ``force``; it must read
@@ -213,10 +216,10 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
 
     from .plots import save_figure
 
-    free = tuple(free or LINEAR_COEFFICIENTS)
     with status_display(console, f"identify: fitting the coupled vehicle to {len(logs)} "
                                  "log(s)", progress):
-        result = fit_vehicle(logs, prior, free=free, name=name)
+        result = fit_vehicle(logs, prior, free=free, surge=surge, actuator=actuator,
+                             name=name)
     interrupt.checkpoint()  # Ipopt swallows Ctrl-C: never report that fit
     title = (f"{name}: coupled output-error fit of {len(logs)} log(s), prior "
              f"{prior.name or 'vehicle'}")
@@ -243,7 +246,7 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
         failures.append(f"the coupled fit is not a success: {result.message}")
     if result.success or force:
         text = result.model.to_toml([
-            "Fitted by tot-bench identify --coupled (tot_identify.fit_vehicle), "
+            "Fitted by tot-bench identify coupled (tot_identify.fit_vehicle), "
             "docs/identification.md section 13", f"success: {result.success}",
             *_wrap(result.message, 96)])
         interrupt.checkpoint()
@@ -483,8 +486,8 @@ def _study_figure(data: dict[str, Any]) -> Any:
                 label="coupled optimum ending with r = 0 only")
         ax.axhline(1.0, color="k", lw=0.8)
         ax.axhspan(0.92, 1.08, color="0.9", zorder=0, label="+-8 %")
-        ax.set_xlabel("held-out turn |psi3 - psi0| [deg]")
-        ax.set_ylabel("planned time / coupled optimum T* [-]")
+        ax.set_xlabel("held-out turn |psi3 - psi0| (deg)")
+        ax.set_ylabel("planned time / coupled optimum T* (-)")
         ax.set_title(vname)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
@@ -500,7 +503,7 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
 
     jsonl = start_jsonl(out / "identify_study.jsonl")
     total = study_steps(vehicles, turns_deg)
-    what = f"identify --study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
+    what = f"identify study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
     if not progress or not console.is_terminal:
         say(console, what + " ...")
     t0 = time.perf_counter()
@@ -627,7 +630,7 @@ def truths_study(names: tuple[str, ...], *, rate: float = 50.0, seed: int = 1,
 def truths_part(out: Path, console: Any, command: str, *, names: tuple[str, ...],
                 progress: bool = True) -> Any:
     """Run :func:`truths_study`, print a table per truth, write ``identify_truths.json``."""
-    with status_display(console, "identify --truths: the coupled fit on vehicles tot's model "
+    with status_display(console, "identify truths: the coupled fit on vehicles tot's model "
                                  "cannot represent", progress):
         data = truths_study(names, on_step=lambda m: None)
     data["command"] = command
@@ -662,10 +665,10 @@ def truths_part(out: Path, console: Any, command: str, *, names: tuple[str, ...]
 # ---------------------------------------------------------------------------------- speed
 def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[str, Any]]:
     """Fit time of 60 s logs at 20 Hz (1201 samples) on each yaw preset, zig-zag 20/20 at
-    full torque and a PRBS: median wall and CPU time over ``repeats`` fits."""
-    import statistics
-
+    full torque and a PRBS: median wall and CPU time over ``repeats`` fits
+    (:func:`tot_closedform.timing.time_call`)."""
     from tot_closedform import load_vehicle, vehicle_names
+    from tot_closedform.timing import time_call
     from tot_identify import PRBS, ZigZag, fit_logs, synthesize_log
 
     d = math.radians
@@ -676,15 +679,11 @@ def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[
                            ("PRBS 2 s", PRBS(m.u_max, 2.0, seed=seed))):
             log = synthesize_log(m, exc, 60.0, rate=20.0, noise_psi=d(noise_deg),
                                  noise_r=d(noise_deg) / 2.0, seed=seed)
-            walls, cpus = [], []
-            for _ in range(repeats):
-                w0, c0 = time.perf_counter(), time.process_time()
-                res = fit_logs([log], u_max=m.u_max, u_min=m.u_min)
-                walls.append(time.perf_counter() - w0)
-                cpus.append(time.process_time() - c0)
-                interrupt.checkpoint()
+            tm = time_call(lambda log=log, m=m: fit_logs([log], u_max=m.u_max, u_min=m.u_min),
+                           repeats=repeats, after=lambda _: interrupt.checkpoint(), keep=True)
+            res = tm.results[-1]
             rows.append({"vehicle": vname, "excitation": label, "samples": len(log),
-                         "wall_s": statistics.median(walls), "cpu_s": statistics.median(cpus),
+                         "wall_s": tm.wall_s, "cpu_s": tm.cpu_s,
                          "success": res.success, "iterations": res.iterations,
                          "substeps": res.substeps})
     return rows
@@ -699,7 +698,7 @@ def speed_part(out: Path, console: Any, command: str, *, noise_deg: float, seed:
                ) -> Any:
     """Run :func:`speed`, print its table, write ``identify_speed.csv``/``.json``."""
 
-    say(console, "identify --speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
+    say(console, "identify speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
     rows = speed(noise_deg=noise_deg, seed=seed)
     cells = [[r["vehicle"], r["excitation"], r["samples"], f"{r['wall_s']:.3f}",
               f"{r['cpu_s']:.3f}", r["iterations"], r["substeps"], r["success"]] for r in rows]

@@ -310,7 +310,83 @@ def test_bad_input(tmp_path):
         fit_vehicle(astern, REMUS)
 
 
-def test_a_discretisation_the_resimulation_does_not_confirm_is_not_a_success():
+# ------------------------------------------------------------------------- the command
+def test_cli_coupled_fit_writes_a_vehicle_that_reads_back(tmp_path, capsys):
+    import json
+
+    from benchmarks.cli import main
+
+    csvs = []
+    for lg, nm in ((synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 25.0, rate=10,
+                                   seed=1, name="zz", **NOISE), "zz.csv"),
+                   (synthesize_log(REMUS, Turn(D(90), REMUS.delta_max, direction=-1), 25.0,
+                                   rate=10, seed=2, name="turn", **NOISE), "turn.csv")):
+        csvs.append(str(write_log(lg, tmp_path / nm)))
+    prior = tmp_path / "prior.toml"
+    prior.write_text(prior_of(REMUS).to_toml())
+    toml = tmp_path / "fitted.toml"
+    rc = main(["identify", "coupled", *csvs, "--prior", str(prior), "--toml", str(toml),
+               "--no-progress", "--out", str(tmp_path / "out")])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    fitted = Vehicle.from_toml(toml)
+    d = tmp_path / "out" / "identify"
+    fit = json.loads((d / "identify_vehicle_fit.json").read_text())
+    assert fit["success"] is True
+    fitted_names = [n for n in fit["parameters"] if n in DEFAULT_COEFFICIENTS]
+    assert set(fitted_names) | set(fit["held"]) == set(DEFAULT_COEFFICIENTS)
+    for n in fitted_names:
+        assert getattr(fitted, n) == fit["coefficients"][n]
+        # within 3 standard errors of the truth (the prior's linear terms were 20-40 % off)
+        assert abs(fit["coefficients"][n] - getattr(REMUS, n)) < 3.0 * fit["stderr"][n]
+        assert n in text
+    for n in fit["held"]:
+        assert getattr(fitted, n) == getattr(prior_of(REMUS), n)
+    for n in ("m", "Iz", "Y_vdot", "N_rdot", "delta_max"):
+        assert getattr(fitted, n) == getattr(REMUS, n)
+    assert fitted.name == "fitted" and "success" in text
+    assert (d / "fitted_zz.png").stat().st_size > 10_000
+    assert "reads back with tot_vehicle.Vehicle.from_toml" in (d / "report.md").read_text()
+
+
+def test_cli_coupled_usage_errors(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    log = synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 5.0, rate=10)
+    good = str(write_log(log, tmp_path / "g.csv"))
+    nosway = str(write_log(Log(t=log.t, psi=log.psi, r=log.r, u=log.u, input_kind="rudder"),
+                           tmp_path / "nosway.csv"))
+
+    def usage(argv):
+        assert main(["identify", *argv, "--out", str(tmp_path)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("tot-bench identify"), err
+        assert ": error: " in err[0], err
+        return err[0]
+
+    prior = ["--prior", "remus100_prestero"]
+    assert "nosway.csv" in usage(["coupled", nosway, *prior])
+    assert "--prior" in usage(["coupled", good, "--prior", "no_such_vehicle"])
+    assert "--prior" in usage(["coupled", good])  # required
+    assert "--free" in usage(["coupled", good, *prior, "--free", "m,Y_uv"])
+    assert "unrecognized arguments: --free" in usage(["fit", good, "--free", "Y_uv"])
+    assert "unrecognized arguments: --u-max" in usage(["coupled", good, *prior, "--u-max",
+                                                       "0.2"])
+    assert "unrecognized arguments: --prior" in usage(["study", *prior])
+    # --toml is checked before the fit (coupled and yaw-model paths): a folder that does not
+    # exist is not created, and /proc takes no files although os.access says it does
+    missing = tmp_path / "no" / "such" / "x.toml"
+    for argv in (["coupled", good, *prior], ["fit", good]):
+        err = usage([*argv, "--toml", str(missing)])
+        assert "--toml" in err and "does not exist" in err
+        assert not (tmp_path / "no").exists()
+        err = usage([*argv, "--toml", "/proc/x.toml"])
+        assert "--toml" in err and "cannot write '/proc/x.toml'" in err
+
+
+def test_a_discretisation_cvodes_does_not_confirm_is_not_a_success():
+    """One RK4 step per 0.1 s sample on a noise-free log: the NLP's trajectory differs from
+    the CVODES re-simulation by more than its target, and the result says so."""
     v = REMUS
     logs = [exact_log(v, ZigZag(v.delta_max, D(20)), 15.0, 10, 4, "zigzag")]
     res = fit_vehicle(logs, prior_of(v), max_substeps=1, actuator="ideal", speed=v.U0)
@@ -319,20 +395,34 @@ def test_a_discretisation_the_resimulation_does_not_confirm_is_not_a_success():
     assert "differs from the re-simulation" in res.message
 
 
-def test_a_run_away_fit_is_an_honest_failure():
+def test_a_run_away_fit_is_an_honest_failure(tmp_path, capsys):
     """A rudder column of zeros but one 1e-3 rad pulse: the fit cannot determine anything;
     it ends as a failure with undetermined (nan) standard errors and says why, with the
-    unit warning."""
+    unit warning (through the command)."""
+    import json
+
+    from benchmarks.cli import main
+
     lg = synthesize_log(REMUS, ZigZag(REMUS.delta_max, D(20)), 25.0, rate=10, seed=0,
                         **NOISE)
     u = np.zeros(len(lg))
     u[3] = 1e-3
-    pulse = Log(t=lg.t, psi=lg.psi, r=lg.r, u=u, input_kind="rudder", v=lg.v,
-                surge=lg.surge, name="pulse")
-    res = fit_vehicle(pulse, REMUS, actuator="ideal", max_wall_time=30.0)
-    assert not res.success
-    assert "check the delta column's unit" in res.message
-    assert "np.float64" not in res.message
+    p = write_log(Log(t=lg.t, psi=lg.psi, r=lg.r, u=u, input_kind="rudder", v=lg.v,
+                      surge=lg.surge, name="pulse"), tmp_path / "pulse.csv")
+    rc = main(["identify", "coupled", str(p), "--prior", "remus100_prestero", "--no-progress",
+               "--no-figures", "--out", str(tmp_path / "out")])
+    cap = capsys.readouterr()
+    assert rc == 1, cap.err
+    assert "SVD" not in cap.out + cap.err and "usage" not in cap.err.lower()
+    fit = json.loads((tmp_path / "out" / "identify" / "identify_vehicle_fit.json").read_text())
+    assert fit["success"] is False
+    assert all(fit["stderr"][n] is None for n in LINEAR_COEFFICIENTS), fit["stderr"]
+    assert "not determined" in fit["message"] and "not determined" in cap.out
+    ratio = REMUS.delta_max / 1e-3
+    assert f"never exceeds {math.degrees(1e-3):.3g} deg, 1/{ratio:.3g} of delta_max" \
+        in fit["message"]
+    assert "np.float64" not in fit["message"]
+    assert not (tmp_path / "out" / "identify" / "vehicle.toml").exists()
 
 
 def test_covariance_of_a_non_finite_or_huge_jacobian():

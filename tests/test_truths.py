@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks.truths import ExternalVehicle, PRIORS, min_time_turn, truth
+from benchmarks.truths import PRIORS, ExternalVehicle, min_time_turn, truth
 from tot_identify import Turn, ZigZag, fit_vehicle, synthesize_log, turn_time_uncertainty
 from tot_numeric import solve_min_time_turn
 from tot_vehicle import Vehicle

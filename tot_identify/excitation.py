@@ -31,6 +31,7 @@ from tot_closedform.errors import (
     DivergenceError,
     InvalidParameterError,
     check_finite,
+    check_points,
     check_positive,
 )
 from tot_closedform.model import YawModel
@@ -333,6 +334,7 @@ def sample_times(t_end: float, rate: float, jitter: float = 0.0,
     jitter = check_finite("jitter", jitter)
     if not 0.0 <= jitter < 1.0:
         raise InvalidParameterError("jitter", jitter, "in [0, 1) sample periods")
+    check_points("t_end", t_end, t_end * rate, f"samples at rate = {rate:g} Hz")
     n = int(round(t_end * rate))
     if n < 1:
         raise InvalidParameterError("t_end", t_end, f">= one sample period (1/rate = "

@@ -336,7 +336,18 @@ class Vehicle:
         """A copy with some fields changed (validated again). ``X_prop`` is recomputed from the
         new ``U0``/``X_uu`` unless given. ``T_delta`` (s) and ``delta_rate_max`` (rad/s) are
         accepted as shorthands for the actuator's ``time_constant`` and ``rate_limit``
-        (``None``: none), the rest of the actuator kept."""
+        (``None``: none), the rest of the actuator kept. An unknown name is an
+        InvalidParameterError naming the closest field."""
+        import difflib
+
+        known = [f.name for f in fields(self) if f.init] + ["T_delta", "delta_rate_max"]
+        for k in changes:
+            if k not in known:
+                near = difflib.get_close_matches(k, known, n=1, cutoff=0.5)
+                raise InvalidParameterError(
+                    k, changes[k], "a field of Vehicle" + (f" (did you mean {near[0]!r}?)"
+                                                          if near else ""),
+                    "the fields: " + ", ".join(known))
         if "X_prop" not in changes and ({"U0", "X_uu"} & changes.keys()):
             changes["X_prop"] = None
         short = {k: changes.pop(k) for k in ("T_delta", "delta_rate_max") if k in changes}
