@@ -210,7 +210,7 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
     """
     import numpy as np
 
-    from tot_identify import LINEAR_COEFFICIENTS, fit_vehicle
+    from tot_identify import fit_vehicle
     from tot_identify.plots import vehicle_fit_figure
     from tot_vehicle import Vehicle
 

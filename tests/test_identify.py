@@ -68,6 +68,30 @@ def dop853_lagged(model: YawModel, T: float, sign: int, t: np.ndarray, c: np.nda
     return X[:, 0], X[:, 1]
 
 
+def dop853_delayed(model: YawModel, T: float, d: float, t: np.ndarray, c: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The yaw model behind a dead time ``d`` and a lag ``T`` (``T = 0``: none) from rest, the
+    command before the log 0: heading, rate and applied input at the samples, by DOP853 over
+    the union of the sample times and the delayed switch instants ``t_k + d``."""
+    a, b, alpha = model.a, model.b, model.alpha
+    grid = np.union1d(t, t[1:] + d)
+    grid = grid[grid <= t[-1] + 1e-12]
+    x = np.zeros(3)
+    out = {0.0: x}
+    for lo, hi in zip(grid[:-1], grid[1:], strict=True):
+        j = np.searchsorted(t + d, lo + 1e-12, side="right") - 1
+        q = c[j] if j >= 0 else 0.0
+
+        def f(_t, z, q=q):
+            y = z[2] if T > 0.0 else q
+            return [z[1], a * z[1] * abs(z[1]) + b * z[1] + y / alpha,
+                    (q - z[2]) / T if T > 0.0 else 0.0]
+        x = solve_ivp(f, (lo, hi), x, method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
+        out[hi] = x
+    X = np.array([out[min(out, key=lambda g: abs(g - tk))] for tk in t])
+    return X[:, 0], X[:, 1], X[:, 2]
+
+
 def coef(res) -> np.ndarray:
     return np.array([res.coefficients[k] for k in PARAMETERS])
 
@@ -251,6 +275,58 @@ def test_the_lag_of_a_noisy_log_is_within_its_standard_error_of_the_truth():
         z.append((res.coefficients["time_constant"] - 0.2) / res.stderr["time_constant"])
         assert (res.coefficients["time_constant"] == pytest.approx(0.2, rel=0.2))
     assert np.all(np.abs(z) < 3.0), z
+
+
+def _delayed_log(d: float, T: float, t_end: float = 20.0, h: float = 0.05):
+    m = PAPER
+    t = np.arange(0.0, t_end + 1e-9, h)
+    c = np.where((t // 2.5) % 2 == 0, 1.0, -1.0) * m.u_max
+    c[t < 1.0] = 0.0          # the log starts at rest
+    return m, t, c, dop853_delayed(m, T, d, t, c)
+
+
+@pytest.mark.parametrize("d, T", [(0.13, 0.0), (0.23, 0.1), (0.1, 0.1)])
+def test_noise_free_dead_time_is_recovered_on_request(d, T):
+    """A dead time of 2.6 and 4.6 samples (and of exactly 2: the kink between two windows)
+    with and without a lag, fitted with ``delay="fit"`` (DOP853 of the delayed equations)."""
+    m, t, c, (psi, r, _) = _delayed_log(d, T)
+    res = fit_yaw_model(t, psi, r, c, delay="fit", actuator="lag" if T else "ideal")
+    assert res.success, res.message
+    assert res.coefficients["delay"] == pytest.approx(d, rel=1e-5), res.message
+    assert res.model.actuator.delay == pytest.approx(d, rel=1e-5)
+    if T:
+        assert res.coefficients["time_constant"] == pytest.approx(T, rel=1e-4), res.message
+    assert np.all(rel_err(res, m) < 1e-4), res.message
+    if d == 0.1:
+        assert "whole number of samples" in res.message
+
+
+def test_a_known_dead_time_is_applied_and_none_is_the_answer_zero():
+    """``delay=0.13`` given: the coefficients exactly; a log without a dead time fitted with
+    ``delay="fit"``: "no dead time", a success; the delay ignored costs the fit its success
+    or its accuracy (the coefficients absorb it)."""
+    m, t, c, (psi, r, _) = _delayed_log(0.13, 0.0)
+    res = fit_yaw_model(t, psi, r, c, delay=0.13, actuator="ideal")
+    assert res.success and "delay" not in res.coefficients, res.message
+    assert res.model.actuator.delay == 0.13
+    assert np.all(rel_err(res, m) < 1e-6), res.message
+    ignored = fit_yaw_model(t, psi, r, c, actuator="ideal")
+    assert not ignored.success or np.max(rel_err(ignored, m)) > 1e-3
+    m, t, c, (psi, r, _) = _delayed_log(0.0, 0.0)
+    res = fit_yaw_model(t, psi, r, c, delay="fit", actuator="ideal")
+    assert res.success and res.coefficients["delay"] == 0.0, res.message
+    assert "no dead time" in res.message
+
+
+def test_the_dead_time_from_an_actual_rudder_column():
+    """With the applied angle logged (``delta_actual``), the dead time and the lag come from
+    the command and the angle."""
+    m, t, c, (psi, r, y) = _delayed_log(0.23, 0.1)
+    res = fit_yaw_model(t, psi, r, c, delta_actual=y, delay="fit")
+    act = res.model.actuator
+    assert res.success, res.message
+    assert act.delay == pytest.approx(0.23, rel=1e-5), res.message
+    assert act.time_constant == pytest.approx(0.1, rel=1e-4), res.message
 
 
 def test_the_actual_rudder_column_gives_the_rate_limit_and_the_lag():
@@ -461,6 +537,9 @@ def test_fitted_trajectory_interface_and_exactness():
     ({"u_max": 1.0, "u_min": -1.0, "input_sign": 0}, "input_sign"),
     ({"actuator": "slow"}, "actuator"),
     ({"speed": -1.0}, "speed"),
+    ({"delay": -0.1}, "delay"),
+    ({"delay": "guess"}, "delay"),
+    ({"delay": math.nan}, "delay"),
     ({"max_wall_time": 0.0}, "max_wall_time"),
 ])
 def test_bad_arguments(kwargs, name):

@@ -7,7 +7,8 @@ by output error on the engine of :mod:`tot_identify.engine`. The sign ``s`` is t
 least-squares gain from the command to the angle. Under a held command the angle's history is
 a closed form (a ramp at ``R`` while ``|s c - y| > T R``, then the lag), so the step is exact;
 the rate limit is fitted as its inverse ``rho = 1/R >= 0`` (``rho = 0``: no rate limit, the
-answer when the logged angle never slews at a limit).
+answer when the logged angle never slews at a limit). A dead time (on request) splits each
+interval where the delayed command changes (:mod:`tot_identify.delay`).
 """
 
 from __future__ import annotations
@@ -20,10 +21,15 @@ import casadi as ca
 import numpy as np
 
 from . import engine
+from .delay import delayed_grid, delayed_rows, split_step, window_of, window_search
 from .engine import LogData, OutputErrorModel, Parameter
 from .result import IdentificationResult, frozen_mapping
 
 __all__ = ["fit_actuator"]
+
+_F_CRITICAL = 10.83
+"""The F statistic (one added parameter, many samples: chi-square with one degree of freedom at
+0.1 %) above which the rate limit's residual reduction is taken as real."""
 
 
 def _closed_form(y0: Any, q: Any, h: Any, T: Any, rho: Any, fmax: Any, fmin: Any, exp: Any,
@@ -52,34 +58,62 @@ class _Actuator(OutputErrorModel):
     output_names = ("delta",)
     output_states = (0,)
 
-    def __init__(self, parameters: tuple[Parameter, ...], sign: float, scale: float) -> None:
+    def __init__(self, parameters: tuple[Parameter, ...], sign: float, scale: float,
+                 delay: float | None = 0.0, window: int = 0) -> None:
         self.parameters = parameters
+        #: whether ``rho = 1/R`` is a parameter (else no rate limit: ``rho = 0``)
+        self.rate = any(q.name == "rho" for q in parameters)
         self.sign = sign
         self._scale = scale
+        self.delay = delay                  # known (s), or None: the parameter ``delay``
+        self.delayed = delay is None or delay > 0.0
+        self.window = window
+
+    def data(self, log: LogData) -> LogData:
+        if not self.delayed:
+            return log
+        c = log.u[0]
+        return LogData(name=log.name, t=log.t, y=log.y,
+                       u=np.vstack([delayed_rows(log.t, c, self.window), c]), t0=log.t0)
 
     def step(self, nsub: int) -> ca.Function:
         x = ca.SX.sym("x", 1)
-        u = ca.SX.sym("u", 1)
+        u = ca.SX.sym("u", 4 if self.delayed else 1)
         h = ca.SX.sym("h")
-        th = ca.SX.sym("theta", 2)
-        y = _closed_form(x[0], self.sign * u[0], h, th[0], th[1], ca.fmax, ca.fmin, ca.exp,
-                         ca.if_else, ca.fabs, ca.sign)
+        th = ca.SX.sym("theta", len(self.parameters))
+
+        rho = th[1] if self.rate else 0.0
+
+        def base(y0: Any, c: Any, tau: Any) -> Any:
+            return _closed_form(y0, self.sign * c, tau, th[0], rho, ca.fmax, ca.fmin,
+                                ca.exp, ca.if_else, ca.fabs, ca.sign)
+
+        if self.delayed:
+            y = split_step(base, x[0], u, h, th[-1] if self.delay is None else self.delay)
+        else:
+            y = base(x[0], u[0], h)
         return ca.Function("actuator_step", [x, u, h, th], [y])
 
     def simulate(self, theta: np.ndarray, log: LogData, x0: np.ndarray) -> np.ndarray:
-        """The closed form in floating point (exact: no discretisation), sample by sample."""
-        y = np.empty(log.t.size)
+        """The closed form in floating point (exact: no discretisation), on the sample grid
+        refined by the delayed command's switch instants."""
+        t, c, idx = log.t, log.u[0], None
+        rho = float(theta[1]) if self.rate else 0.0
+        if self.delayed:
+            d = float(theta[-1]) if self.delay is None else float(self.delay)
+            t, c, idx = delayed_grid(log.t, log.u[-1], d)
+        y = np.empty(t.size)
         y[0] = x0[0]
-        q = self.sign * log.u[0]
-        h = log.h
+        q = self.sign * c
+        h = np.diff(t)
         for k in range(h.size):
             y[k + 1] = float(_numeric(np.array(y[k]), np.array(q[k]), np.array(h[k]),
-                                      float(theta[0]), float(theta[1])))
+                                      float(theta[0]), rho))
         if not np.all(np.isfinite(y)):
             from tot_closedform.errors import DivergenceError
 
             raise DivergenceError("the actuator's re-simulation is not finite")
-        return y[None, :]
+        return (y if idx is None else y[idx])[None, :]
 
     def state_scales(self, logs: Sequence[LogData]) -> np.ndarray:
         return np.array([self._scale])
@@ -88,11 +122,33 @@ class _Actuator(OutputErrorModel):
         return log.y.copy()
 
 
+def _first_delay(logs: Sequence[LogData], sign: float, h: float) -> float:
+    """The whole-sample shift of the command that best explains the angle by a first-order
+    recursion ``y[k+1] = p y[k] + q c[k-j]`` (least squares), up to 2 s."""
+    nmin = min(lg.t.size for lg in logs)
+    J = int(max(min(nmin // 4, math.ceil(2.0 / h)), 1))
+    best, best_j = math.inf, 0
+    for j in range(J + 1):
+        A, b = [], []
+        for lg in logs:
+            c = np.concatenate([np.full(j, lg.u[0, 0]), lg.u[0]])[: lg.t.size]
+            A.append(np.column_stack([lg.y[0, :-1], sign * c[:-1]]))
+            b.append(lg.y[0, 1:])
+        A, bb = np.vstack(A), np.concatenate(b)
+        sol, *_ = np.linalg.lstsq(A, bb, rcond=None)
+        res = float(np.sum((bb - A @ sol) ** 2))
+        if res < best:
+            best, best_j = res, j
+    return best_j * h
+
+
 def fit_actuator(data: Sequence[LogData], actuals: Sequence[np.ndarray], *, accuracy: float,
-                 max_rse: float, budget: float, ipopt: dict[str, Any]) -> IdentificationResult:
-    """Fit the lag and the rate limit from each log's command (``data[i].u[0]``) and actual
-    angle (``actuals[i]``). ``coefficients``: ``sign`` (+1/-1), ``time_constant`` (s) and
-    ``rate_limit`` (the command's units per s; absent when the logs show none)."""
+                 max_rse: float, budget: float, ipopt: dict[str, Any],
+                 delay: float | str = 0.0) -> IdentificationResult:
+    """Fit the lag and the rate limit (and the dead time, ``delay="fit"``; a number is a known
+    one) from each log's command (``data[i].u[0]``) and actual angle (``actuals[i]``).
+    ``coefficients``: ``sign`` (+1/-1), ``time_constant`` (s), ``rate_limit`` (the command's
+    units per s; absent when the logs show none) and ``delay`` (s, when fitted or given)."""
     import time
 
     logs = [LogData(name=d.name, t=d.t, y=np.asarray(a, dtype=float)[None, :], u=d.u[:1],
@@ -105,33 +161,95 @@ def fit_actuator(data: Sequence[LogData], actuals: Sequence[np.ndarray], *, accu
     slew = np.abs(np.concatenate([np.diff(lg.y[0]) for lg in logs])) / h
     fastest = float(np.max(slew)) if slew.size else 1.0
     hmin = float(np.min(h))
-    pars = (Parameter("time_constant", 2.0 * hmin, max(hmin, 1e-3), lower=0.0,
-                      label="time_constant >= 0"),
-            Parameter("rho", 0.5 / max(fastest, 1e-12), 1.0 / max(fastest, 1e-12), lower=0.0,
-                      label="1/rate_limit >= 0"))
-    model = _Actuator(pars, sign, max(span, 1e-9))
-    left = budget - time.perf_counter()
-    est = engine.fit(model, logs, accuracy=accuracy, max_substeps=1,
-                     max_wall_time=max(left, 1e-3), ipopt=ipopt)
-    T, rho = (float(v) for v in est.theta)
-    sT, srho = (float(v) for v in est.stderr)
+    hmed = float(np.median(h))
+    fit_delay = delay == "fit"
+    known = None if fit_delay else float(delay)
+    lag = Parameter("time_constant", 2.0 * hmin, max(hmin, 1e-3), lower=0.0,
+                    label="time_constant >= 0")
+    rho0 = Parameter("rho", 0.5 / max(fastest, 1e-12), 1.0 / max(fastest, 1e-12), lower=0.0,
+                     label="1/rate_limit >= 0")
+
+    def run(mdl: _Actuator, **kw: Any) -> engine.Estimate:
+        left = budget - time.perf_counter()
+        return engine.fit(mdl, [mdl.data(lg) for lg in logs], accuracy=accuracy,
+                          max_substeps=1, max_wall_time=max(left, 1e-3), ipopt=ipopt, **kw)
+
+    def fit_with(first: tuple[Parameter, ...], d_start: float | None = None
+                 ) -> tuple[_Actuator, engine.Estimate, bool]:
+        def in_window(m: int, lo: float, hi: float, start: float, prev: Any
+                      ) -> tuple[_Actuator, engine.Estimate]:
+            base = first if prev is None else tuple(
+                Parameter(q.name, float(v), q.scale, q.lower, q.upper, q.label)
+                for q, v in zip(first, prev[1].theta, strict=False))
+            mdl = _Actuator((*base, Parameter("delay", start, hmed, lower=lo, upper=hi,
+                                              label=f"{lo:.4g} <= delay <= {hi:.4g}")),
+                            sign, max(span, 1e-9), delay=None, window=m)
+            return mdl, run(mdl, **({} if prev is None else {"nodes": prev[1].trajectories}))
+
+        if fit_delay:
+            d0 = _first_delay(logs, sign, hmed) if d_start is None else d_start
+            mdl, est, kink, _ = window_search(in_window, d0, hmed, len(first))
+            return mdl, est, kink
+        mdl = _Actuator(first, sign, max(span, 1e-9), delay=known,
+                        window=window_of(known, hmed)[0] if known else 0)
+        return mdl, run(mdl), False
+
+    # the lag alone, then with a rate limit: the rate limit only where the logs show it (its
+    # 1/R has no effect at all below T / max|s c - y|, so "no rate limit" is a model choice,
+    # an F test on the residuals, not a bound)
+    model, est, kink = fit_with((lag,))
+    ssr0 = sum(float(np.sum(r**2)) for r in est.residuals)
+    n = sum(lg.t.size for lg in logs)
+    rate_est = None
+    if est.converged:
+        start = Parameter(lag.name, float(est.theta[0]), lag.scale, lag.lower, lag.upper,
+                          lag.label)
+        m1, e1, k1 = fit_with((start, rho0), float(est.theta[-1]) if fit_delay else None)
+        if e1.converged:
+            ssr1 = sum(float(np.sum(r**2)) for r in e1.residuals)
+            dof = max(n - len(m1.parameters), 1)
+            F = (ssr0 - ssr1) / max(ssr1 / dof, 1e-300)
+            if F > _F_CRITICAL and float(e1.theta[1]) > 0.0:
+                rate_est = (m1, e1, k1, F)
+    if rate_est is not None:
+        model, est, kink, F = rate_est
+    T = float(est.theta[0])
+    sT = float(est.stderr[0])
     reasons = list(est.reasons)
     notes = list(est.notes)
-    no_rate = rho <= max(2.0 * srho, 1e-12 / max(fastest, 1e-12)) if math.isfinite(srho) \
-        else any(i == 1 for i, _ in est.active)
-    rate = None if no_rate else 1.0 / rho
-    if no_rate:
-        notes.append("no rate limit shows in the logs (1/rate_limit consistent with 0)")
-    elif est.determined and not srho <= max_rse * rho:
-        reasons.append(f"the rate limit is poorly determined (1/R = {rho:.4g} +- {srho:.2g})")
+    rate = None
+    if rate_est is None:
+        notes.append("no rate limit shows in the logs (a rate limit does not lower the "
+                     "residuals significantly)")
+    else:
+        rho, srho = float(est.theta[1]), float(est.stderr[1])
+        rate = 1.0 / rho
+        if est.determined and not srho <= max_rse * rho:
+            reasons.append(f"the rate limit is poorly determined (1/R = {rho:.4g} +- "
+                           f"{srho:.2g})")
     if est.determined and not sT <= max_rse * max(T, hmin):
         reasons.append(f"the lag is poorly determined (T = {T:.4g} +- {sT:.2g} s)")
     keys = ["sign", "time_constant"] + ([] if rate is None else ["rate_limit"])
     vals = [sign, T] + ([] if rate is None else [rate])
-    errs = [0.0, sT] + ([] if rate is None else [srho / rho**2])
+    errs = [0.0, sT] + ([] if rate is None else [float(est.stderr[1]) * rate**2])
+    iD = len(model.parameters) - 1
+    D, sD = (float(est.theta[iD]), float(est.stderr[iD])) if fit_delay else (known, 0.0)
+    if fit_delay:
+        edge = [] if kink else [side for i, side in est.active if i == iD]
+        if kink:
+            notes.append(f"the dead time is a whole number of samples ({D:.4g} s)")
+        if edge and not (edge == ["lower"] and model.window == 0):
+            reasons.append(f"the dead time stays on the edge of its search window ({D:.4g} s)")
+        elif edge or D <= 2.0 * sD:
+            notes.append(f"no dead time (delay {D:.3g} +- {sD:.2g} s, consistent with 0)")
+            D = 0.0
+        elif est.determined and not sD <= max_rse * max(D, hmin):
+            reasons.append(f"the dead time is poorly determined (delay = {D:.4g} +- {sD:.2g} s)")
+    if fit_delay or known:
+        keys, vals, errs = keys + ["delay"], vals + [D], errs + [sD]
     text = (f"sign {int(sign):+d}, lag {T:.4g} +- {sT:.2g} s, "
-            + ("no rate limit" if rate is None else
-               f"rate limit {rate:.4g} +- {srho / rho**2:.2g} /s")
+            + ("no rate limit" if rate is None else f"rate limit {rate:.4g} +- {errs[2]:.2g} /s")
+            + (f", dead time {D:.4g} +- {sD:.2g} s" if fit_delay or known else "")
             + f" (rms {est.rms.get('delta', math.nan):.3g})")
     return IdentificationResult(
         model=None, success=not reasons, status=est.status,

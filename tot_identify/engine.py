@@ -57,6 +57,7 @@ changing sign): RK4 loses its order there."""
 
 _MAX_ROUNDS = 6        # NLP solves (re-weighting, kink and sub-step refinements)
 _AT_BOUND = 1e-7       # a scaled parameter this close to its bound is on it
+_STEP_FLOOR = 1e-8
 _GN_STEP = 0.05        # a stalled solve is accepted when its Gauss-Newton step is below this
                        # fraction of every standard error
 _STALLED = ("Search_Direction_Becomes_Too_Small", "Restoration_Failed")
@@ -1186,6 +1187,9 @@ def _estimate(model: OutputErrorModel, logs: Sequence[LogData], steps: Steps, nl
     else:
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = np.abs(step) / np.maximum(se, 1e-300)
+        # a step below the parameters' rounding floor (1e-8 of their scale) is stationary
+        # whatever the standard errors: a noise-free log has standard errors near 1e-16
+        ratio[np.abs(step) <= _STEP_FLOOR * np.maximum(np.abs(theta), S)] = 0.0
         gn = float(np.max(ratio[free])) if np.any(free) else 0.0
         info["gauss_newton_step_over_stderr"] = gn
         if not math.isfinite(gn):

@@ -30,6 +30,7 @@ from tot_closedform.errors import (
 from tot_closedform.model import YawModel
 
 from . import engine
+from .delay import delayed_grid, delayed_rows, initial_shift, split_step, window_of, window_search
 from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, rk4t
 from .log import Log, validate_arrays
 from .result import IdentificationResult, LogResiduals, frozen_mapping
@@ -54,11 +55,16 @@ class _YawModel(OutputErrorModel):
     or linear between the samples (FOH, a logged actual angle)."""
 
     def __init__(self, parameters: tuple[Parameter, ...], sign: float, lag: bool, foh: bool,
-                 scales: np.ndarray, tau0: float, hmax: float) -> None:
+                 scales: np.ndarray, tau0: float, hmax: float, delay: float | None = 0.0,
+                 window: int = 0) -> None:
         self.parameters = parameters
         self.sign = sign
         self.lag = lag
         self.foh = foh
+        #: a known dead time (s), or None when it is the parameter ``delay``
+        self.delay = delay
+        self.delayed = delay is None or delay > 0.0
+        self.window = window
         self.state_names = ("psi", "r", "y") if lag else ("psi", "r")
         self.dependent_initial = (2,) if lag else ()
         self.output_names = ("psi", "r")
@@ -66,43 +72,64 @@ class _YawModel(OutputErrorModel):
         self._scales = scales
         self._tau0, self._hmax = tau0, hmax
         self._chains: dict[bool, CvodesChain] = {}
+        names = [q.name for q in parameters]
+        self._iT = names.index("time_constant") if "time_constant" in names else None
+        self._id = names.index("delay") if "delay" in names else None
+        self.kink = False       # the dead time settled between two windows (fit_yaw_model)
+
+    def data(self, log: LogData) -> LogData:
+        """The engine's log: with a dead time the rows of
+        :func:`tot_identify.delay.delayed_rows` and the command itself (the last row)."""
+        if not self.delayed:
+            return log
+        c = log.u[0]
+        return LogData(name=log.name, t=log.t, y=log.y,
+                       u=np.vstack([delayed_rows(log.t, c, self.window), c]), t0=log.t0)
 
     # the step --------------------------------------------------------------------------
     def step(self, nsub: int) -> ca.Function:
         nx = 3 if self.lag else 2
         x = ca.SX.sym("x", nx)
-        u = ca.SX.sym("u", 2)
+        u = ca.SX.sym("u", 4 if self.delayed else 2)
         h = ca.SX.sym("h")
         th = ca.SX.sym("theta", len(self.parameters))
         a, b, k = th[0], th[1], th[2]
         s = self.sign
-        if not self.lag:
+        if self.foh:
             def f(tau: Any, z: Any) -> Any:
-                c = u[0] + (u[1] - u[0]) * tau / h if self.foh else u[0]
+                c = u[0] + (u[1] - u[0]) * tau / h
                 return ca.vertcat(z[1], yaw_acceleration(z[1], k * s * c, a, b, 1.0))
 
-            xn = rk4t(f, x, h, nsub)
-            return ca.Function("yaw_step", [x, u, h, th], [xn])
-        # the lag: y(tau) = q + (y0 - q) E(tau), E = exp(-tau/T), exactly; the rate is carried
-        # as w = r + k T (y - q), whose derivative f(r) + k q is smooth as T -> 0
-        # (docs/identification.md, "The actuator's lag")
-        T = th[3]
-        Tg = ca.fmax(T, 1e-12)
-        q = s * u[0]
-        d0 = x[2] - q
-        kTd = k * T * d0
+            return ca.Function("yaw_step", [x, u, h, th], [rk4t(f, x, h, nsub)])
+        if not self.lag:
+            def base(z0: Any, c: Any, tau: Any) -> Any:
+                return rk4t(lambda _t, z: ca.vertcat(
+                    z[1], yaw_acceleration(z[1], k * s * c, a, b, 1.0)), z0, tau, nsub)
+        else:
+            # the lag: y(tau) = q + (y0 - q) E(tau), E = exp(-tau/T), exactly; the rate is
+            # carried as w = r + k T (y - q), whose derivative f(r) + k q is smooth as T -> 0
+            # (docs/identification.md, "The actuator's lag")
+            T = th[self._iT]
+            Tg = ca.fmax(T, 1e-12)
 
-        def fw(tau: Any, z: Any) -> Any:
-            r = z[1] - kTd * ca.exp(-tau / Tg)
-            return ca.vertcat(z[1], yaw_acceleration(r, k * q, a, b, 1.0))
+            def base(z0: Any, c: Any, tau: Any) -> Any:
+                q = s * c
+                d0 = z0[2] - q
+                kTd = k * T * d0
 
-        z0 = ca.vertcat(x[0], x[1] + kTd)
-        zh = rk4t(fw, z0, h, nsub)
-        Eh = ca.exp(-h / Tg)
-        psi_h = zh[0] - kTd * T * (1.0 - Eh)
-        r_h = zh[1] - kTd * Eh
-        y_h = q + d0 * Eh
-        return ca.Function("yaw_lag_step", [x, u, h, th], [ca.vertcat(psi_h, r_h, y_h)])
+                def fw(t: Any, z: Any) -> Any:
+                    r = z[1] - kTd * ca.exp(-t / Tg)
+                    return ca.vertcat(z[1], yaw_acceleration(r, k * q, a, b, 1.0))
+
+                zh = rk4t(fw, ca.vertcat(z0[0], z0[1] + kTd), tau, nsub)
+                E = ca.exp(-tau / Tg)
+                return ca.vertcat(zh[0] - kTd * T * (1.0 - E), zh[1] - kTd * E, q + d0 * E)
+        if self.delayed:
+            d = th[self._id] if self.delay is None else self.delay
+            xn = split_step(base, x, u, h, d)
+        else:
+            xn = base(x, u[0], h)
+        return ca.Function("yaw_step", [x, u, h, th], [xn])
 
     # the independent re-simulation --------------------------------------------------------
     def _rhs(self, lag: bool) -> ca.Function:
@@ -123,18 +150,27 @@ class _YawModel(OutputErrorModel):
     def simulate(self, theta: np.ndarray, log: LogData, x0: np.ndarray) -> np.ndarray:
         """CVODES of the exact equations: with a lag the applied input is a state
         (``y' = (sign c - y)/T``), a lag below 1e-9 s is none (``y = sign c``); a logged
-        actual angle is applied as the line between its samples."""
+        actual angle is applied as the line between its samples; a dead time adds each
+        command's delayed switch instant to the grid (:func:`tot_identify.delay.delayed_grid`).
+        """
         th = np.asarray(theta, dtype=float)
-        T = float(th[3]) if self.lag else 0.0
+        T = float(th[self._iT]) if self.lag else 0.0
         lag = T >= 1e-9
         if lag not in self._chains:
             self._chains[lag] = CvodesChain(self._rhs(lag))
         p = np.array([th[0], th[1], th[2], 1.0 / T if lag else 0.0])
+        t, U, idx = log.t, log.u, None
+        if self.delayed:
+            d = float(th[self._id]) if self.delay is None else float(self.delay)
+            t, cf, idx = delayed_grid(log.t, log.u[-1], d)
+            U = np.vstack([cf, cf])
         if not self.lag or lag:
-            return self._chains[lag](log.t, log.u, p, x0)
-        X = self._chains[False](log.t, log.u, p, x0[:2])
-        y = self.sign * log.u[0]
-        return np.vstack([X, np.concatenate([[x0[2]], y[:-1]])])
+            X = self._chains[lag](t, U, p, x0)
+        else:
+            X = self._chains[False](t, U, p, x0[:2])
+            y = self.sign * U[0]
+            X = np.vstack([X, np.concatenate([[x0[2]], y[:-1]])])
+        return X if idx is None else X[:, idx]
 
     # the rest ---------------------------------------------------------------------------
     def state_scales(self, logs: Sequence[LogData]) -> np.ndarray:
@@ -142,8 +178,8 @@ class _YawModel(OutputErrorModel):
 
     def initial_nodes(self, log: LogData, theta: np.ndarray) -> np.ndarray:
         X = log.y.copy()
-        if self.lag:   # the applied input: the command held one sample
-            y = self.sign * log.u[0]
+        if self.lag:   # the applied input: the command held one sample (and the dead time)
+            y = self.sign * log.u[1 if self.delayed else 0]
             X = np.vstack([X, np.concatenate([[y[0]], y[:-1]])])
         return X
 
@@ -154,7 +190,7 @@ class _YawModel(OutputErrorModel):
         if not self.lag:
             return None
         x = ca.SX.sym("x0", 3)
-        u = ca.SX.sym("u0", 2)
+        u = ca.SX.sym("u0", 4 if self.delayed else 2)
         th = ca.SX.sym("theta", len(self.parameters))
         r = x[1]
         return ca.Function("at_rest", [x, u, th],
@@ -307,7 +343,7 @@ def fit_logs(logs: Sequence[Log], **options: Any) -> IdentificationResult:
 
 def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = None,
                   u_min: float | None = None, actuator: str = "auto",
-                  delta_actual: Any = None, method: str = "output-error",
+                  delay: float | str = 0.0, delta_actual: Any = None, method: str = "output-error",
                   input_sign: int | str = "auto", name: str = "identified",
                   names: Sequence[str] = (), input_kind: str = "",
                   speed: float | None = None, accuracy: float = 1e-9,
@@ -332,6 +368,13 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
         takes the command as the input; ``"auto"`` (default) is ``"lag"``. With
         ``delta_actual`` the actuator is fitted from the command and the actual angle
         (lag and rate limit) and the yaw model from the actual angle.
+    delay : float or "fit"
+        The dead time between the command and the actuator (s, ``>= 0``; default 0): a known
+        value is applied exactly, ``"fit"`` estimates it with the rest (``0`` is the answer
+        "no dead time"; docs/identification.md, "The dead time"). Needs near-uniform
+        sampling (the fit's switch instants assume the median interval; the CVODES
+        re-simulation is exact and says when they do not hold). With ``delta_actual`` the
+        actual angle carries the dead time and it is fitted with the actuator.
     delta_actual : array_like, or a sequence of them, optional
         The logged actual rudder angle (rad, same sign convention as the command).
     method : {"output-error", "equation-error"}
@@ -383,6 +426,13 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
         raise InvalidParameterError("input_sign", input_sign, "'auto', 1 or -1")
     if input_kind not in ("", "torque", "rudder"):
         raise InvalidParameterError("input_kind", input_kind, "'', 'torque' or 'rudder'")
+    fit_delay = isinstance(delay, str)
+    if fit_delay and delay != "fit":
+        raise InvalidParameterError("delay", delay, "a dead time >= 0 s or 'fit'")
+    if not fit_delay:
+        delay = check_finite("delay", delay)
+        if not delay >= 0.0:
+            raise InvalidParameterError("delay", delay, ">= 0 s, or 'fit'")
     if speed is not None:
         speed = check_finite("speed", speed)
         if not speed > 0.0:
@@ -404,13 +454,29 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
         from .actuator_fit import fit_actuator
 
         actuator_result = fit_actuator(data, actuals, accuracy=accuracy, max_rse=max_rse,
-                                       budget=t_begin + max_wall_time, ipopt=ipopt)
+                                       budget=t_begin + max_wall_time, ipopt=ipopt,
+                                       delay=delay)
         fitted_actuator = dict(actuator_result.coefficients)
         data = [LogData(name=d.name, t=d.t, y=d.y,
                         u=np.vstack([a, np.append(a[1:], a[-1])]), t0=d.t0)
                 for d, a in zip(data, actuals, strict=True)]
     theta_ee, cov_ee = _equation_error(data)
     sign = (1.0 if theta_ee[2] >= 0.0 else -1.0) if input_sign == "auto" else float(input_sign)
+    hmed = float(np.median(np.concatenate([d.h for d in data])))
+    d0 = 0.0
+    if actuals[0] is None and (fit_delay or delay > 0.0):
+        # the start for a dead time: the equation error of the command shifted by whole samples
+        d0 = initial_shift([d.t for d in data], [d.y[1] for d in data],
+                           [d.u[0] for d in data], sign,
+                           max(float(d.t[-1]) for d in data)) if fit_delay else delay
+        j = int(round(d0 / hmed))
+        if j > 0:
+            shifted = [LogData(name=d.name, t=d.t, y=d.y, u=np.vstack(
+                [np.concatenate([np.full(j, d.u[0, 0]), d.u[0]])[: d.t.size]] * 2), t0=d.t0)
+                for d in data]
+            theta_ee, cov_ee = _equation_error(shifted)
+            sign = ((1.0 if theta_ee[2] >= 0.0 else -1.0) if input_sign == "auto"
+                    else float(input_sign))
     theta_ee = theta_ee * np.array([1.0, 1.0, sign])
     # the command's sign to the model's input: the fitted one, times the actuator's own
     # (command to actual angle) when the actual angle was logged
@@ -428,7 +494,8 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
     ctx = _Context(data=data, sign=total, input_sign=sign, bm=bm, limits=(u_min, u_max), name=name,
                    speed=speed, input_kind=input_kind, R=R, Ps=Ps, max_rse=max_rse,
                    t_begin=t_begin, notes=notes, info=info, actuator_fit=actuator_result,
-                   fitted_actuator=fitted_actuator)
+                   fitted_actuator=fitted_actuator,
+                   delay=0.0 if fit_delay or actuals[0] is not None else delay)
     if method == "equation-error":
         return _equation_error_result(ctx, theta_ee, cov_ee)
     lag = actuals[0] is None and actuator in ("auto", "lag")
@@ -444,22 +511,45 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
                               lower=0.0, label="time_constant >= 0"))
         scales = np.append(scales, Umax)
     info["scales"] = {"a": float(S[0]), "b": float(S[1]), "k": float(S[2]), "psi": Ps, "r": R}
-    model = _YawModel(tuple(pars), sign, lag, actuals[0] is not None, scales, tau0, hmax)
-    est = engine.fit(model, data, accuracy=accuracy, max_substeps=max_substeps,
-                     max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin)
+    # a dead time of the yaw model: none behind a logged actual angle (it carries it)
+    known = 0.0 if actuals[0] is not None else (None if fit_delay else delay)
+
+    def build(ps: list[Parameter], m: int) -> _YawModel:
+        return _YawModel(tuple(ps), sign, lag, actuals[0] is not None, scales, tau0, hmax,
+                         delay=known, window=m)
+
+    def run(oe: _YawModel, **kw: Any) -> engine.Estimate:
+        return engine.fit(oe, [oe.data(d) for d in data], accuracy=accuracy,
+                          max_substeps=max_substeps, max_wall_time=max_wall_time, ipopt=ipopt,
+                          started=t_begin, **kw)
+
+    def in_window(m: int, lo: float, hi: float, start: float, prev: Any
+                  ) -> tuple[_YawModel, engine.Estimate]:
+        base = pars if prev is None else [
+            Parameter(q.name, float(v), q.scale, q.lower, q.upper, q.label)
+            for q, v in zip(prev[0].parameters, prev[1].theta, strict=True)][:-1]
+        oe = build([*base, Parameter("delay", start, hmed, lower=lo, upper=hi,
+                                     label=f"{lo:.4g} <= delay <= {hi:.4g}")], m)
+        return oe, run(oe, **({} if prev is None else {"nodes": prev[1].trajectories}))
+
+    moves, kink = 0, False
+    if fit_delay and actuals[0] is None:
+        model, est, kink, moves = window_search(in_window, d0, hmed, len(pars))
+    else:
+        model = build(pars, window_of(known, hmed)[0] if known else 0)
+        est = run(model)
+    model.kink = kink
+    info["delay_windows_moved"] = moves
     unconstrained = None
     if any(model.parameters[i].name == "a" for i, _ in est.active) and est.converged \
             and est.determined:
-        released = _YawModel(tuple(Parameter(q.name, float(v), q.scale,
-                                             q.lower, math.inf if q.name == "a" else q.upper,
-                                             q.label)
-                                   for q, v in zip(pars, est.theta, strict=True)),
-                             sign, lag, model.foh, scales, tau0, hmax)
-        unconstrained = engine.fit(released, data, accuracy=accuracy,
-                                   max_substeps=max_substeps, max_wall_time=max_wall_time,
-                                   ipopt=ipopt, started=t_begin,
-                                   weights=np.array([est.weights[o] for o in ("psi", "r")]),
-                                   nodes=est.trajectories)
+        released = build([Parameter(q.name, float(v), q.scale, q.lower,
+                                    math.inf if q.name == "a" else q.upper, q.label)
+                          for q, v in zip(model.parameters, est.theta, strict=True)],
+                         model.window)
+        unconstrained = run(released,
+                            weights=np.array([est.weights[o] for o in ("psi", "r")]),
+                            nodes=est.trajectories)
     return _assemble(ctx, model, est, unconstrained)
 
 
@@ -470,13 +560,15 @@ class _Context:
         self.__dict__.update(kw)
 
 
-def _model_of(ctx: _Context, a: float, b: float, k: float, T: float) -> YawModel:
-    """The fitted :class:`YawModel` (its actuator: the sign, the command limits, the lag and a
-    fitted rate limit)."""
+def _model_of(ctx: _Context, a: float, b: float, k: float, T: float,
+              D: float = 0.0) -> YawModel:
+    """The fitted :class:`YawModel` (its actuator: the sign, the command limits, the lag, the
+    dead time and a fitted rate limit)."""
     rate = ctx.fitted_actuator.get("rate_limit")
     T = ctx.fitted_actuator.get("time_constant", T)
+    D = ctx.fitted_actuator.get("delay", D)
     act = Actuator(sign=int(ctx.sign), command_min=ctx.limits[0], command_max=ctx.limits[1],
-                   time_constant=max(T, 0.0), rate_limit=rate)
+                   time_constant=max(T, 0.0), rate_limit=rate, delay=max(D, 0.0))
     return YawModel.from_coefficients(a, b, 1.0 / k, ctx.bm[0], ctx.bm[1], name=ctx.name,
                                       actuator=act, speed=ctx.speed)
 
@@ -502,12 +594,27 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
     if any(i == 0 for i, _ in est.active):
         a = 0.0
     hmin = min(float(np.min(d.h)) for d in ctx.data)
-    if oe.lag and (any(i == 3 for i, _ in est.active) or T < 1e-3 * hmin
-                   or (est.determined and T <= 2.0 * float(est.stderr[3]))):
+    iT, iD = oe._iT, oe._id
+    if iT is not None and (any(i == iT for i, _ in est.active) or T < 1e-3 * hmin
+                           or (est.determined and T <= 2.0 * float(est.stderr[iT]))):
         # at its bound, far below the sample interval, or within 2 standard errors of 0
         notes.append(f"no lag: the time constant {T:.3g} s is consistent with 0 (+- "
-                     f"{float(est.stderr[3]):.2g} s; the answer, not a binding bound)")
+                     f"{float(est.stderr[iT]):.2g} s; the answer, not a binding bound)")
         T = 0.0
+    D = th.get("delay", ctx.delay)
+    if iD is not None:
+        edge = [side for i, side in est.active if i == iD]
+        if oe.kink:
+            notes.append(f"the dead time is a whole number of samples ({D:.4g} s: the fit "
+                         "settles on the edge between two windows from both sides)")
+            edge = []
+        if edge and not (edge == ["lower"] and oe.window == 0):
+            reasons.append(f"the dead time stays on the edge of its search window ({D:.4g} s, "
+                           f"window {oe.parameters[iD].label})")
+        elif edge or D < 1e-3 * hmin or (est.determined and D <= 2.0 * float(est.stderr[iD])):
+            notes.append(f"no dead time: the delay {D:.3g} s is consistent with 0 (+- "
+                         f"{float(est.stderr[iD]):.2g} s; the answer, not a binding bound)")
+            D = 0.0
     # the coefficients and their covariance in (a, b, alpha[, T])
     G = np.eye(len(names))
     if k > 0.0:
@@ -520,8 +627,9 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
     if not est.determined:
         corr = np.full_like(cov, math.nan)
     alpha = 1.0 / k if k > 0.0 else math.inf
-    keys = ["a", "b", "alpha"] + (["time_constant"] if oe.lag else [])
-    values = [a, b, alpha] + ([T] if oe.lag else [])
+    keys = ["a", "b", "alpha"] + (["time_constant"] if oe.lag else []) \
+        + (["delay"] if iD is not None else [])
+    values = [a, b, alpha] + ([T] if oe.lag else []) + ([D] if iD is not None else [])
     coef = dict(zip(keys, values, strict=True))
     err = dict(zip(keys, se.tolist(), strict=True))
     unconstrained = None
@@ -574,6 +682,10 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
                 reasons.append(f"the lag is poorly determined (time_constant = {T:.4g} +- "
                                f"{err['time_constant']:.2g} s, more than {ctx.max_rse:g} x "
                                f"max(T, the fitted time constant {tau:.3g} s))")
+        if iD is not None and not err["delay"] <= ctx.max_rse * max(D, tau):
+            reasons.append(f"the dead time is poorly determined (delay = {D:.4g} +- "
+                           f"{err['delay']:.2g} s, more than {ctx.max_rse:g} x max(delay, the "
+                           f"fitted time constant {tau:.3g} s))")
         ctx.info.update(relative_stderr_alpha=rse_alpha)
     if ctx.actuator_fit is not None and not ctx.actuator_fit.success:
         reasons.append("the actuator fit from the actual angle is not a success: "
@@ -581,11 +693,11 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
     # the brake must stop every rate (b > 0: |c_brake| > b^2 / (4 |a|))
     model = None
     try:
-        model = _model_of(ctx, a, b, k, T)
+        model = _model_of(ctx, a, b, k, T, D)
     except InvalidParameterError as exc:
         reasons.append(f"the fitted coefficients are not a yaw model of the class tot plans "
                        f"for: {exc}")
-        model = _model_of(ctx, min(a, -1e-12), min(b, 0.0), k, T)
+        model = _model_of(ctx, min(a, -1e-12), min(b, 0.0), k, T, D)
     trs = _trajectories(ctx, model, est)
     residuals = tuple(LogResiduals.of(d.name, d.t, ("psi", "r"), e)
                       for d, e in zip(ctx.data, est.residuals, strict=False))
@@ -615,7 +727,7 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
         correlation=corr, rms=frozen_mapping(rms.keys(), rms.values()), residuals=residuals,
         trajectories=trs,
         active_bounds=tuple(oe.parameters[i].label for i, _ in est.active
-                            if oe.parameters[i].name != "time_constant"),
+                            if oe.parameters[i].name not in ("time_constant", "delay")),
         unconstrained=unconstrained, input_sign=int(ctx.sign), input_kind=ctx.input_kind,
         weights=frozen_mapping(est.weights.keys(), est.weights.values()),
         substeps=est.substeps, discretisation_error=est.discretisation_error,
@@ -643,9 +755,9 @@ def _equation_error_result(ctx: _Context, theta: np.ndarray, cov_k: np.ndarray
         corr = np.where(np.outer(se, se) > 0.0, cov / np.outer(se, se), 0.0)
     np.fill_diagonal(corr, 1.0)
     try:
-        model = _model_of(ctx, min(a, 0.0), b, k, 0.0)
+        model = _model_of(ctx, min(a, 0.0), b, k, 0.0, ctx.delay)
     except InvalidParameterError:
-        model = _model_of(ctx, min(a, -1e-12), min(b, 0.0), k, 0.0)
+        model = _model_of(ctx, min(a, -1e-12), min(b, 0.0), k, 0.0, ctx.delay)
         reasons.append(f"b = {b:.6g} > 0 with too weak a brake for the planner's class, "
                        "clipped to 0 in the model")
     plain = _YawModel((Parameter("a", model.a, 1.0), Parameter("b", model.b, 1.0),
