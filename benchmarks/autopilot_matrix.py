@@ -5,11 +5,10 @@ with the model's actuator, turns of 45/90/180 deg, against the coupled actuator-
 minimum time (``tot_numeric.solve_min_time_turn`` with the same lag and rate limit, ending
 straight: at rest).
 
-The seam (:func:`identified_model`): ``tot_identify.fit_yaw_model`` fits ``(a, b, alpha)`` from
-the log of the vehicle's own command; when the fit carries an actuator (the lead's actuator
-fit: its lag and rate limit identified) that one is used; until then the truth's lag, rate
-limit and dead time are put into the fitted model by hand, with the fitted input sign, and the
-row says so (``actuator_source``).
+The seam (:func:`identified_model`): ``tot_identify.fit_yaw_model`` fits ``(a, b, alpha)`` and
+the actuator (sign, lag; the rate limit only from a logged actual angle) from the log of the
+vehicle's own command; nothing of the truth's fin is put in by hand (``actuator_source`` says
+where the model's actuator came from).
 """
 
 from __future__ import annotations
@@ -67,12 +66,13 @@ def truth_vehicle(case: MatrixCase) -> Any:
     return v.replace(actuator=Actuator(sign=case.sign, time_constant=case.lag, rate_limit=rate))
 
 
-def identified_model(vehicle: Any) -> tuple[Any, Any, str]:
+def identified_model(vehicle: Any, *, actual_rudder: bool = False) -> tuple[Any, Any, str]:
     """``(model, fit, actuator_source)``: the yaw model fitted by ``tot_identify`` from one
-    command-only 20/20 zig-zag log of ``vehicle`` (the fin limit if smaller; 60 s at 50 Hz,
-    0.05 deg and 0.1 deg/s noise) and its actuator: the fit's own when it has one, else the
-    vehicle's lag, rate limit and dead time with the fitted input sign (module docstring)."""
-    from tot_closedform import Actuator
+    20/20 zig-zag log of ``vehicle`` (the fin limit if smaller; 60 s at 50 Hz, 0.05 deg and
+    0.1 deg/s noise) with its actuator as the fit identifies it: from the command alone (the
+    default, issue 17's acceptance: the lag and the sign; the fit does not identify a rate limit
+    from the command alone, so it is missing from the model) or, ``actual_rudder=True``, from
+    the logged actual rudder angle too (``delta_actual``: the lag, the rate limit, the sign)."""
     from tot_control import VehiclePlant
     from tot_identify import ZigZag, fit_yaw_model, synthesize_log
 
@@ -82,17 +82,24 @@ def identified_model(vehicle: Any) -> tuple[Any, Any, str]:
                          ZigZag(amp, math.radians(20.0)), LOG["duration"], rate=LOG["rate"],
                          noise_psi=math.radians(LOG["noise_psi_deg"]),
                          noise_r=math.radians(LOG["noise_r_deg"]), seed=LOG["seed"],
-                         name=f"{vehicle.name} command zig-zag")
+                         name=f"{vehicle.name} zig-zag", actual_rudder=actual_rudder)
     fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax,
+                        delta_actual=log.delta_actual if actual_rudder else None,
                         name=f"{vehicle.name} identified")
-    model = fit.model
-    if model.actuator is not None and model.actuator.has_state:
-        return model, fit, "fitted"
-    truth = vehicle.actuator
-    act = Actuator(sign=int(fit.input_sign), time_constant=truth.time_constant,
-                   rate_limit=truth.rate_limit, delay=truth.delay, command_min=-dmax,
-                   command_max=dmax)
-    return model.with_actuator(act), fit, "truth's lag and rate limit, by hand"
+    source = ("fitted from the command and the actual rudder angle" if actual_rudder
+              else "fitted from the command alone")
+    # the chain a user runs: the fitted model to its file and back (exact: docs/model.md)
+    import tempfile
+    from pathlib import Path
+
+    from tot_closedform import YawModel
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "fitted.toml"
+        fit.model.to_toml(path)
+        model = YawModel.from_toml(path)
+    return model, fit, source + ", via its TOML file" + ("" if fit.success
+                                                         else " (fit NOT a success)")
 
 
 def settling_time(t: np.ndarray, psi: np.ndarray, r: np.ndarray, target: float,
@@ -236,7 +243,7 @@ def execute_matrix(presets: tuple[str, ...], turns: tuple[float, ...], out: Any,
                    _fmt(r["hold_command_deg_s"]), "yes" if r["passed"] else "NO")
                   for r in rows)
     title = ("issue 17's actuator matrix: fitted from a command-only log, flown with the "
-             "model's actuator")
+             "fitted model's actuator (nothing declared by hand)")
     console.print(text_table(title, cols, cells))
     sources = sorted({r["actuator_source"] for r in rows})
     say(console, f"the autopilot's actuator: {'; '.join(sources)}")

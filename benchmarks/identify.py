@@ -51,37 +51,27 @@ def _wrap(text: str, width: int) -> list[str]:
 
 
 def write_vehicle_toml(result: Any, path: Path, name: str, sources: list[str]) -> Path:
-    """Write the fitted model as a vehicle TOML that :func:`tot_closedform.load_vehicle` reads:
-    ``name``, ``source`` (the logs and the fit) and a ``[model]`` table with ``a, b, alpha,
-    u_max, u_min``; the standard errors and the fit's message as comments. Nothing is written
-    after an interrupt."""
-    m = result.model
-    c, s = result.coefficients, result.stderr
+    """Write the fitted model as a vehicle TOML that :func:`tot_closedform.load_vehicle` reads
+    back to the same model (:meth:`tot_closedform.YawModel.to_toml`: the coefficients, the
+    input limits, the actuator with its sign and lag, the speed), with the standard errors and
+    the fit's message as comments. Nothing is written after an interrupt."""
+    from dataclasses import replace as dc_replace
+
+    m = dc_replace(result.model, name=name)
     kind = result.input_kind or "input"
     sign = ("" if result.input_sign > 0 else
-            f"; the model's input is MINUS the logged {kind} (u = -{kind})")
+            f"; the model's input is MINUS the logged {kind} (its actuator's sign is -1)")
+    rms = result.rms
     src = (f"tot-bench identify ({result.method}) from {', '.join(sources)}: "
-           f"{result.samples} samples, rms residuals {result.rms_psi:.3g} rad and "
-           f"{result.rms_r:.3g} rad/s; input: the logged {kind}{sign}")
-    lines = [
-        "# Fitted by tot-bench identify (tot_identify.fit_yaw_model), docs/identification.md",
-        f"# success: {result.success}",
-        *("# " + part for part in _wrap(result.message, 96)),
-        f"# standard errors: a {s.a:.6g} 1/rad, b {s.b:.6g} 1/s, alpha {s.alpha:.6g}",
-        f"name = {_toml_string(name)}",
-        f"source = {_toml_string(src)}",
-        "",
-        "[model]",
-        f"a = {float(c.a)!r}",
-        f"b = {float(c.b)!r}",
-        f"alpha = {float(c.alpha)!r}",
-        f"u_max = {float(m.u_max)!r}",
-        f"u_min = {float(m.u_min)!r}",
-        "",
-    ]
+           f"{result.samples} samples, rms residuals {rms.get('psi', math.nan):.3g} rad and "
+           f"{rms.get('r', math.nan):.3g} rad/s; input: the logged {kind}{sign}")
+    errs = ", ".join(f"{n} {result.stderr[n]:.6g}" for n in result.parameters)
+    comments = ["Fitted by tot-bench identify (tot_identify.fit_yaw_model), "
+                "docs/identification.md", f"success: {result.success}",
+                *_wrap(result.message, 96), f"standard errors: {errs}"]
     interrupt.checkpoint()
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines), encoding="utf-8")
+    m.to_toml(path, comments=comments, source=src)
     return path
 
 
@@ -93,11 +83,12 @@ def coefficient_cells(result: Any) -> list[list[str]]:
     """The rows of the coefficient table (:data:`COEFFICIENT_COLUMNS`)."""
     units = {"a": "1/rad", "b": "1/s",
              "alpha": "s^2" if result.input_kind == "rudder" else
-             ("kg m^2" if result.input_kind == "torque" else "input per rad/s^2")}
+             ("kg m^2" if result.input_kind == "torque" else "input per rad/s^2"),
+             "time_constant": "s"}
     out = []
-    for nm in ("a", "b", "alpha"):
-        v = getattr(result.coefficients, nm)
-        e = getattr(result.stderr, nm)
+    for nm in result.parameters:
+        v = result.coefficients[nm]
+        e = result.stderr[nm]
         out.append([nm, f"{v:.6g}", f"{e:.3g}", f"{abs(e / v):.2%}" if v != 0.0 else "-",
                     units[nm]])
     return out
@@ -108,11 +99,13 @@ def _slug(text: str) -> str:
 
 
 def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
-             u_max: float | None = None, u_min: float | None = None, r_weight: Any = "auto",
-             method: str = "output-error", input_sign: Any = "auto", force: bool = False,
+             u_max: float | None = None, u_min: float | None = None,
+             method: str = "output-error", input_sign: Any = "auto",
+             actuator: str = "auto", delay: float | str = 0.0, force: bool = False,
              figures: bool = True, progress: bool = True) -> Any:
-    """Fit ``logs`` (:class:`tot_identify.Log`), print the coefficients, write the vehicle TOML
-    ``toml`` (a successful fit, or ``force``), ``identify_fit.json`` and the figures in
+    """Fit ``logs`` (:class:`tot_identify.Log`; ``actuator``, ``delay`` as
+    :func:`tot_identify.fit_yaw_model` takes them), print the coefficients, write the vehicle
+    TOML ``toml`` (a successful fit, or ``force``), ``identify_fit.json`` and the figures in
     ``out``.
 
     Raises
@@ -133,15 +126,13 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
     if len(kinds) != 1:
         raise InvalidParameterError("logs", sorted(kinds), "logs of one input kind: fit torque "
                                     "and rudder logs separately")
-    umax_logged = max(float(np.max(np.abs(lg.u))) for lg in logs)
-    if u_max is None or u_min is None:
-        u_max = umax_logged if u_max is None else u_max
-        u_min = -umax_logged if u_min is None else u_min
-        say(console, f"input bounds not given: using +-max|u| of the logs (u_max = "
-                     f"{u_max:.6g}, u_min = {u_min:.6g}); set --u-max/--u-min")
     with status_display(console, f"identify: fitting {len(logs)} log(s)", progress):
-        result = fit_logs(logs, u_max=u_max, u_min=u_min, r_weight=r_weight, method=method,
-                          input_sign=input_sign, name=name)
+        result = fit_logs(logs, u_max=u_max, u_min=u_min, method=method,
+                          input_sign=input_sign, actuator=actuator, delay=delay, name=name)
+    if u_max is None or u_min is None:
+        say(console, f"input limits not given: the logged extremes (u_max = "
+                     f"{result.model.command_bounds[1]:.6g}, u_min = "
+                     f"{result.model.command_bounds[0]:.6g}); set --u-max/--u-min")
     interrupt.checkpoint()  # Ipopt swallows Ctrl-C: never report that fit
     title = f"{name}: {result.method} fit of {len(logs)} log(s)"
     console.print(text_table(title, COEFFICIENT_COLUMNS, coefficient_cells(result)))
@@ -151,16 +142,16 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
         for i, tr in enumerate(result.trajectories):
             figs.append(save_figure(fit_figure(result, i),
                                     out / f"{_slug(name)}_{_slug(tr.name or str(i))}.png"))
-    c, e = result.coefficients, result.stderr
+    act = result.model.actuator
     tables = [write_json(out / "identify_fit.json", {
         "name": name, "logs": [lg.source for lg in logs], "success": result.success,
         "message": result.message, "method": result.method, "input_kind": result.input_kind,
         "input_sign": result.input_sign, "u_max": result.model.u_max,
         "u_min": result.model.u_min,
-        "coefficients": {k: getattr(c, k) for k in ("a", "b", "alpha")},
-        "stderr": {k: getattr(e, k) for k in ("a", "b", "alpha")},
-        "correlation": np.asarray(result.correlation).tolist(), "rms_psi": result.rms_psi,
-        "rms_r": result.rms_r, "active_bounds": list(result.active_bounds),
+        "actuator": None if act is None else act.to_mapping(), "speed": result.model.speed,
+        "coefficients": dict(result.coefficients), "stderr": dict(result.stderr),
+        "correlation": np.asarray(result.correlation).tolist(), "rms": dict(result.rms),
+        "active_bounds": list(result.active_bounds),
         "samples": result.samples, "iterations": result.iterations,
         "solve_time_s": result.solve_time_s})]
     failures: list[str] = []
@@ -190,20 +181,22 @@ VEHICLE_COLUMNS = ("coefficient", ("prior", "right"), ("estimate", "right"),
 def vehicle_coefficient_cells(result: Any) -> list[list[str]]:
     """The rows of the coupled fit's coefficient table (:data:`VEHICLE_COLUMNS`)."""
     out = []
-    for nm in result.free:
+    for nm in result.parameters:
         v, e = result.coefficients[nm], result.stderr[nm]
+        prior = (f"{getattr(result.prior, nm):.6g}" if hasattr(result.prior, nm) else
+                 (f"{result.prior.T_delta or 0.0:.6g}" if nm == "time_constant" else "-"))
         if not math.isfinite(e):     # a failed fit: the error is not determined
-            out.append([nm, f"{getattr(result.prior, nm):.6g}", f"{v:.6g}", "not determined",
-                        "-"])
+            out.append([nm, prior, f"{v:.6g}", "not determined", "-"])
             continue
-        out.append([nm, f"{getattr(result.prior, nm):.6g}", f"{v:.6g}", f"{e:.3g}",
+        out.append([nm, prior, f"{v:.6g}", f"{e:.3g}",
                     f"{abs(e / v):.2%}" if v != 0.0 else "-"])
     return out
 
 
 def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, toml: Path,
-                     name: str, free: tuple[str, ...] | None = None, force: bool = False,
-                     figures: bool = True, progress: bool = True) -> Any:
+                     name: str, free: tuple[str, ...] | None = None, surge: str = "model",
+                     actuator: str = "auto", force: bool = False, figures: bool = True,
+                     progress: bool = True) -> Any:
     """Fit the coupled vehicle's ``free`` coefficients to ``logs`` with ``prior`` as the prior
     (:func:`tot_identify.fit_vehicle`), print the coefficients with their standard errors,
     write the fitted vehicle's TOML ``toml`` (a successful fit, or ``force``; it must read
@@ -217,16 +210,16 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
     """
     import numpy as np
 
-    from tot_identify import LINEAR_COEFFICIENTS, fit_vehicle
+    from tot_identify import fit_vehicle
     from tot_identify.plots import vehicle_fit_figure
     from tot_vehicle import Vehicle
 
     from .plots import save_figure
 
-    free = tuple(free or LINEAR_COEFFICIENTS)
     with status_display(console, f"identify: fitting the coupled vehicle to {len(logs)} "
                                  "log(s)", progress):
-        result = fit_vehicle(logs, prior, free=free, name=name)
+        result = fit_vehicle(logs, prior, free=free, surge=surge, actuator=actuator,
+                             name=name)
     interrupt.checkpoint()  # Ipopt swallows Ctrl-C: never report that fit
     title = (f"{name}: coupled output-error fit of {len(logs)} log(s), prior "
              f"{prior.name or 'vehicle'}")
@@ -239,7 +232,8 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
                                     out / f"{_slug(name)}_{_slug(tr.name or str(i))}.png"))
     tables = [write_json(out / "identify_vehicle_fit.json", {
         "name": name, "prior": prior.name, "logs": [lg.source for lg in logs],
-        "success": result.success, "message": result.message, "free": list(result.free),
+        "success": result.success, "message": result.message,
+        "parameters": list(result.parameters), "held": list(result.held),
         "coefficients": dict(result.coefficients), "stderr": dict(result.stderr),
         "correlation": np.asarray(result.correlation).tolist(), "rms": dict(result.rms),
         "active_bounds": list(result.active_bounds), "samples": result.samples,
@@ -251,15 +245,15 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
     if not result.success:
         failures.append(f"the coupled fit is not a success: {result.message}")
     if result.success or force:
-        text = result.vehicle.to_toml([
-            "Fitted by tot-bench identify --coupled (tot_identify.fit_vehicle), "
+        text = result.model.to_toml([
+            "Fitted by tot-bench identify coupled (tot_identify.fit_vehicle), "
             "docs/identification.md section 13", f"success: {result.success}",
             *_wrap(result.message, 96)])
         interrupt.checkpoint()
         toml.parent.mkdir(parents=True, exist_ok=True)
         toml.write_text(text, encoding="utf-8")
         back = Vehicle.from_toml(toml)  # the file must read back (a ValueError: a usage error)
-        if any(getattr(back, n) != getattr(result.vehicle, n) for n in free):
+        if back != result.model:
             failures.append(f"{toml} does not read back to the fitted coefficients")
         checks.append(f"the vehicle TOML {toml} reads back with tot_vehicle.Vehicle.from_toml "
                       "to the fitted coefficients")
@@ -390,12 +384,12 @@ def study(vehicles: dict[str, Any], *, noise_deg: float = 0.1, seed: int = 0,
                     for j, (exc, t_end) in enumerate(parts)]
             fit = fit_logs(logs, u_max=v.delta_max, u_min=-v.delta_max)
             interrupt.checkpoint()
-            c = fit.coefficients
+            c, e = fit.coefficients, fit.stderr
             finish({"vehicle": vname, "excitation": label, "samples": fit.samples,
-                    "a": c.a, "b": c.b, "alpha": c.alpha, "stderr_a": fit.stderr.a,
-                    "stderr_b": fit.stderr.b, "stderr_alpha": fit.stderr.alpha,
+                    "a": c["a"], "b": c["b"], "alpha": c["alpha"], "stderr_a": e["a"],
+                    "stderr_b": e["b"], "stderr_alpha": e["alpha"],
+                    "time_constant": c.get("time_constant"),
                     "success": fit.success, "active_bounds": ", ".join(fit.active_bounds),
-                    "unconstrained_b": fit.unconstrained.b if fit.unconstrained else None,
                     "message": fit.message, "ratios": ratios(fit.model),
                     "fit_time_s": fit.solve_time_s})
         finish(_coupled_fit_row(v, vname, t_zz, tstar, turns_deg, rate=rate,
@@ -433,7 +427,7 @@ def _coupled_fit_row(v: Any, vname: str, t_zz: float, tstar: dict[float, float],
     ratios: dict[str, float] = {}
     guess = None
     for deg in turns_deg:
-        res = solve_min_time_turn(fit.vehicle, d(deg), guess=guess)
+        res = solve_min_time_turn(fit.model, d(deg), guess=guess)
         interrupt.checkpoint()
         if res.success:
             ratios[f"{deg:g}"] = res.duration / tstar[deg]
@@ -492,8 +486,8 @@ def _study_figure(data: dict[str, Any]) -> Any:
                 label="coupled optimum ending with r = 0 only")
         ax.axhline(1.0, color="k", lw=0.8)
         ax.axhspan(0.92, 1.08, color="0.9", zorder=0, label="+-8 %")
-        ax.set_xlabel("held-out turn |psi3 - psi0| [deg]")
-        ax.set_ylabel("planned time / coupled optimum T* [-]")
+        ax.set_xlabel("held-out turn |psi3 - psi0| (deg)")
+        ax.set_ylabel("planned time / coupled optimum T* (-)")
         ax.set_title(vname)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
@@ -509,7 +503,7 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
 
     jsonl = start_jsonl(out / "identify_study.jsonl")
     total = study_steps(vehicles, turns_deg)
-    what = f"identify --study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
+    what = f"identify study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
     if not progress or not console.is_terminal:
         say(console, what + " ...")
     t0 = time.perf_counter()
@@ -555,13 +549,126 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
                      wall_s=data["wall_time_s"])
 
 
+# ---------------------------------------------------------------------------------- truths
+TRUTH_LOG_S = {"stalling_remus": 80.0, "crossflow_nps": 100.0}
+"""Length of each truth's logs (s): the zig-zag, and the turn's limit (it ends 1 s after it has
+stopped)."""
+TRUTH_NOISE = {"noise_psi": math.radians(0.05), "noise_r": math.radians(0.1),
+               "noise_v": 0.002, "noise_surge": 0.001}
+"""The logs' noise: 0.05 deg heading, 0.1 deg/s rate, 2 mm/s sway, 1 mm/s surge."""
+TRUTH_TURNS_DEG = (45.0, 90.0, 180.0)
+
+
+def truths_study(names: tuple[str, ...], *, rate: float = 50.0, seed: int = 1,
+                 on_step: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """The coupled fit on each truth of :mod:`benchmarks.truths` (``docs/identification.md``,
+    section 14): one 20/20 zig-zag and one 90 deg turn at ``rate`` with noise, the shipped
+    preset as the prior; the fitted coefficients with their standard errors, what was held,
+    the singular values, the fit's wall time; each turn's ``T*`` of the fitted vehicle
+    (``turn_time_uncertainty``: with its standard deviation) against the truth's own
+    (``truths.min_time_turn``)."""
+    from tot_identify import Turn, ZigZag, fit_vehicle, synthesize_log, turn_time_uncertainty
+    from tot_vehicle import Vehicle
+
+    from . import truths as T
+
+    d = math.radians
+    out: dict[str, Any] = {"rows": [], "failures": [], "rate_hz": rate, "seed": seed,
+                           "turns_deg": list(TRUTH_TURNS_DEG)}
+    for name in names:
+        v = T.truth(name)
+        prior = Vehicle.preset(T.PRIORS[name])
+        t_log = TRUTH_LOG_S[name]
+        logs = [synthesize_log(v, ZigZag(v.delta_max, d(20)), t_log, rate=rate, seed=seed,
+                               name="zig-zag 20/20", **TRUTH_NOISE),
+                synthesize_log(v, Turn(d(90), v.delta_max), t_log, rate=rate, seed=seed + 1,
+                               name="turn 90", **TRUTH_NOISE)]
+        if on_step:
+            on_step(f"{name}: fitting {sum(len(lg) for lg in logs)} samples")
+        w0 = time.perf_counter()
+        fit = fit_vehicle(logs, prior)
+        wall = time.perf_counter() - w0
+        interrupt.checkpoint()
+        row: dict[str, Any] = {
+            "truth": name, "prior": prior.name, "samples": fit.samples, "fit_wall_s": wall,
+            "success": fit.success, "message": fit.message, "held": list(fit.held),
+            "coefficients": dict(fit.coefficients), "stderr": dict(fit.stderr),
+            "singular_values": fit.info.get("singular_values", []),
+            "input_sign": fit.input_sign, "U0": fit.model.U0, "speed": v.speed,
+            "delta_max_deg": math.degrees(fit.model.delta_max), "turns": {}}
+        truth_T = {}
+        for deg in TRUTH_TURNS_DEG:
+            opt = T.min_time_turn(v, d(deg))
+            interrupt.checkpoint()
+            truth_T[deg] = opt
+            if not opt.success:
+                out["failures"].append(f"{name}: the truth's T*({deg:g} deg) is not verified: "
+                                       f"{opt.message}")
+        if fit.success:
+            if on_step:
+                on_step(f"{name}: T* of the fitted vehicle and its uncertainty")
+            unc = turn_time_uncertainty(fit, [d(g) for g in TRUTH_TURNS_DEG])
+            interrupt.checkpoint()
+            inside = unc.contains([truth_T[g].duration for g in TRUTH_TURNS_DEG])
+            for k, deg in enumerate(TRUTH_TURNS_DEG):
+                row["turns"][f"{deg:g}"] = {
+                    "truth_s": truth_T[deg].duration, "fitted_s": unc.durations[k],
+                    "stderr_s": unc.stderr[k], "ratio": unc.durations[k] / truth_T[deg].duration,
+                    "inside_3_sigma": inside[k]}
+                if not (abs(unc.durations[k] / truth_T[deg].duration - 1.0) <= 0.05
+                        and inside[k]):
+                    out["failures"].append(
+                        f"{name}: T*({deg:g} deg) of the fitted vehicle {unc.durations[k]:.4g}"
+                        f" +- {unc.stderr[k]:.2g} s against the truth's "
+                        f"{truth_T[deg].duration:.4g} s")
+        else:
+            out["failures"].append(f"{name}: the fit is not a success: {fit.message}")
+        out["rows"].append(row)
+    return out
+
+
+def truths_part(out: Path, console: Any, command: str, *, names: tuple[str, ...],
+                progress: bool = True) -> Any:
+    """Run :func:`truths_study`, print a table per truth, write ``identify_truths.json``."""
+    with status_display(console, "identify truths: the coupled fit on vehicles tot's model "
+                                 "cannot represent", progress):
+        data = truths_study(names, on_step=lambda m: None)
+    data["command"] = command
+    report = ["## Truths tot's model cannot represent", ""]
+    for row in data["rows"]:
+        cells = [[n, f"{row['coefficients'][n]:.6g}", f"{row['stderr'][n]:.3g}"]
+                 for n in row["coefficients"]]
+        title = (f"{row['truth']} (prior {row['prior']}): fit of {row['samples']} samples in "
+                 f"{row['fit_wall_s']:.1f} s, {'success' if row['success'] else 'NOT a success'}"
+                 f"; held: {', '.join(row['held']) or 'none'}")
+        cols = ("coefficient", ("estimate", "right"), ("std. error", "right"))
+        console.print(text_table(title, cols, cells))
+        tcells = [[f"{g} deg", f"{t['truth_s']:.4f}", f"{t['fitted_s']:.4f}",
+                   f"{t['stderr_s']:.3g}", f"{t['ratio']:.4f}",
+                   "yes" if t["inside_3_sigma"] else "no"] for g, t in row["turns"].items()]
+        tcols = ("turn", ("truth T* s", "right"), ("fitted T* s", "right"), ("sd s", "right"),
+                 ("ratio", "right"), "truth inside 3 sd")
+        if tcells:
+            console.print(text_table(f"{row['truth']}: minimum-time turns ending straight",
+                                     tcols, tcells))
+        report += [f"### {title}", "", *markdown_table(cols, cells), "",
+                   *(markdown_table(tcols, tcells) if tcells else []), ""]
+    tables = [write_json(out / "identify_truths.json", data)]
+    return SuitePart("identify truths",
+                     checks=("each truth's fit is a success; its vehicle's T* of 45/90/180 deg "
+                             "within 5 % of the truth's own (collocation on its equations, "
+                             "refined and verified by DOP853), the truth's inside +-3 sd",),
+                     failures=tuple(data["failures"]), tables=tuple(tables),
+                     summary=tuple(report))
+
+
 # ---------------------------------------------------------------------------------- speed
 def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[str, Any]]:
     """Fit time of 60 s logs at 20 Hz (1201 samples) on each yaw preset, zig-zag 20/20 at
-    full torque and a PRBS: median wall and CPU time over ``repeats`` fits."""
-    import statistics
-
+    full torque and a PRBS: median wall and CPU time over ``repeats`` fits
+    (:func:`tot_closedform.timing.time_call`)."""
     from tot_closedform import load_vehicle, vehicle_names
+    from tot_closedform.timing import time_call
     from tot_identify import PRBS, ZigZag, fit_logs, synthesize_log
 
     d = math.radians
@@ -572,15 +679,11 @@ def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[
                            ("PRBS 2 s", PRBS(m.u_max, 2.0, seed=seed))):
             log = synthesize_log(m, exc, 60.0, rate=20.0, noise_psi=d(noise_deg),
                                  noise_r=d(noise_deg) / 2.0, seed=seed)
-            walls, cpus = [], []
-            for _ in range(repeats):
-                w0, c0 = time.perf_counter(), time.process_time()
-                res = fit_logs([log], u_max=m.u_max, u_min=m.u_min)
-                walls.append(time.perf_counter() - w0)
-                cpus.append(time.process_time() - c0)
-                interrupt.checkpoint()
+            tm = time_call(lambda log=log, m=m: fit_logs([log], u_max=m.u_max, u_min=m.u_min),
+                           repeats=repeats, after=lambda _: interrupt.checkpoint(), keep=True)
+            res = tm.results[-1]
             rows.append({"vehicle": vname, "excitation": label, "samples": len(log),
-                         "wall_s": statistics.median(walls), "cpu_s": statistics.median(cpus),
+                         "wall_s": tm.wall_s, "cpu_s": tm.cpu_s,
                          "success": res.success, "iterations": res.iterations,
                          "substeps": res.substeps})
     return rows
@@ -595,7 +698,7 @@ def speed_part(out: Path, console: Any, command: str, *, noise_deg: float, seed:
                ) -> Any:
     """Run :func:`speed`, print its table, write ``identify_speed.csv``/``.json``."""
 
-    say(console, "identify --speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
+    say(console, "identify speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
     rows = speed(noise_deg=noise_deg, seed=seed)
     cells = [[r["vehicle"], r["excitation"], r["samples"], f"{r['wall_s']:.3f}",
               f"{r['cpu_s']:.3f}", r["iterations"], r["substeps"], r["success"]] for r in rows]

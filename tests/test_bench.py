@@ -179,10 +179,10 @@ def test_double_integrator_against_formula(tmp_path):
     ("paper=1e-9", "paper eq. 23-33 |rel err|"),
     ("coll25=-0.01", "collocation N=25 shorter than T*"),
 ])
-def test_injected_disagreement_exit_status(tmp_path, spec, needle):
+def test_injected_disagreement_exit_status(tmp_path, monkeypatch, spec, needle):
     out = tmp_path / "inj"
-    rc = main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out),
-                                    "--inject", spec])
+    monkeypatch.setenv(runner.INJECT_ENV, spec)  # a test hook: the environment, no option
+    rc = main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out)])
     assert rc == 1
     data = json.loads((out / "results.json").read_text())
     assert data["failures"] and any(needle in f for f in data["failures"])
@@ -192,8 +192,8 @@ def test_injected_disagreement_exit_status(tmp_path, spec, needle):
 def test_injection_below_tolerance_passes_and_env(tmp_path, monkeypatch):
     out = tmp_path / "ok"
     # 1e-10 is within the multiphase tolerance 1e-8: still a pass
-    assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out),
-                                      "--inject", "multiphase=1e-10"]) == 0
+    monkeypatch.setenv(runner.INJECT_ENV, "multiphase=1e-10")
+    assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out)]) == 0
     monkeypatch.setenv(runner.INJECT_ENV, "multiphase=-1e-7")
     # the re-run resumes every case and evaluates the checks afresh: the injection counts
     assert main(["compare"] + TINY + ["--N", "25", "--no-figures", "--out", str(out)]) == 1
@@ -205,8 +205,8 @@ def test_injection_below_tolerance_passes_and_env(tmp_path, monkeypatch):
         assert abs(r["T_multiphase"] - r["T_plan"]) / r["T_plan"] <= 1e-8
 
 
-SWEEP = ["sweep", "--presets", "paper", "--dpsi", "0.5,2", "--rmax-fraction", "none,0.8", "--N",
-         "25", "--no-progress", "--no-figures"]
+SWEEP = ["sweep", "--presets", "paper", "--dpsi", "30,120", "--rmax-fraction", "none,0.8",
+         "--N", "25", "--no-progress", "--no-figures"]  # --dpsi in deg
 
 
 def test_sweep_resumes_after_simulated_interrupt(tmp_path, monkeypatch):
@@ -254,7 +254,7 @@ def test_sweep_resolves_stale_lines(tmp_path, monkeypatch):
     """A line written by other software (another code digest) or for other vehicle numbers
     is never reused: its case is solved again."""
     out = tmp_path / "stale"
-    args = SWEEP + ["--dpsi", "0.5", "--rmax-fraction", "none", "--out", str(out)]
+    args = SWEEP + ["--dpsi", "30", "--rmax-fraction", "none", "--out", str(out)]
     assert main(args) == 0
     jl = out / "sweep.jsonl"
     (row,) = _jsonl(jl)
@@ -275,8 +275,8 @@ def test_sweep_resolves_stale_lines(tmp_path, monkeypatch):
 
 def test_sweep_process_pool_matches_sequential(tmp_path):
     seq, par = tmp_path / "seq", tmp_path / "par"
-    args = ["sweep", "--presets", "paper", "--dpsi", "1,-3", "--rmax-fraction", "0.8", "--N",
-            "25", "--no-progress", "--no-figures"]
+    args = ["sweep", "--presets", "paper", "--dpsi", "60,-170", "--rmax-fraction", "0.8",
+            "--N", "25", "--no-progress", "--no-figures"]
     assert main(args + ["--out", str(seq)]) == 0
     assert main(args + ["--out", str(par), "--jobs", "2"]) == 0
     a = {r["key"]: r for r in _jsonl(seq / "sweep.jsonl")}
@@ -339,7 +339,9 @@ def test_no_case_matches_is_usage_error(tmp_path):
 
 def test_sweep_survives_sigkill(tmp_path):
     """A real kill -9 of a running sweep, after exactly 3 finished cases are on disk, loses no
-    finished case; the re-run completes it."""
+    finished case; the re-run completes it. The sweep holds after its 3rd line (the test hook
+    ``TOT_BENCH_HOLD_AFTER``), so that it is still running when it is killed, whatever the
+    machine's speed."""
     import os
     import signal
     import subprocess
@@ -347,20 +349,19 @@ def test_sweep_survives_sigkill(tmp_path):
     import time
 
     out = tmp_path / "kill"
-    args = ["sweep", "--presets", "paper", "--dpsi", "0.5,1,1.5,2,2.5,3,3.5,4,4.5,5",
+    args = ["sweep", "--presets", "paper", "--dpsi", "30,60,90,120,150,180,210,240,270,300",
             "--rmax-fraction", "none,0.8", "--N", "200", "--no-progress", "--no-figures",
             "--out", str(out)]
     root = Path(__file__).resolve().parents[1]
-    env = {**os.environ, "PYTHONPATH": str(root)}
+    env = {**os.environ, "PYTHONPATH": str(root), "TOT_BENCH_HOLD_AFTER": "3"}
     proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *args],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=root,
                             env=env)
     jl = out / "sweep.jsonl"
     try:
         while proc.poll() is None and not (jl.exists() and len(_jsonl(jl)) >= 3):
-            time.sleep(0.002)
-        # 17 cases (about 1 s of solving at least) were left: the sweep cannot have finished
-        assert proc.poll() is None, "the sweep ended before 3 cases were recorded"
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep ended before it held at 3 cases"
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
     finally:
@@ -368,7 +369,7 @@ def test_sweep_survives_sigkill(tmp_path):
             proc.kill()
             proc.wait()
     before = _jsonl(jl)
-    assert 3 <= len(before) < 20
+    assert len(before) == 3
     assert main(args) == 0
     rows = _jsonl(jl)
     assert len({r["key"] for r in rows}) == 20 and len(rows) == 20

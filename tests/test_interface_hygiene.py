@@ -72,8 +72,6 @@ def _private_imports() -> set[tuple[str, str]]:
 #: Being rewritten on other branches (issue 16): the fits move to tot_numeric.ipopt, the
 #: autopilot gets a public arc integral. Remove an entry when its branch lands.
 PENDING = {
-    ("tot_identify/fit.py", "tot_numeric._common"),
-    ("tot_identify/vehicle_fit.py", "tot_numeric._common"),
     ("tot_control/autopilot.py", "tot_closedform._arcs"),
 }
 

@@ -9,9 +9,9 @@ torque (``a r|r| + b r + u/alpha = 0``, checked through ``YawModel.f``) or the l
 itself; the end state is the limit of ``at`` from inside (continuity); the simulation's
 reference signals are the result's own ``at`` on the shifted grid.
 
-TODO (interface branch): add the coupled turn (``tot_numeric.solve_min_time_turn``, whose
-``at()`` becomes the yaw reference on branch ``coupled``) and the fitted vehicle trajectory
-(``tot_identify``'s ``FittedVehicleTrajectory``, being rewritten) when those land in main.
+The coupled vehicle's results (``tot_numeric.solve_min_time_turn``'s turn and the coupled
+fit's ``FittedVehicleTrajectory``) are yaw references too: their ``u`` is the rudder angle
+applied, their full state ``state_at(t)``.
 """
 
 from __future__ import annotations
@@ -59,6 +59,35 @@ def _fitted() -> Case:
     return Case(tr, None, 0.3, 0.2, held_u=(-u[0], -u[-1]))
 
 
+def _coupled() -> Case:
+    from tot_numeric import solve_min_time_turn
+    from tot_vehicle import Vehicle
+
+    res = solve_min_time_turn(Vehicle.preset("remus100_prestero"), math.radians(60))
+    assert res.success, res.message
+    return Case(res, None, 0.0, 0.0, held_u=(0.0, 0.0), end_tol=1e-8)
+
+
+def _fitted_vehicle() -> Case:
+    """The coupled REMUS behind a lagged fin under a logged command schedule, from a turning
+    start: the trajectory a coupled fit returns (its states at the samples from tot_vehicle's
+    simulation, the applied rudder held at the ends)."""
+    from tot_identify import FittedVehicleTrajectory
+    from tot_vehicle import Vehicle
+
+    v = Vehicle.preset("remus100_prestero").replace(T_delta=0.2)
+    t = np.linspace(0.0, 6.0, 31)
+    u = np.where((t // 2.0) % 2 == 0, v.delta_max, -v.delta_max)
+    x0 = (1.5, 0.01, 0.05, 0.3, 0.0, 0.0, 0.1)
+    sim = v.simulate([(float(a), float(c)) for a, c in zip(t, u, strict=True)], 6.0, x0=x0,
+                     schedule="times")
+    st = sim.at(t)
+    tr = FittedVehicleTrajectory(vehicle=v, t_start=50.0, sample_times=t, command=u,
+                                 surge=st.surge, v=st.v, r=st.r, psi=st.psi, delta=st.delta,
+                                 name="fitted vehicle")
+    return Case(tr, None, 0.3, 0.05, held_u=(0.1, float(st.delta[-1])))
+
+
 def _numeric(**kw) -> Case:
     res = solve_min_time(PAPER, 0.5, -1.0, 0.4, -0.2, **kw)
     assert res.success, res.message
@@ -79,6 +108,8 @@ CASES = {
     "numeric-zero-move": lambda: Case(solve_min_time(PAPER, 1.0, 1.0, 0.5, 0.5), PAPER,
                                       1.0, 0.5),
     "fitted-log": _fitted,
+    "coupled-turn": _coupled,
+    "fitted-vehicle-log": _fitted_vehicle,
     "heading-command": lambda: Case(HeadingCommand(0.2, 0.5), None, 0.2, 0.0,
                                     held_u=(0.0, 0.0)),
 }
@@ -124,7 +155,7 @@ def test_one_phase_vocabulary(name):
     res = c.result
     for p in res.phases:
         assert p.kind in PHASE_KINDS
-        assert p.role in ("recover", "accelerate", "cruise", "brake", "")
+        assert getattr(p, "role", "") in ("recover", "accelerate", "cruise", "brake", "")
         model = c.model or getattr(res, "model", None)
         if model is not None and not isinstance(res, FittedTrajectory):
             u = p.u
@@ -132,7 +163,7 @@ def test_one_phase_vocabulary(name):
             want = ("bang+" if u >= model.u_max - tol else "bang-" if u <= model.u_min + tol
                     else "hold")
             assert p.kind == want, (p, want)
-        if p.role == "cruise":
+        if getattr(p, "role", "") == "cruise":
             assert p.kind == "hold"
     if hasattr(res, "structure"):
         assert res.structure == tuple(p.kind for p in res.phases)

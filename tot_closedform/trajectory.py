@@ -9,7 +9,7 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 
 from . import _batch
-from .errors import check_times
+from .errors import POINTS_MAX, check_count, check_times
 from .model import YawModel
 
 __all__ = ["PHASE_KINDS", "ManoeuvreTrajectory", "Phase", "Trajectory", "TrajectoryState",
@@ -222,10 +222,8 @@ class Trajectory:
         return TrajectoryState(psi, r, rdot, u)
 
     def sample(self, n: int = 200) -> tuple[np.ndarray, TrajectoryState]:
-        """``n`` equally spaced times over ``[0, duration]`` and the state at them."""
-        if int(n) < 2:
-            from .errors import InvalidParameterError
-
-            raise InvalidParameterError("n", n, "an integer >= 2")
-        t = np.linspace(0.0, self.duration, int(n))
+        """``n`` equally spaced times over ``[0, duration]`` and the state at them (``n`` an
+        integer in ``[2, POINTS_MAX]``, :data:`tot_closedform.errors.POINTS_MAX`)."""
+        n = check_count("n", n, 2, POINTS_MAX)
+        t = np.linspace(0.0, self.duration, n)
         return t, self.at(t)

@@ -29,6 +29,7 @@ from tot_closedform.errors import (
     DivergenceError,
     InvalidParameterError,
     check_finite,
+    check_points,
     check_positive,
     check_times,
 )
@@ -398,6 +399,7 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     if method not in ("rk", "cvodes"):
         raise InvalidParameterError("method", method, "'rk' or 'cvodes'")
     t_ref_start = check_finite("t_ref_start", t_ref_start)
+    check_points("t_end", t_end, t_end / dt, f"steps of dt = {dt:g} s")
     n = int(round(t_end / dt))
     if n < 1:
         raise InvalidParameterError("t_end", t_end, f">= dt = {dt}")

@@ -28,37 +28,36 @@ from .excitation import (
     sample_times,
     synthesize_log,
 )
-from .fit import (
-    PARAMETERS,
-    Coefficients,
-    IdentificationResult,
-    LogResiduals,
-    fit_logs,
-    fit_yaw_model,
-)
-from .log import MIN_SAMPLES, VELOCITY_COLUMNS, Log, load_log, write_log
+from .fit import PARAMETERS, fit_logs, fit_yaw_model
+from .log import MIN_SAMPLES, OPTIONAL_COLUMNS, VELOCITY_COLUMNS, Log, load_log, write_log
+from .result import IdentificationResult, LogResiduals
 from .trajectory import FittedTrajectory, unwrap_heading
+from .uncertainty import TurnTimeUncertainty, turn_time_uncertainty
 from .vehicle_fit import (
+    DEFAULT_COEFFICIENTS,
     FITTABLE_COEFFICIENTS,
     LINEAR_COEFFICIENTS,
     OUTPUTS,
     QUADRATIC_COEFFICIENTS,
+    SURGE_COEFFICIENTS,
     FittedVehicleTrajectory,
-    VehicleIdentificationResult,
-    VehicleResiduals,
     fit_vehicle,
 )
 
 __all__ = [
+    "DEFAULT_COEFFICIENTS",
+    "TurnTimeUncertainty",
+    "turn_time_uncertainty",
     "FITTABLE_COEFFICIENTS",
     "LINEAR_COEFFICIENTS",
     "MIN_SAMPLES",
+    "OPTIONAL_COLUMNS",
     "OUTPUTS",
     "QUADRATIC_COEFFICIENTS",
+    "SURGE_COEFFICIENTS",
     "VELOCITY_COLUMNS",
     "PARAMETERS",
     "PRBS",
-    "Coefficients",
     "Excitation",
     "ExcitationState",
     "FittedTrajectory",
@@ -68,8 +67,6 @@ __all__ = [
     "LogResiduals",
     "Schedule",
     "Turn",
-    "VehicleIdentificationResult",
-    "VehicleResiduals",
     "ZigZag",
     "as_plant",
     "input_kind_of",

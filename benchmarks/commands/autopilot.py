@@ -9,11 +9,12 @@ from typing import Any
 from .options import (
     EXIT_DISAGREE,
     EXIT_OK,
+    UNITS_TEXT,
     Parents,
     _checked,
+    bounded_float,
     coupled_vehicles_of,
     describe,
-    positive_float,
     print_failures,
     say,
 )
@@ -37,10 +38,11 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "--sample-time, on the paper's vehicle under the Simulation 2-3 uncertainty (the "
             "time-varying plant and the eight corners) and on each coupled vehicle with a "
             "model identified by tot_identify from one zig-zag log; then the autopilot alone on "
-            "each coupled vehicle behind a lagged, rate-limited fin of the flipped command sign "
+            "each coupled vehicle behind a lagged (and rate-limited) fin of the flipped command "
+            "sign "
             f"({_fins(FINS)}; --quick: {_fins(QUICK_FINS)}), its model fitted from one "
-            "command-only log and flown with the model's actuator (the truth's lag and rate "
-            "limit put in by hand until the fit identifies them: the rows say so). Per turn: "
+            "command-only log and flown with the fitted model's actuator (its sign and lag; "
+            "nothing declared by hand). Per turn: "
             "the arrival (into --band) and the settling (0.05 deg and 0.05 deg/s) as ratios to "
             "the plant's own optimum T* that ends exactly at rest (actuator-aware), overshoot, "
             "command and rudder variation in the hold. Tables, CSV/JSON, one figure per plant "
@@ -49,20 +51,23 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             f"part): --degrees {degs(QUICK_TURNS)} (unless given), the paper's time-varying "
             "plant and two corners, and of the coupled vehicles "
             f"{', '.join(QUICK_COUPLED)} (unless --coupled-presets is given).",
-            "Checks (exit status 1 when one fails or cannot be evaluated), those "
-            "that apply to the plants run: on the paper's corners the autopilot arrives no "
-            "later than SMC tracking the derated plan and holds without a limit cycle; on "
-            "every coupled plant at 45, 90, 180 deg it settles within 1.15 T*, overshoots at "
+            "Checks (exit status 1 when one fails or cannot be evaluated), applied to every "
+            "plant run and listed per plant: on each of the paper's plants the autopilot "
+            "arrives no later than SMC tracking the derated plan and holds without a limit "
+            "cycle; on each coupled plant (a preset or a file, behind its own fin or a lagged, "
+            "rate-limited one) at 45, 90, 180 deg it settles within 1.15 T*, overshoots at "
             "most 1 deg and its rudder varies by less than 1 deg/s in the hold. --matrix runs "
             "issue 17's actuator matrix instead (each coupled preset, or those of "
             "--coupled-presets, behind every fin of lag 0, 0.1, 0.3 s, rate limit none, 30, "
             "10 deg/s and sign +1, -1; turns --degrees or 45, 90, 180): OUT/autopilot/matrix.*, "
             "one check per preset (every case). Ctrl-C: exit 130, the finished simulations are "
-            "in OUT/autopilot/autopilot.jsonl (matrix.jsonl)."))
+            "in OUT/autopilot/autopilot.jsonl (matrix.jsonl).", UNITS_TEXT))
     p.add_argument("--sample-time", type=sample_period, default=0.02, metavar="S",
                    help="controller sample period (s), in (0, 1]")
-    p.add_argument("--band", type=positive_float, default=0.5, metavar="DEG",
-                   help="arrival band (deg)")
+    p.add_argument("--band", type=bounded_float(0.0, 180.0, "an arrival band in deg",
+                                                lo_open=True, hi_open=True),
+                   default=0.5, metavar="DEG",
+                   help="arrival band (deg; below half the smallest turn)")
     p.add_argument("--no-paper", action="store_true", help="leave out the paper's vehicle")
     p.add_argument("--no-fins", action="store_true",
                    help="leave out the coupled plants behind a lagged, rate-limited fin")
@@ -72,7 +77,8 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
 
 
 def _fins(fins: tuple[tuple[float, float | None, int], ...]) -> str:
-    return "; ".join(f"{lag:g} s, {rate:g} deg/s, sign {sign:+d}" for lag, rate, sign in fins)
+    return "; ".join(f"{lag:g} s, " + ("no rate limit" if rate is None else f"{rate:g} deg/s")
+                     + f", sign {sign:+d}" for lag, rate, sign in fins)
 
 
 def sample_period(text: str) -> float:

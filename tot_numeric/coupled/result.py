@@ -132,10 +132,10 @@ class CoupledTurnResult(ManoeuvreResult):
         yaw rate (rad/s), yaw acceleration (rad/s^2) and the rudder angle applied (rad),
         shaped like ``t``.
 
-        Inside ``[0, duration]`` the exact re-integration (:meth:`state_at`; ``rdot`` from the
+        Inside ``[0, duration)`` the exact re-integration (:meth:`state_at`; ``rdot`` from the
         coupled equations at that state). Outside it the boundary state is held with
         ``rdot = 0`` (``docs/api.md``): before 0 the initial heading and rate with the rudder
-        of the initial state; after ``duration`` the final heading and rate with the rudder
+        of the initial state; from ``duration`` on the final heading and rate with the rudder
         that holds them: 0 ending straight (straight running is an equilibrium), and ending on
         the heading the rudder at ``duration`` (no rudder holds ``r = 0`` while the vehicle
         still sways).
@@ -150,7 +150,7 @@ class CoupledTurnResult(ManoeuvreResult):
         st = sim.at(np.clip(flat, 0.0, sim.t_end))
         u = np.array(st.delta, dtype=float)
         rdot = np.asarray(self.vehicle.derivatives(st, u)[2], dtype=float)
-        before, after = flat < 0.0, flat > sim.t_end
+        before, after = flat < 0.0, flat >= sim.t_end
         u[before] = sim.delta[0]
         u[after] = 0.0 if self.terminal == "straight" else sim.delta[-1]
         rdot = np.where(before | after, 0.0, rdot)
