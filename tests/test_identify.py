@@ -348,6 +348,29 @@ def test_the_actual_rudder_column_gives_the_rate_limit_and_the_lag():
     assert res.input_sign == act.sign == -gain
 
 
+@pytest.mark.parametrize("lag,rate_deg", [(0.3, 10.0), (0.0, None)], ids=["slewing", "ideal"])
+def test_the_actual_rudder_of_a_slewing_or_an_ideal_fin(lag, rate_deg):
+    """A fin that slews at its rate limit for seconds (0.3 s, 10 deg/s behind a 20/20
+    zig-zag: a long lag alone fits it to 0.03 rad) gives its exact lag and rate limit; an
+    instantaneous fin gives "no lag" and no rate limit, a success (the lag's effect vanishes
+    like exp(-h/T): T -> 0 is a dead zone, not a bound)."""
+    from tot_vehicle import Vehicle
+
+    R = None if rate_deg is None else D(rate_deg)
+    v = Vehicle.preset("remus100_prestero").replace(
+        actuator=Actuator(sign=1, time_constant=lag, rate_limit=R))
+    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 60.0, rate=20, actual_rudder=True)
+    res = fit_logs([log])
+    act = res.model.actuator
+    assert res.success, res.message
+    assert act.time_constant == pytest.approx(lag, abs=1e-6), res.message
+    if R is None:
+        assert act.rate_limit is None, res.message
+        assert "no lag" in res.message
+    else:
+        assert act.rate_limit == pytest.approx(R, rel=1e-6), res.message
+
+
 def test_coupled_remus_yaw_fit_is_a_success_with_anti_damping():
     """REMUS is unstable in straight running: the yaw fit gives b > 0, which the model class
     now holds; its plans are within 3 % of the coupled optimum T* (ending straight) at 90 and

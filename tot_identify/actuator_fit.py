@@ -201,15 +201,38 @@ def fit_actuator(data: Sequence[LogData], actuals: Sequence[np.ndarray], *, accu
     ssr0 = sum(float(np.sum(r**2)) for r in est.residuals)
     n = sum(lg.t.size for lg in logs)
     rate_est = None
-    if est.converged:
-        start = Parameter(lag.name, float(est.theta[0]), lag.scale, lag.lower, lag.upper,
-                          lag.label)
-        m1, e1, k1 = fit_with((start, rho0), float(est.theta[-1]) if fit_delay else None)
-        if e1.converged:
+    # an instantaneous fin (y_k = s c_{k-1}, the angle logged as the left limit): "no lag" is
+    # the answer when the lag does not lower the residuals significantly (the lag's effect
+    # vanishes like exp(-h/T), so T -> 0 is a dead zone too, not a bound to bind)
+    instant = None
+    if not fit_delay and not known:
+        ssr_i = sum(float(np.sum((lg.y[0, 1:] - sign * lg.u[0, :-1]) ** 2)) for lg in logs)
+        dof0 = max(n - len(logs), 1)
+        if (ssr_i - ssr0) / max(ssr0 / max(n - 1, 1), 1e-300) <= _F_CRITICAL:
+            sigma = max(math.sqrt(ssr_i / dof0), 1e-12 * max(span, 1e-9))
+            gap = max(float(np.max(np.abs(lg.y[0, 1:] - lg.y[0, :-1]))) for lg in logs)
+            bound = hmin / math.log(max(gap / (2.0 * sigma), math.e))
+            instant = (bound, math.sqrt(ssr_i / max(n - len(logs), 1)))
+    if est.converged and instant is None:
+        # two starts: the lag found with the rate limit at twice the fastest logged slew, and
+        # a short lag with the rate limit at the fastest slew (a lag fitted to a slewing
+        # rudder is long, and behind it the rate limit would start in its dead zone)
+        d_first = float(est.theta[-1]) if fit_delay else None
+        starts = ((Parameter(lag.name, float(est.theta[0]), lag.scale, lag.lower, lag.upper,
+                             lag.label), rho0),
+                  (lag, Parameter(rho0.name, 1.0 / max(fastest, 1e-12), rho0.scale,
+                                  rho0.lower, rho0.upper, rho0.label)))
+        dof = max(n - len(starts[0]), 1)
+        for first in starts:
+            m1, e1, k1 = fit_with(first, d_first)
+            if not e1.converged:
+                continue
             ssr1 = sum(float(np.sum(r**2)) for r in e1.residuals)
-            dof = max(n - len(m1.parameters), 1)
             F = (ssr0 - ssr1) / max(ssr1 / dof, 1e-300)
-            if F > _F_CRITICAL and float(e1.theta[1]) > 0.0:
+            # a rate limit above the fastest logged slew (x 1.2 for the noise) is not shown
+            # by the logs, however it lowers the residuals
+            if (F > _F_CRITICAL and float(e1.theta[1]) * fastest >= 1.0 / 1.2
+                    and (rate_est is None or F > rate_est[3])):
                 rate_est = (m1, e1, k1, F)
     if rate_est is not None:
         model, est, kink, F = rate_est
@@ -217,6 +240,13 @@ def fit_actuator(data: Sequence[LogData], actuals: Sequence[np.ndarray], *, accu
     sT = float(est.stderr[0])
     reasons = list(est.reasons)
     notes = list(est.notes)
+    if instant is not None:
+        # the lag's standard error: half the largest lag the logs cannot tell from none
+        T, sT = 0.0, instant[0] / 2.0
+        reasons = [q for q in reasons if "Gauss-Newton" not in q and "Ipopt" not in q]
+        notes.append(f"no lag (an instantaneous fin fits the actual angle to rms "
+                     f"{instant[1]:.3g}; a lag below {instant[0]:.2g} s cannot be told from "
+                     "none)")
     rate = None
     if rate_est is None:
         notes.append("no rate limit shows in the logs (a rate limit does not lower the "

@@ -60,7 +60,11 @@ _AT_BOUND = 1e-7       # a scaled parameter this close to its bound is on it
 _STEP_FLOOR = 1e-8
 _GN_STEP = 0.05        # a stalled solve is accepted when its Gauss-Newton step is below this
                        # fraction of every standard error
-_STALLED = ("Search_Direction_Becomes_Too_Small", "Restoration_Failed")
+_STALLED = ("Search_Direction_Becomes_Too_Small", "Restoration_Failed",
+            "Maximum_Iterations_Exceeded", "Error_In_Step_Computation")
+"""Ipopt stops after which the point is kept only when it is feasible and the Gauss-Newton
+step there is below ``_GN_STEP`` standard errors (an exactly fitting log stalls Ipopt: its
+relative tolerance cannot be met at a residual near zero)."""
 _IPOPT = {"print_level": 0, "sb": "yes", "tol": 1e-12, "constr_viol_tol": 1e-12,
           "acceptable_tol": 1e-9, "acceptable_constr_viol_tol": 1e-10, "max_iter": 300,
           "mu_strategy": "adaptive", "bound_relax_factor": 0.0, "mumps_scaling": 8}

@@ -484,7 +484,10 @@ def synthesize_log(plant: Any, excitation: Excitation, t_end: float, *, rate: fl
             if actual_rudder:
                 vel["delta_actual"] = X[:, names.index("delta")].copy()
         elif actual_rudder and isinstance(p, VehiclePlant):
-            vel["delta_actual"] = p.rudder_per_input * u
+            # an instantaneous fin: the angle at t_k is the one acting over the interval
+            # before it (the left limit, as a fin's state is logged), the first 0
+            held = np.concatenate([[0.0], u[:-1]])
+            vel["delta_actual"] = p.rudder_per_input * held
         columns = [(i, c) for i, c in columns if names[i] not in ("surge", "v", "delta")]
         noise = (f"noise psi {noise_psi:g} rad, r {noise_r:g} rad/s, v {noise_v:g} m/s, "
                  f"surge {noise_surge:g} m/s")
