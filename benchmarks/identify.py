@@ -101,8 +101,8 @@ def _slug(text: str) -> str:
 def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
              u_max: float | None = None, u_min: float | None = None,
              method: str = "output-error", input_sign: Any = "auto",
-             actuator: str = "auto", delay: float | str = 0.0, force: bool = False,
-             figures: bool = True, progress: bool = True) -> Any:
+             actuator: str = "auto", delay: float | str = 0.0, max_wall_time: float | None = None,
+             force: bool = False, figures: bool = True, progress: bool = True) -> Any:
     """Fit ``logs`` (:class:`tot_identify.Log`; ``actuator``, ``delay`` as
     :func:`tot_identify.fit_yaw_model` takes them), print the coefficients, write the vehicle
     TOML ``toml`` (a successful fit, or ``force``), ``identify_fit.json`` and the figures in
@@ -128,7 +128,8 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
                                     "and rudder logs separately")
     with status_display(console, f"identify: fitting {len(logs)} log(s)", progress):
         result = fit_logs(logs, u_max=u_max, u_min=u_min, method=method,
-                          input_sign=input_sign, actuator=actuator, delay=delay, name=name)
+                          input_sign=input_sign, actuator=actuator, delay=delay, name=name,
+                          **({} if max_wall_time is None else {"max_wall_time": max_wall_time}))
     if u_max is None or u_min is None:
         say(console, f"input limits not given: the logged extremes (u_max = "
                      f"{result.model.command_bounds[1]:.6g}, u_min = "
@@ -195,8 +196,8 @@ def vehicle_coefficient_cells(result: Any) -> list[list[str]]:
 
 def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, toml: Path,
                      name: str, free: tuple[str, ...] | None = None, surge: str = "model",
-                     actuator: str = "auto", force: bool = False, figures: bool = True,
-                     progress: bool = True) -> Any:
+                     actuator: str = "auto", max_wall_time: float | None = None,
+                     force: bool = False, figures: bool = True, progress: bool = True) -> Any:
     """Fit the coupled vehicle's ``free`` coefficients to ``logs`` with ``prior`` as the prior
     (:func:`tot_identify.fit_vehicle`), print the coefficients with their standard errors,
     write the fitted vehicle's TOML ``toml`` (a successful fit, or ``force``; it must read
@@ -219,7 +220,8 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
     with status_display(console, f"identify: fitting the coupled vehicle to {len(logs)} "
                                  "log(s)", progress):
         result = fit_vehicle(logs, prior, free=free, surge=surge, actuator=actuator,
-                             name=name)
+                             name=name, **({} if max_wall_time is None
+                                           else {"max_wall_time": max_wall_time}))
     interrupt.checkpoint()  # Ipopt swallows Ctrl-C: never report that fit
     title = (f"{name}: coupled output-error fit of {len(logs)} log(s), prior "
              f"{prior.name or 'vehicle'}")

@@ -72,6 +72,10 @@ def _check(model, dpsi, r0, r3, r_max, integrate):
         # eps/margin (docs/arcs.md, "Anti-damping")
         margin = 1.0 - model.b ** 2 / (4.0 * -model.a * min(model.c_max, -model.c_min))
         rel += 8 * 2.2e-16 / margin
+        # and the time resolution of a rate: dt/dr = 1/g(r) >= 1/g_min on a brake, with
+        # g_min = margin x |c| (a 1e-3 rad move 0.002 rad/s from the slowest braking rate,
+        # margin 1e-3: plan and plan_many 6.8e-14 s apart on 4.6e-4 s)
+        t_res /= margin
     assert abs(bp.duration[0] - tr.duration) <= rel * tr.duration + t_res
     if integrate and tr.phases and tr.duration < 1e3:
         e_psi, e_r = final_miss(model, 0.0, r0, dpsi, r3, tr.phases)

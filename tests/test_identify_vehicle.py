@@ -322,8 +322,15 @@ def test_cli_coupled_fit_writes_a_vehicle_that_reads_back(tmp_path, capsys):
                    (synthesize_log(REMUS, Turn(D(90), REMUS.delta_max, direction=-1), 25.0,
                                    rate=10, seed=2, name="turn", **NOISE), "turn.csv")):
         csvs.append(str(write_log(lg, tmp_path / nm)))
+    # the prior's sway and rudder terms 20-40 % off; Y_ur and N_ur at the truth's: these
+    # short logs do not determine them and the fit holds them at the prior's values (the
+    # fitted coefficients are then conditional on those, and with a wrong held value they are
+    # biased beyond their standard errors: the message names what it held)
+    perturbed = ("Y_uv", "N_uv", "Y_uud", "N_uud")
+    start = prior_of(REMUS, perturbed, [f for n, f in zip(LINEAR_COEFFICIENTS, FACTORS,
+                                                            strict=True) if n in perturbed])
     prior = tmp_path / "prior.toml"
-    prior.write_text(prior_of(REMUS).to_toml())
+    prior.write_text(start.to_toml())
     toml = tmp_path / "fitted.toml"
     rc = main(["identify", "coupled", *csvs, "--prior", str(prior), "--toml", str(toml),
                "--no-progress", "--out", str(tmp_path / "out")])
@@ -337,11 +344,13 @@ def test_cli_coupled_fit_writes_a_vehicle_that_reads_back(tmp_path, capsys):
     assert set(fitted_names) | set(fit["held"]) == set(DEFAULT_COEFFICIENTS)
     for n in fitted_names:
         assert getattr(fitted, n) == fit["coefficients"][n]
-        # within 3 standard errors of the truth (the prior's linear terms were 20-40 % off)
-        assert abs(fit["coefficients"][n] - getattr(REMUS, n)) < 3.0 * fit["stderr"][n]
+        # within 3 standard errors of the truth
+        assert abs(fit["coefficients"][n] - getattr(REMUS, n)) < 3.0 * fit["stderr"][n], n
         assert n in text
+    assert set(perturbed) <= set(fitted_names)
     for n in fit["held"]:
-        assert getattr(fitted, n) == getattr(prior_of(REMUS), n)
+        assert getattr(fitted, n) == getattr(start, n)
+        assert n in fit["message"]
     for n in ("m", "Iz", "Y_vdot", "N_rdot", "delta_max"):
         assert getattr(fitted, n) == getattr(REMUS, n)
     assert fitted.name == "fitted" and "success" in text
@@ -410,16 +419,18 @@ def test_a_run_away_fit_is_an_honest_failure(tmp_path, capsys):
     p = write_log(Log(t=lg.t, psi=lg.psi, r=lg.r, u=u, input_kind="rudder", v=lg.v,
                       surge=lg.surge, name="pulse"), tmp_path / "pulse.csv")
     rc = main(["identify", "coupled", str(p), "--prior", "remus100_prestero", "--no-progress",
-               "--no-figures", "--out", str(tmp_path / "out")])
+               "--no-figures", "--max-wall-time", "10", "--out", str(tmp_path / "out")])
     cap = capsys.readouterr()
     assert rc == 1, cap.err
     assert "SVD" not in cap.out + cap.err and "usage" not in cap.err.lower()
     fit = json.loads((tmp_path / "out" / "identify" / "identify_vehicle_fit.json").read_text())
     assert fit["success"] is False
-    assert all(fit["stderr"][n] is None for n in LINEAR_COEFFICIENTS), fit["stderr"]
+    fitted = [n for n in LINEAR_COEFFICIENTS if n in fit["stderr"]]
+    assert fitted and all(fit["stderr"][n] is None for n in fitted), fit["stderr"]
     assert "not determined" in fit["message"] and "not determined" in cap.out
     ratio = REMUS.delta_max / 1e-3
-    assert f"never exceeds {math.degrees(1e-3):.3g} deg, 1/{ratio:.3g} of delta_max" \
+    assert (f"never exceeds {math.degrees(1e-3):.3g} deg, 1/{ratio:.3g} of the prior's "
+            "delta_max") \
         in fit["message"]
     assert "np.float64" not in fit["message"]
     assert not (tmp_path / "out" / "identify" / "vehicle.toml").exists()

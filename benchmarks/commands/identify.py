@@ -120,6 +120,13 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                  "OUT/identify/vehicle.toml")
     force_help = "write the TOML even when the fit is not a success"
 
+    actuator_help = ("the actuator between the logged command and the vehicle: 'lag' (and "
+                     "'auto') fits a first-order lag (0 is the answer 'no lag'), 'ideal' takes "
+                     "the command as applied; a delta_actual column gives the lag and the rate "
+                     "limit (fit)")
+    wall_help = ("the fit's time budget (s, in (0, 86400]; default the library's: 120 s for "
+                 "fit, 60 s for coupled), the whole call")
+    wall_time = bounded_float(0.0, 86400.0, "a time budget in s", lo_open=True)
     fit = sub.add_parser(
         "fit", parents=common, help="the yaw model's output-error fit",
         description=describe(
@@ -142,10 +149,9 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                      help="lower input bound, < 0 (units as --u-max); without it -max |u| "
                           "logged")
     fit.add_argument("--actuator", choices=("auto", "lag", "ideal"), default="auto",
-                     help="the actuator between the logged command and the vehicle: 'lag' "
-                          "(and 'auto') fits a first-order lag (0 is the answer 'no lag'), "
-                          "'ideal' takes the command as applied; a delta_actual column gives "
-                          "the lag and the rate limit")
+                     help=actuator_help)
+    fit.add_argument("--max-wall-time", type=wall_time, default=None, metavar="S",
+                     help=wall_help)
     fit.add_argument("--delay", type=delay_value, default=0.0, metavar="S|fit",
                      help=f"the dead time between command and actuator: a known value in s "
                           f"(in [0, {DELAY_MAX:g}]) or 'fit' to estimate it; without it 0")
@@ -178,8 +184,9 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                           "(no surge coefficients fitted); 'model' integrates the surge "
                           "equation")
     cpl.add_argument("--actuator", choices=("auto", "lag", "ideal"), default="auto",
-                     help="the fin: 'lag' (and 'auto') fits its first-order lag with the "
-                          "coefficients, 'ideal' takes the command as the fin angle")
+                     help=actuator_help)
+    cpl.add_argument("--max-wall-time", type=wall_time, default=None, metavar="S",
+                     help=wall_help)
     cpl.add_argument("--toml", type=toml_file, default=None, metavar="FILE", help=toml_help)
     cpl.add_argument("--model-name", default=None, metavar="NAME", help=name_help)
     cpl.add_argument("--force", action="store_true", help=force_help)
@@ -253,8 +260,8 @@ def run(args: argparse.Namespace, console: Any) -> int:
     if args.mode == "coupled":
         part = vehicle_fit_part(logs, args.prior, d, console, toml=toml, name=name,
                                 free=args.free, surge=args.surge, actuator=args.actuator,
-                                force=args.force, figures=not args.no_figures,
-                                progress=not args.no_progress)
+                                max_wall_time=args.max_wall_time, force=args.force,
+                                figures=not args.no_figures, progress=not args.no_progress)
     elif args.mode == "fit":
         sign: Any = args.input_sign if args.input_sign == "auto" else int(args.input_sign)
         rudder = all(lg.input_kind == "rudder" for lg in logs)
@@ -264,7 +271,8 @@ def run(args: argparse.Namespace, console: Any) -> int:
             u_min = None if u_min is None else math.radians(u_min)
         part = fit_part(logs, d, console, toml=toml, name=name, u_max=u_max, u_min=u_min,
                         method=args.fit_method, input_sign=sign, actuator=args.actuator,
-                        delay=args.delay, force=args.force, figures=not args.no_figures,
+                        delay=args.delay, max_wall_time=args.max_wall_time,
+                        force=args.force, figures=not args.no_figures,
                         progress=not args.no_progress)
     elif args.mode == "study":
         part = study_part(coupled_vehicles_of(args), d, console, args.command_line,
