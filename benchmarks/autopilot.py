@@ -257,6 +257,7 @@ def _coupled_groups(vehicles: dict[str, Any]) -> list[_Group]:
     """The coupled vehicles as given: with an ideal fin, the rudder zig-zag fit and all four
     controllers (the autopilot told the actuator is ideal); with a fin that has dynamics or a
     sign, a fin group (:func:`_fin_group`)."""
+    from tot_closedform import Actuator
     from tot_control import UncertaintyBounds, VehiclePlant
 
     out = []
@@ -267,6 +268,11 @@ def _coupled_groups(vehicles: dict[str, Any]) -> list[_Group]:
             continue
         notes: list[str] = []
         model, src, per = _identified_model(veh, notes)
+        # the four controllers command the model's input u (the rudder is per x u): the
+        # autopilot's actuator is the ideal one of that input, the fitted sign folded into
+        # the plant's rudder_per_input as for the others
+        model = model.with_actuator(Actuator(sign=1, command_min=model.u_min,
+                                             command_max=model.u_max))
         plant = VehiclePlant(veh, input="rudder", rudder_per_input=per)
         bounds = UncertaintyBounds.relative(model, alpha=0.2, a=0.5, b=0.5)
         c = model.u_max / model.alpha
@@ -331,6 +337,11 @@ def _derated_plan(g: _Group, psi3: float) -> tuple[Any, float]:
     from tot_control import feasible_derating
 
     m = g.model
+    # an anti-damped model stays one only while its weaker brake outweighs the anti-damping,
+    # b^2 / (4|a|) < k min(c_max, -c_min) (docs/model.md)
+    k_low = 0.1
+    if m.b > 0.0 and m.a < 0.0:
+        k_low = max(k_low, 1.001 * m.b ** 2 / (4.0 * -m.a * min(m.c_max, -m.c_min)))
     if g.derating is not None:
         k = g.derating
     else:
@@ -339,7 +350,7 @@ def _derated_plan(g: _Group, psi3: float) -> tuple[Any, float]:
             ref = plan(m.derated(k), 0.0, psi3)
             peak = max(abs(p.r_end) for p in ref.phases) if ref.phases else 0.0
             k_new = feasible_derating(m, g.bounds, max(peak, 1e-6))
-            k = max(min(k_new, 1.0), 0.1)
+            k = max(min(k_new, 1.0), k_low)
     return plan(m.derated(k), 0.0, psi3), k
 
 
@@ -374,9 +385,14 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
               ) -> tuple[Row, Any]:
     from tot_control import simulate
 
+    from tot_closedform import plan
+
     psi3 = math.radians(deg)
     plant = g.plants[pname]
-    ref, k = _derated_plan(g, psi3)
+    # the derated plan only for the trackers of it (the step controllers' rows use the plan's
+    # duration alone: an anti-damped model derated far enough is no longer a model at all)
+    ref, k = _derated_plan(g, psi3) if kind.endswith("plan") else (plan(g.model, 0.0, psi3),
+                                                                    math.nan)
     T, src = g.t_star(pname, psi3)
     t_end = max(ref.duration, T if math.isfinite(T) else 0.0, g.window_end) + HOLD
     c, notes = _controller(kind, g, ref, psi3, h)

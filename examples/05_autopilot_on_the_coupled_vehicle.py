@@ -17,12 +17,12 @@ fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=v.delta_max, u_min=-v.de
 m = fit.model
 print(f"identified from a {log.t[-1]:.0f} s zig-zag log: a = {m.a:.4g} 1/rad, "
       f"b = {m.b:.4g} 1/s, alpha = {m.alpha:.4g} s^2 (rad of rudder per rad/s^2), "
-      f"input sign {fit.input_sign:+d}")
+      f"input sign {fit.input_sign:+d}, actuator: {m.actuator.describe()}")
 print(f"  {fit.message}")
 
 sample_time = 0.02  # the autopilot runs at 50 Hz
-ap = TimeOptimalAutopilot(m, sample_time=sample_time)
-plant = VehiclePlant(v, input="rudder", rudder_per_input=fit.input_sign)
+ap = TimeOptimalAutopilot(m, sample_time=sample_time)  # its output: the vehicle's command,
+plant = VehiclePlant(v)  # which the plant takes (the fitted actuator carries the sign)
 band = math.radians(0.5)
 print(f"\n{'turn':>6s} {'T* coupled':>11s} {'arrival':>9s} {'ratio':>6s} "
       f"{'overshoot':>10s} {'final error':>12s}")

@@ -59,7 +59,8 @@ def _row(plant, group, turn, controller, arrival, t_star, overshoot=0.0, hold=0.
                      model=model, t_star_s=t_star, t_star_source="", command_units="deg",
                      sample_time_s=0.02, plan_derating=float("nan"), arrival_s=arrival,
                      ratio=arrival / t_star, overshoot_deg=overshoot, hold_variation=hold,
-                     peak_command=1.0, notes="")
+                     peak_command=1.0, settling_s=arrival, settling_ratio=arrival / t_star,
+                     hold_rudder_variation=hold, notes="")
 
 
 def test_every_coupled_plant_has_the_criteria_not_remus_only():
@@ -76,9 +77,9 @@ def test_every_coupled_plant_has_the_criteria_not_remus_only():
     assert by[("npsauv_healey", "overshoot <= 1 deg")] == (False, "largest 1.570 deg (180 deg "
                                                                    "turn)")
     assert by[("npsauv_healey", "rudder variation in the hold < 1 deg/s")][0] is False
-    assert by[("npsauv_healey", "the autopilot arrives within 1.10 T*")][0] is True
-    # a 10 deg turn only: the arrival criterion does not apply; the others do
-    assert by[("my_auv", "the autopilot arrives within 1.10 T*")] == (
+    assert by[("npsauv_healey", "the autopilot settles")][0] is True
+    # a 10 deg turn only: the settling criterion does not apply; the others do
+    assert by[("my_auv", "the autopilot settles")] == (
         True, "not applicable: no turn of 45 deg or more")
     assert by[("my_auv", "overshoot <= 1 deg")][0] is True
 

@@ -345,3 +345,21 @@ def test_defect_is_relative_to_the_problem_scale():
                                        rel=1e-12)
     assert sc.heading >= 0.5 and sc.rate >= 0.2
     assert res.success == (res.defect <= res.defect_tol)
+
+
+def test_a_failing_cvodes_reintegration_prints_nothing(capfd):
+    """A CVODES call that gives up (a heading of 8.7e49 rad, inside the supported range)
+    raises ConvergenceError and prints nothing: CasADi's dump of the failing function and its
+    inputs (1536 lines on stderr for one `tot-bench sweep --dpsi 5e51`) is captured."""
+    import numpy as np
+
+    from tot_closedform import YawModel
+    from tot_closedform.errors import ConvergenceError
+    from tot_numeric import verify
+
+    m = YawModel.paper()
+    scale = verify.Scale(heading=8.72665e49, rate=1.28784, torque=60.0)
+    with pytest.raises(ConvergenceError):
+        verify._run(m, [0.0, 0.0], np.array([6.77621e49]), np.array([30.0]), False, scale)
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""

@@ -201,11 +201,23 @@ CLAIMS = [s for s in STATEMENTS if s.claim is not None]
 
 
 @pytest.fixture(scope="module")
-def readme_run() -> dict[int, Any]:
-    """Run the tour once; the value of every claimed statement by its README line."""
+def readme_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """Run the tour once (in a scratch folder: it writes files); the value of every claimed
+    statement by its README line."""
     os.environ.setdefault("MPLBACKEND", "Agg")
     ns: dict[str, Any] = {"__name__": "readme"}
     values: dict[int, Any] = {}
+    here = os.getcwd()
+    os.chdir(tmp_path_factory.mktemp("readme"))
+    try:
+        _run(ns, values)
+    finally:
+        os.chdir(here)
+    values["namespace"] = ns
+    return values
+
+
+def _run(ns: dict[str, Any], values: dict[Any, Any]) -> None:
     for st in STATEMENTS:
         if isinstance(st.node, ast.Expr):
             values[st.line] = eval(compile(ast.Expression(st.node.value), "README.md", "eval"),
@@ -214,8 +226,6 @@ def readme_run() -> dict[int, Any]:
             exec(compile(ast.Module([st.node], []), "README.md", "exec"), ns)  # noqa: S102
             if st.claim is not None:
                 values[st.line] = ns[st.node.targets[0].id]
-    values["namespace"] = ns
-    return values
 
 
 def test_the_readme_makes_claims():

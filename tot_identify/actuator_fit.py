@@ -21,7 +21,15 @@ import casadi as ca
 import numpy as np
 
 from . import engine
-from .delay import delayed_grid, delayed_rows, split_step, window_of, window_search
+from .delay import (
+    best_shift,
+    delayed_grid,
+    delayed_log,
+    shifted,
+    split_step,
+    window_of,
+    window_search,
+)
 from .engine import LogData, OutputErrorModel, Parameter
 from .result import IdentificationResult, frozen_mapping
 
@@ -70,11 +78,7 @@ class _Actuator(OutputErrorModel):
         self.window = window
 
     def data(self, log: LogData) -> LogData:
-        if not self.delayed:
-            return log
-        c = log.u[0]
-        return LogData(name=log.name, t=log.t, y=log.y,
-                       u=np.vstack([delayed_rows(log.t, c, self.window), c]), t0=log.t0)
+        return delayed_log(log, self.window) if self.delayed else log
 
     def step(self, nsub: int) -> ca.Function:
         x = ca.SX.sym("x", 1)
@@ -127,19 +131,12 @@ def _first_delay(logs: Sequence[LogData], sign: float, h: float) -> float:
     recursion ``y[k+1] = p y[k] + q c[k-j]`` (least squares), up to 2 s."""
     nmin = min(lg.t.size for lg in logs)
     J = int(max(min(nmin // 4, math.ceil(2.0 / h)), 1))
-    best, best_j = math.inf, 0
-    for j in range(J + 1):
-        A, b = [], []
-        for lg in logs:
-            c = np.concatenate([np.full(j, lg.u[0, 0]), lg.u[0]])[: lg.t.size]
-            A.append(np.column_stack([lg.y[0, :-1], sign * c[:-1]]))
-            b.append(lg.y[0, 1:])
-        A, bb = np.vstack(A), np.concatenate(b)
-        sol, *_ = np.linalg.lstsq(A, bb, rcond=None)
-        res = float(np.sum((bb - A @ sol) ** 2))
-        if res < best:
-            best, best_j = res, j
-    return best_j * h
+
+    def design(j: int) -> tuple[np.ndarray, np.ndarray]:
+        A = [np.column_stack([lg.y[0, :-1], sign * shifted(lg.u[0], j)[:-1]]) for lg in logs]
+        return np.vstack(A), np.concatenate([lg.y[0, 1:] for lg in logs])
+
+    return best_shift(J, design) * h
 
 
 def fit_actuator(data: Sequence[LogData], actuals: Sequence[np.ndarray], *, accuracy: float,

@@ -48,6 +48,17 @@ def delayed_rows(t: np.ndarray, c: np.ndarray, m: int) -> np.ndarray:
     return np.vstack([cc[k - m - 1], cc[k - m], tt[k] - tt[k - m]])
 
 
+
+def delayed_log(log: Any, m: int) -> Any:
+    """The engine's log of a delayed model in the window ``m``: the rows of
+    :func:`delayed_rows` and the command itself (the last row, for the exact re-simulation)."""
+    from .description import LogData
+
+    c = log.u[0]
+    return LogData(name=log.name, t=log.t, y=log.y,
+                   u=np.vstack([delayed_rows(log.t, c, m), c]), t0=log.t0)
+
+
 def window_of(d: float, h: float, side: str = "") -> tuple[int, float, float]:
     """The window ``m`` holding ``d`` and its bounds ``[m h, (m + 1) h]``; on an edge, the
     window beyond it (``side="upper"``) or before it (``"lower"``)."""
@@ -92,6 +103,24 @@ def delayed_grid(t: np.ndarray, c: np.ndarray, d: float) -> tuple[np.ndarray, np
     return grid, cf, idx
 
 
+def best_shift(J: int, design: Callable[[int], tuple[np.ndarray, np.ndarray]]) -> int:
+    """The whole-sample shift ``j`` in ``0..J`` whose least-squares regression
+    ``design(j) = (A, y)`` leaves the smallest residual (the first found on a tie)."""
+    best, best_j = math.inf, 0
+    for j in range(J + 1):
+        A, y = design(j)
+        sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+        res = float(np.sum((y - A @ sol) ** 2))
+        if res < best:
+            best, best_j = res, j
+    return best_j
+
+
+def shifted(c: np.ndarray, j: int) -> np.ndarray:
+    """The command ``c`` delayed by ``j`` whole samples (its first value held before it)."""
+    return np.concatenate([np.full(j, c[0]), c])[: c.size]
+
+
 def initial_shift(t_list: list[np.ndarray], r_list: list[np.ndarray],
                   c_list: list[np.ndarray], sign: float, longest: float) -> float:
     """A first dead time: the command shift (in whole samples, up to a quarter of the shortest
@@ -100,22 +129,19 @@ def initial_shift(t_list: list[np.ndarray], r_list: list[np.ndarray],
     h = float(np.median(np.concatenate([np.diff(t) for t in t_list])))
     nmin = min(t.size for t in t_list)
     J = int(max(min(nmin // 4, math.ceil(min(2.0, longest) / h)), 1))
-    best, best_j = math.inf, 0
-    for j in range(J + 1):
+
+    def design(j: int) -> tuple[np.ndarray, np.ndarray]:
         rows, rhs = [], []
         for t, r, c in zip(t_list, r_list, c_list, strict=True):
             hh = np.diff(t)
             q = r * np.abs(r)
-            cs = np.concatenate([np.full(j, c[0]), c])[: c.size]
+            cs = shifted(c, j)
             rows.append(np.column_stack([0.5 * hh * (q[1:] + q[:-1]),
                                          0.5 * hh * (r[1:] + r[:-1]), sign * cs[:-1] * hh]))
             rhs.append(np.diff(r))
-        A, y = np.vstack(rows), np.concatenate(rhs)
-        sol, *_ = np.linalg.lstsq(A, y, rcond=None)
-        res = float(np.sum((y - A @ sol) ** 2))
-        if res < best:
-            best, best_j = res, j
-    return best_j * h
+        return np.vstack(rows), np.concatenate(rhs)
+
+    return best_shift(J, design) * h
 
 
 def window_search(run: Callable[[int, float, float, float, Any], tuple[Any, Any]], d0: float,

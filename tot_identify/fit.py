@@ -30,7 +30,14 @@ from tot_closedform.errors import (
 from tot_closedform.model import YawModel
 
 from . import engine
-from .delay import delayed_grid, delayed_rows, initial_shift, split_step, window_of, window_search
+from .delay import (
+    delayed_grid,
+    delayed_log,
+    initial_shift,
+    split_step,
+    window_of,
+    window_search,
+)
 from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, rk4t
 from .log import Log, validate_arrays
 from .result import IdentificationResult, LogResiduals, frozen_mapping
@@ -80,11 +87,7 @@ class _YawModel(OutputErrorModel):
     def data(self, log: LogData) -> LogData:
         """The engine's log: with a dead time the rows of
         :func:`tot_identify.delay.delayed_rows` and the command itself (the last row)."""
-        if not self.delayed:
-            return log
-        c = log.u[0]
-        return LogData(name=log.name, t=log.t, y=log.y,
-                       u=np.vstack([delayed_rows(log.t, c, self.window), c]), t0=log.t0)
+        return delayed_log(log, self.window) if self.delayed else log
 
     # the step --------------------------------------------------------------------------
     def step(self, nsub: int) -> ca.Function:

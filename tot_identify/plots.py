@@ -41,15 +41,9 @@ def fit_figure(result: IdentificationResult, index: int = 0, input_label: str | 
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.figure
-
-    tr = result.trajectories[index]
+    tr, t, e, fig, axes = _panels(result, index, 5, 10.0)
     res = result.residuals[index]
-    t = tr.sample_times
     deg = 180.0 / math.pi
-    fig = matplotlib.figure.Figure(figsize=(9.0, 10.0), layout="constrained")
-    axes = fig.subplots(5, 1, sharex=True)
-    e = res.values
     _measured_and_fitted(axes[0], t, tr.psi, e["psi"], deg, "heading psi (deg)", "C0",
                          "fitted model")
     _measured_and_fitted(axes[1], t, tr.r, e["r"], deg, "yaw rate r (deg/s)", "C1",
@@ -95,15 +89,9 @@ def vehicle_fit_figure(result: Any, index: int = 0) -> Any:
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib.figure
-
-    tr = result.trajectories[index]
+    tr, t, e, fig, axes = _panels(result, index, 4, 8.5)
     res = result.residuals[index]
-    t = tr.sample_times
     deg = 180.0 / math.pi
-    fig = matplotlib.figure.Figure(figsize=(9.0, 8.5), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True)
-    e = res.values
     panels = (("psi", tr.psi, e["psi"], deg, "heading psi (deg)", "deg", "C0"),
               ("r", tr.r, e["r"], deg, "yaw rate r (deg/s)", "deg/s", "C1"),
               ("v", tr.v, e["v"], 1.0, "sway v (m/s)", "m/s", "C3"))
@@ -122,3 +110,14 @@ def vehicle_fit_figure(result: Any, index: int = 0) -> Any:
     for ax in axes:
         ax.grid(True, alpha=0.3)
     return fig
+
+
+def _panels(result: Any, index: int, n: int, height: float) -> tuple[Any, Any, Any, Any, Any]:
+    """The log ``index`` of ``result`` (its fitted trajectory, sample times and residuals by
+    output) and a figure of ``n`` panels sharing the time axis."""
+    import matplotlib.figure
+
+    tr = result.trajectories[index]
+    fig = matplotlib.figure.Figure(figsize=(9.0, height), layout="constrained")
+    return (tr, tr.sample_times, result.residuals[index].values, fig,
+            fig.subplots(n, 1, sharex=True))

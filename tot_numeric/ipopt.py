@@ -21,6 +21,7 @@ import numpy as np
 from tot_closedform.errors import InvalidParameterError
 
 __all__ = [
+    "captured_stderr",
     "IPOPT_DEFAULTS",
     "ipopt_converged",
     "merge_ipopt_options",
@@ -76,6 +77,33 @@ def merge_ipopt_options(user: dict[str, Any] | None) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------- Ipopt option checks
 _VALID_OPTION_SETS: set[tuple[tuple[str, str], ...]] = set()
+
+
+@contextlib.contextmanager
+def captured_stderr() -> Iterator[dict[str, str]]:
+    """Capture what is written to stderr during the block, at the file-descriptor level and
+    through Python's ``sys.stderr`` (where CasADi routes its C++ output) (CasADi dumps a failing
+    CVODES call's function and inputs there, hundreds of lines for one failure); the yielded
+    dict gets the text as ``"text"`` at the exit. The failure itself is raised as usual."""
+    out = {"text": ""}
+    py = io.StringIO()
+    with tempfile.TemporaryFile(mode="w+b") as tmp, contextlib.redirect_stderr(py):
+        try:
+            saved = os.dup(2)
+        except OSError:  # pragma: no cover - no fd 2
+            saved = None
+        if saved is not None:
+            os.dup2(tmp.fileno(), 2)
+        try:
+            yield out
+        finally:
+            with contextlib.suppress(Exception):
+                ctypes.CDLL(None).fflush(None)
+            if saved is not None:
+                os.dup2(saved, 2)
+                os.close(saved)
+            tmp.seek(0)
+            out["text"] = tmp.read().decode("utf-8", "replace") + py.getvalue()
 
 
 @contextlib.contextmanager

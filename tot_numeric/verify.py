@@ -26,6 +26,7 @@ from tot_closedform.dynamics import holding_torque, yaw_acceleration
 from tot_closedform.errors import ConvergenceError, DivergenceError
 from tot_closedform.model import YawModel
 
+from .ipopt import captured_stderr
 from .result import ControlHistory
 
 __all__ = ["Scale", "Verification", "dense_states", "held_candidates", "held_knots",
@@ -137,8 +138,9 @@ def _run(model: YawModel, x0: list[float], h: np.ndarray, v: np.ndarray, slew: b
     last: Exception | None = None
     for method in _METHODS:
         try:
-            out = _chain(h.size, slew, method)(x0=x0, u=np.vstack([h, v]),
-                                               p=_params(model, scale))
+            with captured_stderr():   # a failing CVODES call dumps its inputs on stderr
+                out = _chain(h.size, slew, method)(x0=x0, u=np.vstack([h, v]),
+                                                   p=_params(model, scale))
             xs = np.asarray(out["xf"])
             if np.all(np.isfinite(xs)):
                 return xs
