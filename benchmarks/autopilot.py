@@ -383,9 +383,8 @@ def _controller(kind: str, g: _Group, ref: Any, psi3: float, h: float) -> tuple[
 
 def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: float
               ) -> tuple[Row, Any]:
-    from tot_control import simulate
-
     from tot_closedform import plan
+    from tot_control import simulate
 
     psi3 = math.radians(deg)
     plant = g.plants[pname]
