@@ -326,56 +326,76 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
 
 
 # ------------------------------------------------------------------ checks
-def _checks(rows: list[Row]) -> list[tuple[str, bool | None, str]]:
-    """(what, passed or None when it could not be evaluated, the numbers)."""
-    out: list[tuple[str, bool | None, str]] = []
-    paper = [r for r in rows if r.plant_group == "paper"]
-    corner_rows = [r for r in paper if not r.plant.endswith("time-varying")]
-    if corner_rows:
-        worse = []
-        n = 0
-        for r in corner_rows:
-            if r.controller != "autopilot":
-                continue
-            smc = [s for s in corner_rows if s.plant == r.plant and s.turn_deg == r.turn_deg
-                   and s.controller == "SMC plan"]
-            if not smc:
-                continue
-            n += 1
-            ok = math.isfinite(r.arrival_s) and (not math.isfinite(smc[0].arrival_s)
-                                                 or r.arrival_s <= smc[0].arrival_s)
-            if not ok:
-                worse.append(f"{r.plant} {r.turn_deg:g} deg: {r.arrival_s:.3f} s vs "
-                             f"{smc[0].arrival_s:.3f} s")
-        out.append(("paper corners: autopilot arrives no later than SMC tracking the derated "
-                    "plan", not worse if n else None,
-                    f"{n} corner-turn pairs" + (f"; later: {', '.join(worse)}" if worse
-                                                else "")))
-        tvs = [r.hold_variation for r in paper if r.controller == "autopilot"]
-        if tvs:
-            mx = max(tvs)
-            out.append(("paper: autopilot has no limit cycle in the hold (command variation "
-                        "after the disturbance window < 1 % of the 60 N m range per s)",
-                        mx < 0.6, f"largest {mx:.3g} N m/s"))
-    rem = [r for r in rows if r.plant == "remus100_prestero" and r.controller == "autopilot"
-           and r.turn_deg in (45.0, 90.0, 180.0)]
-    if rem:
-        ident = "identified" in rem[0].model
-        lab = "" if ident else " (model: steady-turn reduction, not an identified one)"
-        ratios = [r.ratio for r in rem]
-        if all(math.isfinite(x) for x in ratios):
-            out.append(("REMUS 100 (Prestero): autopilot arrives within 1.10 T*" + lab,
-                        max(ratios) <= 1.10, ", ".join(f"{r.turn_deg:g} deg: {r.ratio:.3f}"
-                                                       for r in rem)))
+#: The stated criteria of each kind of plant (docs/autopilot.md), applied to EVERY plant run.
+PAPER_CRITERIA = (
+    "the autopilot arrives no later than SMC tracking the derated plan (every turn)",
+    "no limit cycle in the hold: command variation after the disturbance window < 0.6 N m/s "
+    "(1 % of the 60 N m range per s; every turn)",
+)
+COUPLED_CRITERIA = (
+    "the autopilot arrives within 1.10 T* (turns of 45 deg or more: on shorter ones the "
+    "band's linear tail dominates, docs/autopilot.md section 6)",
+    "overshoot <= 1 deg (every turn)",
+    "rudder variation in the hold < 1 deg/s (every turn)",
+)
+
+
+def criteria_of(group: str) -> tuple[str, ...]:
+    """The criteria of a plant group: the paper's plants, or a coupled vehicle (any: a preset
+    or a vehicle file)."""
+    return PAPER_CRITERIA if group == "paper" else COUPLED_CRITERIA
+
+
+def _checks(rows: list[Row]) -> list[tuple[str, str, bool | None, str]]:
+    """``(plant, criterion, passed or None when it could not be evaluated, the numbers)``: each
+    plant run against its group's criteria (:func:`criteria_of`), none left out."""
+    out: list[tuple[str, str, bool | None, str]] = []
+    for plant in dict.fromkeys(r.plant for r in rows):
+        mine = [r for r in rows if r.plant == plant]
+        ap = [r for r in mine if r.controller == "autopilot"]
+        group = mine[0].plant_group
+        crit = criteria_of(group)
+        if not ap:
+            out += [(plant, c, None, "no autopilot simulation") for c in crit]
+            continue
+        if group == "paper":
+            later, n = [], 0
+            for r in ap:
+                smc = [s for s in mine if s.turn_deg == r.turn_deg and s.controller == "SMC plan"]
+                if not smc:
+                    continue
+                n += 1
+                if not (math.isfinite(r.arrival_s) and (not math.isfinite(smc[0].arrival_s)
+                                                        or r.arrival_s <= smc[0].arrival_s)):
+                    later.append(f"{r.turn_deg:g} deg: {r.arrival_s:.3f} s vs "
+                                 f"{smc[0].arrival_s:.3f} s")
+            out.append((plant, crit[0], not later if n else None,
+                        f"{n} turn(s)" + (f"; later: {', '.join(later)}" if later else "")))
+            tv = [r.hold_variation for r in ap]
+            ok = all(math.isfinite(x) for x in tv)
+            out.append((plant, crit[1], (max(tv) < 0.6) if ok else None,
+                        f"largest {max(tv):.3g} N m/s" if ok else "not measured (diverged)"))
+            continue
+        lab = "" if "identified" in mine[0].model else " (model: not an identified one)"
+        long_ = [r for r in ap if r.turn_deg >= 45.0]
+        ratios = [r.ratio for r in long_]
+        if not long_:
+            out.append((plant, crit[0] + lab, True, "not applicable: no turn of 45 deg or more"))
+        elif all(math.isfinite(x) for x in ratios):
+            out.append((plant, crit[0] + lab, max(ratios) <= 1.10,
+                        ", ".join(f"{r.turn_deg:g} deg: {r.ratio:.3f}" for r in long_)))
         else:
-            out.append(("REMUS 100 (Prestero): autopilot arrives within 1.10 T*", None,
-                        "T* unavailable"))
-        ov = max(r.overshoot_deg for r in rem)
-        out.append(("REMUS 100 (Prestero): overshoot <= 1 deg" + lab, ov <= 1.0,
-                    f"largest {ov:.3f} deg"))
-        tv = max(r.hold_variation for r in rem)
-        out.append(("REMUS 100 (Prestero): rudder variation in the hold < 1 deg/s" + lab,
-                    tv < 1.0, f"largest {tv:.3f} deg/s"))
+            out.append((plant, crit[0] + lab, None, "T* unavailable or no arrival: "
+                        + ", ".join(f"{r.turn_deg:g} deg: {_fmt(r.ratio)}" for r in long_)))
+        for c, values, limit, unit in ((crit[1], [r.overshoot_deg for r in ap], 1.0, "deg"),
+                                       (crit[2], [r.hold_variation for r in ap], 1.0, "deg/s")):
+            if not all(math.isfinite(x) for x in values):
+                out.append((plant, c + lab, None, "not measured (diverged)"))
+                continue
+            worst = max(range(len(ap)), key=lambda i, v=values: v[i])
+            ok = values[worst] <= limit if unit == "deg" else values[worst] < limit
+            out.append((plant, c + lab, ok, f"largest {values[worst]:.3f} {unit} "
+                                            f"({ap[worst].turn_deg:g} deg turn)"))
     return out
 
 
@@ -428,6 +448,20 @@ def group_tables(rows: list[Row]) -> list[GroupTable]:
     return out
 
 
+def trace_labels(traces: dict[str, Any]) -> dict[str, str]:
+    """The legend label of each controller's trace; one that lies on an earlier one (heading
+    and command equal to 1e-9 over the whole run: SMC and ST-SMC tracking the same plan, when
+    neither leaves its boundary layer) says so instead of hiding under it."""
+    out: dict[str, str] = {}
+    for kind, res in traces.items():
+        same = next((k for k, r in traces.items() if k in out and r.t.shape == res.t.shape
+                     and np.allclose(r.psi, res.psi, rtol=0, atol=1e-9)
+                     and np.allclose(r.u, res.u, rtol=0, atol=1e-9 * max(
+                         1.0, float(np.max(np.abs(r.u)))))), None)
+        out[kind] = kind if same is None else f"{kind} (on {same}'s line)"
+    return out
+
+
 def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Path:
     import matplotlib.pyplot as plt
 
@@ -439,15 +473,34 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
     ucol = "rudder angle (deg)" if g.units == "deg" else "command (N m)"
     colors = dict(zip(CONTROLLERS, ("tab:red", "tab:blue", "tab:green", "tab:gray"),
                       strict=True))
+    styles = dict(zip(CONTROLLERS, ("-", "-", (0, (4, 3)), ":"), strict=True))
+    markers = {k: {"marker": m, "ms": ms, "mfc": "none" if hollow else colors[k], "ls": "-"}
+               for k, m, ms, hollow in zip(CONTROLLERS, "osvD", (6, 11, 5, 8),
+                                           (False, True, False, True), strict=True)}
+    labels = trace_labels(traces)
     turn = None
+    zoom = axs[0, 0].inset_axes([0.45, 0.12, 0.52, 0.45])  # the arrival, at the band's scale
     for kind, res in traces.items():
         turn = res.target
-        axs[0, 0].plot(res.t, np.degrees(res.psi - res.target), color=colors[kind], lw=1.0,
-                       label=kind)
-        axs[0, 1].step(res.t, res.u * scale, where="post", color=colors[kind], lw=0.8,
-                       label=kind)
-    axs[0, 0].set_ylim(-8.0, 4.0)
-    axs[0, 0].axhline(0.0, color="k", lw=0.5)
+        err = np.degrees(res.psi - res.target)
+        for ax in (axs[0, 0], zoom):
+            ax.plot(res.t, err, color=colors[kind], ls=styles[kind], lw=1.2,
+                    label=labels[kind])
+        axs[0, 1].step(res.t, res.u * scale, where="post", color=colors[kind],
+                       ls=styles[kind], lw=0.9, label=labels[kind])
+    axs[0, 0].axhline(0.0, color="k", lw=0.5)  # the whole turn: no data clipped
+    if traces:
+        t_end = max(float(r.t[-1]) for r in traces.values())
+        arr = [r.arrival_s for r in rows if r.plant_group == g.name and
+               math.isfinite(r.arrival_s) and r.plant == list(g.plants)[0]
+               and turn is not None and abs(math.radians(r.turn_deg) - turn) < 1e-9]
+        t0 = 0.7 * min(arr) if arr else 0.5 * t_end
+        zoom.set_xlim(t0, t_end)
+        zoom.set_ylim(-2.0, 2.0)
+        zoom.axhline(0.0, color="k", lw=0.5)
+        zoom.set_title("zoom: +-2 deg", fontsize=8)
+        zoom.tick_params(labelsize=8)
+        zoom.grid(alpha=0.3)
     axs[0, 0].set_xlabel("t (s)")
     axs[0, 0].set_ylabel("heading - target (deg)")
     ttl = f"{math.degrees(turn):.0f} deg turn" if turn is not None else ""
@@ -470,10 +523,14 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
             best.append(min(xs))
             worst.append(max(xs))
             tvs.append(max(r.hold_variation for r in rr if r.turn_deg == d))
-        axs[1, 0].plot(turns, worst, "o-", color=colors[kind], label=kind + " (worst plant)")
+        # one marker per controller, hollow ones larger: equal values stay visible (SMC and
+        # ST-SMC on the same plan often coincide)
+        mk = markers[kind]
+        axs[1, 0].plot(turns, worst, color=colors[kind], label=kind + " (worst plant)", **mk)
         if len(g.plants) > 1:
-            axs[1, 0].plot(turns, best, "o:", color=colors[kind], lw=0.8)
-        axs[1, 1].semilogy(turns, np.maximum(tvs, 1e-6), "o-", color=colors[kind], label=kind)
+            axs[1, 0].plot(turns, best, color=colors[kind], lw=0.8,
+                           **{**mk, "ls": ":"})
+        axs[1, 1].semilogy(turns, np.maximum(tvs, 1e-6), color=colors[kind], label=kind, **mk)
     have_ratio = any(math.isfinite(r.ratio) for r in mine)
     axs[1, 0].set_xlabel("turn (deg)")
     axs[1, 0].set_ylabel("arrival / T* (-)" if have_ratio else "arrival (s)")
@@ -484,7 +541,10 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
                          else "command variation in the hold (N m/s)")
     for a in axs.ravel():
         a.grid(alpha=0.3, which="both")
-        a.legend(fontsize=7)
+        if a is axs[0, 0]:  # above the zoom, clear of the curves (they end at 0 on the top)
+            a.legend(fontsize=8, loc="center right", bbox_to_anchor=(1.0, 0.76))
+        else:
+            a.legend(fontsize=8)
     fig.suptitle(f"tot-bench autopilot, {g.name}: model = {g.model_source}", fontsize=10)
     fig.tight_layout()
     from .plots import save_figure
@@ -561,13 +621,20 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
         report += [f"{g.name}: controllers designed on {g.model_source}.", "",
                    *(f"- {n}" for n in g.notes), ""]
     checks, failures = [], []
-    for what_, ok, numbers in _checks(rows):
+    report += ["## Checks, per plant", ""]
+    last = None
+    for plant, what_, ok, numbers in _checks(rows):
+        if plant != last:
+            say(console, f"checks of {plant}:")
+            report += ["", f"{plant}:", ""]
+            last = plant
         tag = "not evaluated" if ok is None else ("PASS" if ok else "FAIL")
-        say(console, f"check {tag}: {what_}: {numbers}",
+        say(console, f"  check {tag}: {what_}: {numbers}",
             "green" if ok else ("red" if ok is False else "yellow"))
-        checks.append(what_)
+        checks.append(f"{plant}: {what_}")
         if not ok:  # one that cannot be evaluated is not a pass
-            failures.append(f"{what_}: {numbers}" + (" (not evaluated)" if ok is None else ""))
+            failures.append(f"{plant}: {what_}: {numbers}"
+                            + (" (not evaluated)" if ok is None else ""))
         report.append(f"- check {tag}: {what_}: {numbers}")
     env = environment()
     meta = {"command": command, "environment": env, "turns_deg": list(turns),

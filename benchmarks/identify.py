@@ -137,8 +137,11 @@ def fit_part(logs: list[Any], out: Path, console: Any, *, toml: Path, name: str,
     if u_max is None or u_min is None:
         u_max = umax_logged if u_max is None else u_max
         u_min = -umax_logged if u_min is None else u_min
+        deg = logs[0].input_kind == "rudder"  # the options take a rudder angle in deg
+        f = math.degrees if deg else float
         say(console, f"input bounds not given: using +-max|u| of the logs (u_max = "
-                     f"{u_max:.6g}, u_min = {u_min:.6g}); set --u-max/--u-min")
+                     f"{f(u_max):.6g}, u_min = {f(u_min):.6g} {'deg' if deg else 'N m'}); "
+                     "set --u-max/--u-min")
     with status_display(console, f"identify: fitting {len(logs)} log(s)", progress):
         result = fit_logs(logs, u_max=u_max, u_min=u_min, r_weight=r_weight, method=method,
                           input_sign=input_sign, name=name)
@@ -252,7 +255,7 @@ def vehicle_fit_part(logs: list[Any], prior: Any, out: Path, console: Any, *, to
         failures.append(f"the coupled fit is not a success: {result.message}")
     if result.success or force:
         text = result.vehicle.to_toml([
-            "Fitted by tot-bench identify --coupled (tot_identify.fit_vehicle), "
+            "Fitted by tot-bench identify coupled (tot_identify.fit_vehicle), "
             "docs/identification.md section 13", f"success: {result.success}",
             *_wrap(result.message, 96)])
         interrupt.checkpoint()
@@ -492,8 +495,8 @@ def _study_figure(data: dict[str, Any]) -> Any:
                 label="coupled optimum ending with r = 0 only")
         ax.axhline(1.0, color="k", lw=0.8)
         ax.axhspan(0.92, 1.08, color="0.9", zorder=0, label="+-8 %")
-        ax.set_xlabel("held-out turn |psi3 - psi0| [deg]")
-        ax.set_ylabel("planned time / coupled optimum T* [-]")
+        ax.set_xlabel("held-out turn |psi3 - psi0| (deg)")
+        ax.set_ylabel("planned time / coupled optimum T* (-)")
         ax.set_title(vname)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
@@ -509,7 +512,7 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
 
     jsonl = start_jsonl(out / "identify_study.jsonl")
     total = study_steps(vehicles, turns_deg)
-    what = f"identify --study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
+    what = f"identify study: {len(vehicles)} vehicle(s), {len(turns_deg)} held-out turns"
     if not progress or not console.is_terminal:
         say(console, what + " ...")
     t0 = time.perf_counter()
@@ -558,10 +561,10 @@ def study_part(vehicles: dict[str, Any], out: Path, console: Any, command: str, 
 # ---------------------------------------------------------------------------------- speed
 def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[str, Any]]:
     """Fit time of 60 s logs at 20 Hz (1201 samples) on each yaw preset, zig-zag 20/20 at
-    full torque and a PRBS: median wall and CPU time over ``repeats`` fits."""
-    import statistics
-
+    full torque and a PRBS: median wall and CPU time over ``repeats`` fits
+    (:func:`tot_closedform.timing.time_call`)."""
     from tot_closedform import load_vehicle, vehicle_names
+    from tot_closedform.timing import time_call
     from tot_identify import PRBS, ZigZag, fit_logs, synthesize_log
 
     d = math.radians
@@ -572,15 +575,11 @@ def speed(repeats: int = 3, noise_deg: float = 0.1, seed: int = 0) -> list[dict[
                            ("PRBS 2 s", PRBS(m.u_max, 2.0, seed=seed))):
             log = synthesize_log(m, exc, 60.0, rate=20.0, noise_psi=d(noise_deg),
                                  noise_r=d(noise_deg) / 2.0, seed=seed)
-            walls, cpus = [], []
-            for _ in range(repeats):
-                w0, c0 = time.perf_counter(), time.process_time()
-                res = fit_logs([log], u_max=m.u_max, u_min=m.u_min)
-                walls.append(time.perf_counter() - w0)
-                cpus.append(time.process_time() - c0)
-                interrupt.checkpoint()
+            tm = time_call(lambda log=log, m=m: fit_logs([log], u_max=m.u_max, u_min=m.u_min),
+                           repeats=repeats, after=lambda _: interrupt.checkpoint(), keep=True)
+            res = tm.results[-1]
             rows.append({"vehicle": vname, "excitation": label, "samples": len(log),
-                         "wall_s": statistics.median(walls), "cpu_s": statistics.median(cpus),
+                         "wall_s": tm.wall_s, "cpu_s": tm.cpu_s,
                          "success": res.success, "iterations": res.iterations,
                          "substeps": res.substeps})
     return rows
@@ -595,7 +594,7 @@ def speed_part(out: Path, console: Any, command: str, *, noise_deg: float, seed:
                ) -> Any:
     """Run :func:`speed`, print its table, write ``identify_speed.csv``/``.json``."""
 
-    say(console, "identify --speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
+    say(console, "identify speed: fits of 60 s logs at 20 Hz on each yaw preset ...")
     rows = speed(noise_deg=noise_deg, seed=seed)
     cells = [[r["vehicle"], r["excitation"], r["samples"], f"{r['wall_s']:.3f}",
               f"{r['cpu_s']:.3f}", r["iterations"], r["substeps"], r["success"]] for r in rows]
