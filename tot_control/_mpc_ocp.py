@@ -48,7 +48,7 @@ import numpy as np
 __all__ = ["OCP", "PlantSpec", "build_ocp", "cache_directory", "compiled_solver",
            "input_after", "input_target_for", "vm_solver"]
 
-FORMULATION = "tot-mpc-ocp-1"
+FORMULATION = "tot-mpc-ocp-2"
 """Changes whenever the NLP changes (part of the compiled solvers' cache key)."""
 
 
@@ -149,27 +149,34 @@ def yaw_spec(model: Any) -> PlantSpec:
                      0.0 if act is None else act.time_constant, rhs, key)
 
 
-# parameter vector: x0 (nx), then these
-_P_NAMES = ("h", "tau_cap", "R", "T", "lo", "hi", "rho", "eps", "dir", "e_over")
+# parameter vector: x0 (nx), the stage durations (N), then these
+_P_NAMES = ("R", "T", "lo", "hi", "dir", "eps", "w_over", "q_r", "rho", "tail")
 
 
 @dataclass(frozen=True)
 class OCP:
-    """The NLP of one plant spec and horizon, with its layout.
+    """The fixed-grid NLP of one plant spec (``docs/mpc.md``, "Formulation"), with its layout.
+
+    Variables ``x_0, w_0, x_1, w_1, ..., x_N`` (stage order, for fatrop's structure detection):
+    the OCP state ``x_k`` (the model's state with ``e = psi - target``, and the applied input
+    ``y`` when the actuator has a state) and the stage control ``w_k`` (the input rate ``y'``
+    for an input state, else the input itself), held over stage ``k`` of duration ``dt_k``.
 
     Attributes
     ----------
     spec : PlantSpec
     N : int
-        Stages (stage 0 of one sample period, ``N - 1`` free ones).
+        Stages.
     nsub : int
-        RK4 steps per free stage.
+        RK4 steps per stage.
     nlp : dict
         ``{"x", "p", "f", "g"}`` (MX).
     lbg, ubg : ndarray
         Constraint bounds.
     nz : int
         Number of variables.
+    stage : casadi.Function
+        ``(x, w, dt) -> x(dt)``: one stage of the OCP's integrator.
     """
 
     spec: PlantSpec
@@ -179,157 +186,70 @@ class OCP:
     lbg: np.ndarray
     ubg: np.ndarray
     nz: int
-    stage: Any = None
-    stage0: Any = None
+    stage: Any
 
     @property
     def np(self) -> int:
         """Length of the parameter vector."""
-        return self.spec.nx + len(_P_NAMES)
+        return self.spec.nx + self.N + len(_P_NAMES)
 
-    def parameters(self, x0: np.ndarray, h: float, tau_cap: float, rho: float, eps: float,
-                   direction: float = 1.0, overshoot: float = 1e3) -> np.ndarray:
-        """The parameter vector for the initial state ``x0`` (OCP state) and the settings;
-        ``direction`` (+-1) and ``overshoot`` (rad): ``direction x e <= overshoot`` at every
-        stage boundary (the heading may pass the target by at most ``overshoot``)."""
+    def parameters(self, x0: np.ndarray, dts: np.ndarray, *, direction: float, eps: float,
+                   w_over: float, q_r: float, rho: float, tail: float) -> np.ndarray:
+        """The parameter vector: initial OCP state ``x0``, stage durations ``dts`` (s), the turn's
+        sense ``direction`` (+-1) and the cost's weights (:func:`build_ocp`)."""
         s = self.spec
         R = s.rate_limit if s.rate_limit is not None else s.w_scale
-        return np.concatenate([np.asarray(x0, dtype=float),
-                               [h, tau_cap, R, s.lag, s.lo, s.hi, rho, eps, direction,
-                                overshoot]])
+        return np.concatenate([np.asarray(x0, dtype=float), np.asarray(dts, dtype=float),
+                               [R, s.lag, s.lo, s.hi, direction, eps, w_over, q_r, rho,
+                                tail]])
 
-    # ---------------------------------------------------------------- layout
-    def unpack(self, z: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(X (N+1, nx), W (N,), Tau (N,))`` from the variable vector (``Tau[0] = h``)."""
+    def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(X (N+1, nx), W (N,))`` from the variable vector."""
         nx, N = self.spec.nx, self.N
+        body = np.asarray(z[: N * (nx + 1)], dtype=float).reshape(N, nx + 1)
         X = np.empty((N + 1, nx))
-        W = np.empty(N)
-        Tau = np.empty(N)
-        X[0] = z[:nx]
-        W[0] = z[nx]
-        Tau[0] = h
-        body = z[nx + 1: nx + 1 + (N - 1) * (nx + 2)].reshape(N - 1, nx + 2)
-        X[1:N] = body[:, :nx]
-        W[1:] = body[:, nx]
-        Tau[1:] = body[:, nx + 1]
-        X[N] = z[-nx:]
-        return X, W, Tau
+        X[:N] = body[:, :nx]
+        X[N] = z[N * (nx + 1):]
+        return X, body[:, nx].copy()
 
-    def pack(self, X: np.ndarray, W: np.ndarray, Tau: np.ndarray) -> np.ndarray:
+    def pack(self, X: np.ndarray, W: np.ndarray) -> np.ndarray:
         """The variable vector of :meth:`unpack`'s arrays."""
-        N = self.N
-        body = np.concatenate([X[1:N], W[1:, None], Tau[1:, None]], axis=1).reshape(-1)
-        return np.concatenate([X[0], [W[0]], body, X[N]])
+        body = np.concatenate([X[:self.N], np.asarray(W)[:, None]], axis=1).reshape(-1)
+        return np.concatenate([body, X[self.N]])
 
-    def shift(self, z: np.ndarray, h: float) -> np.ndarray:
-        """The plan ``z`` one sample period ``h`` later, on the new grid (``docs/mpc.md``,
-        "Warm start"): the new stage 0 is the first ``h`` of the old future (it starts at the
-        old ``x_1``), the new stage 1 the rest of the old stage it ends in, the later stages
-        the old ones, zero-length stages at the target appended. Exactly the old plan when
-        the old stage 1 lasts at least ``h``."""
-        X, W, Tau = self.unpack(z, h)
-        N = self.N
-        X2, W2, Tau2 = X.copy(), W.copy(), Tau.copy()
-        cum, k = 0.0, 1
-        while k < N and cum + Tau[k] < h:
-            cum += Tau[k]
-            k += 1
-        X2[0], W2[0] = X[1], W[1]
-        if k == N:  # the old plan ends within h: hold the target
-            X2[1:] = X[N]
-            W2[1:] = 0.0
-            Tau2[1:] = 0.0
-            return self.pack(X2, W2, Tau2)
-        a = (h - cum) / Tau[k]
-        X2[1] = X[k] + a * (X[k + 1] - X[k])
-        # the first sample's input (rate): the old plan's mean over that sample, so that the
-        # applied input after it is the old plan's
-        if self.spec.input_state:
-            n = self.spec.n
-            W2[0] = ((X[k][n] + (h - cum) * W[k]) - X[1][n]) / h
-        else:
-            W2[0] = (float(np.dot(W[1:k], Tau[1:k])) + (h - cum) * W[k]) / h
-        W2[1], Tau2[1] = W[k], Tau[k] - (h - cum)
-        m = N - 1 - k
-        X2[2:2 + m], W2[2:2 + m], Tau2[2:2 + m] = X[k + 1:N], W[k + 1:N], Tau[k + 1:N]
-        X2[2 + m:] = X[N]
-        W2[2 + m:] = 0.0
-        Tau2[2 + m:] = 0.0
-        return self.pack(X2, W2, Tau2)
+    def shift(self, z: np.ndarray, dts: np.ndarray, h: float) -> np.ndarray:
+        """The plan ``z`` (on the grid ``dts``) ``h`` seconds later, on the same grid: states
+        interpolated linearly in time, the stage controls held (the last state and control
+        repeated past the horizon). The warm start (``docs/mpc.md``, "Warm start")."""
+        X, W = self.unpack(z)
+        tk = np.concatenate([[0.0], np.cumsum(dts)])
+        tn = tk + h
+        X2 = np.column_stack([np.interp(tn, tk, X[:, i]) for i in range(X.shape[1])])
+        idx = np.clip(np.searchsorted(tk, tn[:-1], side="right") - 1, 0, self.N - 1)
+        return self.pack(X2, W[idx])
 
-    def remesh(self, z: np.ndarray, h: float) -> np.ndarray:
-        """The same plan with its zero-length free stages removed and its longest stages split
-        in halves (same input rate; the new boundary state from the stage integrator) until
-        every free stage lasts more than 0: no stage is left without a duration to optimise
-        (``docs/mpc.md``, "Warm start")."""
-        X, W, Tau = self.unpack(z, h)
-        N = self.N
-        keep = [k for k in range(1, N) if Tau[k] > 1e-9]
-        if not keep or len(keep) == N - 1:
-            return z
-        xs = [X[k] for k in keep] + [X[N]]
-        ws = [W[k] for k in keep]
-        ts = [Tau[k] for k in keep]
-        while len(ts) < N - 1:
-            j = int(np.argmax(ts))
-            half = 0.5 * ts[j]
-            mid = np.asarray(self.stage(xs[j], [ws[j], half]), dtype=float).reshape(-1)
-            xs.insert(j + 1, mid)
-            ws.insert(j + 1, ws[j])
-            ts[j] = half
-            ts.insert(j + 1, half)
-        X2, W2, Tau2 = X.copy(), W.copy(), Tau.copy()
-        X2[1:N + 1] = np.array(xs)
-        W2[1:] = ws
-        Tau2[1:] = ts
-        return self.pack(X2, W2, Tau2)
-
-    def roll(self, z: np.ndarray, x0: np.ndarray, h: float) -> tuple[np.ndarray, float]:
-        """The plan's inputs and durations applied from ``x0`` with the OCP's own integrator
-        (each input rate clipped to the actuator's reachable rates): a warm start whose
-        dynamics hold exactly, and the largest scaled miss of its terminal conditions."""
-        X, W, Tau = self.unpack(z, h)
-        s = self.spec
-        n = s.n
-        X2 = X.copy()
-        W2 = W.copy()
-        X2[0] = x0
-        R = s.rate_limit if s.rate_limit is not None else s.w_scale
+    def rollout(self, x0: np.ndarray, W: np.ndarray, dts: np.ndarray) -> np.ndarray:
+        """The variable vector of the controls ``W`` applied from ``x0`` (the OCP's own
+        integrator): a guess whose dynamics hold exactly."""
+        X = np.empty((self.N + 1, self.spec.nx))
+        X[0] = x0
         for k in range(self.N):
-            dt = h if k == 0 else Tau[k]
-            w = W[k]
-            if s.input_state:
-                y = X2[k][n]
-                w = min(max(w, -R), R)
-                w = min(max(w, (s.lo - y) / (dt + s.lag)), (s.hi - y) / (dt + s.lag))
-            else:
-                w = min(max(w, s.lo), s.hi)
-            W2[k] = w
-            if k == 0:
-                X2[1] = np.asarray(self.stage0(X2[0], w, h), dtype=float).reshape(-1)
-            else:
-                X2[k + 1] = np.asarray(self.stage(X2[k], [w, dt]), dtype=float).reshape(-1)
-        scale = np.maximum(np.abs(X2).max(axis=0), 1e-3)
-        miss = float(max(abs(X2[-1][i]) / scale[i] for i in s.terminal))
-        return self.pack(X2, W2, Tau), miss
-
-    def guess(self, x0: np.ndarray, duration: float, h: float) -> np.ndarray:
-        """A cold-start guess: states interpolated linearly from ``x0`` to the target,
-        input rate 0, equal free stages lasting ``duration`` in all."""
-        s, N = self.spec, self.N
-        X = np.repeat(np.asarray(x0, dtype=float)[None, :], N + 1, axis=0)
-        frac = np.linspace(1.0, 0.0, N + 1)
-        for i in s.terminal:
-            X[:, i] = x0[i] * frac
-        W = np.zeros(N)
-        Tau = np.full(N, max(duration - h, 0.0) / (N - 1))
-        Tau[0] = h
-        return self.pack(X, W, Tau)
+            X[k + 1] = np.asarray(self.stage(X[k], W[k], dts[k]), dtype=float).reshape(-1)
+        return self.pack(X, W)
 
 
 def build_ocp(spec: PlantSpec, N: int, nsub: int) -> OCP:
-    """The NLP (module docstring) for ``spec`` with ``N`` stages and ``nsub`` RK4 steps per
-    free stage."""
+    """The fixed-grid NLP (``docs/mpc.md``, "Formulation") of ``spec`` with ``N`` stages and
+    ``nsub`` RK4 steps per stage.
+
+    Cost ``sum_k dt_k [ell(e_k) + q_r r_k^2 + rho (w_k / w_s)^2] + tail ell(e_N)`` with
+    ``ell(e) = H(e) + w_over H(max(d e, 0))``, ``H(x) = sqrt(x^2 + eps^2) - eps`` (pseudo-Huber;
+    ``d`` the turn's sense: the second term weighs the overshoot ``d e > 0``, and keeps
+    ``ell`` continuously differentiable with its minimum at ``e = 0``); constraints: the
+    dynamics, the initial state, and with an input state ``|w| <= R`` and
+    ``lo <= y + T w <= hi`` (the command the lag needs for the rate ``w`` is inside the command
+    limits), else ``lo <= w <= hi``.
+    """
     n, nx = spec.n, spec.nx
     xs = ca.SX.sym("x", nx)
     ws = ca.SX.sym("w")
@@ -340,31 +260,35 @@ def build_ocp(spec: PlantSpec, N: int, nsub: int) -> OCP:
             return ca.vertcat(spec.rhs(x[:n], x[n]), ws)
         return spec.rhs(x, ws)
 
-    def rk4(x: Any, dt: Any, m: int) -> Any:
-        hh = dt / m
-        for _ in range(m):
-            k1 = f(x)
-            k2 = f(x + 0.5 * hh * k1)
-            k3 = f(x + 0.5 * hh * k2)
-            k4 = f(x + hh * k3)
-            x = x + hh / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        return x
+    x = xs
+    hh = dts / nsub
+    for _ in range(nsub):
+        k1 = f(x)
+        k2 = f(x + 0.5 * hh * k1)
+        k3 = f(x + 0.5 * hh * k2)
+        k4 = f(x + hh * k3)
+        x = x + hh / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    F = ca.Function("mpc_stage", [xs, ws, dts], [x])
 
-    F0 = ca.Function("mpc_stage0", [xs, ws, dts], [rk4(xs, dts, 1)])
-    F1 = ca.Function("mpc_stage", [xs, ca.vertcat(ws, dts)], [rk4(xs, dts, nsub)])
-
-    P = ca.MX.sym("p", nx + len(_P_NAMES))
+    P = ca.MX.sym("p", nx + N + len(_P_NAMES))
     x_init = P[:nx]
-    h, tau_cap, R, T, lo, hi, rho, eps, direction, e_over = (
-        P[nx + i] for i in range(len(_P_NAMES)))
+    DT = P[nx:nx + N]
+    R, T, lo, hi, direction, eps, w_over, q_r, rho, tail = (
+        P[nx + N + i] for i in range(len(_P_NAMES)))
     half = 0.5 * (hi - lo)
     mid = 0.5 * (hi + lo)
+    w_s = spec.w_scale
+
+    def ell(e: Any) -> Any:
+        m = ca.fmax(direction * e, 0.0)
+        return (ca.sqrt(e * e + eps * eps) - eps) + w_over * (ca.sqrt(m * m + eps * eps) - eps)
+
     X = []
     U = []
     z = []
     for k in range(N):
         X.append(ca.MX.sym(f"x{k}", nx))
-        U.append(ca.MX.sym(f"u{k}", 1 if k == 0 else 2))
+        U.append(ca.MX.sym(f"w{k}"))
         z += [X[-1], U[-1]]
     X.append(ca.MX.sym(f"x{N}", nx))
     z.append(X[-1])
@@ -373,15 +297,9 @@ def build_ocp(spec: PlantSpec, N: int, nsub: int) -> OCP:
     ubg: list[float] = []
     J: Any = 0
     for k in range(N):
-        xk, uk = X[k], U[k]
-        w = uk[0]
-        if k == 0:
-            dt = h
-            nxt = F0(xk, w, h)
-        else:
-            dt = uk[1]
-            nxt = F1(xk, uk)
-        g.append(X[k + 1] - nxt)
+        xk, w = X[k], U[k]
+        dt = DT[k]
+        g.append(X[k + 1] - F(xk, w, dt))
         lbg += [0.0] * nx
         ubg += [0.0] * nx
         path = []
@@ -395,33 +313,25 @@ def build_ocp(spec: PlantSpec, N: int, nsub: int) -> OCP:
             path.append(w / R)
             plo.append(-1.0)
             phi.append(1.0)
-            path.append((xk[n] + (dt + T) * w - mid) / half)
+            path.append((xk[n] + T * w - mid) / half)
             plo.append(-1.0)
             phi.append(1.0)
-            J = J + rho * (w / R) ** 2
+            J = J + dt * rho * (w / w_s) ** 2
         else:
             path.append((w - mid) / half)
             plo.append(-1.0)
             phi.append(1.0)
-            J = J + rho * ((w - mid) / half) ** 2
+            J = J + dt * rho * ((w - mid) / half) ** 2
         if k > 0:
-            path.append((direction * xk[spec.e_index] - e_over) / (1.0 + e_over))
-            plo.append(-ca.inf)
-            phi.append(0.0)
-            path.append(uk[1] / tau_cap)
-            plo.append(0.0)
-            phi.append(1.0)
-            J = J + uk[1] + eps * uk[1] ** 2 / tau_cap
+            J = J + dt * (ell(xk[spec.e_index]) + q_r * xk[spec.r_index] ** 2)
         g.append(ca.vertcat(*path))
         lbg += plo
         ubg += phi
     xN = X[N]
-    g.append(ca.vertcat(*[xN[i] for i in spec.terminal]))
-    lbg += [0.0] * len(spec.terminal)
-    ubg += [0.0] * len(spec.terminal)
+    J = J + tail * (ell(xN[spec.e_index]) + q_r * xN[spec.r_index] ** 2)
     zz = ca.vertcat(*z)
     nlp = {"x": zz, "p": P, "f": J, "g": ca.vertcat(*g)}
-    return OCP(spec, N, nsub, nlp, np.array(lbg), np.array(ubg), int(zz.numel()), F1, F0)
+    return OCP(spec, N, nsub, nlp, np.array(lbg), np.array(ubg), int(zz.numel()), F)
 
 
 FATROP_WARM = {"print_level": 0, "max_iter": 40, "tol": 1e-5, "mu_init": 1e-6,

@@ -44,6 +44,30 @@ _PLAN_TOL = 1e-2
 the previous plan applied from the present state, for that plan to be used again."""
 
 
+_FAULT: Any = None
+"""Test hook: a callable ``(solver_name) -> None`` run before every solve (it may raise or
+sleep, to exercise the fallback)."""
+
+
+def _geometric_grid(h: float, horizon: float, stages: int) -> np.ndarray:
+    """Stage durations (s): ``h q^k`` for ``k = 0 .. stages - 1`` with ``q >= 1`` such that
+    they sum to ``horizon`` (bisection on ``q``)."""
+    if stages * h >= horizon:
+        return np.full(stages, horizon / stages)
+    lo, hi = 1.0, 2.0
+    while h * sum(hi ** k for k in range(stages)) < horizon:
+        hi *= 2.0
+    for _ in range(100):
+        q = 0.5 * (lo + hi)
+        if h * sum(q ** k for k in range(stages)) < horizon:
+            lo = q
+        else:
+            hi = q
+    q = 0.5 * (lo + hi)
+    d = h * q ** np.arange(stages)
+    return d * (horizon / float(np.sum(d)))
+
+
 def _wrap(x: float) -> float:
     """``x`` wrapped to ``(-pi, pi]`` (0 for a non-finite ``x``)."""
     if not math.isfinite(x):
@@ -76,14 +100,14 @@ class MPCState(NamedTuple):
     """``(time, input target)`` of the commands still to act (with a dead time)."""
     plan: Any
     """The last accepted plan, shifted one sample (the warm start), or None."""
-    tau_cap: float
-    """Longest free stage of the plan (s)."""
+    spare: float
+    """Unused (kept 0.0)."""
     ptos: Any
     """The fallback autopilot's state."""
     u_ptos: float
     """The fallback autopilot's last command (command units)."""
-    holding: bool
-    """True once the plan has arrived: the linear hold law acts (``docs/mpc.md``, "Hold")."""
+    solved: bool
+    """True when the last sample's plan came from a successful solve."""
     direction: float
     """Sense of the turn to the target (+1 or -1)."""
     lam: Any = None
@@ -158,16 +182,20 @@ class TimeOptimalMPC:
     sample_time : float
         Sample period ``h`` (s), ``> 0``: the first stage of every plan lasts ``h``.
     stages : int
-        Stages of the plan (``>= 4``): the first of one sample, the others of free durations.
+        Stages of the plan (``>= 4``) on a fixed grid: the first lasts ``sample_time``, the
+        durations grow geometrically to cover ``horizon``.
+    horizon : float
+        Prediction horizon (s, ``> 4 sample_time``; default 5 s).
     substeps : int
-        RK4 steps per free stage (``>= 1``).
+        RK4 steps per stage (``>= 1``).
     solver : {"fatrop", "ipopt"}
         The NLP solver; with ``"fatrop"`` Ipopt is tried after a failed fatrop solve when the
         time budget leaves room.
     compile : {"auto", True, False}
         Generate the fatrop solver as C and compile it once (cached on disk,
-        ``_mpc_ocp.cache_directory``); ``"auto"``: when a C compiler is found, else CasADi's
-        virtual machine (slower, same numbers). ``True`` raises when it cannot.
+        ``_mpc_ocp.cache_directory``); ``False`` (default): CasADi's virtual machine. The C
+        compilation of this NLP takes minutes on a loaded machine; ``"auto"`` compiles when a C
+        compiler is found, ``True`` raises when it cannot.
     time_budget : float, optional
         Longest wall time of a warm-started solve (s; default ``sample_time``); a solve that
         takes longer gives the PTOS command for that sample.
@@ -177,39 +205,41 @@ class TimeOptimalMPC:
         The PTOS autopilot's model; default: the vehicle's steady-turn reduction (rudder in),
         or the yaw model itself.
     regularisation : float
-        Weight ``rho`` of the squared scaled input rate per stage (s, default 1e-4).
-    split_weight : float
-        Weight ``eps`` of ``tau_k^2 / tau_cap`` (default 1e-3): equal splits where the stage
-        durations are otherwise free.
-    max_overshoot : float, optional
-        Largest excursion (rad) of the planned heading beyond the target; ``None`` (default):
-        none, the time-optimal turn (ending straight it passes the target: 1.1-1.2 deg on
-        REMUS, 4-7 deg on the NPS AUV behind a 0.1 s, 30 deg/s fin; ``docs/mpc.md``).
-    hold_band : float
-        Heading error (rad, default 0.5 deg) within which an arrived plan hands over to the
-        linear hold law, and twice which the hold hands back to planning.
+        Weight ``rho`` (1/s) of the squared scaled input rate (default 1e-3).
+    smoothing : float
+        ``eps`` (rad, default 0.1 deg) of the pseudo-Huber heading cost
+        ``sqrt(e^2 + eps^2) - eps``: an absolute error far from the target (time-optimal in the
+        large), quadratic within about ``eps``.
+    overshoot_weight : float
+        Extra weight of the heading error beyond the target (default 4).
+    rate_weight : float
+        Weight ``q_r`` (s^2/rad) of the squared yaw rate (default 0.5).
+    tail : float
+        Weight (s) of the terminal stage's cost (default 1).
     """
 
     model: Any
     sample_time: float
     stages: int = 20
+    horizon: float = 5.0
     substeps: int = 2
     solver: str = "fatrop"
-    compile: Any = "auto"
+    compile: Any = False
     time_budget: float | None = None
     cold_time_budget: float = 2.0
     fallback_model: YawModel | None = None
-    regularisation: float = 1e-4
-    split_weight: float = 1e-3
-    max_overshoot: float | None = None
-    hold_band: float = math.radians(0.5)
+    regularisation: float = 1e-3
+    smoothing: float = math.radians(0.1)
+    overshoot_weight: float = 4.0
+    rate_weight: float = 0.5
+    tail: float = 1.0
     _spec: Any = field(init=False, repr=False, compare=False)
     _ocp: Any = field(init=False, repr=False, compare=False)
     _solvers: Any = field(init=False, repr=False, compare=False)
     _predictor: Any = field(init=False, repr=False, compare=False)
     _ptos: Any = field(init=False, repr=False, compare=False)
     _per_input: float = field(init=False, repr=False, compare=False)
-    _hold: Any = field(init=False, repr=False, compare=False)
+    _grid: Any = field(init=False, repr=False, compare=False)
     _memory: _Memory = field(init=False, repr=False, compare=False)
     info: dict[str, Any] = field(init=False, repr=False, compare=False)
 
@@ -247,15 +277,19 @@ class TimeOptimalMPC:
         ctb = check_finite("cold_time_budget", self.cold_time_budget)
         if not ctb > 0.0:
             raise InvalidParameterError("cold_time_budget", ctb, "> 0 s")
-        if self.max_overshoot is not None:
-            mo = check_finite("max_overshoot", self.max_overshoot)
-            if not mo >= 0.0:
-                raise InvalidParameterError("max_overshoot", mo, ">= 0 rad, or None")
-            object.__setattr__(self, "max_overshoot", mo)
-        for nm in ("regularisation", "split_weight", "hold_band"):
+        H = check_finite("horizon", self.horizon)
+        if not H > 4.0 * h:
+            raise InvalidParameterError("horizon", self.horizon, f"> 4 sample_time = {4 * h} s")
+        object.__setattr__(self, "horizon", H)
+        for nm in ("regularisation", "smoothing", "tail"):
             v = check_finite(nm, getattr(self, nm))
             if not v > 0.0:
                 raise InvalidParameterError(nm, v, "> 0")
+            object.__setattr__(self, nm, v)
+        for nm in ("overshoot_weight", "rate_weight"):
+            v = check_finite(nm, getattr(self, nm))
+            if not v >= 0.0:
+                raise InvalidParameterError(nm, v, ">= 0")
             object.__setattr__(self, nm, v)
         if act is not None and act.delay > 0.0 and act.delay > _MAX_PREDICTION * h:
             raise InvalidParameterError("model.actuator.delay", act.delay,
@@ -270,8 +304,7 @@ class TimeOptimalMPC:
         ptos, per = self._build_fallback(m, spec, h)
         object.__setattr__(self, "_ptos", ptos)
         object.__setattr__(self, "_per_input", per)
-        info["tau_accuracy"] = self._tau_accuracy()
-        object.__setattr__(self, "_hold", ocp_mod.hold_law(spec, h, self._equilibrium()))
+        object.__setattr__(self, "_grid", _geometric_grid(h, H, int(self.stages)))
         object.__setattr__(self, "info", info)
         object.__setattr__(self, "_memory", _Memory())
 
@@ -361,22 +394,6 @@ class TimeOptimalMPC:
         # PTOS output u (its model's input) -> applied input per_rudder * u -> command
         return ptos, sign * per_rudder
 
-    def _tau_accuracy(self) -> float:
-        """The longest free stage RK4 integrates accurately: ``substeps x 0.75/|lambda|`` with
-        ``lambda`` the fastest eigenvalue of the model linearised about straight running (and
-        a full turn, for the vehicle)."""
-        spec = self._spec
-        x = ca.SX.sym("x", spec.n)
-        y = ca.SX.sym("y")
-        Jf = ca.Function("J", [x, y], [ca.jacobian(spec.rhs(x, y), x)])
-        xp = np.zeros(spec.n)
-        if spec.kind == "vehicle":
-            xp[0] = self.model.U0
-        ev = np.linalg.eigvals(np.array(Jf(xp, 0.0), dtype=float))
-        lam = float(np.max(np.abs(ev)))
-        lam = max(lam, 1e-3)
-        return float(self.substeps) * 0.75 / lam
-
     # ------------------------------------------------------------------ pieces
     def _input_after(self, y0: float, yc: float, t: float) -> float:
         s = self._spec
@@ -439,43 +456,13 @@ class TimeOptimalMPC:
         stop = psi + self._ptos.stopping_heading(r)
         return stop + _wrap(target - stop)
 
-    def _duration_guess(self, x0: np.ndarray) -> float:
-        """A cold start's plan duration: the PTOS model's closed-form minimum time plus the
-        actuator's reversal time."""
-        from tot_closedform import plan
-
-        s = self._spec
-        e0, r0 = float(x0[s.e_index]), float(x0[s.r_index])
-        fm = self._ptos.model
-        try:
-            T = plan(fm, 0.0, -e0, r0=min(max(r0, 0.9 * fm.terminal_rate_min),
-                                          0.9 * fm.terminal_rate_max)).duration
-        except Exception:  # noqa: BLE001 - any planner refusal: a crude guess
-            T = 2.0 * math.sqrt(abs(e0) * fm.alpha / min(fm.u_max, -fm.u_min))
-        extra = 0.0
-        if s.input_state:
-            span = s.hi - s.lo
-            if s.rate_limit is not None:
-                extra += span / s.rate_limit
-            extra += 2.0 * s.lag
-        return max(1.15 * T + extra, 4.0 * self.sample_time)
-
     # ------------------------------------------------------------------ the solve
-    def _solve(self, x0: np.ndarray, plan: Any, tau_cap: float, cold: bool,
-               direction: float = 1.0, lam: Any = None) -> tuple[np.ndarray | None, str, str]:
-        """``(z, solver, reason)``: the accepted plan (None on failure) from the OCP state
-        ``x0``."""
+    def _solve(self, z0: np.ndarray, p: np.ndarray, cold: bool, lam: Any = None
+               ) -> tuple[np.ndarray | None, str, str]:
+        """``(z, solver, reason)``: the accepted plan (None on failure) from the guess ``z0``
+        with the parameters ``p`` (``docs/mpc.md``, "Solver")."""
         ocp = self._ocp
-        h = self.sample_time
         budget = self.cold_time_budget if cold else self.time_budget
-        over = 1e3 if self.max_overshoot is None else self.max_overshoot
-        p = ocp.parameters(x0, h, tau_cap, self.regularisation, self.split_weight, direction,
-                           over)
-        if plan is None:
-            z0 = ocp.guess(x0, self._duration_guess(x0), h)
-        else:
-            z0 = np.array(plan, dtype=float)
-            z0[:ocp.spec.nx] = x0
         order = [self.solver] + (["ipopt"] if self.solver == "fatrop" else [])
         t_start = time.perf_counter()
         reasons = []
@@ -487,6 +474,8 @@ class TimeOptimalMPC:
                         "ubx": np.inf}
                 if lam is not None and name == "ipopt" and not cold:
                     args["lam_g0"] = lam
+                if _FAULT is not None:
+                    _FAULT(name)
                 sol = S(**args)
                 if name == "ipopt":
                     dt_s = time.perf_counter() - t_solver
@@ -599,59 +588,35 @@ class TimeOptimalMPC:
         direction = state.direction
         if new_target:
             direction = 1.0 if tgt - psi_u >= 0.0 else -1.0
-        holding = state.holding and not new_target
-        if holding and abs(x_plan[s.e_index]) > 2.0 * self.hold_band:
-            holding, plan = False, None
-        tau_acc = self.info["tau_accuracy"]
-        next_plan, next_cap = None, state.tau_cap
-        if holding:
-            y_c = self._hold_input(x_plan)
-            c = self._input_to_command(y_c)
-            mem.used["hold"] += 1
+        ocp = self._ocp
+        dts = self._grid
+        p = ocp.parameters(x_plan, dts, direction=direction, eps=self.smoothing,
+                           w_over=self.overshoot_weight, q_r=self.rate_weight,
+                           rho=self.regularisation, tail=self.tail)
+        cold = plan is None or not state.solved
+        if plan is None:
+            z0 = ocp.rollout(x_plan, np.zeros(ocp.N), dts)
         else:
-            cold = plan is None
-            if cold:
-                tau_cap = max(tau_acc, 1.3 * self._duration_guess(x_plan) / (self.stages - 1))
-                mem.cold += 1
-            else:
-                tau_cap = state.tau_cap
-            miss = math.inf
-            if plan is not None:
-                plan, miss = self._ocp.roll(plan, x_plan, h)
-            self._memory.last_lam = None
-            z, used, reason = self._solve(x_plan, plan, tau_cap, cold, direction, state.lam)
-            if plan is not None and miss <= _PLAN_TOL:
-                # Bellman: the previous plan, one sample on, is still feasible (to the
-                # prediction error); a solve that fails or ends later than it is a solver's
-                # excursion, not a better plan (docs/mpc.md, "Acceptance")
-                T_old = float(np.sum(self._ocp.unpack(plan, h)[2][1:]))
-                T_new = math.inf if z is None else float(np.sum(self._ocp.unpack(z, h)[2][1:]))
-                if T_new > T_old + max(2e-3, 1e-3 * T_old):
-                    if z is None:
-                        mem.reasons["kept the previous plan (" + reason + ")"] += 1
-                    z = np.array(plan, dtype=float)
-                    used = "previous plan"
-            if z is None:
-                mem.fallbacks += 1
-                mem.reasons[reason] += 1
-                c = c_ptos
-                y_c = self._command_to_input(c)
-                if plan is not None:
-                    next_plan = self._ocp.remesh(self._ocp.shift(plan, h), h)
-            else:
-                mem.used[used] += 1
-                X, W, Tau = self._ocp.unpack(z, h)
-                y_c = self._first_input(x_plan, W[0])
-                c = self._input_to_command(y_c)
-                T_rem = float(np.sum(Tau[1:]))
-                if T_rem <= 0.5 * h and abs(x_plan[s.e_index]) <= self.hold_band:
-                    holding = True  # arrived: the hold law takes over from the next sample
-                else:
-                    next_plan = self._ocp.shift(z, h)
-                    if used != "previous plan":  # a kept plan is not re-split: it stays as
-                        next_plan = self._ocp.remesh(next_plan, h)  # it was integrated
-                    next_cap = max(tau_acc, 1.3 * T_rem / (self.stages - 1),
-                                   float(np.max(Tau[1:])))
+            z0 = np.array(plan, dtype=float)
+            z0[:s.nx] = x_plan
+        if not np.all(np.isfinite(z0)):
+            z0 = ocp.rollout(x_plan, np.zeros(ocp.N), dts)
+        if cold:
+            mem.cold += 1
+        self._memory.last_lam = None
+        z, used, reason = self._solve(z0, p, cold, state.lam)
+        solved = z is not None
+        if z is None:
+            mem.fallbacks += 1
+            mem.reasons[reason] += 1
+            c = c_ptos
+            next_plan = ocp.shift(z0, dts, h) if plan is not None else None
+        else:
+            mem.used[used] += 1
+            _, W = ocp.unpack(z)
+            y_c = self._first_input(x_plan, float(W[0]))
+            c = self._input_to_command(y_c)
+            next_plan = ocp.shift(z, dts, h)
         lo_c, hi_c = self._command_bounds
         c = min(max(c, lo_c), hi_c)
         y_c = self._command_to_input(c)
@@ -661,7 +626,7 @@ class TimeOptimalMPC:
             hist = tuple((ti, yi) for ti, yi in history if ti >= keep - h) + ((t_now, y_c),)
         lam_next = self._memory.last_lam if self._memory.last_lam is not None else state.lam
         new = MPCState(True, t_now, psi_raw, tuple(float(v_) for v_ in x), tgt_raw, tgt,
-                       y_c, hist, next_plan, next_cap, ptos_state, c_ptos, holding, direction,
+                       y_c, hist, next_plan, 0.0, ptos_state, c_ptos, solved, direction,
                        None if next_plan is None else lam_next)
         mem.calls += 1
         mem.times.append(time.perf_counter() - t_call)
@@ -673,18 +638,6 @@ class TimeOptimalMPC:
         if self._spec.kind == "vehicle":
             x[0] = self.model.U0
         return x
-
-    def _hold_input(self, x: np.ndarray) -> float:
-        """The hold law's input target, kept where the actuator is linear (within the lag's
-        reach of the rate limit) and inside the bounds."""
-        s = self._spec
-        y = self._hold.command(x)
-        if s.input_state:
-            y0 = float(x[s.n])
-            if s.rate_limit is not None:
-                reach = s.rate_limit * (s.lag if s.lag > 0.0 else self.sample_time)
-                y = min(max(y, y0 - reach), y0 + reach)
-        return float(min(max(y, s.lo), s.hi))
 
     def _first_input(self, x0: np.ndarray, w0: float) -> float:
         """The held input target that realises the plan's first stage."""
