@@ -6,6 +6,7 @@ vehicle as a plant, actuator dynamics), :mod:`~tot_control.plant` (the uncertain
 parameter errors, disturbance), :mod:`~tot_control.controllers` (SMC eq. 37-38/41, ST-SMC
 eq. 39 with the implicit discretisation, PID, gains eq. 44-45 corrected and checked against
 the actuator), :mod:`~tot_control.autopilot` (proximate time-optimal feedback),
+:mod:`~tot_control.mpc` (time-optimal nonlinear MPC of the coupled vehicle, ``docs/mpc.md``),
 :mod:`~tot_control.simulate` (CasADi integration, zero-order-hold controller, metrics),
 :mod:`~tot_control.scenarios` (the paper's Simulations 1-3), :mod:`~tot_control.plots` and
 :mod:`~tot_control.figures` (figures like the paper's Fig. 4-8). See ``docs/control.md`` and
@@ -31,6 +32,7 @@ from .controllers import (
     smc_gain_check,
     stsmc_gains,
 )
+from .mpc import MPCStatistics, TimeOptimalMPC
 from .plant import Disturbance, ParameterVariation, Plant, corner_plants
 from .plants import Actuator, CallablePlant, ControlledPlant, VehiclePlant
 from .scenarios import (
@@ -56,6 +58,8 @@ from .simulate import (
 
 __all__ = [
     "TimeOptimalAutopilot",
+    "TimeOptimalMPC",
+    "MPCStatistics",
     "Actuator",
     "CallablePlant",
     "ControlledPlant",

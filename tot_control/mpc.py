@@ -192,10 +192,11 @@ class TimeOptimalMPC:
         The NLP solver; with ``"fatrop"`` Ipopt is tried after a failed fatrop solve when the
         time budget leaves room.
     compile : {"auto", True, False}
-        Generate the fatrop solver as C and compile it once (cached on disk,
-        ``_mpc_ocp.cache_directory``); ``False`` (default): CasADi's virtual machine. The C
-        compilation of this NLP takes minutes on a loaded machine; ``"auto"`` compiles when a C
-        compiler is found, ``True`` raises when it cannot.
+        Generate the fatrop solver (and Ipopt's functions) as C and compile them once, cached
+        on disk (``_mpc_ocp.cache_directory``, keyed on the NLP itself): ``"auto"`` (default)
+        when a C compiler is found, else CasADi's virtual machine (same numbers, about 3-5x
+        slower); ``True`` raises when it cannot; ``False``: the virtual machine. The first
+        compilation of a model takes about 1.5 min (measured: 88 s on a loaded 2-core machine).
     time_budget : float, optional
         Longest wall time of a warm-started solve (s; default ``sample_time``); a solve that
         takes longer gives the PTOS command for that sample.
@@ -224,7 +225,7 @@ class TimeOptimalMPC:
     horizon: float = 5.0
     substeps: int = 2
     solver: str = "fatrop"
-    compile: Any = False
+    compile: Any = "auto"
     time_budget: float | None = None
     cold_time_budget: float = 2.0
     fallback_model: YawModel | None = None
@@ -489,12 +490,12 @@ class TimeOptimalMPC:
                 continue
             elapsed = time.perf_counter() - t_start
             viol = float(np.max(np.maximum(ocp.lbg - g, 0.0) + np.maximum(g - ocp.ubg, 0.0)))
+            if elapsed > budget:  # whatever it found: too late for this sample
+                return None, name, "over the time budget"
             if not (np.all(np.isfinite(z)) and math.isfinite(viol)):
                 reasons.append(f"{name}: non-finite result")
             elif viol > _FEASIBILITY_TOL:
                 reasons.append(f"{name}: infeasible plan")
-            elif elapsed > budget:
-                return None, name, "over the time budget"
             else:
                 self._memory.last_lam = np.asarray(sol["lam_g"], dtype=float).reshape(-1)
                 return z, name, ""
@@ -593,7 +594,7 @@ class TimeOptimalMPC:
         p = ocp.parameters(x_plan, dts, direction=direction, eps=self.smoothing,
                            w_over=self.overshoot_weight, q_r=self.rate_weight,
                            rho=self.regularisation, tail=self.tail)
-        cold = plan is None or not state.solved
+        cold = plan is None  # a new target (or the first sample): a solve from a guess
         if plan is None:
             z0 = ocp.rollout(x_plan, np.zeros(ocp.N), dts)
         else:

@@ -1,0 +1,167 @@
+"""tot_control.TimeOptimalMPC (issue 19, docs/mpc.md): the closed loop on the coupled REMUS
+behind a 0.1 s / 30 deg/s fin at 20 ms, held to independent references: the actuator-aware
+minimum-time turn T* of tot_numeric.solve_min_time_turn (its own verified optimum), the rudder
+angle and rate read from the simulated plant's rudder state (not from the controller), the PTOS
+autopilot's own command for the fallback; bad settings refused, bad samples survived.
+
+The closed-loop runs use CasADi's virtual machine (no C compilation, which takes minutes the
+first time) and give the solver a 0.3 s budget per call: the plan's quality is not to depend on
+how loaded the test machine is; the per-call times against the 20 ms period are measured by
+benchmarks/mpc.py and reported, not asserted here."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import tot_control.mpc as mpc_mod
+from tot_closedform import Actuator, plan
+from tot_closedform.errors import InvalidParameterError
+from tot_control import Plant, TimeOptimalAutopilot, TimeOptimalMPC, VehiclePlant, simulate
+from tot_numeric import solve_min_time_turn
+from tot_vehicle import Vehicle
+
+TS = 0.02
+DT = TS / 10
+FIN_RATE = math.radians(30.0)
+SETTLE_E = math.radians(0.05)
+SETTLE_R = math.radians(0.05)
+
+
+def settle_time(res, target: float) -> float:
+    """First time from which |psi - target| <= 0.05 deg and |r| <= 0.05 deg/s to the end."""
+    ok = (np.abs(res.psi - target) <= SETTLE_E) & (np.abs(res.r) <= SETTLE_R)
+    bad = np.nonzero(~ok)[0]
+    if len(bad) == 0:
+        return 0.0
+    if bad[-1] + 1 >= len(res.t):
+        return math.nan
+    return float(res.t[bad[-1] + 1])
+
+
+@pytest.fixture(scope="module")
+def remus():
+    veh = Vehicle.preset("remus100_prestero").with_actuator(delta_rate_max=FIN_RATE,
+                                                            T_delta=0.1)
+    ctrl = TimeOptimalMPC(veh, sample_time=TS, time_budget=0.3, compile=False)
+    return veh, ctrl, VehiclePlant(veh, input="command")
+
+
+def test_45_deg_turn_settles_near_the_actuator_aware_optimum(remus):
+    veh, ctrl, plant = remus
+    psi3 = math.radians(45.0)
+    opt = solve_min_time_turn(veh, psi3, terminal="straight")
+    assert opt.success
+    T = opt.duration
+    ctrl.reset()
+    ctrl.clear_statistics()
+    res = simulate(plant, ctrl, psi3, T + 3.0, dt=DT, controller_dt=TS)
+    ts = settle_time(res, psi3)
+    assert math.isfinite(ts)
+    assert ts <= 1.10 * T  # measured 1.004 T* (T* = 5.27 s)
+    assert float(np.max(res.psi - psi3)) <= math.radians(0.5)  # overshoot, measured 0.14 deg
+    # the applied rudder, from the plant's own rudder state
+    delta = res.x[:, res.state_names.index("delta")]
+    assert float(np.max(np.abs(delta))) <= veh.delta_max * (1.0 + 1e-9)
+    rate = np.abs(np.diff(delta)) / DT
+    assert float(np.max(rate)) <= FIN_RATE * (1.0 + 1e-6)
+    # the hold: the applied command's total variation per second after settling
+    hold = res.t >= ts
+    tv = float(np.sum(np.abs(np.diff(res.u[hold])))) / max(res.t[-1] - ts, 1e-9)
+    assert tv < math.radians(1.0)
+    st = ctrl.statistics
+    assert st.fallbacks == 0 and st.calls == len(st.call_times) > 0
+
+
+def test_a_failing_solver_falls_back_to_ptos_and_counts_it(remus, monkeypatch):
+    veh, ctrl, plant = remus
+
+    def boom(name: str) -> None:
+        raise RuntimeError("injected solver failure")
+
+    monkeypatch.setattr(mpc_mod, "_FAULT", boom)
+    ctrl.reset()
+    ctrl.clear_statistics()
+    psi3 = math.radians(30.0)
+    c = [ctrl.command(k * TS, 0.0, 0.0, psi3) for k in range(10)]
+    st = ctrl.statistics
+    assert st.calls == 10 and st.fallbacks == 10
+    assert any("RuntimeError" in k for k in st.reasons)
+    # the command is the PTOS autopilot's: an independent autopilot on the same reduction
+    fm = veh.reduce("steady-turn", input="rudder")
+    ap = TimeOptimalAutopilot(fm.with_actuator(None), sample_time=TS, actuator_lag=0.1,
+                              actuator_rate_limit=FIN_RATE / abs(fm.rudder_per_input))
+    u_ap = ap.command(0.0, 0.0, 0.0, psi3)
+    assert c[0] == pytest.approx(veh.rudder_sign * fm.rudder_per_input * u_ap, abs=1e-12)
+
+
+def test_a_tiny_time_budget_is_a_counted_fallback(remus):
+    veh, _, plant = remus
+    ctrl = TimeOptimalMPC(veh, sample_time=TS, time_budget=1e-7, cold_time_budget=1e-7,
+                          compile=False)
+    res = simulate(plant, ctrl, math.radians(20.0), 0.2, dt=DT, controller_dt=TS)
+    st = ctrl.statistics
+    assert st.calls == 10 and st.fallbacks == st.calls
+    assert set(st.reasons) == {"over the time budget"}
+    assert np.all(np.isfinite(res.u))
+
+
+def test_a_nan_measurement_does_not_raise(remus):
+    _, ctrl, _ = remus
+    ctrl.reset()
+    ctrl.clear_statistics()
+    lo, hi = ctrl.command_bounds
+    cmds = [ctrl.command(0.0, 0.0, 0.0, 0.5)]
+    cmds.append(ctrl.command(TS, math.nan, 0.0, 0.5))
+    cmds.append(ctrl.command(2 * TS, 0.001, math.inf, math.nan))
+    cmds.append(ctrl.command(math.nan, 0.002, 0.01, 0.5))
+    assert all(math.isfinite(c) and lo <= c <= hi for c in cmds)
+    assert ctrl.statistics.calls == 4
+
+
+@pytest.mark.parametrize(("kw", "name"), [
+    ({"sample_time": math.nan}, "sample_time"),
+    ({"sample_time": -0.02}, "sample_time"),
+    ({"sample_time": 0.0}, "sample_time"),
+    ({"sample_time": math.inf}, "sample_time"),
+    ({"horizon": 0.05}, "horizon"),
+    ({"stages": 2}, "stages"),
+    ({"stages": 10.5}, "stages"),
+    ({"substeps": 0}, "substeps"),
+    ({"solver": "snopt"}, "solver"),
+    ({"time_budget": -1.0}, "time_budget"),
+    ({"regularisation": 0.0}, "regularisation"),
+    ({"overshoot_weight": -1.0}, "overshoot_weight"),
+])
+def test_bad_settings_raise_naming_the_parameter(remus, kw, name):
+    veh = remus[0]
+    args = {"sample_time": TS, "compile": False, **kw}
+    with pytest.raises(InvalidParameterError) as info:
+        TimeOptimalMPC(veh, **args)
+    err = info.value
+    assert err.name == name
+    assert name in str(err) and err.allowed in str(err)
+
+
+def test_not_a_model_is_refused():
+    with pytest.raises(InvalidParameterError, match="model"):
+        TimeOptimalMPC("remus", sample_time=TS)
+
+
+def test_yaw_model_variant_turns_and_holds():
+    veh = Vehicle.preset("remus100_prestero")
+    base = veh.reduce("steady-turn", input="rudder").with_actuator(None)
+    act = Actuator(time_constant=0.1, rate_limit=FIN_RATE)
+    model = base.with_actuator(act)
+    ctrl = TimeOptimalMPC(model, sample_time=TS, time_budget=0.3, compile=False)
+    psi3 = math.radians(45.0)
+    T0 = plan(base, 0.0, psi3).duration  # the ideal actuator's closed-form optimum
+    res = simulate(Plant(nominal=base, actuator=act), ctrl, psi3, T0 + 4.0, dt=DT,
+                   controller_dt=TS)
+    ts = settle_time(res, psi3)
+    assert math.isfinite(ts)
+    assert T0 <= ts <= 1.3 * T0  # no faster than the ideal fin's optimum
+    assert float(np.max(res.psi - psi3)) <= math.radians(0.5)
+    assert ctrl.statistics.fallbacks == 0
