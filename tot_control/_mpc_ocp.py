@@ -1,33 +1,30 @@
 """The optimal-control problem behind :class:`tot_control.mpc.TimeOptimalMPC` (``docs/mpc.md``).
 
 One NLP per plant model (a coupled :class:`tot_vehicle.Vehicle` or a
-:class:`tot_closedform.YawModel`) and horizon, built once:
+:class:`tot_closedform.YawModel`), built once (:func:`build_ocp`):
 
-* stage 0 lasts exactly one sample period ``h`` (a parameter), its input rate ``w_0`` is what
-  the controller applies; stages ``1 .. N-1`` have their own free durations ``tau_k`` in
-  ``[0, tau_cap]`` (controls), so the horizon ends where the plan reaches the target, and the
-  stage boundaries can sit on the plan's switches (a multiphase problem with ``N - 1`` phases
-  of a piecewise-constant input rate);
+* a fixed grid of ``N`` stages whose durations are parameters (the MPC uses a geometric grid:
+  the first stage one sample period, the sum the horizon); the stage control is held over each
+  stage;
 * the state is the model's (``surge, v, r, e`` for the vehicle, ``r, e`` for the yaw model, with
   ``e = psi - target``) and, for an actuator with a lag or a rate limit, the applied input
-  ``y`` (the rudder angle, or the torque) with ``y' = w``; the actuator's reachable rates are
-  ``|w| <= R`` and ``y + (dt + T) w`` within the input bounds at the end of each stage (the
-  backward-Euler form of the lag ``y' = (y_c - y)/T`` with ``y_c`` inside the bounds);
-* the terminal state is straight running on the target: ``e = r = 0`` (and ``v = 0``, ``y = 0``);
-* the cost is the plan's duration ``sum tau_k``, plus ``eps sum tau_k^2 / tau_cap`` (equal splits
-  where the durations are otherwise free) and ``rho sum (w_k / w_scale)^2`` (zero-length stages
-  and singular directions).
+  ``y`` (the rudder angle, or the yaw model's input) with ``y' = w``; the actuator's reachable
+  rates are ``|w| <= R`` and ``lo <= y + T w <= hi`` (the command the lag
+  ``y' = (y_c - y)/T`` needs for the rate ``w`` is inside the command limits);
+* the cost is a time-optimal surrogate: the integral of a pseudo-Huber heading error (an
+  absolute error far from the target, whose integral a minimum-time turn minimises to first
+  order), an overshoot weight, a small yaw-rate weight and a small input-rate weight; a
+  terminal weight on the last state. No terminal constraint: the NLP is feasible from any state.
 
-Variables are created stage by stage (``x_0, u_0, x_1, u_1, ..., x_N``) and the constraints come
+Variables are created stage by stage (``x_0, w_0, x_1, w_1, ..., x_N``) and the constraints come
 in stage order (each stage's dynamics, then its path constraints; the initial state among stage
 0's), so that ``fatrop`` detects the stage structure. The dynamics are those of
 :func:`tot_vehicle.dynamics.body_accelerations` and :func:`tot_closedform.dynamics.
-yaw_acceleration` (written once), integrated by RK4 (one step over the first stage, ``nsub``
-steps over a free stage).
+yaw_acceleration` (written once), integrated by RK4 (``nsub`` steps per stage).
 
 The solver is a CasADi ``nlpsol`` (``fatrop`` or ``ipopt``) evaluated by CasADi's virtual
-machine, or, for ``fatrop`` and a C compiler on the machine, the same solver generated as C,
-compiled once and cached on disk (:func:`compiled_solver`).
+machine, or, with a C compiler on the machine, the same solver generated as C, compiled once
+and cached on disk (:func:`compiled_solver`, :func:`compiled_ipopt`).
 """
 
 from __future__ import annotations
@@ -517,77 +514,3 @@ def input_target_for(y0: float, y1: float, h: float, lag: float, rate: float | N
         if b - a <= 1e-13 * max(1.0, hi - lo):
             break
     return a
-
-
-# ---------------------------------------------------------------------- the hold law
-@dataclass(frozen=True)
-class HoldLaw:
-    """The linear law that holds the target once a plan has arrived (``docs/mpc.md``,
-    "Hold"): ``y_c = -K (x - x_eq)`` on the OCP state without the surge speed, from the
-    discrete LQR of the model linearised at straight running on the target, sampled with the
-    input target held over a sample (the actuator in its linear range: the lag alone)."""
-
-    K: np.ndarray
-    index: tuple[int, ...]
-    x_eq: np.ndarray
-    poles: np.ndarray
-
-    def command(self, x: np.ndarray) -> float:
-        """The input target (input units) at the OCP state ``x`` (``e`` in place of psi)."""
-        d = np.asarray(x, dtype=float)[list(self.index)] - self.x_eq[list(self.index)]
-        return float(-self.K @ d)
-
-
-def hold_law(spec: PlantSpec, h: float, x_eq: np.ndarray,
-             scales: dict[str, float] | None = None) -> HoldLaw:
-    """The :class:`HoldLaw` of ``spec`` at the equilibrium ``x_eq`` (OCP state), sampled at
-    ``h``. Bryson weights: the largest wanted heading error, rate, sway, input and input target
-    (``scales``, rad, rad/s, m/s, input units); the Riccati equation iterated to convergence."""
-    n, nx = spec.n, spec.nx
-    sc = {"e": math.radians(0.05), "r": math.radians(0.2), "v": 0.01, "surge": math.inf,
-          "y": 0.1 * (spec.hi - spec.lo), "u": 0.1 * (spec.hi - spec.lo)}
-    sc.update(scales or {})
-    x = ca.SX.sym("x", nx)
-    yc = ca.SX.sym("yc")
-    m = 20
-    hh = h / m
-
-    def f(xx: Any) -> Any:
-        if not spec.input_state:
-            return spec.rhs(xx, yc)
-        if spec.lag > 0.0:
-            yd = (yc - xx[n]) / spec.lag
-        else:  # a pure rate limiter in its linear range: the input reaches yc within h
-            yd = (yc - x[n]) / h
-        return ca.vertcat(spec.rhs(xx[:n], xx[n]), yd)
-
-    xx = x
-    for _ in range(m):
-        k1 = f(xx)
-        k2 = f(xx + 0.5 * hh * k1)
-        k3 = f(xx + 0.5 * hh * k2)
-        k4 = f(xx + hh * k3)
-        xx = xx + hh / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    if not spec.input_state:
-        xx = xx[:n]
-    F = ca.Function("hold_map", [x, yc], [ca.jacobian(xx, x), ca.jacobian(xx, yc)])
-    A, B = (np.asarray(v, dtype=float) for v in F(x_eq[:nx] if spec.input_state else
-                                                 x_eq[:n], 0.0))
-    names = list(spec.names) + (["y"] if spec.input_state else [])
-    idx = tuple(i for i, nm in enumerate(names) if nm != "surge")
-    A = A[np.ix_(idx, idx)]
-    B = B[list(idx), :]
-    Q = np.diag([1.0 / sc[names[i]] ** 2 for i in idx])
-    R = np.array([[1.0 / sc["u"] ** 2]])
-    P = Q.copy()
-    for _ in range(20000):
-        S = R + B.T @ P @ B
-        Kt = np.linalg.solve(S, B.T @ P @ A)
-        Pn = A.T @ P @ (A - B @ Kt) + Q
-        if np.max(np.abs(Pn - P)) <= 1e-12 * max(1.0, np.max(np.abs(P))):
-            P = Pn
-            break
-        P = 0.5 * (Pn + Pn.T)
-    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A).reshape(-1)
-    poles = np.linalg.eigvals(A - B @ K[None, :])
-    return HoldLaw(K, idx, np.asarray(x_eq, dtype=float), poles)

@@ -1,10 +1,11 @@
 """Time-optimal nonlinear MPC of the heading: the numeric counterpart of the autopilot.
 
-:class:`TimeOptimalMPC` plans, every sample, the fastest way from the estimated state to
-straight running on the target (``e = r = v = 0`` and the rudder at 0) on the model itself
-(the coupled vehicle of :mod:`tot_vehicle.dynamics` with its actuator, or a yaw model with its
-actuator), and applies the first sample of the plan. The formulation, the warm start and the
-solver are derived in ``docs/mpc.md``; the NLP is :mod:`tot_control._mpc_ocp`.
+:class:`TimeOptimalMPC` solves, every sample, a fixed-horizon optimal-control problem on the
+model itself (the coupled vehicle of :mod:`tot_vehicle.dynamics` with its actuator's lag and
+rate limit, or a yaw model with its actuator) whose cost is a time-optimal surrogate (the
+integrated pseudo-Huber heading error, overshoot weighted), warm-started from the previous
+solution shifted by one sample, and applies the first sample of the plan. The formulation, the
+warm start and the solver are derived in ``docs/mpc.md``; the NLP is :mod:`tot_control._mpc_ocp`.
 
 A solve that fails or takes longer than its time budget never raises: that sample gets the
 command of the PTOS autopilot (:class:`tot_control.autopilot.TimeOptimalAutopilot`, run beside
@@ -100,8 +101,6 @@ class MPCState(NamedTuple):
     """``(time, input target)`` of the commands still to act (with a dead time)."""
     plan: Any
     """The last accepted plan, shifted one sample (the warm start), or None."""
-    spare: float
-    """Unused (kept 0.0)."""
     ptos: Any
     """The fallback autopilot's state."""
     u_ptos: float
@@ -194,7 +193,7 @@ class TimeOptimalMPC:
     compile : {"auto", True, False}
         Generate the fatrop solver (and Ipopt's functions) as C and compile them once, cached
         on disk (``_mpc_ocp.cache_directory``, keyed on the NLP itself): ``"auto"`` (default)
-        when a C compiler is found, else CasADi's virtual machine (same numbers, about 3-5x
+        when a C compiler is found, else CasADi's virtual machine (same numbers, about 2.5-4x
         slower); ``True`` raises when it cannot; ``False``: the virtual machine. The first
         compilation of a model takes about 1.5 min (measured: 88 s on a loaded 2-core machine).
     time_budget : float, optional
@@ -511,7 +510,7 @@ class TimeOptimalMPC:
     # ------------------------------------------------------------------ protocols
     def initial_state(self) -> MPCState:
         """Memory before the first sample."""
-        return MPCState(False, 0.0, 0.0, (), 0.0, 0.0, 0.0, (), None, 0.0, None, 0.0, False, 1.0)
+        return MPCState(False, 0.0, 0.0, (), 0.0, 0.0, 0.0, (), None, None, 0.0, False, 1.0)
 
     def step(self, state: MPCState, t: float, psi: float, r: float, target: float, *,
              v: float | None = None, u: float | None = None, delta: float | None = None
@@ -627,18 +626,11 @@ class TimeOptimalMPC:
             hist = tuple((ti, yi) for ti, yi in history if ti >= keep - h) + ((t_now, y_c),)
         lam_next = self._memory.last_lam if self._memory.last_lam is not None else state.lam
         new = MPCState(True, t_now, psi_raw, tuple(float(v_) for v_ in x), tgt_raw, tgt,
-                       y_c, hist, next_plan, 0.0, ptos_state, c_ptos, solved, direction,
+                       y_c, hist, next_plan, ptos_state, c_ptos, solved, direction,
                        None if next_plan is None else lam_next)
         mem.calls += 1
         mem.times.append(time.perf_counter() - t_call)
         return c, new
-
-    def _equilibrium(self) -> np.ndarray:
-        """Straight running on the target (OCP state)."""
-        x = np.zeros(self._spec.nx)
-        if self._spec.kind == "vehicle":
-            x[0] = self.model.U0
-        return x
 
     def _first_input(self, x0: np.ndarray, w0: float) -> float:
         """The held input target that realises the plan's first stage."""
