@@ -63,7 +63,7 @@ def _settle(t: np.ndarray, psi: np.ndarray, r: np.ndarray, target: float) -> flo
     return float(t[bad[-1] + 1])
 
 
-def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto",
+def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto", time_budget: float | None = None,
                    progress: Any = None) -> list[dict[str, Any]]:
     """Run the matrix (module docstring) and return one dict per (plant, turn).
 
@@ -75,6 +75,9 @@ def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto",
     compile : {"auto", True, False}
         :class:`tot_control.TimeOptimalMPC`'s ``compile`` (the first compilation of a vehicle's
         solver takes about 1.5 min; then cached).
+    time_budget : float, optional
+        :class:`tot_control.TimeOptimalMPC`'s ``time_budget`` (s); default the sample period,
+        as in the issue's acceptance.
     progress : callable, optional
         Called with each row as it is finished.
 
@@ -98,7 +101,8 @@ def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto",
         row: dict[str, Any] = {"plant": name, "turn_deg": deg}
         try:
             if name not in ctrls:
-                ctrls[name] = TimeOptimalMPC(veh, sample_time=SAMPLE_TIME, compile=compile)
+                ctrls[name] = TimeOptimalMPC(veh, sample_time=SAMPLE_TIME, compile=compile,
+                                             time_budget=time_budget)
             ctrl = ctrls[name]
             psi3 = math.radians(deg)
             opt = solve_min_time_turn(veh, psi3, terminal="straight")

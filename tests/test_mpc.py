@@ -11,6 +11,7 @@ benchmarks/mpc.py and reported, not asserted here."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -165,3 +166,67 @@ def test_yaw_model_variant_turns_and_holds():
     assert T0 <= ts <= 1.3 * T0  # no faster than the ideal fin's optimum
     assert float(np.max(res.psi - psi3)) <= math.radians(0.5)
     assert ctrl.statistics.fallbacks == 0
+
+
+def test_nan_samples_inside_the_closed_loop(remus):
+    """Every 7th heading sample NaN and every 11th rate sample inf, inside simulate: the turn
+    still settles (the estimator's prediction stands in for the lost samples)."""
+    veh, ctrl, plant = remus
+
+    class Lossy:
+        def __init__(self, inner):
+            self.inner, self.k = inner, 0
+
+        def initial_state(self):
+            return self.inner.initial_state()
+
+        def update(self, state, psi, r, psi_d, r_d, rdot_d, dt):
+            self.k += 1
+            psi = math.nan if self.k % 7 == 3 else psi
+            r = math.inf if self.k % 11 == 5 else r
+            return self.inner.update(state, psi, r, psi_d, r_d, rdot_d, dt)
+
+    ctrl.clear_statistics()
+    psi3 = math.radians(10.0)
+    res = simulate(plant, Lossy(ctrl), psi3, 5.0, dt=DT, controller_dt=TS)
+    assert math.isfinite(settle_time(res, psi3))
+    assert np.all(np.isfinite(res.u))
+    assert ctrl.statistics.fallbacks == 0
+
+
+def test_actuator_dead_time_is_predicted_over():
+    """A 40 ms fin dead time (tot_vehicle's own simulator carries it): the MPC predicts over it
+    and settles within T* (no dead time) + the dead time + 3 samples."""
+    base = Vehicle.preset("remus100_prestero").with_actuator(delta_rate_max=FIN_RATE,
+                                                             T_delta=0.1)
+    veh = base.replace(actuator=dataclasses.replace(base.actuator, delay=0.04))
+    ctrl = TimeOptimalMPC(veh, sample_time=TS, time_budget=0.3, compile=False)
+    psi3 = math.radians(45.0)
+    T = solve_min_time_turn(base, psi3, terminal="straight").duration
+    sim = veh.simulate(lambda t, s: ctrl.command(t, s.psi, s.r, psi3), T + 2.0,
+                       sample_time=TS)
+    t = np.arange(0.0, T + 2.0, DT)
+    st = sim.at(t)
+    ok = (np.abs(st.psi - psi3) <= SETTLE_E) & (np.abs(st.r) <= SETTLE_R)
+    bad = np.nonzero(~ok)[0]
+    assert bad[-1] + 1 < len(t)
+    assert t[bad[-1] + 1] <= T + 0.04 + 3 * TS  # measured 5.328 s, T* = 5.269 s
+    assert float(np.max(st.psi - psi3)) <= math.radians(0.5)
+    assert ctrl.statistics.fallbacks == 0
+
+
+def test_benchmark_rows(monkeypatch):
+    """benchmarks/mpc.py's run_mpc_matrix on one case: the row's fields and their consistency
+    (the ratio is settle / T*, no fallback)."""
+    import benchmarks.mpc as bench
+
+    monkeypatch.setattr(bench, "QUICK", (("remus100_prestero", 10.0),))
+    monkeypatch.setattr(bench, "HOLD", 2.0)
+    rows = bench.run_mpc_matrix(quick=True, compile=False, time_budget=0.3)
+    assert len(rows) == 1 and "error" not in rows[0]
+    r = rows[0]
+    assert r["ratio"] == pytest.approx(r["settle"] / r["T_star"])
+    assert r["T_star_heading"] <= r["settle"]  # no settling before the r = 0 optimum
+    assert r["ratio"] <= 1.10 and r["overshoot_deg"] <= 0.5
+    assert r["fallbacks"] == 0 and r["calls"] > 0 and r["median_ms"] > 0.0
+    assert "remus100_prestero" in bench.format_table(rows)

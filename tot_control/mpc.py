@@ -458,9 +458,10 @@ class TimeOptimalMPC:
 
     # ------------------------------------------------------------------ the solve
     def _solve(self, z0: np.ndarray, p: np.ndarray, cold: bool, lam: Any = None
-               ) -> tuple[np.ndarray | None, str, str]:
-        """``(z, solver, reason)``: the accepted plan (None on failure) from the guess ``z0``
-        with the parameters ``p`` (``docs/mpc.md``, "Solver")."""
+               ) -> tuple[np.ndarray | None, str, str, np.ndarray | None]:
+        """``(z, solver, reason, late)``: the accepted plan (None on failure) from the guess
+        ``z0`` with the parameters ``p``, and a feasible plan that came after the time budget
+        (the next sample's warm start; ``docs/mpc.md``, "Fallback")."""
         ocp = self._ocp
         budget = self.cold_time_budget if cold else self.time_budget
         order = [self.solver] + (["ipopt"] if self.solver == "fatrop" else [])
@@ -489,23 +490,25 @@ class TimeOptimalMPC:
                 continue
             elapsed = time.perf_counter() - t_start
             viol = float(np.max(np.maximum(ocp.lbg - g, 0.0) + np.maximum(g - ocp.ubg, 0.0)))
+            good = bool(np.all(np.isfinite(z)) and math.isfinite(viol)
+                        and viol <= _FEASIBILITY_TOL)
             if elapsed > budget:  # whatever it found: too late for this sample
-                return None, name, "over the time budget"
+                return None, name, "over the time budget", (z if good else None)
             if not (np.all(np.isfinite(z)) and math.isfinite(viol)):
                 reasons.append(f"{name}: non-finite result")
             elif viol > _FEASIBILITY_TOL:
                 reasons.append(f"{name}: infeasible plan")
             else:
                 self._memory.last_lam = np.asarray(sol["lam_g"], dtype=float).reshape(-1)
-                return z, name, ""
+                return z, name, "", None
             left = budget - (time.perf_counter() - t_start)
             mem_ = self._memory
             est = mem_.ipopt_time if mem_.ipopt_n else self.info["ipopt_time_guess"]
             if left <= 0.0 or (name != order[-1] and left < est):
                 break
         if time.perf_counter() - t_start > budget and not reasons:
-            return None, "", "over the time budget"
-        return None, "", reasons[-1] if reasons else "no solver"
+            return None, "", "over the time budget", None
+        return None, "", reasons[-1] if reasons else "no solver", None
 
     # ------------------------------------------------------------------ protocols
     def initial_state(self) -> MPCState:
@@ -604,13 +607,18 @@ class TimeOptimalMPC:
         if cold:
             mem.cold += 1
         self._memory.last_lam = None
-        z, used, reason = self._solve(z0, p, cold, state.lam)
+        z, used, reason, late = self._solve(z0, p, cold, state.lam)
         solved = z is not None
         if z is None:
             mem.fallbacks += 1
             mem.reasons[reason] += 1
             c = c_ptos
-            next_plan = ocp.shift(z0, dts, h) if plan is not None else None
+            # the next sample starts from the late plan if there is one (a fallback does not
+            # leave the next solve further from its optimum), else the shifted guess
+            if late is not None:
+                next_plan = ocp.shift(late, dts, h)
+            else:
+                next_plan = ocp.shift(z0, dts, h) if plan is not None else None
         else:
             mem.used[used] += 1
             _, W = ocp.unpack(z)
