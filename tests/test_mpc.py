@@ -230,3 +230,20 @@ def test_benchmark_rows(monkeypatch):
     assert r["ratio"] <= 1.10 and r["overshoot_deg"] <= 0.5
     assert r["fallbacks"] == 0 and r["calls"] > 0 and r["median_ms"] > 0.0
     assert "remus100_prestero" in bench.format_table(rows)
+
+
+def test_a_reversed_fin_sign_is_in_the_command_units():
+    """A fin wired backwards (actuator sign -1): the command is the servo's, the plant maps it
+    (VehiclePlant input='command'); the turn still goes the right way and settles."""
+    base = Vehicle.preset("remus100_prestero").with_actuator(delta_rate_max=FIN_RATE,
+                                                             T_delta=0.1)
+    veh = base.replace(actuator=dataclasses.replace(base.actuator, sign=-1))
+    ctrl = TimeOptimalMPC(veh, sample_time=TS, time_budget=0.3, compile=False)
+    psi3 = math.radians(10.0)
+    res = simulate(VehiclePlant(veh, input="command"), ctrl, psi3, 5.0, dt=DT,
+                   controller_dt=TS)
+    assert math.isfinite(settle_time(res, psi3))
+    delta = res.x[:, res.state_names.index("delta")]
+    # the applied rudder is -1 x the command (lagged): opposite signs at the first full ramp
+    i = int(np.argmax(np.abs(delta)))
+    assert np.sign(delta[i]) == -np.sign(res.u[i]) != 0.0
