@@ -127,6 +127,10 @@ def test_a_nan_measurement_does_not_raise(remus):
     ({"sample_time": -0.02}, "sample_time"),
     ({"sample_time": 0.0}, "sample_time"),
     ({"sample_time": math.inf}, "sample_time"),
+    ({"sample_time": "0.02"}, "sample_time"),
+    ({"sample_time": True}, "sample_time"),
+    ({"horizon": math.nan}, "horizon"),
+    ({"cold_time_budget": 0.0}, "cold_time_budget"),
     ({"horizon": 0.05}, "horizon"),
     ({"stages": 2}, "stages"),
     ({"stages": 10.5}, "stages"),
@@ -247,3 +251,18 @@ def test_a_reversed_fin_sign_is_in_the_command_units():
     # the applied rudder is -1 x the command (lagged): opposite signs at the first full ramp
     i = int(np.argmax(np.abs(delta)))
     assert np.sign(delta[i]) == -np.sign(res.u[i]) != 0.0
+
+
+def test_ipopt_as_the_solver():
+    """solver='ipopt' (the fallback solver alone): the turn settles; a failed Ipopt solve is a
+    counted fallback (measured: 2 of 200 samples ended infeasible after 40 iterations)."""
+    veh = Vehicle.preset("remus100_prestero").with_actuator(delta_rate_max=FIN_RATE,
+                                                            T_delta=0.1)
+    ctrl = TimeOptimalMPC(veh, sample_time=TS, solver="ipopt", time_budget=0.3, compile=False)
+    psi3 = math.radians(10.0)
+    res = simulate(VehiclePlant(veh, input="command"), ctrl, psi3, 4.0, dt=DT,
+                   controller_dt=TS)
+    assert math.isfinite(settle_time(res, psi3))
+    st = ctrl.statistics
+    assert set(st.solver_used) <= {"ipopt"}
+    assert st.fallbacks == sum(st.reasons.values()) <= 0.05 * st.calls
