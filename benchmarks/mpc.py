@@ -16,8 +16,8 @@ on :class:`tot_control.VehiclePlant`, RK4 at 2 ms, the command held over each 20
 - ``overshoot``: the largest excursion of the heading beyond the target (deg);
 - ``hold_variation``: the applied command's total variation per second from ``settle`` to the
   end (deg/s);
-- ``median_ms``, ``p99_ms``: the wall time of :meth:`TimeOptimalMPC.update` per call, every
-  call of the run (the first, a cold solve, included);
+- ``median_ms``, ``p99_ms``, ``max_ms``: the wall time of :meth:`TimeOptimalMPC.update` per
+  call, every call of the run (the first, a cold solve, included: usually the maximum);
 - ``fallbacks``: samples that got the PTOS command, with ``reasons``.
 
 The wiring into ``tot-bench autopilot`` is not here (``benchmarks/commands/autopilot.py``).
@@ -86,7 +86,8 @@ def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto", time_budget: fl
     list of dict
         Keys: ``plant``, ``turn_deg``, ``T_star`` (s), ``T_star_heading`` (s), ``settle`` (s),
         ``ratio``, ``ratio_heading``,
-        ``overshoot_deg``, ``hold_variation_deg_s``, ``median_ms``, ``p99_ms``, ``fallbacks``,
+        ``overshoot_deg``, ``hold_variation_deg_s``, ``median_ms``, ``p99_ms``, ``max_ms``,
+        ``fallbacks``,
         ``calls``, ``reasons``, ``backend``; ``error`` (str) when the run could not be made.
     """
     from tot_control import TimeOptimalMPC, VehiclePlant, simulate
@@ -131,6 +132,7 @@ def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto", time_budget: fl
                        overshoot_deg=math.degrees(over),
                        hold_variation_deg_s=math.degrees(tv),
                        median_ms=st.percentile_ms(50), p99_ms=st.percentile_ms(99),
+                       max_ms=st.percentile_ms(100),
                        fallbacks=st.fallbacks, calls=st.calls, reasons=dict(st.reasons),
                        backend=ctrl.info.get("backend", ""))
         except Exception as exc:  # noqa: BLE001 - a row that could not be made says why
@@ -145,7 +147,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     """The rows as a plain aligned text table."""
     head = ("plant", "turn deg", "T* s", "T*h s", "settle s", "ratio", "ratio h",
             "overshoot deg",
-            "hold var deg/s", "median ms", "p99 ms", "fallbacks")
+            "hold var deg/s", "median ms", "p99 ms", "max ms", "fallbacks")
     lines = []
     for r in rows:
         if "error" in r:
@@ -155,7 +157,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                       f"{r['T_star_heading']:.3f}", f"{r['settle']:.3f}", f"{r['ratio']:.3f}",
                       f"{r['ratio_heading']:.3f}", f"{r['overshoot_deg']:.3f}",
                       f"{r['hold_variation_deg_s']:.3f}", f"{r['median_ms']:.2f}",
-                      f"{r['p99_ms']:.2f}", f"{r['fallbacks']}/{r['calls']}"))
+                      f"{r['p99_ms']:.2f}", f"{r['max_ms']:.1f}",
+                      f"{r['fallbacks']}/{r['calls']}"))
     width = [max(len(head[i]), *(len(x[i]) for x in lines if len(x) > i))
              for i in range(len(head))]
     out = ["  ".join(h.ljust(w) for h, w in zip(head, width, strict=True))]

@@ -266,3 +266,30 @@ def test_ipopt_as_the_solver():
     st = ctrl.statistics
     assert set(st.solver_used) <= {"ipopt"}
     assert st.fallbacks == sum(st.reasons.values()) <= 0.05 * st.calls
+
+
+def test_the_short_way_across_180_deg_with_wrapped_measurements(remus):
+    """From 175 deg to -175 deg with the heading measured wrapped to (-180, 180]: a 10 deg turn
+    through 180 deg, not 350 deg the other way."""
+    veh, ctrl, plant = remus
+
+    class Wrapped:
+        def __init__(self, inner):
+            self.inner = inner
+
+        def initial_state(self):
+            return self.inner.initial_state()
+
+        def update(self, state, psi, r, psi_d, r_d, rdot_d, dt):
+            return self.inner.update(state, math.atan2(math.sin(psi), math.cos(psi)), r,
+                                     psi_d, r_d, rdot_d, dt)
+
+    ctrl.reset()
+    ctrl.clear_statistics()
+    psi0 = math.radians(175.0)
+    res = simulate(plant, Wrapped(ctrl), math.radians(-175.0), 5.0, dt=DT, controller_dt=TS,
+                   psi0=psi0)
+    end = math.radians(185.0)  # -175 deg reached the short way
+    assert float(np.min(res.psi)) >= psi0 - math.radians(0.5)
+    assert math.isfinite(settle_time(res, end))
+    assert ctrl.statistics.fallbacks == 0
