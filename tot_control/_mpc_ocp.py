@@ -60,8 +60,6 @@ class PlantSpec:
         The model's state (without the input state), with ``"e"`` the heading error.
     e_index, r_index : int
         Positions of the heading error and the yaw rate in the state.
-    terminal : tuple of int
-        State positions that are 0 at the end (the input state's too when there is one).
     input_state : bool
         The applied input is a state (a lag or a rate limit).
     lo, hi : float
@@ -80,7 +78,6 @@ class PlantSpec:
     names: tuple[str, ...]
     e_index: int
     r_index: int
-    terminal: tuple[int, ...]
     input_state: bool
     lo: float
     hi: float
@@ -123,8 +120,7 @@ def vehicle_spec(vehicle: Any) -> PlantSpec:
     lo, hi = max(lo, -vehicle.delta_max), min(hi, vehicle.delta_max)
     has_state = act is not None and act.has_state
     key = "vehicle:" + ",".join(repr(float(getattr(vehicle, n))) for n in PARAMETER_NAMES)
-    return PlantSpec("vehicle", ("surge", "v", "r", "e"), 3, 2,
-                     (3, 2, 1) + ((4,) if has_state else ()), has_state, float(lo), float(hi),
+    return PlantSpec("vehicle", ("surge", "v", "r", "e"), 3, 2, has_state, float(lo), float(hi),
                      None if act is None else act.rate_limit,
                      0.0 if act is None else act.time_constant, rhs, key)
 
@@ -140,8 +136,7 @@ def yaw_spec(model: Any) -> PlantSpec:
     act = model.actuator
     has_state = act is not None and act.has_state
     key = "yaw:" + ",".join(repr(float(v)) for v in (model.a, model.b, model.alpha))
-    return PlantSpec("yaw", ("r", "e"), 1, 0, (1, 0) + ((2,) if has_state else ()), has_state,
-                     float(model.u_min), float(model.u_max),
+    return PlantSpec("yaw", ("r", "e"), 1, 0, has_state, float(model.u_min), float(model.u_max),
                      None if act is None else act.rate_limit,
                      0.0 if act is None else act.time_constant, rhs, key)
 

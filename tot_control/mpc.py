@@ -40,9 +40,6 @@ _MAX_PREDICTION = 50
 """Longest prediction over missed samples, in sample periods."""
 _FEASIBILITY_TOL = 1e-5
 """Largest (scaled) constraint violation of an accepted plan."""
-_PLAN_TOL = 1e-2
-"""Largest miss of the terminal conditions (relative to each state's range along the plan) of
-the previous plan applied from the present state, for that plan to be used again."""
 
 
 _FAULT: Any = None
@@ -100,7 +97,8 @@ class MPCState(NamedTuple):
     history: tuple[tuple[float, float], ...]
     """``(time, input target)`` of the commands still to act (with a dead time)."""
     plan: Any
-    """The last accepted plan, shifted one sample (the warm start), or None."""
+    """The next solve's warm start: the last plan (accepted, or feasible but late) shifted one
+    sample on the grid, or None (a cold solve follows)."""
     ptos: Any
     """The fallback autopilot's state."""
     u_ptos: float
