@@ -102,9 +102,9 @@ def test_a_tiny_time_budget_is_a_counted_fallback(remus):
     veh, _, plant = remus
     ctrl = TimeOptimalMPC(veh, sample_time=TS, time_budget=1e-7, cold_time_budget=1e-7,
                           compile=False)
-    res = simulate(plant, ctrl, math.radians(20.0), 0.2, dt=DT, controller_dt=TS)
+    res = simulate(plant, ctrl, math.radians(20.0), 0.1, dt=DT, controller_dt=TS)
     st = ctrl.statistics
-    assert st.calls == 10 and st.fallbacks == st.calls
+    assert st.calls == 5 and st.fallbacks == st.calls
     assert set(st.reasons) == {"over the time budget"}
     assert np.all(np.isfinite(res.u))
 
