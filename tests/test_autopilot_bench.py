@@ -173,3 +173,43 @@ def test_a_diverging_closed_loop_is_a_failed_row_not_a_traceback(tmp_path, monke
     rows = [json.loads(x) for x in
             (tmp_path / "autopilot" / "autopilot.jsonl").read_text().splitlines()]
     assert rows and all("diverged: the simulation diverged" in r["notes"] for r in rows)
+
+
+def test_mpc_rows_are_held_to_issue_19s_criteria(tmp_path, monkeypatch, capsys):
+    """`tot-bench autopilot --mpc`: every row against every criterion; a row that misses one
+    (or could not be made) fails the run with its numbers, the files are written."""
+    import benchmarks.mpc as mpc
+    from benchmarks.cli import main
+
+    good = {"plant": "remus100_prestero", "turn_deg": 45.0, "T_star": 5.269,
+            "T_star_heading": 4.338, "settle": 5.288, "ratio": 1.004, "ratio_heading": 1.219,
+            "overshoot_deg": 0.139, "hold_variation_deg_s": 0.123, "median_ms": 1.86,
+            "p99_ms": 4.95, "max_ms": 65.1, "fallbacks": 0, "calls": 564, "reasons": {},
+            "backend": "fatrop"}
+    slow = dict(good, turn_deg=90.0, p99_ms=15.7)
+    broken = {"plant": "npsauv_healey", "turn_deg": 45.0, "error": "RuntimeError: boom"}
+
+    def fake(quick=True, progress=None, **kw):
+        rows = [good, slow, broken]
+        for r in rows:
+            progress(r)
+        return rows
+
+    monkeypatch.setattr(mpc, "run_mpc_matrix", fake)
+    rc = main(["autopilot", "--mpc", "--quick", "--no-progress", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert rc == 1
+    assert "remus100_prestero 90 deg: 99th percentile per call <= 15 ms: 15.7" in out
+    assert "npsauv_healey 45 deg: overshoot <= 0.5 deg: RuntimeError: boom" in out
+    assert "remus100_prestero 45 deg" not in out.split("criteria met")[1]
+    assert (tmp_path / "autopilot" / "mpc.csv").exists()
+    assert "99th percentile" in (tmp_path / "autopilot" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("argv", [["--mpc", "--matrix"], ["--mpc", "--degrees", "45"]])
+def test_mpc_usage_errors(argv, capsys):
+    from benchmarks.cli import main
+
+    assert main(["autopilot", *argv, "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--mpc" in err

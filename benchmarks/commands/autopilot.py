@@ -73,6 +73,13 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                    help="leave out the coupled plants behind a lagged, rate-limited fin")
     p.add_argument("--matrix", action="store_true",
                    help="issue 17's actuator matrix instead (see above)")
+    p.add_argument("--mpc", action="store_true",
+                   help="the nonlinear MPC (tot_control.TimeOptimalMPC) instead, on each "
+                        "coupled preset behind a 0.1 s, 30 deg/s fin, turns of 10, 45, 90, "
+                        "180 deg (--quick: REMUS 45 and 90, NPS AUV 45) at 20 ms: settling "
+                        "against the actuator-aware T*, overshoot, hold variation, the time per "
+                        "call (median, p99) and the fallbacks; OUT/autopilot/mpc.*. The first "
+                        "run compiles each vehicle's solver (about 1.5 min, then cached)")
     return p
 
 
@@ -117,8 +124,12 @@ def settings_of(args: argparse.Namespace) -> Any:
 def run(args: argparse.Namespace, console: Any) -> int:
     from ..autopilot import execute
 
+    if args.matrix and args.mpc:
+        raise ValueError("--matrix and --mpc are two runs: give one")
     if args.matrix:
         return _run_matrix(args, console)
+    if args.mpc:
+        return _run_mpc(args, console)
     cfg = settings_of(args)
     if not cfg.paper and not cfg.coupled:
         raise ValueError("nothing to simulate: --no-paper and --coupled-presets none")
@@ -152,6 +163,80 @@ def _run_matrix(args: argparse.Namespace, console: Any) -> int:
                           args.command_line, progress=not args.no_progress)
     if part.failures:
         print_failures(console, list(part.failures))
+        return EXIT_DISAGREE
+    say(console, "every check passed", "bold green")
+    return EXIT_OK
+
+
+#: Issue 19's acceptance per MPC row: (what, the row's key, the limit, <= or <).
+MPC_CRITERIA = (
+    ("settles (0.05 deg, 0.05 deg/s) within 1.05 T*", "ratio", 1.05, "<="),
+    ("overshoot <= 0.5 deg", "overshoot_deg", 0.5, "<="),
+    ("hold rudder variation < 1 deg/s", "hold_variation_deg_s", 1.0, "<"),
+    ("median time per call <= 5 ms", "median_ms", 5.0, "<="),
+    ("99th percentile per call <= 15 ms", "p99_ms", 15.0, "<="),
+    ("no fallback to the PTOS command", "fallbacks", 0, "<="),
+)
+
+
+def _run_mpc(args: argparse.Namespace, console: Any) -> int:
+    """``tot-bench autopilot --mpc``: :func:`benchmarks.mpc.run_mpc_matrix`, its table, issue
+    19's criteria on every row, and the files."""
+    import math
+    import time
+    from pathlib import Path
+
+    from .. import interrupt
+    from ..engine import append_jsonl, start_jsonl
+    from ..mpc import QUICK, TURNS, format_table, run_mpc_matrix
+    from ..report import environment, write_csv, write_json, write_report
+
+    if args.coupled_vehicle or args.coupled_presets or args.degrees:
+        raise ValueError("--mpc runs its own plants and turns: --coupled-presets, "
+                         "--coupled-vehicle and --degrees are not allowed with it")
+    t0 = time.perf_counter()
+    d = Path(args.out) / "autopilot"
+    jsonl = start_jsonl(d / "mpc.jsonl")
+    n = len(QUICK) if args.quick else 2 * len(TURNS)
+    say(console, f"autopilot --mpc: {n} runs at 20 ms behind a 0.1 s, 30 deg/s fin (the first "
+                 "run of a vehicle compiles its solver: about 1.5 min, then cached)")
+    done = {"n": 0}
+
+    def progress(row: dict[str, Any]) -> None:
+        done["n"] += 1
+        append_jsonl(jsonl, row)
+        if not args.no_progress:
+            say(console, f"  {done['n']}/{n}: {row['plant']} {row['turn_deg']:g} deg")
+        interrupt.checkpoint()
+
+    rows = run_mpc_matrix(quick=args.quick, progress=progress)
+    console.print(format_table(rows), markup=False, highlight=False)
+    checks, failures = [], []
+    for r in rows:
+        name = f"{r['plant']} {r['turn_deg']:g} deg"
+        for what, key, limit, op in MPC_CRITERIA:
+            v = r.get(key, math.nan)
+            ok = (isinstance(v, int | float) and math.isfinite(v)
+                  and (v <= limit if op == "<=" else v < limit))
+            line = f"{name}: {what}"
+            checks.append(line)
+            if not ok:
+                failures.append(f"{line}: {r.get('error', v)}")
+    say(console, f"{len(checks) - len(failures)} of {len(checks)} criteria met"
+        + ("" if not failures else f"; failing: {len(failures)}"),
+        "green" if not failures else "red")
+    env = environment()
+    meta = {"command": args.command_line, "environment": env, "criteria": [c[0] for c in
+                                                                          MPC_CRITERIA]}
+    tables = [write_csv(d / "mpc.csv", rows), write_json(d / "mpc.json",
+                                                          {"meta": meta, "rows": rows}), jsonl]
+    (d / "mpc.md").write_text("```\n" + format_table(rows) + "\n```\n", encoding="utf-8")
+    write_report(d, title="tot-bench autopilot --mpc: TimeOptimalMPC behind a 0.1 s, 30 deg/s "
+                 "fin", env=env, command=args.command_line, wall_s=time.perf_counter() - t0,
+                 summary=None, figures=[], tables=[*tables, d / "mpc.md"], failures=failures,
+                 checks=checks, extra=["```", format_table(rows), "```", ""])
+    if failures:
+        print_failures(console, failures)
         return EXIT_DISAGREE
     say(console, "every check passed", "bold green")
     return EXIT_OK
