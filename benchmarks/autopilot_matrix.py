@@ -174,6 +174,10 @@ def case_row(case: MatrixCase, model: Any, source: str, turn_deg: float, t_star:
            "hold_command_deg_s": hold_cmd, "stays": stays, "passed": ok,
            "actuator_source": source, "rate_bandwidth": ap.design.rate_bandwidth,
            "model": f"a = {model.a:.4g} 1/rad, b = {model.b:.4g} 1/s, alpha = {model.alpha:.4g}",
+           "fitted_lag_s": model.actuator.time_constant if model.actuator else 0.0,
+           "fitted_rate_limit_deg_s": (math.degrees(model.actuator.rate_limit)
+                                       if model.actuator and model.actuator.rate_limit
+                                       else None),
            "wall_s": time.perf_counter() - t0}
     return row, res
 
@@ -233,11 +237,13 @@ def execute_matrix(presets: tuple[str, ...], turns: tuple[float, ...], out: Any,
                 rows.append(row)
                 prog.update(task, advance=1, description=f"{case.label}, {deg:g} deg")
     cols = ("preset", ("lag s", "right"), ("rate deg/s", "right"), ("sign", "right"),
-            ("turn deg", "right"), ("T* s", "right"), ("settling/T*", "right"),
+            ("fitted lag s", "right"), ("turn deg", "right"), ("T* s", "right"),
+            ("settling/T*", "right"),
             ("arrival/T*", "right"), ("overshoot deg", "right"), ("rudder var. deg/s", "right"),
             ("command var. deg/s", "right"), "pass")
     cells = tuple((r["preset"], f"{r['lag_s']:g}", "none" if r["rate_limit_deg_s"] is None
-                   else f"{r['rate_limit_deg_s']:g}", f"{r['sign']:+d}", f"{r['turn_deg']:g}",
+                   else f"{r['rate_limit_deg_s']:g}", f"{r['sign']:+d}",
+                   f"{r['fitted_lag_s']:.3f}", f"{r['turn_deg']:g}",
                    _fmt(r["t_star_s"]), _fmt(r["settling_ratio"]), _fmt(r["arrival_ratio"]),
                    _fmt(r["overshoot_deg"]), _fmt(r["hold_rudder_deg_s"]),
                    _fmt(r["hold_command_deg_s"]), "yes" if r["passed"] else "NO")
