@@ -94,7 +94,7 @@ def test_a_failing_solver_falls_back_to_ptos_and_counts_it(remus, monkeypatch):
     fm = veh.reduce("steady-turn", input="rudder")
     ap = TimeOptimalAutopilot(fm.with_actuator(None), sample_time=TS, actuator_lag=0.1,
                               actuator_rate_limit=FIN_RATE / abs(fm.rudder_per_input))
-    u_ap = ap.command(0.0, 0.0, 0.0, psi3)
+    u_ap = ap.session().command(0.0, 0.0, 0.0, psi3)
     assert c[0] == pytest.approx(veh.rudder_sign * fm.rudder_per_input * u_ap, abs=1e-12)
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from tot_closedform.errors import InvalidParameterError, check_finite
 from tot_closedform.model import YawModel
+from tot_numeric.ipopt import captured_stderr
 
 from . import _mpc_ocp as ocp_mod
 from .autopilot import TimeOptimalAutopilot
@@ -475,7 +476,11 @@ class TimeOptimalMPC:
                     args["lam_g0"] = lam
                 if _FAULT is not None:
                     _FAULT(name)
-                sol = S(**args)
+                if cold:  # a cold start may evaluate the constraints at a NaN first: CasADi
+                    with captured_stderr():  # warns on stderr for it (the solve goes on)
+                        sol = S(**args)
+                else:
+                    sol = S(**args)
                 if name == "ipopt":
                     dt_s = time.perf_counter() - t_solver
                     mem = self._memory
