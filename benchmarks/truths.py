@@ -34,7 +34,8 @@ import numpy as np
 
 from tot_vehicle import Vehicle
 
-__all__ = ["ExternalVehicle", "TRUTHS", "TurnOptimum", "min_time_turn", "truth"]
+__all__ = ["ExternalVehicle", "TRUTHS", "TurnOptimum", "autopilot_on_truth", "min_time_turn",
+           "truth"]
 
 _GAUSS = np.polynomial.legendre.leggauss(8)
 
@@ -351,3 +352,58 @@ def min_time_turn(v: ExternalVehicle, psi3: float, N: int = 60) -> TurnOptimum:
            "from straight on the target")
     return TurnOptimum(duration=T, schedule=schedule, success=ok, message=msg,
                        collocation_duration=T_col)
+
+
+# ---------------------------------------------------------------------------------- autopilot
+def autopilot_on_truth(name: str, turns_deg: tuple[float, ...] = (45.0, 90.0, 180.0),
+                       *, log_s: float = 80.0, seed: int = 1) -> tuple[Any, list[dict[str, Any]]]:
+    """The chain a user runs on a vehicle tot did not write: one command-only 20/20 zig-zag log
+    of the truth (50 Hz, 0.05 deg and 0.1 deg/s noise), ``tot_identify.fit_yaw_model`` (its
+    actuator: the sign and the lag), ``tot_control.TimeOptimalAutopilot`` on the fitted model at
+    20 ms, flown on the truth itself; per turn the settling time (0.05 deg and 0.05 deg/s, kept
+    to the end of ``T* + 25 s``) over the truth's own ``T*`` (:func:`min_time_turn`), the
+    overshoot (deg) and the rudder's variation in the hold (deg/s). Returns ``(fit, rows)``."""
+    from tot_control import TimeOptimalAutopilot, simulate
+    from tot_identify import ZigZag, fit_yaw_model, synthesize_log
+
+    from .autopilot_matrix import settling_time
+
+    v = truth(name)
+    d = math.radians
+    log = synthesize_log(v, ZigZag(v.delta_max, d(20.0)), log_s, rate=50.0, seed=seed,
+                         noise_psi=d(0.05), noise_r=d(0.1), name=f"{name} zig-zag")
+    fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=v.delta_max, u_min=-v.delta_max,
+                        name=f"{name} identified")
+    rows = []
+    for deg in turns_deg:
+        psi3 = d(deg)
+        opt = min_time_turn(v, psi3)
+        ap = TimeOptimalAutopilot(fit.model, sample_time=0.02)
+        res = simulate(v, ap, psi3, opt.duration + 25.0, dt=0.002, controller_dt=0.02,
+                       band=d(0.5), metric_window=None)
+        settle = settling_time(res.t, res.psi, res.r, psi3)
+        arr = res.metrics.arrival_time
+        rudder = res.x[:, res.state_names.index("delta")]
+        if math.isfinite(arr):
+            sel = res.t >= arr
+            hold = math.degrees(float(np.sum(np.abs(np.diff(rudder[sel]))))
+                                / max(float(res.t[-1] - arr), 1e-9))
+        else:
+            hold = math.nan
+        rows.append({"truth": name, "turn_deg": deg, "t_star_s": opt.duration,
+                     "t_star_verified": opt.success, "settling_s": settle,
+                     "settling_ratio": settle / opt.duration,
+                     "overshoot_deg": math.degrees(res.metrics.overshoot),
+                     "hold_rudder_deg_s": hold})
+    return fit, rows
+
+
+if __name__ == "__main__":  # python -m benchmarks.truths: the autopilot on each truth
+    for nm in TRUTHS:
+        f, rs = autopilot_on_truth(nm)
+        print(f"{nm}: fit success {f.success}, actuator {f.model.actuator.describe()}")
+        for r in rs:
+            print(f"  {r['turn_deg']:g} deg: T* {r['t_star_s']:.3f} s "
+                  f"(verified {r['t_star_verified']}), settling {r['settling_ratio']:.3f} T*, "
+                  f"overshoot {r['overshoot_deg']:.3f} deg, hold rudder variation "
+                  f"{r['hold_rudder_deg_s']:.3f} deg/s")

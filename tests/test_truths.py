@@ -64,3 +64,20 @@ def test_the_coupled_fit_of_a_truth_plans_its_turns(name, t_log):
     assert unc.success[0], unc.messages
     assert abs(unc.durations[0] / t_star.duration - 1.0) < 0.05
     assert unc.contains([t_star.duration])[0], (unc.durations, unc.stderr, t_star.duration)
+
+
+def test_the_autopilot_lands_on_a_truth_with_the_model_fitted_from_its_log():
+    """The chain on a vehicle tot did not write (the stalling-fin REMUS behind its reversed
+    0.1 s fin): a command-only zig-zag log, fit_yaw_model, the autopilot on the fitted model
+    (its sign and lag, nothing declared), flown on the truth: issue 17's criteria against the
+    truth's own T* (settling within 1.15 T*, overshoot <= 1 deg, rudder variation in the hold
+    < 1 deg/s). Both truths and 45/90/180 deg: python -m benchmarks.truths."""
+    from benchmarks.truths import autopilot_on_truth
+
+    fit, rows = autopilot_on_truth("stalling_remus", (45.0,), log_s=60.0)
+    assert fit.success, fit.message
+    (row,) = rows
+    assert row["t_star_verified"]
+    assert row["settling_ratio"] <= 1.15, row
+    assert row["overshoot_deg"] <= 1.0, row
+    assert row["hold_rudder_deg_s"] < 1.0, row
