@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["FIN_LAG", "FIN_RATE", "PLANTS", "SAMPLE_TIME", "TURNS", "format_table",
-           "run_mpc_matrix"]
+           "mpc_on_truths", "run_mpc_matrix"]
 
 SAMPLE_TIME = 0.02
 """Controller period (s)."""
@@ -166,10 +166,58 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+def mpc_on_truths(turns_deg: tuple[float, ...] = (45.0, 90.0, 180.0)) -> list[dict[str, Any]]:
+    """The MPC on the vehicles tot did not write (:mod:`benchmarks.truths`) with the vehicle
+    ``tot_identify.fit_vehicle`` fits from one zig-zag and one turn log of each (50 Hz, noise,
+    the shipped preset as the prior): per turn the settling time over the truth's own ``T*``,
+    the overshoot and the per-call times and fallbacks."""
+    from tot_control import TimeOptimalMPC, simulate
+    from tot_identify import Turn, ZigZag, fit_vehicle, synthesize_log
+    from tot_vehicle import Vehicle
+
+    from .autopilot_matrix import settling_time
+    from .truths import PRIORS, min_time_turn, truth
+
+    d = math.radians
+    noise = {"noise_psi": d(0.05), "noise_r": d(0.1), "noise_v": 0.002, "noise_surge": 0.001}
+    rows = []
+    for name, t_log in (("stalling_remus", 80.0), ("crossflow_nps", 100.0)):
+        v = truth(name)
+        logs = [synthesize_log(v, ZigZag(v.delta_max, d(20)), t_log, rate=50, seed=1,
+                               name="zigzag", **noise),
+                synthesize_log(v, Turn(d(90), v.delta_max), t_log, rate=50, seed=2,
+                               name="turn", **noise)]
+        fit = fit_vehicle(logs, Vehicle.preset(PRIORS[name]))
+        ctrl = TimeOptimalMPC(fit.model, sample_time=SAMPLE_TIME)
+        for deg in turns_deg:
+            psi3 = d(deg)
+            opt = min_time_turn(v, psi3)
+            ctrl.reset()
+            ctrl.clear_statistics()
+            sim = simulate(v, ctrl, psi3, opt.duration + 15.0, dt=SAMPLE_TIME / 10,
+                           controller_dt=SAMPLE_TIME, metric_window=None)
+            st = settling_time(sim.t, sim.psi, sim.r, psi3)
+            S = ctrl.statistics
+            rows.append({"truth": name, "fit_success": bool(fit.success), "turn_deg": deg,
+                         "T_star": opt.duration, "settle": st, "ratio": st / opt.duration,
+                         "overshoot_deg": math.degrees(sim.metrics.overshoot),
+                         "median_ms": S.percentile_ms(50), "p99_ms": S.percentile_ms(99),
+                         "fallbacks": S.fallbacks, "calls": S.calls})
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m benchmarks.mpc [--full] [--no-compile]``: print the table."""
+    """``python -m benchmarks.mpc [--full] [--no-compile] [--truths]``: print the table (with
+    ``--truths``: :func:`mpc_on_truths`)."""
     args = sys.argv[1:] if argv is None else argv
     t0 = time.perf_counter()
+    if "--truths" in args:
+        for r in mpc_on_truths():
+            print(f"{r['truth']} {r['turn_deg']:g} deg: T* {r['T_star']:.3f} s, settle "
+                  f"{r['settle']:.3f} s = {r['ratio']:.3f} T*, overshoot "
+                  f"{r['overshoot_deg']:.3f} deg, median {r['median_ms']:.2f} ms, p99 "
+                  f"{r['p99_ms']:.2f} ms, fallbacks {r['fallbacks']}/{r['calls']}")
+        return 0
     rows = run_mpc_matrix(quick="--full" not in args,
                           compile=False if "--no-compile" in args else "auto",
                           progress=lambda r: print(r, file=sys.stderr, flush=True))
