@@ -158,8 +158,9 @@ def case_row(case: MatrixCase, model: Any, source: str, turn_deg: float, t_star:
         span = min(20.0, float(res.t[-1] - arr))
         hold_rudder = math.degrees(float(np.sum(np.abs(np.diff(rudder[sel])))) / span)
         hold_cmd = math.degrees(float(np.sum(np.abs(np.diff(res.u[sel])))) / span)
-        stays = (res.t[-1] - arr >= 20.0 and float(np.max(np.abs(res.psi[res.t >= arr] - psi3)))
-                 <= math.radians(ARRIVAL_BAND_DEG))
+        stays = bool(res.t[-1] - arr >= 20.0
+                     and float(np.max(np.abs(res.psi[res.t >= arr] - psi3)))
+                     <= math.radians(ARRIVAL_BAND_DEG))
     else:
         hold_rudder = hold_cmd = math.nan
         stays = False

@@ -28,6 +28,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import interrupt, runner
 from .cases import Case
 from .runner import Tolerances
@@ -37,6 +39,8 @@ __all__ = ["execute", "read_jsonl", "append_jsonl", "start_jsonl", "RunRecord", 
 
 
 def _clean(v: Any) -> Any:
+    if isinstance(v, np.generic):  # a numpy scalar (np.bool_, np.float64, ...): its Python value
+        v = v.item()
     if isinstance(v, float) and not math.isfinite(v):
         return None if math.isnan(v) else ("inf" if v > 0 else "-inf")
     if isinstance(v, dict):

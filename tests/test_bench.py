@@ -394,3 +394,16 @@ def test_full_default_suite_smoke(tmp_path):
         assert any(float(r["r0"]) != 0 and float(r["r3"]) != 0 for r in rs)
         assert any(r["paper_source"] == "paper eq. 23-33" for r in rs)
         assert any(r["paper_source"].startswith("numeric") for r in rs)
+
+
+def test_result_rows_take_numpy_scalars():
+    """A row holding numpy scalars (np.bool_ from a comparison, np.float64) is written as plain
+    JSON: the actuator matrix stopped after 70 of 108 rows on an np.bool_."""
+    import json
+
+    import numpy as np
+
+    from benchmarks.engine import _clean
+
+    row = {"stays": np.False_, "x": [np.float64(1.5), np.float64("nan")], "n": np.int64(3)}
+    assert json.loads(json.dumps(_clean(row))) == {"stays": False, "x": [1.5, None], "n": 3}
