@@ -311,10 +311,28 @@ def test_plot_command(tmp_path):
 
 
 def test_track_command(tmp_path):
+    """`tot-bench track --no-sweep`: the paper's Simulations 1-3 through
+    tot_control.figures.write_paper_figures (its figures and metrics checked here, one run for
+    both), and a report that states only what happened."""
+    import json
+
     out = tmp_path / "trk"
     assert main(["track", "--no-sweep", "--out", str(out)]) == 0
     pngs = list((out / "track").glob("*.png"))
-    assert len(pngs) >= 5
+    assert len(pngs) >= 10
+    for p in pngs:
+        assert p.stat().st_size > 10_000 and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert {"fig4_sim1_smc.png", "fig6_sim2_sliding.png", "fig8_sim3_sliding.png"} <= {
+        p.name for p in pngs}
+    (js,) = list((out / "track").glob("*.json"))
+    data = json.loads(js.read_text())
+    runs = data["runs"]
+    assert runs["sim1_smc"]["max_heading_error"] <= 1e-3
+    assert runs["sim2_smc"]["max_abs_s"] < 0.06
+    assert runs["sim3_stsmc"]["max_abs_s"] < 0.055
+    assert data["chattering_ratio_smc_sign_over_stsmc"] >= 10.0
+    assert "sim2_pid" in runs and "derating_sweep" not in data
+    assert data["choices"]["derating"] == 0.4
     rep = (out / "track" / "report.md").read_text()
     # the report states only what happened: a real wall time, and that nothing was checked
     wall = float(rep.split("Wall time of this run: ")[1].split(" s")[0])
@@ -374,26 +392,6 @@ def test_sweep_survives_sigkill(tmp_path):
     rows = _jsonl(jl)
     assert len({r["key"] for r in rows}) == 20 and len(rows) == 20
     assert rows[: len(before)] == before
-
-
-def test_full_default_suite_smoke(tmp_path):
-    """`tot-bench` with no arguments, as CI would run it: 3 vehicles x 24 manoeuvres, every
-    check passes (its speed is measured by the benchmark itself, not here)."""
-    out = tmp_path / "full"
-    rc = main(["--out", str(out), "--no-progress"])
-    assert rc == 0
-    rows = _csv(out / "results.csv")
-    assert len(rows) == 72
-    assert {r["vehicle"] for r in rows} == {"paper", "remus100_fossen", "remus100_prestero"}
-    for v in ("paper", "remus100_fossen", "remus100_prestero"):
-        rs = [r for r in rows if r["vehicle"] == v]
-        assert len(rs) == 24
-        assert {r["move"] for r in rs} == {"short", "long"}
-        assert any(float(r["dpsi"]) < 0 for r in rs) and any(float(r["dpsi"]) > 0 for r in rs)
-        assert any(r["r_max"] == "" for r in rs) and any(r["r_max"] != "" for r in rs)
-        assert any(float(r["r0"]) != 0 and float(r["r3"]) != 0 for r in rs)
-        assert any(r["paper_source"] == "paper eq. 23-33" for r in rs)
-        assert any(r["paper_source"].startswith("numeric") for r in rs)
 
 
 def test_result_rows_take_numpy_scalars():

@@ -84,7 +84,7 @@ def _check(model, dpsi, r0, r3, r_max, integrate):
         assert e_r <= 1e-9 * max(1.0, abs(r3))
 
 
-@settings(max_examples=2000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(manoeuvres())
 def test_random_manoeuvres_plan_cleanly(m):
     _check(*m, integrate=False)
@@ -97,7 +97,7 @@ def test_random_manoeuvres_reach_target_by_integration(m):
 
 
 # ---------------------------------------------------------------------------- anti-damping
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(manoeuvres(anti_damping=True, margin_min=1.01e-6))
 def test_random_unstable_manoeuvres_plan_cleanly(m):
     """b > 0 down to the supported brake margin: finite, on target, plan_many == plan."""

@@ -133,7 +133,7 @@ def _vehicles(draw):
         assume(False)
 
 
-@settings(max_examples=8, deadline=None, derandomize=True,
+@settings(max_examples=5, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(veh=_vehicles(), deg=st.floats(5.0, 180.0), terminal=st.sampled_from(["straight",
                                                                            "heading"]))

@@ -42,11 +42,13 @@ def test_a_truth_without_extra_terms_is_tot_vehicle():
     assert mine.duration == pytest.approx(ref.duration, rel=1e-8)
 
 
-@pytest.mark.parametrize("name, t_log", [("stalling_remus", 80.0), ("crossflow_nps", 100.0)])
+@pytest.mark.parametrize("name, t_log", [("stalling_remus", 80.0)])
 def test_the_coupled_fit_of_a_truth_plans_its_turns(name, t_log):
     """One zig-zag and one turn log (50 Hz, noise), the shipped preset as the prior: a success
     that finds the sign, the speed and the rudder travel from the logs; the fitted vehicle's
-    90 deg turn within 5 % of the truth's, which lies inside the reported +-3 sigma."""
+    90 deg turn within 5 % of the truth's, which lies inside the reported +-3 sigma. (The
+    cross-flow NPS AUV, 100 s logs, and 45/90/180 deg on both: ``tot-bench identify truths``,
+    which checks the same and exits 1 otherwise.)"""
     v = truth(name)
     prior = Vehicle.preset(PRIORS[name])
     logs = [synthesize_log(v, ZigZag(v.delta_max, D(20)), t_log, rate=50, seed=1,

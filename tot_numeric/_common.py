@@ -18,6 +18,7 @@ from tot_closedform.planner import validate_request as validate_plan_request
 
 from .ipopt import (
     IPOPT_DEFAULTS,
+    captured_stderr,
     ipopt_converged,
     merge_ipopt_options,
     scaled_dual_infeasibility,
@@ -27,6 +28,7 @@ from .ipopt import (
 __all__ = [
     "BoundaryConditions",
     "IPOPT_DEFAULTS",
+    "captured_stderr",
     "collocation_coefficients",
     "get_plan",
     "ipopt_converged",
