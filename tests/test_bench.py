@@ -355,6 +355,7 @@ def test_no_case_matches_is_usage_error(tmp_path):
                  "--out", str(tmp_path)]) == 2
 
 
+@pytest.mark.serial
 def test_sweep_survives_sigkill(tmp_path):
     """A real kill -9 of a running sweep, after exactly 3 finished cases are on disk, loses no
     finished case; the re-run completes it. The sweep holds after its 3rd line (the test hook

@@ -20,6 +20,9 @@ from benchmarks import runner
 from benchmarks.cli import main
 from tot_closedform import load_vehicle, plan
 
+# timing-sensitive (signals and deadlines): run alone, not beside another worker
+pytestmark = pytest.mark.serial
+
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 

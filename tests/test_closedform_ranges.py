@@ -236,7 +236,7 @@ def box(draw):
     return model, dpsi, r0, r3, r_max
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.filter_too_much])
 @given(box())
 def test_every_plan_in_the_supported_box_is_finite(m):

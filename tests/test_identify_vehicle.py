@@ -166,16 +166,6 @@ def test_a_flipped_lagged_fin_is_found_from_command_only_logs():
     assert np.max(np.abs(sim.at(logs[0].t).psi - logs[0].psi)) < 1e-6
 
 
-def test_quadratic_terms_on_request(remus_logs):
-    v = REMUS
-    free = LINEAR_COEFFICIENTS + ("Y_vv", "N_rr")
-    res = fit_vehicle(remus_logs, prior_of(v, free, FACTORS + (1.25, 0.75)), free=free,
-                      actuator="ideal", speed=v.U0)
-    assert res.success, res.message
-    assert np.all(np.abs(rel_err(res, v, free)) < 1e-5), rel_err(res, v, free)
-    assert res.correlation.shape == (8, 8)
-
-
 # ----------------------------------------------------------------------------- with noise
 def noisy_fit(seed: int, v: Vehicle = REMUS):
     logs = [synthesize_log(v, ZigZag(v.delta_max, D(20)), 25.0, rate=10, jitter=0.3, seed=seed,

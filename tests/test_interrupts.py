@@ -26,6 +26,9 @@ from pathlib import Path
 
 import pytest
 
+# timing-sensitive (signals and deadlines): run alone, not beside another worker
+pytestmark = pytest.mark.serial
+
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = int(os.environ.get("TOT_TEST_INTERRUPT_SAMPLES", "2"))
 #: Output that must never reach the user after Ctrl-C (CasADi's and Ipopt's reports, Python's).
