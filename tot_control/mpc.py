@@ -29,11 +29,10 @@ from tot_closedform.model import YawModel
 from tot_numeric.ipopt import captured_stderr
 
 from . import _mpc_ocp as ocp_mod
-from .autopilot import TimeOptimalAutopilot
+from .autopilot import TimeOptimalAutopilot, _wrap
 
 __all__ = ["MPCState", "MPCStatistics", "TimeOptimalMPC"]
 
-_TWO_PI = 2.0 * math.pi
 _PREDICTION_SUBSTEPS = 10
 """RK4 steps of the estimator's prediction over one sample (the applied input follows its
 closed form, ``_mpc_ocp.input_after``)."""
@@ -65,16 +64,6 @@ def _geometric_grid(h: float, horizon: float, stages: int) -> np.ndarray:
     q = 0.5 * (lo + hi)
     d = h * q ** np.arange(stages)
     return d * (horizon / float(np.sum(d)))
-
-
-def _wrap(x: float) -> float:
-    """``x`` wrapped to ``(-pi, pi]`` (0 for a non-finite ``x``)."""
-    if not math.isfinite(x):
-        return 0.0
-    y = math.fmod(x + math.pi, _TWO_PI)
-    if y <= 0.0:
-        y += _TWO_PI
-    return y - math.pi
 
 
 class MPCState(NamedTuple):

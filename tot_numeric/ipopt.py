@@ -80,56 +80,42 @@ _VALID_OPTION_SETS: set[tuple[tuple[str, str], ...]] = set()
 
 
 @contextlib.contextmanager
-def captured_stderr() -> Iterator[dict[str, str]]:
-    """Capture what is written to stderr during the block, at the file-descriptor level and
-    through Python's ``sys.stderr`` (where CasADi routes its C++ output) (CasADi dumps a failing
-    CVODES call's function and inputs there, hundreds of lines for one failure); the yielded
-    dict gets the text as ``"text"`` at the exit. The failure itself is raised as usual."""
+def _captured(fd: int, redirect: Any) -> Iterator[dict[str, str]]:
+    """Capture what is written to the file descriptor ``fd`` during the block, at the
+    file-descriptor level (C and C++ output) and through the Python stream that ``redirect``
+    (``contextlib.redirect_stdout`` or ``redirect_stderr``) replaces (where CasADi routes its
+    output); the yielded dict gets the text as ``"text"`` at the exit."""
     out = {"text": ""}
     py = io.StringIO()
-    with tempfile.TemporaryFile(mode="w+b") as tmp, contextlib.redirect_stderr(py):
+    with tempfile.TemporaryFile(mode="w+b") as tmp, redirect(py):
         try:
-            saved = os.dup(2)
-        except OSError:  # pragma: no cover - no fd 2
+            saved = os.dup(fd)
+        except OSError:  # pragma: no cover - no such fd (embedded interpreter)
             saved = None
         if saved is not None:
-            os.dup2(tmp.fileno(), 2)
-        try:
-            yield out
-        finally:
-            with contextlib.suppress(Exception):
-                ctypes.CDLL(None).fflush(None)
-            if saved is not None:
-                os.dup2(saved, 2)
-                os.close(saved)
-            tmp.seek(0)
-            out["text"] = tmp.read().decode("utf-8", "replace") + py.getvalue()
-
-
-@contextlib.contextmanager
-def _captured_stdout() -> Iterator[dict[str, str]]:
-    """Capture what is printed during the block, both at the file-descriptor level (Ipopt's
-    C++ output) and through Python's ``sys.stdout`` (where CasADi may route it); the yielded
-    dict gets the text as ``"text"`` at the exit."""
-    out = {"text": ""}
-    py = io.StringIO()
-    with tempfile.TemporaryFile(mode="w+b") as tmp, contextlib.redirect_stdout(py):
-        try:
-            saved = os.dup(1)
-        except OSError:  # pragma: no cover - no fd 1 (embedded interpreter)
-            saved = None
-        if saved is not None:
-            os.dup2(tmp.fileno(), 1)
+            os.dup2(tmp.fileno(), fd)
         try:
             yield out
         finally:
             with contextlib.suppress(Exception):  # flush C stdio before switching back
                 ctypes.CDLL(None).fflush(None)
             if saved is not None:
-                os.dup2(saved, 1)
+                os.dup2(saved, fd)
                 os.close(saved)
             tmp.seek(0)
             out["text"] = tmp.read().decode("utf-8", "replace") + py.getvalue()
+
+
+def captured_stderr() -> Any:
+    """Capture stderr during the block (:func:`_captured`): CasADi dumps a failing CVODES
+    call's function and inputs there, hundreds of lines for one failure; the failure itself is
+    raised as usual."""
+    return _captured(2, contextlib.redirect_stderr)
+
+
+def _captured_stdout() -> Any:
+    """Capture stdout during the block (:func:`_captured`): Ipopt's C++ output."""
+    return _captured(1, contextlib.redirect_stdout)
 
 
 def _probe(options: dict[str, Any]) -> tuple[str | None, str]:
