@@ -350,29 +350,27 @@ class Release:
         return (self.r[lo] + w * (self.r[hi] - self.r[lo]),
                 self.d[lo] + w * (self.d[hi] - self.d[lo]))
 
-    def distance_at_rate(self, r: float) -> float:
-        """Heading to go (rad) on the release where the rate is ``r >= 0`` (an upper bound of
-        what a release from a state below it covers: that one stops sooner)."""
+    def _at_rate(self, r: float, values: tuple[float, ...]) -> float:
+        """``values`` of the table, linear between its rates: 0 at ``r <= 0``, the last value
+        beyond the last rate."""
         rs = self.r
         if r <= 0.0:
             return 0.0
         if r >= rs[-1]:
-            return self.d[-1]
+            return values[-1]
         i = bisect.bisect_right(rs, r) - 1
         w = (r - rs[i]) / (rs[i + 1] - rs[i])
-        return self.d[i] + w * (self.d[i + 1] - self.d[i])
+        return values[i] + w * (values[i + 1] - values[i])
+
+    def distance_at_rate(self, r: float) -> float:
+        """Heading to go (rad) on the release where the rate is ``r >= 0`` (an upper bound of
+        what a release from a state below it covers: that one stops sooner)."""
+        return self._at_rate(r, self.d)
 
     def input_at_rate(self, r: float) -> float:
         """The input on the release where the rate is ``r >= 0``: the most braking input from
         which the release still ends at rest, not before (the full brake beyond the table)."""
-        rs = self.r
-        if r <= 0.0:
-            return 0.0
-        if r >= rs[-1]:
-            return self.y[-1]
-        i = bisect.bisect_right(rs, r) - 1
-        w = (r - rs[i]) / (rs[i + 1] - rs[i])
-        return self.y[i] + w * (self.y[i + 1] - self.y[i])
+        return self._at_rate(r, self.y)
 
     def slope(self, r: float, y: float) -> float:
         """``dr/dd`` (1/s) of the release at rate ``r > 0`` and input ``y``: the deceleration
