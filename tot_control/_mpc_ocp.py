@@ -401,25 +401,34 @@ def compiled_solver(ocp: OCP, options: dict[str, Any], *, cache_dir: Path | None
     lib = directory / f"mpc_{digest}.so"
     name = "mpc_fatrop"
     if not lib.exists():
-        directory.mkdir(parents=True, exist_ok=True)
         S = _nlpsol(ocp, "fatrop", options, name, True)
-        with tempfile.TemporaryDirectory(dir=directory) as tmp:
-            cwd = os.getcwd()
-            try:
-                os.chdir(tmp)
-                S.generate("mpc_generated.c")
-            finally:
-                os.chdir(cwd)
-            src = Path(tmp) / "mpc_generated.c"
-            out = Path(tmp) / "lib.so"
-            cmd = [compiler, *flags, "-fPIC", "-shared", str(src), f"-I{casadi_dir / 'include'}",
-                   f"-L{casadi_dir}", "-lfatrop", "-lblasfeo", f"-Wl,-rpath,{casadi_dir}",
-                   "-o", str(out)]
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0 or not out.exists():
-                raise RuntimeError(f"compiling the MPC solver failed: {proc.stderr[-500:]}")
-            os.replace(out, lib)  # atomic: another process sees the whole library or none
+        _build_library(lib, lambda c: S.generate(c), [compiler, *flags],
+                       [f"-I{casadi_dir / 'include'}", f"-L{casadi_dir}", "-lfatrop",
+                        "-lblasfeo", f"-Wl,-rpath,{casadi_dir}"], "the MPC solver")
     return ca.external(name, str(lib)), str(lib)
+
+
+def _build_library(lib: Path, generate: Any, compile_cmd: list[str], link: list[str],
+                   what: str) -> None:
+    """Generate C with ``generate(filename)`` in a scratch folder beside ``lib``, compile it
+    (``compile_cmd -fPIC -shared source link -o``) and move the library to ``lib`` atomically
+    (another process sees the whole library or none); ``RuntimeError`` naming ``what`` on
+    failure."""
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
+        cwd = os.getcwd()
+        try:
+            os.chdir(tmp)
+            generate("generated.c")
+        finally:
+            os.chdir(cwd)
+        out = Path(tmp) / "lib.so"
+        cmd = [*compile_cmd, "-fPIC", "-shared", str(Path(tmp) / "generated.c"), *link, "-o",
+               str(out)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if proc.returncode != 0 or not out.exists():
+            raise RuntimeError(f"compiling {what} failed: {proc.stderr[-500:]}")
+        os.replace(out, lib)
 
 
 def compiled_ipopt(ocp: OCP, options: dict[str, Any], *, cache_dir: Path | None = None,
@@ -437,23 +446,9 @@ def compiled_ipopt(ocp: OCP, options: dict[str, Any], *, cache_dir: Path | None 
     directory = Path(cache_dir) if cache_dir is not None else cache_directory()
     lib = directory / f"mpc_nlp_{digest}.so"
     if not lib.exists():
-        directory.mkdir(parents=True, exist_ok=True)
         S = ca.nlpsol("mpc_nlp", "ipopt", ocp.nlp, {"expand": False, "print_time": False})
-        with tempfile.TemporaryDirectory(dir=directory) as tmp:
-            cwd = os.getcwd()
-            try:
-                os.chdir(tmp)
-                S.generate_dependencies("mpc_nlp_generated.c")
-            finally:
-                os.chdir(cwd)
-            src = Path(tmp) / "mpc_nlp_generated.c"
-            out = Path(tmp) / "lib.so"
-            cmd = [compiler, *flags, "-fPIC", "-shared", str(src), "-o", str(out)]
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0 or not out.exists():
-                raise RuntimeError(f"compiling the MPC's NLP functions failed: "
-                                   f"{proc.stderr[-500:]}")
-            os.replace(out, lib)
+        _build_library(lib, lambda c: S.generate_dependencies(c), [compiler, *flags], [],
+                       "the MPC's NLP functions")
     solver = ca.nlpsol("mpc_ipopt", "ipopt", str(lib), {"print_time": False,
                                                          "error_on_fail": False,
                                                          "ipopt": dict(options)})
