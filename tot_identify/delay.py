@@ -29,6 +29,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .description import LogData
+
 __all__ = ["delayed_grid", "delayed_rows", "initial_shift", "split_step", "window_of"]
 
 
@@ -49,11 +51,9 @@ def delayed_rows(t: np.ndarray, c: np.ndarray, m: int) -> np.ndarray:
 
 
 
-def delayed_log(log: Any, m: int) -> Any:
+def delayed_log(log: LogData, m: int) -> LogData:
     """The engine's log of a delayed model in the window ``m``: the rows of
     :func:`delayed_rows` and the command itself (the last row, for the exact re-simulation)."""
-    from .description import LogData
-
     c = log.u[0]
     return LogData(name=log.name, t=log.t, y=log.y,
                    u=np.vstack([delayed_rows(log.t, c, m), c]), t0=log.t0)
