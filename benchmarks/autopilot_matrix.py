@@ -6,7 +6,8 @@ minimum time (``tot_numeric.solve_min_time_turn`` with the same lag and rate lim
 straight: at rest).
 
 The seam (:func:`identified_model`): ``tot_identify.fit_yaw_model`` fits ``(a, b, alpha)`` and
-the actuator (sign, lag; the rate limit only from a logged actual angle) from the log of the
+the actuator (sign, lag; a rate limit where the yaw model fits the log to its noise, which on
+these coupled vehicles it does not: then only from a logged actual angle) from the log of the
 vehicle's own command; nothing of the truth's fin is put in by hand (``actuator_source`` says
 where the model's actuator came from).
 """
@@ -70,8 +71,9 @@ def identified_model(vehicle: Any, *, actual_rudder: bool = False) -> tuple[Any,
     """``(model, fit, actuator_source)``: the yaw model fitted by ``tot_identify`` from one
     20/20 zig-zag log of ``vehicle`` (the fin limit if smaller; 60 s at 50 Hz, 0.05 deg and
     0.1 deg/s noise) with its actuator as the fit identifies it: from the command alone (the
-    default, issue 17's acceptance: the lag and the sign; the fit does not identify a rate limit
-    from the command alone, so it is missing from the model) or, ``actual_rudder=True``, from
+    default, issue 17's acceptance: the lag and the sign; the fit seeks a rate limit from the
+    command alone but keeps none on these coupled vehicles, whose yaw fit leaves residuals far
+    above the noise, so it is missing from the model) or, ``actual_rudder=True``, from
     the logged actual rudder angle too (``delta_actual``: the lag, the rate limit, the sign)."""
     from tot_control import VehiclePlant
     from tot_identify import ZigZag, fit_yaw_model, synthesize_log

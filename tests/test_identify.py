@@ -586,3 +586,50 @@ def test_bad_arrays_name_the_sample():
         fit_yaw_model(t2, 0.01 * t, np.full_like(t, 0.01), u, u_max=1.0, u_min=-1.0)
     with pytest.raises(InvalidParameterError, match="samples"):
         fit_yaw_model(t[:5], t[:5], t[:5], u[:5], u_max=1.0, u_min=-1.0)
+
+
+def dop853_rate_limited(model: YawModel, T: float, R: float, t: np.ndarray, c: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """The yaw model behind ``y' = clip((c - y)/T, -R, R)`` from rest, by DOP853 of the
+    equations written here (the clip's kink resolved by the step control)."""
+    a, b, alpha = model.a, model.b, model.alpha
+    y = np.array([0.0, 0.0, 0.0])
+    out = [y]
+    for k in range(t.size - 1):
+        def f(_t, z, q=c[k]):
+            return [z[1], a * z[1] * abs(z[1]) + b * z[1] + z[2] / alpha,
+                    min(max((q - z[2]) / T, -R), R)]
+        y = solve_ivp(f, (t[k], t[k + 1]), y, method="DOP853", rtol=1e-11,
+                      atol=1e-12).y[:, -1]
+        out.append(y)
+    X = np.array(out)
+    return X[:, 0], X[:, 1]
+
+
+@pytest.mark.parametrize("rate_s", [1.0, None])
+def test_the_rate_limit_from_a_command_only_log(rate_s):
+    """REMUS's yaw model behind a 0.1 s lag and a rate limit that takes ``rate_s`` seconds for
+    a full swing of the torque (or none), a square-wave command, 50 Hz, 0.05 deg / 0.1 deg/s
+    noise: from the command alone the fit finds the rate limit (within 3 standard errors and
+    2 % of the truth) and the lag (within 20 %), or, without one, answers "no rate limit"."""
+    m = PRESTERO
+    t = np.arange(0.0, 40.0 + 1e-9, 0.02)
+    c = np.where((t // 5.0) % 2 == 0, 1.0, -1.0) * m.u_max
+    R = math.inf if rate_s is None else 2.0 * m.u_max / rate_s
+    psi, r = dop853_rate_limited(m, 0.1, R, t, c)
+    rng = np.random.default_rng(3)
+    psi = psi + rng.normal(0.0, D(0.05), t.size)
+    r = r + rng.normal(0.0, D(0.1), t.size)
+    res = fit_yaw_model(t, psi, r, c)
+    assert res.success, res.message
+    act = res.model.actuator
+    assert act.time_constant == pytest.approx(0.1, rel=0.2), res.message
+    assert np.all(np.abs(coef(res) - [m.a, m.b, m.alpha])
+                  <= 4.0 * np.array([res.stderr[n] for n in PARAMETERS])), res.message
+    if rate_s is None:
+        assert act.rate_limit is None and "no rate limit" in res.message
+        assert "rate_limit" not in res.coefficients
+    else:
+        est, se = res.coefficients["rate_limit"], res.stderr["rate_limit"]
+        assert abs(est - R) <= 3.0 * se and est == pytest.approx(R, rel=0.02), res.message
+        assert act.rate_limit == est

@@ -55,6 +55,17 @@ def _closed_form(y0: Any, q: Any, h: Any, T: Any, rho: Any, fmax: Any, fmin: Any
     return where(h < ramp, during, where(T > 0.0, after, q))
 
 
+def y_after(y0: Any, q: Any, h: Any, T: Any, rho: Any) -> Any:
+    """The actuator's angle ``h`` s after ``y0`` under the held target ``q`` (the lag ``T``, the
+    rate limit ``1/rho``): the closed form of the module docstring, symbolic (CasADi) or in
+    floating point (NumPy), by the type of ``y0``."""
+    if isinstance(y0, ca.SX | ca.MX | ca.DM):
+        return _closed_form(y0, q, h, T, rho, ca.fmax, ca.fmin, ca.exp, ca.if_else, ca.fabs,
+                            ca.sign)
+    return _numeric(np.asarray(y0, float), np.asarray(q, float), np.asarray(h, float),
+                    float(T), float(rho))
+
+
 def _numeric(y0: np.ndarray, q: np.ndarray, h: np.ndarray, T: float, rho: float) -> np.ndarray:
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _closed_form(y0, q, h, T, rho, np.maximum, np.minimum, np.exp, np.where, np.abs,

@@ -38,7 +38,7 @@ from .delay import (
     window_of,
     window_search,
 )
-from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, rk4t
+from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, noise_level, rk4t
 from .log import Log, validate_arrays
 from .result import IdentificationResult, LogResiduals, frozen_mapping
 from .trajectory import FittedTrajectory, unwrap_heading
@@ -51,6 +51,10 @@ adds ``"time_constant"`` (s)."""
 
 METHODS = ("output-error", "equation-error")
 ACTUATOR_CHOICES = ("auto", "ideal", "lag")
+_MISFIT = 3.0
+"""Heading residuals (rms) above this multiple of the logged noise: the model structure does not
+fit the data, and no F test of an added actuator term is valid."""
+_AT_NOISE = 1.5
 _DEG_LIKE = math.pi / 2   # a rudder angle beyond 90 deg is no rudder angle in radians
 
 
@@ -78,9 +82,11 @@ class _YawModel(OutputErrorModel):
         self.output_states = (0, 1)
         self._scales = scales
         self._tau0, self._hmax = tau0, hmax
-        self._chains: dict[bool, CvodesChain] = {}
+        self._chains: dict[Any, CvodesChain] = {}
         names = [q.name for q in parameters]
         self._iT = names.index("time_constant") if "time_constant" in names else None
+        #: the rate limit's inverse ``rho = 1/R`` (s/rad) is a parameter (only with the lag)
+        self._iR = names.index("rho") if "rho" in names else None
         self._id = names.index("delay") if "delay" in names else None
         self.kink = False       # the dead time settled between two windows (fit_yaw_model)
 
@@ -127,6 +133,23 @@ class _YawModel(OutputErrorModel):
                 zh = rk4t(fw, ca.vertcat(z0[0], z0[1] + kTd), tau, nsub)
                 E = ca.exp(-tau / Tg)
                 return ca.vertcat(zh[0] - kTd * T * (1.0 - E), zh[1] - kTd * E, q + d0 * E)
+
+            if self._iR is not None:
+                # the rate limit: while |q - y| > T R the input ramps at R (y linear in time),
+                # then the lag; the interval is split exactly where the ramp ends, so each
+                # piece is smooth (docs/identification.md, "The rate limit from the command")
+                rho = th[self._iR]
+                Rg = 1.0 / ca.fmax(rho, 1e-12)
+                lagged = base
+
+                def base(z0: Any, c: Any, tau: Any) -> Any:
+                    gap = s * c - z0[2]
+                    sg = ca.sign(gap)
+                    t1 = ca.fmin(ca.fmax(ca.fabs(gap) * rho - T, 0.0), tau)
+                    y0 = z0[2]
+                    z1 = rk4t(lambda t, z: ca.vertcat(z[1], yaw_acceleration(
+                        z[1], k * (y0 + sg * Rg * t), a, b, 1.0)), z0[:2], t1, nsub)
+                    return lagged(ca.vertcat(z1, y0 + sg * Rg * t1), c, tau - t1)
         if self.delayed:
             d = th[self._id] if self.delay is None else self.delay
             xn = split_step(base, x, u, h, d)
@@ -150,13 +173,47 @@ class _YawModel(OutputErrorModel):
                             th[3] * (self.sign * c - x[2]))
         return ca.Function("yaw_rhs", [x, u, th, s], [xd])
 
+    def _rhs_rate(self) -> ca.Function:
+        """The exact equations for CVODES behind a rate-limited lag: ``(x, (q_k, y_k, h_k),
+        (a, b, k, T, rho), s)`` with the applied input ``y`` the actuator's closed form from
+        ``y_k`` under the held ``q_k = sign c_k`` (:func:`tot_identify.actuator_fit.y_after`)."""
+        from .actuator_fit import y_after
+
+        x = ca.SX.sym("x", 2)
+        u = ca.SX.sym("u", 3)
+        th = ca.SX.sym("theta", 5)
+        s = ca.SX.sym("s")
+        y = y_after(u[1], u[0], s * u[2], th[3], th[4])
+        return ca.Function("yaw_rhs_rate", [x, u, th, s],
+                           [ca.vertcat(x[1], yaw_acceleration(x[1], th[2] * y, th[0], th[1],
+                                                              1.0))])
+
+    def _simulate_rate(self, th: np.ndarray, log: LogData, x0: np.ndarray) -> np.ndarray:
+        from .actuator_fit import y_after
+
+        T, rho = float(th[self._iT]), float(th[self._iR])
+        q = self.sign * log.u[0]
+        h = np.diff(log.t)
+        y = np.empty(log.t.size)
+        y[0] = x0[2]
+        for i in range(h.size):
+            y[i + 1] = float(y_after(y[i], q[i], h[i], T, rho))
+        if "rate" not in self._chains:
+            self._chains["rate"] = CvodesChain(self._rhs_rate())
+        U = np.vstack([q, y, np.append(h, h[-1])])
+        X = self._chains["rate"](log.t, U, th[[0, 1, 2, self._iT, self._iR]], x0[:2])
+        return np.vstack([X, y])
+
     def simulate(self, theta: np.ndarray, log: LogData, x0: np.ndarray) -> np.ndarray:
         """CVODES of the exact equations: with a lag the applied input is a state
-        (``y' = (sign c - y)/T``), a lag below 1e-9 s is none (``y = sign c``); a logged
-        actual angle is applied as the line between its samples; a dead time adds each
-        command's delayed switch instant to the grid (:func:`tot_identify.delay.delayed_grid`).
+        (``y' = (sign c - y)/T``), a lag below 1e-9 s is none (``y = sign c``); behind a rate
+        limit the applied input is the actuator's closed form (exact); a logged actual angle
+        is applied as the line between its samples; a dead time adds each command's delayed
+        switch instant to the grid (:func:`tot_identify.delay.delayed_grid`).
         """
         th = np.asarray(theta, dtype=float)
+        if self._iR is not None and not self.delayed:
+            return self._simulate_rate(th, log, x0)
         T = float(th[self._iT]) if self.lag else 0.0
         lag = T >= 1e-9
         if lag not in self._chains:
@@ -521,10 +578,12 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
         return _YawModel(tuple(ps), sign, lag, actuals[0] is not None, scales, tau0, hmax,
                          delay=known, window=m)
 
-    def run(oe: _YawModel, **kw: Any) -> engine.Estimate:
+    def run(oe: _YawModel, budget: float | None = None, **kw: Any) -> engine.Estimate:
+        """One engine fit within the call's budget (and within ``budget`` s from now)."""
+        left = t_begin + max_wall_time - time.perf_counter()
         return engine.fit(oe, [oe.data(d) for d in data], accuracy=accuracy,
-                          max_substeps=max_substeps, max_wall_time=max_wall_time, ipopt=ipopt,
-                          started=t_begin, **kw)
+                          max_substeps=max_substeps, ipopt=ipopt,
+                          max_wall_time=left if budget is None else min(left, budget), **kw)
 
     def in_window(m: int, lo: float, hi: float, start: float, prev: Any
                   ) -> tuple[_YawModel, engine.Estimate]:
@@ -543,6 +602,8 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
         est = run(model)
     model.kink = kink
     info["delay_windows_moved"] = moves
+    if lag and actuator == "auto" and not fit_delay and not known:
+        model, est = _with_rate_limit(build, run, model, est, data, ctx, hmed)
     unconstrained = None
     if any(model.parameters[i].name == "a" for i, _ in est.active) and est.converged \
             and est.determined:
@@ -554,6 +615,109 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
                             weights=np.array([est.weights[o] for o in ("psi", "r")]),
                             nodes=est.trajectories)
     return _assemble(ctx, model, est, unconstrained)
+
+
+def _weighted_ssr(est: engine.Estimate) -> float:
+    w = np.array([est.weights[o] for o in ("psi", "r")])
+    return float(sum(np.sum(w[:, None] * e**2) for e in est.residuals))
+
+
+def _with_rate_limit(build: Any, run: Any, model: _YawModel, est: engine.Estimate,
+                     data: list[LogData], ctx: Any, hmed: float
+                     ) -> tuple[_YawModel, engine.Estimate]:
+    """The lag fit, or the fit with a rate limit too when the logs show one.
+
+    Behind a rate limit a lag alone is the wrong shape (a ramp, not an exponential), and the
+    fitted lag grows to mimic it. The rate limit enters as ``rho = 1/R >= 0`` (``rho = 0``:
+    none); below ``rho = T/|step|`` it changes nothing, so it is started where the lag fit
+    points (the ramp of the largest command step taking 2.8, then 1.4 x the fitted lag, the
+    lag 0.3 x). It is sought only when the lag alone leaves the heading residuals above 1.5 x
+    the logged noise, and kept only when the fit with it is at most 3 x the noise, lowers the
+    weighted residuals by more than an F test at 0.1 % allows
+    (:data:`tot_identify.actuator_fit._F_CRITICAL`) and is determined
+    (``docs/identification.md``, "The rate limit from the command")."""
+    from .actuator_fit import _F_CRITICAL
+
+    iT = model._iT
+    T_lag = float(est.theta[iT])
+    swing = max(float(np.max(np.abs(np.diff(d.u[0])))) for d in data)
+    if not (est.converged and est.determined) or T_lag < hmed or swing <= 0.0:
+        ctx.notes.append("no rate limit sought (the lag fit "
+                         + ("did not converge" if not est.converged else
+                            "is not determined" if not est.determined else
+                            f"found a lag {T_lag:.3g} s below the sample interval"
+                            if T_lag < hmed else "saw no command step") + ")")
+        return model, est
+    # the F test needs a model that fits to the noise: a rate limit is kept only where the
+    # model with it leaves residuals at the logged noise; on a coupled vehicle fitted by the
+    # yaw model the residuals are the structure's, and an actuator term would absorb the
+    # vehicle's own dynamics, not the fin's
+    noise = [max(noise_level(d.t, d.y[0]), 1e-300) for d in data]
+
+    def misfit(e: engine.Estimate) -> float:
+        if len(e.residuals) != len(noise):
+            return math.inf
+        return max(float(np.sqrt(np.mean(r[0] ** 2))) / n
+                   for r, n in zip(e.residuals, noise, strict=True))
+
+    ctx.info["misfit_psi"] = misfit(est)
+    if ctx.info["misfit_psi"] <= _AT_NOISE:
+        ctx.notes.append("no rate limit sought: the lag alone fits the heading to the logged "
+                         f"noise ({ctx.info['misfit_psi']:.3g} x)")
+        return model, est
+    w = np.array([est.weights[o] for o in ("psi", "r")])
+    ssr0 = _weighted_ssr(est)
+    n = sum(2 * d.t.size for d in data)
+    best = None
+    lag_time = time.perf_counter() - ctx.t_begin
+    for f_ramp in (2.8, 1.4):
+        T0 = 0.3 * T_lag
+        rho0 = f_ramp * T_lag / swing
+        pars = [Parameter(q.name, float(v) if q.name != "time_constant" else T0, q.scale,
+                          q.lower, q.upper, q.label)
+                for q, v in zip(model.parameters, est.theta, strict=True)]
+        pars.append(Parameter("rho", rho0, rho0, lower=0.0, label="rho = 1/rate_limit >= 0"))
+        oe = build(pars, 0)
+        try:
+            e1 = run(oe, weights=w, nodes=est.trajectories, budget=max(2.0 * lag_time, 5.0))
+        except DivergenceError:
+            continue
+        ssr1 = _weighted_ssr(e1)
+        F = (ssr0 - ssr1) / max(ssr1 / max(n - len(pars), 1), 1e-300)
+        iR = oe._iR
+        rho = float(e1.theta[iR])
+        m1 = misfit(e1)
+        ok = (e1.converged and e1.determined and not any(i == iR for i, _ in e1.active)
+              and rho > 0.0 and float(e1.stderr[iR]) <= ctx.max_rse * rho)
+        ctx.info.setdefault("rate_limit_search", []).append(
+            {"rho_start": rho0, "rho": rho, "F": F, "misfit_psi": m1,
+             "converged": bool(e1.converged), "status": e1.status})
+        if ok and F > _F_CRITICAL and m1 <= _MISFIT and (best is None or ssr1 < best[2]):
+            best = (oe, e1, ssr1, F)
+        if best is not None and m1 <= _AT_NOISE:
+            break   # at the noise: no start can do better
+        if m1 > _MISFIT and m1 > 0.5 * ctx.info["misfit_psi"]:
+            break   # the rate limit does not bring the structure near the noise
+    if best is None:
+        fits = min(r["misfit_psi"] for r in ctx.info["rate_limit_search"])
+        if fits > _MISFIT and ctx.info["misfit_psi"] > _MISFIT:
+            ctx.notes.append(
+                f"no rate limit: with or without it the heading residuals stay "
+                f"{min(fits, ctx.info['misfit_psi']):.3g} x the logged noise, so the yaw model "
+                "does not fit the vehicle (a coupled vehicle?) and its actuator absorbs the "
+                "vehicle's own dynamics: log the actual rudder angle (delta_actual) to fit "
+                "the rate limit, or fit the coupled vehicle (fit_vehicle)")
+        else:
+            ctx.notes.append("no rate limit: a rate limit does not lower the residuals "
+                             "significantly (F test at 0.1 %), the lag alone explains the "
+                             "command")
+        return model, est
+    oe, e1, _, F = best
+    rho = float(e1.theta[oe._iR])
+    ctx.fitted_actuator["rate_limit"] = 1.0 / rho
+    ctx.notes.append(f"rate limit fitted from the command: {1.0 / rho:.4g} command units/s "
+                     f"(F = {F:.3g} against the lag alone)")
+    return oe, e1
 
 
 class _Context:
@@ -598,11 +762,20 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
         a = 0.0
     hmin = min(float(np.min(d.h)) for d in ctx.data)
     iT, iD = oe._iT, oe._id
+    no_lag_behind_rate = False
     if iT is not None and (any(i == iT for i, _ in est.active) or T < 1e-3 * hmin
                            or (est.determined and T <= 2.0 * float(est.stderr[iT]))):
         # at its bound, far below the sample interval, or within 2 standard errors of 0
-        notes.append(f"no lag: the time constant {T:.3g} s is consistent with 0 (+- "
-                     f"{float(est.stderr[iT]):.2g} s; the answer, not a binding bound)")
+        if oe._iR is not None:   # behind a rate limit a lag acts only within T R of the
+            notes.append(        # target: its first-order effect vanishes at T = 0
+                f"no lag: the time constant {T:.3g} s is consistent with 0 behind the fitted "
+                "rate limit (a lag there acts only within T x rate limit of the target, so "
+                f"its effect is of second order at 0 and its standard error, "
+                f"{float(est.stderr[iT]):.2g} s, says nothing; the answer, not a bound)")
+            no_lag_behind_rate = True
+        else:
+            notes.append(f"no lag: the time constant {T:.3g} s is consistent with 0 (+- "
+                         f"{float(est.stderr[iT]):.2g} s; the answer, not a binding bound)")
         T = 0.0
     D = th.get("delay", ctx.delay)
     if iD is not None:
@@ -622,8 +795,16 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
     G = np.eye(len(names))
     if k > 0.0:
         G[2, 2] = -1.0 / (k * k)
+    iR = oe._iR
+    rate = 0.0
+    if iR is not None:   # the rate limit R = 1/rho (rad/s)
+        rate = 1.0 / float(est.theta[iR])
+        G[iR, iR] = -rate * rate
     cov = G @ est.covariance @ G
     se = np.sqrt(np.maximum(np.diag(cov), 0.0)) if est.determined else est.stderr
+    if iR is not None and not est.determined:
+        se = se.copy()
+        se[iR] = float(est.stderr[iR]) * rate * rate
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = np.where(np.outer(se, se) > 0.0, cov / np.outer(se, se), 0.0)
     np.fill_diagonal(corr, 1.0)
@@ -631,8 +812,9 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
         corr = np.full_like(cov, math.nan)
     alpha = 1.0 / k if k > 0.0 else math.inf
     keys = ["a", "b", "alpha"] + (["time_constant"] if oe.lag else []) \
-        + (["delay"] if iD is not None else [])
-    values = [a, b, alpha] + ([T] if oe.lag else []) + ([D] if iD is not None else [])
+        + (["rate_limit"] if iR is not None else []) + (["delay"] if iD is not None else [])
+    values = [a, b, alpha] + ([T] if oe.lag else []) + ([rate] if iR is not None else []) \
+        + ([D] if iD is not None else [])
     coef = dict(zip(keys, values, strict=True))
     err = dict(zip(keys, se.tolist(), strict=True))
     unconstrained = None
@@ -679,7 +861,7 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
         if not rse_alpha <= ctx.max_rse:
             reasons.append(f"alpha is poorly determined (relative standard error "
                            f"{rse_alpha:.3g} > {ctx.max_rse:g})")
-        if oe.lag:
+        if oe.lag and not no_lag_behind_rate:
             ref = max(T, tau)     # a lag short against the vehicle's own time constant is
             if not err["time_constant"] <= ctx.max_rse * ref:   # determined well enough
                 reasons.append(f"the lag is poorly determined (time_constant = {T:.4g} +- "
@@ -689,6 +871,9 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
             reasons.append(f"the dead time is poorly determined (delay = {D:.4g} +- "
                            f"{err['delay']:.2g} s, more than {ctx.max_rse:g} x max(delay, the "
                            f"fitted time constant {tau:.3g} s))")
+        if iR is not None and not err["rate_limit"] <= ctx.max_rse * rate:
+            reasons.append(f"the rate limit is poorly determined (rate_limit = {rate:.4g} +- "
+                           f"{err['rate_limit']:.2g})")
         ctx.info.update(relative_stderr_alpha=rse_alpha)
     if ctx.actuator_fit is not None and not ctx.actuator_fit.success:
         reasons.append("the actuator fit from the actual angle is not a success: "
@@ -730,7 +915,7 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
         correlation=corr, rms=frozen_mapping(rms.keys(), rms.values()), residuals=residuals,
         trajectories=trs,
         active_bounds=tuple(oe.parameters[i].label for i, _ in est.active
-                            if oe.parameters[i].name not in ("time_constant", "delay")),
+                            if oe.parameters[i].name not in ("time_constant", "delay", "rho")),
         unconstrained=unconstrained, input_sign=int(ctx.sign), input_kind=ctx.input_kind,
         weights=frozen_mapping(est.weights.keys(), est.weights.values()),
         substeps=est.substeps, discretisation_error=est.discretisation_error,
