@@ -68,10 +68,16 @@ from .report import (
     write_report,
 )
 
-__all__ = ["AutopilotRun", "CONTROLLERS", "DEFAULT_TURNS", "QUICK_TURNS", "Row",
+__all__ = ["AutopilotRun", "CONTROLLERS", "DEFAULT_TURNS", "MPC", "QUICK_TURNS", "Row",
            "default_suite_part", "execute", "main", "preload"]
 
 CONTROLLERS = ("autopilot", "SMC plan", "ST-SMC plan", "SMC step")
+"""The controllers on the paper's plants."""
+MPC = "MPC"
+"""The nonlinear MPC (:class:`tot_control.TimeOptimalMPC`), beside them on every coupled plant."""
+MPC_FIN = (0.1, 30.0)
+"""The fin of issue 19's MPC acceptance: (lag s, rate limit deg/s)."""
+MPC_SETTLE_RATIO = 1.05  # the MPC's checks: settling within this many T*
 DEFAULT_TURNS = (10.0, 45.0, 90.0, 180.0)
 QUICK_TURNS = (45.0, 90.0)
 QUICK_COUPLED = ("remus100_prestero",)
@@ -108,6 +114,10 @@ class AutopilotRun:
         The fins of the actuator row set, each behind every coupled vehicle (lag s, rate
         limit deg/s, command sign); empty: none.
     figures, progress : bool
+    mpc : bool or tuple of str
+        Run :class:`tot_control.TimeOptimalMPC` beside the other controllers on the coupled
+        plants: ``True`` every one, ``False`` none, or the names of the plant groups to run it
+        on (the default suite's part: one, :data:`QUICK_MPC`).
     """
 
     coupled: dict[str, Any]
@@ -119,6 +129,7 @@ class AutopilotRun:
     figures: bool = True
     progress: bool = True
     fins: tuple[tuple[float, float | None, int], ...] = FINS
+    mpc: bool | tuple[str, ...] = True
 
 
 @dataclass(frozen=True)
@@ -144,6 +155,18 @@ class Row:
     sample_time_s: float
     plan_derating: float
     notes: str = ""
+    median_ms: float = math.nan
+    """The MPC's wall time per call in the run (ms), median; nan for the other controllers."""
+    p99_ms: float = math.nan
+    """Its 99th percentile (ms)."""
+    max_ms: float = math.nan
+    """Its longest call (ms)."""
+    warm_up_ms: float = math.nan
+    """Its warm-up before the run (``TimeOptimalMPC.warm_up``: the cold solve; ms)."""
+    fallbacks: int | None = None
+    """Its samples that got the PTOS command (None: not the MPC)."""
+    calls: int | None = None
+    """Its samples (None: not the MPC)."""
 
 
 @dataclass
@@ -163,6 +186,9 @@ class _Group:
     window_end: float = 0.0
     notes: list[str] = field(default_factory=list)
     controllers: tuple[str, ...] = CONTROLLERS
+    vehicle: Any = None  # the coupled vehicle with its fin: the MPC's model
+    mpc_plant: Any = None  # the plant the MPC commands (in the vehicle's command units)
+    mpc: Any = None  # the TimeOptimalMPC, built on its first run
 
 
 # ------------------------------------------------------------------ the groups
@@ -253,10 +279,25 @@ def _t_star_of(veh: Any, notes: list[str]) -> Callable[[str, float], tuple[float
     return t_star
 
 
-def _coupled_groups(vehicles: dict[str, Any]) -> list[_Group]:
+def _with_mpc(g: _Group, vehicle: Any, mpc: bool | tuple[str, ...]) -> _Group:
+    """``g`` with the MPC among its controllers when ``mpc`` selects it: its model is the
+    coupled vehicle itself with the plant's fin (docs/mpc.md), the plant takes the vehicle's
+    own command."""
+    from tot_control import VehiclePlant
+
+    if mpc is True or (mpc and g.name in mpc):
+        g.controllers = (*g.controllers, MPC)
+        g.vehicle = vehicle
+        g.mpc_plant = VehiclePlant(vehicle, input="command")
+    return g
+
+
+def _coupled_groups(vehicles: dict[str, Any], mpc: bool | tuple[str, ...] = False
+                    ) -> list[_Group]:
     """The coupled vehicles as given: with an ideal fin, the rudder zig-zag fit and all four
-    controllers (the autopilot told the actuator is ideal); with a fin that has dynamics or a
-    sign, a fin group (:func:`_fin_group`)."""
+    controllers (the autopilot told the actuator is ideal) and the MPC (``mpc``,
+    :func:`_with_mpc`); with a fin that has dynamics or a sign, a fin group
+    (:func:`_fin_group`)."""
     from tot_closedform import Actuator
     from tot_control import UncertaintyBounds, VehiclePlant
 
@@ -264,7 +305,7 @@ def _coupled_groups(vehicles: dict[str, Any]) -> list[_Group]:
     for name, veh in vehicles.items():
         act = veh.actuator
         if act is not None and (act.has_state or act.sign != 1 or act.delay):
-            out.append(_fin_group(name, veh))
+            out.append(_with_mpc(_fin_group(name, veh), veh, mpc))
             continue
         notes: list[str] = []
         model, src, per = _identified_model(veh, notes)
@@ -276,8 +317,9 @@ def _coupled_groups(vehicles: dict[str, Any]) -> list[_Group]:
         plant = VehiclePlant(veh, input="rudder", rudder_per_input=per)
         bounds = UncertaintyBounds.relative(model, alpha=0.2, a=0.5, b=0.5)
         c = model.u_max / model.alpha
-        out.append(_Group(name, model, src, {name: plant}, _t_star_of(veh, notes), bounds,
-                          None, 1.0, (0.2 * c, 1.0 * c), "deg", notes=notes))
+        out.append(_with_mpc(_Group(name, model, src, {name: plant}, _t_star_of(veh, notes),
+                                    bounds, None, 1.0, (0.2 * c, 1.0 * c), "deg",
+                                    notes=notes), veh, mpc))
     return out
 
 
@@ -315,9 +357,10 @@ def _fin_group(name: str, veh: Any) -> _Group:
                   controllers=("autopilot",))
 
 
-def _fin_groups(vehicles: dict[str, Any], fins: tuple[tuple[float, float | None, int], ...]
-                ) -> list[_Group]:
-    """The actuator row set: each coupled vehicle (its own actuator replaced) behind each fin."""
+def _fin_groups(vehicles: dict[str, Any], fins: tuple[tuple[float, float | None, int], ...],
+                mpc: bool | tuple[str, ...] = False) -> list[_Group]:
+    """The actuator row set: each coupled vehicle (its own actuator replaced) behind each fin,
+    the MPC beside the autopilot when ``mpc`` selects the group (:func:`_with_mpc`)."""
     from tot_closedform import Actuator
 
     out = []
@@ -325,7 +368,8 @@ def _fin_groups(vehicles: dict[str, Any], fins: tuple[tuple[float, float | None,
         for lag, rate, sign in fins:
             act = Actuator(sign=sign, time_constant=lag,
                            rate_limit=None if rate is None else math.radians(rate))
-            out.append(_fin_group(name, veh.replace(actuator=act)))
+            fv = veh.replace(actuator=act)
+            out.append(_with_mpc(_fin_group(name, fv), fv, mpc))
     return out
 
 
@@ -381,6 +425,23 @@ def _controller(kind: str, g: _Group, ref: Any, psi3: float, h: float) -> tuple[
     return c, "; ".join(sorted(set(notes)))
 
 
+MPC_MODEL = ("the coupled vehicle itself with the plant's fin (tot_vehicle, exact: "
+             "TimeOptimalMPC's design, docs/mpc.md)")
+"""What the MPC is given on every coupled plant (the other controllers: the group's model)."""
+
+
+def _mpc_of(g: _Group, h: float) -> Any:
+    """The group's :class:`tot_control.TimeOptimalMPC` on :attr:`_Group.vehicle` (built once;
+    the first build of a vehicle's solver compiles it, about 1.5 min, then it is loaded from
+    the cache)."""
+    from tot_control import TimeOptimalMPC
+
+    if g.mpc is None or g.mpc.sample_time != h:
+        g.mpc = TimeOptimalMPC(g.vehicle, sample_time=h)
+        interrupt.checkpoint()
+    return g.mpc
+
+
 def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: float
               ) -> tuple[Row, Any]:
     from tot_closedform import plan
@@ -394,11 +455,20 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
                                                                     math.nan)
     T, src = g.t_star(pname, psi3)
     t_end = max(ref.duration, T if math.isfinite(T) else 0.0, g.window_end) + HOLD
-    c, notes = _controller(kind, g, ref, psi3, h)
+    model = g.model_source
+    if kind == MPC:  # the vehicle's own command; the cold solve done before the run
+        c, notes, plant, model = _mpc_of(g, h), "", g.mpc_plant, MPC_MODEL
+        c.reset()
+        c.clear_statistics()
+        if not c.warm_up(0.0, 0.0, psi3):
+            notes = "the warm-up's cold solve failed: the first sample solved cold"
+        interrupt.checkpoint()
+    else:
+        c, notes = _controller(kind, g, ref, psi3, h)
     reference = ref if kind.endswith("plan") else psi3
     # the fields every row has, whatever the simulation gives
     case = dict(plant=pname, plant_group=g.name, turn_deg=deg, controller=kind,
-                model=g.model_source, t_star_s=T, t_star_source=src,
+                model=model, t_star_s=T, t_star_source=src,
                 command_units="deg" if g.units == "deg" else "N m", sample_time_s=h,
                 plan_derating=k if kind.endswith("plan") else math.nan)
     try:
@@ -410,6 +480,16 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
                    peak_command=nan, settling_s=nan, settling_ratio=nan,
                    hold_rudder_variation=nan,
                    notes="; ".join(x for x in (notes, f"diverged: {exc}") if x)), None
+    timing: dict[str, Any] = {}
+    if kind == MPC:
+        interrupt.checkpoint()  # fatrop ran: an interrupt it swallowed stops here
+        st = c.statistics
+        timing = dict(median_ms=st.percentile_ms(50), p99_ms=st.percentile_ms(99),
+                      max_ms=st.percentile_ms(100), fallbacks=st.fallbacks, calls=st.calls,
+                      warm_up_ms=1e3 * st.warm_up_times[-1] if st.warm_up_times else math.nan)
+        if st.reasons:
+            notes = "; ".join(x for x in (notes, "fallbacks: " + ", ".join(
+                f"{k} x{v}" for k, v in sorted(st.reasons.items()))) if x)
     m = res.metrics
     arr = m.arrival_time
     start = max(arr if math.isfinite(arr) else ref.duration, g.window_end)
@@ -429,7 +509,7 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
               overshoot_deg=math.degrees(m.overshoot), hold_variation=variation(res.u) * scale,
               peak_command=m.peak_abs_u_cmd * scale, settling_s=settle,
               settling_ratio=settle / T if ok_t else math.nan,
-              hold_rudder_variation=variation(acting) * scale, notes=notes)
+              hold_rudder_variation=variation(acting) * scale, notes=notes, **timing)
     return row, res
 
 
@@ -449,10 +529,61 @@ COUPLED_CRITERIA = (
 )
 
 
-def criteria_of(group: str) -> tuple[str, ...]:
+#: Issue 19's acceptance of the MPC on a coupled plant behind the fin :data:`MPC_FIN` (every
+#: turn): (criterion, the Row field, the limit, "<=" or "<"; "finite": the field is finite).
+MPC_CRITERIA = (
+    ("the MPC arrives within the band and stays", "arrival_s", math.inf, "finite"),
+    (f"the MPC settles ({SETTLE_BAND_DEG:g} deg, {SETTLE_BAND_DEG:g} deg/s) within "
+     f"{MPC_SETTLE_RATIO:g} T*", "settling_ratio", MPC_SETTLE_RATIO, "<="),
+    ("the MPC overshoots at most 0.5 deg", "overshoot_deg", 0.5, "<="),
+    ("the MPC's rudder varies by less than 1 deg/s in the hold", "hold_rudder_variation", 1.0,
+     "<"),
+    ("the MPC's median time per call <= 5 ms", "median_ms", 5.0, "<="),
+    ("the MPC's 99th percentile time per call <= 15 ms", "p99_ms", 15.0, "<="),
+    ("the MPC never falls back to the PTOS command", "fallbacks", 0, "<="),
+)
+
+
+def mpc_acceptance_applies(group: str) -> bool:
+    """True for a plant group behind issue 19's fin (:data:`MPC_FIN`, either command sign),
+    where :data:`MPC_CRITERIA` apply; on the other coupled plants the MPC's rows are reported
+    and not checked."""
+    return f"behind a {MPC_FIN[0]:g} s, {MPC_FIN[1]:g} deg/s fin" in group
+
+
+def criteria_of(group: str, mpc: bool = False) -> tuple[str, ...]:
     """The criteria of a plant group: the paper's plants, or a coupled vehicle (any: a preset
-    or a vehicle file)."""
-    return PAPER_CRITERIA if group == "paper" else COUPLED_CRITERIA
+    or a vehicle file); with ``mpc`` (the MPC ran on it) and behind issue 19's fin
+    (:func:`mpc_acceptance_applies`) the MPC's too."""
+    if group == "paper":
+        return PAPER_CRITERIA
+    if mpc and mpc_acceptance_applies(group):
+        return COUPLED_CRITERIA + tuple(c[0] for c in MPC_CRITERIA)
+    return COUPLED_CRITERIA
+
+
+def _mpc_checks(plant: str, rows: list[Row]) -> list[tuple[str, str, bool | None, str]]:
+    """The MPC's rows of one plant against :data:`MPC_CRITERIA`, each over every turn."""
+    out: list[tuple[str, str, bool | None, str]] = []
+    for what, key, limit, op in MPC_CRITERIA:
+        vals = [(r.turn_deg, getattr(r, key)) for r in rows]
+        missing = [d for d, v in vals if v is None or not math.isfinite(v)]
+        if op == "finite":
+            out.append((plant, what, not missing, "every turn" if not missing else
+                        "not within the band at the end: " + ", ".join(f"{d:g} deg"
+                                                                      for d in missing)))
+            continue
+        if missing:
+            out.append((plant, what, None, "not measured: " + ", ".join(f"{d:g} deg"
+                                                                        for d in missing)))
+            continue
+        bad = [(d, v) for d, v in vals if not (v <= limit if op == "<=" else v < limit)]
+        worst = max(vals, key=lambda dv: dv[1])
+        fmt = (lambda v: f"{v}") if key == "fallbacks" else (lambda v: f"{v:.3f}")
+        out.append((plant, what, not bad, f"largest {fmt(worst[1])} ({worst[0]:g} deg turn)"
+                    + (f"; over: {', '.join(f'{d:g} deg: {fmt(v)}' for d, v in bad)}"
+                       if bad else "")))
+    return out
 
 
 def _checks(rows: list[Row]) -> list[tuple[str, str, bool | None, str]]:
@@ -462,8 +593,9 @@ def _checks(rows: list[Row]) -> list[tuple[str, str, bool | None, str]]:
     for plant in dict.fromkeys(r.plant for r in rows):
         mine = [r for r in rows if r.plant == plant]
         ap = [r for r in mine if r.controller == "autopilot"]
+        mpc = [r for r in mine if r.controller == MPC]
         group = mine[0].plant_group
-        crit = criteria_of(group)
+        crit = criteria_of(group, bool(mpc))
         if not ap:
             out += [(plant, c, None, "no autopilot simulation") for c in crit]
             continue
@@ -507,6 +639,8 @@ def _checks(rows: list[Row]) -> list[tuple[str, str, bool | None, str]]:
             ok = values[worst] <= limit if unit == "deg" else values[worst] < limit
             out.append((plant, c + lab, ok, f"largest {values[worst]:.3f} {unit} "
                                             f"({ap[worst].turn_deg:g} deg turn)"))
+        if mpc and mpc_acceptance_applies(group):
+            out += _mpc_checks(plant, mpc)
     return out
 
 
@@ -536,11 +670,14 @@ def group_tables(rows: list[Row]) -> list[GroupTable]:
         several = len({r.plant for r in mine}) > 1
         behind_fin = any(r.hold_rudder_variation != r.hold_variation for r in mine
                          if math.isfinite(r.hold_variation))
+        with_mpc = any(r.controller == MPC for r in mine)
         cols = (("plant",) if several else ()) + (
             ("turn deg", "right"), "controller", ("T* s", "right"), ("arrival/T*", "right"),
             ("settling/T*", "right"), ("overshoot deg", "right"),
             (f"hold var. {u}/s", "right")) + (
-            (("rudder var. deg/s", "right"),) if behind_fin else ())
+            (("rudder var. deg/s", "right"),) if behind_fin else ()) + (
+            (("median ms", "right"), ("p99 ms", "right"), ("warm-up ms", "right"),
+             ("fallbacks", "right")) if with_mpc else ())
         cells = []
         notes: dict[str, list[str]] = {}
         for r in mine:
@@ -548,6 +685,9 @@ def group_tables(rows: list[Row]) -> list[GroupTable]:
                  _fmt(r.settling_ratio), _fmt(r.overshoot_deg, 2), _fmt(r.hold_variation, 3)]
             if behind_fin:
                 c.append(_fmt(r.hold_rudder_variation, 3))
+            if with_mpc:
+                c += [_fmt(r.median_ms, 2), _fmt(r.p99_ms, 2), _fmt(r.warm_up_ms, 1),
+                      "-" if r.fallbacks is None else f"{r.fallbacks}/{r.calls}"]
             cells.append(tuple(([r.plant[len(grp):].strip() or r.plant] if several else []) + c))
             if r.notes:
                 lst = notes.setdefault(r.notes, [])
@@ -560,8 +700,13 @@ def group_tables(rows: list[Row]) -> list[GroupTable]:
             lines.append(f"plans derated to k = {rng} (the torque bounds the tracked plan is "
                          "computed with, as a fraction of the actuator's)")
         lines += [f"{', '.join(who)}: {k}" for k, who in notes.items()]
-        out.append(GroupTable(f"{grp} (model: {mine[0].model})", cols, tuple(cells),
-                              tuple(lines)))
+        if with_mpc:
+            lines.append(f"{MPC}: designed on {MPC_MODEL}; times: wall time per call in this "
+                         "run (median, 99th percentile), the warm-up (the cold solve, before "
+                         "the run) apart; fallbacks: samples given the PTOS command / samples")
+        title = mine[0].model if not with_mpc else (
+            f"{mine[0].model}; {MPC}: the coupled vehicle with the plant's fin")
+        out.append(GroupTable(f"{grp} (model: {title})", cols, tuple(cells), tuple(lines)))
     return out
 
 
@@ -579,21 +724,25 @@ def trace_labels(traces: dict[str, Any]) -> dict[str, str]:
     return out
 
 
-def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Path:
+def _figure(g: _Group, pname: str, rows: list[Row], traces: dict[str, Any], out: Path) -> Path:
+    """The figure of one plant: the traces of the turn nearest 90 deg (heading error, yaw rate,
+    rudder or command against time; every controller run on it, the MPC included), the
+    arrival over ``T*``, the hold variation and the MPC's time per call against the turn."""
     import matplotlib.pyplot as plt
 
-    fig, axs = plt.subplots(2, 2, figsize=(12, 8.5))
+    fig, axs = plt.subplots(2, 3, figsize=(16, 8.5))
     # a rudder model's input may be minus the rudder (tot_identify's input sign): draw the
-    # rudder angle itself
-    per = float(getattr(next(iter(g.plants.values()), None), "rudder_per_input", 1.0))
+    # rudder angle itself (the MPC commands the vehicle's own fin: its rudder is its command)
+    per = float(getattr(g.plants[pname], "rudder_per_input", 1.0))
     scale = math.degrees(per) if g.units == "deg" else 1.0
     ucol = "rudder angle (deg)" if g.units == "deg" else "command (N m)"
-    colors = dict(zip(CONTROLLERS, ("tab:red", "tab:blue", "tab:green", "tab:gray"),
+    kinds = (*CONTROLLERS, MPC)
+    colors = dict(zip(kinds, ("tab:red", "tab:blue", "tab:green", "tab:gray", "tab:purple"),
                       strict=True))
-    styles = dict(zip(CONTROLLERS, ("-", "-", (0, (4, 3)), ":"), strict=True))
+    styles = dict(zip(kinds, ("-", "-", (0, (4, 3)), ":", (0, (6, 2, 1, 2))), strict=True))
     markers = {k: {"marker": m, "ms": ms, "mfc": "none" if hollow else colors[k], "ls": "-"}
-               for k, m, ms, hollow in zip(CONTROLLERS, "osvD", (6, 11, 5, 8),
-                                           (False, True, False, True), strict=True)}
+               for k, m, ms, hollow in zip(kinds, "osvD^", (6, 11, 5, 8, 7),
+                                           (False, True, False, True, False), strict=True)}
     labels = trace_labels(traces)
     turn = None
     zoom = axs[0, 0].inset_axes([0.45, 0.12, 0.52, 0.45])  # the arrival, at the band's scale
@@ -603,17 +752,20 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
         for ax in (axs[0, 0], zoom):
             ax.plot(res.t, err, color=colors[kind], ls=styles[kind], lw=1.2,
                     label=labels[kind])
+        axs[0, 1].plot(res.t, np.degrees(res.r), color=colors[kind], ls=styles[kind], lw=1.0,
+                       label=labels[kind])
         if "delta" in res.state_names:  # behind a fin: the rudder acting
-            axs[0, 1].plot(res.t, np.degrees(res.x[:, res.state_names.index("delta")]),
+            axs[0, 2].plot(res.t, np.degrees(res.x[:, res.state_names.index("delta")]),
                            color=colors[kind], ls=styles[kind], lw=0.9, label=labels[kind])
         else:
-            axs[0, 1].step(res.t, res.u * scale, where="post", color=colors[kind],
+            k_scale = math.degrees(1.0) if kind == MPC else scale
+            axs[0, 2].step(res.t, res.u * k_scale, where="post", color=colors[kind],
                            ls=styles[kind], lw=0.9, label=labels[kind])
     axs[0, 0].axhline(0.0, color="k", lw=0.5)  # the whole turn: no data clipped
+    mine = [r for r in rows if r.plant == pname]
     if traces:
         t_end = max(float(r.t[-1]) for r in traces.values())
-        arr = [r.arrival_s for r in rows if r.plant_group == g.name and
-               math.isfinite(r.arrival_s) and r.plant == list(g.plants)[0]
+        arr = [r.arrival_s for r in mine if math.isfinite(r.arrival_s)
                and turn is not None and abs(math.radians(r.turn_deg) - turn) < 1e-9]
         t0 = 0.7 * min(arr) if arr else 0.5 * t_end
         zoom.set_xlim(t0, t_end)
@@ -622,36 +774,34 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
         zoom.set_title("zoom: +-2 deg", fontsize=8)
         zoom.tick_params(labelsize=8)
         zoom.grid(alpha=0.3)
-    axs[0, 0].set_xlabel("t (s)")
-    axs[0, 0].set_ylabel("heading - target (deg)")
+    for ax, ylab in ((axs[0, 0], "heading - target (deg)"), (axs[0, 1], "yaw rate (deg/s)"),
+                     (axs[0, 2], ucol)):
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(ylab)
     ttl = f"{math.degrees(turn):.0f} deg turn" if turn is not None else ""
-    axs[0, 0].set_title(f"{list(g.plants)[0]}: {ttl}", fontsize=9)
-    axs[0, 1].set_xlabel("t (s)")
-    axs[0, 1].set_ylabel(ucol)
-    mine = [r for r in rows if r.plant_group == g.name]
-    for kind in CONTROLLERS:
+    axs[0, 0].set_title(f"{pname}: {ttl}", fontsize=9)
+    for kind in kinds:
         rr = [r for r in mine if r.controller == kind]
         turns = sorted({r.turn_deg for r in rr})
         if not turns:
             continue
-        best = []
-        worst = []
-        tvs = []
+        ratio, tvs = [], []
         for d in turns:
-            xs = [r.ratio if math.isfinite(r.ratio) else r.arrival_s for r in rr
-                  if r.turn_deg == d]
-            xs = [x for x in xs if math.isfinite(x)] or [math.nan]
-            best.append(min(xs))
-            worst.append(max(xs))
-            tvs.append(max(r.hold_variation for r in rr if r.turn_deg == d))
+            r = next(x for x in rr if x.turn_deg == d)
+            ratio.append(r.ratio if math.isfinite(r.ratio) else r.arrival_s)
+            tvs.append(r.hold_rudder_variation)
         # one marker per controller, hollow ones larger: equal values stay visible (SMC and
         # ST-SMC on the same plan often coincide)
         mk = markers[kind]
-        axs[1, 0].plot(turns, worst, color=colors[kind], label=kind + " (worst plant)", **mk)
-        if len(g.plants) > 1:
-            axs[1, 0].plot(turns, best, color=colors[kind], lw=0.8,
-                           **{**mk, "ls": ":"})
+        axs[1, 0].plot(turns, ratio, color=colors[kind], label=kind, **mk)
         axs[1, 1].semilogy(turns, np.maximum(tvs, 1e-6), color=colors[kind], label=kind, **mk)
+        if kind == MPC:
+            axs[1, 2].plot(turns, [r.median_ms for r in rr], color=colors[kind],
+                           label="MPC median", **mk)
+            axs[1, 2].plot(turns, [r.p99_ms for r in rr], color=colors[kind], lw=0.8,
+                           label="MPC 99th percentile", **{**mk, "ls": ":", "mfc": "none"})
+            axs[1, 2].axhline(1e3 * g.mpc.sample_time if g.mpc is not None else 20.0,
+                              color="k", lw=0.6, ls="--", label="sample period")
     have_ratio = any(math.isfinite(r.ratio) for r in mine)
     axs[1, 0].set_xlabel("turn (deg)")
     axs[1, 0].set_ylabel("arrival / T* (-)" if have_ratio else "arrival (s)")
@@ -660,17 +810,28 @@ def _figure(g: _Group, rows: list[Row], traces: dict[str, Any], out: Path) -> Pa
     axs[1, 1].set_xlabel("turn (deg)")
     axs[1, 1].set_ylabel("rudder variation in the hold (deg/s)" if g.units == "deg"
                          else "command variation in the hold (N m/s)")
+    axs[1, 2].set_xlabel("turn (deg)")
+    axs[1, 2].set_ylabel("MPC wall time per call (ms)")
+    if not any(r.controller == MPC for r in mine):
+        axs[1, 2].set_axis_off()
     for a in axs.ravel():
+        if not a.axison:
+            continue
         a.grid(alpha=0.3, which="both")
         if a is axs[0, 0]:  # above the zoom, clear of the curves (they end at 0 on the top)
             a.legend(fontsize=8, loc="center right", bbox_to_anchor=(1.0, 0.76))
         else:
             a.legend(fontsize=8)
-    fig.suptitle(f"tot-bench autopilot, {g.name}: model = {g.model_source}", fontsize=10)
+    src = g.model_source + (f"; {MPC}: the coupled vehicle with the plant's fin"
+                            if MPC in g.controllers else "")
+    import textwrap
+
+    fig.suptitle(textwrap.fill(f"tot-bench autopilot, {pname}: model = {src}", 190),
+                 fontsize=10)
     fig.tight_layout()
     from .plots import save_figure
 
-    slug = "".join(c if c.isalnum() or c in "-_" else "_" for c in g.name)
+    slug = "".join(c if c.isalnum() or c in "-_" else "_" for c in pname)
     return save_figure(fig, out / f"autopilot_{slug}.png")
 
 
@@ -679,11 +840,11 @@ def _groups(cfg: AutopilotRun, console: Any) -> list[_Group]:
     groups = [_paper_group(cfg.quick)] if cfg.paper else []
     if cfg.coupled:
         say(console, "autopilot: preparing the coupled plants (a zig-zag log, its fit) ...")
-        groups.extend(_coupled_groups(cfg.coupled))
+        groups.extend(_coupled_groups(cfg.coupled, cfg.mpc))
         if cfg.fins:
             say(console, "autopilot: the coupled plants behind a lagged, rate-limited fin with "
                          "a flipped sign (a command-only log each, its fit) ...")
-            groups.extend(_fin_groups(cfg.coupled, cfg.fins))
+            groups.extend(_fin_groups(cfg.coupled, cfg.fins, cfg.mpc))
     return groups
 
 
@@ -715,7 +876,7 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
     cases = [(g, pn, deg, k) for g in groups for pn in g.plants for deg in turns
              for k in g.controllers]
     rows: list[Row] = []
-    traces: dict[str, dict[str, Any]] = {g.name: {} for g in groups}
+    traces: dict[str, dict[str, Any]] = {pn: {} for g in groups for pn in g.plants}
     trace_turn = min(turns, key=lambda x: abs(x - 90.0))
     what = f"autopilot: {len(cases)} simulations"
     if not cfg.progress or not console.is_terminal:
@@ -726,8 +887,8 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
             row, res = _run_case(g, pn, deg, kind, h, band)
             append_jsonl(jsonl, {"key": f"{pn} {deg:g} {kind}", **asdict(row)})
             rows.append(row)
-            if pn == next(iter(g.plants)) and deg == trace_turn and res is not None:
-                traces[g.name][kind] = res
+            if deg == trace_turn and res is not None:
+                traces[pn][kind] = res
             prog.update(task, advance=1, description=f"autopilot: {pn} {deg:g} deg {kind}")
     say(console, "arrival: the heading is within the band from then to the end; hold: from "
                  f"the arrival (and the end of the disturbance window) to the end, {HOLD:g} s "
@@ -769,7 +930,8 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
     flat = [asdict(r) for r in rows]
     tables = [write_csv(d / "autopilot.csv", flat),
               write_json(d / "autopilot.json", {"meta": meta, "rows": flat}), jsonl]
-    figures = [_figure(g, rows, traces[g.name], d) for g in groups] if cfg.figures else []
+    figures = ([_figure(g, pn, rows, traces[pn], d) for g in groups for pn in g.plants]
+               if cfg.figures else [])
     wall = time.perf_counter() - t0
     rep = write_report(d, title="tot-bench autopilot: the time-optimal autopilot against SMC "
                        "and ST-SMC tracking", env=env, command=command, wall_s=wall,

@@ -119,6 +119,9 @@ class MPCStatistics:
         Solves from a guess (a new target, or after failures).
     solver_used : dict of str to int
         Which solver produced the accepted plans.
+    warm_up_times : tuple of float
+        Wall time (s) of each :meth:`TimeOptimalMPC.warm_up` (its cold solve and one warm
+        re-solve; not in :attr:`call_times`, not counted in :attr:`calls`).
     """
 
     calls: int
@@ -127,6 +130,7 @@ class MPCStatistics:
     call_times: tuple[float, ...]
     cold_starts: int
     solver_used: dict[str, int]
+    warm_up_times: tuple[float, ...] = ()
 
     def percentile_ms(self, q: float) -> float:
         """The ``q``-th percentile of :attr:`call_times` (ms); nan without calls."""
@@ -141,6 +145,7 @@ class _Memory:
 
     def __init__(self) -> None:
         self.state: MPCState | None = None
+        self.primed: MPCState | None = None  # the warm-up's state (TimeOptimalMPC.warm_up)
         self.clear()
 
     def clear(self) -> None:
@@ -153,6 +158,7 @@ class _Memory:
         self.ipopt_time = 0.1  # a running estimate of an Ipopt solve's wall time (s)
         self.last_lam: Any = None
         self.ipopt_n = 0
+        self.warm_ups: list[float] = []
 
 
 @dataclass(frozen=True)
@@ -504,8 +510,66 @@ class TimeOptimalMPC:
 
     # ------------------------------------------------------------------ protocols
     def initial_state(self) -> MPCState:
-        """Memory before the first sample."""
+        """Memory before the first sample: the state :meth:`warm_up` prepared, if any since
+        the last :meth:`reset`, else an empty one (the first sample then solves cold)."""
+        if self._memory.primed is not None:
+            return self._memory.primed
+        return self._empty_state()
+
+    @staticmethod
+    def _empty_state() -> MPCState:
         return MPCState(False, 0.0, 0.0, (), 0.0, 0.0, 0.0, (), None, None, 0.0, False, 1.0)
+
+    def _primed_for(self, state: MPCState, psi: float, r: float, target: float) -> bool:
+        """True when ``state`` is a warm-up's for this first measurement and target (its plan
+        is then the first sample's warm start)."""
+        if state.plan is None or state.started or not state.x:
+            return False
+        return (abs(_wrap(target - state.target_raw)) <= 1e-12
+                and abs(psi - state.psi_raw) <= 1e-9
+                and abs(r - state.x[self._spec.r_index]) <= 1e-9)
+
+    def warm_up(self, psi: float, r: float, psi_target: float, *, v: float | None = None,
+                u: float | None = None, delta: float | None = None) -> bool:
+        """Do the first sample's cold solve before the control loop (docs/mpc.md, "Warm-up").
+
+        The first sample after construction or :meth:`reset` has no previous plan: it solves
+        from a guess with the cold options and the cold budget (tens to a hundred ms, more
+        than one period). ``warm_up`` makes that solve for the initial measurement (heading
+        ``psi`` rad, rate ``r`` rad/s, sway ``v`` and surge ``u`` m/s and rudder ``delta``
+        rad when measured) and the target ``psi_target`` (rad), then one warm re-solve from
+        its plan (the compiled warm solver's first call), and keeps the plan: the next
+        :meth:`command` / :func:`tot_control.simulate` run from the same measurement and
+        target (:meth:`initial_state`) starts warm. Neither solve is counted in
+        :attr:`statistics` ``calls`` / ``call_times``; the wall time goes to
+        ``warm_up_times``. :meth:`reset` forgets it.
+
+        Returns
+        -------
+        bool
+            True when the cold solve gave a plan (else the first sample solves cold).
+        """
+        mem = self._memory
+        t0 = time.perf_counter()
+        saved = (mem.calls, Counter(mem.reasons), mem.fallbacks, list(mem.times), mem.cold,
+                 Counter(mem.used))
+        mem.primed = None
+        mem.state = None
+        _, s1 = self.step(self._empty_state(), 0.0, psi, r, psi_target, v=v, u=u,
+                          delta=delta)
+        primed = None
+        if s1.plan is not None:
+            ok = self._empty_state()._replace(psi_raw=s1.psi_raw, x=s1.x,
+                                              target_raw=s1.target_raw, plan=s1.plan,
+                                              lam=s1.lam)
+            # the warm solver's first call (a compiled library's first use is slower); its
+            # plan is discarded: the first sample re-solves from the cold solve's
+            self.step(ok, 0.0, psi, r, psi_target, v=v, u=u, delta=delta)
+            primed = ok
+        (mem.calls, mem.reasons, mem.fallbacks, mem.times, mem.cold, mem.used) = saved
+        mem.primed = primed
+        mem.warm_ups.append(time.perf_counter() - t0)
+        return primed is not None
 
     def step(self, state: MPCState, t: float, psi: float, r: float, target: float, *,
              v: float | None = None, u: float | None = None, delta: float | None = None
@@ -538,7 +602,7 @@ class TimeOptimalMPC:
             tgt_raw = target if math.isfinite(target) else psi_u
             tgt = self._choose_target(psi_u, x[s.r_index], tgt_raw)
             new_target = True
-            plan = None
+            plan = state.plan if self._primed_for(state, psi_u, x[s.r_index], tgt_raw) else None
         else:
             dt = t - state.t if math.isfinite(t) else math.nan
             if not dt > 0.0:
@@ -687,9 +751,10 @@ class TimeOptimalMPC:
         return c
 
     def reset(self) -> None:
-        """Forget the previous samples (the next :meth:`command` starts a new run); the
-        statistics are kept (:meth:`clear_statistics`)."""
+        """Forget the previous samples and the warm-up (the next :meth:`command` starts a new
+        run); the statistics are kept (:meth:`clear_statistics`)."""
         self._memory.state = None
+        self._memory.primed = None
 
     def clear_statistics(self) -> None:
         """Zero the counters and the call times."""
@@ -700,7 +765,7 @@ class TimeOptimalMPC:
         """Calls, fallbacks with their reasons, call times (a snapshot)."""
         mem = self._memory
         return MPCStatistics(mem.calls, mem.fallbacks, dict(mem.reasons), tuple(mem.times),
-                             mem.cold, dict(mem.used))
+                             mem.cold, dict(mem.used), tuple(mem.warm_ups))
 
     @property
     def fallbacks(self) -> int:
