@@ -68,8 +68,16 @@ from .report import (
     write_report,
 )
 
-__all__ = ["AutopilotRun", "CONTROLLERS", "DEFAULT_TURNS", "MPC", "QUICK_TURNS", "Row",
-           "default_suite_part", "execute", "main", "preload"]
+__all__ = ["AutopilotRun", "CONTROLLERS", "DEFAULT_TURNS", "MPC", "QUICK_MPC", "QUICK_TURNS",
+           "Row", "default_suite_part", "execute", "fin_label", "main", "preload"]
+
+
+def fin_label(name: str, lag: float, rate_deg: float | None, sign: int) -> str:
+    """The name of the plant group of vehicle ``name`` behind a fin of lag ``lag`` (s), rate
+    limit ``rate_deg`` (deg/s, None: none) and command sign ``sign``."""
+    rate = "no rate limit" if rate_deg is None else f"{rate_deg:g} deg/s"
+    return f"{name} behind a {lag:g} s, {rate} fin, sign {sign:+d}"
+
 
 CONTROLLERS = ("autopilot", "SMC plan", "ST-SMC plan", "SMC step")
 """The controllers on the paper's plants."""
@@ -87,6 +95,9 @@ QUICK_FINS = ((0.3, None, -1),)
 """The quick set's fin: a lag the command-only fit identifies (the fit does not identify a rate
 limit from the command alone: behind the rate-limited fins of :data:`FINS` the autopilot, flown
 with the fitted lag only, fails its checks; docs/autopilot.md section 8)."""
+QUICK_MPC = (fin_label(QUICK_COUPLED[0], *QUICK_FINS[0]),)
+"""The plant groups the quick set runs the MPC on: one (its first compilation, about 1 min on a
+fresh machine, is the quick part's largest cost), the vehicle behind the quick fin."""
 SETTLE_RATIO = 1.15  # the coupled checks: settling within this many T*
 HOLD = 20.0  # s simulated after the later of the plan's end and T*
 STEPS_PER_SAMPLE = 10  # RK4 steps of the plant per controller sample
@@ -325,9 +336,8 @@ def _coupled_groups(vehicles: dict[str, Any], mpc: bool | tuple[str, ...] = Fals
 
 def _fin_label(name: str, veh: Any) -> str:
     act = veh.actuator
-    rate = ("no rate limit" if act.rate_limit is None
-            else f"{math.degrees(act.rate_limit):g} deg/s")
-    return f"{name} behind a {act.time_constant:g} s, {rate} fin, sign {act.sign:+d}"
+    return fin_label(name, act.time_constant, None if act.rate_limit is None
+                     else math.degrees(act.rate_limit), act.sign)
 
 
 def _fin_group(name: str, veh: Any) -> _Group:
@@ -950,12 +960,13 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
 def default_suite_part(out: Path, console: Any, command: str, progress: bool = True) -> Any:
     """The quick autopilot part of the default ``tot-bench`` suite (``autopilot --quick``):
     the paper's time-varying plant and two corners, REMUS 100 (Prestero) and REMUS behind a
-    0.3 s, 10 deg/s fin of sign -1, turns of 45 and 90 deg; a
-    :class:`benchmarks.report.SuitePart`."""
+    0.3 s fin (no rate limit) of sign -1, turns of 45 and 90 deg, the MPC on the latter only
+    (:data:`QUICK_MPC`); a :class:`benchmarks.report.SuitePart`."""
     from tot_vehicle import Vehicle
 
     cfg = AutopilotRun(coupled={n: Vehicle.preset(n) for n in QUICK_COUPLED},
-                       turns=QUICK_TURNS, quick=True, progress=progress, fins=QUICK_FINS)
+                       turns=QUICK_TURNS, quick=True, progress=progress, fins=QUICK_FINS,
+                       mpc=QUICK_MPC)
     return execute(cfg, out, console, command)
 
 

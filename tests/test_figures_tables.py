@@ -71,7 +71,8 @@ def test_autopilot_figure_shows_every_curve_whole_and_distinguishable(tmp_path, 
     monkeypatch.setattr(plots, "save_figure", keep)
     assert main(["autopilot", "--quick", "--coupled-presets", "none", "--degrees", "90",
                  "--no-progress", "--out", str(tmp_path)]) == 0
-    (fig,) = figs
+    assert len(figs) == 3  # one figure per plant: the time-varying one and two corners
+    fig = figs[0]
     heading = fig.axes[0]
     lo, hi = heading.get_ylim()
     for line in heading.get_lines():

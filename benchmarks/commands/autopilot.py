@@ -71,6 +71,8 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
     p.add_argument("--no-paper", action="store_true", help="leave out the paper's vehicle")
     p.add_argument("--no-fins", action="store_true",
                    help="leave out the coupled plants behind a lagged, rate-limited fin")
+    p.add_argument("--no-mpc", action="store_true",
+                   help="leave out the nonlinear MPC (tot_control.TimeOptimalMPC)")
     p.add_argument("--matrix", action="store_true",
                    help="issue 17's actuator matrix instead (see above)")
     p.add_argument("--mpc", action="store_true",
@@ -107,6 +109,7 @@ def settings_of(args: argparse.Namespace) -> Any:
         FINS,
         QUICK_COUPLED,
         QUICK_FINS,
+        QUICK_MPC,
         QUICK_TURNS,
         AutopilotRun,
     )
@@ -118,7 +121,8 @@ def settings_of(args: argparse.Namespace) -> Any:
         turns=tuple(args.degrees or (QUICK_TURNS if args.quick else DEFAULT_TURNS)),
         paper=not args.no_paper, quick=args.quick, sample_time=args.sample_time,
         band_deg=args.band, figures=not args.no_figures, progress=not args.no_progress,
-        fins=() if args.no_fins else (QUICK_FINS if args.quick else FINS))
+        fins=() if args.no_fins else (QUICK_FINS if args.quick else FINS),
+        mpc=False if args.no_mpc else (QUICK_MPC if args.quick else True))
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
