@@ -435,6 +435,10 @@ def _controller(kind: str, g: _Group, ref: Any, psi3: float, h: float) -> tuple[
     return c, "; ".join(sorted(set(notes)))
 
 
+MPC_OPTIONS: dict[str, Any] = {}
+"""Extra keywords of every :class:`tot_control.TimeOptimalMPC` the run builds (none: its
+defaults, the compiled solver and a time budget of one sample period; the tests give
+``compile=False``)."""
 MPC_MODEL = ("the coupled vehicle itself with the plant's fin (tot_vehicle, exact: "
              "TimeOptimalMPC's design, docs/mpc.md)")
 """What the MPC is given on every coupled plant (the other controllers: the group's model)."""
@@ -447,7 +451,7 @@ def _mpc_of(g: _Group, h: float) -> Any:
     from tot_control import TimeOptimalMPC
 
     if g.mpc is None or g.mpc.sample_time != h:
-        g.mpc = TimeOptimalMPC(g.vehicle, sample_time=h)
+        g.mpc = TimeOptimalMPC(g.vehicle, sample_time=h, **MPC_OPTIONS)
         interrupt.checkpoint()
     return g.mpc
 

@@ -213,3 +213,81 @@ def test_mpc_usage_errors(argv, capsys):
     assert main(["autopilot", *argv, "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--mpc" in err
+
+
+def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path, monkeypatch):
+    """`tot-bench autopilot`'s execute on REMUS with its ideal fin and behind issue 19's fin
+    (0.1 s, 30 deg/s, sign -1), a 10 deg turn: MPC rows beside the autopilot, SMC and ST-SMC,
+    finite timing columns for the MPC only, issue 19's checks where they apply (behind that
+    fin), one figure per plant with the MPC's trace; the MPC's settling against the plant's
+    own optimum solved here (tot_numeric.solve_min_time_turn with the -1 sign, not the
+    bench's +1). The solver is CasADi's virtual machine with a 0.3 s budget (no minute-long
+    first compile; the plan's quality not tied to the machine's load): the times per call
+    against the 20 ms period are the benchmark's, not asserted here."""
+    import io
+    import math
+
+    from rich.console import Console
+
+    import benchmarks.plots as plots
+    from tot_closedform import Actuator
+    from tot_numeric import solve_min_time_turn
+    from tot_vehicle import Vehicle
+
+    monkeypatch.setattr(bench, "HOLD", 3.0)
+    monkeypatch.setattr(bench, "MPC_OPTIONS", {"compile": False, "time_budget": 0.3})
+    figs = []
+    real = plots.save_figure
+
+    def keep(fig, path):
+        figs.append(fig)
+        return real(fig, path)
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    veh = Vehicle.preset("remus100_prestero")
+    cfg = bench.AutopilotRun(coupled={"remus100_prestero": veh}, turns=(10.0,), paper=False,
+                             progress=False, fins=((0.1, 30.0, -1),))
+    part = bench.execute(cfg, tmp_path, Console(file=io.StringIO(), width=200), "test")
+    fin = bench.fin_label("remus100_prestero", 0.1, 30.0, -1)
+    rows = list(csv.DictReader((tmp_path / "autopilot" / "autopilot.csv").open()))
+    by = {(r["plant"], r["controller"]): r for r in rows}
+    assert set(by) == {("remus100_prestero", k) for k in (*bench.CONTROLLERS, bench.MPC)} | {
+        (fin, "autopilot"), (fin, bench.MPC)}
+    for (_, kind), r in by.items():
+        timing = [r[k] for k in ("median_ms", "p99_ms", "max_ms", "warm_up_ms")]
+        if kind == bench.MPC:
+            assert all(0.0 < float(x) < 1e3 for x in timing), timing
+            assert int(r["calls"]) > 200 and int(r["fallbacks"]) == 0
+            assert float(r["median_ms"]) <= float(r["p99_ms"]) <= float(r["max_ms"])
+            assert "coupled vehicle itself" in r["model"]
+        else:  # the other controllers' timing columns are empty
+            assert all(math.isnan(float(x)) for x in timing) and r["fallbacks"] == ""
+    # the MPC's settling against the actuator-aware optimum of the plant itself
+    psi3 = math.radians(10.0)
+    fv = veh.replace(actuator=Actuator(sign=-1, time_constant=0.1, rate_limit=math.radians(30)))
+    T = solve_min_time_turn(fv, psi3, terminal="straight")
+    T_h = solve_min_time_turn(fv, psi3, terminal="heading")  # r = 0 only: a lower bound
+    assert T.success and T_h.success
+    m = by[(fin, bench.MPC)]
+    assert float(m["t_star_s"]) == pytest.approx(T.duration, rel=1e-6)
+    settle = float(m["settling_s"])
+    assert settle >= 0.95 * T_h.duration  # no settling well before the r = 0 optimum
+    assert 0.95 * T.duration <= settle <= 1.05 * T.duration  # measured 0.984 T* (2.67 s)
+    assert float(m["overshoot_deg"]) <= 0.5
+    # issue 19's checks behind its fin only; those that do not hang on the machine's speed pass
+    checks = {c for c in part.checks}
+    fails = " ".join(part.failures)
+    for what, *_ in bench.MPC_CRITERIA:
+        assert f"{fin}: {what}" in checks
+        assert f"remus100_prestero: {what}" not in checks
+    for what in ("arrives within the band", "settles", "overshoots", "never falls back"):
+        assert f"{fin}: the MPC {what}" not in fails
+    # one figure per plant, the MPC's trace in it, a unit on every axis
+    assert len(part.figures) == len(figs) == 2 and all(p.exists() for p in part.figures)
+    for fig in figs:
+        heading = fig.axes[0]
+        assert bench.MPC in [ln.get_label() for ln in heading.get_lines()]
+        for ax in fig.axes:
+            if ax.axison and ax.get_xlabel():
+                assert "(" in ax.get_xlabel() and "(" in ax.get_ylabel(), ax.get_ylabel()
+        assert sum(1 for ax in fig.axes if ax.get_ylabel()) >= 6
