@@ -293,3 +293,36 @@ def test_the_short_way_across_180_deg_with_wrapped_measurements(remus):
     assert float(np.min(res.psi)) >= psi0 - math.radians(0.5)
     assert math.isfinite(settle_time(res, end))
     assert ctrl.statistics.fallbacks == 0
+
+
+def test_warm_up_makes_the_first_sample_a_warm_solve(remus):
+    """TimeOptimalMPC.warm_up does the first sample's cold solve before the loop: the first
+    command() of the run is then warm (no cold start counted), the warm-up is not a call; its
+    plan is used only for the same first measurement and target; reset() forgets it."""
+    veh, ctrl, plant = remus
+    psi3 = math.radians(20.0)
+    ctrl.reset()
+    ctrl.clear_statistics()
+    assert ctrl.warm_up(0.0, 0.0, psi3)
+    st = ctrl.statistics
+    assert st.calls == 0 and st.cold_starts == 0 and len(st.warm_up_times) == 1
+    res = simulate(plant, ctrl, psi3, 1.0, dt=DT, controller_dt=TS)
+    st = ctrl.statistics
+    assert st.calls == len(st.call_times) >= 50 and np.all(np.isfinite(res.u))
+    assert st.cold_starts == 0 and st.fallbacks == 0
+    # the same first sample from the warm-up's plan and from none: the same command
+    ctrl.reset()
+    c_warm = (ctrl.warm_up(0.0, 0.0, psi3), ctrl.command(0.0, 0.0, 0.0, psi3))[1]
+    ctrl.reset()
+    ctrl.clear_statistics()
+    c_cold = ctrl.command(0.0, 0.0, 0.0, psi3)
+    assert ctrl.statistics.cold_starts == 1
+    # two solves of the same NLP to the solvers' tolerances (warm: mu_init 1e-6), measured
+    # 2.7e-4 rad apart
+    assert c_warm == pytest.approx(c_cold, abs=5e-3 * veh.delta_max)
+    # another target than the warm-up's: a cold solve
+    ctrl.reset()
+    ctrl.warm_up(0.0, 0.0, psi3)
+    ctrl.clear_statistics()
+    ctrl.command(0.0, 0.0, 0.0, psi3 + 0.1)
+    assert ctrl.statistics.cold_starts == 1
