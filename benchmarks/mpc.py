@@ -20,7 +20,10 @@ on :class:`tot_control.VehiclePlant`, RK4 at 2 ms, the command held over each 20
   call, every call of the run (the first, a cold solve, included: usually the maximum);
 - ``fallbacks``: samples that got the PTOS command, with ``reasons``.
 
-The wiring into ``tot-bench autopilot`` is not here (``benchmarks/commands/autopilot.py``).
+This is the developer's matrix (the heading-only ``T*h`` beside ``T*``, every call timed, the
+cold first one included). ``tot-bench autopilot`` runs the MPC beside the autopilot, SMC and
+ST-SMC on every coupled plant, warmed up before each run, with issue 19's checks
+(:mod:`benchmarks.autopilot`; ``--mpc``: behind the 0.1 s, 30 deg/s fin only).
 Run: ``python -m benchmarks.mpc [--full]``.
 """
 
@@ -49,18 +52,6 @@ QUICK = (("remus100_prestero", 45.0), ("remus100_prestero", 90.0),
 """The quick subset of (plant, turn in deg)."""
 HOLD = 6.0
 """Simulated time after ``T*`` (s)."""
-SETTLE_E = math.radians(0.05)
-SETTLE_R = math.radians(0.05)
-
-
-def _settle(t: np.ndarray, psi: np.ndarray, r: np.ndarray, target: float) -> float:
-    ok = (np.abs(psi - target) <= SETTLE_E) & (np.abs(r) <= SETTLE_R)
-    bad = np.nonzero(~ok)[0]
-    if len(bad) == 0:
-        return 0.0
-    if bad[-1] + 1 >= len(t):
-        return math.nan
-    return float(t[bad[-1] + 1])
 
 
 def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto", time_budget: float | None = None,
@@ -94,6 +85,8 @@ def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto", time_budget: fl
     from tot_numeric import solve_min_time_turn
     from tot_vehicle import Vehicle
 
+    from .autopilot_matrix import settling_time
+
     cases = QUICK if quick else tuple((p, d) for p in PLANTS for d in TURNS)
     ctrls: dict[str, Any] = {}
     rows: list[dict[str, Any]] = []
@@ -117,7 +110,7 @@ def run_mpc_matrix(quick: bool = True, *, compile: Any = "auto", time_budget: fl
             t_end = (T if math.isfinite(T) else 30.0) + HOLD
             res = simulate(VehiclePlant(veh, input="command"), ctrl, psi3, t_end,
                            dt=SAMPLE_TIME / 10, controller_dt=SAMPLE_TIME)
-            ts = _settle(res.t, res.psi, res.r, psi3)
+            ts = settling_time(res.t, res.psi, res.r, psi3)
             sgn = 1.0 if psi3 >= 0.0 else -1.0
             over = max(0.0, float(np.max(sgn * (res.psi - psi3))))
             if math.isfinite(ts):

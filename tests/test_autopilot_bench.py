@@ -175,44 +175,65 @@ def test_a_diverging_closed_loop_is_a_failed_row_not_a_traceback(tmp_path, monke
     assert rows and all("diverged: the simulation diverged" in r["notes"] for r in rows)
 
 
-def test_mpc_rows_are_held_to_issue_19s_criteria(tmp_path, monkeypatch, capsys):
-    """`tot-bench autopilot --mpc`: every row against every criterion; a row that misses one
-    (or could not be made) fails the run with its numbers, the files are written."""
-    import benchmarks.mpc as mpc
-    from benchmarks.cli import main
+def test_mpc_rows_are_held_to_issue_19s_criteria_behind_its_fin_only():
+    """The MPC's rows behind the 0.1 s, 30 deg/s fin against issue 19's acceptance, each
+    criterion over every turn: a 99th percentile of 15.7 ms, one fallback and a row without a
+    settling fail with their numbers; on another fin the same rows are not checked."""
+    import dataclasses
 
-    good = {"plant": "remus100_prestero", "turn_deg": 45.0, "T_star": 5.269,
-            "T_star_heading": 4.338, "settle": 5.288, "ratio": 1.004, "ratio_heading": 1.219,
-            "overshoot_deg": 0.139, "hold_variation_deg_s": 0.123, "median_ms": 1.86,
-            "p99_ms": 4.95, "max_ms": 65.1, "fallbacks": 0, "calls": 564, "reasons": {},
-            "backend": "fatrop"}
-    slow = dict(good, turn_deg=90.0, p99_ms=15.7)
-    broken = {"plant": "npsauv_healey", "turn_deg": 45.0, "error": "RuntimeError: boom"}
+    fin = bench.fin_label("remus100_prestero", 0.1, 30.0, -1)
+    other = bench.fin_label("remus100_prestero", 0.3, None, -1)
+    nan = float("nan")
 
-    def fake(quick=True, progress=None, **kw):
-        rows = [good, slow, broken]
-        for r in rows:
-            progress(r)
-        return rows
+    def mpc(group, turn, settle, p99, fallbacks):
+        r = _row(group, group, turn, "MPC", 0.8 * settle, settle / 1.004, 0.14, 0.5)
+        return dataclasses.replace(r, settling_s=settle, settling_ratio=1.004 if settle == settle
+                                   else nan, median_ms=1.9, p99_ms=p99, max_ms=20.0,
+                                   warm_up_ms=70.0, fallbacks=fallbacks, calls=500)
 
-    monkeypatch.setattr(mpc, "run_mpc_matrix", fake)
-    rc = main(["autopilot", "--mpc", "--quick", "--no-progress", "--out", str(tmp_path)])
-    out = capsys.readouterr().out
-    assert rc == 1
-    assert "remus100_prestero 90 deg: 99th percentile per call <= 15 ms: 15.7" in out
-    assert "npsauv_healey 45 deg: overshoot <= 0.5 deg: RuntimeError: boom" in out
-    assert "remus100_prestero 45 deg" not in out.split("criteria met")[1]
-    assert (tmp_path / "autopilot" / "mpc.csv").exists()
-    assert "99th percentile" in (tmp_path / "autopilot" / "report.md").read_text()
+    rows = []
+    for g in (fin, other):
+        rows += [_row(g, g, 45.0, "autopilot", 4.5, 5.27), _row(g, g, 90.0, "autopilot", 8.0,
+                                                                 8.72),
+                 mpc(g, 45.0, 5.29, 4.95, 0), mpc(g, 90.0, 8.71, 15.7, 1)]
+    checks = bench._checks(rows)
+    mine = {c: (ok, n) for p, c, ok, n in checks if p == fin}
+    assert [c for p, c, *_ in checks if p == other] == list(bench.COUPLED_CRITERIA)
+    crit = {c[0]: c for c in bench.MPC_CRITERIA}
+    assert set(crit) <= set(mine)
+    assert mine["the MPC's 99th percentile time per call <= 15 ms"] == (
+        False, "largest 15.700 (90 deg turn); over: 90 deg: 15.700")
+    assert mine["the MPC never falls back to the PTOS command"][0] is False
+    assert mine["the MPC's median time per call <= 5 ms"][0] is True
+    assert mine["the MPC settles (0.05 deg, 0.05 deg/s) within 1.05 T*"][0] is True
+    rows[2] = dataclasses.replace(rows[2], settling_s=nan, settling_ratio=nan, arrival_s=nan)
+    mine = {c: (ok, n) for p, c, ok, n in bench._checks(rows) if p == fin}
+    assert mine["the MPC arrives within the band and stays"] == (
+        False, "not within the band at the end: 45 deg")
+    assert mine["the MPC settles (0.05 deg, 0.05 deg/s) within 1.05 T*"][0] is None
 
 
-@pytest.mark.parametrize("argv", [["--mpc", "--matrix"], ["--mpc", "--degrees", "45"]])
+@pytest.mark.parametrize("argv", [["--mpc", "--matrix"], ["--mpc", "--no-mpc"],
+                                  ["--mpc", "--coupled-presets", "none"]])
 def test_mpc_usage_errors(argv, capsys):
     from benchmarks.cli import main
 
     assert main(["autopilot", *argv, "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--mpc" in err
+    assert err.count("\n") == 1, err
+
+
+def test_mpc_mode_is_the_run_behind_issue_19s_fin():
+    from benchmarks.cli import build_parser
+    from benchmarks.commands.autopilot import mpc_settings_of
+
+    cfg = mpc_settings_of(build_parser().parse_args(["autopilot", "--mpc", "--quick"]))
+    assert not cfg.paper and cfg.fins == () and cfg.mpc is True
+    assert cfg.turns == bench.QUICK_TURNS
+    assert set(cfg.coupled) == {"remus100_prestero", "npsauv_healey"}
+    for v in cfg.coupled.values():
+        a = v.actuator
+        assert (a.time_constant, a.rate_limit, a.sign) == (0.1, pytest.approx(0.5235988), -1)
 
 
 def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path, monkeypatch):

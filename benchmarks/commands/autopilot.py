@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from typing import Any
 
 from .options import (
@@ -23,7 +24,14 @@ NAME = "autopilot"
 
 
 def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
-    from ..autopilot import DEFAULT_TURNS, FINS, QUICK_COUPLED, QUICK_FINS, QUICK_TURNS
+    from ..autopilot import (
+        DEFAULT_TURNS,
+        FINS,
+        QUICK_COUPLED,
+        QUICK_FINS,
+        QUICK_MPC,
+        QUICK_TURNS,
+    )
 
     def degs(xs: tuple[float, ...]) -> str:
         return ",".join(f"{x:g}" for x in xs)
@@ -42,21 +50,34 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "sign "
             f"({_fins(FINS)}; --quick: {_fins(QUICK_FINS)}), its model fitted from one "
             "command-only log and flown with the fitted model's actuator (its sign and lag; "
-            "nothing declared by hand). Per turn: "
+            "nothing declared by hand). Beside them on every coupled plant the nonlinear MPC "
+            "(tot_control.TimeOptimalMPC, docs/mpc.md), given the coupled vehicle itself with "
+            "the plant's fin (its design; the others get the fitted yaw model), warmed up "
+            "before each run (its cold solve) so that every call in the loop is warm "
+            "(--no-mpc: without it; the first run compiles each vehicle's solver, about 1 min, "
+            "then cached in ~/.cache/tot/mpc). Per turn: "
             "the arrival (into --band) and the settling (0.05 deg and 0.05 deg/s) as ratios to "
             "the plant's own optimum T* that ends exactly at rest (actuator-aware), overshoot, "
-            "command and rudder variation in the hold. Tables, CSV/JSON, one figure per plant "
-            "group and report.md in OUT/autopilot.",
+            "command and rudder variation in the hold, and for the MPC its wall time per call "
+            "(median, 99th percentile), its warm-up and its fallbacks. Tables, CSV/JSON, one "
+            "figure per plant and report.md in OUT/autopilot.",
             f"--degrees without it: {degs(DEFAULT_TURNS)}. --quick (the default suite's "
             f"part): --degrees {degs(QUICK_TURNS)} (unless given), the paper's time-varying "
             "plant and two corners, and of the coupled vehicles "
-            f"{', '.join(QUICK_COUPLED)} (unless --coupled-presets is given).",
+            f"{', '.join(QUICK_COUPLED)} (unless --coupled-presets is given); the MPC on one "
+            f"plant only ({'; '.join(QUICK_MPC)}: its first compilation is the quick run's "
+            "largest cost).",
             "Checks (exit status 1 when one fails or cannot be evaluated), applied to every "
             "plant run and listed per plant: on each of the paper's plants the autopilot "
             "arrives no later than SMC tracking the derated plan and holds without a limit "
             "cycle; on each coupled plant (a preset or a file, behind its own fin or a lagged, "
             "rate-limited one) at 45, 90, 180 deg it settles within 1.15 T*, overshoots at "
-            "most 1 deg and its rudder varies by less than 1 deg/s in the hold. --matrix runs "
+            "most 1 deg and its rudder varies by less than 1 deg/s in the hold; behind the "
+            "0.1 s, 30 deg/s fin (issue 19) the MPC on every turn arrives and stays, settles "
+            "within 1.05 T*, overshoots at most 0.5 deg, its rudder varies by less than 1 deg/s "
+            "in the hold, its median call takes at most 5 ms and its 99th percentile at most "
+            "15 ms (wall time, in the run) and it never falls back (on the other plants its "
+            "rows are reported, not checked). --matrix runs "
             "issue 17's actuator matrix instead (each coupled preset, or those of "
             "--coupled-presets, behind every fin of lag 0, 0.1, 0.3 s, rate limit none, 30, "
             "10 deg/s and sign +1, -1; turns --degrees or 45, 90, 180): OUT/autopilot/matrix.*, "
@@ -76,12 +97,12 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
     p.add_argument("--matrix", action="store_true",
                    help="issue 17's actuator matrix instead (see above)")
     p.add_argument("--mpc", action="store_true",
-                   help="the nonlinear MPC (tot_control.TimeOptimalMPC) instead, on each "
-                        "coupled preset behind a 0.1 s, 30 deg/s fin, turns of 10, 45, 90, "
-                        "180 deg (--quick: REMUS 45 and 90, NPS AUV 45) at 20 ms: settling "
-                        "against the actuator-aware T*, overshoot, hold variation, the time per "
-                        "call (median, p99) and the fallbacks; OUT/autopilot/mpc.*. The first "
-                        "run compiles each vehicle's solver (about 1.5 min, then cached)")
+                   help="issue 19's MPC acceptance run instead: the autopilot and the MPC "
+                        "(tot_control.TimeOptimalMPC) on each coupled vehicle (REMUS 100, NPS "
+                        "AUV, or --coupled-presets/--coupled-vehicle) behind a 0.1 s, 30 "
+                        "deg/s fin of sign -1 only, turns --degrees (default 10, 45, 90, "
+                        "180; --quick 45, 90), no paper plants; the same tables, checks and "
+                        "files as without it")
     return p
 
 
@@ -132,11 +153,11 @@ def run(args: argparse.Namespace, console: Any) -> int:
         raise ValueError("--matrix and --mpc are two runs: give one")
     if args.matrix:
         return _run_matrix(args, console)
-    if args.mpc:
-        return _run_mpc(args, console)
-    cfg = settings_of(args)
+    cfg = mpc_settings_of(args) if args.mpc else settings_of(args)
     if not cfg.paper and not cfg.coupled:
-        raise ValueError("nothing to simulate: --no-paper and --coupled-presets none")
+        raise ValueError("nothing to simulate: " + ("--mpc with --coupled-presets none"
+                                                    if args.mpc else
+                                                    "--no-paper and --coupled-presets none"))
     if not cfg.band_deg < 0.5 * min(cfg.turns):
         raise ValueError(f"--band {cfg.band_deg:g} deg is not allowed: must be below half the "
                          f"smallest turn ({0.5 * min(cfg.turns):g} deg), or arrival means "
@@ -172,75 +193,22 @@ def _run_matrix(args: argparse.Namespace, console: Any) -> int:
     return EXIT_OK
 
 
-#: Issue 19's acceptance per MPC row: (what, the row's key, the limit, <= or <).
-MPC_CRITERIA = (
-    ("settles (0.05 deg, 0.05 deg/s) within 1.05 T*", "ratio", 1.05, "<="),
-    ("overshoot <= 0.5 deg", "overshoot_deg", 0.5, "<="),
-    ("hold rudder variation < 1 deg/s", "hold_variation_deg_s", 1.0, "<"),
-    ("median time per call <= 5 ms", "median_ms", 5.0, "<="),
-    ("99th percentile per call <= 15 ms", "p99_ms", 15.0, "<="),
-    ("no fallback to the PTOS command", "fallbacks", 0, "<="),
-)
+def mpc_settings_of(args: argparse.Namespace) -> Any:
+    """The :class:`benchmarks.autopilot.AutopilotRun` of ``--mpc``: issue 19's acceptance run,
+    each coupled vehicle (``--coupled-presets``, default REMUS 100 and the NPS AUV, and
+    ``--coupled-vehicle``) behind the
+    0.1 s, 30 deg/s fin of sign -1 only, the autopilot and the MPC on each, no paper plants."""
+    from tot_closedform import Actuator
 
+    from ..autopilot import DEFAULT_TURNS, MPC_FIN, QUICK_TURNS, AutopilotRun
 
-def _run_mpc(args: argparse.Namespace, console: Any) -> int:
-    """``tot-bench autopilot --mpc``: :func:`benchmarks.mpc.run_mpc_matrix`, its table, issue
-    19's criteria on every row, and the files."""
-    import math
-    import time
-    from pathlib import Path
-
-    from .. import interrupt
-    from ..engine import append_jsonl, start_jsonl
-    from ..mpc import QUICK, TURNS, format_table, run_mpc_matrix
-    from ..report import environment, write_csv, write_json, write_report
-
-    if args.coupled_vehicle or args.coupled_presets or args.degrees:
-        raise ValueError("--mpc runs its own plants and turns: --coupled-presets, "
-                         "--coupled-vehicle and --degrees are not allowed with it")
-    t0 = time.perf_counter()
-    d = Path(args.out) / "autopilot"
-    jsonl = start_jsonl(d / "mpc.jsonl")
-    n = len(QUICK) if args.quick else 2 * len(TURNS)
-    say(console, f"autopilot --mpc: {n} runs at 20 ms behind a 0.1 s, 30 deg/s fin (the first "
-                 "run of a vehicle compiles its solver: about 1.5 min, then cached)")
-    done = {"n": 0}
-
-    def progress(row: dict[str, Any]) -> None:
-        done["n"] += 1
-        append_jsonl(jsonl, row)
-        if not args.no_progress:
-            say(console, f"  {done['n']}/{n}: {row['plant']} {row['turn_deg']:g} deg")
-        interrupt.checkpoint()
-
-    rows = run_mpc_matrix(quick=args.quick, progress=progress)
-    console.print(format_table(rows), markup=False, highlight=False)
-    checks, failures = [], []
-    for r in rows:
-        name = f"{r['plant']} {r['turn_deg']:g} deg"
-        for what, key, limit, op in MPC_CRITERIA:
-            v = r.get(key, math.nan)
-            ok = (isinstance(v, int | float) and math.isfinite(v)
-                  and (v <= limit if op == "<=" else v < limit))
-            line = f"{name}: {what}"
-            checks.append(line)
-            if not ok:
-                failures.append(f"{line}: {r.get('error', v)}")
-    say(console, f"{len(checks) - len(failures)} of {len(checks)} criteria met"
-        + ("" if not failures else f"; failing: {len(failures)}"),
-        "green" if not failures else "red")
-    env = environment()
-    meta = {"command": args.command_line, "environment": env, "criteria": [c[0] for c in
-                                                                          MPC_CRITERIA]}
-    tables = [write_csv(d / "mpc.csv", rows), write_json(d / "mpc.json",
-                                                          {"meta": meta, "rows": rows}), jsonl]
-    (d / "mpc.md").write_text("```\n" + format_table(rows) + "\n```\n", encoding="utf-8")
-    write_report(d, title="tot-bench autopilot --mpc: TimeOptimalMPC behind a 0.1 s, 30 deg/s "
-                 "fin", env=env, command=args.command_line, wall_s=time.perf_counter() - t0,
-                 summary=None, figures=[], tables=[*tables, d / "mpc.md"], failures=failures,
-                 checks=checks, extra=["```", format_table(rows), "```", ""])
-    if failures:
-        print_failures(console, failures)
-        return EXIT_DISAGREE
-    say(console, "every check passed", "bold green")
-    return EXIT_OK
+    if args.no_mpc:
+        raise ValueError("--mpc and --no-mpc contradict each other: give one")
+    fin = Actuator(sign=-1, time_constant=MPC_FIN[0], rate_limit=math.radians(MPC_FIN[1]))
+    presets = coupled_vehicles_of(args, ["remus100_prestero", "npsauv_healey"])
+    return AutopilotRun(coupled={n: v.replace(actuator=fin) for n, v in presets.items()},
+                        turns=tuple(args.degrees or (QUICK_TURNS if args.quick
+                                                     else DEFAULT_TURNS)),
+                        paper=False, quick=args.quick, sample_time=args.sample_time,
+                        band_deg=args.band, figures=not args.no_figures,
+                        progress=not args.no_progress, fins=(), mpc=True)
