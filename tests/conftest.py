@@ -29,3 +29,20 @@ settings.load_profile(os.environ.get("TOT_HYPOTHESIS_PROFILE",
 @pytest.fixture(scope="session")
 def paper_model() -> YawModel:
     return YawModel.paper()
+
+
+@pytest.fixture
+def saved_figures(monkeypatch):
+    """The matplotlib figures ``benchmarks.plots.save_figure`` saves during the test, in order
+    (each still written to its file)."""
+    import benchmarks.plots as plots
+
+    figs = []
+    real = plots.save_figure
+
+    def keep(fig, path):
+        figs.append(fig)
+        return real(fig, path)
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    return figs

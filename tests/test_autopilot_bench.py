@@ -236,7 +236,8 @@ def test_mpc_mode_is_the_run_behind_issue_19s_fin():
         assert (a.time_constant, a.rate_limit, a.sign) == (0.1, pytest.approx(0.5235988), -1)
 
 
-def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path, monkeypatch):
+def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path, monkeypatch,
+                                                                      saved_figures):
     """`tot-bench autopilot`'s execute on REMUS with its ideal fin and behind issue 19's fin
     (0.1 s, 30 deg/s, sign -1), a 10 deg turn: MPC rows beside the autopilot, SMC and ST-SMC,
     finite timing columns for the MPC only, issue 19's checks where they apply (behind that
@@ -250,21 +251,13 @@ def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path,
 
     from rich.console import Console
 
-    import benchmarks.plots as plots
     from tot_closedform import Actuator
     from tot_numeric import solve_min_time_turn
     from tot_vehicle import Vehicle
 
     monkeypatch.setattr(bench, "HOLD", 3.0)
     monkeypatch.setattr(bench, "MPC_OPTIONS", {"compile": False, "time_budget": 0.3})
-    figs = []
-    real = plots.save_figure
-
-    def keep(fig, path):
-        figs.append(fig)
-        return real(fig, path)
-
-    monkeypatch.setattr(plots, "save_figure", keep)
+    figs = saved_figures
     veh = Vehicle.preset("remus100_prestero")
     cfg = bench.AutopilotRun(coupled={"remus100_prestero": veh}, turns=(10.0,), paper=False,
                              progress=False, fins=((0.1, 30.0, -1),))

@@ -55,20 +55,13 @@ def test_a_trace_under_another_says_so_in_the_legend():
                       "SMC step": "SMC step"}
 
 
-def test_autopilot_figure_shows_every_curve_whole_and_distinguishable(tmp_path, monkeypatch):
+def test_autopilot_figure_shows_every_curve_whole_and_distinguishable(tmp_path,
+                                                                      saved_figures):
     """The heading panel was clipped to -8..4 deg (a 90 deg turn starts at -90); equal
     markers hid one controller's points under another's."""
-    import benchmarks.plots as plots
     from benchmarks.cli import main
 
-    figs = []
-    real = plots.save_figure
-
-    def keep(fig, path):
-        figs.append(fig)
-        return real(fig, path)
-
-    monkeypatch.setattr(plots, "save_figure", keep)
+    figs = saved_figures
     assert main(["autopilot", "--quick", "--coupled-presets", "none", "--degrees", "90",
                  "--no-progress", "--out", str(tmp_path)]) == 0
     assert len(figs) == 3  # one figure per plant: the time-varying one and two corners

@@ -24,14 +24,7 @@ NAME = "autopilot"
 
 
 def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
-    from ..autopilot import (
-        DEFAULT_TURNS,
-        FINS,
-        QUICK_COUPLED,
-        QUICK_FINS,
-        QUICK_MPC,
-        QUICK_TURNS,
-    )
+    from .. import autopilot as A
 
     def degs(xs: tuple[float, ...]) -> str:
         return ",".join(f"{x:g}" for x in xs)
@@ -48,7 +41,7 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "model identified by tot_identify from one zig-zag log; then the autopilot alone on "
             "each coupled vehicle behind a lagged (and rate-limited) fin of the flipped command "
             "sign "
-            f"({_fins(FINS)}; --quick: {_fins(QUICK_FINS)}), its model fitted from one "
+            f"({_fins(A.FINS)}; --quick: {_fins(A.QUICK_FINS)}), its model fitted from one "
             "command-only log and flown with the fitted model's actuator (its sign and lag; "
             "nothing declared by hand). Beside them on every coupled plant the nonlinear MPC "
             "(tot_control.TimeOptimalMPC, docs/mpc.md), given the coupled vehicle itself with "
@@ -61,11 +54,11 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "command and rudder variation in the hold, and for the MPC its wall time per call "
             "(median, 99th percentile), its warm-up and its fallbacks. Tables, CSV/JSON, one "
             "figure per plant and report.md in OUT/autopilot.",
-            f"--degrees without it: {degs(DEFAULT_TURNS)}. --quick (the default suite's "
-            f"part): --degrees {degs(QUICK_TURNS)} (unless given), the paper's time-varying "
+            f"--degrees without it: {degs(A.DEFAULT_TURNS)}. --quick (the default suite's "
+            f"part): --degrees {degs(A.QUICK_TURNS)} (unless given), the paper's time-varying "
             "plant and two corners, and of the coupled vehicles "
-            f"{', '.join(QUICK_COUPLED)} (unless --coupled-presets is given); the MPC on one "
-            f"plant only ({'; '.join(QUICK_MPC)}: its first compilation is the quick run's "
+            f"{', '.join(A.QUICK_COUPLED)} (unless --coupled-presets is given); the MPC on one "
+            f"plant only ({'; '.join(A.QUICK_MPC)}: its first compilation is the quick run's "
             "largest cost).",
             "Checks (exit status 1 when one fails or cannot be evaluated), applied to every "
             "plant run and listed per plant: on each of the paper's plants the autopilot "
