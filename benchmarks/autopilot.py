@@ -8,7 +8,13 @@ same period (20 ms by default), each given the same planning model of the plant:
 - ``SMC plan``: SMC (boundary layer sized for the sample period) tracking the plan of the
   derated model (``tot_closedform.plan``);
 - ``ST-SMC plan``: super-twisting SMC (implicit discretisation) tracking the same plan;
-- ``SMC step``: the same SMC on the step command.
+- ``SMC step``: the same SMC on the step command;
+- ``MPC`` (coupled plants only): :class:`tot_control.TimeOptimalMPC` on the coupled vehicle
+  itself with the plant's fin (its design, ``docs/mpc.md``; not the fitted model the others
+  get), commanding the vehicle's own fin, warmed up before each run
+  (:meth:`~tot_control.TimeOptimalMPC.warm_up`: the cold first solve) so that every call in
+  the loop is warm; its rows add the wall time per call in the run (median, 99th percentile,
+  longest), the warm-up and the fallbacks (:data:`AutopilotRun.mpc` selects the plants).
 
 Plants:
 
@@ -22,7 +28,8 @@ Plants:
   is the coupled minimum-time turn of ``tot_numeric.solve_min_time_turn`` (straight running at
   the end);
 - each coupled vehicle behind a lagged, rate-limited fin with a flipped command sign
-  (:data:`FINS`; the autopilot only: the tracking controllers do not model an actuator), with
+  (:data:`FINS`; the autopilot and the MPC: the tracking controllers do not model an
+  actuator), with
   a model fitted from one command-only log with the actuator the fit identifies
   (:func:`benchmarks.autopilot_matrix.identified_model`: its sign and lag, nothing declared by
   hand); ``T*`` the actuator-aware coupled optimum.
@@ -33,11 +40,12 @@ ends exactly at rest), the overshoot, the total variation per second in the hold
 arrival, and after the disturbance window, to the end: 20 s or more) of the command and of the
 rudder acting, and the peak command. The acceptance checks (``docs/autopilot.md``) that apply
 to the plants run are evaluated with their numbers (one that cannot be evaluated, e.g. without
-a verified ``T*``, counts as failed); the coupled checks use the settling ratio.
+a verified ``T*``, counts as failed); the coupled checks use the settling ratio; behind issue
+19's fin (:data:`MPC_FIN`) the MPC's rows are held to :data:`MPC_CRITERIA`.
 ``--matrix`` runs issue 17's actuator matrix instead (:func:`execute_matrix`).
 :func:`execute` writes ``OUT/autopilot/``: ``autopilot.jsonl`` (each simulation as it
 finishes: what Ctrl-C keeps), ``autopilot.csv``, ``autopilot.json``, one figure per plant
-group, ``report.md``.
+(heading error, yaw rate and rudder against time, every controller run on it), ``report.md``.
 """
 
 from __future__ import annotations
