@@ -853,7 +853,7 @@ def _figure(g: _Group, pname: str, rows: list[Row], traces: dict[str, Any], out:
     fig.tight_layout()
     from .plots import save_figure
 
-    slug = "".join(c if c.isalnum() or c in "-_" else "_" for c in pname)
+    slug = "".join(c if c.isalnum() or c in "-_+" else "_" for c in pname)
     return save_figure(fig, out / f"autopilot_{slug}.png")
 
 
