@@ -51,6 +51,7 @@ finishes: what Ctrl-C keeps), ``autopilot.csv``, ``autopilot.json``, one figure 
 from __future__ import annotations
 
 import math
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -870,6 +871,14 @@ def _groups(cfg: AutopilotRun, console: Any) -> list[_Group]:
     return groups
 
 
+def _load_average() -> float | None:
+    """The 1-minute load average, None where the platform has none."""
+    try:
+        return float(os.getloadavg()[0])
+    except (AttributeError, OSError):
+        return None
+
+
 def preload() -> None:
     """Import every module the run needs before it starts (:func:`benchmarks.runner.preload`
     says why: a Ctrl-C inside an import would end the process by SIGINT, not exit 130)."""
@@ -888,6 +897,7 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
     as it finishes; after Ctrl-C nothing else is written."""
     preload()
     t0 = time.perf_counter()
+    load0 = _load_average()
     d = out / "autopilot"
     jsonl = start_jsonl(d / "autopilot.jsonl")
     turns, h = tuple(cfg.turns), float(cfg.sample_time)
@@ -928,6 +938,13 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
             say(console, f"  note: {n}")
         report += [f"{g.name}: controllers designed on {g.model_source}.", "",
                    *(f"- {n}" for n in g.notes), ""]
+    load = (load0, _load_average())
+    if any(r.controller == MPC for r in rows):  # the MPC's times hang on the machine's load
+        line = (f"the MPC's times per call: wall time on {os.cpu_count()} logical CPU(s), "
+                "1-minute load average " + " at the start, ".join(
+                    "unknown" if x is None else f"{x:.2f}" for x in load) + " at the end")
+        say(console, line)
+        report += [f"{line}.", ""]
     checks, failures = [], []
     report += ["## Checks, per plant", ""]
     last = None
@@ -946,6 +963,7 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
         report.append(f"- check {tag}: {what_}: {numbers}")
     env = environment()
     meta = {"command": command, "environment": env, "turns_deg": list(turns),
+            "load_average_1min": list(load),
             "sample_time_s": h, "band_deg": cfg.band_deg,
             "groups": {g.name: {"model": g.model_source, "notes": g.notes,
                                 "plants": list(g.plants)} for g in groups}}
