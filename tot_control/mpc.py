@@ -542,7 +542,8 @@ class TimeOptimalMPC:
         :meth:`command` / :func:`tot_control.simulate` run from the same measurement and
         target (:meth:`initial_state`) starts warm. Neither solve is counted in
         :attr:`statistics` ``calls`` / ``call_times``; the wall time goes to
-        ``warm_up_times``. :meth:`reset` forgets it.
+        ``warm_up_times``. It starts a new run (the memory of a run in progress is dropped, as
+        by :meth:`reset`); :meth:`reset` forgets it.
 
         Returns
         -------
