@@ -175,41 +175,133 @@ def test_a_diverging_closed_loop_is_a_failed_row_not_a_traceback(tmp_path, monke
     assert rows and all("diverged: the simulation diverged" in r["notes"] for r in rows)
 
 
-def test_mpc_rows_are_held_to_issue_19s_criteria(tmp_path, monkeypatch, capsys):
-    """`tot-bench autopilot --mpc`: every row against every criterion; a row that misses one
-    (or could not be made) fails the run with its numbers, the files are written."""
-    import benchmarks.mpc as mpc
-    from benchmarks.cli import main
+def test_mpc_rows_are_held_to_issue_19s_criteria_behind_its_fin_only():
+    """The MPC's rows behind the 0.1 s, 30 deg/s fin against issue 19's acceptance, each
+    criterion over every turn: a 99th percentile of 15.7 ms, one fallback and a row without a
+    settling fail with their numbers; on another fin the same rows are not checked."""
+    import dataclasses
 
-    good = {"plant": "remus100_prestero", "turn_deg": 45.0, "T_star": 5.269,
-            "T_star_heading": 4.338, "settle": 5.288, "ratio": 1.004, "ratio_heading": 1.219,
-            "overshoot_deg": 0.139, "hold_variation_deg_s": 0.123, "median_ms": 1.86,
-            "p99_ms": 4.95, "max_ms": 65.1, "fallbacks": 0, "calls": 564, "reasons": {},
-            "backend": "fatrop"}
-    slow = dict(good, turn_deg=90.0, p99_ms=15.7)
-    broken = {"plant": "npsauv_healey", "turn_deg": 45.0, "error": "RuntimeError: boom"}
+    fin = bench.fin_label("remus100_prestero", 0.1, 30.0, -1)
+    other = bench.fin_label("remus100_prestero", 0.3, None, -1)
+    nan = float("nan")
 
-    def fake(quick=True, progress=None, **kw):
-        rows = [good, slow, broken]
-        for r in rows:
-            progress(r)
-        return rows
+    def mpc(group, turn, settle, p99, fallbacks):
+        r = _row(group, group, turn, "MPC", 0.8 * settle, settle / 1.004, 0.14, 0.5)
+        return dataclasses.replace(r, settling_s=settle, settling_ratio=1.004 if settle == settle
+                                   else nan, median_ms=1.9, p99_ms=p99, max_ms=20.0,
+                                   warm_up_ms=70.0, fallbacks=fallbacks, calls=500)
 
-    monkeypatch.setattr(mpc, "run_mpc_matrix", fake)
-    rc = main(["autopilot", "--mpc", "--quick", "--no-progress", "--out", str(tmp_path)])
-    out = capsys.readouterr().out
-    assert rc == 1
-    assert "remus100_prestero 90 deg: 99th percentile per call <= 15 ms: 15.7" in out
-    assert "npsauv_healey 45 deg: overshoot <= 0.5 deg: RuntimeError: boom" in out
-    assert "remus100_prestero 45 deg" not in out.split("criteria met")[1]
-    assert (tmp_path / "autopilot" / "mpc.csv").exists()
-    assert "99th percentile" in (tmp_path / "autopilot" / "report.md").read_text()
+    rows = []
+    for g in (fin, other):
+        rows += [_row(g, g, 45.0, "autopilot", 4.5, 5.27), _row(g, g, 90.0, "autopilot", 8.0,
+                                                                 8.72),
+                 mpc(g, 45.0, 5.29, 4.95, 0), mpc(g, 90.0, 8.71, 15.7, 1)]
+    checks = bench._checks(rows)
+    mine = {c: (ok, n) for p, c, ok, n in checks if p == fin}
+    assert [c for p, c, *_ in checks if p == other] == list(bench.COUPLED_CRITERIA)
+    crit = {c[0]: c for c in bench.MPC_CRITERIA}
+    assert set(crit) <= set(mine)
+    assert mine["the MPC's 99th percentile time per call <= 15 ms"] == (
+        False, "largest 15.700 (90 deg turn); over: 90 deg: 15.700")
+    assert mine["the MPC never falls back to the PTOS command"][0] is False
+    assert mine["the MPC's median time per call <= 5 ms"][0] is True
+    assert mine["the MPC settles (0.05 deg, 0.05 deg/s) within 1.05 T*"][0] is True
+    rows[2] = dataclasses.replace(rows[2], settling_s=nan, settling_ratio=nan, arrival_s=nan)
+    mine = {c: (ok, n) for p, c, ok, n in bench._checks(rows) if p == fin}
+    assert mine["the MPC arrives within the band and stays"] == (
+        False, "not within the band at the end: 45 deg")
+    assert mine["the MPC settles (0.05 deg, 0.05 deg/s) within 1.05 T*"][0] is None
 
 
-@pytest.mark.parametrize("argv", [["--mpc", "--matrix"], ["--mpc", "--degrees", "45"]])
+@pytest.mark.parametrize("argv", [["--mpc", "--matrix"], ["--mpc", "--no-mpc"],
+                                  ["--mpc", "--coupled-presets", "none"]])
 def test_mpc_usage_errors(argv, capsys):
     from benchmarks.cli import main
 
     assert main(["autopilot", *argv, "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--mpc" in err
+    assert err.count("\n") == 1, err
+
+
+def test_mpc_mode_is_the_run_behind_issue_19s_fin():
+    from benchmarks.cli import build_parser
+    from benchmarks.commands.autopilot import mpc_settings_of
+
+    cfg = mpc_settings_of(build_parser().parse_args(["autopilot", "--mpc", "--quick"]))
+    assert not cfg.paper and cfg.fins == () and cfg.mpc is True
+    assert cfg.turns == bench.QUICK_TURNS
+    assert set(cfg.coupled) == {"remus100_prestero", "npsauv_healey"}
+    for v in cfg.coupled.values():
+        a = v.actuator
+        assert (a.time_constant, a.rate_limit, a.sign) == (0.1, pytest.approx(0.5235988), -1)
+
+
+def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path, monkeypatch,
+                                                                      saved_figures):
+    """`tot-bench autopilot`'s execute on REMUS with its ideal fin and behind issue 19's fin
+    (0.1 s, 30 deg/s, sign -1), a 10 deg turn: MPC rows beside the autopilot, SMC and ST-SMC,
+    finite timing columns for the MPC only, issue 19's checks where they apply (behind that
+    fin), one figure per plant with the MPC's trace; the MPC's settling against the plant's
+    own optimum solved here (tot_numeric.solve_min_time_turn with the -1 sign, not the
+    bench's +1). The solver is CasADi's virtual machine with a 0.3 s budget (no minute-long
+    first compile; the plan's quality not tied to the machine's load): the times per call
+    against the 20 ms period are the benchmark's, not asserted here."""
+    import io
+    import math
+
+    from rich.console import Console
+
+    from tot_closedform import Actuator
+    from tot_numeric import solve_min_time_turn
+    from tot_vehicle import Vehicle
+
+    monkeypatch.setattr(bench, "HOLD", 3.0)
+    monkeypatch.setattr(bench, "MPC_OPTIONS", {"compile": False, "time_budget": 0.3})
+    figs = saved_figures
+    veh = Vehicle.preset("remus100_prestero")
+    cfg = bench.AutopilotRun(coupled={"remus100_prestero": veh}, turns=(10.0,), paper=False,
+                             progress=False, fins=((0.1, 30.0, -1),))
+    part = bench.execute(cfg, tmp_path, Console(file=io.StringIO(), width=200), "test")
+    fin = bench.fin_label("remus100_prestero", 0.1, 30.0, -1)
+    rows = list(csv.DictReader((tmp_path / "autopilot" / "autopilot.csv").open()))
+    by = {(r["plant"], r["controller"]): r for r in rows}
+    assert set(by) == {("remus100_prestero", k) for k in (*bench.CONTROLLERS, bench.MPC)} | {
+        (fin, "autopilot"), (fin, bench.MPC)}
+    for (_, kind), r in by.items():
+        timing = [r[k] for k in ("median_ms", "p99_ms", "max_ms", "warm_up_ms")]
+        if kind == bench.MPC:
+            assert all(0.0 < float(x) < 1e3 for x in timing), timing
+            assert int(r["calls"]) > 200 and int(r["fallbacks"]) == 0
+            assert float(r["median_ms"]) <= float(r["p99_ms"]) <= float(r["max_ms"])
+            assert "coupled vehicle itself" in r["model"]
+        else:  # the other controllers' timing columns are empty
+            assert all(math.isnan(float(x)) for x in timing) and r["fallbacks"] == ""
+    # the MPC's settling against the actuator-aware optimum of the plant itself
+    psi3 = math.radians(10.0)
+    fv = veh.replace(actuator=Actuator(sign=-1, time_constant=0.1, rate_limit=math.radians(30)))
+    T = solve_min_time_turn(fv, psi3, terminal="straight")
+    T_h = solve_min_time_turn(fv, psi3, terminal="heading")  # r = 0 only: a lower bound
+    assert T.success and T_h.success
+    m = by[(fin, bench.MPC)]
+    assert float(m["t_star_s"]) == pytest.approx(T.duration, rel=1e-6)
+    settle = float(m["settling_s"])
+    assert settle >= 0.95 * T_h.duration  # no settling well before the r = 0 optimum
+    assert 0.95 * T.duration <= settle <= 1.05 * T.duration  # measured 0.984 T* (2.67 s)
+    assert float(m["overshoot_deg"]) <= 0.5
+    # issue 19's checks behind its fin only; those that do not hang on the machine's speed pass
+    checks = {c for c in part.checks}
+    fails = " ".join(part.failures)
+    for what, *_ in bench.MPC_CRITERIA:
+        assert f"{fin}: {what}" in checks
+        assert f"remus100_prestero: {what}" not in checks
+    for what in ("arrives within the band", "settles", "overshoots", "never falls back"):
+        assert f"{fin}: the MPC {what}" not in fails
+    # one figure per plant, the MPC's trace in it, a unit on every axis
+    assert len(part.figures) == len(figs) == 2 and all(p.exists() for p in part.figures)
+    for fig in figs:
+        heading = fig.axes[0]
+        assert bench.MPC in [ln.get_label() for ln in heading.get_lines()]
+        for ax in fig.axes:
+            if ax.axison and ax.get_xlabel():
+                assert "(" in ax.get_xlabel() and "(" in ax.get_ylabel(), ax.get_ylabel()
+        assert sum(1 for ax in fig.axes if ax.get_ylabel()) >= 6
