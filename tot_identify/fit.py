@@ -679,7 +679,7 @@ def _with_rate_limit(build: Any, run: Any, model: _YawModel, est: engine.Estimat
         pars.append(Parameter("rho", rho0, rho0, lower=0.0, label="rho = 1/rate_limit >= 0"))
         oe = build(pars, 0)
         try:
-            e1 = run(oe, weights=w, nodes=est.trajectories, budget=max(2.0 * lag_time, 5.0))
+            e1 = run(oe, weights=w, nodes=est.trajectories, budget=max(1.5 * lag_time, 3.0))
         except DivergenceError:
             continue
         ssr1 = _weighted_ssr(e1)
