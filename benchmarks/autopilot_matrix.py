@@ -191,9 +191,11 @@ def _fmt(x: float, nd: int = 3) -> str:
 
 
 def execute_matrix(presets: tuple[str, ...], turns: tuple[float, ...], out: Any, console: Any,
-                   command: str, progress: bool = True) -> Any:
+                   command: str, progress: bool = True, actual_rudder: bool = False) -> Any:
     """``tot-bench autopilot --matrix``: every case of :func:`cases` for ``presets`` at
-    ``turns`` (deg). Rows go to ``OUT/autopilot/matrix.jsonl`` as they finish (what Ctrl-C
+    ``turns`` (deg), the models fitted from command-only logs (``actual_rudder=True``: from
+    logs with the actual rudder angle too, ``--actual-rudder``). Rows go to
+    ``OUT/autopilot/matrix.jsonl`` as they finish (what Ctrl-C
     keeps), then ``matrix.csv``, ``matrix.json`` and ``matrix.md``; the check is issue 17's
     acceptance on every case (stays within 0.5 deg for 20 s, settles within 1.15 T*, overshoot
     at most 1 deg, rudder variation in the hold below 1 deg/s). Returns a
@@ -226,7 +228,8 @@ def execute_matrix(presets: tuple[str, ...], turns: tuple[float, ...], out: Any,
     with progress_bar(console, len(todo) * len(turns), what, progress) as prog:
         task = prog.add_task(what, total=len(todo) * len(turns))
         for case in todo:
-            model, fit, source = identified_model(truth_vehicle(case))
+            model, fit, source = identified_model(truth_vehicle(case),
+                                                  actual_rudder=actual_rudder)
             interrupt.checkpoint()  # Ipopt swallows Ctrl-C
             for deg in turns:
                 T, why = optimum(case, deg, t_cache)
@@ -240,19 +243,22 @@ def execute_matrix(presets: tuple[str, ...], turns: tuple[float, ...], out: Any,
                 rows.append(row)
                 prog.update(task, advance=1, description=f"{case.label}, {deg:g} deg")
     cols = ("preset", ("lag s", "right"), ("rate deg/s", "right"), ("sign", "right"),
-            ("fitted lag s", "right"), ("turn deg", "right"), ("T* s", "right"),
+            ("fitted lag s", "right"), ("fitted rate deg/s", "right"), ("turn deg", "right"),
+            ("T* s", "right"),
             ("settling/T*", "right"),
             ("arrival/T*", "right"), ("overshoot deg", "right"), ("rudder var. deg/s", "right"),
             ("command var. deg/s", "right"), "pass")
     cells = tuple((r["preset"], f"{r['lag_s']:g}", "none" if r["rate_limit_deg_s"] is None
                    else f"{r['rate_limit_deg_s']:g}", f"{r['sign']:+d}",
-                   f"{r['fitted_lag_s']:.3f}", f"{r['turn_deg']:g}",
+                   f"{r['fitted_lag_s']:.3f}", "none" if r["fitted_rate_limit_deg_s"] is None
+                   else f"{r['fitted_rate_limit_deg_s']:.3g}", f"{r['turn_deg']:g}",
                    _fmt(r["t_star_s"]), _fmt(r["settling_ratio"]), _fmt(r["arrival_ratio"]),
                    _fmt(r["overshoot_deg"]), _fmt(r["hold_rudder_deg_s"]),
                    _fmt(r["hold_command_deg_s"]), "yes" if r["passed"] else "NO")
                   for r in rows)
-    title = ("issue 17's actuator matrix: fitted from a command-only log, flown with the "
-             "fitted model's actuator (nothing declared by hand)")
+    title = ("issue 17's actuator matrix: fitted from a "
+             + ("log with the actual rudder angle" if actual_rudder else "command-only log")
+             + ", flown with the fitted model's actuator (nothing declared by hand)")
     console.print(text_table(title, cols, cells))
     sources = sorted({r["actuator_source"] for r in rows})
     say(console, f"the autopilot's actuator: {'; '.join(sources)}")

@@ -56,6 +56,10 @@ _KAPPA = 10.0
 """Largest rate-loop bandwidth by default, as a multiple of the model's own bandwidth
 (``docs/autopilot.md``, "Defaults")."""
 _DELAY_GAIN = 0.2
+_HOLD_SCALE = 1e-3
+"""Heading error (rad, 0.057 deg: the scale of a tight settling band) up to which the linear
+hold loop's input step is reached by the actuator's rate limit within the loop's time constant
+``1/k`` (``docs/autopilot.md`` section 3: ``k <= (2 R / (alpha d_s))^(1/3)``)."""
 """Largest product of the default rate-loop bandwidth and a declared dead time."""
 
 
@@ -606,7 +610,8 @@ def _resolve(ap: TimeOptimalAutopilot) -> AutopilotDesign:
     delay = 0.0 if act is None else act.delay
     if ap.rate_bandwidth is None:
         k = min(0.3 / h, 30.0, _KAPPA * _model_bandwidth(m),
-                _DELAY_GAIN / delay if delay > 0.0 else math.inf)
+                _DELAY_GAIN / delay if delay > 0.0 else math.inf,
+                (2.0 * R / (m.alpha * _HOLD_SCALE)) ** (1.0 / 3.0))
     else:
         k = check_finite("rate_bandwidth", ap.rate_bandwidth)
         if not k > 0.0:

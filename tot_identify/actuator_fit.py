@@ -221,10 +221,13 @@ def fit_actuator(data: Sequence[LogData], actuals: Sequence[np.ndarray], *, accu
             gap = max(float(np.max(np.abs(lg.y[0, 1:] - lg.y[0, :-1]))) for lg in logs)
             bound = hmin / math.log(max(gap / (2.0 * sigma), math.e))
             instant = (bound, math.sqrt(ssr_i / max(n - len(logs), 1)))
-    if est.converged and instant is None:
+    if (est.converged or len(est.residuals) == len(logs)) and instant is None:
         # two starts: the lag found with the rate limit at twice the fastest logged slew, and
         # a short lag with the rate limit at the fastest slew (a lag fitted to a slewing
-        # rudder is long, and behind it the rate limit would start in its dead zone)
+        # rudder is long, and behind it the rate limit would start in its dead zone). Also
+        # when the lag alone did not converge: a lag that mimics seconds of slewing can run
+        # out of iterations (NPS AUV behind 10 deg/s: a 2.1 s lag, rms 2.4 deg), and its
+        # residuals then bound those of the lag alone from above
         d_first = float(est.theta[-1]) if fit_delay else None
         starts = ((Parameter(lag.name, float(est.theta[0]), lag.scale, lag.lower, lag.upper,
                              lag.label), rho0),

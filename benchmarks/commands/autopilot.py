@@ -89,6 +89,10 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
                    help="leave out the nonlinear MPC (tot_control.TimeOptimalMPC)")
     p.add_argument("--matrix", action="store_true",
                    help="issue 17's actuator matrix instead (see above)")
+    p.add_argument("--actual-rudder", action="store_true",
+                   help="with --matrix: the logs also hold the actual rudder angle "
+                        "(delta_actual), from which the fit identifies the lag and the rate "
+                        "limit (the default logs hold the command only)")
     p.add_argument("--mpc", action="store_true",
                    help="issue 19's MPC acceptance run instead: the autopilot and the MPC "
                         "(tot_control.TimeOptimalMPC) on each coupled vehicle (REMUS 100, NPS "
@@ -144,6 +148,8 @@ def run(args: argparse.Namespace, console: Any) -> int:
 
     if args.matrix and args.mpc:
         raise ValueError("--matrix and --mpc are two runs: give one")
+    if args.actual_rudder and not args.matrix:
+        raise ValueError("--actual-rudder is a --matrix option: give --matrix too")
     if args.matrix:
         return _run_matrix(args, console)
     cfg = mpc_settings_of(args) if args.mpc else settings_of(args)
@@ -178,7 +184,8 @@ def _run_matrix(args: argparse.Namespace, console: Any) -> int:
     if not presets:
         raise ValueError("nothing to simulate: --matrix with --coupled-presets none")
     part = execute_matrix(presets, tuple(args.degrees or TURNS_DEG), args.out, console,
-                          args.command_line, progress=not args.no_progress)
+                          args.command_line, progress=not args.no_progress,
+                          actual_rudder=args.actual_rudder)
     if part.failures:
         print_failures(console, list(part.failures))
         return EXIT_DISAGREE
