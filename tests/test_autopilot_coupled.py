@@ -120,8 +120,9 @@ def test_behind_a_slow_rate_limit_the_loop_gain_keeps_the_hold_linear():
     the actual rudder angle (lag and rate limit): at the default k = 15 1/s the hold cycled
     with the rudder slewing at its limit (45 and 180 deg never settled: 4 deg of overshoot,
     10 deg/s of rudder variation); with k capped by the rate limit (docs/autopilot.md section
-    3) a 45 deg turn settles within 1.05 x the actuator-aware optimum of Ipopt (a proven
-    lower bound: above 0.95 x), with the rudder still in the hold."""
+    3) a 45 deg turn settles within 1.05 x the actuator-aware optimum of Ipopt (ending
+    straight, which the 0.05 deg / 0.05 deg/s band does not require: measured 0.947), with
+    the rudder still in the hold."""
     from benchmarks.autopilot_matrix import (
         MatrixCase,
         case_row,
@@ -141,5 +142,5 @@ def test_behind_a_slow_rate_limit_the_loop_gain_keeps_the_hold_linear():
     assert math.isfinite(T), why
     row, _ = case_row(case, model, source, 45.0, T)
     assert row["stays"], row
-    assert 0.95 <= row["settling_ratio"] <= 1.05, row
+    assert row["settling_ratio"] <= 1.05, row
     assert row["overshoot_deg"] <= 0.5 and row["hold_rudder_deg_s"] < 1.0, row
