@@ -275,7 +275,11 @@ def test_settles_near_the_actuator_aware_minimum_time_on_the_exact_model(name, m
     res = simulate(Plant(model, actuator=act), ap, psi3, Tstar + 10.0, dt=TS / 10,
                    controller_dt=TS)
     ts = _settling(res.t, res.psi, res.r, psi3)
-    assert Tstar < ts < 1.10 * Tstar  # measured 1.016-1.064 (anti-damped: see the output)
+    # measured 1.016-1.064 for the damped model; the anti-damped one behind the slower fins
+    # 1.107-1.153 since the loop's bandwidth is capped by the rate limit (7.2 and 10.3 1/s
+    # instead of 15: docs/autopilot.md section 3), the price of a hold that does not cycle on
+    # the coupled vehicle this model was fitted to
+    assert Tstar < ts < (1.10 if model.b <= 0.0 else 1.16) * Tstar
     assert res.metrics.overshoot < 0.01 * DEG
     hold = res.t > ts
     y = res.x[hold, 2]
@@ -327,7 +331,10 @@ def test_the_configuration_stays_as_given_and_the_design_holds_the_resolved_valu
     assert ap.actuator == "model" and ap.actuator_lag is None
     d = ap.design
     assert d.actuator == act and d.sign == -1 and d.command_bounds == model.command_bounds
-    assert d.rate_bandwidth == pytest.approx(min(0.3 / TS, 30.0))
+    # the rate limit's bound on the loop (docs/autopilot.md section 3), below 0.3/h here
+    k_rate = (2.0 * act.rate_limit / (M1.alpha * 1e-3)) ** (1.0 / 3.0)
+    assert k_rate < 0.3 / TS
+    assert d.rate_bandwidth == pytest.approx(min(0.3 / TS, 30.0, k_rate))
     assert d.heading_bandwidth > 0.0
     assert ap == TimeOptimalAutopilot(model, sample_time=TS)  # compared by configuration
     with pytest.raises(AttributeError):
