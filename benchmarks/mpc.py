@@ -161,26 +161,19 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def mpc_on_truths(turns_deg: tuple[float, ...] = (45.0, 90.0, 180.0)) -> list[dict[str, Any]]:
     """The MPC on the vehicles tot did not write (:mod:`benchmarks.truths`) with the vehicle
-    ``tot_identify.fit_vehicle`` fits from one zig-zag and one turn log of each (50 Hz, noise,
-    the shipped preset as the prior): per turn the settling time over the truth's own ``T*``,
-    the overshoot and the per-call times and fallbacks."""
+    ``tot_identify.fit_vehicle`` fits from one zig-zag and one turn log of each
+    (:func:`benchmarks.truths.fitted_vehicle`): per turn the settling time over the truth's
+    own ``T*``, the overshoot and the per-call times and fallbacks."""
     from tot_control import TimeOptimalMPC, simulate
-    from tot_identify import Turn, ZigZag, fit_vehicle, synthesize_log
-    from tot_vehicle import Vehicle
 
     from .autopilot_matrix import settling_time
-    from .truths import PRIORS, min_time_turn, truth
+    from .truths import TRUTHS, fitted_vehicle, min_time_turn, truth
 
     d = math.radians
-    noise = {"noise_psi": d(0.05), "noise_r": d(0.1), "noise_v": 0.002, "noise_surge": 0.001}
     rows = []
-    for name, t_log in (("stalling_remus", 80.0), ("crossflow_nps", 100.0)):
+    for name in TRUTHS:
         v = truth(name)
-        logs = [synthesize_log(v, ZigZag(v.delta_max, d(20)), t_log, rate=50, seed=1,
-                               name="zigzag", **noise),
-                synthesize_log(v, Turn(d(90), v.delta_max), t_log, rate=50, seed=2,
-                               name="turn", **noise)]
-        fit = fit_vehicle(logs, Vehicle.preset(PRIORS[name]))
+        fit = fitted_vehicle(name)
         ctrl = TimeOptimalMPC(fit.model, sample_time=SAMPLE_TIME)
         for deg in turns_deg:
             psi3 = d(deg)

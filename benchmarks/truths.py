@@ -34,8 +34,8 @@ import numpy as np
 
 from tot_vehicle import Vehicle
 
-__all__ = ["ExternalVehicle", "TRUTHS", "TurnOptimum", "autopilot_on_truth", "min_time_turn",
-           "truth"]
+__all__ = ["ExternalVehicle", "TRUTHS", "TurnOptimum", "autopilot_on_truth", "fitted_vehicle",
+           "fitted_yaw_model", "min_time_turn", "truth"]
 
 _GAUSS = np.polynomial.legendre.leggauss(8)
 
@@ -354,26 +354,60 @@ def min_time_turn(v: ExternalVehicle, psi3: float, N: int = 60) -> TurnOptimum:
                        collocation_duration=T_col)
 
 
+# ---------------------------------------------------------------------------------- the fits
+def fitted_yaw_model(v: ExternalVehicle, *, log_s: float = 80.0, seed: int = 1) -> Any:
+    """What a user fits of a vehicle tot did not write for the autopilot: one command-only
+    20/20 zig-zag log of ``v`` (``log_s`` s at 50 Hz, 0.05 deg and 0.1 deg/s noise, ``seed``),
+    ``tot_identify.fit_yaw_model`` (its model's actuator: the sign and the lag). Returns the
+    fit (``.model``, ``.success``, ``.message``, ``.input_sign``)."""
+    from tot_identify import ZigZag, fit_yaw_model, synthesize_log
+
+    d = math.radians
+    log = synthesize_log(v, ZigZag(v.delta_max, d(20.0)), log_s, rate=50.0, seed=seed,
+                         noise_psi=d(0.05), noise_r=d(0.1), name=f"{v.name} zig-zag")
+    return fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=v.delta_max, u_min=-v.delta_max,
+                         name=f"{v.name} identified")
+
+
+VEHICLE_LOG_S = {"stalling_remus": 80.0, "crossflow_nps": 100.0}
+"""The length of each truth's logs for :func:`fitted_vehicle` (s)."""
+
+
+def fitted_vehicle(name: str) -> Any:
+    """What a user fits of a truth for the MPC: ``tot_identify.fit_vehicle`` from one 20/20
+    zig-zag and one 90 deg turn log of :func:`truth` ``(name)`` (:data:`VEHICLE_LOG_S` s each
+    at 50 Hz; noise 0.05 deg, 0.1 deg/s, 2 mm/s sway, 1 mm/s surge; seeds 1 and 2), the
+    shipped preset :data:`PRIORS` ``[name]`` as the prior. Returns the fit (``.model``: a
+    ``tot_vehicle.Vehicle`` with its fitted actuator, ``.success``, ``.message``)."""
+    from tot_identify import Turn, ZigZag, fit_vehicle, synthesize_log
+
+    v = truth(name)
+    d = math.radians
+    t_log = VEHICLE_LOG_S[name]
+    noise = {"noise_psi": d(0.05), "noise_r": d(0.1), "noise_v": 0.002, "noise_surge": 0.001}
+    logs = [synthesize_log(v, ZigZag(v.delta_max, d(20)), t_log, rate=50, seed=1,
+                           name="zigzag", **noise),
+            synthesize_log(v, Turn(d(90), v.delta_max), t_log, rate=50, seed=2,
+                           name="turn", **noise)]
+    return fit_vehicle(logs, Vehicle.preset(PRIORS[name]))
+
+
 # ---------------------------------------------------------------------------------- autopilot
 def autopilot_on_truth(name: str, turns_deg: tuple[float, ...] = (45.0, 90.0, 180.0),
                        *, log_s: float = 80.0, seed: int = 1) -> tuple[Any, list[dict[str, Any]]]:
-    """The chain a user runs on a vehicle tot did not write: one command-only 20/20 zig-zag log
-    of the truth (50 Hz, 0.05 deg and 0.1 deg/s noise), ``tot_identify.fit_yaw_model`` (its
-    actuator: the sign and the lag), ``tot_control.TimeOptimalAutopilot`` on the fitted model at
-    20 ms, flown on the truth itself; per turn the settling time (0.05 deg and 0.05 deg/s, kept
-    to the end of ``T* + 25 s``) over the truth's own ``T*`` (:func:`min_time_turn`), the
-    overshoot (deg) and the rudder's variation in the hold (deg/s). Returns ``(fit, rows)``."""
+    """The chain a user runs on a vehicle tot did not write: :func:`fitted_yaw_model` (one
+    command-only zig-zag log, ``tot_identify.fit_yaw_model``),
+    ``tot_control.TimeOptimalAutopilot`` on the fitted model at 20 ms, flown on the truth
+    itself; per turn the settling time (0.05 deg and 0.05 deg/s, kept to the end of
+    ``T* + 25 s``) over the truth's own ``T*`` (:func:`min_time_turn`), the overshoot (deg) and
+    the rudder's variation in the hold (deg/s). Returns ``(fit, rows)``."""
     from tot_control import TimeOptimalAutopilot, simulate
-    from tot_identify import ZigZag, fit_yaw_model, synthesize_log
 
     from .autopilot_matrix import settling_time
 
     v = truth(name)
     d = math.radians
-    log = synthesize_log(v, ZigZag(v.delta_max, d(20.0)), log_s, rate=50.0, seed=seed,
-                         noise_psi=d(0.05), noise_r=d(0.1), name=f"{name} zig-zag")
-    fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=v.delta_max, u_min=-v.delta_max,
-                        name=f"{name} identified")
+    fit = fitted_yaw_model(v, log_s=log_s, seed=seed)
     rows = []
     for deg in turns_deg:
         psi3 = d(deg)
