@@ -32,7 +32,12 @@ Plants:
   actuator), with
   a model fitted from one command-only log with the actuator the fit identifies
   (:func:`benchmarks.autopilot_matrix.identified_model`: its sign and lag, nothing declared by
-  hand); ``T*`` the actuator-aware coupled optimum.
+  hand); ``T*`` the actuator-aware coupled optimum;
+- each truth tot did not write (:data:`TRUTH_PLANTS`, :mod:`benchmarks.truths`; the full run,
+  not ``--quick``), flown as the plant itself (:func:`_truth_group`): the autopilot on the yaw
+  model fitted from one command-only zig-zag log, the MPC on the vehicle ``fit_vehicle`` fits
+  from a zig-zag and a turn log; ``T*`` the truth's own optimum (collocation on its own
+  equations); the MPC's rows held to :data:`TRUTH_MPC_CRITERIA`.
 
 Measured: arrival time (the heading enters the band and stays until the end), the settling time
 (into 0.05 deg and 0.05 deg/s, both kept to the end), their ratios to ``T*`` (the optimum that
@@ -78,7 +83,8 @@ from .report import (
 )
 
 __all__ = ["AutopilotRun", "CONTROLLERS", "DEFAULT_TURNS", "MPC", "QUICK_MPC", "QUICK_TURNS",
-           "Row", "default_suite_part", "execute", "fin_label", "main", "preload"]
+           "Row", "TRUTH_PLANTS", "default_suite_part", "execute", "fin_label", "main",
+           "preload", "truth_label"]
 
 
 def fin_label(name: str, lag: float, rate_deg: float | None, sign: int) -> str:
@@ -86,6 +92,16 @@ def fin_label(name: str, lag: float, rate_deg: float | None, sign: int) -> str:
     limit ``rate_deg`` (deg/s, None: none) and command sign ``sign``."""
     rate = "no rate limit" if rate_deg is None else f"{rate_deg:g} deg/s"
     return f"{name} behind a {lag:g} s, {rate} fin, sign {sign:+d}"
+
+
+def truth_label(name: str) -> str:
+    """The name of the plant group of the truth ``name`` (:mod:`benchmarks.truths`)."""
+    return f"truth {name}"
+
+
+def is_truth_group(group: str) -> bool:
+    """True for the plant group of a truth (:func:`truth_label`)."""
+    return group.startswith("truth ")
 
 
 CONTROLLERS = ("autopilot", "SMC plan", "ST-SMC plan", "SMC step")
@@ -108,6 +124,10 @@ QUICK_MPC = (fin_label(QUICK_COUPLED[0], *QUICK_FINS[0]),)
 """The plant groups the quick set runs the MPC on: one (its first compilation, about 1 min on a
 fresh machine, is the quick part's largest cost), the vehicle behind the quick fin."""
 SETTLE_RATIO = 1.15  # the coupled checks: settling within this many T*
+TRUTH_PLANTS = ("stalling_remus", "crossflow_nps")
+"""The truths tot did not write (:mod:`benchmarks.truths`), a plant group each in the full run
+(:func:`_truth_group`; not in ``--quick``)."""
+TRUTH_MPC_SETTLE_RATIO = 1.10  # issue 19 on the truths: settling within this many T*
 HOLD = 20.0  # s simulated after the later of the plan's end and T*
 STEPS_PER_SAMPLE = 10  # RK4 steps of the plant per controller sample
 
@@ -138,6 +158,9 @@ class AutopilotRun:
         Run :class:`tot_control.TimeOptimalMPC` beside the other controllers on the coupled
         plants: ``True`` every one, ``False`` none, or the names of the plant groups to run it
         on (the default suite's part: one, :data:`QUICK_MPC`).
+    truths : tuple of str
+        The truths of :mod:`benchmarks.truths` to run, a plant group each
+        (:func:`_truth_group`; the full command: :data:`TRUTH_PLANTS`); empty: none.
     """
 
     coupled: dict[str, Any]
@@ -150,6 +173,7 @@ class AutopilotRun:
     progress: bool = True
     fins: tuple[tuple[float, float | None, int], ...] = FINS
     mpc: bool | tuple[str, ...] = True
+    truths: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -209,6 +233,7 @@ class _Group:
     vehicle: Any = None  # the coupled vehicle with its fin: the MPC's model
     mpc_plant: Any = None  # the plant the MPC commands (in the vehicle's command units)
     mpc: Any = None  # the TimeOptimalMPC, built on its first run
+    mpc_model: str | None = None  # what the MPC is given (None: MPC_MODEL)
 
 
 # ------------------------------------------------------------------ the groups
@@ -392,6 +417,73 @@ def _fin_groups(vehicles: dict[str, Any], fins: tuple[tuple[float, float | None,
     return out
 
 
+def _truth_group(name: str, mpc: bool | tuple[str, ...] = False) -> _Group:
+    """A truth tot did not write (:mod:`benchmarks.truths`: a stalling fin, cubic yaw damping,
+    a thrust loss in a turn, hull-integrated cross-flow; a lagged fin of the opposite sign),
+    flown as the plant itself: the autopilot on the yaw model fitted from one command-only
+    zig-zag log (:func:`benchmarks.truths.fitted_yaw_model`, its actuator's sign and lag), the
+    MPC (``mpc``: as :func:`_with_mpc` selects) on the vehicle ``fit_vehicle`` fits from a
+    zig-zag and a turn log (:func:`benchmarks.truths.fitted_vehicle`); ``T*`` the truth's own
+    minimum-time turn (:func:`benchmarks.truths.min_time_turn`: collocation on its own
+    equations, refined by shooting, verified by DOP853)."""
+    from tot_control import UncertaintyBounds
+
+    from .truths import PRIORS, fitted_vehicle, fitted_yaw_model, min_time_turn, truth
+
+    v = truth(name)
+    label = truth_label(name)
+    notes: list[str] = []
+    fit = fitted_yaw_model(v)
+    interrupt.checkpoint()  # Ipopt swallows Ctrl-C
+    model = fit.model
+    src = ("a model identified from one command-only 20/20 zig-zag log of the truth "
+           f"(tot_identify.fit_yaw_model, 80 s at 50 Hz, noisy), its actuator: "
+           f"{model.actuator.describe()}")
+    if not fit.success:
+        notes.append("the yaw fit is not a success by tot_identify's criteria, its model is "
+                     f"used as fitted: {fit.message}")
+        src += ", fit flagged"
+    notes.append(f"identified a = {model.a:.4g} 1/rad, b = {model.b:.4g} 1/s, alpha = "
+                 f"{model.alpha:.4g} s^2, input sign {fit.input_sign:+d}")
+    notes.append("SMC plan, ST-SMC plan, SMC step not run: the truth's fin has a lag "
+                 f"({v.fin_lag:g} s) and the opposite sign, which tot_control's SMC and ST-SMC "
+                 "do not model (as behind the lagged fins); the autopilot is flown with the "
+                 "fitted actuator")
+    cache: dict[float, tuple[float, str]] = {}
+
+    def t_star(pname: str, psi3: float) -> tuple[float, str]:
+        if psi3 not in cache:
+            opt = min_time_turn(v, psi3)
+            interrupt.checkpoint()
+            if opt.success:
+                cache[psi3] = (opt.duration, "the truth's own optimum (collocation, shooting, "
+                                             "DOP853)")
+            else:
+                notes.append(f"the truth's T* for {math.degrees(psi3):g} deg not verified: "
+                             f"{opt.message}")
+                cache[psi3] = (math.nan, "the truth's own optimum failed")
+        return cache[psi3]
+
+    bounds = UncertaintyBounds.relative(model, alpha=0.2, a=0.5, b=0.5)
+    c = model.u_max / model.alpha
+    g = _Group(label, model, src, {label: v}, t_star, bounds, None, 1.0, (0.2 * c, 1.0 * c),
+               "deg", notes=notes, controllers=("autopilot",))
+    if mpc is True or (mpc and label in mpc):
+        vfit = fitted_vehicle(name)
+        interrupt.checkpoint()
+        if not vfit.success:
+            notes.append("the vehicle fit is not a success by tot_identify's criteria, its "
+                         f"model is used as fitted: {vfit.message}")
+        g.controllers = (*g.controllers, MPC)
+        g.vehicle = vfit.model
+        g.mpc_plant = v
+        g.mpc_model = ("the vehicle tot_identify.fit_vehicle fits from one zig-zag and one "
+                       f"turn log of the truth (prior {PRIORS[name]}; "
+                       "benchmarks.truths.fitted_vehicle)"
+                       + ("" if vfit.success else ", fit flagged"))
+    return g
+
+
 # ------------------------------------------------------------------ one case
 def _derated_plan(g: _Group, psi3: float) -> tuple[Any, float]:
     """The plan of the derated model, and the derating (the group's, or the largest feasible
@@ -480,7 +572,7 @@ def _run_case(g: _Group, pname: str, deg: float, kind: str, h: float, band: floa
     t_end = max(ref.duration, T if math.isfinite(T) else 0.0, g.window_end) + HOLD
     model = g.model_source
     if kind == MPC:  # the vehicle's own command; the cold solve done before the run
-        c, notes, plant, model = _mpc_of(g, h), "", g.mpc_plant, MPC_MODEL
+        c, notes, plant, model = _mpc_of(g, h), "", g.mpc_plant, g.mpc_model or MPC_MODEL
         c.reset()
         c.clear_statistics()
         if not c.warm_up(0.0, 0.0, psi3):
@@ -567,6 +659,26 @@ MPC_CRITERIA = (
 )
 
 
+#: Issue 19's acceptance on the mismatched truths (every turn): the settling within
+#: :data:`TRUTH_MPC_SETTLE_RATIO` of the truth's own ``T*`` (the MPC on the fitted vehicle; its
+#: overshoot, hold variation, times and fallbacks are reported, not checked there).
+TRUTH_MPC_CRITERIA = (
+    MPC_CRITERIA[0],
+    (f"the MPC settles ({SETTLE_BAND_DEG:g} deg, {SETTLE_BAND_DEG:g} deg/s) within "
+     f"{TRUTH_MPC_SETTLE_RATIO:g} T* (the truth's own)", "settling_ratio",
+     TRUTH_MPC_SETTLE_RATIO, "<="),
+)
+
+
+def mpc_criteria_of(group: str) -> tuple[tuple[str, str, float, str], ...]:
+    """The MPC's criteria on a plant group: :data:`TRUTH_MPC_CRITERIA` on a truth,
+    :data:`MPC_CRITERIA` behind issue 19's fin (:func:`mpc_acceptance_applies`), none
+    elsewhere (reported, not checked)."""
+    if is_truth_group(group):
+        return TRUTH_MPC_CRITERIA
+    return MPC_CRITERIA if mpc_acceptance_applies(group) else ()
+
+
 def mpc_acceptance_applies(group: str) -> bool:
     """True for a plant group behind issue 19's fin (:data:`MPC_FIN`, either command sign),
     where :data:`MPC_CRITERIA` apply; on the other coupled plants the MPC's rows are reported
@@ -575,20 +687,20 @@ def mpc_acceptance_applies(group: str) -> bool:
 
 
 def criteria_of(group: str, mpc: bool = False) -> tuple[str, ...]:
-    """The criteria of a plant group: the paper's plants, or a coupled vehicle (any: a preset
-    or a vehicle file); with ``mpc`` (the MPC ran on it) and behind issue 19's fin
-    (:func:`mpc_acceptance_applies`) the MPC's too."""
+    """The criteria of a plant group: the paper's plants, or a coupled vehicle (any: a preset,
+    a vehicle file or a truth: the autopilot's are the same); with ``mpc`` (the MPC ran on it)
+    the MPC's of :func:`mpc_criteria_of` too."""
     if group == "paper":
         return PAPER_CRITERIA
-    if mpc and mpc_acceptance_applies(group):
-        return COUPLED_CRITERIA + tuple(c[0] for c in MPC_CRITERIA)
-    return COUPLED_CRITERIA
+    return COUPLED_CRITERIA + (tuple(c[0] for c in mpc_criteria_of(group)) if mpc else ())
 
 
-def _mpc_checks(plant: str, rows: list[Row]) -> list[tuple[str, str, bool | None, str]]:
-    """The MPC's rows of one plant against :data:`MPC_CRITERIA`, each over every turn."""
+def _mpc_checks(plant: str, rows: list[Row], criteria: tuple[tuple[str, str, float, str], ...]
+                ) -> list[tuple[str, str, bool | None, str]]:
+    """The MPC's rows of one plant against ``criteria`` (:func:`mpc_criteria_of`), each over
+    every turn."""
     out: list[tuple[str, str, bool | None, str]] = []
-    for what, key, limit, op in MPC_CRITERIA:
+    for what, key, limit, op in criteria:
         vals = [(r.turn_deg, getattr(r, key)) for r in rows]
         missing = [d for d, v in vals if v is None or not math.isfinite(v)]
         if op == "finite":
@@ -662,8 +774,8 @@ def _checks(rows: list[Row]) -> list[tuple[str, str, bool | None, str]]:
             ok = values[worst] <= limit if unit == "deg" else values[worst] < limit
             out.append((plant, c + lab, ok, f"largest {values[worst]:.3f} {unit} "
                                             f"({ap[worst].turn_deg:g} deg turn)"))
-        if mpc and mpc_acceptance_applies(group):
-            out += _mpc_checks(plant, mpc)
+        if mpc:
+            out += _mpc_checks(plant, mpc, mpc_criteria_of(group))
     return out
 
 
@@ -723,12 +835,14 @@ def group_tables(rows: list[Row]) -> list[GroupTable]:
             lines.append(f"plans derated to k = {rng} (the torque bounds the tracked plan is "
                          "computed with, as a fraction of the actuator's)")
         lines += [f"{', '.join(who)}: {k}" for k, who in notes.items()]
+        mpc_model = next((r.model for r in mine if r.controller == MPC), MPC_MODEL)
         if with_mpc:
-            lines.append(f"{MPC}: designed on {MPC_MODEL}; times: wall time per call in this "
+            lines.append(f"{MPC}: designed on {mpc_model}; times: wall time per call in this "
                          "run (median, 99th percentile), the warm-up (the cold solve, before "
                          "the run) apart; fallbacks: samples given the PTOS command / samples")
         title = mine[0].model if not with_mpc else (
-            f"{mine[0].model}; {MPC}: the coupled vehicle with the plant's fin")
+            f"{mine[0].model}; {MPC}: " + ("the coupled vehicle with the plant's fin"
+                                           if mpc_model == MPC_MODEL else mpc_model))
         out.append(GroupTable(f"{grp} (model: {title})", cols, tuple(cells), tuple(lines)))
     return out
 
@@ -845,7 +959,8 @@ def _figure(g: _Group, pname: str, rows: list[Row], traces: dict[str, Any], out:
             a.legend(fontsize=8, loc="center right", bbox_to_anchor=(1.0, 0.76))
         else:
             a.legend(fontsize=8)
-    src = g.model_source + (f"; {MPC}: the coupled vehicle with the plant's fin"
+    src = g.model_source + (f"; {MPC}: " + (g.mpc_model or "the coupled vehicle with the "
+                                                        "plant's fin")
                             if MPC in g.controllers else "")
     import textwrap
 
@@ -868,6 +983,10 @@ def _groups(cfg: AutopilotRun, console: Any) -> list[_Group]:
             say(console, "autopilot: the coupled plants behind a lagged, rate-limited fin with "
                          "a flipped sign (a command-only log each, its fit) ...")
             groups.extend(_fin_groups(cfg.coupled, cfg.fins, cfg.mpc))
+    if cfg.truths:
+        say(console, "autopilot: the truths tot did not write (a zig-zag log each, its yaw "
+                     "fit; with the MPC a turn log too, the vehicle fit) ...")
+        groups.extend(_truth_group(n, cfg.mpc) for n in cfg.truths)
     return groups
 
 
@@ -896,6 +1015,10 @@ def execute(cfg: AutopilotRun, out: Path, console: Any, command: str) -> Any:
     :class:`benchmarks.report.SuitePart`. Each simulation is appended to ``autopilot.jsonl``
     as it finishes; after Ctrl-C nothing else is written."""
     preload()
+    if cfg.truths:  # their T* is verified by DOP853 of scipy
+        import scipy.integrate  # noqa: F401
+
+        from . import truths  # noqa: F401
     t0 = time.perf_counter()
     load0 = _load_average()
     d = out / "autopilot"

@@ -114,7 +114,7 @@ def test_ctrl_c_keeps_finished_rows_and_exits_130(tmp_path, monkeypatch, capsys)
     (["--degrees", "0"], "--degrees"), (["--degrees", "x"], "--degrees"),
     (["--degrees", "400"], "(0, 360]"), (["--sample-time", "-1"], "--sample-time"),
     (["--band", "nan"], "--band"), (["--coupled-presets", "nope"], "unknown coupled preset"),
-    (["--no-paper", "--coupled-presets", "none"], "nothing to simulate"),
+    (["--no-paper", "--coupled-presets", "none", "--no-truths"], "nothing to simulate"),
     (["--sample-time", "5"], "(0, 1] s"), (["--sample-time", "1e9"], "--sample-time"),
     (["--band", "100"], "half the smallest turn"), (["--band", "1e6"], "(0, 180)"),
     (["--out", ""], "empty folder name")])
@@ -137,6 +137,8 @@ def test_settings_of_the_options():
                                      "--degrees", "30,60"]))
     assert set(full.coupled) == {"remus100_prestero", "npsauv_healey"}
     assert full.turns == (30.0, 60.0) and not full.quick
+    assert quick.truths == () and full.truths == bench.TRUTH_PLANTS  # the full run only
+    assert settings_of(p.parse_args(["autopilot", "--no-truths"])).truths == ()
     assert settings_of(p.parse_args(["autopilot", "--coupled-presets", "none"])).coupled == {}
 
 
@@ -305,3 +307,55 @@ def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path,
             if ax.axison and ax.get_xlabel():
                 assert "(" in ax.get_xlabel() and "(" in ax.get_ylabel(), ax.get_ylabel()
         assert sum(1 for ax in fig.axes if ax.get_ylabel()) >= 6
+
+
+def test_the_truths_group_rows_against_the_truths_own_optimum(tmp_path, monkeypatch,
+                                                              saved_figures):
+    """The stalling-fin REMUS tot did not write (benchmarks.truths), a 45 deg turn, in
+    `tot-bench autopilot`'s execute: the autopilot on the yaw model fitted from its command-only
+    zig-zag log and the MPC on the vehicle fit_vehicle fits from a zig-zag and a turn log, both
+    flown on the truth itself; their settling over the truth's own T*, solved here again by
+    collocation on the truth's own equations (refined by shooting, verified by DOP853); the MPC
+    within issue 19's 1.10 T* on the truths, the autopilot within the coupled 1.15 T*; the
+    truth's checks, one figure. The MPC on CasADi's virtual machine with a 0.3 s budget (no
+    compile; the plan's quality not tied to the machine's load)."""
+    import io
+    import math
+
+    from rich.console import Console
+
+    from benchmarks.truths import min_time_turn, truth
+
+    monkeypatch.setattr(bench, "HOLD", 3.0)
+    monkeypatch.setattr(bench, "MPC_OPTIONS", {"compile": False, "time_budget": 0.3})
+    cfg = bench.AutopilotRun(coupled={}, turns=(45.0,), paper=False, progress=False, fins=(),
+                             truths=("stalling_remus",))
+    part = bench.execute(cfg, tmp_path, Console(file=io.StringIO(), width=200), "test")
+    label = bench.truth_label("stalling_remus")
+    rows = list(csv.DictReader((tmp_path / "autopilot" / "autopilot.csv").open()))
+    by = {r["controller"]: r for r in rows}
+    assert set(by) == {"autopilot", bench.MPC} and {r["plant"] for r in rows} == {label}
+    opt = min_time_turn(truth("stalling_remus"), math.radians(45.0))
+    assert opt.success, opt.message
+    for r in by.values():
+        assert float(r["t_star_s"]) == pytest.approx(opt.duration, rel=1e-9)
+        assert float(r["settling_ratio"]) == pytest.approx(
+            float(r["settling_s"]) / opt.duration, rel=1e-12)
+        assert float(r["overshoot_deg"]) <= 1.0
+    mpc, ap = by[bench.MPC], by["autopilot"]
+    assert "fit_vehicle" in mpc["model"] and "identified" in ap["model"]
+    assert 0.9 <= float(mpc["settling_ratio"]) <= 1.10, mpc  # measured 0.958 (5.59 s)
+    assert 0.9 <= float(ap["settling_ratio"]) <= 1.15, ap  # measured 0.957
+    assert int(mpc["calls"]) > 200 and int(mpc["fallbacks"]) == 0
+    checks = set(part.checks)
+    for what, *_ in bench.TRUTH_MPC_CRITERIA:
+        assert f"{label}: {what}" in checks
+        assert f"{label}: {what}" not in " ".join(part.failures)
+    assert not any("median time" in c for c in checks)  # issue 19's fin criteria: not here
+    for what in bench.COUPLED_CRITERIA:  # the autopilot's, as on every coupled plant
+        assert f"{label}: {what}" in checks
+    fails = " ".join(part.failures)
+    assert "settles" not in fails and "overshoot" not in fails
+    # (the 3 s hold here is mostly the arrival's tail: the hold checks are the full run's)
+    assert len(part.figures) == len(saved_figures) == 1
+    assert bench.MPC in [ln.get_label() for ln in saved_figures[0].axes[0].get_lines()]

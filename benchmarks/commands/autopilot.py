@@ -48,7 +48,12 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "the plant's fin (its design; the others get the fitted yaw model), warmed up "
             "before each run (its cold solve) so that every call in the loop is warm "
             "(--no-mpc: without it; the first run compiles each vehicle's solver, about 1 min, "
-            "then cached in ~/.cache/tot/mpc). Per turn: "
+            "then cached in ~/.cache/tot/mpc). Without --quick also the two truths tot did not "
+            f"write ({', '.join(A.TRUTH_PLANTS)}: benchmarks.truths; --no-truths: without "
+            "them, flown as the plants themselves: the autopilot on the yaw model fitted from "
+            "one command-only zig-zag log of each, the MPC on the vehicle tot_identify."
+            "fit_vehicle fits from a zig-zag and a turn log, T* the truth's own optimum by "
+            "collocation on its own equations; needs scipy). Per turn: "
             "the arrival (into --band) and the settling (0.05 deg and 0.05 deg/s) as ratios to "
             "the plant's own optimum T* that ends exactly at rest (actuator-aware), overshoot, "
             "command and rudder variation in the hold, and for the MPC its wall time per call "
@@ -69,8 +74,11 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
             "0.1 s, 30 deg/s fin (issue 19) the MPC on every turn arrives and stays, settles "
             "within 1.05 T*, overshoots at most 0.5 deg, its rudder varies by less than 1 deg/s "
             "in the hold, its median call takes at most 5 ms and its 99th percentile at most "
-            "15 ms (wall time, in the run) and it never falls back (on the other plants its "
-            "rows are reported, not checked). --matrix runs "
+            "15 ms (wall time, in the run) and it never falls back; on each truth the "
+            "autopilot is held to the coupled criteria above and the MPC arrives and stays and "
+            "settles within 1.1 times the truth's own T* on every turn (its overshoot, hold, "
+            "times and fallbacks reported); on the other plants the MPC's rows are reported, "
+            "not checked. --matrix runs "
             "issue 17's actuator matrix instead (each coupled preset, or those of "
             "--coupled-presets, behind every fin of lag 0, 0.1, 0.3 s, rate limit none, 30, "
             "10 deg/s and sign +1, -1; turns --degrees or 45, 90, 180): OUT/autopilot/matrix.*, "
@@ -85,6 +93,9 @@ def register(subparsers: Any, parents: Parents) -> argparse.ArgumentParser:
     p.add_argument("--no-paper", action="store_true", help="leave out the paper's vehicle")
     p.add_argument("--no-fins", action="store_true",
                    help="leave out the coupled plants behind a lagged, rate-limited fin")
+    p.add_argument("--no-truths", action="store_true",
+                   help="leave out the truths tot did not write (benchmarks.truths; --quick "
+                        "leaves them out)")
     p.add_argument("--no-mpc", action="store_true",
                    help="leave out the nonlinear MPC (tot_control.TimeOptimalMPC)")
     p.add_argument("--matrix", action="store_true",
@@ -129,6 +140,7 @@ def settings_of(args: argparse.Namespace) -> Any:
         QUICK_FINS,
         QUICK_MPC,
         QUICK_TURNS,
+        TRUTH_PLANTS,
         AutopilotRun,
     )
 
@@ -140,7 +152,8 @@ def settings_of(args: argparse.Namespace) -> Any:
         paper=not args.no_paper, quick=args.quick, sample_time=args.sample_time,
         band_deg=args.band, figures=not args.no_figures, progress=not args.no_progress,
         fins=() if args.no_fins else (QUICK_FINS if args.quick else FINS),
-        mpc=False if args.no_mpc else (QUICK_MPC if args.quick else True))
+        mpc=False if args.no_mpc else (QUICK_MPC if args.quick else True),
+        truths=() if args.quick or args.no_truths else TRUTH_PLANTS)
 
 
 def run(args: argparse.Namespace, console: Any) -> int:
@@ -153,10 +166,16 @@ def run(args: argparse.Namespace, console: Any) -> int:
     if args.matrix:
         return _run_matrix(args, console)
     cfg = mpc_settings_of(args) if args.mpc else settings_of(args)
-    if not cfg.paper and not cfg.coupled:
-        raise ValueError("nothing to simulate: " + ("--mpc with --coupled-presets none"
-                                                    if args.mpc else
-                                                    "--no-paper and --coupled-presets none"))
+    if not cfg.paper and not cfg.coupled and not cfg.truths:
+        raise ValueError("nothing to simulate: " + (
+            "--mpc with --coupled-presets none" if args.mpc else
+            "--no-paper and --coupled-presets none" + ("" if args.quick else " and --no-truths")))
+    if cfg.truths:
+        import importlib.util
+
+        if importlib.util.find_spec("scipy") is None:
+            raise ValueError("the truths' T* is verified with scipy, which is not installed: "
+                             "pip install 'tot[test]', or give --no-truths")
     if not cfg.band_deg < 0.5 * min(cfg.turns):
         raise ValueError(f"--band {cfg.band_deg:g} deg is not allowed: must be below half the "
                          f"smallest turn ({0.5 * min(cfg.turns):g} deg), or arrival means "
