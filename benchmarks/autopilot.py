@@ -33,10 +33,10 @@ Plants:
   a model fitted from one command-only log with the actuator the fit identifies
   (:func:`benchmarks.autopilot_matrix.identified_model`: its sign and lag, nothing declared by
   hand); ``T*`` the actuator-aware coupled optimum;
-- each truth tot did not write (:data:`TRUTH_PLANTS`, :mod:`benchmarks.truths`; the full run,
-  not ``--quick``), flown as the plant itself (:func:`_truth_group`): the autopilot on the yaw
-  model fitted from one command-only zig-zag log, the MPC on the vehicle ``fit_vehicle`` fits
-  from a zig-zag and a turn log; ``T*`` the truth's own optimum (collocation on its own
+- each truth tot did not write (:data:`TRUTH_PLANTS`, :mod:`benchmarks.truths`; the full run, not
+  ``--quick``), flown as the plant itself (:func:`_truth_group`): the autopilot, SMC and ST-SMC on
+  the yaw model fitted from one command-only zig-zag log, the MPC on the vehicle ``fit_vehicle``
+  fits from a zig-zag and a turn log; ``T*`` the truth's own optimum (collocation on its own
   equations); the MPC's rows held to :data:`TRUTH_MPC_CRITERIA`.
 
 Measured: arrival time (the heading enters the band and stays until the end), the settling time
@@ -418,14 +418,15 @@ def _fin_groups(vehicles: dict[str, Any], fins: tuple[tuple[float, float | None,
 
 
 def _truth_group(name: str, mpc: bool | tuple[str, ...] = False) -> _Group:
-    """A truth tot did not write (:mod:`benchmarks.truths`: a stalling fin, cubic yaw damping,
-    a thrust loss in a turn, hull-integrated cross-flow; a lagged fin of the opposite sign),
-    flown as the plant itself: the autopilot on the yaw model fitted from one command-only
-    zig-zag log (:func:`benchmarks.truths.fitted_yaw_model`, its actuator's sign and lag), the
-    MPC (``mpc``: as :func:`_with_mpc` selects) on the vehicle ``fit_vehicle`` fits from a
-    zig-zag and a turn log (:func:`benchmarks.truths.fitted_vehicle`); ``T*`` the truth's own
-    minimum-time turn (:func:`benchmarks.truths.min_time_turn`: collocation on its own
-    equations, refined by shooting, verified by DOP853)."""
+    """A truth tot did not write (:mod:`benchmarks.truths`: a stalling fin, cubic yaw damping, a
+    thrust loss in a turn, hull-integrated cross-flow; a lagged fin of the opposite sign), flown as
+    the plant itself: the autopilot, SMC and ST-SMC on the yaw model fitted from one command-only
+    zig-zag log (:func:`benchmarks.truths.fitted_yaw_model`; the autopilot with its fitted actuator:
+    sign and lag; the trackers' rows reported, not checked), the MPC (``mpc``: as :func:`_with_mpc`
+    selects) on the vehicle ``fit_vehicle`` fits from a zig-zag and a turn log
+    (:func:`benchmarks.truths.fitted_vehicle`); ``T*`` the truth's own minimum-time turn
+    (:func:`benchmarks.truths.min_time_turn`: collocation on its own equations, refined by shooting,
+    verified by DOP853)."""
     from tot_control import UncertaintyBounds
 
     from .truths import PRIORS, fitted_vehicle, fitted_yaw_model, min_time_turn, truth
@@ -445,10 +446,10 @@ def _truth_group(name: str, mpc: bool | tuple[str, ...] = False) -> _Group:
         src += ", fit flagged"
     notes.append(f"identified a = {model.a:.4g} 1/rad, b = {model.b:.4g} 1/s, alpha = "
                  f"{model.alpha:.4g} s^2, input sign {fit.input_sign:+d}")
-    notes.append("SMC plan, ST-SMC plan, SMC step not run: the truth's fin has a lag "
-                 f"({v.fin_lag:g} s) and the opposite sign, which tot_control's SMC and ST-SMC "
-                 "do not model (as behind the lagged fins); the autopilot is flown with the "
-                 "fitted actuator")
+    notes.append("SMC plan, ST-SMC plan, SMC step: designed on the same fitted yaw model, "
+                 "commanding the truth's command (the fitted input); they do not model the "
+                 f"truth's fin (a {v.fin_lag:g} s lag, the fitted actuator), the autopilot and "
+                 "the MPC do: their rows are reported, not checked")
     cache: dict[float, tuple[float, str]] = {}
 
     def t_star(pname: str, psi3: float) -> tuple[float, str]:
@@ -467,7 +468,7 @@ def _truth_group(name: str, mpc: bool | tuple[str, ...] = False) -> _Group:
     bounds = UncertaintyBounds.relative(model, alpha=0.2, a=0.5, b=0.5)
     c = model.u_max / model.alpha
     g = _Group(label, model, src, {label: v}, t_star, bounds, None, 1.0, (0.2 * c, 1.0 * c),
-               "deg", notes=notes, controllers=("autopilot",))
+               "deg", notes=notes)
     if mpc is True or (mpc and label in mpc):
         vfit = fitted_vehicle(name)
         interrupt.checkpoint()

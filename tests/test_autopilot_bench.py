@@ -311,14 +311,14 @@ def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path,
 
 def test_the_truths_group_rows_against_the_truths_own_optimum(tmp_path, monkeypatch,
                                                               saved_figures):
-    """The stalling-fin REMUS tot did not write (benchmarks.truths), a 45 deg turn, in
-    `tot-bench autopilot`'s execute: the autopilot on the yaw model fitted from its command-only
-    zig-zag log and the MPC on the vehicle fit_vehicle fits from a zig-zag and a turn log, both
-    flown on the truth itself; their settling over the truth's own T*, solved here again by
+    """The stalling-fin REMUS tot did not write (benchmarks.truths), a 45 deg turn, in `tot-bench
+    autopilot`'s execute: the autopilot on the yaw model fitted from its command-only zig-zag log
+    (SMC and ST-SMC too) and the MPC on the vehicle fit_vehicle fits from a zig-zag and a turn log,
+    both flown on the truth itself; their settling over the truth's own T*, solved here again by
     collocation on the truth's own equations (refined by shooting, verified by DOP853); the MPC
-    within issue 19's 1.10 T* on the truths, the autopilot within the coupled 1.15 T*; the
-    truth's checks, one figure. The MPC on CasADi's virtual machine with a 0.3 s budget (no
-    compile; the plan's quality not tied to the machine's load)."""
+    within issue 19's 1.10 T* on the truths, the autopilot within the coupled 1.15 T*; the truth's
+    checks, one figure. The MPC on CasADi's virtual machine with a 0.3 s budget (no compile; the
+    plan's quality not tied to the machine's load)."""
     import io
     import math
 
@@ -334,14 +334,18 @@ def test_the_truths_group_rows_against_the_truths_own_optimum(tmp_path, monkeypa
     label = bench.truth_label("stalling_remus")
     rows = list(csv.DictReader((tmp_path / "autopilot" / "autopilot.csv").open()))
     by = {r["controller"]: r for r in rows}
-    assert set(by) == {"autopilot", bench.MPC} and {r["plant"] for r in rows} == {label}
+    assert set(by) == {*bench.CONTROLLERS, bench.MPC} and {r["plant"] for r in rows} == {label}
     opt = min_time_turn(truth("stalling_remus"), math.radians(45.0))
     assert opt.success, opt.message
     for r in by.values():
         assert float(r["t_star_s"]) == pytest.approx(opt.duration, rel=1e-9)
+        assert float(r["overshoot_deg"]) <= 1.0
+    for kind in ("autopilot", bench.MPC):
+        r = by[kind]
         assert float(r["settling_ratio"]) == pytest.approx(
             float(r["settling_s"]) / opt.duration, rel=1e-12)
-        assert float(r["overshoot_deg"]) <= 1.0
+    for kind in ("SMC plan", "ST-SMC plan", "SMC step"):  # no settling before the optimum
+        assert not float(by[kind]["settling_s"]) <= opt.duration  # (nan: not in this 3 s hold)
     mpc, ap = by[bench.MPC], by["autopilot"]
     assert "fit_vehicle" in mpc["model"] and "identified" in ap["model"]
     assert 0.9 <= float(mpc["settling_ratio"]) <= 1.10, mpc  # measured 0.958 (5.59 s)
