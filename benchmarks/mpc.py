@@ -22,8 +22,10 @@ on :class:`tot_control.VehiclePlant`, RK4 at 2 ms, the command held over each 20
 
 This is the developer's matrix (the heading-only ``T*h`` beside ``T*``, every call timed, the
 cold first one included). ``tot-bench autopilot`` runs the MPC beside the autopilot, SMC and
-ST-SMC on every coupled plant, warmed up before each run, with issue 19's checks
-(:mod:`benchmarks.autopilot`; ``--mpc``: behind the 0.1 s, 30 deg/s fin only).
+ST-SMC on every coupled plant and (without ``--quick``) on the truths of
+:mod:`benchmarks.truths` with the fitted vehicle of :func:`mpc_on_truths`, warmed up before
+each run, with issue 19's checks (:mod:`benchmarks.autopilot`; ``--mpc``: behind the 0.1 s,
+30 deg/s fin only).
 Run: ``python -m benchmarks.mpc [--full]``.
 """
 
