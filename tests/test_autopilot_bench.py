@@ -363,3 +363,17 @@ def test_the_truths_group_rows_against_the_truths_own_optimum(tmp_path, monkeypa
     # (the 3 s hold here is mostly the arrival's tail: the hold checks are the full run's)
     assert len(part.figures) == len(saved_figures) == 1
     assert bench.MPC in [ln.get_label() for ln in saved_figures[0].axes[0].get_lines()]
+
+
+def test_the_truths_without_scipy_are_a_usage_error(tmp_path, monkeypatch, capsys):
+    """The truths' T* is verified by DOP853 of scipy (a test dependency): without it the full
+    run is a one-line usage error naming --no-truths, before anything is simulated."""
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "scipy" else real(name, *a))
+    assert main(["autopilot", "--no-paper", "--no-progress", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--no-truths" in err[0] and "scipy" in err[0], err
+    assert not (tmp_path / "autopilot").exists()
