@@ -653,8 +653,8 @@ def test_sigint_stops_autopilot_and_keeps_the_finished_simulations(tmp_path):
     from tot_control.scenarios import paper_model
 
     out = tmp_path / "a"
-    argv = ["autopilot", "--coupled-presets", "none", "--no-figures", "--no-progress",
-            "--out", str(out)]
+    argv = ["autopilot", "--coupled-presets", "none", "--no-truths", "--no-figures",
+            "--no-progress", "--out", str(out)]
     jl = out / "autopilot" / "autopilot.jsonl"
     rc, err = _interrupt_after(argv, jl, 5)
     assert rc == 130, err

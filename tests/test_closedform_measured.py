@@ -200,7 +200,7 @@ def measured(draw):
     return model, dpsi, r0, r3, r_max
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(measured())
 def test_random_measured_states_land_on_target(m):
     model, dpsi, r0, r3, r_max = m

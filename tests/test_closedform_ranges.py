@@ -270,7 +270,9 @@ def test_every_plan_in_the_supported_box_is_finite(m):
         model, tr)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+# 12 random models a run besides the explicit examples below, which always run (25 took 15 s
+# of the tests' 6-minute budget; a wider search: raise max_examples locally)
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                  HealthCheck.filter_too_much])
 @given(box())
 # found by the dev profile: the kink crossing at r' = -1000 rad/s^2 before a 40 s cruise; the
