@@ -74,10 +74,13 @@ def _jsonl(path: Path) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def default_tiny(tmp_path_factory):
-    """The default suite (no subcommand: compare + quick speed) on 4 cases of the paper
-    vehicle."""
+    """The default suite's comparison, quick speed run and errata (``compare --with-speed
+    --with-errata``, what the default suite runs before its coupled and autopilot parts) on 4
+    cases of the paper vehicle. The two quick parts have their own tests (and their wiring
+    into the default suite: tests/test_coupled_bench.py, tests/test_autopilot_bench.py); the
+    whole default suite runs in .ci/run."""
     out = tmp_path_factory.mktemp("default") / "res"
-    rc = main(TINY + ["--out", str(out)])
+    rc = main(["compare", "--with-speed", "--with-errata", *TINY, "--out", str(out)])
     return rc, out
 
 

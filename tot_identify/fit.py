@@ -55,6 +55,11 @@ _MISFIT = 3.0
 """Heading residuals (rms) above this multiple of the logged noise: the model structure does not
 fit the data, and no F test of an added actuator term is valid."""
 _AT_NOISE = 1.5
+_NO_SEARCH = 10.0
+"""Heading residuals of the lag fit above this multiple of the logged noise: no rate limit is
+sought (measured: 11-52 x on the coupled REMUS and NPS AUV behind every fin, where a rate
+limit never brought them within 3 x; 2.4-5.4 x on a yaw model behind rate limits of 1-3 s per
+full swing, which the search recovers)."""
 _DEG_LIKE = math.pi / 2   # a rudder angle beyond 90 deg is no rudder angle in radians
 
 
@@ -664,6 +669,14 @@ def _with_rate_limit(build: Any, run: Any, model: _YawModel, est: engine.Estimat
     if ctx.info["misfit_psi"] <= _AT_NOISE:
         ctx.notes.append("no rate limit sought: the lag alone fits the heading to the logged "
                          f"noise ({ctx.info['misfit_psi']:.3g} x)")
+        return model, est
+    if ctx.info["misfit_psi"] > _NO_SEARCH:
+        ctx.notes.append(
+            f"no rate limit sought: the heading residuals are {ctx.info['misfit_psi']:.3g} x "
+            "the logged noise, so the yaw model does not fit the vehicle (a coupled vehicle?) "
+            "and an actuator term would absorb the vehicle's own dynamics: log the actual "
+            "rudder angle (delta_actual) to fit the rate limit, or fit the coupled vehicle "
+            "(fit_vehicle)")
         return model, est
     w = np.array([est.weights[o] for o in ("psi", "r")])
     ssr0 = _weighted_ssr(est)
