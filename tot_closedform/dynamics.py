@@ -20,7 +20,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["clip", "damping", "holding_torque", "yaw_acceleration"]
+__all__ = ["clip", "damping", "holding_torque", "rk4", "rk4t", "yaw_acceleration"]
 
 
 def damping(r: Any, a: Any, b: Any, absf: Callable[[Any], Any] = abs) -> Any:
@@ -84,3 +84,35 @@ def clip(x: Any, lo: Any, hi: Any) -> Any:
     import numpy as np
 
     return np.clip(x, lo, hi)
+
+
+# ------------------------------------------------- fixed-step RK4, for every backend
+def rk4(f: Callable[[Any], Any], x: Any, h: Any, nsub: int) -> Any:
+    """``nsub`` equal steps of the classical Runge-Kutta method for ``x' = f(x)`` over ``h``
+    (any backend: floats, numpy, CasADi; symbolic, it is the body of one interval's step
+    function: the fits' steps, ``docs/identification.md`` section 2, and the MPC's stages,
+    ``docs/mpc.md``)."""
+    step = h / nsub
+    z = x
+    for _ in range(nsub):
+        k1 = f(z)
+        k2 = f(z + 0.5 * step * k1)
+        k3 = f(z + 0.5 * step * k2)
+        k4 = f(z + step * k3)
+        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return z
+
+
+def rk4t(f: Callable[[Any, Any], Any], x: Any, h: Any, nsub: int) -> Any:
+    """Classical RK4 with ``nsub`` equal steps for the non-autonomous ``x' = f(tau, x)`` on
+    ``[0, h]`` (any backend; symbolic: an interval's step whose input varies along it)."""
+    step = h / nsub
+    z = x
+    for i in range(nsub):
+        t0 = i * step
+        k1 = f(t0, z)
+        k2 = f(t0 + 0.5 * step, z + 0.5 * step * k1)
+        k3 = f(t0 + 0.5 * step, z + 0.5 * step * k2)
+        k4 = f(t0 + step, z + step * k3)
+        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return z

@@ -42,6 +42,8 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from tot_closedform.dynamics import rk4
+
 __all__ = ["OCP", "PlantSpec", "build_ocp", "cache_directory", "compiled_solver",
            "input_after", "input_target_for", "vm_solver"]
 
@@ -252,15 +254,7 @@ def build_ocp(spec: PlantSpec, N: int, nsub: int) -> OCP:
             return ca.vertcat(spec.rhs(x[:n], x[n]), ws)
         return spec.rhs(x, ws)
 
-    x = xs
-    hh = dts / nsub
-    for _ in range(nsub):
-        k1 = f(x)
-        k2 = f(x + 0.5 * hh * k1)
-        k3 = f(x + 0.5 * hh * k2)
-        k4 = f(x + hh * k3)
-        x = x + hh / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    F = ca.Function("mpc_stage", [xs, ws, dts], [x])
+    F = ca.Function("mpc_stage", [xs, ws, dts], [rk4(f, xs, dts, nsub)])
 
     P = ca.MX.sym("p", nx + N + len(_P_NAMES))
     x_init = P[:nx]

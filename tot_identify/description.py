@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from tot_closedform.dynamics import rk4, rk4t
 from tot_closedform.errors import DivergenceError
 from tot_numeric.ipopt import validate_ipopt_options
 
@@ -29,36 +30,6 @@ IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-12, "constr_viol_tol"
 """Ipopt's settings for the output-error NLP (overridden by a front end's ``ipopt_options``)."""
 
 # ---------------------------------------------------------------------------------- pieces
-def rk4(f: Callable[[Any], Any], x: Any, h: Any, nsub: int) -> Any:
-    """``nsub`` equal steps of the classical Runge-Kutta method for ``x' = f(x)`` over ``h``
-    (symbolic: the body of one interval's step function, ``docs/identification.md``
-    section 2)."""
-    step = h / nsub
-    z = x
-    for _ in range(nsub):
-        k1 = f(z)
-        k2 = f(z + 0.5 * step * k1)
-        k3 = f(z + 0.5 * step * k2)
-        k4 = f(z + step * k3)
-        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return z
-
-
-def rk4t(f: Callable[[Any, Any], Any], x: Any, h: Any, nsub: int) -> Any:
-    """Classical RK4 with ``nsub`` equal steps for the non-autonomous ``x' = f(tau, x)`` on
-    ``[0, h]`` (symbolic: an interval's step whose input varies along it)."""
-    step = h / nsub
-    z = x
-    for i in range(nsub):
-        t0 = i * step
-        k1 = f(t0, z)
-        k2 = f(t0 + 0.5 * step, z + 0.5 * step * k1)
-        k3 = f(t0 + 0.5 * step, z + 0.5 * step * k2)
-        k4 = f(t0 + step, z + step * k3)
-        z = z + step / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return z
-
-
 def run_ipopt(solver: Any, **kwargs: Any) -> tuple[dict[str, Any], str, int]:
     """Call a CasADi Ipopt ``solver``: its solution, return status and iteration count.
     ``User_Requested_Stop`` is re-raised as ``KeyboardInterrupt``: no callback is installed, so
