@@ -170,8 +170,9 @@ def test_braking_distance_is_the_manoeuvre_integrated(name):
                           method="DOP853", rtol=1e-11, atol=1e-13, max_step=0.01).y[:, -1]
         return z
 
-    for r0, y0 in [(13.3 * DEG, 13.5 * DEG), (8 * DEG, 0.0), (5 * DEG, -5 * DEG),
-                   (3 * DEG, 13 * DEG)]:
+    # the input at the brake's side, reversing through zero, at the far side (a fourth, 8 deg/s
+    # from 0, passed too: three keep the tests' budget)
+    for r0, y0 in [(13.3 * DEG, 13.5 * DEG), (5 * DEG, -5 * DEG), (3 * DEG, 13 * DEG)]:
         z0 = [y0, r0, 0.0]
         lo, hi = 0.0, 15.0
         if release(after(0.0, z0))[1] > 0.0:

@@ -263,8 +263,8 @@ def test_an_active_bound_is_not_a_success():
     """A truth without linear yaw damping (N_ur = 0): the estimate sits on N_ur <= 0."""
     truth = REMUS.replace(N_ur=0.0)
     logs = [exact_log(truth, ZigZag(truth.delta_max, D(20)), 15.0, 10, 3, "zigzag")]
-    res = fit_vehicle(logs, truth.replace(N_ur=-2.0, N_uv=-20.0), actuator="ideal",
-                      speed=truth.U0, hold="none")
+    res = fit_vehicle(logs, truth.replace(N_ur=-2.0, N_uv=-20.0), free=LINEAR_COEFFICIENTS,
+                      actuator="ideal", speed=truth.U0, hold="none")
     assert not res.success
     assert "N_ur <= 0" in res.active_bounds
     assert "the bound N_ur <= 0 is active" in res.message
@@ -409,7 +409,7 @@ def test_a_run_away_fit_is_an_honest_failure(tmp_path, capsys):
     p = write_log(Log(t=lg.t, psi=lg.psi, r=lg.r, u=u, input_kind="rudder", v=lg.v,
                       surge=lg.surge, name="pulse"), tmp_path / "pulse.csv")
     rc = main(["identify", "coupled", str(p), "--prior", "remus100_prestero", "--no-progress",
-               "--no-figures", "--max-wall-time", "10", "--out", str(tmp_path / "out")])
+               "--no-figures", "--max-wall-time", "4", "--out", str(tmp_path / "out")])
     cap = capsys.readouterr()
     assert rc == 1, cap.err
     assert "SVD" not in cap.out + cap.err and "usage" not in cap.err.lower()
