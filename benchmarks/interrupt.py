@@ -97,6 +97,7 @@ class _State:
     saved: tuple[int | None, int | None] | None = None  # copies of fds 1, 2 (silenced)
     message: Callable[[], str] | None = None  # the line for an interrupt
     reported = False  # the line was printed
+    in_handler = False  # the handler is running (a second SIGINT must not cut it short)
     children: list[int] = []  # pool workers to terminate at the deadline
     sigint_at: float | None = None  # test hook: monotonic time to send SIGINT
     stamp: str | None = None
@@ -227,11 +228,21 @@ def _hard_exit() -> None:
 
 # --------------------------------------------------------------------------- the handler
 def _handler(signum: int, frame: Any) -> None:
-    now = time.monotonic()
-    if not _S.flag:
-        _S.flag = True
-        _S.t_flag = now
-        _silence()
+    # A second SIGINT runs this handler again inside the first (Python calls handlers
+    # between bytecodes, the handler's own included): raising there would cut the first
+    # short inside _silence(), with the descriptors pointed at os.devnull but no copies kept,
+    # and the command's one line would go into nothing. The first raises for both.
+    if _S.in_handler:
+        return
+    _S.in_handler = True
+    try:
+        now = time.monotonic()
+        if not _S.flag:
+            _S.flag = True
+            _S.t_flag = now
+            _silence()
+    finally:
+        _S.in_handler = False
     if _S.handled or not _S.active:  # already being handled (a redelivery, a 2nd Ctrl-C)
         return
     if _S.depth:
@@ -241,9 +252,15 @@ def _handler(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+_HOOK_LOCK = threading.Lock()  # the watchdog and finishing() may both find the hook due
+
+
 def _send_sigint() -> None:
-    """The test hook fires: a real SIGINT to this process (and the stamp written)."""
-    _S.sigint_at = None
+    """The test hook fires, once: a real SIGINT to this process (and the stamp written)."""
+    with _HOOK_LOCK:
+        if _S.sigint_at is None:
+            return
+        _S.sigint_at = None
     if _S.stamp:
         try:
             with open(_S.stamp, "w", encoding="utf-8") as fh:

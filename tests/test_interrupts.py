@@ -136,3 +136,31 @@ def test_a_malformed_test_hook_is_a_usage_error(tmp_path):
     assert r.returncode == 2
     assert r.stderr.splitlines() == ["tot-bench: error: environment variable "
                                      "TOT_BENCH_SIGINT_AFTER='soon' is not a number"]
+
+
+def test_a_second_sigint_inside_the_first_handler_keeps_the_line(monkeypatch, capfd):
+    """Two SIGINTs a moment apart (two Ctrl-C, or the test hook's two senders): Python runs
+    the handler again between the first one's bytecodes, here inside its silencing of the
+    output. The second must not raise there (that left fds 1 and 2 on os.devnull with no
+    copies kept, and the command's line went into nothing: seen once as exit 130 with an
+    empty stderr); the first raises, and the line reaches stderr."""
+    from benchmarks import interrupt
+
+    real = interrupt._silence
+    nested = []
+
+    def silence_with_a_second_signal():
+        nested.append(True)
+        interrupt._handler(signal.SIGINT, None)  # the second SIGINT arrives right here
+        real()
+
+    monkeypatch.setattr(interrupt, "_silence", silence_with_a_second_signal)
+    with interrupt.guard(deadline=False):
+        with pytest.raises(KeyboardInterrupt):
+            interrupt._handler(signal.SIGINT, None)
+        assert nested and interrupt.interrupted() and interrupt._S.saved is not None
+        os.write(1, b"after the interrupt: silenced\n")  # at the descriptor: into nothing
+        interrupt.report("tot-bench: interrupted (one line)")
+    out, err = capfd.readouterr()
+    assert err == "tot-bench: interrupted (one line)\n"
+    assert "silenced" not in out
