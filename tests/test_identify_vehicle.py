@@ -166,6 +166,39 @@ def test_a_flipped_lagged_fin_is_found_from_command_only_logs():
     assert np.max(np.abs(sim.at(logs[0].t).psi - logs[0].psi)) < 1e-6
 
 
+def test_the_fins_rate_limit_from_command_only_logs():
+    """actuator="rate" on REMUS behind a reversed fin with a 0.1 s lag and a 30 deg/s rate
+    limit (which a lag alone fits only as a longer lag), command-only logs with noise (25 s
+    zig-zag and turn at 10 Hz): the rate limit within 3 of its standard errors and 2 % of the
+    truth, the lag within 20 %, a success; behind a lag-only fin the answer is "no rate
+    limit" (the lag alone fits the heading to the logged noise)."""
+    def logs_of(act):
+        truth = REMUS.replace(actuator=act)
+        return [synthesize_log(truth, ZigZag(truth.delta_max, D(20)), 25.0, rate=10, seed=1,
+                               name="zigzag", **NOISE),
+                synthesize_log(truth, Turn(D(90), truth.delta_max), 25.0, rate=10, seed=2,
+                               name="turn", **NOISE)]
+
+    R = D(30.0)
+    res = fit_vehicle(logs_of(Actuator(sign=-1, time_constant=0.1, rate_limit=R)),
+                      prior_of(REMUS), free=LINEAR_COEFFICIENTS, actuator="rate",
+                      max_wall_time=60.0)
+    assert res.success, res.message
+    act = res.model.actuator
+    assert act.sign == -1 and act.rate_limit is not None, res.message
+    rho, se = res.coefficients["rho"], res.stderr["rho"]     # rho = 1/R (s/rad)
+    assert abs(rho - 1.0 / R) <= 3.0 * se and se <= 0.02 * rho, (rho, se)
+    assert act.rate_limit == pytest.approx(1.0 / rho, rel=1e-12)
+    assert act.rate_limit == pytest.approx(R, rel=0.02)
+    assert act.time_constant == pytest.approx(0.1, rel=0.2), res.message
+    lagged = fit_vehicle(logs_of(Actuator(sign=-1, time_constant=0.15)), prior_of(REMUS),
+                         free=LINEAR_COEFFICIENTS, actuator="rate", max_wall_time=60.0)
+    assert lagged.success, lagged.message
+    assert lagged.model.actuator.rate_limit is None and "rho" not in lagged.coefficients
+    assert "no rate limit" in lagged.message
+    assert lagged.model.actuator.time_constant == pytest.approx(0.15, rel=0.05)
+
+
 # ----------------------------------------------------------------------------- with noise
 def noisy_fit(seed: int, v: Vehicle = REMUS):
     logs = [synthesize_log(v, ZigZag(v.delta_max, D(20)), 25.0, rate=10, jitter=0.3, seed=seed,

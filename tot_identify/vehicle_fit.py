@@ -66,7 +66,7 @@ for planning; what the logs do not determine is held, ``hold="auto"``)."""
 OUTPUTS = ("psi", "r", "v", "surge")
 """The measured outputs (``surge`` only when its equation is fitted, ``surge="model"``)."""
 SURGE_MODES = ("model", "measured")
-ACTUATOR_CHOICES = ("auto", "ideal", "lag")
+ACTUATOR_CHOICES = ("auto", "ideal", "lag", "rate")
 
 # the sign rules of tot_vehicle.Vehicle's validation: name -> ("<= 0" | ">= 0")
 _NONPOSITIVE = ("Y_uv", "Y_vv", "N_rr", "N_ur", "X_uu")
@@ -88,6 +88,10 @@ class _VehicleModel(OutputErrorModel):
         self.parameters = parameters
         self.sign = sign
         self.lag = lag
+        names = [q.name for q in parameters]
+        self._iT = names.index("time_constant") if lag else None
+        # the rate limit as rho = 1/R >= 0 (after the lag): fit_vehicle(actuator="rate")
+        self._iR = names.index("rho") if lag and "rho" in names else None
         self.measured = surge_measured
         base = ("v", "r", "psi") if surge_measured else ("surge", "v", "r", "psi")
         self.state_names = (*base, "delta") if lag else base
@@ -137,9 +141,8 @@ class _VehicleModel(OutputErrorModel):
         # on (v', r'), W = (v, r) + T G (delta - q) has the smooth derivative
         # acc(surge, v, r; q) + T G'(surge) surge' d0 E (docs/identification.md, "The
         # actuator's lag")
-        T = th[-1]
+        T = th[self._iT]
         Tg = ca.fmax(T, 1e-12)
-        d0 = x[-1] - q
         m11, m12, m21, m22 = mass_matrix(c)
         det = m11 * m22 - m12 * m21
         Yd, Nd = rudder_force_moment(1.0, 1.0, c)       # per unit u^2 and rudder
@@ -152,31 +155,55 @@ class _VehicleModel(OutputErrorModel):
             return 2.0 * us * g1
         off = 0 if meas else 1          # where (v, r) sit in the RK4 state
 
-        us0 = u[1] if meas else x[0]
-        g0r = G(us0)[1]
+        def lagged(xs: Any, t0: Any, tau: Any) -> Any:
+            """The lag's piece from the full state ``xs`` at ``t0`` over ``tau``."""
+            d0 = xs[-1] - q
+            us0 = surge_at(t0, xs)
+            g0r = G(us0)[1]
 
-        def fw(tau: Any, z: Any) -> Any:
-            us = surge_at(tau, z)
-            E = ca.exp(-tau / Tg)
-            Gs = G(us)
-            vr = z[off:off + 2] - T * Gs * d0 * E
-            ud, vd, rd = body_accelerations(us, vr[0], vr[1], q, c)
-            usd = (u[2] - u[1]) / h if meas else ud
-            Wd = ca.vertcat(vd, rd) + T * dG(us) * usd * d0 * E
-            head = [] if meas else [ud]
-            # psi' = r: the part of the boundary layer with the gain at the interval's start is
-            # integrated exactly below, the rest (small where E is steep) by RK4
-            return ca.vertcat(*head, Wd, z[off + 1] - T * (Gs[1] - g0r) * d0 * E)
+            def fw(s: Any, z: Any) -> Any:
+                us = surge_at(t0 + s, z)
+                E = ca.exp(-s / Tg)
+                Gs = G(us)
+                vr = z[off:off + 2] - T * Gs * d0 * E
+                ud, vd, rd = body_accelerations(us, vr[0], vr[1], q, c)
+                usd = (u[2] - u[1]) / h if meas else ud
+                Wd = ca.vertcat(vd, rd) + T * dG(us) * usd * d0 * E
+                head = [] if meas else [ud]
+                # psi' = r: the part of the boundary layer with the gain at the piece's start
+                # is integrated exactly below, the rest (small where E is steep) by RK4
+                return ca.vertcat(*head, Wd, z[off + 1] - T * (Gs[1] - g0r) * d0 * E)
 
-        vr0 = x[off:off + 2] + T * G(us0) * d0
-        z0 = ca.vertcat(*([] if meas else [x[0]]), vr0, x[off + 2])
-        zh = rk4t(fw, z0, h, nsub)
-        Eh = ca.exp(-h / Tg)
-        ush = u[2] if meas else zh[0]
-        vrh = zh[off:off + 2] - T * G(ush) * d0 * Eh
-        psih = zh[off + 2] - T * d0 * g0r * T * (1.0 - Eh)
-        dh = q + d0 * Eh
-        out = ca.vertcat(*([] if meas else [zh[0]]), vrh, psih, dh)
+            vr0 = xs[off:off + 2] + T * G(us0) * d0
+            z0 = ca.vertcat(*([] if meas else [xs[0]]), vr0, xs[off + 2])
+            zh = rk4t(fw, z0, tau, nsub)
+            Eh = ca.exp(-tau / Tg)
+            ush = surge_at(t0 + tau, zh)
+            vrh = zh[off:off + 2] - T * G(ush) * d0 * Eh
+            psih = zh[off + 2] - T * d0 * g0r * T * (1.0 - Eh)
+            return ca.vertcat(*([] if meas else [zh[0]]), vrh, psih, q + d0 * Eh)
+
+        if self._iR is None:
+            out = lagged(x, 0.0, h)
+        else:
+            # the rate limit: while |q - delta| > T R the rudder ramps at R (delta linear in
+            # time), then the lag; the interval is split exactly where the ramp ends, so each
+            # piece is smooth (docs/identification.md, "The rate limit from the command")
+            rho = th[self._iR]
+            Rg = 1.0 / ca.fmax(rho, 1e-12)
+            dk = x[-1]
+            gap = q - dk
+            sg = ca.sign(gap)
+            t1 = ca.fmin(ca.fmax(ca.fabs(gap) * rho - T, 0.0), h)
+
+            def fr(s: Any, z: Any) -> Any:
+                us = surge_at(s, z)
+                v, r = (z[0], z[1]) if meas else (z[1], z[2])
+                ud, vd, rd = body_accelerations(us, v, r, dk + sg * Rg * s, c)
+                return ca.vertcat(vd, rd, r) if meas else ca.vertcat(ud, vd, rd, r)
+
+            z1 = rk4t(fr, x[:-1], t1, nsub)
+            out = lagged(ca.vertcat(z1, dk + sg * Rg * t1), t1, h - t1)
         return ca.Function("vehicle_lag_step", [x, u, h, th], [out])
 
     # the independent re-simulation -----------------------------------------------------------
@@ -186,9 +213,11 @@ class _VehicleModel(OutputErrorModel):
         names = [q.name for q in self.parameters]
         if "U0" in names:
             vals["U0"] = float(theta[names.index("U0")])
-        T = float(theta[-1]) if self.lag else 0.0
+        T = float(theta[self._iT]) if self.lag else 0.0
         T = T if T >= 1e-9 else 0.0      # below: no lag (the re-simulation's stiffness)
-        act = Actuator(sign=int(self.sign), time_constant=T)
+        rho = float(theta[self._iR]) if self._iR is not None else 0.0
+        act = Actuator(sign=int(self.sign), time_constant=T,
+                       rate_limit=1.0 / rho if rho > 0.0 else None)
         return self.prior.replace(**vals, actuator=None if act == Actuator() else act)
 
     def simulate(self, theta: np.ndarray, log: LogData, x0: np.ndarray) -> np.ndarray:
@@ -246,7 +275,18 @@ class _VehicleModel(OutputErrorModel):
         out = [rows[n] for n in self.state_names if n != "delta"]
         if self.lag:
             y = self.sign * log.u[0]
-            out.append(np.concatenate([[y[0]], y[:-1]]))
+            if self._iR is None:
+                out.append(np.concatenate([[y[0]], y[:-1]]))
+            else:   # the fin's angle under the start's lag and rate limit (closed form)
+                from .actuator_fit import y_after
+
+                T, rho = float(theta[self._iT]), float(theta[self._iR])
+                d = np.empty_like(y)
+                d[0] = y[0]
+                for k in range(y.size - 1):
+                    d[k + 1] = float(y_after(np.array(d[k]), np.array(y[k]),
+                                             np.array(log.h[k]), T, rho))
+                out.append(d)
         return np.vstack(out)
 
     def initial_relation(self) -> ca.Function | None:
@@ -487,7 +527,7 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
                 actuator: str = "auto", prior_uncertainty: float | Mapping[str, float] | None
                 = None, hold: str = "auto", name: str | None = None, accuracy: float = 1e-8,
                 max_substeps: int = 64, max_relative_stderr: float = 0.3,
-                max_wall_time: float = 60.0,
+                max_wall_time: float | None = None,
                 ipopt_options: dict[str, Any] | None = None) -> IdentificationResult:
     """Fit the coupled model's coefficients ``free`` (and the fin's lag) to logs by output
     error (``docs/identification.md``, section 13).
@@ -515,11 +555,18 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
         ``"model"``: the surge equation (the prior's, or its fitted ``X_`` terms) is simulated
         and the logged surge is an output; ``"measured"``: the logged surge is an input of the
         sway-yaw fit (its equation is not used; the fitted vehicle keeps the prior's).
-    actuator : {"auto", "ideal", "lag"}
+    actuator : {"auto", "ideal", "lag", "rate"}
         ``"lag"`` (and ``"auto"``) fits the fin's lag (``time_constant >= 0``, 0 the answer
-        "no lag"); ``"ideal"`` takes the command as the rudder angle (after the sign). The
-        prior's actuator is replaced by the fitted one (its sign, the lag; a rate limit cannot
-        be told from command-only logs and is not kept).
+        "no lag"); ``"rate"`` fits the lag and the fin's rate limit from the command
+        (``docs/identification.md`` section 13, "The fin's rate limit": the rate limit
+        ``1/rho`` with ``rho >= 0``, a limit the fitted fin never reaches the answer "no rate
+        limit"; with the surge equation, without a prior); ``"ideal"`` takes the command as
+        the rudder angle (after the sign). The prior's actuator is replaced by the fitted one
+        (its sign, the lag, the rate limit). ``"auto"`` never adds a rate limit: behind one
+        the lag fit does not converge or leaves the heading above 3 x the logged noise, and
+        the message suggests ``"rate"`` (on a vehicle whose equations differ from tot's, a
+        rate limit absorbs what the model lacks: measured 1.8 x the noise with a 329 deg/s
+        "limit" on the stalling-fin REMUS, where the truth has none).
     prior_uncertainty : float or mapping, optional
         The prior's relative standard deviation (one for all, or per coefficient): the fit is
         then maximum a posteriori (the prior as extra residuals), and nothing is held.
@@ -528,8 +575,11 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
         Jacobian's singular values at the prior) are held at the prior's values and named.
     name : str, optional
         The fitted vehicle's name (default the prior's with ``"-identified"``).
-    accuracy, max_substeps, max_relative_stderr, max_wall_time, ipopt_options
-        As for :func:`tot_identify.fit_yaw_model` (``max_wall_time`` bounds the whole call).
+    accuracy, max_substeps, max_relative_stderr, ipopt_options
+        As for :func:`tot_identify.fit_yaw_model`.
+    max_wall_time : float, optional
+        The whole call's time budget (s); default 60 s, 180 s with ``actuator="rate"``
+        (measured 35-90 s on 60 s logs at 50 Hz, docs/identification.md section 13).
 
     Returns
     -------
@@ -562,6 +612,8 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
         raise InvalidParameterError("free", sorted(set(names) & set(SURGE_COEFFICIENTS)),
                                     "no surge terms with surge='measured' (their equation is "
                                     "not simulated)")
+    if max_wall_time is None:
+        max_wall_time = 180.0 if actuator == "rate" else 60.0
     accuracy, max_substeps, max_rse, max_wall_time = engine.check_fit_options(
         accuracy, max_substeps, max_relative_stderr, max_wall_time)
     ipopt = engine.ipopt_settings(ipopt_options)
@@ -590,7 +642,13 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
                                     detail="from the logs (pass speed= or delta_max=)"
                                     ) from None
     sign = (_rudder_sign(datas, prior) if input_sign == "auto" else float(input_sign))
-    lag = actuator in ("auto", "lag")
+    lag = actuator in ("auto", "lag", "rate")
+    fit_rate = actuator == "rate"
+    if fit_rate and (measured or prior_uncertainty is not None):
+        raise InvalidParameterError("actuator", actuator, "'auto', 'ideal' or 'lag' with "
+                                    + ("surge='measured'" if measured else
+                                       "prior_uncertainty") + " (the rate limit is fitted "
+                                    "with the surge equation and without a prior)")
     prior = prior.replace(actuator=None)
     name = f"{vehicle.name or 'vehicle'}-identified" if name is None else str(name)
     # scales of the signals and the coefficients
@@ -640,8 +698,12 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
                       for q in model.parameters]),
             np.array([sigma[q.name] * max(abs(getattr(prior, q.name)), 1e-300)
                       if q.name in sigma else math.inf for q in model.parameters]))
-    est = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
-                     max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin)
+    if fit_rate:
+        model, est = _rate_limit_fit(model, datas, notes, accuracy, max_substeps, ipopt,
+                                     t_begin, max_wall_time)
+    else:
+        est = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
+                         max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin)
     # a coefficient the fit leaves poorly determined is held at the prior's value too, the
     # worst first, and the rest re-fitted from the estimate (hold="auto", no declared prior)
     while (hold == "auto" and sigma is None and est.determined and est.trajectories
@@ -665,8 +727,219 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
         est = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
                          max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin,
                          nodes=nodes, weights=weights)
+    if model._iR is not None and est.trajectories:
+        model, est = _without_an_idle_rate_limit(model, est, datas, notes, accuracy,
+                                                 max_substeps, ipopt, t_begin, max_wall_time)
+    elif lag and not fit_rate and est.converged and _psi_misfit(est, datas, model) > _MISFIT:
+        notes.append(f"the heading residuals are {_psi_misfit(est, datas, model):.3g} x the "
+                     "logged noise: a rate-limited fin (actuator='rate'), or dynamics the "
+                     "model lacks")
+    elif lag and not fit_rate and not est.converged:
+        notes.append("a fin whose rate is limited makes the lag fit wander (a ramp is not an "
+                     "exponential): try actuator='rate'")
     return _assemble(model, est, datas, vehicle, prior, name, held, notes, max_rse, t_begin,
                      logged_dmax)
+
+
+_MISFIT = 3.0
+"""Heading residuals above this multiple of the logged noise: the model does not fit."""
+_RATE_MAX_ITER = 30
+_LAG_SHARE = 0.15
+"""``actuator="rate"``: the lag-only fit's share of ``max_wall_time`` before the rate limit."""
+_SWING_TIMES = (0.25, 0.5, 1.0, 2.0, 4.0)
+"""The rate limit's candidate starts (``actuator="rate"``, :func:`_rate_starts`): the largest
+logged command step slewed in these times (s)."""
+
+
+def _psi_misfit(est: engine.Estimate, datas: list[LogData], model: _VehicleModel) -> float:
+    """The heading residuals' rms over the logged heading noise (the worst log)."""
+    j = model.output_names.index("psi")
+    if len(est.residuals) != len(datas):
+        return math.inf
+    return max(float(np.sqrt(np.mean(e[j] ** 2))) / max(engine.noise_level(d.t, d.y[j]),
+                                                         1e-300)
+               for e, d in zip(est.residuals, datas, strict=True))
+
+
+def _restarted(model: _VehicleModel, theta: Any, drop: str | None = None) -> _VehicleModel:
+    """``model`` with its parameters started at ``theta`` (``drop`` one of them)."""
+    pars = tuple(Parameter(q.name, float(v), q.scale, q.lower, q.upper, q.label)
+                 for q, v in zip(model.parameters, theta, strict=True) if q.name != drop)
+    return _VehicleModel(model.prior, model.free, pars, model.sign, model.lag, model.measured,
+                         model._scales, model._first)
+
+
+def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str],
+                    accuracy: float, max_substeps: int, ipopt: dict[str, Any], t_begin: float,
+                    max_wall_time: float) -> tuple[_VehicleModel, engine.Estimate]:
+    """``actuator="rate"``: the fin's lag and rate limit ``R = 1/rho`` fitted with the rest.
+
+    First the lag alone (within :data:`_LAG_SHARE` of the budget; polished from where it
+    stopped when it is at the noise): where it fits the heading within 1.5 x the logged
+    noise the answer is "no rate limit". Otherwise the rate limit: below ``rho = T/|step|``
+    it changes nothing (no ramp anywhere: the gradient in ``rho`` vanishes), so it is started
+    where it acts, from the two best fins of a grid re-simulated with the prior's
+    coefficients (:func:`_rate_starts`). Near the optimum the ramp's end (a kink of the step)
+    keeps Ipopt from its test, so each solve stops after :data:`_RATE_MAX_ITER` iterations
+    and the engine accepts a feasible point whose Gauss-Newton step is negligible; a start
+    stopped near the noise is polished from where it stopped. The converged start with the
+    least residuals is kept; a rate limit the fitted fin hardly reaches is dropped by
+    :func:`_without_an_idle_rate_limit` (docs/identification.md section 13, "The fin's rate
+    limit")."""
+    swing = max(float(np.max(np.abs(np.diff(d.u[0])))) for d in datas)
+    hmax = max(float(np.max(d.h)) for d in datas)
+    if swing <= 0.0:
+        raise InvalidParameterError("actuator", "rate", "logs with a command step (no step: no "
+                                    "rate limit to see)")
+    best = None
+    tried = []
+    # near the optimum the ramp's end (a kink of the step) keeps Ipopt from its 1e-12 test:
+    # it stops after _RATE_MAX_ITER iterations, and the engine accepts the point where it is
+    # feasible and the Gauss-Newton step is negligible (docs/identification.md section 2)
+    from .description import IPOPT_DEFAULTS
+
+    lag_ipopt = ipopt
+    if ipopt.get("max_iter") == IPOPT_DEFAULTS["max_iter"]:   # (not the caller's)
+        ipopt = {**ipopt, "max_iter": _RATE_MAX_ITER}
+    # the lag alone first (within _LAG_SHARE of the budget): where it fits to the noise a
+    # rate limit cannot lower the residuals significantly, and the answer is "none"; behind
+    # a rate limit it does not converge there (a ramp is not an exponential)
+    e0 = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
+                    max_wall_time=_LAG_SHARE * max_wall_time, ipopt=lag_ipopt,
+                    started=t_begin)
+    m0 = _psi_misfit(e0, datas, model)
+    if not e0.converged and m0 <= 1.5 and e0.trajectories:
+        # at the noise but stopped short of Ipopt's test: polished from where it stopped
+        model = _restarted(model, e0.theta)
+        e0 = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
+                        max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin,
+                        nodes=e0.trajectories, weights=np.array(
+                            [e0.weights[o] for o in model.output_names]))
+        m0 = _psi_misfit(e0, datas, model)
+    if e0.converged and m0 <= 1.5:
+        notes.append(f"no rate limit: the lag alone fits the heading to {m0:.3g} x the "
+                     "logged noise")
+        return model, e0
+    tried.append(f"the lag alone: heading {m0:.3g} x the noise"
+                 + ("" if e0.converged else f" ({e0.status})"))
+    _, starts = _rate_starts(model, datas, swing, hmax)
+    for T0, rho0 in starts:
+        left = t_begin + max_wall_time - time.perf_counter()
+        if left <= 0.0:
+            break
+        t0 = time.perf_counter()
+        pars = [Parameter(q.name, T0 if q.name == "time_constant" else q.start, q.scale,
+                          q.lower, q.upper, q.label)
+                for q in model.parameters if q.name != "rho"]
+        pars.append(Parameter("rho", rho0, rho0, 0.0, math.inf, "rho = 1/rate_limit >= 0"))
+        oe = _VehicleModel(model.prior, model.free, tuple(pars), model.sign, True, False,
+                           model._scales, model._first)
+        try:
+            e1 = engine.fit(oe, datas, accuracy=accuracy, max_substeps=max_substeps,
+                            max_wall_time=left, ipopt=ipopt)
+            if not e1.converged and e1.trajectories and _psi_misfit(e1, datas, oe) <= _MISFIT:
+                oe = _restarted(oe, e1.theta)
+                e1 = engine.fit(oe, datas, accuracy=accuracy, max_substeps=max_substeps,
+                                max_wall_time=t_begin + max_wall_time - time.perf_counter(),
+                                ipopt=ipopt, nodes=e1.trajectories, weights=np.array(
+                                    [e1.weights[o] for o in oe.output_names]))
+        except DivergenceError as exc:
+            tried.append(f"from {math.degrees(1.0 / rho0):.3g} deg/s: diverged ({exc})")
+            continue
+        rho = float(e1.theta[oe._iR])
+        m1 = _psi_misfit(e1, datas, oe)
+        if m1 <= _MISFIT and _longest_ramp(oe, e1, datas) <= float(np.median(
+                np.concatenate([d.h for d in datas]))):
+            return oe, e1     # a limit the fin hardly reaches: fit_vehicle drops it
+        tried.append(f"from {math.degrees(1.0 / rho0):.3g} deg/s "
+                     f"({time.perf_counter() - t0:.3g} s): "
+                     + (f"{math.degrees(1.0 / rho):.4g} deg/s" if rho > 0.0 else "none")
+                     + f", heading {m1:.3g} x the noise"
+                     + ("" if e1.converged else f" ({e1.status})"))
+        w = np.array([e1.weights[o] for o in oe.output_names])
+        ssr = float(sum(np.sum(w[:, None] * e ** 2) for e in e1.residuals)) \
+            if e1.residuals else math.inf
+        key = (not e1.converged, ssr)
+        if best is None or key < best[2]:
+            best = (oe, e1, key)
+        if e1.converged and m1 <= 1.5:
+            break   # at the noise: no start does better
+    notes.append("rate limit starts: " + "; ".join(tried))
+    if best is None:   # no start ran (the budget) or every one diverged: the lag fit's result
+        notes.append("no rate limit fitted: no start of the rate limit "
+                     + ("ran within the time budget" if len(tried) == 1 else "converged"))
+        return model, e0
+    return best[0], best[1]
+
+
+def _rate_starts(model: _VehicleModel, datas: list[LogData], swing: float, hmax: float
+                 ) -> tuple[bool, list[tuple[float, float]]]:
+    """Whether a fin without a rate limit re-simulates the logs best, and the two best
+    ``(T, rho)`` starts with one, of a grid (the largest command step slewed in
+    :data:`_SWING_TIMES`, or no rate limit; lags of 0.05 s or two sample intervals and
+    0.3 s): the prior's coefficients with each fin re-simulated over the logs (CVODES, from
+    the logs' first samples), ranked by the yaw rate's residuals. Started far from the
+    truth's slew rate the fit finds another minimum (measured: from 13.6 deg/s on a fin
+    without a rate limit, 14.8 deg/s at 261 x the noise)."""
+    j = model.output_names.index("r")
+    lags = (max(0.05, 2.0 * hmax), 0.3)
+    probe = _VehicleModel(model.prior, model.free, (*[q for q in model.parameters
+                                                      if q.name != "rho"],
+                                                    Parameter("rho", 1.0, 1.0, 0.0, math.inf,
+                                                              "rho >= 0")),
+                          model.sign, True, False, model._scales, model._first)
+    base = np.array([q.start for q in probe.parameters], dtype=float)
+    scored = []
+    for t_swing in (0.0, *_SWING_TIMES):
+        for T0 in lags:
+            th = base.copy()
+            th[probe._iT], th[probe._iR] = T0, t_swing / swing
+            err = 0.0
+            try:
+                for d in datas:
+                    x0 = probe.initial_nodes(d, th)[:, 0]
+                    x0[-1] = probe.sign * d.u[0][0]
+                    sim = probe.simulate(th, d, x0)
+                    err += float(np.sum((d.y[j] - sim[probe.output_states[j]]) ** 2))
+            except (DivergenceError, InvalidParameterError, RuntimeError):
+                continue
+            if math.isfinite(err):
+                scored.append((err, T0, t_swing / swing))
+    scored.sort()
+    idle = bool(scored) and scored[0][2] == 0.0
+    starts = [(T0, rho0) for _, T0, rho0 in scored if rho0 > 0.0][:2]
+    return idle, starts or [(lags[0], _SWING_TIMES[0] / swing)]
+
+
+def _longest_ramp(model: _VehicleModel, est: engine.Estimate, datas: list[LogData]) -> float:
+    """The longest ramp (s) of the fitted fin at the samples: ``max |q - delta| rho - T``."""
+    if not est.trajectories:
+        return math.inf
+    T, rho = float(est.theta[model._iT]), float(est.theta[model._iR])
+    k = model.state_names.index("delta")
+    return max(float(np.max(np.abs(model.sign * d.u[0][:-1] - tr[k][:-1]))) * rho - T
+               for d, tr in zip(datas, est.trajectories, strict=True))
+
+
+def _without_an_idle_rate_limit(model: _VehicleModel, est: engine.Estimate,
+                                datas: list[LogData], notes: list[str], accuracy: float,
+                                max_substeps: int, ipopt: dict[str, Any], t_begin: float,
+                                max_wall_time: float) -> tuple[_VehicleModel, engine.Estimate]:
+    """A fitted rate limit the fitted fin hardly reaches (its longest ramp,
+    ``max |q - delta| rho - T``, shorter than the median sample interval: the logs cannot
+    see it) is the answer "no rate limit": the lag fit from there."""
+    rho = float(est.theta[model._iR])
+    if _longest_ramp(model, est, datas) > float(np.median(np.concatenate(
+            [d.h for d in datas]))):
+        return model, est
+    lagged = _restarted(model, est.theta, drop="rho")
+    e2 = engine.fit(lagged, datas, accuracy=accuracy, max_substeps=max_substeps,
+                    max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin,
+                    nodes=est.trajectories, weights=np.array(
+                        [est.weights[o] for o in lagged.output_names]))
+    notes.append(f"no rate limit: the fitted fin never reaches it (rho = {rho:.3g} s/rad, "
+                 "no ramp in the logs); the lag alone fitted")
+    return lagged, e2
 
 
 def _prior_sigma(unc: Any, names: Sequence[str]) -> dict[str, float] | None:
@@ -771,16 +1044,17 @@ def _assemble(model: _VehicleModel, est: engine.Estimate, datas: list[LogData],
     notes = list(notes) + list(est.notes)
     labels = []
     hmin = min(float(np.min(d.h)) for d in datas)
-    if model.lag and (any(i == len(keys) - 1 for i, _ in est.active)
-                      or theta[-1] < 1e-3 * hmin
-                      or (est.determined and theta[-1] <= 2.0 * float(est.stderr[-1]))):
+    iT = model._iT
+    if model.lag and (any(i == iT for i, _ in est.active)
+                      or theta[iT] < 1e-3 * hmin
+                      or (est.determined and theta[iT] <= 2.0 * float(est.stderr[iT]))):
         # at its bound, far below the sample interval, or within 2 standard errors of 0
-        notes.append(f"no lag: the fin's time constant {theta[-1]:.3g} s is consistent with 0 "
-                     f"(+- {float(est.stderr[-1]):.2g} s; the answer, not a binding bound)")
-        theta[-1] = 0.0
+        notes.append(f"no lag: the fin's time constant {theta[iT]:.3g} s is consistent with 0 "
+                     f"(+- {float(est.stderr[iT]):.2g} s; the answer, not a binding bound)")
+        theta[iT] = 0.0
     for i, side in est.active:
         q = model.parameters[i]
-        if q.name == "time_constant":
+        if q.name in ("time_constant", "rho"):
             continue
         theta[i] = q.upper if side == "upper" else q.lower
         labels.append(q.label)
@@ -796,6 +1070,11 @@ def _assemble(model: _VehicleModel, est: engine.Estimate, datas: list[LogData],
                 if not se[i] <= max_rse * max(theta[i], hmin):
                     reasons.append(f"the lag is poorly determined (time_constant = "
                                    f"{theta[i]:.4g} +- {se[i]:.2g} s)")
+                continue
+            if n == "rho":   # kept by the search only where determined (_with_rate_limit)
+                if not (theta[i] > 0.0 and se[i] <= max_rse * theta[i]):
+                    reasons.append(f"the rate limit is poorly determined (rho = 1/rate_limit "
+                                   f"= {theta[i]:.4g} +- {se[i]:.2g} s/rad)")
                 continue
             rel = se[i] / max(abs(theta[i]), 1e-300)
             if not rel <= max_rse:
