@@ -31,6 +31,7 @@ from tot_closedform.errors import (
     check_times,
 )
 from tot_closedform.trajectory import Phase, TrajectoryState
+from tot_numeric.ipopt import captured_stderr
 from tot_vehicle import Vehicle, VehicleState
 from tot_vehicle.dynamics import (
     PARAMETER_NAMES,
@@ -238,7 +239,10 @@ class _VehicleModel(OutputErrorModel):
                 float(x0[4]) if self.lag else 0.0]
         if plain.has_rudder_state:
             full[6] = min(max(full[6], -dmax), dmax)
-        sim = plain.simulate(sched, float(log.t[-1]), x0=full, schedule="times")
+        # (CVODES warns on stderr when a restart at a ramp's end falls within ulps of a
+        # sample, "t + h = t", and goes on: the verification judges the result)
+        with captured_stderr():
+            sim = plain.simulate(sched, float(log.t[-1]), x0=full, schedule="times")
         st = sim.at(log.t)
         rows = [st.surge, st.v, st.r, st.psi] + ([st.delta] if self.lag else [])
         return np.vstack(rows)
