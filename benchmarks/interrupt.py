@@ -95,6 +95,10 @@ class _State:
     t_last = 0.0  # time.monotonic() of the last (re)delivery
     deadline = False  # end the process DEADLINE_S after the first SIGINT
     saved: tuple[int | None, int | None] | None = None  # copies of fds 1, 2 (silenced)
+    # copies of fds 1, 2 as the guard found them: a capture inside the work (CasADi's and
+    # Ipopt's output into a temporary file) may hold them when SIGINT arrives, and the
+    # silenced descriptors must come back to the terminal, not to that file
+    original: tuple[int | None, int | None] | None = None
     message: Callable[[], str] | None = None  # the line for an interrupt
     reported = False  # the line was printed
     in_handler = False  # the handler is running (a second SIGINT must not cut it short)
@@ -140,6 +144,13 @@ def _flush(*files: Any) -> None:
             pass
 
 
+def _dup(fd: int) -> int | None:
+    try:
+        return os.dup(fd)
+    except OSError:
+        return None
+
+
 def _silence() -> None:
     """Point the file descriptors 1 and 2 at ``os.devnull`` (keeping copies for
     :func:`_restore`): whoever prints from now on (Python, a Rich display, CasADi, Ipopt, a
@@ -152,9 +163,10 @@ def _silence() -> None:
     except OSError:
         return
     fds: list[int | None] = []
-    for fd in (1, 2):
+    for i, fd in enumerate((1, 2)):
+        src = fd if _S.original is None or _S.original[i] is None else _S.original[i]
         try:
-            copy = os.dup(fd)
+            copy = os.dup(src)
         except OSError:
             copy = None
         else:
@@ -337,6 +349,7 @@ def guard(*, deadline: bool = False,
     _S.sigint_at = None if after is None else time.monotonic() + after
     _S.stamp = os.environ.get(SIGINT_STAMP_ENV) or None
     _S.generation += 1
+    _S.original = (_dup(1), _dup(2))
     _S.active = True
     signal.signal(signal.SIGINT, _handler)
     threading.Thread(target=_watch, args=(_S.generation,), name="tot-bench-interrupt",
@@ -349,6 +362,13 @@ def guard(*, deadline: bool = False,
         _S.sigint_at = None
         with _REPORT_LOCK:
             _restore()
+            for fd in _S.original or ():
+                if fd is not None:
+                    try:
+                        os.close(fd)
+                    except OSError:
+                        pass
+            _S.original = None
         signal.signal(signal.SIGINT, signal.SIG_IGN if deadline else old)
         if not (deadline and _S.flag):
             _S.generation += 1  # the watchdog stops

@@ -164,3 +164,24 @@ def test_a_second_sigint_inside_the_first_handler_keeps_the_line(monkeypatch, ca
     out, err = capfd.readouterr()
     assert err == "tot-bench: interrupted (one line)\n"
     assert "silenced" not in out
+
+
+def test_an_interrupt_inside_an_output_capture_keeps_the_line(capfd, monkeypatch):
+    """SIGINT while the work captures fd 2 into a temporary file (tot_numeric's
+    captured_stderr, around CVODES and Ipopt calls): the handler silenced the descriptors
+    keeping copies of the *captured* fd 2, so the restore pointed stderr at that deleted file
+    and the command's line went into nothing (seen in CI as compare exiting 130 with an empty
+    stderr, twice). The copies are now those the guard found: the line reaches stderr."""
+    from benchmarks import interrupt
+    from tot_numeric.ipopt import captured_stderr
+
+    # the line through fd 2, as in the command (pytest's own sys.stderr bypasses the fd)
+    monkeypatch.setattr(sys, "stderr", open(2, "w", closefd=False))  # noqa: SIM115
+    with interrupt.guard(deadline=False):
+        with pytest.raises(KeyboardInterrupt):
+            with captured_stderr():
+                os.write(2, b"captured: never shown\n")
+                interrupt._handler(signal.SIGINT, None)   # the signal arrives here
+        interrupt.report("tot-bench: interrupted (one line)")
+    _, err = capfd.readouterr()
+    assert err == "tot-bench: interrupted (one line)\n"
