@@ -165,11 +165,8 @@ def _silence() -> None:
     fds: list[int | None] = []
     for i, fd in enumerate((1, 2)):
         src = fd if _S.original is None or _S.original[i] is None else _S.original[i]
-        try:
-            copy = os.dup(src)
-        except OSError:
-            copy = None
-        else:
+        copy = _dup(src)
+        if copy is not None:
             try:
                 os.dup2(null, fd)
             except OSError:

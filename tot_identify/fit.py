@@ -676,7 +676,7 @@ def _with_rate_limit(build: Any, run: Any, model: _YawModel, est: engine.Estimat
             "the logged noise, so the yaw model does not fit the vehicle (a coupled vehicle?) "
             "and an actuator term would absorb the vehicle's own dynamics: log the actual "
             "rudder angle (delta_actual) to fit the rate limit, or fit the coupled vehicle "
-            "(fit_vehicle)")
+            "with its fin's rate limit (fit_vehicle(..., actuator='rate'))")
         return model, est
     w = np.array([est.weights[o] for o in ("psi", "r")])
     ssr0 = _weighted_ssr(est)
@@ -719,7 +719,8 @@ def _with_rate_limit(build: Any, run: Any, model: _YawModel, est: engine.Estimat
                 f"{min(fits, ctx.info['misfit_psi']):.3g} x the logged noise, so the yaw model "
                 "does not fit the vehicle (a coupled vehicle?) and its actuator absorbs the "
                 "vehicle's own dynamics: log the actual rudder angle (delta_actual) to fit "
-                "the rate limit, or fit the coupled vehicle (fit_vehicle)")
+                "the rate limit, or fit the coupled vehicle with its fin's rate limit "
+                "(fit_vehicle(..., actuator='rate'))")
         else:
             ctx.notes.append("no rate limit: a rate limit does not lower the residuals "
                              "significantly (F test at 0.1 %), the lag alone explains the "

@@ -43,6 +43,7 @@ from tot_vehicle.dynamics import (
 
 from . import engine
 from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, rk4t
+from .fit import _AT_NOISE, _MISFIT
 from .log import Log
 from .result import IdentificationResult, LogResiduals, frozen_mapping
 from .trajectory import hold_phases, hold_switch_times, unwrap_heading
@@ -734,8 +735,9 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
     if model._iR is not None and est.trajectories:
         model, est = _without_an_idle_rate_limit(model, est, datas, notes, accuracy,
                                                  max_substeps, ipopt, t_begin, max_wall_time)
-    elif lag and not fit_rate and est.converged and _psi_misfit(est, datas, model) > _MISFIT:
-        notes.append(f"the heading residuals are {_psi_misfit(est, datas, model):.3g} x the "
+    elif lag and not fit_rate and est.converged and (
+            misfit := _psi_misfit(est, datas, model)) > _MISFIT:
+        notes.append(f"the heading residuals are {misfit:.3g} x the "
                      "logged noise: a rate-limited fin (actuator='rate'), or dynamics the "
                      "model lacks")
     elif lag and not fit_rate and not est.converged:
@@ -745,8 +747,6 @@ def fit_vehicle(logs: Any, vehicle: Vehicle, *, free: Sequence[str] | None = Non
                      logged_dmax)
 
 
-_MISFIT = 3.0
-"""Heading residuals above this multiple of the logged noise: the model does not fit."""
 _RATE_MAX_ITER = 30
 _LAG_SHARE = 0.15
 """``actuator="rate"``: the lag-only fit's share of ``max_wall_time`` before the rate limit."""
@@ -812,7 +812,7 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
                     max_wall_time=_LAG_SHARE * max_wall_time, ipopt=lag_ipopt,
                     started=t_begin)
     m0 = _psi_misfit(e0, datas, model)
-    if not e0.converged and m0 <= 1.5 and e0.trajectories:
+    if not e0.converged and m0 <= _AT_NOISE and e0.trajectories:
         # at the noise but stopped short of Ipopt's test: polished from where it stopped
         model = _restarted(model, e0.theta)
         e0 = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
@@ -820,14 +820,13 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
                         nodes=e0.trajectories, weights=np.array(
                             [e0.weights[o] for o in model.output_names]))
         m0 = _psi_misfit(e0, datas, model)
-    if e0.converged and m0 <= 1.5:
+    if e0.converged and m0 <= _AT_NOISE:
         notes.append(f"no rate limit: the lag alone fits the heading to {m0:.3g} x the "
                      "logged noise")
         return model, e0
     tried.append(f"the lag alone: heading {m0:.3g} x the noise"
                  + ("" if e0.converged else f" ({e0.status})"))
-    _, starts = _rate_starts(model, datas, swing, hmax)
-    for T0, rho0 in starts:
+    for T0, rho0 in _rate_starts(model, datas, swing, hmax):
         left = t_begin + max_wall_time - time.perf_counter()
         if left <= 0.0:
             break
@@ -852,8 +851,7 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
             continue
         rho = float(e1.theta[oe._iR])
         m1 = _psi_misfit(e1, datas, oe)
-        if m1 <= _MISFIT and _longest_ramp(oe, e1, datas) <= float(np.median(
-                np.concatenate([d.h for d in datas]))):
+        if m1 <= _MISFIT and _hardly_reached(oe, e1, datas):
             return oe, e1     # a limit the fin hardly reaches: fit_vehicle drops it
         tried.append(f"from {math.degrees(1.0 / rho0):.3g} deg/s "
                      f"({time.perf_counter() - t0:.3g} s): "
@@ -866,7 +864,7 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
         key = (not e1.converged, ssr)
         if best is None or key < best[2]:
             best = (oe, e1, key)
-        if e1.converged and m1 <= 1.5:
+        if e1.converged and m1 <= _AT_NOISE:
             break   # at the noise: no start does better
     notes.append("rate limit starts: " + "; ".join(tried))
     if best is None:   # no start ran (the budget) or every one diverged: the lag fit's result
@@ -877,14 +875,13 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
 
 
 def _rate_starts(model: _VehicleModel, datas: list[LogData], swing: float, hmax: float
-                 ) -> tuple[bool, list[tuple[float, float]]]:
-    """Whether a fin without a rate limit re-simulates the logs best, and the two best
-    ``(T, rho)`` starts with one, of a grid (the largest command step slewed in
-    :data:`_SWING_TIMES`, or no rate limit; lags of 0.05 s or two sample intervals and
-    0.3 s): the prior's coefficients with each fin re-simulated over the logs (CVODES, from
-    the logs' first samples), ranked by the yaw rate's residuals. Started far from the
-    truth's slew rate the fit finds another minimum (measured: from 13.6 deg/s on a fin
-    without a rate limit, 14.8 deg/s at 261 x the noise)."""
+                 ) -> list[tuple[float, float]]:
+    """The two best ``(T, rho)`` starts of a grid (the largest command step slewed in
+    :data:`_SWING_TIMES`; lags of 0.05 s or two sample intervals and 0.3 s): the prior's
+    coefficients with each fin re-simulated over the logs (CVODES, from the logs' first
+    samples), ranked by the yaw rate's residuals. Started far from the truth's slew rate the
+    fit finds another minimum (measured: from 13.6 deg/s on a fin without a rate limit,
+    14.8 deg/s at 261 x the noise)."""
     j = model.output_names.index("r")
     lags = (max(0.05, 2.0 * hmax), 0.3)
     probe = _VehicleModel(model.prior, model.free, (*[q for q in model.parameters
@@ -894,7 +891,7 @@ def _rate_starts(model: _VehicleModel, datas: list[LogData], swing: float, hmax:
                           model.sign, True, False, model._scales, model._first)
     base = np.array([q.start for q in probe.parameters], dtype=float)
     scored = []
-    for t_swing in (0.0, *_SWING_TIMES):
+    for t_swing in _SWING_TIMES:
         for T0 in lags:
             th = base.copy()
             th[probe._iT], th[probe._iR] = T0, t_swing / swing
@@ -902,7 +899,6 @@ def _rate_starts(model: _VehicleModel, datas: list[LogData], swing: float, hmax:
             try:
                 for d in datas:
                     x0 = probe.initial_nodes(d, th)[:, 0]
-                    x0[-1] = probe.sign * d.u[0][0]
                     sim = probe.simulate(th, d, x0)
                     err += float(np.sum((d.y[j] - sim[probe.output_states[j]]) ** 2))
             except (DivergenceError, InvalidParameterError, RuntimeError):
@@ -910,19 +906,20 @@ def _rate_starts(model: _VehicleModel, datas: list[LogData], swing: float, hmax:
             if math.isfinite(err):
                 scored.append((err, T0, t_swing / swing))
     scored.sort()
-    idle = bool(scored) and scored[0][2] == 0.0
-    starts = [(T0, rho0) for _, T0, rho0 in scored if rho0 > 0.0][:2]
-    return idle, starts or [(lags[0], _SWING_TIMES[0] / swing)]
+    return [(T0, rho0) for _, T0, rho0 in scored[:2]] or [(lags[0], _SWING_TIMES[0] / swing)]
 
 
-def _longest_ramp(model: _VehicleModel, est: engine.Estimate, datas: list[LogData]) -> float:
-    """The longest ramp (s) of the fitted fin at the samples: ``max |q - delta| rho - T``."""
+def _hardly_reached(model: _VehicleModel, est: engine.Estimate, datas: list[LogData]
+                   ) -> bool:
+    """Whether the fitted fin's longest ramp at the samples, ``max |q - delta| rho - T``, is
+    shorter than the median sample interval (the logs cannot see such a rate limit)."""
     if not est.trajectories:
-        return math.inf
+        return False
     T, rho = float(est.theta[model._iT]), float(est.theta[model._iR])
     k = model.state_names.index("delta")
-    return max(float(np.max(np.abs(model.sign * d.u[0][:-1] - tr[k][:-1]))) * rho - T
+    ramp = max(float(np.max(np.abs(model.sign * d.u[0][:-1] - tr[k][:-1]))) * rho - T
                for d, tr in zip(datas, est.trajectories, strict=True))
+    return ramp <= float(np.median(np.concatenate([d.h for d in datas])))
 
 
 def _without_an_idle_rate_limit(model: _VehicleModel, est: engine.Estimate,
@@ -933,8 +930,7 @@ def _without_an_idle_rate_limit(model: _VehicleModel, est: engine.Estimate,
     ``max |q - delta| rho - T``, shorter than the median sample interval: the logs cannot
     see it) is the answer "no rate limit": the lag fit from there."""
     rho = float(est.theta[model._iR])
-    if _longest_ramp(model, est, datas) > float(np.median(np.concatenate(
-            [d.h for d in datas]))):
+    if not _hardly_reached(model, est, datas):
         return model, est
     lagged = _restarted(model, est.theta, drop="rho")
     e2 = engine.fit(lagged, datas, accuracy=accuracy, max_substeps=max_substeps,
@@ -1075,7 +1071,7 @@ def _assemble(model: _VehicleModel, est: engine.Estimate, datas: list[LogData],
                     reasons.append(f"the lag is poorly determined (time_constant = "
                                    f"{theta[i]:.4g} +- {se[i]:.2g} s)")
                 continue
-            if n == "rho":   # kept by the search only where determined (_with_rate_limit)
+            if n == "rho":   # fitted by _rate_limit_fit
                 if not (theta[i] > 0.0 and se[i] <= max_rse * theta[i]):
                     reasons.append(f"the rate limit is poorly determined (rho = 1/rate_limit "
                                    f"= {theta[i]:.4g} +- {se[i]:.2g} s/rad)")
