@@ -199,6 +199,32 @@ def test_the_fins_rate_limit_from_command_only_logs():
     assert lagged.model.actuator.time_constant == pytest.approx(0.15, rel=0.05)
 
 
+def test_the_rate_limit_starts_are_ranked_without_the_prior():
+    """actuator="rate"'s starts (vehicle_fit._rate_starts) come from the logs alone: behind a
+    10 deg/s fin of the NPS AUV (whose starts, ranked by re-simulating a prior 20-40 % off,
+    were 80 and 40 deg/s, and both fits diverged) the best start is the grid's slew time
+    nearest the truth's (a 40 deg swing in 4 s); behind a lag-only fin a fin without a rate
+    limit ranks best."""
+    from tot_identify.engine import LogData
+    from tot_identify.vehicle_fit import _rate_starts
+
+    def ranked(act):
+        v = NPS.replace(actuator=act)
+        lg = synthesize_log(v, ZigZag(D(20), D(20)), 40.0, rate=20, seed=3, name="zz",
+                            **NOISE)
+        d = LogData(name="zz", t=lg.t, y=np.vstack([lg.psi, lg.r, lg.v]),
+                    u=np.vstack([lg.u, lg.u]), t0=0.0)
+        swing = float(np.max(np.abs(np.diff(lg.u))))
+        return _rate_starts([d], ("psi", "r", "v"), swing, 0.05), swing
+
+    (starts, limited), swing = ranked(Actuator(sign=-1, time_constant=0.1, rate_limit=D(10)))
+    assert limited
+    assert swing * starts[0][1] == pytest.approx(swing / D(10), rel=1e-9)   # 4 s: 10 deg/s
+    assert starts[1][1] != starts[0][1]
+    (starts, limited), _ = ranked(Actuator(time_constant=0.3))
+    assert not limited
+
+
 # ----------------------------------------------------------------------------- with noise
 def noisy_fit(seed: int, v: Vehicle = REMUS):
     logs = [synthesize_log(v, ZigZag(v.delta_max, D(20)), 25.0, rate=10, jitter=0.3, seed=seed,

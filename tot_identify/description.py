@@ -226,7 +226,7 @@ class Parameter:
     scale : float
         Its magnitude (``> 0``): the NLP works with ``value / scale``.
     lower, upper : float
-        Bounds (``-inf``/``inf`` for none).
+        Bounds (``-inf``/``inf`` for none; equal: the parameter held at that value).
     label : str
         The bound in words for messages (``"a <= 0"``).
     """

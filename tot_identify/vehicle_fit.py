@@ -773,21 +773,42 @@ def _restarted(model: _VehicleModel, theta: Any, drop: str | None = None) -> _Ve
                          model._scales, model._first)
 
 
+def _fin_started(model: _VehicleModel, T0: float, rho0: float, *, held: bool,
+                 theta: Any = None) -> _VehicleModel:
+    """``model`` (a lag-only fin) with the rate limit: the fin started at ``(T0, rho0)``
+    (``held``: held there, its bounds equal), the coefficients at the prior's, or all at
+    ``theta`` (a fit of this model's parameters)."""
+    pars = []
+    for i, q in enumerate(q for q in model.parameters if q.name != "rho"):
+        v = (float(theta[i]) if theta is not None else T0 if q.name == "time_constant"
+             else q.start)
+        lo, hi = (v, v) if held and q.name == "time_constant" else (q.lower, q.upper)
+        pars.append(Parameter(q.name, v, q.scale, lo, hi, q.label))
+    r0 = rho0 if theta is None else float(theta[-1])
+    pars.append(Parameter("rho", r0, rho0, r0 if held else 0.0, r0 if held else math.inf,
+                          "rho = 1/rate_limit >= 0"))
+    return _VehicleModel(model.prior, model.free, tuple(pars), model.sign, True, False,
+                         model._scales, model._first)
+
+
 def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str],
                     accuracy: float, max_substeps: int, ipopt: dict[str, Any], t_begin: float,
                     max_wall_time: float) -> tuple[_VehicleModel, engine.Estimate]:
     """``actuator="rate"``: the fin's lag and rate limit ``R = 1/rho`` fitted with the rest.
 
-    First the lag alone (within :data:`_LAG_SHARE` of the budget; polished from where it
-    stopped when it is at the noise): where it fits the heading within 1.5 x the logged
-    noise the answer is "no rate limit". Otherwise the rate limit: below ``rho = T/|step|``
-    it changes nothing (no ramp anywhere: the gradient in ``rho`` vanishes), so it is started
-    where it acts, from the two best fins of a grid re-simulated with the prior's
-    coefficients (:func:`_rate_starts`). Near the optimum the ramp's end (a kink of the step)
-    keeps Ipopt from its test, so each solve stops after :data:`_RATE_MAX_ITER` iterations
-    and the engine accepts a feasible point whose Gauss-Newton step is negligible; a start
-    stopped near the noise is polished from where it stopped. The converged start with the
-    least residuals is kept; a rate limit the fitted fin hardly reaches is dropped by
+    A grid of fins is ranked without the coefficients (:func:`_rate_starts`). Where a fin
+    without a rate limit ranks best, the lag alone first (within :data:`_LAG_SHARE` of the
+    budget; polished from where it stopped when it is at the noise): where it fits the
+    heading within 1.5 x the logged noise the answer is "no rate limit". Otherwise the rate
+    limit, from the grid's two best rate-limited fins (below ``rho = T/|step|`` it changes
+    nothing and its gradient vanishes, so it is started where it acts): the coefficients
+    first with the fin held at the start, then all. Near the optimum the ramp's end (a kink
+    of the step) keeps Ipopt from its test, so each solve stops after
+    :data:`_RATE_MAX_ITER` iterations and the engine accepts a feasible point whose
+    Gauss-Newton step is negligible; a start stopped near the noise is polished from where
+    it stopped. When no start fits to the noise, the lag alone (if not yet fitted) may be
+    the answer. The converged start with the least residuals is kept; a rate limit the
+    fitted fin hardly reaches is dropped by
     :func:`_without_an_idle_rate_limit` (docs/identification.md section 13, "The fin's rate
     limit")."""
     swing = max(float(np.max(np.abs(np.diff(d.u[0])))) for d in datas)
@@ -805,41 +826,63 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
     lag_ipopt = ipopt
     if ipopt.get("max_iter") == IPOPT_DEFAULTS["max_iter"]:   # (not the caller's)
         ipopt = {**ipopt, "max_iter": _RATE_MAX_ITER}
-    # the lag alone first (within _LAG_SHARE of the budget): where it fits to the noise a
-    # rate limit cannot lower the residuals significantly, and the answer is "none"; behind
-    # a rate limit it does not converge there (a ramp is not an exponential)
-    e0 = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
-                    max_wall_time=_LAG_SHARE * max_wall_time, ipopt=lag_ipopt,
-                    started=t_begin)
-    m0 = _psi_misfit(e0, datas, model)
-    if not e0.converged and m0 <= _AT_NOISE and e0.trajectories:
-        # at the noise but stopped short of Ipopt's test: polished from where it stopped
-        model = _restarted(model, e0.theta)
-        e0 = engine.fit(model, datas, accuracy=accuracy, max_substeps=max_substeps,
-                        max_wall_time=max_wall_time, ipopt=ipopt, started=t_begin,
-                        nodes=e0.trajectories, weights=np.array(
-                            [e0.weights[o] for o in model.output_names]))
-        m0 = _psi_misfit(e0, datas, model)
-    if e0.converged and m0 <= _AT_NOISE:
-        notes.append(f"no rate limit: the lag alone fits the heading to {m0:.3g} x the "
-                     "logged noise")
-        return model, e0
-    tried.append(f"the lag alone: heading {m0:.3g} x the noise"
-                 + ("" if e0.converged else f" ({e0.status})"))
-    for T0, rho0 in _rate_starts(model, datas, swing, hmax):
+    def lag_alone(budget: float) -> tuple[_VehicleModel, engine.Estimate, float]:
+        """The lag alone within ``budget`` s (polished from where it stopped when it is at
+        the noise): where it fits to the noise a rate limit cannot lower the residuals
+        significantly, and the answer is "none"; behind a rate limit it does not converge
+        there (a ramp is not an exponential)."""
+        lagged = model
+        e = engine.fit(lagged, datas, accuracy=accuracy, max_substeps=max_substeps,
+                       max_wall_time=budget, ipopt=lag_ipopt)
+        m = _psi_misfit(e, datas, lagged)
+        if not e.converged and m <= _AT_NOISE and e.trajectories:
+            lagged = _restarted(lagged, e.theta)
+            e = engine.fit(lagged, datas, accuracy=accuracy, max_substeps=max_substeps,
+                           max_wall_time=t_begin + max_wall_time - time.perf_counter(),
+                           ipopt=ipopt, nodes=e.trajectories, weights=np.array(
+                               [e.weights[o] for o in lagged.output_names]))
+            m = _psi_misfit(e, datas, lagged)
+        tried.append(f"the lag alone: heading {m:.3g} x the noise"
+                     + ("" if e.converged else f" ({e.status})"))
+        return lagged, e, m
+
+    def no_rate_limit(e: engine.Estimate, m: float) -> bool:
+        if e.converged and m <= _AT_NOISE:
+            notes.append(f"no rate limit: the lag alone fits the heading to {m:.3g} x the "
+                         "logged noise")
+            return True
+        return False
+
+    # the fins of a grid ranked without the coefficients: the lag alone first where a fin
+    # without a rate limit ranks best (within _LAG_SHARE of the budget), else the rate limit
+    # first and the lag alone only when no start of it fits to the noise
+    starts, limited = _rate_starts(datas, model.output_names, swing, hmax)
+    e0 = None
+    if not limited:
+        lagged, e0, m0 = lag_alone(_LAG_SHARE * max_wall_time
+                                   - (time.perf_counter() - t_begin))
+        if no_rate_limit(e0, m0):
+            return lagged, e0
+    for T0, rho0 in starts:
         left = t_begin + max_wall_time - time.perf_counter()
         if left <= 0.0:
             break
         t0 = time.perf_counter()
-        pars = [Parameter(q.name, T0 if q.name == "time_constant" else q.start, q.scale,
-                          q.lower, q.upper, q.label)
-                for q in model.parameters if q.name != "rho"]
-        pars.append(Parameter("rho", rho0, rho0, 0.0, math.inf, "rho = 1/rate_limit >= 0"))
-        oe = _VehicleModel(model.prior, model.free, tuple(pars), model.sign, True, False,
-                           model._scales, model._first)
+
         try:
+            # the coefficients first with the fin held at the start (from a prior far off,
+            # the fin and the coefficients fitted together wander: measured on the NPS AUV
+            # behind 10 deg/s from 20-40 % off, the fin to 2.9 deg/s and a 4 s lag), then all
+            held = _fin_started(model, T0, rho0, held=True)
+            eh = engine.fit(held, datas, accuracy=accuracy, max_substeps=max_substeps,
+                            max_wall_time=min(left, 0.25 * max_wall_time), ipopt=lag_ipopt)
+            oe = _fin_started(model, T0, rho0, held=False,
+                              theta=eh.theta if eh.trajectories else None)
             e1 = engine.fit(oe, datas, accuracy=accuracy, max_substeps=max_substeps,
-                            max_wall_time=left, ipopt=ipopt)
+                            max_wall_time=t_begin + max_wall_time - time.perf_counter(),
+                            ipopt=ipopt, **({"nodes": eh.trajectories, "weights": np.array(
+                                [eh.weights[o] for o in held.output_names])}
+                                if eh.trajectories else {}))
             if not e1.converged and e1.trajectories and _psi_misfit(e1, datas, oe) <= _MISFIT:
                 oe = _restarted(oe, e1.theta)
                 e1 = engine.fit(oe, datas, accuracy=accuracy, max_substeps=max_substeps,
@@ -863,9 +906,14 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
             if e1.residuals else math.inf
         key = (not e1.converged, ssr)
         if best is None or key < best[2]:
-            best = (oe, e1, key)
-        if e1.converged and m1 <= _AT_NOISE:
+            best = (oe, e1, key, e1.converged and m1 <= _AT_NOISE)
+        if best[3]:
             break   # at the noise: no start does better
+    if e0 is None and (best is None or not best[3]):
+        lagged, e0, m0 = lag_alone(max(t_begin + max_wall_time - time.perf_counter(), 1.0))
+        if no_rate_limit(e0, m0):
+            return lagged, e0
+        model = lagged
     notes.append("rate limit starts: " + "; ".join(tried))
     if best is None:   # no start ran (the budget) or every one diverged: the lag fit's result
         notes.append("no rate limit fitted: no start of the rate limit "
@@ -874,39 +922,54 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
     return best[0], best[1]
 
 
-def _rate_starts(model: _VehicleModel, datas: list[LogData], swing: float, hmax: float
-                 ) -> list[tuple[float, float]]:
-    """The two best ``(T, rho)`` starts of a grid (the largest command step slewed in
-    :data:`_SWING_TIMES`; lags of 0.05 s or two sample intervals and 0.3 s): the prior's
-    coefficients with each fin re-simulated over the logs (CVODES, from the logs' first
-    samples), ranked by the yaw rate's residuals. Started far from the truth's slew rate the
-    fit finds another minimum (measured: from 13.6 deg/s on a fin without a rate limit,
-    14.8 deg/s at 261 x the noise)."""
-    j = model.output_names.index("r")
+def _rate_starts(datas: list[LogData], outputs: Sequence[str], swing: float, hmax: float
+                 ) -> tuple[list[tuple[float, float]], bool]:
+    """The rate limit's ``(T, rho)`` starts, and whether a fin with a rate limit ranks best.
+
+    A grid of fins (the largest command step slewed in :data:`_SWING_TIMES`, or no rate
+    limit; lags of 0.05 s or two sample intervals and 0.3 s, and none without a rate limit)
+    is ranked without the coefficients: each fin's rudder (its exact response to the logged
+    command, :func:`tot_identify.actuator_fit.response`) in the least-squares regression of
+    the logged yaw rate's increments on the trapezoidal integrals of ``r|r|``, ``r``, the
+    sway ``v`` (when logged) and the rudder over each interval. The starts: the rate-limited
+    fin leaving the least residual, and the best of another slew time. (Ranked by
+    re-simulating the prior's coefficients instead, a prior 20-40 % off picked 80 and
+    40 deg/s on the NPS AUV behind 10 deg/s, and both starts diverged.) Started far from the
+    truth's slew rate the fit finds another minimum (measured: from 13.6 deg/s on a fin
+    without a rate limit, 14.8 deg/s at 261 x the noise)."""
+    from .actuator_fit import response
+
+    jr = list(outputs).index("r")
+    jv = list(outputs).index("v") if "v" in outputs else None
     lags = (max(0.05, 2.0 * hmax), 0.3)
-    probe = _VehicleModel(model.prior, model.free, (*[q for q in model.parameters
-                                                      if q.name != "rho"],
-                                                    Parameter("rho", 1.0, 1.0, 0.0, math.inf,
-                                                              "rho >= 0")),
-                          model.sign, True, False, model._scales, model._first)
-    base = np.array([q.start for q in probe.parameters], dtype=float)
+
+    def integral(d: LogData, x: np.ndarray) -> np.ndarray:
+        return 0.5 * d.h * (x[1:] + x[:-1])
+
     scored = []
-    for t_swing in _SWING_TIMES:
-        for T0 in lags:
-            th = base.copy()
-            th[probe._iT], th[probe._iR] = T0, t_swing / swing
-            err = 0.0
-            try:
-                for d in datas:
-                    x0 = probe.initial_nodes(d, th)[:, 0]
-                    sim = probe.simulate(th, d, x0)
-                    err += float(np.sum((d.y[j] - sim[probe.output_states[j]]) ** 2))
-            except (DivergenceError, InvalidParameterError, RuntimeError):
-                continue
-            if math.isfinite(err):
-                scored.append((err, T0, t_swing / swing))
-    scored.sort()
-    return [(T0, rho0) for _, T0, rho0 in scored[:2]] or [(lags[0], _SWING_TIMES[0] / swing)]
+    for t_swing in (None, *_SWING_TIMES):
+        for T0 in ((0.0, *lags) if t_swing is None else lags):
+            fin = Actuator(time_constant=T0,
+                           rate_limit=None if t_swing is None else swing / t_swing)
+            rows, rhs = [], []
+            for d in datas:
+                r = d.y[jr]
+                cols = [integral(d, r * np.abs(r)), integral(d, r),
+                        integral(d, response(d.t, d.u[0], fin, 0.0))]
+                if jv is not None:
+                    cols.append(integral(d, d.y[jv]))
+                rows.append(np.column_stack(cols))
+                rhs.append(np.diff(r))
+            A, y = np.vstack(rows), np.concatenate(rhs)
+            sol, *_ = np.linalg.lstsq(A, y, rcond=None)
+            e = y - A @ sol
+            scored.append((float(e @ e), t_swing, T0))
+    scored.sort(key=lambda x: x[0])
+    limited = [x for x in scored if x[1] is not None]
+    best = limited[0]
+    other = next((x for x in limited if x[1] != best[1]), None)
+    picks = [best] if other is None else [best, other]
+    return [(T0, ts / swing) for _, ts, T0 in picks], scored[0][1] is not None
 
 
 def _hardly_reached(model: _VehicleModel, est: engine.Estimate, datas: list[LogData]
@@ -1052,6 +1115,10 @@ def _assemble(model: _VehicleModel, est: engine.Estimate, datas: list[LogData],
         notes.append(f"no lag: the fin's time constant {theta[iT]:.3g} s is consistent with 0 "
                      f"(+- {float(est.stderr[iT]):.2g} s; the answer, not a binding bound)")
         theta[iT] = 0.0
+    # behind a rate limit a lag acts only within T R of the target: its first-order effect
+    # vanishes at T = 0, so there "no lag" is the answer whatever its standard error (as the
+    # yaw fit's, docs/identification.md section 4)
+    no_lag_behind_rate = model.lag and theta[iT] == 0.0 and model._iR is not None
     for i, side in est.active:
         q = model.parameters[i]
         if q.name in ("time_constant", "rho"):
@@ -1067,7 +1134,7 @@ def _assemble(model: _VehicleModel, est: engine.Estimate, datas: list[LogData],
         for i, n in enumerate(keys):
             if n == "time_constant":
                 hmin = min(float(np.min(d.h)) for d in datas)
-                if not se[i] <= max_rse * max(theta[i], hmin):
+                if not (no_lag_behind_rate or se[i] <= max_rse * max(theta[i], hmin)):
                     reasons.append(f"the lag is poorly determined (time_constant = "
                                    f"{theta[i]:.4g} +- {se[i]:.2g} s)")
                 continue
