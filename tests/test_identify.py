@@ -329,6 +329,52 @@ def test_the_dead_time_from_an_actual_rudder_column():
     assert act.time_constant == pytest.approx(0.1, rel=1e-4), res.message
 
 
+def test_a_known_actuator_is_applied_exactly():
+    """``actuator=Actuator(...)`` known (a lag and a dead time): its response to the command is
+    the applied angle of DOP853's delayed, lagged equations, and the yaw model fitted through
+    it is accurate on the noise-free log (the angle taken as the line between its samples, as a
+    logged one: 0.3 % at 20 Hz behind a 0.1 s lag, the logged angle's fit 0.7 %); the first
+    ~0.7 s (where the response still depends on the unknown initial angle) left out and
+    said; a wrong lag given costs the success or the accuracy; a
+    known actuator with a logged angle or a dead time of its own is refused."""
+    from tot_identify.actuator_fit import response
+
+    m, t, c, (psi, r, y) = _delayed_log(0.23, 0.1)
+    act = Actuator(time_constant=0.1, delay=0.23)
+    assert np.max(np.abs(response(t, c, act, 0.0) - y)) < 1e-9 * m.u_max
+    res = fit_yaw_model(t, psi, r, c, actuator=act)
+    assert res.success, res.message
+    assert np.all(rel_err(res, m) < 5e-3), res.message   # measured 0.28 %
+    got = res.model.actuator
+    assert (got.time_constant, got.delay, got.rate_limit, got.sign) == (0.1, 0.23, None, 1)
+    assert "actuator given" in res.message and "left out" in res.message
+    wrong = fit_yaw_model(t, psi, r, c, actuator=Actuator(time_constant=0.3, delay=0.23))
+    assert not wrong.success or np.max(rel_err(wrong, m)) > 0.05
+    with pytest.raises(InvalidParameterError, match="delta_actual"):
+        fit_yaw_model(t, psi, r, c, actuator=act, delta_actual=y)
+    with pytest.raises(InvalidParameterError, match="delay"):
+        fit_yaw_model(t, psi, r, c, actuator=act, delay=0.1)
+    with pytest.raises(InvalidParameterError, match="first half"):
+        fit_yaw_model(t, psi, r, c, actuator=Actuator(time_constant=5.0))
+    with pytest.raises(InvalidParameterError, match="an Actuator"):
+        fit_yaw_model(t, psi, r, c, actuator="rate")
+
+
+def test_a_known_rate_limited_actuator_reproduces_the_plants_rudder():
+    """The response of a reversed, lagged, rate-limited fin to a zig-zag command is the
+    actual rudder angle of the coupled plant's own CVODES integration (synthesize_log's
+    delta_actual), from the rudder at rest at the start."""
+    from tot_identify.actuator_fit import response
+    from tot_vehicle import Vehicle
+
+    fin = Actuator(sign=-1, time_constant=0.3, rate_limit=D(10.0))
+    v = Vehicle.preset("npsauv_healey").replace(actuator=fin)
+    log = synthesize_log(v, ZigZag(v.delta_max, D(20)), 30.0, rate=20, actual_rudder=True)
+    assert np.max(np.abs(response(log.t, log.u, fin, 0.0) - log.delta_actual)) < 1e-8
+    assert np.max(np.abs(response(log.t, log.u, fin.replace(rate_limit=D(12.0)), 0.0)
+                         - log.delta_actual)) > D(0.5)
+
+
 def test_the_actual_rudder_column_gives_the_rate_limit_and_the_lag():
     """A vehicle behind a lagged, rate-limited, reversed fin, logged with its actual angle:
     the actuator is fitted from the command and the angle, the yaw model from the angle."""

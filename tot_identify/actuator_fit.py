@@ -33,7 +33,7 @@ from .delay import (
 from .engine import LogData, OutputErrorModel, Parameter
 from .result import IdentificationResult, frozen_mapping
 
-__all__ = ["fit_actuator"]
+__all__ = ["fit_actuator", "response"]
 
 _F_CRITICAL = 10.83
 """The F statistic (one added parameter, many samples: chi-square with one degree of freedom at
@@ -70,6 +70,28 @@ def _numeric(y0: np.ndarray, q: np.ndarray, h: np.ndarray, T: float, rho: float)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _closed_form(y0, q, h, T, rho, np.maximum, np.minimum, np.exp, np.where, np.abs,
                             np.sign)
+
+
+def response(t: np.ndarray, command: np.ndarray, actuator: Any, y0: float) -> np.ndarray:
+    """The angle of a known ``actuator`` (:class:`tot_closedform.Actuator`: its sign, lag, rate
+    limit and dead time) at the sample times ``t`` (s) under the ``command`` held from each
+    sample to the next, starting at the angle ``y0`` (the model input's units): the closed
+    form of the module docstring on the grid refined by the delayed command's switch
+    instants, so exact (no discretisation). Before ``t[0] + delay`` the command acting is
+    ``command[0]``."""
+    t = np.asarray(t, float)
+    tt, c, idx = delayed_grid(t, np.asarray(command, float), float(actuator.delay))
+    if actuator.command_min is not None:
+        c = np.clip(c, actuator.command_min, actuator.command_max)
+    q = actuator.to_input(c)
+    T = float(actuator.time_constant)
+    rho = 0.0 if actuator.rate_limit is None else 1.0 / float(actuator.rate_limit)
+    h = np.diff(tt)
+    y = np.empty(tt.size)
+    y[0] = float(y0)
+    for k in range(h.size):
+        y[k + 1] = float(_numeric(np.array(y[k]), np.array(q[k]), np.array(h[k]), T, rho))
+    return y[idx]
 
 
 class _Actuator(OutputErrorModel):

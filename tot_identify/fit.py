@@ -325,6 +325,37 @@ def _as_logs(t: Any, psi: Any, r: Any, u: Any, names: Sequence[str],
     return out, actuals
 
 
+def _through(act: Actuator, data: list[LogData], u_min: float, u_max: float
+             ) -> tuple[list[LogData], list[np.ndarray], list[float]]:
+    """The logs from where a known actuator's response to their command no longer depends on
+    its unknown initial angle, and that response (the actual angle): the responses from the
+    two extreme initial angles (the command limits through the actuator) are computed, and a
+    log starts at the first sample after which they differ by at most 0.1 % of the range.
+    Returns ``(logs, angles, seconds dropped per log)``."""
+    from .actuator_fit import response
+
+    lo, hi = sorted((float(act.to_input(u_min)), float(act.to_input(u_max))))
+    tol = 1e-3 * (hi - lo)
+    out, angles, dropped = [], [], []
+    for d in data:
+        y_lo = response(d.t, d.u[0], act, lo)
+        y_hi = response(d.t, d.u[0], act, hi)
+        apart = np.nonzero(np.abs(y_hi - y_lo) > tol)[0]
+        k = 0 if apart.size == 0 else int(apart[-1]) + 1
+        if d.t.size - k < max(10, d.t.size // 2):
+            raise InvalidParameterError(
+                "actuator", act.describe(),
+                "an actuator whose initial angle the log forgets within its first half",
+                detail=f"log {d.name!r}: its response to the command still depends on the "
+                f"unknown initial angle after {float(d.t[min(k, d.t.size - 1)]):.3g} s of "
+                f"{float(d.t[-1]):.3g} s")
+        out.append(LogData(name=d.name, t=d.t[k:] - d.t[k], y=d.y[:, k:], u=d.u[:, k:],
+                           t0=d.t0 + float(d.t[k])))
+        angles.append(0.5 * (y_lo + y_hi)[k:])
+        dropped.append(float(d.t[k]))
+    return out, angles, dropped
+
+
 def _bounds_from_log(data: list[LogData], u_max: Any, u_min: Any, input_kind: str
                      ) -> tuple[float, float, list[str]]:
     """The command limits: given (checked against the log: a logged command beyond them is an
@@ -427,12 +458,21 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
     u_max, u_min : float, optional
         The command limits (``u_min < 0 < u_max``, the logged command's units and sign);
         default: the logged extremes. A logged command beyond a given limit is an error.
-    actuator : {"auto", "ideal", "lag"}
+    actuator : {"auto", "ideal", "lag"} or Actuator
         ``"lag"`` fits a first-order lag between the command and the model's input with the
         rest (its time constant ``T >= 0``; ``T = 0`` is the answer "no lag"); ``"ideal"``
         takes the command as the input; ``"auto"`` (default) is ``"lag"``. With
         ``delta_actual`` the actuator is fitted from the command and the actual angle
-        (lag and rate limit) and the yaw model from the actual angle.
+        (lag and rate limit) and the yaw model from the actual angle. A known
+        :class:`~tot_closedform.Actuator` (from the command to the actual angle: its sign,
+        lag, rate limit and dead time, e.g. ``fit_vehicle(..., actuator="rate").model.actuator``
+        of the same logs) is applied: the actual angle at the samples is its response to the
+        logged command (exact: the closed form of the lag and the ramp) and the yaw model is
+        fitted from that as from a logged angle (the line between samples). Each log's first
+        seconds, where the response still depends on the fin's unknown initial angle (by more
+        than 0.1 % of the command range between the limits' extremes), are left out
+        (``docs/identification.md``, "A known actuator"); its parameters are taken as exact
+        (the standard errors are conditional on them).
     delay : float or "fit"
         The dead time between the command and the actuator (s, ``>= 0``; default 0): a known
         value is applied exactly, ``"fit"`` estimates it with the rest (``0`` is the answer
@@ -484,8 +524,16 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
     t_begin = time.perf_counter()
     if method not in METHODS:
         raise InvalidParameterError("method", method, f"one of {METHODS}")
-    if actuator not in ACTUATOR_CHOICES:
-        raise InvalidParameterError("actuator", actuator, f"one of {ACTUATOR_CHOICES}")
+    known_actuator = actuator if isinstance(actuator, Actuator) else None
+    if known_actuator is None and actuator not in ACTUATOR_CHOICES:
+        raise InvalidParameterError("actuator", actuator,
+                                    f"one of {ACTUATOR_CHOICES} or an Actuator")
+    if known_actuator is not None and (delta_actual is not None or delay != 0.0):
+        raise InvalidParameterError(
+            "delta_actual" if delta_actual is not None else "delay",
+            "given" if delta_actual is not None else delay,
+            "not given with a known actuator (its response is the actual angle, its "
+            "own dead time the delay)")
     if not (input_sign == "auto" or (not isinstance(input_sign, bool)
                                      and input_sign in (1, -1))):
         raise InvalidParameterError("input_sign", input_sign, "'auto', 1 or -1")
@@ -515,13 +563,25 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
         warnings.warn(n.removeprefix("warning: "), UserWarning, stacklevel=2)
     fitted_actuator: dict[str, Any] = {}
     actuator_result = None
-    if actuals[0] is not None:
+    if known_actuator is not None:
+        data, actuals, dropped = _through(known_actuator, data, u_min, u_max)
+        fitted_actuator = {"sign": float(known_actuator.sign),
+                           "time_constant": float(known_actuator.time_constant),
+                           "delay": float(known_actuator.delay)}
+        if known_actuator.rate_limit is not None:
+            fitted_actuator["rate_limit"] = float(known_actuator.rate_limit)
+        notes.append(f"actuator given ({known_actuator.describe()}): the actual angle is its "
+                     "response to the command, the yaw model fitted from it"
+                     + (f"; the first {max(dropped):.3g} s of a log left out (the fin's "
+                        "unknown initial angle)" if max(dropped) > 0.0 else ""))
+    if actuals[0] is not None and known_actuator is None:
         from .actuator_fit import fit_actuator
 
         actuator_result = fit_actuator(data, actuals, accuracy=accuracy, max_rse=max_rse,
                                        budget=t_begin + max_wall_time, ipopt=ipopt,
                                        delay=delay)
         fitted_actuator = dict(actuator_result.coefficients)
+    if actuals[0] is not None:
         data = [LogData(name=d.name, t=d.t, y=d.y,
                         u=np.vstack([a, np.append(a[1:], a[-1])]), t0=d.t0)
                 for d, a in zip(data, actuals, strict=True)]
@@ -545,7 +605,8 @@ def fit_yaw_model(t: Any, psi: Any, r: Any, u: Any, *, u_max: float | None = Non
     theta_ee = theta_ee * np.array([1.0, 1.0, sign])
     # the command's sign to the model's input: the fitted one, times the actuator's own
     # (command to actual angle) when the actual angle was logged
-    total = sign * (actuator_result.coefficients["sign"] if actuator_result else 1.0)
+    total = sign * (actuator_result.coefficients["sign"] if actuator_result else
+                    fitted_actuator.get("sign", 1.0))
     info: dict[str, Any] = {
         "input_kind": input_kind,
         "equation_error": {"a": float(theta_ee[0]), "b": float(theta_ee[1]),
@@ -913,7 +974,7 @@ def _assemble(ctx: _Context, oe: _YawModel, est: engine.Estimate,
     if ctx.sign < 0:
         notes.append("input sign flipped: the model's input is minus the logged command "
                      "(its actuator's sign is -1)")
-    if not oe.lag and ctx.actuator_fit is None:
+    if not oe.lag and ctx.actuator_fit is None and not ctx.fitted_actuator:
         notes.append("ideal actuator assumed (the command is the input)")
     if ctx.actuator_fit is not None:
         notes.append("actuator from the actual angle: " + ctx.actuator_fit.message)
