@@ -394,5 +394,7 @@ def test_simulate_warns_when_the_plant_actuator_is_slower_than_the_model():
             simulate(Plant(M1, actuator=plant_act), ap, 0.1, 0.5, dt=2e-3, controller_dt=TS)
     with warnings.catch_warnings():  # as fast, or faster: no warning
         warnings.simplefilter("error", ActuatorModelWarning)
-        for plant_act in (model_act, model_act.replace(time_constant=0.05, rate_limit=1.0)):
+        for plant_act in (model_act, model_act.replace(time_constant=0.05, rate_limit=1.0),
+                          # within an identification's few per cent: the same fin
+                          model_act.replace(time_constant=0.105, rate_limit=29 * DEG)):
             simulate(Plant(M1, actuator=plant_act), ap, 0.1, 0.5, dt=2e-3, controller_dt=TS)

@@ -87,12 +87,19 @@ def _check_actuator(act: Any) -> Actuator | None:
     return act
 
 
+SLOWER_MARGIN = 0.1
+"""How much slower (relative: a longer lag or dead time, a lower rate limit) a plant's actuator
+may be than a controller's model of it before :func:`actuator_slower` says so."""
+
+
 def actuator_slower(plant: Actuator | None, model: Actuator | None,
                     scale: float = 1.0) -> str:
     """Why the plant's actuator is slower than a controller's model of it ("" if it is not):
     a longer lag, a lower rate limit (the plant's in its input units divided by ``|scale|``,
     the plant's input per command, to compare in command units) or a longer dead time, by more
-    than 1e-9 relative. ``None`` is an ideal actuator."""
+    than :data:`SLOWER_MARGIN` relative (an identified actuator's few per cent are no
+    mismatch: a fitted 0.294 s lag behind a 0.3 s fin is the fin). ``None`` is an ideal
+    actuator."""
     def parts(a: Actuator | None, k: float) -> tuple[float, float, float]:
         if a is None:
             return 0.0, math.inf, 0.0
@@ -102,7 +109,7 @@ def actuator_slower(plant: Actuator | None, model: Actuator | None,
     Tp, Rp, Dp = parts(plant, abs(scale) or 1.0)
     Tm, Rm, Dm = parts(model, 1.0)
     out = []
-    tol = 1e-9
+    tol = SLOWER_MARGIN
     if Tp > Tm * (1.0 + tol) + 1e-12:
         out.append(f"lag {Tp:.6g} s > {Tm:.6g} s")
     if Rp < Rm * (1.0 - tol):
