@@ -31,8 +31,9 @@ Plants:
   (:data:`FINS`; the autopilot and the MPC: the tracking controllers do not model an
   actuator), with
   a model fitted from one command-only log with the actuator the fit identifies
-  (:func:`benchmarks.autopilot_matrix.identified_model`: its sign and lag, nothing declared by
-  hand); ``T*`` the actuator-aware coupled optimum;
+  (:func:`benchmarks.autopilot_matrix.identified_model`: the fin's sign, lag and rate limit
+  fitted with the coupled vehicle, the yaw model through it; nothing declared by hand);
+  ``T*`` the actuator-aware coupled optimum;
 - each truth tot did not write (:data:`TRUTH_PLANTS`, :mod:`benchmarks.truths`; the full run, not
   ``--quick``), flown as the plant itself (:func:`_truth_group`): the autopilot, SMC and ST-SMC on
   the yaw model fitted from one command-only zig-zag log, the MPC on the vehicle ``fit_vehicle``

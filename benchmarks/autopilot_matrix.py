@@ -5,11 +5,11 @@ with the model's actuator, turns of 45/90/180 deg, against the coupled actuator-
 minimum time (``tot_numeric.solve_min_time_turn`` with the same lag and rate limit, ending
 straight: at rest).
 
-The seam (:func:`identified_model`): ``tot_identify.fit_yaw_model`` fits ``(a, b, alpha)`` and
-the actuator (sign, lag; a rate limit where the yaw model fits the log to its noise, which on
-these coupled vehicles it does not: then only from a logged actual angle) from the log of the
-vehicle's own command; nothing of the truth's fin is put in by hand (``actuator_source`` says
-where the model's actuator came from).
+The seam (:func:`identified_model`): ``tot_identify.fit_vehicle(..., actuator="rate")`` fits
+the fin (sign, lag, rate limit) with the coupled vehicle from the log of the vehicle's own
+command, its prior the truth's coefficients 20-40 % off; ``tot_identify.fit_yaw_model`` fits
+``(a, b, alpha)`` through that fin. Nothing of the truth's fin is put in by hand
+(``actuator_source`` says where the model's actuator came from).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["LAGS", "MatrixCase", "RATES_DEG", "SIGNS", "TURNS_DEG", "case_row", "cases",
-           "identified_model", "settling_time", "truth_vehicle"]
+           "identified_model", "prior_of", "settling_time", "truth_vehicle"]
 
 LAGS = (0.0, 0.1, 0.3)
 RATES_DEG: tuple[float | None, ...] = (None, 30.0, 10.0)
@@ -32,7 +32,10 @@ SAMPLE_TIME = 0.02
 SETTLE_BAND_DEG = 0.05  # heading (deg) and rate (deg/s) of the tight band
 ARRIVAL_BAND_DEG = 0.5
 HOLD = 25.0  # s simulated after T*
-LOG = {"duration": 60.0, "rate": 50.0, "noise_psi_deg": 0.05, "noise_r_deg": 0.1, "seed": 1}
+LOG = {"duration": 60.0, "rate": 50.0, "noise_psi_deg": 0.05, "noise_r_deg": 0.1,
+       "noise_v": 0.002, "noise_surge": 0.001, "seed": 1}
+"""The matrix's log: 60 s at 50 Hz, noise on the heading (deg), the yaw rate (deg/s), the
+sway and surge velocities (m/s, a DVL's: the coupled fit uses them), one seed."""
 
 
 @dataclass(frozen=True)
@@ -67,29 +70,64 @@ def truth_vehicle(case: MatrixCase) -> Any:
     return v.replace(actuator=Actuator(sign=case.sign, time_constant=case.lag, rate_limit=rate))
 
 
+PRIOR_FACTORS = (1.3, 0.7, 1.25, 0.65, 1.4, 0.8)
+"""The coupled fit's prior: the truth's linear sway and yaw coefficients
+(``tot_identify.vehicle_fit.LINEAR_COEFFICIENTS``) 20-40 % off, its fin ideal."""
+
+
+def prior_of(vehicle: Any) -> Any:
+    """The prior :func:`identified_model` gives ``fit_vehicle``: ``vehicle`` with its linear
+    coefficients scaled by :data:`PRIOR_FACTORS` and an ideal fin (nothing of the truth's fin
+    is known)."""
+    from tot_closedform import Actuator
+    from tot_identify.vehicle_fit import LINEAR_COEFFICIENTS
+
+    return vehicle.replace(actuator=Actuator(), **{
+        n: getattr(vehicle, n) * f for n, f in zip(LINEAR_COEFFICIENTS, PRIOR_FACTORS,
+                                                   strict=True)})
+
+
 def identified_model(vehicle: Any, *, actual_rudder: bool = False) -> tuple[Any, Any, str]:
     """``(model, fit, actuator_source)``: the yaw model fitted by ``tot_identify`` from one
-    20/20 zig-zag log of ``vehicle`` (the fin limit if smaller; 60 s at 50 Hz, 0.05 deg and
-    0.1 deg/s noise) with its actuator as the fit identifies it: from the command alone (the
-    default, issue 17's acceptance: the lag and the sign; the fit seeks a rate limit from the
-    command alone but keeps none on these coupled vehicles, whose yaw fit leaves residuals far
-    above the noise, so it is missing from the model) or, ``actual_rudder=True``, from
-    the logged actual rudder angle too (``delta_actual``: the lag, the rate limit, the sign)."""
+    20/20 zig-zag log of ``vehicle`` (the fin limit if smaller; :data:`LOG`: 60 s at 50 Hz,
+    0.05 deg, 0.1 deg/s, 2 mm/s sway and 1 mm/s surge noise) with its actuator as the logs
+    identify it.
+
+    From the command alone (the default, issue 17's acceptance): the fin (sign, lag, rate
+    limit) by ``fit_vehicle(log, prior, actuator="rate")`` (the coupled model, which fits
+    these vehicles to the noise where the yaw model cannot: docs/identification.md section
+    13), the prior :func:`prior_of`; then ``fit_yaw_model(..., actuator=fin)`` through that
+    fin. When the coupled fit is not a success, the yaw fit's own lag (``actuator="auto"``)
+    and the source says so. ``actual_rudder=True``: from the logged actual rudder angle
+    (``delta_actual``: the lag, the rate limit, the sign)."""
+    from tot_closedform import Actuator
     from tot_control import VehiclePlant
-    from tot_identify import ZigZag, fit_yaw_model, synthesize_log
+    from tot_identify import ZigZag, fit_vehicle, fit_yaw_model, synthesize_log
 
     dmax = vehicle.delta_max
     amp = min(math.radians(20.0), dmax)
     log = synthesize_log(VehiclePlant(vehicle, input="command"),
                          ZigZag(amp, math.radians(20.0)), LOG["duration"], rate=LOG["rate"],
                          noise_psi=math.radians(LOG["noise_psi_deg"]),
-                         noise_r=math.radians(LOG["noise_r_deg"]), seed=LOG["seed"],
+                         noise_r=math.radians(LOG["noise_r_deg"]), noise_v=LOG["noise_v"],
+                         noise_surge=LOG["noise_surge"], seed=LOG["seed"],
                          name=f"{vehicle.name} zig-zag", actual_rudder=actual_rudder)
-    fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax,
+    fin: Any = "auto"
+    if actual_rudder:
+        source = "fitted from the command and the actual rudder angle"
+    else:
+        coupled = fit_vehicle(log, prior_of(vehicle), actuator="rate")
+        if coupled.success:
+            fin = coupled.model.actuator or Actuator()   # None: an ideal fin
+            source = ("the fin fitted with the coupled vehicle from the command alone "
+                      f"(fit_vehicle, actuator='rate': {fin.describe()}), the yaw model "
+                      "through it")
+        else:
+            source = ("fitted from the command alone by the yaw model (the coupled fit NOT a "
+                      "success: " + coupled.message[-300:] + ")")
+    fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax, actuator=fin,
                         delta_actual=log.delta_actual if actual_rudder else None,
                         name=f"{vehicle.name} identified")
-    source = ("fitted from the command and the actual rudder angle" if actual_rudder
-              else "fitted from the command alone")
     # the chain a user runs: the fitted model to its file and back (exact: docs/model.md)
     import tempfile
     from pathlib import Path

@@ -247,18 +247,26 @@ def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path,
     own optimum solved here (tot_numeric.solve_min_time_turn with the -1 sign, not the
     bench's +1). The solver is CasADi's virtual machine with a 0.3 s budget (no minute-long
     first compile; the plan's quality not tied to the machine's load): the times per call
-    against the 20 ms period are the benchmark's, not asserted here."""
+    against the 20 ms period are the benchmark's, not asserted here. The autopilot's model
+    behind the fin is fitted from the log with its actual rudder angle."""
+    import functools
     import io
     import math
 
     from rich.console import Console
 
+    from benchmarks import autopilot_matrix
     from tot_closedform import Actuator
     from tot_numeric import solve_min_time_turn
     from tot_vehicle import Vehicle
 
     monkeypatch.setattr(bench, "HOLD", 3.0)
     monkeypatch.setattr(bench, "MPC_OPTIONS", {"compile": False, "time_budget": 0.3})
+    # the autopilot's model behind the fin from the log with the actual rudder angle (a yaw
+    # fit of seconds; the command-only chain's coupled fit, a minute and more, is
+    # test_autopilot_coupled's)
+    monkeypatch.setattr(autopilot_matrix, "identified_model",
+                        functools.partial(autopilot_matrix.identified_model, actual_rudder=True))
     figs = saved_figures
     veh = Vehicle.preset("remus100_prestero")
     cfg = bench.AutopilotRun(coupled={"remus100_prestero": veh}, turns=(10.0,), paper=False,

@@ -5,13 +5,12 @@ sample period. The closed loop is also run through tot_vehicle's own CVODES simu
 independent integration of the same loop) to confirm the trajectory.
 
 Issue 17's acceptance on a representative subset of the actuator matrix (the whole matrix is
-``tot-bench autopilot --matrix``): behind a lagged, rate-limited fin with either command sign,
-a model fitted from a command-only log flown with the actuator the fit identified
-(benchmarks.autopilot_matrix.identified_model: its sign and lag, nothing declared by hand)
-settles in the tight band within 1.15 x the coupled actuator-aware T*, overshoot <= 1 deg, the
-rudder varies < 1 deg/s over the 20 s hold, and it stays within 0.5 deg. Behind a rate-limited
-fin the command-only fit has no rate limit and the autopilot fails these (docs/autopilot.md
-section 8): the subset holds the lagged fins without a rate limit."""
+``tot-bench autopilot --matrix``): behind a lagged, rate-limited fin of the reversed command
+sign, a model fitted from a command-only log flown with the actuator the logs identified
+(benchmarks.autopilot_matrix.identified_model: the fin's sign, lag and rate limit fitted with
+the coupled vehicle from a prior 20-40 % off, the yaw model through that fin; nothing declared
+by hand) settles in the tight band within 1.15 x the coupled actuator-aware T*, overshoot
+<= 1 deg, the rudder varies < 1 deg/s over the 20 s hold, and it stays within 0.5 deg."""
 
 from __future__ import annotations
 
@@ -83,10 +82,9 @@ def test_the_closed_loop_agrees_with_tot_vehicle_own_integration(remus):
 
 
 # ------------------------------------------------------------------ issue 17, a subset
-SUBSET = [("remus100_prestero", 0.3, None, -1, 45.0),   # the slower lag
-          ("remus100_prestero", 0.1, None, 1, 90.0)]    # the other sign
-# (the NPS AUV behind 0.1 s: its command-only fit finds no lag and the rudder varies by
-# 1.10 deg/s in the hold of a 180 deg turn: a failure the matrix reports)
+SUBSET = [("remus100_prestero", 0.1, 30.0, -1, 90.0)]   # lag, rate limit and sign at once
+# (the yaw model's own command-only fit saw no rate limit here: the fitted lag 0.81 s stood in
+# for it and the hold cycled at 29 deg/s of rudder variation)
 
 
 @pytest.mark.parametrize("preset,lag,rate,sign,deg", SUBSET,
@@ -104,8 +102,11 @@ def test_behind_a_slow_fin_the_autopilot_settles_near_the_actuator_aware_optimum
 
     case = MatrixCase(preset, lag, rate, sign)
     model, fit, source = identified_model(truth_vehicle(case))
+    assert "fit_vehicle" in source and "NOT" not in source, source
     assert fit.input_sign == -sign  # both presets: N_uud < 0, a negative rudder turns right
     assert model.actuator.sign == fit.input_sign
+    assert model.actuator.time_constant == pytest.approx(lag, rel=0.2)   # the acceptance
+    assert model.actuator.rate_limit == pytest.approx(math.radians(rate), rel=0.02)
     T, why = optimum(case, deg)
     assert math.isfinite(T), why
     row, res = case_row(case, model, source, deg, T)
