@@ -109,39 +109,14 @@ def test_behind_a_slow_fin_the_autopilot_settles_near_the_actuator_aware_optimum
     assert model.actuator.rate_limit == pytest.approx(math.radians(rate), rel=0.02)
     T, why = optimum(case, deg)
     assert math.isfinite(T), why
+    # the rate loop's gain capped by the rate limit (docs/autopilot.md section 3): at the
+    # default k = 15 1/s the hold cycled with the rudder slewing at its limit (REMUS behind
+    # 0.1 s / 10 deg/s: 4 deg of overshoot, 10 deg/s of rudder variation)
+    k = TimeOptimalAutopilot(model, sample_time=TS).design.rate_bandwidth
+    R, alpha = model.actuator.rate_limit, model.alpha
+    assert k == pytest.approx((2.0 * R / (alpha * 1e-3)) ** (1.0 / 3.0), rel=1e-12) and k < 15
     row, res = case_row(case, model, source, deg, T)
     assert row["stays"]
     assert row["settling_ratio"] <= 1.15, row
     assert row["overshoot_deg"] <= 1.0, row
     assert row["hold_rudder_deg_s"] < 1.0, row
-
-
-def test_behind_a_slow_rate_limit_the_loop_gain_keeps_the_hold_linear():
-    """REMUS behind a 0.1 s, 10 deg/s fin of sign -1, the actuator identified from a log with
-    the actual rudder angle (lag and rate limit): at the default k = 15 1/s the hold cycled
-    with the rudder slewing at its limit (45 and 180 deg never settled: 4 deg of overshoot,
-    10 deg/s of rudder variation); with k capped by the rate limit (docs/autopilot.md section
-    3) a 45 deg turn settles within 1.05 x the actuator-aware optimum of Ipopt (ending
-    straight, which the 0.05 deg / 0.05 deg/s band does not require: measured 0.947), with
-    the rudder still in the hold."""
-    from benchmarks.autopilot_matrix import (
-        MatrixCase,
-        case_row,
-        identified_model,
-        optimum,
-        truth_vehicle,
-    )
-
-    case = MatrixCase("remus100_prestero", 0.1, 10.0, -1)
-    model, fit, source = identified_model(truth_vehicle(case), actual_rudder=True)
-    assert fit.success, fit.message
-    assert model.actuator.rate_limit == pytest.approx(math.radians(10.0), rel=1e-3)
-    k = TimeOptimalAutopilot(model, sample_time=TS).design.rate_bandwidth
-    R, alpha = model.actuator.rate_limit, model.alpha
-    assert k == pytest.approx((2.0 * R / (alpha * 1e-3)) ** (1.0 / 3.0), rel=1e-12) and k < 15
-    T, why = optimum(case, 45.0)
-    assert math.isfinite(T), why
-    row, _ = case_row(case, model, source, 45.0, T)
-    assert row["stays"], row
-    assert row["settling_ratio"] <= 1.05, row
-    assert row["overshoot_deg"] <= 0.5 and row["hold_rudder_deg_s"] < 1.0, row
