@@ -87,7 +87,8 @@ def prior_of(vehicle: Any) -> Any:
                                                    strict=True)})
 
 
-def identified_model(vehicle: Any, *, actual_rudder: bool = False) -> tuple[Any, Any, str]:
+def identified_model(vehicle: Any, *, actual_rudder: bool = False,
+                     log_settings: dict[str, Any] | None = None) -> tuple[Any, Any, str]:
     """``(model, fit, actuator_source)``: the yaw model fitted by ``tot_identify`` from one
     20/20 zig-zag log of ``vehicle`` (the fin limit if smaller; :data:`LOG`: 60 s at 50 Hz,
     0.05 deg, 0.1 deg/s, 2 mm/s sway and 1 mm/s surge noise) with its actuator as the logs
@@ -99,18 +100,20 @@ def identified_model(vehicle: Any, *, actual_rudder: bool = False) -> tuple[Any,
     13), the prior :func:`prior_of`; then ``fit_yaw_model(..., actuator=fin)`` through that
     fin. When the coupled fit is not a success, the yaw fit's own lag (``actuator="auto"``)
     and the source says so. ``actual_rudder=True``: from the logged actual rudder angle
-    (``delta_actual``: the lag, the rate limit, the sign)."""
+    (``delta_actual``: the lag, the rate limit, the sign). ``log_settings`` replaces entries
+    of :data:`LOG` (the tests' shorter log)."""
     from tot_closedform import Actuator
     from tot_control import VehiclePlant
     from tot_identify import ZigZag, fit_vehicle, fit_yaw_model, synthesize_log
 
     dmax = vehicle.delta_max
     amp = min(math.radians(20.0), dmax)
+    lg = {**LOG, **(log_settings or {})}
     log = synthesize_log(VehiclePlant(vehicle, input="command"),
-                         ZigZag(amp, math.radians(20.0)), LOG["duration"], rate=LOG["rate"],
-                         noise_psi=math.radians(LOG["noise_psi_deg"]),
-                         noise_r=math.radians(LOG["noise_r_deg"]), noise_v=LOG["noise_v"],
-                         noise_surge=LOG["noise_surge"], seed=LOG["seed"],
+                         ZigZag(amp, math.radians(20.0)), lg["duration"], rate=lg["rate"],
+                         noise_psi=math.radians(lg["noise_psi_deg"]),
+                         noise_r=math.radians(lg["noise_r_deg"]), noise_v=lg["noise_v"],
+                         noise_surge=lg["noise_surge"], seed=lg["seed"],
                          name=f"{vehicle.name} zig-zag", actual_rudder=actual_rudder)
     fin: Any = "auto"
     if actual_rudder:

@@ -266,7 +266,8 @@ def test_mpc_rows_beside_the_other_controllers_with_a_figure_per_plant(tmp_path,
     # fit of seconds; the command-only chain's coupled fit, a minute and more, is
     # test_autopilot_coupled's)
     monkeypatch.setattr(autopilot_matrix, "identified_model",
-                        functools.partial(autopilot_matrix.identified_model, actual_rudder=True))
+                        functools.partial(autopilot_matrix.identified_model, actual_rudder=True,
+                                          log_settings={"duration": 30.0, "rate": 25.0}))
     figs = saved_figures
     veh = Vehicle.preset("remus100_prestero")
     cfg = bench.AutopilotRun(coupled={"remus100_prestero": veh}, turns=(10.0,), paper=False,

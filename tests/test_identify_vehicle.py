@@ -150,13 +150,17 @@ def test_noise_free_fit_recovers_the_coefficients_and_the_speed(case, remus_logs
 
 def test_a_flipped_lagged_fin_is_found_from_command_only_logs():
     """The truth's fin reverses the command and lags it by 0.15 s; the logs hold the command
-    only. The fit finds the sign and the lag, and the fitted vehicle replays the log."""
+    only. The fit with actuator="rate" finds the sign and the lag and answers "no rate limit"
+    (the lag alone fits the heading to the noise), and the fitted vehicle replays the log."""
     truth = REMUS.replace(actuator=Actuator(sign=-1, time_constant=0.15))
     logs = [synthesize_log(truth, ZigZag(truth.delta_max, D(20)), 25.0, rate=10, seed=1),
             synthesize_log(truth, Turn(D(90), truth.delta_max), 25.0, rate=10, seed=2)]
-    res = fit_vehicle(logs, prior_of(REMUS), free=LINEAR_COEFFICIENTS, max_wall_time=600)
+    res = fit_vehicle(logs, prior_of(REMUS), free=LINEAR_COEFFICIENTS, max_wall_time=600,
+                      actuator="rate")
     assert res.success, res.message
     act = res.model.actuator
+    assert act.rate_limit is None and "rho" not in res.coefficients
+    assert "no rate limit" in res.message
     assert act.sign == -1 and res.input_sign == -1
     assert act.time_constant == pytest.approx(0.15, rel=1e-5), res.message
     assert np.all(np.abs(rel_err(res, REMUS)) < 1e-5), res.message
@@ -170,8 +174,7 @@ def test_the_fins_rate_limit_from_command_only_logs():
     """actuator="rate" on REMUS behind a reversed fin with a 0.1 s lag and a 30 deg/s rate
     limit (which a lag alone fits only as a longer lag), command-only logs with noise (25 s
     zig-zag and turn at 10 Hz): the rate limit within 3 of its standard errors and 2 % of the
-    truth, the lag within 20 %, a success; behind a lag-only fin the answer is "no rate
-    limit" (the lag alone fits the heading to the logged noise)."""
+    truth, the lag within 20 %, a success."""
     def logs_of(act):
         truth = REMUS.replace(actuator=act)
         return [synthesize_log(truth, ZigZag(truth.delta_max, D(20)), 25.0, rate=10, seed=1,
@@ -191,12 +194,8 @@ def test_the_fins_rate_limit_from_command_only_logs():
     assert act.rate_limit == pytest.approx(1.0 / rho, rel=1e-12)
     assert act.rate_limit == pytest.approx(R, rel=0.02)
     assert act.time_constant == pytest.approx(0.1, rel=0.2), res.message
-    lagged = fit_vehicle(logs_of(Actuator(sign=-1, time_constant=0.15)), prior_of(REMUS),
-                         free=LINEAR_COEFFICIENTS, actuator="rate", max_wall_time=60.0)
-    assert lagged.success, lagged.message
-    assert lagged.model.actuator.rate_limit is None and "rho" not in lagged.coefficients
-    assert "no rate limit" in lagged.message
-    assert lagged.model.actuator.time_constant == pytest.approx(0.15, rel=0.05)
+    # (behind a lag-only fin the answer "no rate limit":
+    # test_a_flipped_lagged_fin_is_found_from_command_only_logs)
 
 
 def test_the_rate_limit_starts_are_ranked_without_the_prior():
