@@ -515,11 +515,12 @@ def fit(model: OutputErrorModel, logs: Sequence[LogData], *, accuracy: float,
     lb = np.array([q.lower for q in pars], dtype=float)
     ub = np.array([q.upper for q in pars], dtype=float)
     theta0 = np.array([q.start for q in pars], dtype=float)
-    # off the bounds by 1 % of the scale; a parameter with lower == upper is held there
-    # (Ipopt's fixed variable)
+    # off the bounds by 1 % of the scale where they are that far apart; a parameter with
+    # lower == upper is held there (Ipopt's fixed variable)
     apart = ub - lb > 0.02 * S
     theta0 = np.where(apart, np.minimum(np.maximum(theta0, lb + 0.01 * S * np.isfinite(lb)),
-                                        ub - 0.01 * S * np.isfinite(ub)), lb)
+                                        ub - 0.01 * S * np.isfinite(ub)),
+                      np.minimum(np.maximum(theta0, lb), ub))
     xs = np.asarray(model.state_scales(logs), dtype=float)
     floor = accuracy * xs
     rows = list(model.output_states)
