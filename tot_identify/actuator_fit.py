@@ -33,7 +33,7 @@ from .delay import (
 from .engine import LogData, OutputErrorModel, Parameter
 from .result import IdentificationResult, frozen_mapping
 
-__all__ = ["fit_actuator", "response"]
+__all__ = ["fit_actuator", "held", "response"]
 
 _F_CRITICAL = 10.83
 """The F statistic (one added parameter, many samples: chi-square with one degree of freedom at
@@ -83,15 +83,20 @@ def response(t: np.ndarray, command: np.ndarray, actuator: Any, y0: float) -> np
     tt, c, idx = delayed_grid(t, np.asarray(command, float), float(actuator.delay))
     if actuator.command_min is not None:
         c = np.clip(c, actuator.command_min, actuator.command_max)
-    q = actuator.to_input(c)
-    T = float(actuator.time_constant)
     rho = 0.0 if actuator.rate_limit is None else 1.0 / float(actuator.rate_limit)
-    h = np.diff(tt)
-    y = np.empty(tt.size)
-    y[0] = float(y0)
+    return held(float(y0), actuator.to_input(c), np.diff(tt), float(actuator.time_constant),
+                rho)[idx]
+
+
+def held(y0: float, q: np.ndarray, h: np.ndarray, T: float, rho: float) -> np.ndarray:
+    """The angle from ``y0`` at the end of each interval ``h[k]`` (s) under the held target
+    ``q[k]`` (the lag ``T``, the rate limit ``1/rho``): the closed form of the module docstring
+    in floating point, step after step; ``h.size + 1`` values, ``y0`` first."""
+    y = np.empty(h.size + 1)
+    y[0] = y0
     for k in range(h.size):
         y[k + 1] = float(_numeric(np.array(y[k]), np.array(q[k]), np.array(h[k]), T, rho))
-    return y[idx]
+    return y
 
 
 class _Actuator(OutputErrorModel):
@@ -139,13 +144,7 @@ class _Actuator(OutputErrorModel):
         if self.delayed:
             d = float(theta[-1]) if self.delay is None else float(self.delay)
             t, c, idx = delayed_grid(log.t, log.u[-1], d)
-        y = np.empty(t.size)
-        y[0] = x0[0]
-        q = self.sign * c
-        h = np.diff(t)
-        for k in range(h.size):
-            y[k + 1] = float(_numeric(np.array(y[k]), np.array(q[k]), np.array(h[k]),
-                                      float(theta[0]), rho))
+        y = held(float(x0[0]), self.sign * c, np.diff(t), float(theta[0]), rho)
         if not np.all(np.isfinite(y)):
             from tot_closedform.errors import DivergenceError
 

@@ -61,7 +61,8 @@ from .description import (
 
 __all__ = ["KINK", "Budget", "CvodesChain", "Estimate", "LogData", "OutputErrorModel",
            "Parameter", "Steps", "check_fit_options", "covariance_of_groups", "fit",
-           "ipopt_settings", "jacobian", "noise_level", "rk4", "rk4t", "run_ipopt",
+           "ipopt_settings", "jacobian", "noise_level", "output_misfit", "rk4", "rk4t",
+           "run_ipopt",
            "serial_meat"]
 
 KINK = 8
@@ -463,6 +464,15 @@ class _NLP:
 
 
 # ---------------------------------------------------------------------------------- the fit
+def output_misfit(est: Estimate, logs: Sequence[LogData], j: int) -> float:
+    """Output ``j``'s residuals (rms) over its logged noise (:func:`noise_level`), the worst
+    log; ``inf`` when the estimate has no residuals for every log."""
+    if len(est.residuals) != len(logs):
+        return math.inf
+    return max(float(np.sqrt(np.mean(e[j] ** 2))) / max(noise_level(lg.t, lg.y[j]), 1e-300)
+               for e, lg in zip(est.residuals, logs, strict=True))
+
+
 def check_fit_options(accuracy: Any, max_substeps: Any, max_relative_stderr: Any,
                       max_wall_time: Any) -> tuple[float, int, float, float]:
     """The options every fit shares, checked: ``accuracy`` in (0, 1e-2), ``max_substeps`` an

@@ -38,7 +38,7 @@ from .delay import (
     window_of,
     window_search,
 )
-from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, noise_level, rk4t
+from .engine import CvodesChain, LogData, OutputErrorModel, Parameter, rk4t
 from .log import Log, validate_arrays
 from .result import IdentificationResult, LogResiduals, frozen_mapping
 from .trajectory import FittedTrajectory, unwrap_heading
@@ -194,15 +194,11 @@ class _YawModel(OutputErrorModel):
                                                               1.0))])
 
     def _simulate_rate(self, th: np.ndarray, log: LogData, x0: np.ndarray) -> np.ndarray:
-        from .actuator_fit import y_after
+        from .actuator_fit import held
 
-        T, rho = float(th[self._iT]), float(th[self._iR])
         q = self.sign * log.u[0]
         h = np.diff(log.t)
-        y = np.empty(log.t.size)
-        y[0] = x0[2]
-        for i in range(h.size):
-            y[i + 1] = float(y_after(y[i], q[i], h[i], T, rho))
+        y = held(float(x0[2]), q, h, float(th[self._iT]), float(th[self._iR]))
         if "rate" not in self._chains:
             self._chains["rate"] = CvodesChain(self._rhs_rate())
         U = np.vstack([q, y, np.append(h, h[-1])])
@@ -718,15 +714,7 @@ def _with_rate_limit(build: Any, run: Any, model: _YawModel, est: engine.Estimat
     # model with it leaves residuals at the logged noise; on a coupled vehicle fitted by the
     # yaw model the residuals are the structure's, and an actuator term would absorb the
     # vehicle's own dynamics, not the fin's
-    noise = [max(noise_level(d.t, d.y[0]), 1e-300) for d in data]
-
-    def misfit(e: engine.Estimate) -> float:
-        if len(e.residuals) != len(noise):
-            return math.inf
-        return max(float(np.sqrt(np.mean(r[0] ** 2))) / n
-                   for r, n in zip(e.residuals, noise, strict=True))
-
-    ctx.info["misfit_psi"] = misfit(est)
+    ctx.info["misfit_psi"] = engine.output_misfit(est, data, 0)
     if ctx.info["misfit_psi"] <= _AT_NOISE:
         ctx.notes.append("no rate limit sought: the lag alone fits the heading to the logged "
                          f"noise ({ctx.info['misfit_psi']:.3g} x)")
@@ -760,7 +748,7 @@ def _with_rate_limit(build: Any, run: Any, model: _YawModel, est: engine.Estimat
         F = (ssr0 - ssr1) / max(ssr1 / max(n - len(pars), 1), 1e-300)
         iR = oe._iR
         rho = float(e1.theta[iR])
-        m1 = misfit(e1)
+        m1 = engine.output_misfit(e1, data, 0)
         ok = (e1.converged and e1.determined and not any(i == iR for i, _ in e1.active)
               and rho > 0.0 and float(e1.stderr[iR]) <= ctx.max_rse * rho)
         ctx.info.setdefault("rate_limit_search", []).append(

@@ -283,15 +283,10 @@ class _VehicleModel(OutputErrorModel):
             if self._iR is None:
                 out.append(np.concatenate([[y[0]], y[:-1]]))
             else:   # the fin's angle under the start's lag and rate limit (closed form)
-                from .actuator_fit import y_after
+                from .actuator_fit import held
 
-                T, rho = float(theta[self._iT]), float(theta[self._iR])
-                d = np.empty_like(y)
-                d[0] = y[0]
-                for k in range(y.size - 1):
-                    d[k + 1] = float(y_after(np.array(d[k]), np.array(y[k]),
-                                             np.array(log.h[k]), T, rho))
-                out.append(d)
+                out.append(held(float(y[0]), y[:-1], log.h, float(theta[self._iT]),
+                                float(theta[self._iR])))
         return np.vstack(out)
 
     def initial_relation(self) -> ca.Function | None:
@@ -757,12 +752,7 @@ logged command step slewed in these times (s)."""
 
 def _psi_misfit(est: engine.Estimate, datas: list[LogData], model: _VehicleModel) -> float:
     """The heading residuals' rms over the logged heading noise (the worst log)."""
-    j = model.output_names.index("psi")
-    if len(est.residuals) != len(datas):
-        return math.inf
-    return max(float(np.sqrt(np.mean(e[j] ** 2))) / max(engine.noise_level(d.t, d.y[j]),
-                                                         1e-300)
-               for e, d in zip(est.residuals, datas, strict=True))
+    return engine.output_misfit(est, datas, model.output_names.index("psi"))
 
 
 def _restarted(model: _VehicleModel, theta: Any, drop: str | None = None) -> _VehicleModel:
@@ -826,6 +816,7 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
     lag_ipopt = ipopt
     if ipopt.get("max_iter") == IPOPT_DEFAULTS["max_iter"]:   # (not the caller's)
         ipopt = {**ipopt, "max_iter": _RATE_MAX_ITER}
+
     def lag_alone(budget: float) -> tuple[_VehicleModel, engine.Estimate, float]:
         """The lag alone within ``budget`` s (polished from where it stopped when it is at
         the noise): where it fits to the noise a rate limit cannot lower the residuals
@@ -868,7 +859,6 @@ def _rate_limit_fit(model: _VehicleModel, datas: list[LogData], notes: list[str]
         if left <= 0.0:
             break
         t0 = time.perf_counter()
-
         try:
             # the coefficients first with the fin held at the start (from a prior far off,
             # the fin and the coefficients fitted together wander: measured on the NPS AUV
@@ -946,21 +936,19 @@ def _rate_starts(datas: list[LogData], outputs: Sequence[str], swing: float, hma
     def integral(d: LogData, x: np.ndarray) -> np.ndarray:
         return 0.5 * d.h * (x[1:] + x[:-1])
 
+    # the columns without the fin, and the yaw rate's increments, once
+    fixed = [np.column_stack([integral(d, d.y[jr] * np.abs(d.y[jr])), integral(d, d.y[jr]),
+                              *([integral(d, d.y[jv])] if jv is not None else [])])
+             for d in datas]
+    y = np.concatenate([np.diff(d.y[jr]) for d in datas])
     scored = []
     for t_swing in (None, *_SWING_TIMES):
         for T0 in ((0.0, *lags) if t_swing is None else lags):
             fin = Actuator(time_constant=T0,
                            rate_limit=None if t_swing is None else swing / t_swing)
-            rows, rhs = [], []
-            for d in datas:
-                r = d.y[jr]
-                cols = [integral(d, r * np.abs(r)), integral(d, r),
-                        integral(d, response(d.t, d.u[0], fin, 0.0))]
-                if jv is not None:
-                    cols.append(integral(d, d.y[jv]))
-                rows.append(np.column_stack(cols))
-                rhs.append(np.diff(r))
-            A, y = np.vstack(rows), np.concatenate(rhs)
+            A = np.vstack([np.column_stack([f[:, :2], integral(d, response(d.t, d.u[0], fin,
+                                                                              0.0)), f[:, 2:]])
+                           for f, d in zip(fixed, datas, strict=True)])
             sol, *_ = np.linalg.lstsq(A, y, rcond=None)
             e = y - A @ sol
             scored.append((float(e @ e), t_swing, T0))
