@@ -81,23 +81,38 @@ finite = st.floats(min_value=1e-6, max_value=1e3, allow_nan=False, allow_infinit
 
 
 @given(a=finite, b=finite, alpha=finite, umax=finite, umin=finite, T=finite, R=finite,
-       delay=finite, speed=finite, sign=st.sampled_from([1, -1]))
+       delay=finite, speed=finite, sign=st.sampled_from([1, -1]),
+       beta=st.floats(min_value=1e-6, max_value=1.0))
 def test_yaw_model_file_round_trip_is_exact(tmp_path_factory, a, b, alpha, umax, umin, T, R,
-                                            delay, speed, sign):
+                                            delay, speed, sign, beta):
     act = Actuator(sign=sign, time_constant=T, rate_limit=R, delay=delay)
     m = YawModel.from_coefficients(-a, -b, alpha, umax, -umin, name="fit", actuator=act,
-                                   speed=speed)
+                                   speed=speed, braking_fraction=beta)
     p = tmp_path_factory.mktemp("m") / "m.toml"
     m.to_toml(p)
     back = YawModel.from_toml(p)
     assert back == m
     assert (back.a, back.b, back.alpha) == (m.a, m.b, m.alpha)
-    assert back.actuator == act and back.speed == speed
+    assert back.actuator == act and back.speed == speed and back.braking_fraction == beta
+
+
+def test_a_braking_fraction_out_of_range_is_refused_in_the_model_and_the_file(tmp_path):
+    for beta in (0.0, 1.5, -0.2, math.nan):
+        with pytest.raises(InvalidParameterError, match="braking_fraction"):
+            YawModel.from_coefficients(-1.0, -0.5, 2.0, 0.3, -0.3, braking_fraction=beta)
+    p = tmp_path / "bad.toml"
+    for value in ("1.5", "true", '"0.5"'):
+        p.write_text(f"braking_fraction = {value}\n[model]\na = -1.0\nb = -0.5\nalpha = 2.0\n"
+                     "u_max = 1.0\nu_min = -1.0\n")
+        with pytest.raises(InvalidFileError) as info:
+            YawModel.from_toml(p)
+        assert str(p) in str(info.value) and "braking_fraction" in str(info.value)
 
 
 def test_yaw_model_files_without_actuator_still_load_and_say_ideal(tmp_path):
     m = YawModel.paper()
     assert m.actuator is None and m.speed is None and m.command_bounds == (m.u_min, m.u_max)
+    assert m.braking_fraction is None
     p = tmp_path / "p.toml"
     m.to_toml(p)
     assert "[actuator]" not in p.read_text() and YawModel.from_toml(p) == m
@@ -247,3 +262,36 @@ def test_a_delayed_feedback_law_sees_its_command_act_late():
         y = dop853(reference_rhs(veh, lambda t, d=d: d), y, k * ts, (k + 1) * ts).y[:, -1]
     f = sim.final
     np.testing.assert_allclose([f.surge, f.v, f.r, f.psi, f.x, f.y], y, rtol=0, atol=1e-8)
+
+
+def test_a_yaw_model_with_an_actuator_is_flown_and_logged_behind_it():
+    """``simulate`` and ``synthesize_log`` given a bare YawModel put its actuator between the
+    command and the torque (they used to fly it ideal: a reversed sign spun the vehicle the
+    wrong way), checked against scipy's DOP853 on the rate-limited equations."""
+    from scipy.integrate import solve_ivp
+
+    from tot_control import TimeOptimalAutopilot, simulate
+    from tot_identify import Schedule, synthesize_log
+
+    dm = math.radians(20.0)
+    rev = YawModel.from_coefficients(-0.5, -0.3, 20.0, dm, -dm,
+                                     actuator=Actuator(sign=-1, rate_limit=math.radians(20.0)))
+    # a command of +dm for 3 s then -dm: the input (0 at rest) ramps at 20 deg/s to -dm, then
+    # at 3 s to +dm
+    log = synthesize_log(rev, Schedule([0.0, 3.0], [dm, -dm]), 6.0, rate=50.0)
+    R = math.radians(20.0)
+
+    def f(t: float, x: np.ndarray) -> list[float]:
+        u = max(-R * t, -dm) if t < 3.0 else min(-dm + R * (t - 3.0), dm)
+        return [x[1], rev.a * x[1] * abs(x[1]) + rev.b * x[1] + u / rev.alpha]
+
+    ref = solve_ivp(f, (0.0, 6.0), [0.0, 0.0], method="DOP853", rtol=1e-11, atol=1e-13,
+                    t_eval=log.t, max_step=0.01)
+    assert np.max(np.abs(log.psi - ref.y[0])) < 1e-6
+    assert np.max(np.abs(log.r - ref.y[1])) < 1e-6
+    # the autopilot's command goes through the reversed sign: the turn lands
+    turn = math.radians(45.0)
+    res = simulate(rev, TimeOptimalAutopilot(rev, sample_time=0.02), turn, 25.0, dt=0.002,
+                   controller_dt=0.02, band=math.radians(0.5), metric_window=None)
+    assert math.isfinite(res.metrics.arrival_time)
+    assert abs(res.psi[-1] - turn) < math.radians(0.05)

@@ -206,8 +206,12 @@ class Plant:
 
     @classmethod
     def exact(cls, model: YawModel) -> Plant:
-        """The plant equals the model: no parameter error, no disturbance (Simulation 1)."""
-        return cls(nominal=model)
+        """The plant equals the model: no parameter error, no disturbance (Simulation 1), and
+        the model's actuator (``model.actuator``; none for an ideal one): a controller's
+        command goes through its sign, limits, lag, rate limit and dead time, as the model
+        says. (What :func:`tot_control.simulate` and ``tot_identify.synthesize_log`` fly when
+        given a ``YawModel``.)"""
+        return cls(nominal=model, actuator=model.actuator)
 
     @property
     def u_max(self) -> float:

@@ -339,7 +339,8 @@ def simulate(plant: Any, controller: Any, reference: Any, t_end: float, *,
     plant : plant or YawModel
         Anything implementing the plant protocol (:mod:`tot_control.plants`): the uncertain
         1-DOF :class:`~tot_control.plant.Plant`, a :class:`~tot_control.plants.CallablePlant`,
-        a :class:`~tot_control.plants.VehiclePlant`; a bare ``YawModel`` is its exact plant.
+        a :class:`~tot_control.plants.VehiclePlant`; a bare ``YawModel`` is its exact plant
+        (``Plant.exact``: behind the model's actuator).
     controller : controller
         :class:`~tot_control.controllers.SMC`, :class:`~tot_control.controllers.STSMC`,
         :class:`~tot_control.controllers.PID`, :class:`~tot_control.autopilot.

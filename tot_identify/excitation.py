@@ -275,7 +275,8 @@ def as_plant(obj: Any, **kwargs: Any) -> Any:
     """A plant of the protocol of :mod:`tot_control.plants` for :func:`synthesize_log`.
 
     - a :class:`~tot_closedform.YawModel`: its exact plant, :class:`tot_control.Plant`
-      (``Plant.exact``; input a torque, N m);
+      (``Plant.exact``; input a torque, N m, or the command of the model's actuator, behind
+      it);
     - a :class:`tot_vehicle.Vehicle`: :class:`tot_control.VehiclePlant` driven by the
       vehicle's own command (``input="command"``: the log's ``delta`` is the rudder command,
       rad, whichever way it turns the vehicle), behind the vehicle's actuator (its sign, lag
