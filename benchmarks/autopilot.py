@@ -384,7 +384,8 @@ def _fin_group(name: str, veh: Any) -> _Group:
     from .autopilot_matrix import identified_model
 
     notes: list[str] = []
-    model, fit, source = identified_model(veh)
+    ident = identified_model(veh)
+    model, fit, source = ident.model, ident.fit, ident.source
     interrupt.checkpoint()  # Ipopt swallows Ctrl-C
     label = _fin_label(name, veh)
     src = ("a model identified from one command-only zig-zag log (tot_identify, 60 s at 50 Hz, "

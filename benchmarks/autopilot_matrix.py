@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["LAGS", "MatrixCase", "RATES_DEG", "SIGNS", "TURNS_DEG", "case_row", "cases",
-           "identified_model", "prior_of", "settling_time", "truth_vehicle"]
+__all__ = ["LAGS", "Identified", "MatrixCase", "RATES_DEG", "SIGNS", "TURNS_DEG", "case_row",
+           "cases", "identified_model", "prior_of", "settling_time", "truth_vehicle"]
 
 LAGS = (0.0, 0.1, 0.3)
 RATES_DEG: tuple[float | None, ...] = (None, 30.0, 10.0)
@@ -87,9 +87,24 @@ def prior_of(vehicle: Any) -> Any:
                                                    strict=True)})
 
 
+@dataclass(frozen=True)
+class Identified:
+    """What :func:`identified_model` returns."""
+
+    model: Any
+    """The yaw model as read back from its TOML file (``tot_closedform.YawModel``)."""
+    fit: Any
+    """``fit_yaw_model``'s result."""
+    source: str
+    """Where the model's actuator and braking fraction came from."""
+    braking: Any = None
+    """``tot_control.tune_braking_fraction``'s result on the fitted coupled vehicle (None:
+    no coupled fit, or not a success)."""
+
+
 def identified_model(vehicle: Any, *, actual_rudder: bool = False,
-                     log_settings: dict[str, Any] | None = None) -> tuple[Any, Any, str]:
-    """``(model, fit, actuator_source)``: the yaw model fitted by ``tot_identify`` from one
+                     log_settings: dict[str, Any] | None = None) -> Identified:
+    """The yaw model fitted by ``tot_identify`` from one
     20/20 zig-zag log of ``vehicle`` (the fin limit if smaller; :data:`LOG`: 60 s at 50 Hz,
     0.05 deg, 0.1 deg/s, 2 mm/s sway and 1 mm/s surge noise) with its actuator as the logs
     identify it.
@@ -98,15 +113,18 @@ def identified_model(vehicle: Any, *, actual_rudder: bool = False,
     limit) by ``fit_vehicle(log, prior, actuator="rate")`` (the coupled model, which fits
     these vehicles to the noise where the yaw model cannot: docs/identification.md section
     13), the prior :func:`prior_of`; then ``fit_yaw_model(..., actuator=fin)`` through that
-    fin. When the coupled fit is not a success, the yaw fit's own lag (``actuator="auto"``)
-    and the source says so. ``actual_rudder=True``: from the logged actual rudder angle
-    (``delta_actual``: the lag, the rate limit, the sign). ``log_settings`` replaces entries
-    of :data:`LOG` (the tests' shorter log)."""
+    fin, and the autopilot's braking fraction verified on the fitted coupled vehicle
+    (``tot_control.tune_braking_fraction``, docs/autopilot.md section 9). When the coupled fit
+    is not a success, the yaw fit's own lag (``actuator="auto"``), the autopilot's default
+    braking fraction, and the source says so. ``actual_rudder=True``: from the logged actual
+    rudder angle (``delta_actual``: the lag, the rate limit, the sign). ``log_settings``
+    replaces entries of :data:`LOG` (the tests' shorter log)."""
     from tot_closedform import Actuator
-    from tot_control import VehiclePlant
+    from tot_control import VehiclePlant, tune_braking_fraction
     from tot_identify import ZigZag, fit_vehicle, fit_yaw_model, synthesize_log
 
     dmax = vehicle.delta_max
+    coupled = None
     amp = min(math.radians(20.0), dmax)
     lg = {**LOG, **(log_settings or {})}
     log = synthesize_log(VehiclePlant(vehicle, input="command"),
@@ -131,6 +149,18 @@ def identified_model(vehicle: Any, *, actual_rudder: bool = False,
     fit = fit_yaw_model(log.t, log.psi, log.r, log.u, u_max=dmax, u_min=-dmax, actuator=fin,
                         delta_actual=log.delta_actual if actual_rudder else None,
                         name=f"{vehicle.name} identified")
+    fitted = fit.model
+    tuned = None
+    if coupled is not None and coupled.success:
+        # the autopilot's braking reserve, verified on the fitted coupled vehicle
+        # (tot_control.tune_braking_fraction, docs/autopilot.md section 9)
+        tuned = tune_braking_fraction(fitted, VehiclePlant(coupled.model),
+                                      sample_time=SAMPLE_TIME)
+        fitted = tuned.model(fitted)
+        source += ("; " + (f"braking fraction {tuned.braking_fraction:g} verified on the "
+                           "fitted coupled vehicle" if tuned.success else
+                           "no braking fraction verified on the fitted coupled vehicle "
+                           "(the autopilot's default)"))
     # the chain a user runs: the fitted model to its file and back (exact: docs/model.md)
     import tempfile
     from pathlib import Path
@@ -139,10 +169,10 @@ def identified_model(vehicle: Any, *, actual_rudder: bool = False,
 
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "fitted.toml"
-        fit.model.to_toml(path)
+        fitted.to_toml(path)
         model = YawModel.from_toml(path)
-    return model, fit, source + ", via its TOML file" + ("" if fit.success
-                                                         else " (fit NOT a success)")
+    return Identified(model, fit, source + ", via its TOML file"
+                      + ("" if fit.success else " (fit NOT a success)"), tuned)
 
 
 def settling_time(t: np.ndarray, psi: np.ndarray, r: np.ndarray, target: float,
@@ -219,6 +249,7 @@ def case_row(case: MatrixCase, model: Any, source: str, turn_deg: float, t_star:
            "actuator_source": source, "rate_bandwidth": ap.design.rate_bandwidth,
            "model": f"a = {model.a:.4g} 1/rad, b = {model.b:.4g} 1/s, alpha = {model.alpha:.4g}",
            "fitted_lag_s": model.actuator.time_constant if model.actuator else 0.0,
+           "braking_fraction": ap.design.braking_fraction,
            "fitted_rate_limit_deg_s": (math.degrees(model.actuator.rate_limit)
                                        if model.actuator and model.actuator.rate_limit
                                        else None),
@@ -269,8 +300,8 @@ def execute_matrix(presets: tuple[str, ...], turns: tuple[float, ...], out: Any,
     with progress_bar(console, len(todo) * len(turns), what, progress) as prog:
         task = prog.add_task(what, total=len(todo) * len(turns))
         for case in todo:
-            model, fit, source = identified_model(truth_vehicle(case),
-                                                  actual_rudder=actual_rudder)
+            ident = identified_model(truth_vehicle(case), actual_rudder=actual_rudder)
+            model, fit, source = ident.model, ident.fit, ident.source
             interrupt.checkpoint()  # Ipopt swallows Ctrl-C
             for deg in turns:
                 T, why = optimum(case, deg, t_cache)
@@ -278,21 +309,24 @@ def execute_matrix(presets: tuple[str, ...], turns: tuple[float, ...], out: Any,
                 row, _ = case_row(case, model, source, deg, T)
                 row["fit_success"] = bool(fit.success)
                 row["input_sign"] = int(fit.input_sign)
+                row["braking_tuning"] = (ident.braking.message if ident.braking is not None
+                                         else "not tuned (no coupled fit)")
                 if why:
                     row["notes"] = f"T* not verified: {why}"
                 append_jsonl(jsonl, row)
                 rows.append(row)
                 prog.update(task, advance=1, description=f"{case.label}, {deg:g} deg")
     cols = ("preset", ("lag s", "right"), ("rate deg/s", "right"), ("sign", "right"),
-            ("fitted lag s", "right"), ("fitted rate deg/s", "right"), ("turn deg", "right"),
-            ("T* s", "right"),
+            ("fitted lag s", "right"), ("fitted rate deg/s", "right"),
+            ("braking fraction", "right"), ("turn deg", "right"), ("T* s", "right"),
             ("settling/T*", "right"),
             ("arrival/T*", "right"), ("overshoot deg", "right"), ("rudder var. deg/s", "right"),
             ("command var. deg/s", "right"), "pass")
     cells = tuple((r["preset"], f"{r['lag_s']:g}", "none" if r["rate_limit_deg_s"] is None
                    else f"{r['rate_limit_deg_s']:g}", f"{r['sign']:+d}",
                    f"{r['fitted_lag_s']:.3f}", "none" if r["fitted_rate_limit_deg_s"] is None
-                   else f"{r['fitted_rate_limit_deg_s']:.3g}", f"{r['turn_deg']:g}",
+                   else f"{r['fitted_rate_limit_deg_s']:.3g}", f"{r['braking_fraction']:g}",
+                   f"{r['turn_deg']:g}",
                    _fmt(r["t_star_s"]), _fmt(r["settling_ratio"]), _fmt(r["arrival_ratio"]),
                    _fmt(r["overshoot_deg"]), _fmt(r["hold_rudder_deg_s"]),
                    _fmt(r["hold_command_deg_s"]), "yes" if r["passed"] else "NO")

@@ -105,12 +105,18 @@ def test_behind_a_slow_fin_the_autopilot_settles_near_the_actuator_aware_optimum
     )
 
     case = MatrixCase(preset, lag, rate, sign)
-    model, fit, source = identified_model(truth_vehicle(case), log_settings=SHORT_LOG)
+    ident = identified_model(truth_vehicle(case), log_settings=SHORT_LOG)
+    model, fit, source = ident.model, ident.fit, ident.source
     assert "fit_vehicle" in source and "NOT" not in source, source
     assert fit.input_sign == -sign  # both presets: N_uud < 0, a negative rudder turns right
     assert model.actuator.sign == fit.input_sign
     assert model.actuator.time_constant == pytest.approx(lag, rel=0.2)   # the acceptance
     assert model.actuator.rate_limit == pytest.approx(math.radians(rate), rel=0.02)
+    # the braking fraction verified on the fitted coupled vehicle, carried by the file: REMUS
+    # follows its yaw model's brake, the default 0.9 is verified (flown at 0.9 and 0.7)
+    assert ident.braking is not None and ident.braking.success, ident.braking
+    assert [t.braking_fraction for t in ident.braking.trials] == [0.9, 0.7]
+    assert model.braking_fraction == 0.9 and "braking fraction 0.9 verified" in source
     T, why = optimum(case, deg)
     assert math.isfinite(T), why
     # the rate loop's gain capped by the rate limit (docs/autopilot.md section 3): at the

@@ -195,6 +195,13 @@ class YawModel:
     speed : float, optional
         The surge speed (m/s, ``> 0``) the model describes (a model identified from logs: the
         logged speed); ``None`` if unknown.
+    braking_fraction : float, optional
+        The fraction (in ``(0, 1]``) of this model's brake that the vehicle has been verified
+        to follow to rest: the default ``braking_fraction`` of
+        :class:`tot_control.TimeOptimalAutopilot` on this model
+        (:func:`tot_control.tune_braking_fraction` on an identified coupled vehicle,
+        ``docs/autopilot.md`` section 9). ``None`` (default): not verified, the autopilot's own
+        default (0.9).
 
     Attributes
     ----------
@@ -232,6 +239,7 @@ class YawModel:
     name: str = ""
     actuator: Actuator | None = None
     speed: float | None = None
+    braking_fraction: float | None = None
     # derived numbers, computed once (the planner reads them on every plan)
     alpha: float = _derived_field()
     a: float = _derived_field()
@@ -324,6 +332,12 @@ class YawModel:
             if not v > 0.0:
                 raise InvalidParameterError("speed", v, "> 0 m/s, or None if unknown")
             object.__setattr__(self, "speed", v)
+        if self.braking_fraction is not None:
+            beta = check_finite("braking_fraction", self.braking_fraction)
+            if not 0.0 < beta <= 1.0:
+                raise InvalidParameterError("braking_fraction", beta,
+                                            "in (0, 1], or None if not verified")
+            object.__setattr__(self, "braking_fraction", beta)
 
     @property
     def command_bounds(self) -> tuple[float, float]:
@@ -341,7 +355,8 @@ class YawModel:
     @classmethod
     def from_coefficients(
         cls, a: float, b: float, alpha: float, u_max: float, u_min: float, name: str = "",
-        *, actuator: Actuator | None = None, speed: float | None = None
+        *, actuator: Actuator | None = None, speed: float | None = None,
+        braking_fraction: float | None = None
     ) -> YawModel:
         """Build from the reduced coefficients of eq. 5-6.
 
@@ -362,6 +377,8 @@ class YawModel:
             The actuator (``None``: ideal).
         speed : float, optional
             The surge speed the model describes (m/s).
+        braking_fraction : float, optional
+            The verified fraction of the brake (:attr:`braking_fraction`).
         """
         a = check_finite("a", a)
         b = check_finite("b", b)
@@ -376,7 +393,8 @@ class YawModel:
             if u_max > 0.0 > u_min:  # (else the constructor names the bound)
                 check_anti_damping("b", a, b, u_max / alpha, u_min / alpha)
         return cls(Iz=alpha, N_rdot=0.0, N_r=b * alpha, N_rr=a * alpha,
-                   u_max=u_max, u_min=u_min, name=name, actuator=actuator, speed=speed)
+                   u_max=u_max, u_min=u_min, name=name, actuator=actuator, speed=speed,
+                   braking_fraction=braking_fraction)
 
     @classmethod
     def paper(cls) -> YawModel:
@@ -413,7 +431,8 @@ class YawModel:
         ----------
         data : mapping
             Top-level keys ``name``, ``description``, ``source``, ``commit`` (strings),
-            ``surge_speed`` (m/s, :attr:`speed`), the table ``model`` with exactly one
+            ``surge_speed`` (m/s, :attr:`speed`), ``braking_fraction``
+            (:attr:`braking_fraction`), the table ``model`` with exactly one
             parameter set: hydrodynamic ``Iz, N_rdot, N_r, N_rr`` or reduced ``a, b, alpha``,
             plus ``u_max, u_min``, and optionally the table ``actuator``
             (:meth:`Actuator.from_mapping`; ``docs/model.md``).
@@ -447,6 +466,9 @@ class YawModel:
         speed = None
         if "surge_speed" in data:
             speed = _number(data, "surge_speed", "m/s", source)
+        beta = None
+        if "braking_fraction" in data:
+            beta = _number(data, "braking_fraction", "a fraction in (0, 1]", source)
         actuator = None
         if "actuator" in data:
             actuator = Actuator.from_mapping(data["actuator"], source=source)
@@ -482,10 +504,10 @@ class YawModel:
             if reduced:
                 return cls.from_coefficients(v["a"], v["b"], v["alpha"], v["u_max"],
                                              v["u_min"], name=name, actuator=actuator,
-                                             speed=speed)
+                                             speed=speed, braking_fraction=beta)
             return cls(Iz=v["Iz"], N_rdot=v["N_rdot"], N_r=v["N_r"], N_rr=v["N_rr"],
                        u_max=v["u_max"], u_min=v["u_min"], name=name, actuator=actuator,
-                       speed=speed)
+                       speed=speed, braking_fraction=beta)
         except InvalidParameterError as exc:
             if source is None:
                 raise
@@ -497,7 +519,8 @@ class YawModel:
         """The model as a vehicle file that :meth:`from_toml` reads back to the same model
         (the hydrodynamic set ``Iz, N_rdot, N_r, N_rr`` the model stores, ``repr`` of each
         float: exact; the reduced ``a, b, alpha`` as a comment), with the actuator (an
-        ``[actuator]`` table) and the speed (``surge_speed``) when set; ``comments`` become
+        ``[actuator]`` table), the speed (``surge_speed``) and the verified braking fraction
+        (``braking_fraction``) when set; ``comments`` become
         ``#`` lines first. Written to ``path`` when given; returns the text."""
         def q(text: str) -> str:  # a TOML basic string (JSON's escapes are valid TOML)
             import json
@@ -512,6 +535,10 @@ class YawModel:
             lines.append(f"source = {q(source)}")
         if self.speed is not None:
             lines.append(f"surge_speed = {self.speed!r}")
+        if self.braking_fraction is not None:
+            lines.append("# the fraction of the brake the vehicle was verified to follow "
+                         "(the autopilot's default)")
+            lines.append(f"braking_fraction = {self.braking_fraction!r}")
         lines += ["", "[model]", f"# a = {self.a!r} 1/rad, b = {self.b!r} 1/s, "
                   f"alpha = {self.alpha!r}"]
         lines += [f"{k} = {float(getattr(self, k))!r}" for k in ("Iz", "N_rdot", "N_r", "N_rr",
@@ -563,8 +590,8 @@ class YawModel:
 
 
 # ---------------------------------------------------------------------------- vehicle files
-_TOP_KEYS = frozenset({"name", "description", "source", "commit", "surge_speed", "model",
-                       "actuator"})
+_TOP_KEYS = frozenset({"name", "description", "source", "commit", "surge_speed",
+                       "braking_fraction", "model", "actuator"})
 _HYDRO = frozenset({"Iz", "N_rdot", "N_r", "N_rr"})
 _REDUCED = frozenset({"a", "b", "alpha"})
 _BOUNDS = frozenset({"u_max", "u_min"})

@@ -6,6 +6,7 @@ vehicle as a plant, actuator dynamics), :mod:`~tot_control.plant` (the uncertain
 parameter errors, disturbance), :mod:`~tot_control.controllers` (SMC eq. 37-38/41, ST-SMC
 eq. 39 with the implicit discretisation, PID, gains eq. 44-45 corrected and checked against
 the actuator), :mod:`~tot_control.autopilot` (proximate time-optimal feedback),
+:mod:`~tot_control.tuning` (the autopilot's braking reserve verified on a plant),
 :mod:`~tot_control.mpc` (time-optimal nonlinear MPC of the coupled vehicle, ``docs/mpc.md``),
 :mod:`~tot_control.simulate` (CasADi integration, zero-order-hold controller, metrics),
 :mod:`~tot_control.scenarios` (the paper's Simulations 1-3), :mod:`~tot_control.plots` and
@@ -55,10 +56,14 @@ from .simulate import (
     simulate,
     wrap_angle,
 )
+from .tuning import BrakingFractionResult, BrakingTrial, tune_braking_fraction
 
 __all__ = [
     "TimeOptimalAutopilot",
     "TimeOptimalMPC",
+    "BrakingFractionResult",
+    "BrakingTrial",
+    "tune_braking_fraction",
     "MPCStatistics",
     "Actuator",
     "CallablePlant",

@@ -52,6 +52,8 @@ _TWO_PI = 2.0 * math.pi
 _PREDICTION_HORIZON = 50
 """Longest prediction over missed samples, in sample periods (beyond it the estimate waits)."""
 _MODEL = "model"
+DEFAULT_BRAKING_FRACTION = 0.9
+"""``braking_fraction`` without an argument or a verified fraction on the model."""
 _KAPPA = 10.0
 """Largest rate-loop bandwidth by default, as a multiple of the model's own bandwidth
 (``docs/autopilot.md``, "Defaults")."""
@@ -146,6 +148,8 @@ class AutopilotDesign:
     r_max: float | None
     sides: tuple[InputDynamics, InputDynamics]
     alpha_c: float
+    braking_fraction: float = DEFAULT_BRAKING_FRACTION
+    """``beta`` in force (the argument, else the model's verified fraction, else 0.9)."""
 
 
 @dataclass(frozen=True)
@@ -168,10 +172,12 @@ class TimeOptimalAutopilot:
         Nominal sample period (s), ``> 0``: sets the default rate-loop bandwidth, the sample
         over which the command places the input, and replaces a time step that is missing or
         does not advance.
-    braking_fraction : float
+    braking_fraction : float, optional
         Fraction ``beta`` of the braking input the switching curve is computed with, in
-        ``(0, 1]`` (default 0.9): the reserve ``1 - beta`` absorbs model errors. Behind a slow
-        actuator the release of the input before rest is derated by the same fraction.
+        ``(0, 1]``: the reserve ``1 - beta`` absorbs model errors. Behind a slow actuator the
+        release of the input before rest is derated by the same fraction. Default: the
+        model's verified :attr:`~tot_closedform.YawModel.braking_fraction` when it has one
+        (:func:`~tot_control.tune_braking_fraction`), else 0.9.
     uncertainty : UncertaintyBounds, optional
         Declared model errors (``tot_control.controllers.UncertaintyBounds``): the curve then
         uses the weakest admissible brake (largest inertia, least damping, the disturbance
@@ -204,7 +210,7 @@ class TimeOptimalAutopilot:
 
     model: YawModel
     sample_time: float
-    braking_fraction: float = 0.9
+    braking_fraction: float | None = None
     uncertainty: Any = None
     rate_bandwidth: float | None = None
     heading_bandwidth: float | None = None
@@ -593,7 +599,11 @@ def _resolve(ap: TimeOptimalAutopilot) -> AutopilotDesign:
     h = check_finite("sample_time", ap.sample_time)
     if not h > 0.0:
         raise InvalidParameterError("sample_time", ap.sample_time, "> 0 s")
-    beta = check_finite("braking_fraction", ap.braking_fraction)
+    beta_in = ap.braking_fraction
+    if beta_in is None:
+        beta_in = (DEFAULT_BRAKING_FRACTION if m.braking_fraction is None
+                   else m.braking_fraction)
+    beta = check_finite("braking_fraction", beta_in)
     if not 0.0 < beta <= 1.0:
         raise InvalidParameterError("braking_fraction", beta, "in (0, 1]")
     if ap.turn not in ("shortest", "positive", "negative"):
@@ -664,5 +674,6 @@ def _resolve(ap: TimeOptimalAutopilot) -> AutopilotDesign:
     return AutopilotDesign(actuator=act, input=inp, sign=1 if act is None else act.sign,
                            command_bounds=cb, delay=delay,
                            rate_bandwidth=k, heading_bandwidth=w, curves=curves, stops=stops,
-                           sample_time=h, r_max=rm, sides=derated, alpha_c=m.alpha + Om)
+                           sample_time=h, r_max=rm, sides=derated, alpha_c=m.alpha + Om,
+                           braking_fraction=beta)
 
