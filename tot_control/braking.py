@@ -206,19 +206,8 @@ def transition_state(act: InputDynamics, a: float, b: float, alpha: float, r: fl
         n = max(2, math.ceil(dur / hmax))
         h = dur / n
         for i in range(n):
-            t0 = i * h
-            u0 = _profile(ph, R, T, t0)
-            um = _profile(ph, R, T, t0 + 0.5 * h)
-            u1 = _profile(ph, R, T, t0 + h)
-            k1 = a * r * abs(r) + b * r + u0 / alpha
-            r2 = r + 0.5 * h * k1
-            k2 = a * r2 * abs(r2) + b * r2 + um / alpha
-            r3 = r + 0.5 * h * k2
-            k3 = a * r3 * abs(r3) + b * r3 + um / alpha
-            r4 = r + h * k3
-            k4 = a * r4 * abs(r4) + b * r4 + u1 / alpha
-            psi += h * (r + h * (k1 + k2 + k3) / 6.0)
-            r += h * (k1 + 2.0 * (k2 + k3) + k4) / 6.0
+            dpsi, r, _ = _rk4(-a, -b, alpha, ph, R, T, i * h, h, r)
+            psi += dpsi
             if not (math.isfinite(r) and math.isfinite(psi)):
                 return psi, r, tau
         tau += dur
@@ -572,18 +561,19 @@ class BrakingCurve:
 
 def _rk4(A: float, B: float, alpha: float, ph: tuple[float, float, float, float], R: float,
          T: float, t0: float, h: float, r: float) -> tuple[float, float, float]:
-    """One RK4 step of ``r' = -(A r + B) r + y(t)/alpha`` along the phase's exact input from
-    ``t0`` over ``h``: ``(heading change, rate, input at the end)``."""
+    """One RK4 step of ``r' = -(A |r| + B) r + y(t)/alpha`` (the yaw model with ``a = -A``,
+    ``b = -B``, for rates of either sign) along the phase's exact input from ``t0`` over
+    ``h``: ``(heading change, rate, input at the end)``."""
     u0 = _profile(ph, R, T, t0)
     um = _profile(ph, R, T, t0 + 0.5 * h)
     u1 = _profile(ph, R, T, t0 + h)
-    k1 = -(A * r + B) * r + u0 / alpha
+    k1 = -(A * abs(r) + B) * r + u0 / alpha
     r2 = r + 0.5 * h * k1
-    k2 = -(A * r2 + B) * r2 + um / alpha
+    k2 = -(A * abs(r2) + B) * r2 + um / alpha
     r3 = r + 0.5 * h * k2
-    k3 = -(A * r3 + B) * r3 + um / alpha
+    k3 = -(A * abs(r3) + B) * r3 + um / alpha
     r4 = r + h * k3
-    k4 = -(A * r4 + B) * r4 + u1 / alpha
+    k4 = -(A * abs(r4) + B) * r4 + u1 / alpha
     return h * (r + h * (k1 + k2 + k3) / 6.0), r + h * (k1 + 2.0 * (k2 + k3) + k4) / 6.0, u1
 
 
