@@ -9,7 +9,7 @@ from dataclasses import replace
 import pytest
 
 from tot_closedform import Actuator, YawModel
-from tot_closedform.errors import InvalidParameterError
+from tot_closedform.errors import ActuatorModelWarning, InvalidParameterError
 from tot_control import (
     ParameterVariation,
     Plant,
@@ -76,3 +76,31 @@ def test_bad_tuning_input_is_refused_by_name(kw, name):
     with pytest.raises(InvalidParameterError, match=name):
         tune_braking_fraction(MODEL, Plant(nominal=MODEL, actuator=FIN), **args)
 
+
+
+def test_on_a_vehicle_its_yaw_model_cannot_describe_the_default_fails_and_a_lower_one_holds():
+    """The NPS AUV behind a 0.1 s / 10 deg/s fin of sign -1 (the coupled vehicle: a second,
+    slow state its yaw model lacks) flown with the yaw model fitted from its command-only log
+    (the matrix's, a at its bound 0): at the default 0.9 the 180 deg turn arrives with the
+    rudder at the brake and swings it back in the hold; the fraction verified holds it."""
+    from benchmarks.autopilot_matrix import MatrixCase, truth_vehicle
+    from tot_control import VehiclePlant
+
+    truth = truth_vehicle(MatrixCase("npsauv_healey", 0.1, 10.0, -1))
+    dm = truth.delta_max
+    model = YawModel.from_coefficients(
+        0.0, -0.2238, 17.79, dm, -dm, actuator=Actuator(sign=1, command_min=-dm,
+                                                        command_max=dm,
+                                                        rate_limit=math.radians(9.995)))
+    # three of the fractions (the default's six flights are the matrix's: 0.45 there too);
+    # the fitted fin has no lag (the command-only fit's answer there): simulate says so
+    with pytest.warns(ActuatorModelWarning, match="lag 0.1 s > 0 s"):
+        res = tune_braking_fraction(model, VehiclePlant(truth), sample_time=0.02,
+                                    fractions=(0.9, 0.45, 0.35))
+    assert res.success, res.message
+    first = res.trials[0]
+    assert first.braking_fraction == 0.9 and not first.passed
+    assert first.hold_variation > math.radians(1.0), res.message   # the matrix's criterion
+    assert res.braking_fraction == 0.45 and len(res.trials) == 3
+    chosen = [t for t in res.trials if t.braking_fraction == res.braking_fraction][0]
+    assert chosen.hold_variation < math.radians(0.9) and chosen.overshoot < math.radians(0.3)
