@@ -113,9 +113,9 @@ def test_behind_a_slow_fin_the_autopilot_settles_near_the_actuator_aware_optimum
     assert model.actuator.time_constant == pytest.approx(lag, rel=0.2)   # the acceptance
     assert model.actuator.rate_limit == pytest.approx(math.radians(rate), rel=0.02)
     # the braking fraction verified on the fitted coupled vehicle, carried by the file: REMUS
-    # follows its yaw model's brake, the default 0.9 is verified (flown at 0.9 and 0.7)
+    # follows its yaw model's brake, the default 0.9 is verified (the first flown)
     assert ident.braking is not None and ident.braking.success, ident.braking
-    assert [t.braking_fraction for t in ident.braking.trials] == [0.9, 0.7]
+    assert [t.braking_fraction for t in ident.braking.trials] == [0.9]
     assert model.braking_fraction == 0.9 and "braking fraction 0.9 verified" in source
     T, why = optimum(case, deg)
     assert math.isfinite(T), why

@@ -38,7 +38,7 @@ def test_on_its_own_model_the_default_fraction_is_verified():
     res = tune_braking_fraction(MODEL, Plant(nominal=MODEL, actuator=FIN), sample_time=0.02,
                                 turn=TURN)
     assert res.success and res.status == 0 and res.braking_fraction == 0.9
-    assert [t.braking_fraction for t in res.trials] == [0.9, 0.7]
+    assert [t.braking_fraction for t in res.trials] == [0.9]   # the first that passes
     assert all(t.passed and t.overshoot <= math.radians(0.3) for t in res.trials)
     assert res.model(MODEL).braking_fraction == 0.9
 
@@ -54,8 +54,10 @@ def test_a_plant_with_a_weaker_brake_gets_a_fraction_no_larger_than_its_brake_al
     first = res.trials[0]
     assert first.braking_fraction == 0.9 and not first.passed
     assert first.overshoot > math.radians(0.1)  # the default's flight overshoots
-    chosen = [t for t in res.trials if t.braking_fraction == res.braking_fraction][0]
-    assert chosen.passed and chosen.overshoot <= math.radians(0.3)
+    chosen = res.trials[-1]   # the first that passes, the larger ones all failed
+    assert chosen.braking_fraction == res.braking_fraction and chosen.passed
+    assert chosen.overshoot <= math.radians(0.3)
+    assert not any(t.passed for t in res.trials[:-1])
     # what the result says is what it flew
     assert f"braking fraction {res.braking_fraction:g} verified" in res.message
     # nothing verified when every limit is out of reach: success False, the model unchanged
@@ -92,15 +94,15 @@ def test_on_a_vehicle_its_yaw_model_cannot_describe_the_default_fails_and_a_lowe
         0.0, -0.2238, 17.79, dm, -dm, actuator=Actuator(sign=1, command_min=-dm,
                                                         command_max=dm,
                                                         rate_limit=math.radians(9.995)))
-    # three of the fractions (the default's six flights are the matrix's: 0.45 there too);
-    # the fitted fin has no lag (the command-only fit's answer there): simulate says so
+    # two of the fractions (the matrix flies 0.9, 0.7, 0.55 and 0.45 there: 0.45 too); the
+    # fitted fin has no lag (the command-only fit's answer there): simulate says so
     with pytest.warns(ActuatorModelWarning, match="lag 0.1 s > 0 s"):
         res = tune_braking_fraction(model, VehiclePlant(truth), sample_time=0.02,
-                                    fractions=(0.9, 0.45, 0.35))
+                                    fractions=(0.9, 0.45))
     assert res.success, res.message
     first = res.trials[0]
     assert first.braking_fraction == 0.9 and not first.passed
     assert first.hold_variation > math.radians(1.0), res.message   # the matrix's criterion
-    assert res.braking_fraction == 0.45 and len(res.trials) == 3
+    assert res.braking_fraction == 0.45 and len(res.trials) == 2
     chosen = [t for t in res.trials if t.braking_fraction == res.braking_fraction][0]
     assert chosen.hold_variation < math.radians(0.9) and chosen.overshoot < math.radians(0.3)

@@ -10,10 +10,10 @@ arrives with the rudder still at the brake and swings it back inside the hold.
 :func:`tune_braking_fraction` flies the autopilot on a plant the user trusts more than the yaw
 model (an identified coupled vehicle: ``tot_identify.fit_vehicle``) over a turn (default the
 longest a shortest-turn autopilot flies, 180 deg) for fractions from 0.9 down, and returns the
-largest one whose turn, and the next smaller fraction's, land without overshoot beyond
-``overshoot_max`` and with the actuator's output varying by less than ``hold_variation_max``
-per second over the ``hold`` after the arrival. The next fraction's flight is the check that
-the choice is not an isolated good one: the flights are not monotonic in ``beta``.
+first (largest) one whose turn lands without overshoot beyond ``overshoot_max`` and with the
+actuator's output varying by less than ``hold_variation_max`` per second over the ``hold``
+after the arrival. Each fraction is flown, not interpolated: the flights are not monotonic in
+``beta`` (on REMUS behind a 10 deg/s fin 0.9 and 0.55 hold cleanly, 0.7 does not).
 ``YawModel.replace(braking_fraction=...)`` (``dataclasses.replace``) carries it; the vehicle
 file keeps it and the autopilot takes it by default.
 """
@@ -70,7 +70,7 @@ class BrakingFractionResult:
     Attributes
     ----------
     braking_fraction : float or None
-        The largest fraction verified (with the next smaller one); ``None`` when none was.
+        The largest fraction verified; ``None`` when none was.
     success : bool
         A fraction was verified.
     status : int
@@ -113,8 +113,8 @@ def tune_braking_fraction(model: YawModel, plant: Any, *, sample_time: float,
                           ) -> BrakingFractionResult:
     """The largest braking fraction of ``fractions`` with which
     :class:`~tot_control.TimeOptimalAutopilot` on ``model`` flies ``plant`` through ``turn``
-    cleanly, confirmed by the next smaller fraction (module docstring; ``docs/autopilot.md``
-    section 9).
+    cleanly (module docstring; ``docs/autopilot.md`` section 9): tried from the largest down,
+    the first that passes.
 
     Parameters
     ----------
@@ -201,25 +201,14 @@ def tune_braking_fraction(model: YawModel, plant: Any, *, sample_time: float,
         trials.append(trial)
         return trial
 
-    chosen = None
-    prev = None
-    for beta in fr:
-        t = fly(beta)
-        if prev is not None and prev.passed and t.passed:
-            chosen = prev.braking_fraction
-            break
-        prev = t
-    if chosen is None and prev is not None and prev.passed and len(fr) == 1:
-        chosen = prev.braking_fraction
+    chosen = next((beta for beta in fr if fly(beta).passed), None)
     flown = ", ".join(f"{t.braking_fraction:g}: overshoot {math.degrees(t.overshoot):.3f} deg, "
                       f"hold {t.hold_variation:.4g}/s{'' if t.passed else ' (fails)'}"
                       for t in trials)
     lim = (f"overshoot <= {math.degrees(overshoot_max):g} deg, hold variation < "
            f"{hold_variation_max:.4g}/s over {hold:g} s, a {math.degrees(turn):g} deg turn")
     if chosen is None:
-        return BrakingFractionResult(None, False, 1, "no braking fraction verified (" + lim +
-                                     ", each with the next smaller fraction): " + flown,
-                                     tuple(trials), turn)
-    return BrakingFractionResult(chosen, True, 0, f"braking fraction {chosen:g} verified ({lim}, "
-                                 "with the next smaller fraction too): " + flown,
-                                 tuple(trials), turn)
+        return BrakingFractionResult(None, False, 1, f"no braking fraction verified ({lim}): "
+                                     + flown, tuple(trials), turn)
+    return BrakingFractionResult(chosen, True, 0, f"braking fraction {chosen:g} verified "
+                                 f"({lim}): " + flown, tuple(trials), turn)
