@@ -112,11 +112,14 @@ def test_behind_a_slow_fin_the_autopilot_settles_near_the_actuator_aware_optimum
     assert model.actuator.sign == fit.input_sign
     assert model.actuator.time_constant == pytest.approx(lag, rel=0.2)   # the acceptance
     assert model.actuator.rate_limit == pytest.approx(math.radians(rate), rel=0.02)
-    # the braking fraction verified on the fitted coupled vehicle, carried by the file: REMUS
-    # follows its yaw model's brake, the default 0.9 is verified (the first flown)
+    # the braking fraction verified on the fitted coupled vehicle, carried by the file. REMUS
+    # follows its yaw model's brake: on the matrix's 60 s logs 0.9 is verified; on this 30 s
+    # log's fitted vehicle 0.9 varies the rudder by 0.96 deg/s in the tuning's hold (its limit
+    # 0.9) and 0.7 is (0.53 deg/s)
     assert ident.braking is not None and ident.braking.success, ident.braking
-    assert [t.braking_fraction for t in ident.braking.trials] == [0.9]
-    assert model.braking_fraction == 0.9 and "braking fraction 0.9 verified" in source
+    beta = ident.braking.braking_fraction
+    assert beta >= 0.7 and model.braking_fraction == beta, ident.braking.message
+    assert f"braking fraction {beta:g} verified" in source
     T, why = optimum(case, deg)
     assert math.isfinite(T), why
     # the rate loop's gain capped by the rate limit (docs/autopilot.md section 3): at the
