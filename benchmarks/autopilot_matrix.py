@@ -70,6 +70,9 @@ def truth_vehicle(case: MatrixCase) -> Any:
     return v.replace(actuator=Actuator(sign=case.sign, time_constant=case.lag, rate_limit=rate))
 
 
+FIT_BUDGET = 600.0
+"""``fit_vehicle``'s time budget in :func:`identified_model` (s)."""
+
 PRIOR_FACTORS = (1.3, 0.7, 1.25, 0.65, 1.4, 0.8)
 """The coupled fit's prior: the truth's linear sway and yaw coefficients
 (``tot_identify.vehicle_fit.LINEAR_COEFFICIENTS``) 20-40 % off, its fin ideal."""
@@ -137,7 +140,10 @@ def identified_model(vehicle: Any, *, actual_rudder: bool = False,
     if actual_rudder:
         source = "fitted from the command and the actual rudder angle"
     else:
-        coupled = fit_vehicle(log, prior_of(vehicle), actuator="rate")
+        # a budget well above the fit's 70-90 s (its default, 180 s, ran out on a loaded
+        # machine: the fallback then cannot see the rate limit and the hold cycles)
+        coupled = fit_vehicle(log, prior_of(vehicle), actuator="rate",
+                              max_wall_time=FIT_BUDGET)
         if coupled.success:
             fin = coupled.model.actuator or Actuator()   # None: an ideal fin
             source = ("the fin fitted with the coupled vehicle from the command alone "
